@@ -1,0 +1,52 @@
+// The shading model: environment lookup, SH ambient, lambert lighting. Every
+// renderer in cubeflect shades through these functions.
+#ifndef SHADING_GLSL
+#define SHADING_GLSL
+
+#include "bindings.glsl"
+
+const float PI = 3.14159265358979;
+
+// Radiance of the environment in unit direction d. The lat-long mapping matches
+// src/scene/env.rs: u = 0.5 + atan2(x, -z) / 2pi, v = acos(y) / pi.
+vec3 env_radiance(vec3 d) {
+    if (frame.env_kind.x == ENV_EQUIRECT) {
+        float u = 0.5 + atan(d.x, -d.z) / (2.0 * PI);
+        float v = acos(clamp(d.y, -1.0, 1.0)) / PI;
+        return textureLod(env_equirect, vec2(u, v), 0.0).rgb;
+    }
+    if (frame.env_kind.x == ENV_FACES) {
+        return textureLod(env_cube, d, 0.0).rgb;
+    }
+    return frame.env_color.rgb;
+}
+
+// Irradiance / pi at normal n from the SH coefficients (Ramamoorthi & Hanrahan 2001);
+// exactly the environment's colour when it is constant.
+vec3 sh_ambient(vec3 n) {
+    const float c1 = 0.429043, c2 = 0.511664, c3 = 0.743125, c4 = 0.886227, c5 = 0.247708;
+    vec3 e = frame.sh[8].rgb * (c1 * (n.x * n.x - n.y * n.y)) + frame.sh[6].rgb * (c3 * n.z * n.z)
+        + frame.sh[0].rgb * c4 - frame.sh[6].rgb * c5
+        + (frame.sh[4].rgb * (n.x * n.y) + frame.sh[7].rgb * (n.x * n.z) + frame.sh[5].rgb * (n.y * n.z)) * (2.0 * c1)
+        + (frame.sh[3].rgb * n.x + frame.sh[1].rgb * n.y + frame.sh[2].rgb * n.z) * (2.0 * c2);
+    return max(e / PI, vec3(0.0));
+}
+
+// Diffuse: albedo * (ambient + sum of lights * max(n.l, 0)); point lights fall
+// off with the inverse square of distance. No shadows.
+vec3 lambert(vec3 albedo, vec3 n, vec3 p, Pass pass) {
+    vec3 sum = sh_ambient(n);
+    for (int i = 0; i < pass.counts.x; ++i) {
+        Light l = pass.lights[i];
+        if (l.position.w == 0.0) {
+            sum += l.color.rgb * max(dot(n, -l.position.xyz), 0.0);
+        } else {
+            vec3 to_light = l.position.xyz - p;
+            float d2 = max(dot(to_light, to_light), 1e-12);
+            sum += l.color.rgb * (max(dot(n, to_light * inversesqrt(d2)), 0.0) / d2);
+        }
+    }
+    return albedo * sum;
+}
+
+#endif

@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""Makes the shipped scene assets (PNG textures, environments, an OBJ model)
+with the standard library alone, so they can be rebuilt and checked.
+Run from this folder: python3 make_assets.py"""
+import math
+import struct
+import zlib
+
+
+def write_png(path, w, h, pixel):
+    """pixel(x, y) -> (r, g, b) in 0..255, sRGB; row 0 is the top."""
+    raw = bytearray()
+    for y in range(h):
+        raw.append(0)
+        for x in range(w):
+            raw.extend(bytes(pixel(x, y)))
+    def chunk(kind, data):
+        c = struct.pack(">I", len(data)) + kind + data
+        return c + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+    png += chunk(b"IDAT", zlib.compress(bytes(raw), 9)) + chunk(b"IEND", b"")
+    with open(path, "wb") as f:
+        f.write(png)
+
+
+def srgb(v):
+    v = max(0.0, min(1.0, v))
+    s = v * 12.92 if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055
+    return int(s * 255 + 0.5)
+
+
+def checker(x, y):
+    a = ((x // 32) + (y // 32)) % 2
+    return (230, 230, 225) if a else (60, 64, 72)
+
+
+def sky_radiance(d):
+    """A blue sky over a brown ground with a warm sun; linear RGB."""
+    x, y, z = d
+    sun = (0.35, 0.55, -0.76)
+    n = math.sqrt(sum(c * c for c in sun))
+    sun = tuple(c / n for c in sun)
+    cos_sun = x * sun[0] + y * sun[1] + z * sun[2]
+    if y >= 0:
+        t = y ** 0.5
+        col = [0.75 * (1 - t) + 0.12 * t, 0.82 * (1 - t) + 0.30 * t, 0.95 * (1 - t) + 0.75 * t]
+    else:
+        t = min(1.0, -y * 4)
+        col = [0.32 * (1 - t) + 0.18 * t, 0.28 * (1 - t) + 0.14 * t, 0.24 * (1 - t) + 0.10 * t]
+    glow = max(0.0, cos_sun) ** 64 * 0.8 + (1.0 if cos_sun > 0.9995 else 0.0)
+    return [min(1.0, c + glow * w) for c, w in zip(col, (1.0, 0.85, 0.6))]
+
+
+def equirect(x, y, w=512, h=256):
+    u, v = (x + 0.5) / w, (y + 0.5) / h
+    phi = (u - 0.5) * 2 * math.pi
+    theta = v * math.pi
+    d = (math.sin(theta) * math.sin(phi), math.cos(theta), -math.sin(theta) * math.cos(phi))
+    return tuple(srgb(c) for c in sky_radiance(d))
+
+
+# Vulkan's face selection: direction for face texel (s, t) in [-1, 1].
+FACES = {
+    "px": lambda s, t: (1, -t, -s),
+    "nx": lambda s, t: (-1, -t, s),
+    "py": lambda s, t: (s, 1, t),
+    "ny": lambda s, t: (s, -1, -t),
+    "pz": lambda s, t: (s, -t, 1),
+    "nz": lambda s, t: (-s, -t, -1),
+}
+
+
+def face_pixel(name, size):
+    def px(x, y):
+        s = (x + 0.5) / size * 2 - 1
+        t = (y + 0.5) / size * 2 - 1
+        d = FACES[name](s, t)
+        n = math.sqrt(sum(c * c for c in d))
+        col = sky_radiance(tuple(c / n for c in d))
+        # A grid on the cube's faces makes orientation visible.
+        if abs(s * 8 - round(s * 8)) < 0.04 or abs(t * 8 - round(t * 8)) < 0.04:
+            col = [c * 0.6 for c in col]
+        return tuple(srgb(c) for c in col)
+    return px
+
+
+def torus_knot_obj(path, p=2, q=3, segments=160, sides=16, tube=0.28):
+    """A (p, q) torus knot tube with normals and UVs, two models: knot and a base."""
+    def curve(t):
+        r = 1.0 + 0.45 * math.cos(q * t)
+        return (r * math.cos(p * t), 0.45 * math.sin(q * t), r * math.sin(p * t))
+    lines = ["# torus knot made by make_assets.py", "o knot"]
+    verts, norms, uvs, faces = [], [], [], []
+    for i in range(segments):
+        t = 2 * math.pi * i / segments
+        c = curve(t)
+        c2 = curve(t + 1e-3)
+        tan = [b - a for a, b in zip(c, c2)]
+        tl = math.sqrt(sum(v * v for v in tan))
+        tan = [v / tl for v in tan]
+        up = (0.0, 1.0, 0.0)
+        b = [tan[1] * up[2] - tan[2] * up[1], tan[2] * up[0] - tan[0] * up[2], tan[0] * up[1] - tan[1] * up[0]]
+        bl = math.sqrt(sum(v * v for v in b))
+        b = [v / bl for v in b]
+        n = [b[1] * tan[2] - b[2] * tan[1], b[2] * tan[0] - b[0] * tan[2], b[0] * tan[1] - b[1] * tan[0]]
+        for j in range(sides):
+            a = 2 * math.pi * j / sides
+            dirv = [math.cos(a) * nn + math.sin(a) * bb for nn, bb in zip(n, b)]
+            verts.append([cc + tube * dv for cc, dv in zip(c, dirv)])
+            norms.append(dirv)
+            uvs.append((i / segments, j / sides))
+    for i in range(segments):
+        for j in range(sides):
+            a = i * sides + j
+            b2 = ((i + 1) % segments) * sides + j
+            c = ((i + 1) % segments) * sides + (j + 1) % sides
+            d = i * sides + (j + 1) % sides
+            faces.append((a, d, c, b2))
+    for v in verts:
+        lines.append("v %.6f %.6f %.6f" % tuple(v))
+    for vn in norms:
+        lines.append("vn %.6f %.6f %.6f" % tuple(vn))
+    for vt in uvs:
+        lines.append("vt %.6f %.6f" % vt)
+    lines.extend("f " + " ".join("%d/%d/%d" % (k + 1, k + 1, k + 1) for k in f) for f in faces)
+    # A second model without normals or UVs: an octahedral base (normals computed on load).
+    base = len(verts)
+    lines.append("o base")
+    for v in [(0, -0.9, 0), (1.2, -0.6, 0), (0, -0.6, 1.2), (-1.2, -0.6, 0), (0, -0.6, -1.2)]:
+        lines.append("v %.6f %.6f %.6f" % v)
+    for f in [(0, 2, 1), (0, 3, 2), (0, 4, 3), (0, 1, 4), (1, 2, 3, 4)]:
+        lines.append("f " + " ".join(str(base + k + 1) for k in f))
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    write_png("checker.png", 256, 256, checker)
+    write_png("sky.png", 512, 256, equirect)
+    for name in FACES:
+        write_png("sky_%s.png" % name, 128, 128, face_pixel(name, 128))
+    torus_knot_obj("knot.obj")

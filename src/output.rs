@@ -1,0 +1,119 @@
+//! From a rendered frame to a PNG: box-filter the supersampled linear image
+//! down, encode as 8-bit sRGB, and write the file atomically.
+
+use crate::error::{Error, Result};
+use crate::scene::env::linear_to_srgb8;
+use std::path::Path;
+
+/// A linear RGB image, f32, rows top to bottom.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearImage {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<[f32; 3]>,
+}
+
+impl LinearImage {
+    /// Averages each `k` x `k` block of an RGBA image (alpha dropped).
+    pub fn downsample(width: u32, height: u32, rgba: &[f32], k: u32) -> LinearImage {
+        let (ow, oh) = (width / k, height / k);
+        let mut rgb = Vec::with_capacity((ow * oh) as usize);
+        let inv = 1.0 / (k * k) as f32;
+        for y in 0..oh {
+            for x in 0..ow {
+                let mut acc = [0.0f32; 3];
+                for dy in 0..k {
+                    let row = ((y * k + dy) * width) as usize;
+                    for dx in 0..k {
+                        let i = (row + (x * k + dx) as usize) * 4;
+                        for c in 0..3 {
+                            acc[c] += rgba[i + c];
+                        }
+                    }
+                }
+                rgb.push(acc.map(|a| a * inv));
+            }
+        }
+        LinearImage {
+            width: ow,
+            height: oh,
+            rgb,
+        }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> [f32; 3] {
+        self.rgb[(y * self.width + x) as usize]
+    }
+
+    pub fn to_srgb8(&self) -> image::RgbImage {
+        let bytes = self.rgb.iter().flat_map(|p| p.map(linear_to_srgb8)).collect();
+        image::RgbImage::from_raw(self.width, self.height, bytes).expect("buffer size matches the dimensions")
+    }
+}
+
+/// Writes `img` as PNG to `path` through a temporary file in the same folder and
+/// a rename, so a reader never sees a half-written file and a failure leaves none.
+pub fn write_png_atomic(img: &image::RgbImage, path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out.png".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let io = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let result = (|| {
+        let file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut w = std::io::BufWriter::new(file);
+        img.write_to(&mut w, image::ImageFormat::Png)
+            .map_err(|e| Error::Encode {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        let file = w.into_inner().map_err(|e| io(e.into_error()))?;
+        file.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn downsample_averages_blocks_in_linear_space() {
+        // 2x2 block of black and white averages to linear 0.5, which is sRGB 188.
+        let rgba = [
+            0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+        ];
+        let img = LinearImage::downsample(2, 2, &rgba, 2);
+        assert_eq!(img.rgb, vec![[0.5, 0.5, 0.5]]);
+        assert_eq!(img.to_srgb8().get_pixel(0, 0).0, [188, 188, 188]);
+    }
+
+    #[test]
+    fn atomic_write_leaves_no_file_on_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no-such-dir").join("x.png");
+        let img = image::RgbImage::new(2, 2);
+        assert!(write_png_atomic(&img, &missing).is_err());
+        assert!(!missing.exists());
+        let ok = dir.path().join("x.png");
+        write_png_atomic(&img, &ok).unwrap();
+        assert_eq!(image::open(&ok).unwrap().width(), 2);
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary file left behind"
+        );
+    }
+}

@@ -1,0 +1,53 @@
+// Descriptor bindings, array sizes and enum values shared by the shaders and the
+// host: the one place they are defined. build.rs `include!`s this file and hands
+// every entry of SHADER_DEFINES to the GLSL compiler as a #define, so this file
+// must stay free of `use` and crate paths.
+
+/// Uniform buffer: environment kind, colour, SH irradiance.
+pub const BINDING_FRAME: u32 = 0;
+/// Storage buffer: one `Pass` per view (main camera, each probe face).
+pub const BINDING_PASSES: u32 = 1;
+/// Storage buffer: one `Draw` per object per pass origin.
+pub const BINDING_DRAWS: u32 = 2;
+/// Array of `MAX_TEXTURES` sampler2D: material textures.
+pub const BINDING_TEXTURES: u32 = 3;
+/// samplerCube: the environment given as six faces.
+pub const BINDING_ENV_CUBE: u32 = 4;
+/// sampler2D: the environment given as a lat-long image.
+pub const BINDING_ENV_EQUIRECT: u32 = 5;
+/// Array of `MAX_PROBES` samplerCube: the dynamic cubemaps.
+pub const BINDING_PROBES: u32 = 6;
+
+pub const MAX_TEXTURES: u32 = 32;
+pub const MAX_PROBES: u32 = 16;
+pub const MAX_LIGHTS: u32 = 8;
+
+pub const MATERIAL_UNLIT: u32 = 0;
+pub const MATERIAL_LAMBERT: u32 = 1;
+pub const MATERIAL_MIRROR: u32 = 2;
+
+pub const ENV_COLOR: u32 = 0;
+pub const ENV_EQUIRECT: u32 = 1;
+pub const ENV_FACES: u32 = 2;
+
+/// `Draw.params.z` for a mirror that shows the environment (probe slots are >= 0).
+pub const REFLECT_ENVIRONMENT: i32 = -1;
+
+pub const SHADER_DEFINES: &[(&str, u32)] = &[
+    ("BINDING_FRAME", BINDING_FRAME),
+    ("BINDING_PASSES", BINDING_PASSES),
+    ("BINDING_DRAWS", BINDING_DRAWS),
+    ("BINDING_TEXTURES", BINDING_TEXTURES),
+    ("BINDING_ENV_CUBE", BINDING_ENV_CUBE),
+    ("BINDING_ENV_EQUIRECT", BINDING_ENV_EQUIRECT),
+    ("BINDING_PROBES", BINDING_PROBES),
+    ("MAX_TEXTURES", MAX_TEXTURES),
+    ("MAX_PROBES", MAX_PROBES),
+    ("MAX_LIGHTS", MAX_LIGHTS),
+    ("MATERIAL_UNLIT", MATERIAL_UNLIT),
+    ("MATERIAL_LAMBERT", MATERIAL_LAMBERT),
+    ("MATERIAL_MIRROR", MATERIAL_MIRROR),
+    ("ENV_COLOR", ENV_COLOR),
+    ("ENV_EQUIRECT", ENV_EQUIRECT),
+    ("ENV_FACES", ENV_FACES),
+];

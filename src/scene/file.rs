@@ -1,0 +1,86 @@
+//! The scene file exactly as written (TOML, serde): every key, its span in the
+//! file, nothing checked beyond its type. `super::load` turns this into a `Scene`.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+pub type S<T> = Spanned<T>;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub camera: S<CameraFile>,
+    #[serde(default)]
+    pub render: RenderFile,
+    pub environment: Option<S<EnvironmentFile>>,
+    #[serde(default, rename = "light")]
+    pub lights: Vec<S<LightFile>>,
+    #[serde(default, rename = "object")]
+    pub objects: Vec<S<ObjectFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    pub eye: S<[f64; 3]>,
+    pub target: S<[f64; 3]>,
+    pub up: Option<S<[f64; 3]>>,
+    pub fov_y: Option<S<f64>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderFile {
+    pub width: Option<S<i64>>,
+    pub height: Option<S<i64>>,
+    pub ssaa: Option<S<i64>>,
+    pub cube_size: Option<S<i64>>,
+    pub bounces: Option<S<i64>>,
+    pub strategy: Option<S<String>>,
+    pub lookup: Option<S<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentFile {
+    pub color: Option<S<[f64; 3]>>,
+    pub equirect: Option<S<String>>,
+    pub faces: Option<S<Vec<String>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightFile {
+    pub kind: S<String>,
+    pub direction: Option<S<[f64; 3]>>,
+    pub position: Option<S<[f64; 3]>>,
+    pub color: Option<S<[f64; 3]>>,
+    pub intensity: Option<S<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectFile {
+    pub name: Option<S<String>>,
+    pub mesh: S<String>,
+    pub translate: Option<S<[f64; 3]>>,
+    pub rotate: Option<S<[f64; 3]>>,
+    pub scale: Option<S<ScaleFile>>,
+    pub material: S<MaterialFile>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(untagged)]
+pub enum ScaleFile {
+    Uniform(f64),
+    PerAxis([f64; 3]),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialFile {
+    pub kind: S<String>,
+    pub color: Option<S<[f64; 3]>>,
+    pub texture: Option<S<String>>,
+    pub tint: Option<S<[f64; 3]>>,
+}

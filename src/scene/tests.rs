@@ -1,0 +1,392 @@
+//! Every rule of the scene format and the message each broken rule gives.
+
+use super::*;
+use std::io::Write;
+
+const CAMERA: &str = "[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n";
+
+fn parse(text: &str) -> Result<Scene, SceneError> {
+    Scene::parse(Path::new("scenes/t.toml"), text, &RenderOverrides::default())
+}
+
+fn err(text: &str) -> String {
+    parse(text).expect_err("scene should be refused").to_string()
+}
+
+fn with_object(object: &str) -> String {
+    format!("{CAMERA}[[object]]\n{object}\n")
+}
+
+#[test]
+fn minimal_scene_takes_every_default() {
+    let s = parse(CAMERA).unwrap();
+    assert_eq!(s.camera.up, DVec3::Y);
+    assert_eq!(s.camera.fov_y, 45.0);
+    let r = &s.render;
+    assert_eq!(
+        (r.width, r.height, r.ssaa, r.cube_size, r.bounces),
+        (640, 480, 1, 256, 1)
+    );
+    assert_eq!(r.strategy, Strategy::PerFace);
+    assert_eq!(r.lookup, Lookup::Infinite);
+    assert!(matches!(s.environment, Environment::Color(c) if c == DVec3::ZERO));
+    assert!(s.objects.is_empty() && s.lights.is_empty());
+}
+
+#[test]
+fn unknown_key_names_file_line_column_and_the_expected_keys() {
+    let text =
+        format!("{CAMERA}[[object]]\nmesh = \"cube\"\n[object.material]\nkind = \"unlit\"\ncolour = [1.0, 0.0, 0.0]\n");
+    let e = err(&text);
+    assert!(
+        e.starts_with("scenes/t.toml:8:1: unknown field `colour`, expected one of"),
+        "{e}"
+    );
+    assert!(e.contains("`color`") && e.contains("`tint`"), "{e}");
+}
+
+#[test]
+fn unknown_top_level_table_and_syntax_errors_have_positions() {
+    assert!(
+        err(&format!("{CAMERA}[lights]\n")).starts_with("scenes/t.toml:4:"),
+        "{}",
+        err(&format!("{CAMERA}[lights]\n"))
+    );
+    let e = err("[camera]\neye = [0.0, 1.0,, 2.0]\n");
+    assert!(e.starts_with("scenes/t.toml:2:"), "{e}");
+}
+
+#[test]
+fn camera_is_required_and_checked() {
+    assert!(err("").contains("missing field `camera`"), "{}", err(""));
+    let e = err("[camera]\neye = [0.0, 0.0, 1.0]\ntarget = [0.0, 0.0, 1.0]\n");
+    assert!(e.starts_with("scenes/t.toml:3:10: camera target must differ"), "{e}");
+    let e = err("[camera]\neye = [0.0, 0.0, 1.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 2.0]\n");
+    assert!(e.contains("not parallel to the view direction"), "{e}");
+    let e = err(&format!("{CAMERA}fov_y = 180.0\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:4:9: fov_y must be between 0 and 180"),
+        "{e}"
+    );
+}
+
+#[test]
+fn non_finite_numbers_are_refused() {
+    let e = err("[camera]\neye = [nan, 0.0, 1.0]\ntarget = [0.0, 0.0, 0.0]\n");
+    assert!(e.starts_with("scenes/t.toml:2:7: camera eye must be finite"), "{e}");
+    let e = err(&with_object(
+        "mesh = \"cube\"\ntranslate = [0.0, inf, 0.0]\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(e.contains("translate must be finite"), "{e}");
+    let e = err(&with_object(
+        "mesh = \"cube\"\nscale = nan\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(e.contains("scale must be finite"), "{e}");
+    let e = err(&format!(
+        "{CAMERA}[[light]]\nkind = \"directional\"\ndirection = [0.0, -1.0, 0.0]\nintensity = -inf\n"
+    ));
+    assert!(e.contains("light intensity must be finite and not negative"), "{e}");
+}
+
+#[test]
+fn zero_and_negative_scales_are_refused() {
+    let e = err(&with_object(
+        "mesh = \"cube\"\nscale = 0.0\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(
+        e.starts_with("scenes/t.toml:6:9: scale must be positive on every axis"),
+        "{e}"
+    );
+    let e = err(&with_object(
+        "mesh = \"cube\"\nscale = [1.0, 0.0, 1.0]\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(e.contains("a zero scale flattens"), "{e}");
+    let e = err(&with_object(
+        "mesh = \"cube\"\nscale = [1.0, -1.0, 1.0]\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(e.contains("scale must be positive"), "{e}");
+}
+
+#[test]
+fn render_settings_are_range_checked_where_they_stand() {
+    let e = err(&format!("{CAMERA}[render]\nwidth = 0\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:5:9: width must be between 1 and 16384, got 0"),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\ncube_size = 100000\n"));
+    assert!(e.contains("cube_size must be between 1 and 16384, got 100000"), "{e}");
+    let e = err(&format!("{CAMERA}[render]\nssaa = 9\n"));
+    assert!(e.contains("ssaa must be between 1 and 8"), "{e}");
+    let e = err(&format!("{CAMERA}[render]\nwidth = 10000\nssaa = 2\n"));
+    assert!(
+        e.contains("width 10000 x ssaa 2 = 20000 pixels is above the largest supported side 16384"),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\nbounces = 2\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:5:11: bounces = 2 is not supported yet"),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\nstrategy = \"multiview\"\n"));
+    assert!(
+        e.contains("unknown strategy \"multiview\", expected one of \"per-face\""),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\nlookup = \"box\"\n"));
+    assert!(
+        e.contains("unknown lookup \"box\", expected one of \"infinite\""),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\nwidth = \"big\"\n"));
+    assert!(e.starts_with("scenes/t.toml:5:9:") && e.contains("invalid type"), "{e}");
+}
+
+#[test]
+fn command_line_overrides_win_and_are_named_in_errors() {
+    let o = RenderOverrides {
+        width: Some(32),
+        cube_size: Some(16),
+        bounces: Some(0),
+        ..Default::default()
+    };
+    let s = Scene::parse(Path::new("t.toml"), &format!("{CAMERA}[render]\nwidth = 800\n"), &o).unwrap();
+    assert_eq!((s.render.width, s.render.cube_size, s.render.bounces), (32, 16, 0));
+    assert_eq!(s.render.origin.width, "--width");
+    let bad = RenderOverrides {
+        height: Some(-3),
+        ..Default::default()
+    };
+    let e = Scene::parse(Path::new("t.toml"), CAMERA, &bad).unwrap_err().to_string();
+    assert_eq!(e, "t.toml: --height: height must be between 1 and 16384, got -3");
+    let bad = RenderOverrides {
+        strategy: Some("fast".into()),
+        ..Default::default()
+    };
+    let e = Scene::parse(Path::new("t.toml"), CAMERA, &bad).unwrap_err().to_string();
+    assert!(e.contains("--strategy: unknown strategy \"fast\""), "{e}");
+}
+
+#[test]
+fn environment_takes_at_most_one_kind() {
+    let e = err(&format!(
+        "{CAMERA}[environment]\ncolor = [1.0, 1.0, 1.0]\nequirect = \"a.png\"\n"
+    ));
+    assert!(
+        e.contains("[environment] takes at most one of color, equirect, faces"),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[environment]\nfaces = [\"a.png\"]\n"));
+    assert!(
+        e.contains("faces needs 6 images in the order +X, -X, +Y, -Y, +Z, -Z, got 1"),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[environment]\ncolor = [-1.0, 1.0, 1.0]\n"));
+    assert!(e.contains("environment color must not be negative"), "{e}");
+    let s = parse(&format!("{CAMERA}[environment]\ncolor = [0.25, 0.5, 1.0]\n")).unwrap();
+    assert!(matches!(s.environment, Environment::Color(c) if c == DVec3::new(0.25, 0.5, 1.0)));
+}
+
+#[test]
+fn lights_need_what_their_kind_needs() {
+    let l = |body: &str| format!("{CAMERA}[[light]]\n{body}\n");
+    assert!(
+        err(&l("kind = \"spot\"")).contains("unknown light kind \"spot\", expected one of \"directional\", \"point\"")
+    );
+    assert!(err(&l("kind = \"point\"")).contains("a point light needs position"));
+    assert!(err(&l("kind = \"directional\"")).contains("a directional light needs direction"));
+    assert!(err(&l("kind = \"directional\"\ndirection = [0.0, 0.0, 0.0]")).contains("light direction must not be zero"));
+    assert!(err(&l(
+        "kind = \"point\"\nposition = [0.0, 1.0, 0.0]\ndirection = [0.0, 1.0, 0.0]"
+    ))
+    .contains("a point light takes position, not direction"));
+    let s = parse(&l(
+        "kind = \"directional\"\ndirection = [0.0, -2.0, 0.0]\ncolor = [1.0, 0.5, 0.25]\nintensity = 2.0",
+    ))
+    .unwrap();
+    assert_eq!(
+        s.lights[0],
+        Light::Directional {
+            direction: DVec3::NEG_Y,
+            radiance: DVec3::new(2.0, 1.0, 0.5)
+        }
+    );
+}
+
+#[test]
+fn materials_take_only_their_own_keys() {
+    let e = err(&with_object("mesh = \"cube\"\nmaterial = { kind = \"glass\" }"));
+    assert!(
+        e.contains("unknown material kind \"glass\", expected one of \"unlit\", \"lambert\", \"mirror\""),
+        "{e}"
+    );
+    assert!(err(&with_object(
+        "mesh = \"cube\"\nmaterial = { kind = \"mirror\", color = [1.0, 1.0, 1.0] }"
+    ))
+    .contains("a mirror material takes tint, not color"));
+    assert!(err(&with_object(
+        "mesh = \"cube\"\nmaterial = { kind = \"lambert\", tint = [1.0, 1.0, 1.0] }"
+    ))
+    .contains("tint is for mirror materials"));
+    assert!(err(&with_object(
+        "mesh = \"cube\"\nmaterial = { kind = \"unlit\", color = [1.0, -0.5, 1.0] }"
+    ))
+    .contains("material color must not be negative"));
+    assert!(err(&with_object("mesh = \"cube\"")).contains("missing field `material`"));
+}
+
+#[test]
+fn meshes_are_builtin_or_obj_paths_that_exist() {
+    let e = err(&with_object("mesh = \"teapot\"\nmaterial = { kind = \"unlit\" }"));
+    assert!(e.starts_with("scenes/t.toml:5:8: unknown mesh \"teapot\""), "{e}");
+    let e = err(&with_object(
+        "mesh = \"models/none.obj\"\nmaterial = { kind = \"unlit\" }",
+    ));
+    assert!(e.contains("mesh file not found: scenes/models/none.obj"), "{e}");
+}
+
+#[test]
+fn missing_and_corrupt_assets_name_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(dir.path().join("bad.png"), b"not a png at all").unwrap();
+    std::fs::write(dir.path().join("bad.obj"), b"v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
+    let load = |object: &str| {
+        std::fs::write(&scene, with_object(object)).unwrap();
+        Scene::load(&scene, &RenderOverrides::default())
+            .unwrap_err()
+            .to_string()
+    };
+    let e = load("mesh = \"cube\"\nmaterial = { kind = \"unlit\", texture = \"gone.png\" }");
+    assert!(e.contains("texture not found: ") && e.contains("gone.png"), "{e}");
+    let e = load("mesh = \"cube\"\nmaterial = { kind = \"unlit\", texture = \"bad.png\" }");
+    assert!(
+        e.contains("bad.png: cannot decode texture") || e.contains("bad.png: cannot read texture"),
+        "{e}"
+    );
+    let e = load("mesh = \"bad.obj\"\nmaterial = { kind = \"unlit\" }");
+    assert!(e.contains("bad.obj"), "{e}");
+    let missing = Scene::load(&dir.path().join("nope.toml"), &RenderOverrides::default()).unwrap_err();
+    assert!(
+        missing.to_string().contains("nope.toml: cannot read scene file"),
+        "{missing}"
+    );
+}
+
+#[test]
+fn obj_with_several_models_and_no_normals_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut f = std::fs::File::create(dir.path().join("two.obj")).unwrap();
+    writeln!(
+        f,
+        "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 2\nv 1 0 2\nv 1 1 2\nv 0 1 2\nf 4 5 6 7"
+    )
+    .unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        with_object("mesh = \"two.obj\"\nmaterial = { kind = \"unlit\" }"),
+    )
+    .unwrap();
+    let s = Scene::load(&scene, &RenderOverrides::default()).unwrap();
+    let m = &s.meshes[0];
+    assert_eq!(m.indices.len(), 9, "a triangle and a triangulated quad");
+    assert!(
+        m.vertices.iter().all(|v| v.normal == [0.0, 0.0, 1.0]),
+        "computed normals face +Z"
+    );
+    assert!(m.vertices.iter().all(|v| v.uv == [0.0, 0.0]));
+    assert_eq!(m.bounds.max, DVec3::new(1.0, 1.0, 2.0));
+}
+
+#[test]
+fn object_names_are_unique() {
+    let text = format!(
+        "{CAMERA}[[object]]\nname = \"a\"\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n[[object]]\nname = \"a\"\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n"
+    );
+    let e = err(&text);
+    assert!(
+        e.starts_with("scenes/t.toml:9:8: object name \"a\" is already used at line 5"),
+        "{e}"
+    );
+}
+
+#[test]
+fn transform_is_t_rz_ry_rx_s() {
+    let m = object_to_world(
+        DVec3::new(1.0, 2.0, 3.0),
+        DVec3::new(10.0, 20.0, 30.0),
+        DVec3::new(2.0, 3.0, 4.0),
+    );
+    let expected = DMat4::from_translation(DVec3::new(1.0, 2.0, 3.0))
+        * DMat4::from_rotation_z(30f64.to_radians())
+        * DMat4::from_rotation_y(20f64.to_radians())
+        * DMat4::from_rotation_x(10f64.to_radians())
+        * DMat4::from_scale(DVec3::new(2.0, 3.0, 4.0));
+    assert!(m.abs_diff_eq(expected, 1e-12), "{m} vs {expected}");
+    // Counter-clockwise by the right-hand rule: +90 about Y takes +X to -Z.
+    let r = object_to_world(DVec3::ZERO, DVec3::new(0.0, 90.0, 0.0), DVec3::ONE);
+    assert!(r.transform_point3(DVec3::X).abs_diff_eq(DVec3::NEG_Z, 1e-12));
+}
+
+#[test]
+fn world_bounds_follow_the_transform() {
+    let s = parse(&with_object(
+        "mesh = \"cube\"\ntranslate = [10.0, 0.0, 0.0]\nscale = [2.0, 1.0, 1.0]\nmaterial = { kind = \"mirror\" }",
+    ))
+    .unwrap();
+    let b = s.objects[0].bounds;
+    assert_eq!(
+        (b.min, b.max),
+        (DVec3::new(8.0, -1.0, -1.0), DVec3::new(12.0, 1.0, 1.0))
+    );
+    assert_eq!(s.reflectors().collect::<Vec<_>>(), vec![0]);
+}
+
+#[test]
+fn builtin_meshes_are_closed_and_wound_outward() {
+    for m in [Mesh::sphere(32, 16), Mesh::cube()] {
+        // Each triangle's geometric normal agrees with its vertex normals.
+        for t in m.indices.chunks_exact(3) {
+            let p = |i: u32| glam::Vec3::from_array(m.vertices[i as usize].position);
+            let n = (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0]));
+            let vn = glam::Vec3::from_array(m.vertices[t[0] as usize].normal);
+            assert!(n.dot(vn) > 0.0, "{}: triangle {t:?} wound inward", m.source);
+        }
+    }
+    let p = Mesh::plane();
+    let v = |i: usize| glam::Vec3::from_array(p.vertices[p.indices[i] as usize].position);
+    assert!((v(1) - v(0)).cross(v(2) - v(0)).y > 0.0, "plane faces +Y");
+}
+
+#[test]
+fn sphere_is_fine_enough_for_1024_pixels() {
+    // A unit sphere filling 1024 pixels has a radius of 512 pixels; the largest gap
+    // between the true silhouette and a 128-segment polygon is r (1 - cos(pi / 128)).
+    let segments = 128.0f64;
+    assert!(512.0 * (1.0 - (std::f64::consts::PI / segments).cos()) < 0.25);
+    let m = Mesh::sphere(128, 64);
+    assert_eq!(m.vertices.len(), 129 * 65);
+}
+
+#[test]
+fn sh_of_a_constant_environment_gives_it_back() {
+    let env = Environment::Color(DVec3::new(0.2, 0.4, 0.8));
+    let sh = env.sh_irradiance();
+    for n in [DVec3::X, DVec3::NEG_Y, DVec3::new(1.0, 1.0, 1.0).normalize()] {
+        assert!(
+            sh.eval(n).abs_diff_eq(DVec3::new(0.2, 0.4, 0.8), 1e-4),
+            "{}",
+            sh.eval(n)
+        );
+    }
+}
+
+#[test]
+fn srgb_round_trips() {
+    for v in 0..=255u8 {
+        assert_eq!(env::linear_to_srgb8(env::srgb_to_linear(v) as f32), v);
+    }
+    assert_eq!(env::linear_to_srgb8(f32::NAN), 0);
+    assert_eq!(env::linear_to_srgb8(f32::INFINITY), 255);
+}

@@ -1,0 +1,233 @@
+//! Images (2D, cube, layered) with their memory and views, and samplers.
+
+use super::Device;
+use crate::error::Result;
+use ash::vk;
+use gpu_allocator::vulkan::Allocation;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageDesc {
+    pub format: vk::Format,
+    pub width: u32,
+    pub height: u32,
+    pub layers: u32,
+    pub mip_levels: u32,
+    pub cube: bool,
+    pub usage: vk::ImageUsageFlags,
+}
+
+impl ImageDesc {
+    pub fn d2(format: vk::Format, width: u32, height: u32) -> Self {
+        ImageDesc {
+            format,
+            width,
+            height,
+            layers: 1,
+            mip_levels: 1,
+            cube: false,
+            usage: vk::ImageUsageFlags::SAMPLED,
+        }
+    }
+
+    /// A cube-compatible image of six square layers in +X, -X, +Y, -Y, +Z, -Z order.
+    pub fn cube(format: vk::Format, size: u32) -> Self {
+        ImageDesc {
+            layers: 6,
+            cube: true,
+            ..Self::d2(format, size, size)
+        }
+    }
+
+    pub fn usage(mut self, usage: vk::ImageUsageFlags) -> Self {
+        self.usage = usage;
+        self
+    }
+
+    pub fn mips(mut self, levels: u32) -> Self {
+        self.mip_levels = levels;
+        self
+    }
+
+    pub fn aspect(&self) -> vk::ImageAspectFlags {
+        match self.format {
+            vk::Format::D32_SFLOAT | vk::Format::D16_UNORM | vk::Format::X8_D24_UNORM_PACK32 => {
+                vk::ImageAspectFlags::DEPTH
+            }
+            _ => vk::ImageAspectFlags::COLOR,
+        }
+    }
+}
+
+/// Number of mip levels of a full chain for a `w` x `h` image.
+pub fn full_mip_count(w: u32, h: u32) -> u32 {
+    32 - w.max(h).max(1).leading_zeros()
+}
+
+pub struct Image {
+    pub raw: vk::Image,
+    pub desc: ImageDesc,
+    allocation: Option<Allocation>,
+    views: Vec<vk::ImageView>,
+    device: Arc<Device>,
+}
+
+impl Image {
+    pub fn new(device: &Arc<Device>, name: &str, desc: ImageDesc) -> Result<Image> {
+        let info = vk::ImageCreateInfo::default()
+            .flags(if desc.cube {
+                vk::ImageCreateFlags::CUBE_COMPATIBLE
+            } else {
+                vk::ImageCreateFlags::empty()
+            })
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(desc.format)
+            .extent(vk::Extent3D {
+                width: desc.width,
+                height: desc.height,
+                depth: 1,
+            })
+            .mip_levels(desc.mip_levels)
+            .array_layers(desc.layers)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(desc.usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        let raw = unsafe { device.raw.create_image(&info, None) }?;
+        let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
+        let allocation = match device.allocate(name, requirements, MemoryLocation::GpuOnly, false) {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.raw.destroy_image(raw, None) };
+                return Err(e);
+            }
+        };
+        unsafe {
+            device
+                .raw
+                .bind_image_memory(raw, allocation.memory(), allocation.offset())
+        }?;
+        device.set_name(raw, name);
+        Ok(Image {
+            raw,
+            desc,
+            allocation: Some(allocation),
+            views: Vec::new(),
+            device: device.clone(),
+        })
+    }
+
+    /// A view of `layers` starting at `base_layer` (all mips); the image keeps it
+    /// and destroys it with itself.
+    pub fn view(
+        &mut self,
+        name: &str,
+        view_type: vk::ImageViewType,
+        base_layer: u32,
+        layers: u32,
+    ) -> Result<vk::ImageView> {
+        let info = vk::ImageViewCreateInfo::default()
+            .image(self.raw)
+            .view_type(view_type)
+            .format(self.desc.format)
+            .subresource_range(vk::ImageSubresourceRange {
+                aspect_mask: self.desc.aspect(),
+                base_mip_level: 0,
+                level_count: self.desc.mip_levels,
+                base_array_layer: base_layer,
+                layer_count: layers,
+            });
+        let view = unsafe { self.device.raw.create_image_view(&info, None) }?;
+        self.device.set_name(view, name);
+        self.views.push(view);
+        Ok(view)
+    }
+
+    /// The subresource range of every mip and layer.
+    pub fn all(&self) -> vk::ImageSubresourceRange {
+        vk::ImageSubresourceRange {
+            aspect_mask: self.desc.aspect(),
+            base_mip_level: 0,
+            level_count: self.desc.mip_levels,
+            base_array_layer: 0,
+            layer_count: self.desc.layers,
+        }
+    }
+}
+
+impl Drop for Image {
+    fn drop(&mut self) {
+        unsafe {
+            for v in self.views.drain(..) {
+                self.device.raw.destroy_image_view(v, None);
+            }
+            self.device.raw.destroy_image(self.raw, None);
+        }
+        if let Some(a) = self.allocation.take() {
+            self.device.free(a);
+        }
+    }
+}
+
+/// One image layout transition as a pipeline barrier (synchronization 1).
+#[allow(clippy::too_many_arguments)]
+pub fn barrier(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    range: vk::ImageSubresourceRange,
+    (old_layout, src_stage, src_access): (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags),
+    (new_layout, dst_stage, dst_access): (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let b = vk::ImageMemoryBarrier::default()
+        .image(image)
+        .subresource_range(range)
+        .old_layout(old_layout)
+        .new_layout(new_layout)
+        .src_access_mask(src_access)
+        .dst_access_mask(dst_access)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED);
+    unsafe {
+        device
+            .raw
+            .cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &[b])
+    };
+}
+
+pub struct Sampler {
+    pub raw: vk::Sampler,
+    device: Arc<Device>,
+}
+
+impl Sampler {
+    pub fn new(device: &Arc<Device>, name: &str, address: vk::SamplerAddressMode, mipmaps: bool) -> Result<Sampler> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::LINEAR)
+            .min_filter(vk::Filter::LINEAR)
+            .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+            .address_mode_u(address)
+            .address_mode_v(address)
+            .address_mode_w(address)
+            .min_lod(0.0)
+            .max_lod(if mipmaps { vk::LOD_CLAMP_NONE } else { 0.0 });
+        Self::from_info(device, name, &info)
+    }
+
+    pub fn from_info(device: &Arc<Device>, name: &str, info: &vk::SamplerCreateInfo<'_>) -> Result<Sampler> {
+        let raw = unsafe { device.raw.create_sampler(info, None) }?;
+        device.set_name(raw, name);
+        Ok(Sampler {
+            raw,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for Sampler {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_sampler(self.raw, None) };
+    }
+}

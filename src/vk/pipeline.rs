@@ -1,0 +1,353 @@
+//! Shader modules, render passes, framebuffers, pipeline layouts and graphics
+//! pipelines, each destroyed on drop.
+
+use super::Device;
+use crate::error::Result;
+use ash::vk;
+use std::ffi::CStr;
+use std::sync::Arc;
+
+/// SPIR-V compiled by build.rs, by source file name ("mesh.vert").
+pub fn spirv(name: &str) -> &'static [u8] {
+    macro_rules! shaders {
+        ($($file:literal),* $(,)?) => {
+            match name {
+                $($file => include_bytes!(concat!(env!("OUT_DIR"), "/", $file, ".spv")),)*
+                // Invariant: every caller names a shader in glsl/ listed here.
+                _ => panic!("no shader named {name}"),
+            }
+        };
+    }
+    shaders!("mesh.vert", "mesh.frag", "sky.vert", "sky.frag")
+}
+
+pub struct ShaderModule {
+    pub raw: vk::ShaderModule,
+    device: Arc<Device>,
+}
+
+impl ShaderModule {
+    pub fn new(device: &Arc<Device>, name: &str) -> Result<ShaderModule> {
+        let bytes = spirv(name);
+        let words: Vec<u32> = bytes
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        let raw = unsafe {
+            device
+                .raw
+                .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+        }?;
+        device.set_name(raw, name);
+        Ok(ShaderModule {
+            raw,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for ShaderModule {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_shader_module(self.raw, None) };
+    }
+}
+
+pub struct RenderPass {
+    pub raw: vk::RenderPass,
+    device: Arc<Device>,
+}
+
+impl RenderPass {
+    /// One subpass: a cleared colour attachment left in `color_final` and a
+    /// cleared depth attachment whose contents are not kept.
+    pub fn new(
+        device: &Arc<Device>,
+        name: &str,
+        color: vk::Format,
+        depth: vk::Format,
+        color_final: vk::ImageLayout,
+    ) -> Result<RenderPass> {
+        let attachments = [
+            vk::AttachmentDescription::default()
+                .format(color)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(vk::ImageLayout::UNDEFINED)
+                .final_layout(color_final),
+            vk::AttachmentDescription::default()
+                .format(depth)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(vk::ImageLayout::UNDEFINED)
+                .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+        ];
+        let color_ref = [vk::AttachmentReference::default()
+            .attachment(0)
+            .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)];
+        let depth_ref = vk::AttachmentReference::default()
+            .attachment(1)
+            .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
+        let subpass = [vk::SubpassDescription::default()
+            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+            .color_attachments(&color_ref)
+            .depth_stencil_attachment(&depth_ref)];
+        let fragment_tests = vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+        let dependencies = [
+            // Before: the previous pass that used the same depth image (the six faces
+            // of a probe share one) must finish its depth writes, and earlier reads
+            // of this colour image (a probe sampled by the last frame's passes) must
+            // finish before it is cleared.
+            vk::SubpassDependency::default()
+                .src_subpass(vk::SUBPASS_EXTERNAL)
+                .dst_subpass(0)
+                .src_stage_mask(
+                    fragment_tests
+                        | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
+                        | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                )
+                .src_access_mask(
+                    vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                )
+                .dst_stage_mask(fragment_tests | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .dst_access_mask(
+                    vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
+                        | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE
+                        | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                ),
+            // After: colour writes are visible to the fragment shaders that sample
+            // the probe and to the copy that reads the final image back.
+            vk::SubpassDependency::default()
+                .src_subpass(0)
+                .dst_subpass(vk::SUBPASS_EXTERNAL)
+                .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::TRANSFER)
+                .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
+        ];
+        let info = vk::RenderPassCreateInfo::default()
+            .attachments(&attachments)
+            .subpasses(&subpass)
+            .dependencies(&dependencies);
+        let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
+        device.set_name(raw, name);
+        Ok(RenderPass {
+            raw,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for RenderPass {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_render_pass(self.raw, None) };
+    }
+}
+
+pub struct Framebuffer {
+    pub raw: vk::Framebuffer,
+    pub extent: vk::Extent2D,
+    device: Arc<Device>,
+}
+
+impl Framebuffer {
+    pub fn new(
+        device: &Arc<Device>,
+        name: &str,
+        pass: &RenderPass,
+        views: &[vk::ImageView],
+        extent: vk::Extent2D,
+    ) -> Result<Framebuffer> {
+        let info = vk::FramebufferCreateInfo::default()
+            .render_pass(pass.raw)
+            .attachments(views)
+            .width(extent.width)
+            .height(extent.height)
+            .layers(1);
+        let raw = unsafe { device.raw.create_framebuffer(&info, None) }?;
+        device.set_name(raw, name);
+        Ok(Framebuffer {
+            raw,
+            extent,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for Framebuffer {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_framebuffer(self.raw, None) };
+    }
+}
+
+pub struct PipelineLayout {
+    pub raw: vk::PipelineLayout,
+    pub set_layout: vk::DescriptorSetLayout,
+    device: Arc<Device>,
+}
+
+impl PipelineLayout {
+    pub fn new(
+        device: &Arc<Device>,
+        name: &str,
+        bindings: &[vk::DescriptorSetLayoutBinding<'_>],
+        push_constant_bytes: u32,
+    ) -> Result<PipelineLayout> {
+        let set_layout = unsafe {
+            device
+                .raw
+                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings), None)
+        }?;
+        device.set_name(set_layout, name);
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .offset(0)
+            .size(push_constant_bytes)];
+        let layouts = [set_layout];
+        let info = vk::PipelineLayoutCreateInfo::default()
+            .set_layouts(&layouts)
+            .push_constant_ranges(&ranges);
+        let raw = match unsafe { device.raw.create_pipeline_layout(&info, None) } {
+            Ok(r) => r,
+            Err(e) => {
+                unsafe { device.raw.destroy_descriptor_set_layout(set_layout, None) };
+                return Err(e.into());
+            }
+        };
+        device.set_name(raw, name);
+        Ok(PipelineLayout {
+            raw,
+            set_layout,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for PipelineLayout {
+    fn drop(&mut self) {
+        unsafe {
+            self.device.raw.destroy_pipeline_layout(self.raw, None);
+            self.device.raw.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+/// What differs between the graphics pipelines cubeflect makes.
+pub struct GraphicsDesc<'a> {
+    pub name: &'a str,
+    pub vertex: &'a ShaderModule,
+    pub fragment: &'a ShaderModule,
+    /// Vertex stride and (location, format, offset) attributes; empty for a
+    /// full-screen pass that makes its vertices from gl_VertexIndex.
+    pub vertex_stride: u32,
+    pub attributes: &'a [(u32, vk::Format, u32)],
+    pub depth_test: bool,
+    pub cull: vk::CullModeFlags,
+    pub front_face: vk::FrontFace,
+}
+
+pub struct Pipeline {
+    pub raw: vk::Pipeline,
+    device: Arc<Device>,
+}
+
+const ENTRY: &CStr = c"main";
+
+impl Pipeline {
+    pub fn graphics(
+        device: &Arc<Device>,
+        desc: &GraphicsDesc<'_>,
+        layout: &PipelineLayout,
+        pass: &RenderPass,
+    ) -> Result<Pipeline> {
+        let stages = [
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::VERTEX)
+                .module(desc.vertex.raw)
+                .name(ENTRY),
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::FRAGMENT)
+                .module(desc.fragment.raw)
+                .name(ENTRY),
+        ];
+        let bindings = [vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(desc.vertex_stride)
+            .input_rate(vk::VertexInputRate::VERTEX)];
+        let attributes: Vec<_> = desc
+            .attributes
+            .iter()
+            .map(|&(location, format, offset)| {
+                vk::VertexInputAttributeDescription::default()
+                    .location(location)
+                    .binding(0)
+                    .format(format)
+                    .offset(offset)
+            })
+            .collect();
+        let vertex_input = if desc.attributes.is_empty() {
+            vk::PipelineVertexInputStateCreateInfo::default()
+        } else {
+            vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&bindings)
+                .vertex_attribute_descriptions(&attributes)
+        };
+        let assembly =
+            vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .polygon_mode(vk::PolygonMode::FILL)
+            .cull_mode(desc.cull)
+            .front_face(desc.front_face)
+            .line_width(1.0);
+        let multisample =
+            vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        // Reversed Z: depth is cleared to 0 and nearer fragments have larger depth.
+        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+            .depth_test_enable(desc.depth_test)
+            .depth_write_enable(desc.depth_test)
+            .depth_compare_op(vk::CompareOp::GREATER);
+        let blend_attachments =
+            [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
+        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stages)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(layout.raw)
+            .render_pass(pass.raw)
+            .subpass(0);
+        let raw = unsafe {
+            device
+                .raw
+                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+        }
+        .map_err(|(_, e)| e)?[0];
+        device.set_name(raw, desc.name);
+        Ok(Pipeline {
+            raw,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Drop for Pipeline {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_pipeline(self.raw, None) };
+    }
+}
