@@ -76,11 +76,8 @@ def face_pixel(name, size):
         t = (y + 0.5) / size * 2 - 1
         d = FACES[name](s, t)
         n = math.sqrt(sum(c * c for c in d))
-        col = sky_radiance(tuple(c / n for c in d))
-        # A grid on the cube's faces makes orientation visible.
-        if abs(s * 8 - round(s * 8)) < 0.04 or abs(t * 8 - round(t * 8)) < 0.04:
-            col = [c * 0.6 for c in col]
-        return tuple(srgb(c) for c in col)
+        # The same sky as sky.png: a render with either environment must match.
+        return tuple(srgb(c) for c in sky_radiance(tuple(c / n for c in d)))
     return px
 
 
@@ -128,7 +125,7 @@ def torus_knot_obj(path, p=2, q=3, segments=160, sides=16, tube=0.28):
     lines.append("o base")
     for v in [(0, -0.9, 0), (1.2, -0.6, 0), (0, -0.6, 1.2), (-1.2, -0.6, 0), (0, -0.6, -1.2)]:
         lines.append("v %.6f %.6f %.6f" % v)
-    for f in [(0, 2, 1), (0, 3, 2), (0, 4, 3), (0, 1, 4), (1, 2, 3, 4)]:
+    for f in [(0, 1, 2), (0, 2, 3), (0, 3, 4), (0, 4, 1), (1, 4, 3, 2)]:
         lines.append("f " + " ".join(str(base + k + 1) for k in f))
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")

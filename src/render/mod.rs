@@ -16,7 +16,7 @@ use crate::vk::pipeline::PipelineLayout;
 use crate::vk::{Buffer, Device};
 use ash::vk;
 use bindings::*;
-use gpu::{FrameData, GpuDraw, GpuFrame, GpuPass};
+use gpu::FrameData;
 use main_pass::MainTarget;
 use pass::{Shaders, ViewInputs, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::FramePlan;
@@ -380,8 +380,3 @@ impl Renderer {
         self.probes.size
     }
 }
-
-// Keep the GPU block sizes in one sight of the shader limits they depend on.
-const _: () = assert!(size_of::<GpuFrame>() % 16 == 0);
-const _: () = assert!(size_of::<GpuPass>() % 16 == 0);
-const _: () = assert!(size_of::<GpuDraw>() % 16 == 0);

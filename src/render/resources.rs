@@ -176,7 +176,7 @@ impl SceneResources {
             let mut offsets = Vec::new();
             for layer in &u.layers {
                 // Copies from a buffer want texel-aligned offsets; 16 covers every format.
-                while staging_bytes.len() % 16 != 0 {
+                while !staging_bytes.len().is_multiple_of(16) {
                     staging_bytes.push(0);
                 }
                 offsets.push(staging_bytes.len() as u64);

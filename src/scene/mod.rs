@@ -16,9 +16,10 @@ use glam::{DMat4, DQuat, DVec3, EulerRot};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Largest image side the renderer accepts from a scene or the command line,
-/// before any device limit is consulted (that check happens at render time).
-pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Largest image side a scene or the command line may ask for at all. Beyond any
+/// device's limits on purpose: the device's own limit is checked (and named in
+/// the message) when the renderer is created.
+pub const MAX_IMAGE_SIDE: u32 = 65536;
 /// Largest supersampling factor.
 pub const MAX_SSAA: u32 = 8;
 /// Largest number of mirror bounces implemented so far.

@@ -111,16 +111,16 @@ fn zero_and_negative_scales_are_refused() {
 fn render_settings_are_range_checked_where_they_stand() {
     let e = err(&format!("{CAMERA}[render]\nwidth = 0\n"));
     assert!(
-        e.starts_with("scenes/t.toml:5:9: width must be between 1 and 16384, got 0"),
+        e.starts_with("scenes/t.toml:5:9: width must be between 1 and 65536, got 0"),
         "{e}"
     );
     let e = err(&format!("{CAMERA}[render]\ncube_size = 100000\n"));
-    assert!(e.contains("cube_size must be between 1 and 16384, got 100000"), "{e}");
+    assert!(e.contains("cube_size must be between 1 and 65536, got 100000"), "{e}");
     let e = err(&format!("{CAMERA}[render]\nssaa = 9\n"));
     assert!(e.contains("ssaa must be between 1 and 8"), "{e}");
-    let e = err(&format!("{CAMERA}[render]\nwidth = 10000\nssaa = 2\n"));
+    let e = err(&format!("{CAMERA}[render]\nwidth = 40000\nssaa = 2\n"));
     assert!(
-        e.contains("width 10000 x ssaa 2 = 20000 pixels is above the largest supported side 16384"),
+        e.contains("width 40000 x ssaa 2 = 80000 pixels is above the largest supported side 65536"),
         "{e}"
     );
     let e = err(&format!("{CAMERA}[render]\nbounces = 2\n"));
@@ -158,7 +158,7 @@ fn command_line_overrides_win_and_are_named_in_errors() {
         ..Default::default()
     };
     let e = Scene::parse(Path::new("t.toml"), CAMERA, &bad).unwrap_err().to_string();
-    assert_eq!(e, "t.toml: --height: height must be between 1 and 16384, got -3");
+    assert_eq!(e, "t.toml: --height: height must be between 1 and 65536, got -3");
     let bad = RenderOverrides {
         strategy: Some("fast".into()),
         ..Default::default()

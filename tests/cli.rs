@@ -1,0 +1,280 @@
+//! The binary as a user runs it: good renders write a PNG; every kind of bad
+//! input exits 2 with a message naming the problem and leaves no output file.
+
+mod common;
+use common::repo;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn cubeflect(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .args(args)
+        .current_dir(cwd)
+        .env("CUBEFLECT_VALIDATE", "1")
+        .output()
+        .expect("run cubeflect")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+struct Case {
+    dir: tempfile::TempDir,
+}
+
+impl Case {
+    fn new() -> Case {
+        let dir = tempfile::tempdir().unwrap();
+        for a in ["checker.png", "knot.obj"] {
+            std::fs::copy(repo().join("scenes/assets").join(a), dir.path().join(a)).unwrap();
+        }
+        Case { dir }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// Runs `render` on a scene text with extra flags; expects exit 2, a message
+    /// containing each of `wanted`, and no output file.
+    fn refuses(&self, scene: &str, flags: &[&str], wanted: &[&str]) {
+        let s = self.write("scene.toml", scene);
+        let out = self.path("out.png");
+        let mut args = vec!["render", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(flags);
+        let o = cubeflect(&args, self.dir.path());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
+        for w in wanted {
+            assert!(err.contains(w), "{flags:?}: expected {w:?} in: {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!out.exists(), "{flags:?}: an output file was written");
+        let left: Vec<_> = std::fs::read_dir(self.dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains("out.png"))
+            .collect();
+        assert!(left.is_empty(), "temporary files left: {left:?}");
+    }
+}
+
+const GOOD: &str = r#"[camera]
+eye = [0.0, 1.0, 4.0]
+target = [0.0, 0.5, 0.0]
+
+[render]
+width = 64
+height = 48
+cube_size = 32
+
+[[object]]
+name = "ball"
+mesh = "sphere"
+material = { kind = "mirror" }
+
+[[object]]
+name = "floor"
+mesh = "plane"
+translate = [0.0, -1.0, 0.0]
+scale = 3.0
+material = { kind = "lambert", texture = "checker.png" }
+"#;
+
+#[test]
+fn renders_a_scene_to_the_named_png() {
+    let case = Case::new();
+    let s = case.write("scene.toml", GOOD);
+    let out = case.path("pic.png");
+    let o = cubeflect(
+        &[
+            "render",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--width",
+            "40",
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (40, 48), "--width overrides the scene");
+}
+
+#[test]
+fn default_output_is_the_scene_stem_in_the_current_folder() {
+    let case = Case::new();
+    case.write("my_scene.toml", GOOD);
+    let o = cubeflect(&["render", "my_scene.toml"], case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(case.path("my_scene.png").is_file());
+}
+
+#[test]
+fn renders_every_shipped_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let out = dir.path().join(p.file_stem().unwrap()).with_extension("png");
+            let o = cubeflect(
+                &[
+                    "render",
+                    p.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                    "--width",
+                    "96",
+                    "--height",
+                    "72",
+                    "--cube-size",
+                    "32",
+                    "--ssaa",
+                    "1",
+                    "--validate",
+                ],
+                dir.path(),
+            );
+            assert!(o.status.success(), "{}: {}", p.display(), stderr(&o));
+            assert!(out.is_file());
+        }
+    }
+}
+
+#[test]
+fn info_names_the_device_and_driver() {
+    let o = cubeflect(&["info", "--validate"], Path::new("."));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for key in [
+        "device:",
+        "driver:",
+        "maxImageDimensionCube:",
+        "multiview:",
+        "validation: yes",
+    ] {
+        assert!(text.contains(key), "{key} missing from:\n{text}");
+    }
+}
+
+#[test]
+fn malformed_scenes_exit_2_with_file_line_and_column() {
+    let case = Case::new();
+    case.refuses("[camera]\neye = [0.0, 1.0,, 4.0]\n", &[], &["scene.toml:2:"]);
+    case.refuses(
+        &GOOD.replace("name = \"ball\"", "name = \"ball\"\ncolour = 1"),
+        &[],
+        &["scene.toml:12:1: unknown field `colour`"],
+    );
+    case.refuses(
+        &GOOD.replace("kind = \"mirror\"", "kind = \"chrome\""),
+        &[],
+        &["unknown material kind \"chrome\""],
+    );
+    case.refuses("", &[], &["missing field `camera`"]);
+}
+
+#[test]
+fn missing_and_corrupt_assets_exit_2_naming_the_path() {
+    let case = Case::new();
+    case.refuses(
+        &GOOD.replace("mesh = \"sphere\"", "mesh = \"gone.obj\""),
+        &[],
+        &["mesh file not found", "gone.obj"],
+    );
+    case.refuses(
+        &GOOD.replace("checker.png", "nothere.png"),
+        &[],
+        &["texture not found", "nothere.png"],
+    );
+    case.write("broken.png", "\u{89}PNG but not really");
+    case.refuses(&GOOD.replace("checker.png", "broken.png"), &[], &["broken.png"]);
+    case.write("broken.obj", "v 0 0 0\nf 1 2 3\n");
+    case.refuses(
+        &GOOD.replace("mesh = \"sphere\"", "mesh = \"broken.obj\""),
+        &[],
+        &["broken.obj"],
+    );
+    let o = cubeflect(&["render", "no_such_scene.toml"], case.dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no_such_scene.toml: cannot read scene file"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn non_finite_and_degenerate_numbers_exit_2() {
+    let case = Case::new();
+    case.refuses(
+        &GOOD.replace("eye = [0.0, 1.0, 4.0]", "eye = [nan, 1.0, 4.0]"),
+        &[],
+        &["camera eye must be finite"],
+    );
+    case.refuses(
+        &GOOD.replace("scale = 3.0", "scale = 0.0"),
+        &[],
+        &["scale must be positive"],
+    );
+    case.refuses(
+        &GOOD.replace("scale = 3.0", "scale = [3.0, inf, 3.0]"),
+        &[],
+        &["scale must be finite"],
+    );
+}
+
+#[test]
+fn absurd_sizes_exit_2_naming_the_limit() {
+    let case = Case::new();
+    case.refuses(GOOD, &["--width", "0"], &["--width: width must be between 1 and"]);
+    case.refuses(
+        GOOD,
+        &["--cube-size", "20000"],
+        &["cube_size 20000 is above this device's limit"],
+    );
+    case.refuses(
+        GOOD,
+        &["--width", "9000", "--ssaa", "2"],
+        &["is above this device's largest image side"],
+    );
+    case.refuses(GOOD, &["--ssaa", "1000"], &["ssaa must be between 1 and 8"]);
+    case.refuses(GOOD, &["--bounces", "2"], &["bounces = 2 is not supported yet"]);
+    case.refuses(GOOD, &["--strategy", "magic"], &["unknown strategy \"magic\""]);
+    // Two 16384-texel probes need 25 GiB: more than this machine lends.
+    let two = format!(
+        "{GOOD}\n[[object]]\nmesh = \"cube\"\ntranslate = [2.0, 0.0, 0.0]\nmaterial = {{ kind = \"mirror\" }}\n"
+    );
+    case.refuses(
+        &two,
+        &["--cube-size", "16384"],
+        &["the render targets need", "of memory"],
+    );
+}
+
+#[test]
+fn bad_usage_and_output_paths_exit_2() {
+    let case = Case::new();
+    case.refuses(GOOD, &["--frobnicate"], &["--frobnicate"]);
+    let s = case.write("scene.toml", GOOD);
+    let o = cubeflect(
+        &["render", s.to_str().unwrap(), "--out", "no/such/dir/x.png"],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("folder no/such/dir does not exist"),
+        "{}",
+        stderr(&o)
+    );
+    let o = cubeflect(&[], case.dir.path());
+    assert_eq!(o.status.code(), Some(2));
+}
