@@ -278,3 +278,29 @@ fn bad_usage_and_output_paths_exit_2() {
     let o = cubeflect(&[], case.dir.path());
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn no_vulkan_device_exits_1_naming_the_packages() {
+    let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .args(["info"])
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_empty_scene_renders_the_environment() {
+    let case = Case::new();
+    let s = case.write("empty.toml", "[camera]\neye = [0.0, 0.0, 1.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\nwidth = 8\nheight = 8\n[environment]\ncolor = [1.0, 0.0, 0.0]\n");
+    let out = case.path("empty.png");
+    let o = cubeflect(
+        &["render", s.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert!(img.pixels().all(|p| p.0 == [255, 0, 0]));
+}

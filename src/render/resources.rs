@@ -219,27 +219,19 @@ impl SceneResources {
 
         device.submit_and_wait("upload scene", |cmd| {
             let raw = &device.raw;
-            unsafe {
-                raw.cmd_copy_buffer(
-                    cmd,
-                    staging.raw,
-                    vertex_buffer.raw,
-                    &[vk::BufferCopy {
-                        src_offset: 0,
+            // An empty scene has no geometry; a zero-sized copy is invalid.
+            for (dst, offset, size) in [
+                (vertex_buffer.raw, 0, vertex_bytes.len()),
+                (index_buffer.raw, index_offset, index_bytes.len()),
+            ] {
+                if size > 0 {
+                    let region = vk::BufferCopy {
+                        src_offset: offset as u64,
                         dst_offset: 0,
-                        size: vertex_bytes.len() as u64,
-                    }],
-                );
-                raw.cmd_copy_buffer(
-                    cmd,
-                    staging.raw,
-                    index_buffer.raw,
-                    &[vk::BufferCopy {
-                        src_offset: index_offset as u64,
-                        dst_offset: 0,
-                        size: index_bytes.len() as u64,
-                    }],
-                );
+                        size: size as u64,
+                    };
+                    unsafe { raw.cmd_copy_buffer(cmd, staging.raw, dst, &[region]) };
+                }
             }
             for ((image, _), offsets) in images.iter().zip(&image_offsets) {
                 record_image_upload(device, cmd, staging.raw, image, offsets);
