@@ -6,6 +6,7 @@
 layout(location = 0) in vec3 v_position;
 layout(location = 1) in vec3 v_normal;
 layout(location = 2) in vec2 v_uv;
+layout(location = 3) flat in uint v_pass;
 
 layout(location = 0) out vec4 out_color;
 
@@ -22,7 +23,7 @@ void main() {
         if (d.params.y >= 0) {
             base *= texture(textures[d.params.y], v_uv).rgb;
         }
-        c = d.params.x == MATERIAL_LAMBERT ? lambert(base, n, v_position, passes[pc.pass_index]) : base;
+        c = d.params.x == MATERIAL_LAMBERT ? lambert(base, n, v_position, passes[v_pass]) : base;
     }
     out_color = vec4(c, 1.0);
 }

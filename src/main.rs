@@ -87,6 +87,7 @@ fn main() -> ExitCode {
                 bounces,
                 strategy,
                 lookup,
+                converge: None,
             };
             let out = out.unwrap_or_else(|| cubeflect::default_output(&scene));
             cubeflect::render_file(&scene, &overrides, &out, validate || cubeflect::validation_from_env()).map(|r| {

@@ -247,7 +247,11 @@ fn absurd_sizes_exit_2_naming_the_limit() {
         &["is above this device's largest image side"],
     );
     case.refuses(GOOD, &["--ssaa", "1000"], &["ssaa must be between 1 and 8"]);
-    case.refuses(GOOD, &["--bounces", "2"], &["bounces = 2 is not supported yet"]);
+    case.refuses(
+        GOOD,
+        &["--bounces", "33"],
+        &["bounces must be between 0 and 32, got 33"],
+    );
     case.refuses(GOOD, &["--strategy", "magic"], &["unknown strategy \"magic\""]);
     // Two 16384-texel probes need 25 GiB: more than this machine lends.
     let two = format!(

@@ -4,7 +4,7 @@
 
 use super::bindings::*;
 use super::camera::{camera_world_to_view, view_to_clip, DepthRange};
-use super::plan::{Draw, FramePlan, Reflection};
+use super::plan::{Draw, FramePlan, ProbeRender, Reflection};
 use crate::scene::{Environment, Light, MaterialKind, Scene};
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
@@ -53,47 +53,54 @@ pub struct DrawCall {
     pub mesh: usize,
 }
 
-/// Everything the GPU reads for one frame. Pass 0 is the main camera; probe
-/// faces follow in plan order (probe 0 faces +X..-Z, probe 1, ...).
+/// Everything the GPU reads for one frame. Pass 0 is the main camera; then six
+/// passes (+X..-Z) for each probe render, in `FramePlan::renders` order. Draws
+/// are per origin: the main camera's, then one group per probe render, shared
+/// by its six faces (a single-pass strategy draws each once for all six).
 #[derive(Debug, Clone)]
 pub struct FrameData {
     pub frame: GpuFrame,
     pub passes: Vec<GpuPass>,
     pub draws: Vec<GpuDraw>,
-    /// Per pass, its draw calls (same indexing as `passes`).
-    pub calls: Vec<Vec<DrawCall>>,
+    pub main_calls: Vec<DrawCall>,
+    /// Per probe render, its draw calls.
+    pub render_calls: Vec<Vec<DrawCall>>,
 }
 
-pub const MAIN_PASS: usize = 0;
+pub const MAIN_PASS: u32 = 0;
+
+/// The pass index of face +X of probe render `render` (the others follow).
+pub fn first_face_pass(render: usize) -> u32 {
+    1 + 6 * render as u32
+}
 
 impl FrameData {
     pub fn build(scene: &Scene, plan: &FramePlan) -> FrameData {
-        let frame = gpu_frame(&scene.environment);
         let mut data = FrameData {
-            frame,
+            frame: gpu_frame(&scene.environment),
             passes: Vec::new(),
             draws: Vec::new(),
-            calls: Vec::new(),
+            main_calls: Vec::new(),
+            render_calls: Vec::new(),
         };
         let cam = &scene.camera;
         let aspect = scene.render.width as f64 / scene.render.height as f64;
         let view_to_clip_main = view_to_clip(cam.fov_y.to_radians(), aspect, plan.main_depth);
-        data.push_pass(
-            scene,
-            cam.eye,
-            view_to_clip_main * camera_world_to_view(cam),
-            &plan.main_draws,
-        );
-        for probe in &plan.probes {
+        data.push_pass(scene, cam.eye, view_to_clip_main * camera_world_to_view(cam));
+        data.main_calls = data.push_draws(scene, cam.eye, &plan.main_draws);
+        for (_, render) in plan.renders() {
+            let probe = &plan.probes[render.probe];
             let proj = face_projection(probe.depth);
-            for face in &probe.faces {
-                data.push_pass(scene, probe.centre, proj * face.face.world_to_view(), &face.draws);
+            for face in ProbeRender::FACES {
+                data.push_pass(scene, probe.centre, proj * face.world_to_view());
             }
+            let calls = data.push_draws(scene, probe.centre, &render.draws);
+            data.render_calls.push(calls);
         }
         data
     }
 
-    fn push_pass(&mut self, scene: &Scene, origin: DVec3, world_to_clip: DMat4, draws: &[Draw]) {
+    fn push_pass(&mut self, scene: &Scene, origin: DVec3, world_to_clip: DMat4) {
         let mut lights = [GpuLight::zeroed(); MAX_LIGHTS as usize];
         for (slot, light) in lights.iter_mut().zip(&scene.lights) {
             *slot = match *light {
@@ -113,6 +120,9 @@ impl FrameData {
             counts: IVec4::new(scene.lights.len().min(MAX_LIGHTS as usize) as i32, 0, 0, 0),
             lights,
         });
+    }
+
+    fn push_draws(&mut self, scene: &Scene, origin: DVec3, draws: &[Draw]) -> Vec<DrawCall> {
         let mut calls = Vec::with_capacity(draws.len());
         for d in draws {
             let o = &scene.objects[d.object];
@@ -138,7 +148,7 @@ impl FrameData {
                 params: IVec4::new(kind as i32, o.material.texture.map_or(-1, |t| t as i32), reflection, 0),
             });
         }
-        self.calls.push(calls);
+        calls
     }
 }
 
@@ -209,16 +219,15 @@ mod tests {
         let plan = FramePlan::new(&scene);
         let data = FrameData::build(&scene, &plan);
         assert_eq!(data.passes.len(), 7);
-        assert_eq!(data.calls[MAIN_PASS].len(), 2);
-        assert!(
-            data.calls[1..].iter().all(|c| c.len() == 1),
-            "the mirror is not in its own probe"
-        );
+        assert_eq!(data.main_calls.len(), 2);
+        assert_eq!(data.render_calls.len(), 1);
+        assert_eq!(data.render_calls[0].len(), 1, "the mirror is not in its own probe");
+        assert_eq!(first_face_pass(0), 1);
         // The point light relative to each pass origin.
         assert_eq!(data.passes[0].lights[0].position, Vec4::new(1.0, 2.0, -2.0, 1.0));
         assert_eq!(data.passes[1].lights[0].position, Vec4::new(1.0, 1.0, 3.0, 1.0));
         // The mirror in the main pass samples probe 0 with its tint.
-        let mirror = data.draws[data.calls[MAIN_PASS][0].draw_index as usize];
+        let mirror = data.draws[data.main_calls[0].draw_index as usize];
         assert_eq!(mirror.params.x, MATERIAL_MIRROR as i32);
         assert_eq!(mirror.params.z, 0);
         assert_eq!(mirror.color, Vec4::new(0.5, 0.5, 0.5, 1.0));

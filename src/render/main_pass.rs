@@ -31,6 +31,7 @@ impl MainTarget {
             MAIN_FORMAT,
             DEPTH_FORMAT,
             vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            0,
         )?;
         let mut color = Image::new(
             device,
@@ -45,7 +46,14 @@ impl MainTarget {
         )?;
         let cv = color.view("main colour", vk::ImageViewType::TYPE_2D, 0, 1)?;
         let dv = depth.view("main depth", vk::ImageViewType::TYPE_2D, 0, 1)?;
-        let framebuffer = Framebuffer::new(device, "main", &render_pass, &[cv, dv], vk::Extent2D { width, height })?;
+        let framebuffer = Framebuffer::new(
+            device,
+            "main",
+            &render_pass,
+            &[cv, dv],
+            vk::Extent2D { width, height },
+            1,
+        )?;
         let readback = Buffer::new(
             device,
             "main read-back",
@@ -67,7 +75,7 @@ impl MainTarget {
     /// Records the main view and the copy of its colour into the read-back buffer.
     pub fn record(&self, device: &Device, cmd: vk::CommandBuffer, data: &FrameData, inputs: &ViewInputs<'_>) {
         let target = ViewTarget {
-            name: "main",
+            name: "main".into(),
             render_pass: self.render_pass.raw,
             framebuffer: self.framebuffer.raw,
             extent: vk::Extent2D {
@@ -76,7 +84,7 @@ impl MainTarget {
             },
             flip_y: true,
         };
-        record_view(device, cmd, &target, inputs, MAIN_PASS as u32, &data.calls[MAIN_PASS]);
+        record_view(device, cmd, &target, inputs, MAIN_PASS, &data.main_calls, 1);
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
         // visible to transfers by the pass's outgoing dependency.
         let region = vk::BufferImageCopy {

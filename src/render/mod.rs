@@ -12,14 +12,15 @@ pub mod resources;
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;
+use crate::scene::Strategy;
 use crate::vk::pipeline::PipelineLayout;
 use crate::vk::{Buffer, Device};
 use ash::vk;
 use bindings::*;
-use gpu::FrameData;
+use gpu::{first_face_pass, FrameData};
 use main_pass::MainTarget;
-use pass::{Shaders, ViewInputs, ViewPipelines, PUSH_CONSTANT_BYTES};
-use plan::FramePlan;
+use pass::{Fragments, ViewInputs, ViewPipelines, PUSH_CONSTANT_BYTES};
+use plan::{FramePlan, Round};
 use probe::ProbeTargets;
 use resources::SceneResources;
 use std::sync::Arc;
@@ -32,29 +33,40 @@ pub struct Frame {
     pub rgba: Vec<f32>,
     /// Probe faces rendered for this frame.
     pub faces_rendered: usize,
+    pub rounds: RoundsReport,
+}
+
+/// How many bounce rounds ran and why they stopped there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoundsReport {
+    pub run: usize,
+    pub planned: usize,
+    /// With `converge`: the largest texel change of each round from the second on.
+    pub changes: Vec<f32>,
+    pub reason: String,
 }
 
 pub struct Renderer {
     device: Arc<Device>,
+    /// The plan's shape (probes, rounds, slots) fixed at creation; each frame
+    /// re-plans for the scene's current pose and must keep this shape.
     plan: FramePlan,
     probes: ProbeTargets,
     main: MainTarget,
     // Field order is drop order; every Vulkan object below is destroyed before
     // the Arc<Device> it holds is released.
     _descriptor_pool: DescriptorPool,
-    /// Descriptor set of the main pass: the probes' cube views in the probe slots.
-    main_set: vk::DescriptorSet,
-    /// Descriptor set of the probe faces: placeholders in the probe slots, since
-    /// with one bounce a mirror seen by a probe shows the environment, and a
-    /// probe must never be bound while it is being rendered.
-    probe_set: vk::DescriptorSet,
+    /// `state_sets[k]` binds each probe's cube as it is after k rounds (k = 0:
+    /// placeholders). Round k reads state k - 1, the main pass the last state.
+    /// A probe being written is never bound: its other slot is.
+    state_sets: Vec<vk::DescriptorSet>,
     frame_buffer: Buffer,
     pass_buffer: Buffer,
     draw_buffer: Buffer,
     main_pipelines: ViewPipelines,
     probe_pipelines: ViewPipelines,
     layout: PipelineLayout,
-    _shaders: Shaders,
+    _fragments: Fragments,
     resources: SceneResources,
 }
 
@@ -125,10 +137,22 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan) -> Result<()> 
             scene.lights.len()
         )));
     }
+    if let Some(why) = info
+        .strategy_unsupported(r.strategy)
+        .filter(|_| !plan.rounds.is_empty())
+    {
+        return Err(Error::BadInput(format!("strategy \"{}\": {why}", r.strategy.name())));
+    }
     // Memory the render targets need, against the largest device-local heap:
     // half of it, to leave room for everything else the device holds.
     let cube = r.cube_size as u64 * r.cube_size as u64;
-    let probes = plan.probes.len() as u64 * cube * 6 * 8 + if plan.probes.is_empty() { 0 } else { cube * 4 };
+    let depth_layers = if r.strategy == Strategy::PerFace { 1 } else { 6 };
+    let probes = plan.probes.len() as u64 * slot_count(plan) as u64 * cube * 6 * 8
+        + if plan.probes.is_empty() {
+            0
+        } else {
+            cube * 4 * depth_layers
+        };
     let main = (r.width * r.ssaa) as u64 * (r.height * r.ssaa) as u64 * (16 + 4 + 16);
     let props = unsafe { device.instance.get_physical_device_memory_properties(device.physical) };
     let heap = props.memory_heaps[..props.memory_heap_count as usize]
@@ -154,18 +178,35 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan) -> Result<()> 
     Ok(())
 }
 
+/// Cube images each probe needs: two once any round writes the second slot.
+fn slot_count(plan: &FramePlan) -> usize {
+    if plan.renders().any(|(_, r)| r.write_slot == 1) {
+        2
+    } else {
+        1
+    }
+}
+
+/// The plan's shape: what the GPU objects were made for.
+fn shape(plan: &FramePlan) -> Vec<(usize, usize, usize)> {
+    plan.renders()
+        .map(|(r, p)| (r.number as usize, p.probe, p.write_slot))
+        .collect()
+}
+
 impl Renderer {
     /// Uploads the scene and creates every target and pipeline its frames need.
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<Renderer> {
         let plan = FramePlan::new(scene);
         check_limits(device, scene, &plan)?;
+        let strategy = scene.render.strategy;
         let resources = SceneResources::new(device, scene)?;
         let names: Vec<String> = plan
             .probes
             .iter()
             .map(|p| scene.objects[p.reflector].name.clone())
             .collect();
-        let probes = ProbeTargets::new(device, scene.render.cube_size, &names)?;
+        let probes = ProbeTargets::new(device, strategy, scene.render.cube_size, &names, slot_count(&plan))?;
         let main = MainTarget::new(
             device,
             scene.render.width * scene.render.ssaa,
@@ -191,19 +232,27 @@ impl Renderer {
             binding(BINDING_PROBES, sampler, MAX_PROBES),
         ];
         let layout = PipelineLayout::new(device, "scene layout", &bindings, PUSH_CONSTANT_BYTES)?;
-        let shaders = Shaders::new(device)?;
+        let fragments = Fragments::new(device)?;
         let main_pipelines = ViewPipelines::new(
             device,
             "main",
-            &shaders,
+            "",
+            &fragments,
             &layout,
             &main.render_pass,
             vk::FrontFace::COUNTER_CLOCKWISE,
         )?;
+        let variant = match strategy {
+            Strategy::PerFace => "",
+            Strategy::Multiview if device.info.quirks().multiview_layer_write => "_multiview_layer",
+            Strategy::Multiview => "_multiview",
+            Strategy::Layered => "_layered",
+        };
         let probe_pipelines = ViewPipelines::new(
             device,
-            "probe",
-            &shaders,
+            &format!("probe {}", strategy.name()),
+            variant,
+            &fragments,
             &layout,
             &probes.render_pass,
             vk::FrontFace::CLOCKWISE,
@@ -220,7 +269,7 @@ impl Renderer {
         let pass_buffer = Buffer::with_data(device, "passes", bytemuck::cast_slice(&data.passes), storage)?;
         let draw_buffer = Buffer::with_data(device, "draws", bytemuck::cast_slice(&data.draws), storage)?;
 
-        let sets = 2;
+        let sets = plan.rounds.len() as u32 + 1;
         let sizes = [
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::UNIFORM_BUFFER,
@@ -247,17 +296,17 @@ impl Renderer {
             raw: raw_pool,
             device: device.clone(),
         };
-        let set_layouts = [layout.set_layout, layout.set_layout];
-        let allocated = unsafe {
+        let set_layouts = vec![layout.set_layout; sets as usize];
+        let state_sets = unsafe {
             device.raw.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
                     .descriptor_pool(raw_pool)
                     .set_layouts(&set_layouts),
             )
         }?;
-        let (main_set, probe_set) = (allocated[0], allocated[1]);
-        device.set_name(main_set, "main pass set");
-        device.set_name(probe_set, "probe face set");
+        for (k, set) in state_sets.iter().enumerate() {
+            device.set_name(*set, &format!("probes after round {k}"));
+        }
 
         let renderer = Renderer {
             device: device.clone(),
@@ -265,23 +314,24 @@ impl Renderer {
             probes,
             main,
             _descriptor_pool: descriptor_pool,
-            main_set,
-            probe_set,
+            state_sets,
             frame_buffer,
             pass_buffer,
             draw_buffer,
             main_pipelines,
             probe_pipelines,
             layout,
-            _shaders: shaders,
+            _fragments: fragments,
             resources,
         };
-        renderer.write_set(main_set, true);
-        renderer.write_set(probe_set, false);
+        for (k, set) in renderer.state_sets.iter().enumerate() {
+            renderer.write_set(*set, &renderer.plan.slots_after(k));
+        }
         Ok(renderer)
     }
 
-    fn write_set(&self, set: vk::DescriptorSet, with_probes: bool) {
+    /// Fills a descriptor set; `slots[p]` picks which cube of probe p is bound.
+    fn write_set(&self, set: vk::DescriptorSet, slots: &[Option<usize>]) {
         let res = &self.resources;
         let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
         let image = |view: vk::ImageView, sampler: vk::Sampler| vk::DescriptorImageInfo {
@@ -305,9 +355,9 @@ impl Renderer {
         let env_cube = [image(res.env_cube.1, res.clamp_sampler.raw)];
         let env_equirect = [image(res.env_equirect.1, res.equirect_sampler.raw)];
         let probes: Vec<_> = (0..MAX_PROBES as usize)
-            .map(|i| {
-                let view = match self.probes.cubes.get(i) {
-                    Some(c) if with_probes => c.cube_view,
+            .map(|p| {
+                let view = match (self.probes.cubes.get(p), slots.get(p).copied().flatten()) {
+                    (Some(cube), Some(slot)) => cube.slots[slot].cube_view,
                     _ => res.black_cube.1,
                 };
                 image(view, res.clamp_sampler.raw)
@@ -335,45 +385,145 @@ impl Renderer {
         &self.plan
     }
 
-    /// Renders one frame of `scene` (the scene this renderer was made for).
+    /// Renders one frame of `scene` as posed now (the scene this renderer was
+    /// made for, at any time): probes follow their reflectors, each round reads
+    /// the previous one, and the main pass reads the last round that ran.
     pub fn render(&mut self, scene: &Scene) -> Result<Frame> {
-        let data = FrameData::build(scene, &self.plan);
-        debug_assert_eq!(data.passes.len(), 1 + self.plan.face_count());
+        let plan = FramePlan::new(scene);
+        if shape(&plan) != shape(&self.plan) || plan.probes.len() != self.plan.probes.len() {
+            return Err(Error::BadInput(format!(
+                "{}: the scene's mirrors or bounces changed since the renderer was made",
+                scene.path.display()
+            )));
+        }
+        let data = FrameData::build(scene, &plan);
         self.frame_buffer.write(0, bytemuck::bytes_of(&data.frame));
         self.pass_buffer.write(0, bytemuck::cast_slice(&data.passes));
         self.draw_buffer.write(0, bytemuck::cast_slice(&data.draws));
-        let probe_inputs = ViewInputs {
-            pipelines: &self.probe_pipelines,
-            layout: &self.layout,
-            set: self.probe_set,
-            resources: &self.resources,
+        // Host writes to these buffers are visible to the submissions below
+        // (vkQueueSubmit is a host-to-device memory dependency).
+        let planned = plan.rounds.len();
+        let (run, changes) = match scene.render.converge {
+            None => {
+                self.device.submit_and_wait("frame", |cmd| {
+                    for k in 0..planned {
+                        self.record_round(cmd, &plan, &data, k);
+                    }
+                    self.record_main(cmd, &data, planned);
+                    Ok(())
+                })?;
+                (planned, Vec::new())
+            }
+            Some(eps) => {
+                let mut changes = Vec::new();
+                let mut run = 0;
+                while run < planned {
+                    self.device.submit_and_wait("bounce round", |cmd| {
+                        self.record_round(cmd, &plan, &data, run);
+                        Ok(())
+                    })?;
+                    run += 1;
+                    if run >= 2 {
+                        let change = self.round_change(&plan.rounds[run - 1])?;
+                        changes.push(change);
+                        if change <= eps as f32 {
+                            break;
+                        }
+                    }
+                }
+                self.device.submit_and_wait("main pass", |cmd| {
+                    self.record_main(cmd, &data, run);
+                    Ok(())
+                })?;
+                (run, changes)
+            }
         };
-        let main_inputs = ViewInputs {
-            pipelines: &self.main_pipelines,
-            layout: &self.layout,
-            set: self.main_set,
-            resources: &self.resources,
+        let reason = match (scene.render.converge, changes.last()) {
+            (Some(eps), Some(&c)) if run < planned || c <= eps as f32 => {
+                format!(
+                    "converged after {run} round(s): the last changed no probe texel by more than {c:.3e} <= {eps:e}"
+                )
+            }
+            _ => plan.describe(),
         };
-        let device = &self.device;
-        device.submit_and_wait("frame", |cmd| {
-            // Host writes to the per-frame buffers are visible to this submission
-            // (vkQueueSubmit is a host-to-device memory dependency).
-            self.probes.record(device, cmd, &data, &probe_inputs);
-            self.main.record(device, cmd, &data, &main_inputs);
-            Ok(())
-        })?;
+        let faces_rendered = plan.rounds[..run].iter().map(|r| r.renders.len() * 6).sum();
         Ok(Frame {
             width: self.main.width,
             height: self.main.height,
             rgba: self.main.pixels(),
-            faces_rendered: self.plan.face_count(),
+            faces_rendered,
+            rounds: RoundsReport {
+                run,
+                planned,
+                changes,
+                reason,
+            },
         })
     }
 
-    /// The faces of probe `index` (in plan order) as last rendered: six RGBA f32
-    /// images of `cube_size` squared, +X, -X, +Y, -Y, +Z, -Z.
+    /// Records round `k` (0-based) of the plan: every probe render it holds,
+    /// reading the probes as round k - 1 left them.
+    fn record_round(&self, cmd: vk::CommandBuffer, plan: &FramePlan, data: &FrameData, k: usize) {
+        let inputs = ViewInputs {
+            pipelines: &self.probe_pipelines,
+            layout: &self.layout,
+            set: self.state_sets[k],
+            resources: &self.resources,
+        };
+        let first_render: usize = plan.rounds[..k].iter().map(|r| r.renders.len()).sum();
+        self.device.begin_label(cmd, &format!("bounce round {}", k + 1));
+        for (j, render) in plan.rounds[k].renders.iter().enumerate() {
+            let index = first_render + j;
+            self.probes.record(
+                &self.device,
+                cmd,
+                render.probe,
+                render.write_slot,
+                first_face_pass(index),
+                &data.render_calls[index],
+                &inputs,
+            );
+        }
+        self.device.end_label(cmd);
+    }
+
+    fn record_main(&self, cmd: vk::CommandBuffer, data: &FrameData, rounds_done: usize) {
+        let inputs = ViewInputs {
+            pipelines: &self.main_pipelines,
+            layout: &self.layout,
+            set: self.state_sets[rounds_done],
+            resources: &self.resources,
+        };
+        self.main.record(&self.device, cmd, data, &inputs);
+    }
+
+    /// The largest change of any texel channel between what `round` wrote and
+    /// what the round before left, over the probes it rendered. Read back to the
+    /// CPU: `--converge` is a measurement, not a fast path.
+    fn round_change(&self, round: &Round) -> Result<f32> {
+        let mut worst = 0.0f32;
+        for r in &round.renders {
+            let Some(before) = round.read_slots[r.probe] else {
+                continue;
+            };
+            let a = self.probes.read_back(&self.device, r.probe, before)?;
+            let b = self.probes.read_back(&self.device, r.probe, r.write_slot)?;
+            for (fa, fb) in a.iter().zip(&b) {
+                for (x, y) in fa.iter().zip(fb) {
+                    let d = (x - y).abs();
+                    // NaN never compares greater: count it as an infinite change.
+                    worst = if d.is_nan() { f32::INFINITY } else { worst.max(d) };
+                }
+            }
+        }
+        Ok(worst)
+    }
+
+    /// The faces of probe `index` (in plan order) as the main pass last saw them:
+    /// six RGBA f32 images of `cube_size` squared, +X, -X, +Y, -Y, +Z, -Z.
     pub fn read_probe(&self, index: usize) -> Result<Vec<Vec<f32>>> {
-        self.probes.read_back(&self.device, index)
+        let slot = self.plan.main_read_slots.get(index).copied().flatten().unwrap_or(0);
+        self.probes.read_back(&self.device, index, slot)
     }
 
     pub fn probe_size(&self) -> u32 {

@@ -26,43 +26,50 @@ pub struct ViewPipelines {
     pub mesh: Pipeline,
 }
 
-/// The shaders every view pipeline is made from.
-pub struct Shaders {
-    pub mesh_vert: ShaderModule,
-    pub mesh_frag: ShaderModule,
-    pub sky_vert: ShaderModule,
-    pub sky_frag: ShaderModule,
+/// The fragment shaders every view pipeline shares.
+pub struct Fragments {
+    pub mesh: ShaderModule,
+    pub sky: ShaderModule,
 }
 
-impl Shaders {
-    pub fn new(device: &Arc<Device>) -> Result<Shaders> {
-        Ok(Shaders {
-            mesh_vert: ShaderModule::new(device, "mesh.vert")?,
-            mesh_frag: ShaderModule::new(device, "mesh.frag")?,
-            sky_vert: ShaderModule::new(device, "sky.vert")?,
-            sky_frag: ShaderModule::new(device, "sky.frag")?,
+impl Fragments {
+    pub fn new(device: &Arc<Device>) -> Result<Fragments> {
+        Ok(Fragments {
+            mesh: ShaderModule::new(device, "mesh.frag")?,
+            sky: ShaderModule::new(device, "sky.frag")?,
         })
     }
+}
+
+/// Which vertex shaders a kind of view uses: `"mesh"` + `variant` + `".vert"`.
+pub fn vertex_variant(variant: &str) -> (String, String) {
+    (format!("mesh{variant}.vert"), format!("sky{variant}.vert"))
 }
 
 impl ViewPipelines {
     /// `front_face` follows the target's orientation: the main pass flips Y with a
     /// negative viewport height (counter-clockwise stays front), the cube faces do
-    /// not flip (their images are mirrored, so clockwise is front).
+    /// not flip (their images are mirrored, so clockwise is front). `variant`
+    /// picks the vertex shaders ("", "_multiview", "_multiview_layer", "_layered").
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         device: &Arc<Device>,
         name: &str,
-        shaders: &Shaders,
+        variant: &str,
+        fragments: &Fragments,
         layout: &PipelineLayout,
         pass: &RenderPass,
         front_face: vk::FrontFace,
     ) -> Result<ViewPipelines> {
+        let (mesh_vert, sky_vert) = vertex_variant(variant);
+        let mesh_vert = ShaderModule::new(device, &mesh_vert)?;
+        let sky_vert = ShaderModule::new(device, &sky_vert)?;
         let sky = Pipeline::graphics(
             device,
             &GraphicsDesc {
                 name: &format!("{name} sky"),
-                vertex: &shaders.sky_vert,
-                fragment: &shaders.sky_frag,
+                vertex: &sky_vert,
+                fragment: &fragments.sky,
                 vertex_stride: 0,
                 attributes: &[],
                 depth_test: false,
@@ -76,8 +83,8 @@ impl ViewPipelines {
             device,
             &GraphicsDesc {
                 name: &format!("{name} meshes"),
-                vertex: &shaders.mesh_vert,
-                fragment: &shaders.mesh_frag,
+                vertex: &mesh_vert,
+                fragment: &fragments.mesh,
                 vertex_stride: size_of::<Vertex>() as u32,
                 attributes: &[
                     (0, vk::Format::R32G32B32_SFLOAT, 0),
@@ -96,8 +103,8 @@ impl ViewPipelines {
 }
 
 /// One view to record into.
-pub struct ViewTarget<'a> {
-    pub name: &'a str,
+pub struct ViewTarget {
+    pub name: String,
     pub render_pass: vk::RenderPass,
     pub framebuffer: vk::Framebuffer,
     pub extent: vk::Extent2D,
@@ -112,16 +119,19 @@ pub struct ViewInputs<'a> {
     pub resources: &'a SceneResources,
 }
 
+/// Records one render pass: the sky, then every call, each drawn `instances`
+/// times (6 for layered rendering, whose vertex shader picks the layer).
 pub fn record_view(
     device: &Device,
     cmd: vk::CommandBuffer,
-    target: &ViewTarget<'_>,
+    target: &ViewTarget,
     inputs: &ViewInputs<'_>,
     pass_index: u32,
     calls: &[DrawCall],
+    instances: u32,
 ) {
     let raw = &device.raw;
-    device.begin_label(cmd, target.name);
+    device.begin_label(cmd, &target.name);
     let clear = [
         vk::ClearValue {
             color: vk::ClearColorValue {
@@ -188,14 +198,14 @@ pub fn record_view(
         );
         raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, inputs.pipelines.sky.raw);
         push(0);
-        raw.cmd_draw(cmd, 3, 1, 0, 0);
+        raw.cmd_draw(cmd, 3, instances, 0, 0);
         raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, inputs.pipelines.mesh.raw);
         raw.cmd_bind_vertex_buffers(cmd, 0, &[inputs.resources.vertices.raw], &[0]);
         raw.cmd_bind_index_buffer(cmd, inputs.resources.indices.raw, 0, vk::IndexType::UINT32);
         for call in calls {
             let m = inputs.resources.meshes[call.mesh];
             push(call.draw_index);
-            raw.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
+            raw.cmd_draw_indexed(cmd, m.index_count, instances, m.first_index, m.vertex_offset, 0);
         }
         raw.cmd_end_render_pass(cmd);
     }

@@ -1,12 +1,18 @@
-//! Dynamic cubemap probes, per-face strategy: one RGBA16F cube image per
-//! reflector, a 2D view and a framebuffer per face, one depth image shared by
-//! every face (faces render one after another; the render pass's external
-//! dependency orders their depth writes).
+//! Dynamic cubemap probes: one RGBA16F cube image per reflector and slot (two
+//! slots when bounce rounds ping-pong), rendered by one of three strategies:
+//! - per-face: a 2D view and a framebuffer per face, six passes sharing one
+//!   depth image (the render pass's external dependency orders their depth writes);
+//! - multiview: one pass with view mask 0b111111 into a 2D-array view of the
+//!   cube and a six-layer depth image; the vertex shader picks the face with
+//!   gl_ViewIndex;
+//! - layered: one pass over a six-layer framebuffer, every draw instanced six
+//!   times, the vertex shader writing gl_Layer = gl_InstanceIndex.
 
 use super::camera::CubeFace;
-use super::gpu::FrameData;
+use super::gpu::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use crate::error::Result;
+use crate::scene::Strategy;
 use crate::vk::image::barrier;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Device, Image, ImageDesc};
@@ -16,17 +22,25 @@ use std::sync::Arc;
 
 pub const PROBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// All six cube faces.
+pub const ALL_FACES_MASK: u32 = 0b11_1111;
 
-pub struct ProbeCube {
-    pub name: String,
+/// One cube image of a probe.
+pub struct ProbeSlot {
     pub image: Image,
-    /// The cube view the mirror samples.
+    /// The cube view mirrors sample.
     pub cube_view: vk::ImageView,
-    /// One framebuffer per face, in +X, -X, +Y, -Y, +Z, -Z order.
+    /// Per-face: one framebuffer per face, +X..-Z; single-pass strategies: one.
     pub framebuffers: Vec<Framebuffer>,
 }
 
+pub struct ProbeCube {
+    pub name: String,
+    pub slots: Vec<ProbeSlot>,
+}
+
 pub struct ProbeTargets {
+    pub strategy: Strategy,
     pub size: u32,
     pub render_pass: RenderPass,
     pub cubes: Vec<ProbeCube>,
@@ -34,57 +48,105 @@ pub struct ProbeTargets {
 }
 
 impl ProbeTargets {
-    /// `names` are the reflectors' names, one probe each.
-    pub fn new(device: &Arc<Device>, size: u32, names: &[String]) -> Result<ProbeTargets> {
+    /// `names` are the reflectors' names, one probe each, with `slots` cube
+    /// images apiece.
+    pub fn new(
+        device: &Arc<Device>,
+        strategy: Strategy,
+        size: u32,
+        names: &[String],
+        slots: usize,
+    ) -> Result<ProbeTargets> {
+        let view_mask = if strategy == Strategy::Multiview {
+            ALL_FACES_MASK
+        } else {
+            0
+        };
         let render_pass = RenderPass::new(
             device,
-            "probe face pass",
+            &format!("probe pass ({})", strategy.name()),
             PROBE_FORMAT,
             DEPTH_FORMAT,
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            view_mask,
         )?;
+        // Per-face passes run one after another and share one depth layer; the
+        // single-pass strategies need a depth layer per face.
+        let depth_layers = if strategy == Strategy::PerFace { 1 } else { 6 };
         let mut depth = Image::new(
             device,
-            "probe depth (shared by every face)",
-            ImageDesc::d2(DEPTH_FORMAT, size, size).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
+            "probe depth (shared by every probe)",
+            ImageDesc {
+                layers: depth_layers,
+                ..ImageDesc::d2(DEPTH_FORMAT, size, size).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT)
+            },
         )?;
-        let depth_view = depth.view("probe depth", vk::ImageViewType::TYPE_2D, 0, 1)?;
+        let depth_view = if depth_layers == 1 {
+            depth.view("probe depth", vk::ImageViewType::TYPE_2D, 0, 1)?
+        } else {
+            depth.view("probe depth layers", vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?
+        };
         let extent = vk::Extent2D {
             width: size,
             height: size,
         };
         let mut cubes = Vec::with_capacity(names.len());
         for name in names {
-            let mut image = Image::new(
-                device,
-                &format!("probe {name}"),
-                ImageDesc::cube(PROBE_FORMAT, size).usage(
-                    vk::ImageUsageFlags::COLOR_ATTACHMENT
-                        | vk::ImageUsageFlags::SAMPLED
-                        | vk::ImageUsageFlags::TRANSFER_SRC,
-                ),
-            )?;
-            let cube_view = image.view(&format!("probe {name} cube"), vk::ImageViewType::CUBE, 0, 6)?;
-            let mut framebuffers = Vec::with_capacity(6);
-            for face in CubeFace::ALL {
-                let label = format!("probe {name} face {}", face.label());
-                let view = image.view(&label, vk::ImageViewType::TYPE_2D, face.layer(), 1)?;
-                framebuffers.push(Framebuffer::new(
+            let mut cube_slots = Vec::with_capacity(slots);
+            for slot in 0..slots {
+                let label = format!("probe {name} slot {slot}");
+                let mut image = Image::new(
                     device,
                     &label,
-                    &render_pass,
-                    &[view, depth_view],
-                    extent,
-                )?);
+                    ImageDesc::cube(PROBE_FORMAT, size).usage(
+                        vk::ImageUsageFlags::COLOR_ATTACHMENT
+                            | vk::ImageUsageFlags::SAMPLED
+                            | vk::ImageUsageFlags::TRANSFER_SRC,
+                    ),
+                )?;
+                let cube_view = image.view(&format!("{label} cube"), vk::ImageViewType::CUBE, 0, 6)?;
+                let mut framebuffers = Vec::new();
+                match strategy {
+                    Strategy::PerFace => {
+                        for face in CubeFace::ALL {
+                            let face_label = format!("{label} face {}", face.label());
+                            let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, face.layer(), 1)?;
+                            framebuffers.push(Framebuffer::new(
+                                device,
+                                &face_label,
+                                &render_pass,
+                                &[view, depth_view],
+                                extent,
+                                1,
+                            )?);
+                        }
+                    }
+                    Strategy::Multiview | Strategy::Layered => {
+                        let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
+                        let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                        framebuffers.push(Framebuffer::new(
+                            device,
+                            &label,
+                            &render_pass,
+                            &[view, depth_view],
+                            extent,
+                            layers,
+                        )?);
+                    }
+                }
+                cube_slots.push(ProbeSlot {
+                    image,
+                    cube_view,
+                    framebuffers,
+                });
             }
             cubes.push(ProbeCube {
                 name: name.clone(),
-                image,
-                cube_view,
-                framebuffers,
+                slots: cube_slots,
             });
         }
         Ok(ProbeTargets {
+            strategy,
             size,
             render_pass,
             cubes,
@@ -92,34 +154,51 @@ impl ProbeTargets {
         })
     }
 
-    /// Records every planned face of every probe. Pass indices follow
-    /// `FrameData`: probe p's face f is pass 1 + 6p + f.
-    pub fn record(&self, device: &Device, cmd: vk::CommandBuffer, data: &FrameData, inputs: &ViewInputs<'_>) {
-        let extent = vk::Extent2D {
-            width: self.size,
-            height: self.size,
+    /// Records all six faces of `probe` into `slot`: passes `first_pass`..+6
+    /// (+X..-Z) drawing `calls`.
+    pub fn record(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        probe: usize,
+        slot: usize,
+        first_pass: u32,
+        calls: &[DrawCall],
+        inputs: &ViewInputs<'_>,
+    ) {
+        let cube = &self.cubes[probe];
+        let target = |name: &str, fb: &Framebuffer| ViewTarget {
+            name: name.to_string(),
+            render_pass: self.render_pass.raw,
+            framebuffer: fb.raw,
+            extent: fb.extent,
+            flip_y: false,
         };
-        let mut pass_index = 1;
-        for cube in &self.cubes {
-            for (f, fb) in cube.framebuffers.iter().enumerate() {
-                let name = format!("probe {} face {}", cube.name, CubeFace::ALL[f].label());
-                let target = ViewTarget {
-                    name: &name,
-                    render_pass: self.render_pass.raw,
-                    framebuffer: fb.raw,
-                    extent,
-                    flip_y: false,
-                };
-                record_view(device, cmd, &target, inputs, pass_index as u32, &data.calls[pass_index]);
-                pass_index += 1;
+        let fbs = &cube.slots[slot].framebuffers;
+        match self.strategy {
+            Strategy::PerFace => {
+                for (f, fb) in fbs.iter().enumerate() {
+                    let name = format!("probe {} face {}", cube.name, CubeFace::ALL[f].label());
+                    record_view(device, cmd, &target(&name, fb), inputs, first_pass + f as u32, calls, 1);
+                }
+            }
+            // The vertex shader adds the face to the pass index (gl_ViewIndex).
+            Strategy::Multiview => {
+                let name = format!("probe {} (multiview)", cube.name);
+                record_view(device, cmd, &target(&name, &fbs[0]), inputs, first_pass, calls, 1);
+            }
+            // Six instances of every draw, one per layer (gl_InstanceIndex).
+            Strategy::Layered => {
+                let name = format!("probe {} (layered)", cube.name);
+                record_view(device, cmd, &target(&name, &fbs[0]), inputs, first_pass, calls, 6);
             }
         }
     }
 
-    /// Reads probe `index` back: six faces of RGBA f32, rows from the face
-    /// image's first row, as `texture(samplerCube, dir)` sees them.
-    pub fn read_back(&self, device: &Arc<Device>, index: usize) -> Result<Vec<Vec<f32>>> {
-        let cube = &self.cubes[index];
+    /// Reads slot `slot` of probe `index` back: six faces of RGBA f32, rows from
+    /// the face image's first row, as `texture(samplerCube, dir)` sees them.
+    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize) -> Result<Vec<Vec<f32>>> {
+        let cube = &self.cubes[index].slots[slot];
         let texels = (self.size * self.size) as usize;
         let bytes = (texels * 8 * 6) as u64;
         let buffer = Buffer::new(

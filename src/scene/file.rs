@@ -26,6 +26,44 @@ pub struct CameraFile {
     pub target: S<[f64; 3]>,
     pub up: Option<S<[f64; 3]>>,
     pub fov_y: Option<S<f64>>,
+    pub animate: Option<S<CameraAnimateFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraAnimateFile {
+    pub orbit: Option<S<OrbitFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnimateFile {
+    pub spin: Option<S<SpinFile>>,
+    pub bob: Option<S<BobFile>>,
+    pub orbit: Option<S<OrbitFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpinFile {
+    pub axis: S<[f64; 3]>,
+    pub period: S<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BobFile {
+    pub amplitude: S<f64>,
+    pub period: S<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrbitFile {
+    pub center: Option<S<[f64; 3]>>,
+    pub axis: Option<S<[f64; 3]>>,
+    pub period: S<f64>,
+    pub phase: Option<S<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -38,6 +76,7 @@ pub struct RenderFile {
     pub bounces: Option<S<i64>>,
     pub strategy: Option<S<String>>,
     pub lookup: Option<S<String>>,
+    pub converge: Option<S<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -67,6 +106,7 @@ pub struct ObjectFile {
     pub rotate: Option<S<[f64; 3]>>,
     pub scale: Option<S<ScaleFile>>,
     pub material: S<MaterialFile>,
+    pub animate: Option<S<AnimateFile>>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]

@@ -1,11 +1,13 @@
 //! Plain scene data: a scene file is read, checked and turned into a `Scene`
 //! with f64 world transforms, loaded meshes and decoded textures. No Vulkan here.
 
+pub mod animate;
 pub mod env;
 mod error;
 mod file;
 mod mesh;
 
+pub use animate::{Animation, Bob, Orbit, Spin};
 pub use env::{Environment, EnvironmentImage, ShIrradiance};
 pub use error::SceneError;
 pub use mesh::{Aabb, Mesh, Vertex};
@@ -22,8 +24,8 @@ use std::path::{Path, PathBuf};
 pub const MAX_IMAGE_SIDE: u32 = 65536;
 /// Largest supersampling factor.
 pub const MAX_SSAA: u32 = 8;
-/// Largest number of mirror bounces implemented so far.
-pub const MAX_BOUNCES: u32 = 1;
+/// Most mirror bounces a scene may ask for (the classic algorithm stops near 18).
+pub const MAX_BOUNCES: u32 = 32;
 
 /// A validated scene: everything finite, every asset loaded.
 #[derive(Debug, Clone)]
@@ -37,34 +39,46 @@ pub struct Scene {
     pub objects: Vec<Object>,
     pub meshes: Vec<Mesh>,
     pub textures: Vec<Texture>,
+    /// The time, in seconds, that transforms and the eye are posed at.
+    pub time: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
+    /// Where the eye is at the scene's current time.
     pub eye: DVec3,
     pub target: DVec3,
     pub up: DVec3,
     /// Vertical field of view in degrees.
     pub fov_y: f64,
+    /// The eye as written in the file, before any orbit.
+    pub base_eye: DVec3,
+    /// The eye orbits about this line; the target stays.
+    pub orbit: Option<Orbit>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Strategy {
     /// A framebuffer per cube face, sharing one depth image: six passes per probe.
     PerFace,
+    /// One multiview render pass (view mask 0b111111) writes all six faces.
+    Multiview,
+    /// One pass over a six-layer framebuffer, each draw instanced six times and
+    /// the vertex shader writing gl_Layer.
+    Layered,
 }
 
 impl Strategy {
-    pub const NAMES: &'static [&'static str] = &["per-face"];
+    pub const ALL: [Strategy; 3] = [Self::PerFace, Self::Multiview, Self::Layered];
+    pub const NAMES: &'static [&'static str] = &["per-face", "multiview", "layered"];
     pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "per-face" => Some(Self::PerFace),
-            _ => None,
-        }
+        Self::ALL.into_iter().find(|x| x.name() == s)
     }
     pub fn name(self) -> &'static str {
         match self {
             Self::PerFace => "per-face",
+            Self::Multiview => "multiview",
+            Self::Layered => "layered",
         }
     }
 }
@@ -99,7 +113,7 @@ pub struct RenderOrigins {
     pub cube_size: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
     pub height: u32,
@@ -108,11 +122,13 @@ pub struct RenderSettings {
     pub bounces: u32,
     pub strategy: Strategy,
     pub lookup: Lookup,
+    /// Stop the bounce rounds once no probe texel changes by more than this.
+    pub converge: Option<f64>,
     pub origin: RenderOrigins,
 }
 
 /// Command-line values that replace the scene's `[render]` keys.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct RenderOverrides {
     pub width: Option<i64>,
     pub height: Option<i64>,
@@ -121,6 +137,7 @@ pub struct RenderOverrides {
     pub bounces: Option<i64>,
     pub strategy: Option<String>,
     pub lookup: Option<String>,
+    pub converge: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -159,16 +176,28 @@ pub struct Object {
     pub name: String,
     /// Index into `Scene::meshes`.
     pub mesh: usize,
-    /// Object to world: T * Rz * Ry * Rx * S, in f64.
+    /// Object to world at the scene's current time, in f64: without motion
+    /// T * Rz * Ry * Rx * S, with it Orbit(t) * Bob(t) * T * Spin(t) * Rz * Ry * Rx * S.
     pub object_to_world: DMat4,
     pub material: Material,
-    /// World-space bounds of the transformed mesh.
+    /// World-space bounds of the transformed mesh at the current time.
     pub bounds: Aabb,
+    pub translate: DVec3,
+    /// Rz * Ry * Rx * S.
+    pub rotate_scale: DMat4,
+    pub animation: Animation,
+    /// Object-space bounds of the mesh.
+    pub mesh_bounds: Aabb,
 }
 
 impl Object {
     pub fn is_reflector(&self) -> bool {
         self.material.kind == MaterialKind::Mirror
+    }
+
+    fn set_time(&mut self, t: f64) {
+        self.object_to_world = self.animation.object_to_world(t, self.translate, self.rotate_scale);
+        self.bounds = self.mesh_bounds.transformed(&self.object_to_world);
     }
 }
 
@@ -224,6 +253,23 @@ impl Scene {
                 min: DVec3::splat(-1.0),
                 max: DVec3::splat(1.0),
             })
+    }
+
+    /// Poses every object and the eye at time `t` (seconds).
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+        for o in &mut self.objects {
+            o.set_time(t);
+        }
+        self.camera.eye = self
+            .camera
+            .orbit
+            .map_or(self.camera.base_eye, |o| o.at(t).transform_point3(self.camera.base_eye));
+    }
+
+    /// True when anything moves.
+    pub fn is_animated(&self) -> bool {
+        self.camera.orbit.is_some() || self.objects.iter().any(|o| !o.animation.is_still())
     }
 
     pub fn reflectors(&self) -> impl Iterator<Item = usize> + '_ {
@@ -293,6 +339,7 @@ impl Builder<'_> {
             objects,
             meshes: self.meshes,
             textures: self.textures,
+            time: 0.0,
         })
     }
 
@@ -350,7 +397,91 @@ impl Builder<'_> {
                 x
             }
         };
-        Ok(Camera { eye, target, up, fov_y })
+        let orbit = match &f.animate {
+            None => None,
+            Some(a) => a.get_ref().orbit.as_ref().map(|o| self.orbit(o)).transpose()?,
+        };
+        let camera = Camera {
+            eye,
+            target,
+            up,
+            fov_y,
+            base_eye: eye,
+            orbit,
+        };
+        if orbit.is_some() {
+            // The orbiting eye must never reach the target or line up with `up`.
+            for i in 0..64 {
+                let p = orbit.map_or(eye, |o| o.at(o.period * i as f64 / 64.0).transform_point3(eye));
+                let fwd = target - p;
+                if fwd.length() <= 1e-9 || fwd.normalize().cross(up.normalize()).length() < 1e-6 {
+                    return Err(self.loc.at(
+                        c.span(),
+                        "the camera's orbit takes the eye onto the target or along the up vector",
+                    ));
+                }
+            }
+        }
+        Ok(camera)
+    }
+
+    fn positive(&self, v: &S<f64>, what: &str) -> Result<f64, SceneError> {
+        let x = *v.get_ref();
+        if !(x.is_finite() && x > 0.0) {
+            return Err(self
+                .loc
+                .at(v.span(), format!("{what} must be a positive finite number, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn finite(&self, v: &S<f64>, what: &str) -> Result<f64, SceneError> {
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(self.loc.at(v.span(), format!("{what} must be finite, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn axis(&self, v: &S<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
+        let a = self.vec3(v, what)?;
+        if a.length() == 0.0 {
+            return Err(self.loc.at(v.span(), format!("{what} must not be zero")));
+        }
+        Ok(a.normalize())
+    }
+
+    fn orbit(&self, o: &S<file::OrbitFile>) -> Result<Orbit, SceneError> {
+        let f = o.get_ref();
+        Ok(Orbit {
+            center: self.opt_vec3(&f.center, "orbit center", DVec3::ZERO)?,
+            axis: match &f.axis {
+                None => DVec3::Y,
+                Some(a) => self.axis(a, "orbit axis")?,
+            },
+            period: self.positive(&f.period, "orbit period")?,
+            phase: f.phase.as_ref().map_or(Ok(0.0), |p| self.finite(p, "orbit phase"))?,
+        })
+    }
+
+    fn animation(&self, a: &S<file::AnimateFile>) -> Result<Animation, SceneError> {
+        let f = a.get_ref();
+        let spin = match &f.spin {
+            None => None,
+            Some(s) => Some(Spin {
+                axis: self.axis(&s.get_ref().axis, "spin axis")?,
+                period: self.positive(&s.get_ref().period, "spin period")?,
+            }),
+        };
+        let bob = match &f.bob {
+            None => None,
+            Some(b) => Some(Bob {
+                amplitude: self.finite(&b.get_ref().amplitude, "bob amplitude")?,
+                period: self.positive(&b.get_ref().period, "bob period")?,
+            }),
+        };
+        let orbit = f.orbit.as_ref().map(|o| self.orbit(o)).transpose()?;
+        Ok(Animation { spin, bob, orbit })
     }
 
     fn render(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<RenderSettings, SceneError> {
@@ -398,16 +529,29 @@ impl Builder<'_> {
             "bounces",
             "--bounces",
             1,
-            0..=32,
+            0..=MAX_BOUNCES as i64,
             &mut bounces_origin,
         )?;
-        if bounces > MAX_BOUNCES {
-            return Err(self.flag_or_file(
-                &bounces_origin,
-                r.bounces.as_ref().map(S::span),
-                format!("bounces = {bounces} is not supported yet: this build renders 0 (environment only) or 1 (one level of reflection)"),
-            ));
-        }
+        let converge = match (o.converge, &r.converge) {
+            (Some(x), _) if !(x.is_finite() && x >= 0.0) => {
+                return Err(self.flag_or_file(
+                    "--converge",
+                    None,
+                    format!("converge must be a finite number >= 0, got {x}"),
+                ))
+            }
+            (Some(x), _) => Some(x),
+            (None, Some(v)) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(self
+                        .loc
+                        .at(v.span(), format!("converge must be a finite number >= 0, got {x}")));
+                }
+                Some(x)
+            }
+            (None, None) => None,
+        };
         for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
             if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
                 return Err(SceneError {
@@ -435,8 +579,9 @@ impl Builder<'_> {
             ssaa,
             cube_size,
             bounces,
-            strategy: strategy.unwrap_or(Strategy::PerFace),
+            strategy: strategy.unwrap_or(Strategy::Multiview),
             lookup: lookup.unwrap_or(Lookup::Infinite),
+            converge,
             origin,
         })
     }
@@ -685,16 +830,26 @@ impl Builder<'_> {
             }
         };
         let material = self.material(&f.material)?;
+        let animation = f
+            .animate
+            .as_ref()
+            .map_or(Ok(Animation::default()), |a| self.animation(a))?;
         let mesh = self.mesh(&f.mesh)?;
-        let object_to_world = object_to_world(translate, rotate, scale);
-        let bounds = self.meshes[mesh].bounds.transformed(&object_to_world);
-        Ok(Object {
+        let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
+        let mesh_bounds = self.meshes[mesh].bounds;
+        let mut object = Object {
             name,
             mesh,
-            object_to_world,
+            object_to_world: DMat4::IDENTITY,
             material,
-            bounds,
-        })
+            bounds: mesh_bounds,
+            translate,
+            rotate_scale,
+            animation,
+            mesh_bounds,
+        };
+        object.set_time(0.0);
+        Ok(object)
     }
 
     fn material(&mut self, m: &S<file::MaterialFile>) -> Result<Material, SceneError> {

@@ -27,7 +27,9 @@ fn minimal_scene_takes_every_default() {
         (r.width, r.height, r.ssaa, r.cube_size, r.bounces),
         (640, 480, 1, 256, 1)
     );
-    assert_eq!(r.strategy, Strategy::PerFace);
+    assert_eq!(r.strategy, Strategy::Multiview);
+    assert_eq!(r.converge, None);
+    assert!(!s.is_animated());
     assert_eq!(r.lookup, Lookup::Infinite);
     assert!(matches!(s.environment, Environment::Color(c) if c == DVec3::ZERO));
     assert!(s.objects.is_empty() && s.lights.is_empty());
@@ -123,16 +125,35 @@ fn render_settings_are_range_checked_where_they_stand() {
         e.contains("width 40000 x ssaa 2 = 80000 pixels is above the largest supported side 65536"),
         "{e}"
     );
-    let e = err(&format!("{CAMERA}[render]\nbounces = 2\n"));
+    let e = err(&format!("{CAMERA}[render]\nbounces = 33\n"));
     assert!(
-        e.starts_with("scenes/t.toml:5:11: bounces = 2 is not supported yet"),
+        e.starts_with("scenes/t.toml:5:11: bounces must be between 0 and 32, got 33"),
         "{e}"
     );
-    let e = err(&format!("{CAMERA}[render]\nstrategy = \"multiview\"\n"));
+    let e = err(&format!("{CAMERA}[render]\nstrategy = \"fast\"\n"));
     assert!(
-        e.contains("unknown strategy \"multiview\", expected one of \"per-face\""),
+        e.contains("unknown strategy \"fast\", expected one of \"per-face\", \"multiview\", \"layered\""),
         "{e}"
     );
+    let e = err(&format!("{CAMERA}[render]\nconverge = -1.0\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:5:12: converge must be a finite number >= 0"),
+        "{e}"
+    );
+    for (name, want) in [
+        ("per-face", Strategy::PerFace),
+        ("multiview", Strategy::Multiview),
+        ("layered", Strategy::Layered),
+    ] {
+        let s = parse(&format!(
+            "{CAMERA}[render]\nstrategy = \"{name}\"\nbounces = 32\nconverge = 0.001\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            (s.render.strategy, s.render.bounces, s.render.converge),
+            (want, 32, Some(0.001))
+        );
+    }
     let e = err(&format!("{CAMERA}[render]\nlookup = \"box\"\n"));
     assert!(
         e.contains("unknown lookup \"box\", expected one of \"infinite\""),
@@ -389,4 +410,60 @@ fn srgb_round_trips() {
     }
     assert_eq!(env::linear_to_srgb8(f32::NAN), 0);
     assert_eq!(env::linear_to_srgb8(f32::INFINITY), 255);
+}
+
+#[test]
+fn animations_parse_and_pose_the_scene_in_time() {
+    let text = format!(
+        "{CAMERA}[camera.animate]\norbit = {{ axis = [0.0, 1.0, 0.0], period = 4.0 }}\n\
+         [[object]]\nmesh = \"cube\"\ntranslate = [2.0, 0.0, 0.0]\nmaterial = {{ kind = \"mirror\" }}\n\
+         [object.animate]\nspin = {{ axis = [0.0, 0.0, 2.0], period = 4.0 }}\nbob = {{ amplitude = 0.5, period = 4.0 }}\n\
+         orbit = {{ center = [1.0, 0.0, 0.0], period = 8.0, phase = 90.0 }}\n"
+    );
+    let mut s = parse(&text).unwrap();
+    assert!(s.is_animated());
+    let a = s.objects[0].animation;
+    assert_eq!(a.spin.unwrap().axis, DVec3::Z, "axes are normalised");
+    assert_eq!(a.orbit.unwrap().axis, DVec3::Y, "orbit axis defaults to +Y");
+    s.set_time(1.0);
+    assert_eq!(s.time, 1.0);
+    // Bob: up 0.5 at a quarter period. Orbit: 90 + 45 degrees about (1, 0, 0)
+    // takes (2, 0.5, 0) to (1 - cos 45, 0.5, -sin 45).
+    let c = s.objects[0].bounds.center();
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    assert!(c.abs_diff_eq(DVec3::new(1.0 - h, 0.5, -h), 1e-9), "{c}");
+    // The eye turned a quarter about +Y: (0, 1, 5) -> (5, 1, 0); the target stays.
+    assert!(
+        s.camera.eye.abs_diff_eq(DVec3::new(5.0, 1.0, 0.0), 1e-9),
+        "{}",
+        s.camera.eye
+    );
+    assert_eq!(s.camera.target, DVec3::ZERO);
+    s.set_time(0.0);
+    assert!(s.camera.eye.abs_diff_eq(DVec3::new(0.0, 1.0, 5.0), 1e-12));
+}
+
+#[test]
+fn animation_errors_are_precise() {
+    let anim = |a: &str| {
+        err(&with_object(&format!(
+            "mesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n[object.animate]\n{a}"
+        )))
+    };
+    assert!(anim("spin = { axis = [0.0, 0.0, 0.0], period = 1.0 }").contains("spin axis must not be zero"));
+    assert!(anim("spin = { axis = [0.0, 1.0, 0.0], period = 0.0 }")
+        .contains("spin period must be a positive finite number, got 0"));
+    assert!(anim("bob = { amplitude = nan, period = 1.0 }").contains("bob amplitude must be finite"));
+    assert!(anim("orbit = { period = -2.0 }").contains("orbit period must be a positive finite number"));
+    assert!(anim("orbit = { period = 2.0, phase = inf }").contains("orbit phase must be finite"));
+    assert!(
+        anim("wobble = { period = 2.0 }").contains("unknown field `wobble`, expected one of `spin`, `bob`, `orbit`")
+    );
+    let e = anim("spin = { axis = [0.0, 1.0, 0.0] }");
+    assert!(e.starts_with("scenes/t.toml:8:8: missing field `period`"), "{e}");
+    let cam = err("[camera]\neye = [0.0, 5.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]\nanimate = { orbit = { axis = [1.0, 0.0, 0.0], period = 4.0 } }\n");
+    assert!(
+        cam.contains("the camera's orbit takes the eye onto the target or along the up vector"),
+        "{cam}"
+    );
 }

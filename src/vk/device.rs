@@ -47,6 +47,17 @@ pub struct DeviceInfo {
     pub validation: bool,
 }
 
+/// Driver bugs cubeflect works around, detected from the driver's ID and version.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Quirks {
+    /// Lavapipe before Mesa 25 (seen on Debian 12's 22.3.6) puts every view of
+    /// a multiview pass in layer 0. Writing `gl_Layer = gl_ViewIndex` in the
+    /// vertex shader as well routes each view to its layer (validation clean).
+    /// 25.0.7 is the first version seen correct; versions between are not known,
+    /// so they keep the workaround.
+    pub multiview_layer_write: bool,
+}
+
 fn version(v: u32) -> String {
     format!(
         "{}.{}.{}",
@@ -57,6 +68,33 @@ fn version(v: u32) -> String {
 }
 
 impl DeviceInfo {
+    /// Why this device cannot render probes with `strategy`, if it cannot.
+    pub fn strategy_unsupported(&self, strategy: crate::scene::Strategy) -> Option<String> {
+        use crate::scene::Strategy;
+        match strategy {
+            Strategy::PerFace => None,
+            Strategy::Multiview if !self.multiview => {
+                Some(format!("{} has no multiview (Vulkan 1.1 feature); use --strategy per-face or layered", self.name))
+            }
+            Strategy::Multiview if self.max_multiview_view_count < 6 => Some(format!(
+                "{} renders at most {} views in a multiview pass, a cube needs 6; use --strategy per-face or layered",
+                self.name, self.max_multiview_view_count
+            )),
+            Strategy::Multiview if self.quirks().multiview_layer_write && !self.shader_output_layer => Some(format!(
+                "{}'s multiview needs the gl_Layer workaround, which needs shaderOutputLayer; use --strategy per-face",
+                self.name
+            )),
+            Strategy::Layered if !self.shader_output_layer => Some(format!(
+                "{} cannot write gl_Layer from a vertex shader (shaderOutputLayer); use --strategy per-face or multiview",
+                self.name
+            )),
+            Strategy::Layered if self.max_framebuffer_layers < 6 => {
+                Some(format!("{} allows {} framebuffer layers, a cube needs 6", self.name, self.max_framebuffer_layers))
+            }
+            _ => None,
+        }
+    }
+
     /// Lines of `name: value`, for `cubeflect info`.
     pub fn report(&self) -> Vec<(String, String)> {
         let yes = |b: bool| if b { "yes" } else { "no" }.to_string();
@@ -70,6 +108,14 @@ impl DeviceInfo {
             ),
             ("driver version".into(), self.driver_version_string()),
             ("validation".into(), yes(self.validation)),
+            (
+                "workarounds".into(),
+                if self.quirks().multiview_layer_write {
+                    "multiview views routed with gl_Layer (lavapipe before Mesa 25 puts every view in layer 0)".into()
+                } else {
+                    "none".into()
+                },
+            ),
             ("maxImageDimension2D".into(), self.max_image_dimension_2d.to_string()),
             (
                 "maxImageDimensionCube".into(),
@@ -111,6 +157,24 @@ impl DeviceInfo {
                 ),
             ),
         ]
+    }
+
+    /// "Mesa 25.0.7-2~bpo12+1" in the driver info gives (25, 0, 7).
+    pub fn mesa_version(&self) -> Option<(u32, u32, u32)> {
+        let rest = &self.driver_info[self.driver_info.find("Mesa ")? + 5..];
+        let mut parts = rest.split(|c: char| !c.is_ascii_digit()).map(str::parse::<u32>);
+        match (parts.next(), parts.next(), parts.next()) {
+            (Some(Ok(a)), Some(Ok(b)), Some(Ok(c))) => Some((a, b, c)),
+            (Some(Ok(a)), Some(Ok(b)), _) => Some((a, b, 0)),
+            _ => None,
+        }
+    }
+
+    pub fn quirks(&self) -> Quirks {
+        let lavapipe = self.driver_id == vk::DriverId::MESA_LLVMPIPE;
+        Quirks {
+            multiview_layer_write: lavapipe && self.mesa_version().is_none_or(|v| v < (25, 0, 0)),
+        }
     }
 
     /// Mesa and most drivers pack VK_MAKE_API_VERSION; NVIDIA uses 10.8.8.6 bits.

@@ -6,5 +6,5 @@ pub mod image;
 pub mod pipeline;
 
 pub use buffer::Buffer;
-pub use device::{Device, DeviceInfo, DeviceOptions};
+pub use device::{Device, DeviceInfo, DeviceOptions, Quirks};
 pub use image::{Image, ImageDesc, Sampler};

@@ -18,7 +18,18 @@ pub fn spirv(name: &str) -> &'static [u8] {
             }
         };
     }
-    shaders!("mesh.vert", "mesh.frag", "sky.vert", "sky.frag")
+    shaders!(
+        "mesh.vert",
+        "mesh_multiview.vert",
+        "mesh_multiview_layer.vert",
+        "mesh_layered.vert",
+        "mesh.frag",
+        "sky.vert",
+        "sky_multiview.vert",
+        "sky_multiview_layer.vert",
+        "sky_layered.vert",
+        "sky.frag",
+    )
 }
 
 pub struct ShaderModule {
@@ -59,13 +70,15 @@ pub struct RenderPass {
 
 impl RenderPass {
     /// One subpass: a cleared colour attachment left in `color_final` and a
-    /// cleared depth attachment whose contents are not kept.
+    /// cleared depth attachment whose contents are not kept. `view_mask` non-zero
+    /// makes it a multiview pass broadcasting to those layers.
     pub fn new(
         device: &Arc<Device>,
         name: &str,
         color: vk::Format,
         depth: vk::Format,
         color_final: vk::ImageLayout,
+        view_mask: u32,
     ) -> Result<RenderPass> {
         let attachments = [
             vk::AttachmentDescription::default()
@@ -130,10 +143,18 @@ impl RenderPass {
                 .dst_stage_mask(vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::TRANSFER)
                 .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
         ];
-        let info = vk::RenderPassCreateInfo::default()
+        let masks = [view_mask];
+        // All views are rendered together and see the same geometry.
+        let mut multiview = vk::RenderPassMultiviewCreateInfo::default()
+            .view_masks(&masks)
+            .correlation_masks(&masks);
+        let mut info = vk::RenderPassCreateInfo::default()
             .attachments(&attachments)
             .subpasses(&subpass)
             .dependencies(&dependencies);
+        if view_mask != 0 {
+            info = info.push_next(&mut multiview);
+        }
         let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
         device.set_name(raw, name);
         Ok(RenderPass {
@@ -156,19 +177,22 @@ pub struct Framebuffer {
 }
 
 impl Framebuffer {
+    /// `layers` is 1 except for layered rendering (a multiview pass takes its
+    /// layers from the view mask and needs 1 here).
     pub fn new(
         device: &Arc<Device>,
         name: &str,
         pass: &RenderPass,
         views: &[vk::ImageView],
         extent: vk::Extent2D,
+        layers: u32,
     ) -> Result<Framebuffer> {
         let info = vk::FramebufferCreateInfo::default()
             .render_pass(pass.raw)
             .attachments(views)
             .width(extent.width)
             .height(extent.height)
-            .layers(1);
+            .layers(layers);
         let raw = unsafe { device.raw.create_framebuffer(&info, None) }?;
         device.set_name(raw, name);
         Ok(Framebuffer {

@@ -1,0 +1,37 @@
+// Which pass (view) a vertex belongs to, for each way of rendering a probe:
+//   default    the pass index comes from the push constant (main pass, per-face);
+//   MULTIVIEW  the push constant holds face +X's pass, gl_ViewIndex adds the face;
+//              WRITE_LAYER also routes the view to its layer (a lavapipe workaround);
+//   LAYERED    each draw is instanced six times: gl_InstanceIndex is the face,
+//              written to gl_Layer.
+#ifndef VIEW_GLSL
+#define VIEW_GLSL
+
+#if defined(MULTIVIEW)
+#extension GL_EXT_multiview : require
+#endif
+#if defined(LAYERED) || defined(WRITE_LAYER)
+#extension GL_ARB_shader_viewport_layer_array : require
+#endif
+
+#include "bindings.glsl"
+
+uint view_pass() {
+#if defined(MULTIVIEW)
+    return pc.pass_index + gl_ViewIndex;
+#elif defined(LAYERED)
+    return pc.pass_index + uint(gl_InstanceIndex);
+#else
+    return pc.pass_index;
+#endif
+}
+
+void route_layer() {
+#if defined(MULTIVIEW) && defined(WRITE_LAYER)
+    gl_Layer = int(gl_ViewIndex);
+#elif defined(LAYERED)
+    gl_Layer = gl_InstanceIndex;
+#endif
+}
+
+#endif

@@ -1,0 +1,3 @@
+#version 460
+#define LAYERED
+#include "mesh_vertex.glsl"

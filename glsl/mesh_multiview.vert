@@ -1,0 +1,3 @@
+#version 460
+#define MULTIVIEW
+#include "mesh_vertex.glsl"

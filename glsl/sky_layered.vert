@@ -1,0 +1,3 @@
+#version 460
+#define LAYERED
+#include "sky_vertex.glsl"

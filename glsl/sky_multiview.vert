@@ -1,0 +1,3 @@
+#version 460
+#define MULTIVIEW
+#include "sky_vertex.glsl"
