@@ -477,8 +477,7 @@ impl Renderer {
             self.probes.record(
                 &self.device,
                 cmd,
-                render.probe,
-                render.write_slot,
+                render,
                 first_face_pass(index),
                 &data.render_calls[index],
                 &inputs,

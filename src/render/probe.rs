@@ -11,6 +11,7 @@
 use super::camera::CubeFace;
 use super::gpu::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
+use super::plan::ProbeRender;
 use crate::error::Result;
 use crate::scene::Strategy;
 use crate::vk::image::barrier;
@@ -154,18 +155,18 @@ impl ProbeTargets {
         })
     }
 
-    /// Records all six faces of `probe` into `slot`: passes `first_pass`..+6
-    /// (+X..-Z) drawing `calls`.
+    /// Records all six faces of `render.probe` into `render.write_slot`: passes
+    /// `first_pass`..+6 (+X..-Z) drawing `calls`.
     pub fn record(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
-        probe: usize,
-        slot: usize,
+        render: &ProbeRender,
         first_pass: u32,
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
     ) {
+        let (probe, slot) = (render.probe, render.write_slot);
         let cube = &self.cubes[probe];
         let target = |name: &str, fb: &Framebuffer| ViewTarget {
             name: name.to_string(),
