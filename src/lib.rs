@@ -38,16 +38,46 @@ pub fn render_scene(device: &Arc<Device>, scene: &Scene) -> Result<LinearImage> 
     ))
 }
 
-/// What `render_file` did.
+/// What `render_file` and `render_sequence` did.
 #[derive(Debug, Clone)]
 pub struct RenderReport {
-    pub out: PathBuf,
+    /// The files written (the PNG, or the frames and the GIF).
+    pub written: Vec<PathBuf>,
     pub width: u32,
     pub height: u32,
+    pub frames: usize,
     pub probes: usize,
+    /// Probe faces rendered, over all frames.
     pub faces: usize,
+    /// How the bounce rounds of the (last) frame went.
+    pub rounds: String,
     pub seconds: f64,
 }
+
+/// What to render: a scene file, its overrides, and the validation switch.
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub scene: PathBuf,
+    pub overrides: RenderOverrides,
+    pub validation: bool,
+    /// Seconds: the instant rendered, or the first frame's time of a sequence.
+    pub time: f64,
+}
+
+/// An animation: `frames` PNGs, frame i at `time + i / fps`.
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    pub frames: u32,
+    pub fps: f64,
+    /// Where frame_0000.png, ... go (created if missing).
+    pub out_dir: Option<PathBuf>,
+    /// An animated GIF of the same frames.
+    pub gif: Option<PathBuf>,
+    pub progress: bool,
+}
+
+/// Largest number of frames a sequence may ask for.
+pub const MAX_FRAMES: u32 = 100_000;
 
 /// The output path for a scene when none is given: its stem + `.png`, here.
 pub fn default_output(scene: &Path) -> PathBuf {
@@ -59,17 +89,17 @@ pub fn default_output(scene: &Path) -> PathBuf {
 }
 
 /// Refuses an output path that cannot be written before any work is done.
-pub fn check_output_path(out: &Path) -> Result<()> {
+pub fn check_output_path(flag: &str, out: &Path) -> Result<()> {
     if out.is_dir() {
         return Err(Error::BadInput(format!(
-            "--out {}: is a folder, expected a .png file path",
+            "{flag} {}: is a folder, expected a file path",
             out.display()
         )));
     }
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
             return Err(Error::BadInput(format!(
-                "--out {}: folder {} does not exist",
+                "{flag} {}: folder {} does not exist",
                 out.display(),
                 dir.display()
             )));
@@ -78,28 +108,131 @@ pub fn check_output_path(out: &Path) -> Result<()> {
     Ok(())
 }
 
+fn check_time(t: f64) -> Result<()> {
+    if !t.is_finite() {
+        return Err(Error::BadInput(format!(
+            "--time must be a finite number of seconds, got {t}"
+        )));
+    }
+    Ok(())
+}
+
+/// Loads the job's scene posed at its time, and a device and renderer for it.
+fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
+    check_time(job.time)?;
+    let mut scene = Scene::load(&job.scene, &job.overrides)?;
+    scene.set_time(job.time);
+    let device = Device::new(&DeviceOptions {
+        validation: job.validation,
+    })?;
+    let renderer = Renderer::new(&device, &scene)?;
+    Ok((scene, device, renderer))
+}
+
 /// The `cubeflect render` command: scene file in, PNG out.
-pub fn render_file(
-    scene_path: &Path,
-    overrides: &RenderOverrides,
-    out: &Path,
-    validation: bool,
-) -> Result<RenderReport> {
+pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
     let start = std::time::Instant::now();
-    check_output_path(out)?;
-    let scene = Scene::load(scene_path, overrides)?;
-    let device = Device::new(&DeviceOptions { validation })?;
-    let mut renderer = Renderer::new(&device, &scene)?;
+    check_output_path("--out", out)?;
+    let (scene, device, mut renderer) = prepare(job)?;
     let frame = renderer.render(&scene)?;
     let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, scene.render.ssaa);
     output::write_png_atomic(&image.to_srgb8(), out)?;
     device.check_validation()?;
     Ok(RenderReport {
-        out: out.to_path_buf(),
+        written: vec![out.to_path_buf()],
         width: image.width,
         height: image.height,
+        frames: 1,
         probes: renderer.plan().probes.len(),
         faces: frame.faces_rendered,
+        rounds: frame.rounds.reason,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// `cubeflect render --frames N`: one device, renderer, set of pipelines and
+/// probes for every frame; the scene is re-posed and re-planned per frame.
+pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
+    let start = std::time::Instant::now();
+    if seq.frames == 0 || seq.frames > MAX_FRAMES {
+        return Err(Error::BadInput(format!(
+            "--frames must be between 1 and {MAX_FRAMES}, got {}",
+            seq.frames
+        )));
+    }
+    if !(seq.fps.is_finite() && seq.fps > 0.0 && seq.fps <= 1000.0) {
+        return Err(Error::BadInput(format!(
+            "--fps must be above 0 and at most 1000, got {}",
+            seq.fps
+        )));
+    }
+    if seq.out_dir.is_none() && seq.gif.is_none() {
+        return Err(Error::BadInput(
+            "--frames needs --out-dir DIR (numbered PNGs) or --gif FILE, or both".into(),
+        ));
+    }
+    if let Some(gif) = &seq.gif {
+        check_output_path("--gif", gif)?;
+    }
+    if let Some(dir) = &seq.out_dir {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::BadInput(format!(
+                "--out-dir {}: is a file, expected a folder",
+                dir.display()
+            )));
+        }
+    }
+    check_time(job.time + (seq.frames - 1) as f64 / seq.fps)?;
+    let (mut scene, device, mut renderer) = prepare(job)?;
+    if let Some(dir) = &seq.out_dir {
+        std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    let bar = if seq.progress {
+        indicatif::ProgressBar::new(seq.frames as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} elapsed, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut written = Vec::new();
+    let mut gif_frames = Vec::new();
+    let mut faces = 0;
+    let mut last = None;
+    for i in 0..seq.frames {
+        scene.set_time(job.time + i as f64 / seq.fps);
+        let frame = renderer.render(&scene)?;
+        faces += frame.faces_rendered;
+        let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, scene.render.ssaa).to_srgb8();
+        if let Some(dir) = &seq.out_dir {
+            let path = dir.join(format!("frame_{i:04}.png"));
+            output::write_png_atomic(&image, &path)?;
+            written.push(path);
+        }
+        if seq.gif.is_some() {
+            gif_frames.push(image);
+        }
+        last = Some(frame.rounds.reason);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if let Some(gif) = &seq.gif {
+        output::write_gif_atomic(&gif_frames, seq.fps, gif)?;
+        written.push(gif.clone());
+    }
+    device.check_validation()?;
+    Ok(RenderReport {
+        written,
+        width: scene.render.width,
+        height: scene.render.height,
+        frames: seq.frames as usize,
+        probes: renderer.plan().probes.len(),
+        faces,
+        rounds: last.unwrap_or_default(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

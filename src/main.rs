@@ -4,6 +4,8 @@
 use clap::{Parser, Subcommand};
 use cubeflect::scene::RenderOverrides;
 use cubeflect::vk::{Device, DeviceOptions};
+use cubeflect::{Error, Job, Sequence};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -16,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file to a PNG.
+    /// Render a scene file to a PNG, or an animation to numbered PNGs and a GIF.
     Render {
         /// The scene (.toml).
         scene: PathBuf,
@@ -33,15 +35,33 @@ enum Command {
         /// Per-face resolution of every probe.
         #[arg(long)]
         cube_size: Option<i64>,
-        /// Mirror bounces: 0 = environment mapping, 1 = one level of reflection.
+        /// Mirror bounces, 0..=32: 0 = environment mapping, k = k levels of mirror-in-mirror.
         #[arg(long)]
         bounces: Option<i64>,
-        /// How probes are rendered: per-face.
+        /// How probes are rendered: multiview, layered or per-face.
         #[arg(long)]
         strategy: Option<String>,
         /// How mirrors sample their probe: infinite.
         #[arg(long)]
         lookup: Option<String>,
+        /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
+        #[arg(long, value_name = "EPS")]
+        converge: Option<f64>,
+        /// The instant to render, in seconds (with --frames: the first frame's).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        time: f64,
+        /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.
+        #[arg(long, value_name = "N")]
+        frames: Option<u32>,
+        /// Frames per second of a sequence.
+        #[arg(long, default_value_t = 24.0)]
+        fps: f64,
+        /// Folder for frame_0000.png, frame_0001.png, ... (created if missing).
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Also write the frames as an animated GIF.
+        #[arg(long)]
+        gif: Option<PathBuf>,
         /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
         /// (also CUBEFLECT_VALIDATE=1).
         #[arg(long)]
@@ -52,6 +72,97 @@ enum Command {
         #[arg(long)]
         validate: bool,
     },
+}
+
+fn run(command: Command) -> Result<(), Error> {
+    match command {
+        Command::Render {
+            scene,
+            out,
+            width,
+            height,
+            ssaa,
+            cube_size,
+            bounces,
+            strategy,
+            lookup,
+            converge,
+            time,
+            frames,
+            fps,
+            out_dir,
+            gif,
+            validate,
+        } => {
+            let job = Job {
+                overrides: RenderOverrides {
+                    width,
+                    height,
+                    ssaa,
+                    cube_size,
+                    bounces,
+                    strategy,
+                    lookup,
+                    converge,
+                },
+                validation: validate || cubeflect::validation_from_env(),
+                time,
+                scene,
+            };
+            let report = match frames {
+                None => {
+                    if out_dir.is_some() || gif.is_some() {
+                        return Err(Error::BadInput("--out-dir and --gif go with --frames N".into()));
+                    }
+                    let out = out.unwrap_or_else(|| cubeflect::default_output(&job.scene));
+                    cubeflect::render_file(&job, &out)?
+                }
+                Some(n) => {
+                    if out.is_some() {
+                        return Err(Error::BadInput(
+                            "with --frames, name the outputs with --out-dir and/or --gif, not --out".into(),
+                        ));
+                    }
+                    let seq = Sequence {
+                        frames: n,
+                        fps,
+                        out_dir,
+                        gif,
+                        progress: std::io::stderr().is_terminal(),
+                    };
+                    cubeflect::render_sequence(&job, &seq)?
+                }
+            };
+            log::info!("bounces: {}", report.rounds);
+            let shown: Vec<String> = report.written.iter().take(3).map(|p| p.display().to_string()).collect();
+            let more = report.written.len().saturating_sub(3);
+            log::info!(
+                "wrote {}{} ({} frame(s) of {}x{}, {} probe(s), {} face(s)) in {:.2} s",
+                shown.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                },
+                report.frames,
+                report.width,
+                report.height,
+                report.probes,
+                report.faces,
+                report.seconds
+            );
+            Ok(())
+        }
+        Command::Info { validate } => {
+            let d = Device::new(&DeviceOptions {
+                validation: validate || cubeflect::validation_from_env(),
+            })?;
+            for (k, v) in d.info.report() {
+                println!("{k:>30}: {v}");
+            }
+            d.check_validation()
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -66,53 +177,7 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    let result = match cli.command {
-        Command::Render {
-            scene,
-            out,
-            width,
-            height,
-            ssaa,
-            cube_size,
-            bounces,
-            strategy,
-            lookup,
-            validate,
-        } => {
-            let overrides = RenderOverrides {
-                width,
-                height,
-                ssaa,
-                cube_size,
-                bounces,
-                strategy,
-                lookup,
-                converge: None,
-            };
-            let out = out.unwrap_or_else(|| cubeflect::default_output(&scene));
-            cubeflect::render_file(&scene, &overrides, &out, validate || cubeflect::validation_from_env()).map(|r| {
-                log::info!(
-                    "wrote {} ({}x{}, {} probe(s), {} face(s)) in {:.2} s",
-                    r.out.display(),
-                    r.width,
-                    r.height,
-                    r.probes,
-                    r.faces,
-                    r.seconds
-                );
-            })
-        }
-        Command::Info { validate } => Device::new(&DeviceOptions {
-            validation: validate || cubeflect::validation_from_env(),
-        })
-        .and_then(|d| {
-            for (k, v) in d.info.report() {
-                println!("{k:>30}: {v}");
-            }
-            d.check_validation()
-        }),
-    };
-    match result {
+    match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -54,6 +54,29 @@ impl LinearImage {
 /// Writes `img` as PNG to `path` through a temporary file in the same folder and
 /// a rename, so a reader never sees a half-written file and a failure leaves none.
 pub fn write_png_atomic(img: &image::RgbImage, path: &Path) -> Result<()> {
+    write_atomic(path, |w| img.write_to(w, image::ImageFormat::Png))
+}
+
+/// Writes an animated, endlessly looping GIF of `frames` at `fps`, atomically.
+pub fn write_gif_atomic(frames: &[image::RgbImage], fps: f64, path: &Path) -> Result<()> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    write_atomic(path, |w| {
+        let mut encoder = GifEncoder::new_with_speed(w, 10);
+        encoder.set_repeat(Repeat::Infinite)?;
+        // GIF delays are in hundredths of a second.
+        let delay = image::Delay::from_numer_denom_ms((100_000.0 / fps).round() as u32, 100);
+        for f in frames {
+            let rgba = image::DynamicImage::ImageRgb8(f.clone()).to_rgba8();
+            encoder.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))?;
+        }
+        Ok(())
+    })
+}
+
+fn write_atomic(
+    path: &Path,
+    encode: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> image::ImageResult<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
@@ -70,11 +93,10 @@ pub fn write_png_atomic(img: &image::RgbImage, path: &Path) -> Result<()> {
     let result = (|| {
         let file = std::fs::File::create(&tmp).map_err(io)?;
         let mut w = std::io::BufWriter::new(file);
-        img.write_to(&mut w, image::ImageFormat::Png)
-            .map_err(|e| Error::Encode {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
+        encode(&mut w).map_err(|e| Error::Encode {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
         let file = w.into_inner().map_err(|e| io(e.into_error()))?;
         file.sync_all().map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)

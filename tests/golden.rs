@@ -50,6 +50,16 @@ fn axes_scene() {
 }
 
 #[test]
+fn orbit_scene() {
+    golden("orbit");
+}
+
+#[test]
+fn facing_mirrors_scene() {
+    golden("facing_mirrors");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()

@@ -59,11 +59,24 @@ pub struct DepthRange {
 const MAX_DEPTH_RATIO: f64 = 1e7;
 
 impl DepthRange {
-    /// The main camera: far reaches the farthest corner of the scene, near is the
-    /// distance to the scene's box (or a fraction of far when the eye is inside it).
-    pub fn for_camera(eye: DVec3, scene: &Aabb) -> DepthRange {
+    /// The main camera looking along unit `forward`: far reaches the farthest
+    /// corner of the scene, near is the smallest view depth of any corner (a
+    /// linear function over a box is smallest at a corner; the distance to the
+    /// box would be too far for points off the view axis), or a fraction of far
+    /// when part of the scene is beside or behind the eye.
+    pub fn for_camera(eye: DVec3, forward: DVec3, scene: &Aabb) -> DepthRange {
         let far = scene.farthest_distance(eye) * 1.01;
-        let near = (scene.distance_to(eye) * 0.99).max(far / MAX_DEPTH_RATIO * 10.0);
+        let nearest_depth = (0..8)
+            .map(|i| {
+                let corner = DVec3::new(
+                    if i & 1 == 0 { scene.min.x } else { scene.max.x },
+                    if i & 2 == 0 { scene.min.y } else { scene.max.y },
+                    if i & 4 == 0 { scene.min.z } else { scene.max.z },
+                );
+                (corner - eye).dot(forward)
+            })
+            .fold(f64::INFINITY, f64::min);
+        let near = (nearest_depth * 0.99).max(far / MAX_DEPTH_RATIO * 10.0);
         DepthRange { near, far }
     }
 
@@ -188,15 +201,30 @@ mod tests {
     }
 
     #[test]
-    fn camera_range_contains_the_scene() {
+    fn camera_near_plane_clips_nothing_in_the_scene() {
         let scene = Aabb {
             min: DVec3::new(-5.0, 0.0, -5.0),
             max: DVec3::new(5.0, 3.0, 5.0),
         };
-        let outside = DepthRange::for_camera(DVec3::new(0.0, 2.0, 20.0), &scene);
-        assert!(outside.near <= 15.0 && outside.near > 14.0, "{outside:?}");
-        assert!(outside.far >= scene.farthest_distance(DVec3::new(0.0, 2.0, 20.0)));
-        let inside = DepthRange::for_camera(DVec3::new(0.0, 1.0, 0.0), &scene);
+        let eye = DVec3::new(0.0, 2.0, 20.0);
+        let forward = (DVec3::new(3.0, 0.0, 0.0) - eye).normalize();
+        let range = DepthRange::for_camera(eye, forward, &scene);
+        // Every corner lies between the planes, including the ones off the axis
+        // that are nearer in depth than the box is in distance.
+        for i in 0..8 {
+            let c = DVec3::new(
+                if i & 1 == 0 { -5.0 } else { 5.0 },
+                if i & 2 == 0 { 0.0 } else { 3.0 },
+                if i & 4 == 0 { -5.0 } else { 5.0 },
+            );
+            let depth = (c - eye).dot(forward);
+            assert!(
+                depth > range.near && depth < range.far,
+                "corner {c} at depth {depth}: {range:?}"
+            );
+        }
+        assert!(range.near < scene.distance_to(eye), "{range:?}");
+        let inside = DepthRange::for_camera(DVec3::new(0.0, 1.0, 0.0), DVec3::NEG_Z, &scene);
         assert!(inside.near > 0.0 && inside.near < 1e-4, "{inside:?}");
     }
 }

@@ -211,7 +211,11 @@ impl FramePlan {
             rounds,
             stop,
             main_read_slots: slots,
-            main_depth: DepthRange::for_camera(scene.camera.eye, &bounds),
+            main_depth: DepthRange::for_camera(
+                scene.camera.eye,
+                (scene.camera.target - scene.camera.eye).normalize(),
+                &bounds,
+            ),
             main_draws,
         }
     }
