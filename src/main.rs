@@ -27,18 +27,18 @@ enum Command {
         /// Output PNG (default: the scene's stem + .png, in the current folder).
         #[arg(long)]
         out: Option<PathBuf>,
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         width: Option<i64>,
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         height: Option<i64>,
         /// Supersampling: render k*width x k*height and box-filter down.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         ssaa: Option<i64>,
         /// Per-face resolution of every probe.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         cube_size: Option<i64>,
         /// Mirror bounces, 0..=32: 0 = environment mapping, k = k levels of mirror-in-mirror.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         bounces: Option<i64>,
         /// How probes are rendered: multiview, layered or per-face.
         #[arg(long)]
@@ -47,7 +47,7 @@ enum Command {
         #[arg(long)]
         lookup: Option<String>,
         /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
-        #[arg(long, value_name = "EPS")]
+        #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
         converge: Option<f64>,
         /// The instant to render, in seconds (with --frames: the first frame's).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -56,7 +56,7 @@ enum Command {
         #[arg(long, value_name = "N")]
         frames: Option<u32>,
         /// Frames per second of a sequence.
-        #[arg(long, default_value_t = 24.0)]
+        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
         fps: f64,
         /// Folder for frame_0000.png, frame_0001.png, ... (created if missing).
         #[arg(long)]

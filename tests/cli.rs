@@ -45,9 +45,21 @@ impl Case {
     /// Runs `render` on a scene text with extra flags; expects exit 2, a message
     /// containing each of `wanted`, and no output file.
     fn refuses(&self, scene: &str, flags: &[&str], wanted: &[&str]) {
+        self.refuses_with(scene, flags, wanted, true)
+    }
+
+    /// As `refuses`, without the `--out` flag (sequences name their outputs).
+    fn refuses_sequence(&self, scene: &str, flags: &[&str], wanted: &[&str]) {
+        self.refuses_with(scene, flags, wanted, false)
+    }
+
+    fn refuses_with(&self, scene: &str, flags: &[&str], wanted: &[&str], with_out: bool) {
         let s = self.write("scene.toml", scene);
         let out = self.path("out.png");
-        let mut args = vec!["render", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        let mut args = vec!["render", s.to_str().unwrap()];
+        if with_out {
+            args.extend(["--out", out.to_str().unwrap()]);
+        }
         args.extend_from_slice(flags);
         let o = cubeflect(&args, self.dir.path());
         let err = stderr(&o);
@@ -307,4 +319,105 @@ fn an_empty_scene_renders_the_environment() {
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&out).unwrap().to_rgb8();
     assert!(img.pixels().all(|p| p.0 == [255, 0, 0]));
+}
+
+#[test]
+fn frames_write_a_numbered_sequence_and_a_gif() {
+    let case = Case::new();
+    let scene = repo().join("scenes/orbit.toml");
+    let dir = case.path("seq");
+    let gif = case.path("orbit.gif");
+    let small = ["--width", "64", "--height", "48", "--cube-size", "32", "--ssaa", "1"];
+    let mut args = vec!["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "2"];
+    args.extend(["--out-dir", dir.to_str().unwrap(), "--gif", gif.to_str().unwrap()]);
+    args.extend(small);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let frames: Vec<_> = (0..3)
+        .map(|i| std::fs::read(dir.join(format!("frame_{i:04}.png"))).unwrap())
+        .collect();
+    assert!(!dir.join("frame_0003.png").exists());
+    assert_ne!(frames[0], frames[1], "the scene moves between frames");
+    // Frame i shows t = i / fps: frame 2 at 2 fps is the instant t = 1.
+    let still = case.path("t1.png");
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--time",
+        "1.0",
+        "--out",
+        still.to_str().unwrap(),
+    ];
+    args.extend(small);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&still).unwrap(), frames[2]);
+    // The GIF holds the same three frames.
+    use image::AnimationDecoder;
+    let decoder =
+        image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
+    let decoded = decoder.into_frames().collect_frames().unwrap();
+    assert_eq!(decoded.len(), 3);
+    assert_eq!(decoded[0].buffer().dimensions(), (64, 48));
+    assert_eq!(decoded[0].delay().numer_denom_ms(), (500, 1), "2 fps");
+    // The log says how many bounce rounds ran and why.
+    assert!(
+        stderr(&o).contains("bounces: 2 round(s), as bounces = 2 asks"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn bad_sequence_options_exit_2() {
+    let case = Case::new();
+    let d = case.path("d");
+    let d = d.to_str().unwrap();
+    let seq = |flags: &[&str], wanted: &str| case.refuses_sequence(GOOD, flags, &[wanted]);
+    seq(&["--frames", "0", "--out-dir", d], "--frames must be between 1 and");
+    seq(&["--frames", "2"], "--frames needs --out-dir DIR");
+    seq(
+        &["--frames", "2", "--fps", "0", "--out-dir", d],
+        "--fps must be above 0",
+    );
+    seq(&["--gif", "x.gif"], "--out-dir and --gif go with --frames N");
+    seq(
+        &["--frames", "2", "--gif", "no/such/dir/x.gif"],
+        "folder no/such/dir does not exist",
+    );
+    case.refuses(
+        GOOD,
+        &["--frames", "2", "--out-dir", d],
+        &["with --frames, name the outputs with --out-dir"],
+    );
+    case.refuses(GOOD, &["--time", "nan"], &["--time must be a finite number"]);
+    case.refuses(GOOD, &["--converge", "-1"], &["converge must be a finite number >= 0"]);
+    assert!(!case.path("d").exists(), "no output folder made for a refused run");
+}
+
+#[test]
+fn every_strategy_renders_from_the_command_line() {
+    let case = Case::new();
+    let s = case.write("scene.toml", GOOD);
+    let mut pictures = Vec::new();
+    for strategy in ["per-face", "multiview", "layered"] {
+        let out = case.path(&format!("{strategy}.png"));
+        let o = cubeflect(
+            &[
+                "render",
+                s.to_str().unwrap(),
+                "--strategy",
+                strategy,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            case.dir.path(),
+        );
+        assert!(o.status.success(), "{strategy}: {}", stderr(&o));
+        pictures.push(std::fs::read(out).unwrap());
+    }
+    assert!(
+        pictures.windows(2).all(|w| w[0] == w[1]),
+        "strategies drew different pictures"
+    );
 }

@@ -605,3 +605,82 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, validation: bool
         validation,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Strategy;
+
+    fn lavapipe(driver_info: &str) -> DeviceInfo {
+        DeviceInfo {
+            name: "llvmpipe".into(),
+            device_type: vk::PhysicalDeviceType::CPU,
+            api_version: vk::API_VERSION_1_3,
+            driver_id: vk::DriverId::MESA_LLVMPIPE,
+            driver_name: "llvmpipe".into(),
+            driver_info: driver_info.into(),
+            driver_version: 1,
+            max_image_dimension_2d: 16384,
+            max_image_dimension_cube: 16384,
+            max_framebuffer_width: 16384,
+            max_framebuffer_height: 16384,
+            max_framebuffer_layers: 2048,
+            max_push_constants_size: 256,
+            max_per_stage_descriptor_samplers: 1 << 20,
+            max_multiview_view_count: 6,
+            timestamp_period_ns: 1.0,
+            timestamp_valid_bits: 64,
+            multiview: true,
+            shader_output_layer: true,
+            ray_tracing_pipeline: false,
+            ray_query: false,
+            acceleration_structure: false,
+            validation: false,
+        }
+    }
+
+    #[test]
+    fn mesa_versions_and_the_multiview_quirk() {
+        let old = lavapipe("Mesa 22.3.6 (LLVM 15.0.6)");
+        assert_eq!(old.mesa_version(), Some((22, 3, 6)));
+        assert!(old.quirks().multiview_layer_write);
+        let new = lavapipe("Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)");
+        assert_eq!(new.mesa_version(), Some((25, 0, 7)));
+        assert!(!new.quirks().multiview_layer_write);
+        let unknown = lavapipe("something else");
+        assert_eq!(unknown.mesa_version(), None);
+        assert!(
+            unknown.quirks().multiview_layer_write,
+            "an unknown lavapipe keeps the workaround"
+        );
+        let nvidia = DeviceInfo {
+            driver_id: vk::DriverId::NVIDIA_PROPRIETARY,
+            driver_info: "575.57.08".into(),
+            ..lavapipe("")
+        };
+        assert!(!nvidia.quirks().multiview_layer_write);
+    }
+
+    #[test]
+    fn strategies_a_device_cannot_do_say_why() {
+        let mut d = lavapipe("Mesa 25.0.7");
+        assert!(Strategy::ALL.iter().all(|s| d.strategy_unsupported(*s).is_none()));
+        d.multiview = false;
+        assert!(d
+            .strategy_unsupported(Strategy::Multiview)
+            .unwrap()
+            .contains("has no multiview"));
+        assert!(d.strategy_unsupported(Strategy::PerFace).is_none());
+        d.multiview = true;
+        d.max_multiview_view_count = 4;
+        assert!(d
+            .strategy_unsupported(Strategy::Multiview)
+            .unwrap()
+            .contains("at most 4 views"));
+        d.shader_output_layer = false;
+        assert!(d
+            .strategy_unsupported(Strategy::Layered)
+            .unwrap()
+            .contains("shaderOutputLayer"));
+    }
+}
