@@ -1,7 +1,6 @@
 // Which pass (view) a vertex belongs to, for each way of rendering a probe:
 //   default    the pass index comes from the push constant (main pass, per-face);
 //   MULTIVIEW  the push constant holds face +X's pass, gl_ViewIndex adds the face;
-//              WRITE_LAYER also routes the view to its layer (a lavapipe workaround);
 //   LAYERED    each draw is instanced six times: gl_InstanceIndex is the face,
 //              written to gl_Layer.
 #ifndef VIEW_GLSL
@@ -10,7 +9,7 @@
 #if defined(MULTIVIEW)
 #extension GL_EXT_multiview : require
 #endif
-#if defined(LAYERED) || defined(WRITE_LAYER)
+#if defined(LAYERED)
 #extension GL_ARB_shader_viewport_layer_array : require
 #endif
 
@@ -27,9 +26,7 @@ uint view_pass() {
 }
 
 void route_layer() {
-#if defined(MULTIVIEW) && defined(WRITE_LAYER)
-    gl_Layer = int(gl_ViewIndex);
-#elif defined(LAYERED)
+#if defined(LAYERED)
     gl_Layer = gl_InstanceIndex;
 #endif
 }

@@ -18,8 +18,10 @@ pub const BINDING_ENV_EQUIRECT: u32 = 5;
 /// Array of `MAX_PROBES` samplerCube: the dynamic cubemaps.
 pub const BINDING_PROBES: u32 = 6;
 
-pub const MAX_TEXTURES: u32 = 32;
-pub const MAX_PROBES: u32 = 16;
+/// With MAX_PROBES and the two environment samplers: 30 samplers a stage, under
+/// the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
+pub const MAX_TEXTURES: u32 = 16;
+pub const MAX_PROBES: u32 = 12;
 pub const MAX_LIGHTS: u32 = 8;
 
 pub const MATERIAL_UNLIT: u32 = 0;

@@ -86,7 +86,7 @@ fn gib(bytes: u64) -> String {
 }
 
 /// Refuses sizes this device cannot hold before anything is allocated.
-fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan) -> Result<()> {
+fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan, strategy: Strategy) -> Result<()> {
     let info = &device.info;
     let r = &scene.render;
     let file = scene.path.display();
@@ -131,22 +131,26 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan) -> Result<()> 
             scene.textures.len()
         )));
     }
+    let samplers = MAX_TEXTURES + MAX_PROBES + 2;
+    if info.max_per_stage_descriptor_samplers < samplers {
+        return Err(Error::NoDevice(format!(
+            "{} allows {} samplers per shader stage; cubeflect needs {samplers}",
+            info.name, info.max_per_stage_descriptor_samplers
+        )));
+    }
     if scene.lights.len() > MAX_LIGHTS as usize {
         return Err(Error::BadInput(format!(
             "{file}: the scene has {} lights; at most {MAX_LIGHTS} are supported",
             scene.lights.len()
         )));
     }
-    if let Some(why) = info
-        .strategy_unsupported(r.strategy)
-        .filter(|_| !plan.rounds.is_empty())
-    {
-        return Err(Error::BadInput(format!("strategy \"{}\": {why}", r.strategy.name())));
+    if let Some(why) = info.strategy_unsupported(strategy).filter(|_| !plan.rounds.is_empty()) {
+        return Err(Error::BadInput(format!("strategy \"{}\": {why}", strategy.name())));
     }
     // Memory the render targets need, against the largest device-local heap:
     // half of it, to leave room for everything else the device holds.
     let cube = r.cube_size as u64 * r.cube_size as u64;
-    let depth_layers = if r.strategy == Strategy::PerFace { 1 } else { 6 };
+    let depth_layers = if strategy == Strategy::PerFace { 1 } else { 6 };
     let probes = plan.probes.len() as u64 * slot_count(plan) as u64 * cube * 6 * 8
         + if plan.probes.is_empty() {
             0
@@ -178,6 +182,27 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan) -> Result<()> 
     Ok(())
 }
 
+/// The strategy asked for; a defaulted one that this device cannot do falls
+/// back to one it can (a chosen one is refused with the reason by check_limits).
+fn choose_strategy(info: &crate::vk::DeviceInfo, render: &crate::scene::RenderSettings) -> Strategy {
+    let asked = render.strategy;
+    match info.strategy_unsupported(asked) {
+        Some(why) if !render.origin.strategy_chosen => {
+            let other = [Strategy::Layered, Strategy::PerFace]
+                .into_iter()
+                .find(|s| info.strategy_unsupported(*s).is_none())
+                .unwrap_or(Strategy::PerFace);
+            log::warn!(
+                "the default strategy {} is unavailable, using {}: {why}",
+                asked.name(),
+                other.name()
+            );
+            other
+        }
+        _ => asked,
+    }
+}
+
 /// Cube images each probe needs: two once any round writes the second slot.
 fn slot_count(plan: &FramePlan) -> usize {
     if plan.renders().any(|(_, r)| r.write_slot == 1) {
@@ -198,8 +223,8 @@ impl Renderer {
     /// Uploads the scene and creates every target and pipeline its frames need.
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<Renderer> {
         let plan = FramePlan::new(scene);
-        check_limits(device, scene, &plan)?;
-        let strategy = scene.render.strategy;
+        let strategy = choose_strategy(&device.info, &scene.render);
+        check_limits(device, scene, &plan, strategy)?;
         let resources = SceneResources::new(device, scene)?;
         let names: Vec<String> = plan
             .probes
@@ -244,7 +269,6 @@ impl Renderer {
         )?;
         let variant = match strategy {
             Strategy::PerFace => "",
-            Strategy::Multiview if device.info.quirks().multiview_layer_write => "_multiview_layer",
             Strategy::Multiview => "_multiview",
             Strategy::Layered => "_layered",
         };

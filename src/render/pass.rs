@@ -34,8 +34,13 @@ pub struct Fragments {
 
 impl Fragments {
     pub fn new(device: &Arc<Device>) -> Result<Fragments> {
+        let mesh = if device.info.dynamic_indexing {
+            "mesh.frag"
+        } else {
+            "mesh_static.frag"
+        };
         Ok(Fragments {
-            mesh: ShaderModule::new(device, "mesh.frag")?,
+            mesh: ShaderModule::new(device, mesh)?,
             sky: ShaderModule::new(device, "sky.frag")?,
         })
     }
@@ -50,7 +55,7 @@ impl ViewPipelines {
     /// `front_face` follows the target's orientation: the main pass flips Y with a
     /// negative viewport height (counter-clockwise stays front), the cube faces do
     /// not flip (their images are mirrored, so clockwise is front). `variant`
-    /// picks the vertex shaders ("", "_multiview", "_multiview_layer", "_layered").
+    /// picks the vertex shaders ("", "_multiview", "_layered").
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         device: &Arc<Device>,

@@ -111,6 +111,8 @@ pub struct RenderOrigins {
     pub height: String,
     pub ssaa: String,
     pub cube_size: String,
+    /// The strategy was asked for (by the file or a flag), not defaulted.
+    pub strategy_chosen: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -573,6 +575,7 @@ impl Builder<'_> {
             Strategy::parse,
         )?;
         let lookup = self.choice(&r.lookup, &o.lookup, "lookup", "--lookup", Lookup::NAMES, Lookup::parse)?;
+        origin.strategy_chosen = strategy.is_some();
         Ok(RenderSettings {
             width,
             height,

@@ -41,21 +41,26 @@ pub struct DeviceInfo {
     pub timestamp_valid_bits: u32,
     pub multiview: bool,
     pub shader_output_layer: bool,
+    /// shaderSampledImageArrayDynamicIndexing; without it the fragment shader
+    /// selects probes and textures with a switch over constant indices.
+    pub dynamic_indexing: bool,
     pub ray_tracing_pipeline: bool,
     pub ray_query: bool,
     pub acceleration_structure: bool,
     pub validation: bool,
 }
 
-/// Driver bugs cubeflect works around, detected from the driver's ID and version.
+/// Driver bugs cubeflect knows of, detected from the driver's ID and version.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Quirks {
     /// Lavapipe before Mesa 25 (seen on Debian 12's 22.3.6) puts every view of
-    /// a multiview pass in layer 0. Writing `gl_Layer = gl_ViewIndex` in the
-    /// vertex shader as well routes each view to its layer (validation clean).
-    /// 25.0.7 is the first version seen correct; versions between are not known,
-    /// so they keep the workaround.
-    pub multiview_layer_write: bool,
+    /// a multiview pass in layer 0. Also writing `gl_Layer = gl_ViewIndex` in
+    /// the vertex shader routes each view to its layer in small tests, but on
+    /// real scenes (depth, many draws) objects of one face still appear in
+    /// another (seen on 22.3.6 with cubeflect's own scenes), so multiview is
+    /// refused there. 25.0.7 is the first version seen correct; versions between
+    /// are not known and count as broken.
+    pub broken_multiview: bool,
 }
 
 fn version(v: u32) -> String {
@@ -80,9 +85,10 @@ impl DeviceInfo {
                 "{} renders at most {} views in a multiview pass, a cube needs 6; use --strategy per-face or layered",
                 self.name, self.max_multiview_view_count
             )),
-            Strategy::Multiview if self.quirks().multiview_layer_write && !self.shader_output_layer => Some(format!(
-                "{}'s multiview needs the gl_Layer workaround, which needs shaderOutputLayer; use --strategy per-face",
-                self.name
+            Strategy::Multiview if self.quirks().broken_multiview => Some(format!(
+                "{} ({}) puts every view of a multiview pass in layer 0 (a lavapipe bug before Mesa 25); \
+                 use --strategy layered or per-face, or install Mesa 25 from bookworm-backports (scripts/setup.sh)",
+                self.name, self.driver_info
             )),
             Strategy::Layered if !self.shader_output_layer => Some(format!(
                 "{} cannot write gl_Layer from a vertex shader (shaderOutputLayer); use --strategy per-face or multiview",
@@ -108,14 +114,20 @@ impl DeviceInfo {
             ),
             ("driver version".into(), self.driver_version_string()),
             ("validation".into(), yes(self.validation)),
-            (
-                "workarounds".into(),
-                if self.quirks().multiview_layer_write {
-                    "multiview views routed with gl_Layer (lavapipe before Mesa 25 puts every view in layer 0)".into()
+            ("workarounds".into(), {
+                let mut w = Vec::new();
+                if self.quirks().broken_multiview {
+                    w.push("multiview refused (lavapipe before Mesa 25 puts every view in layer 0)");
+                }
+                if !self.dynamic_indexing {
+                    w.push("probes and textures picked by a switch (no shaderSampledImageArrayDynamicIndexing)");
+                }
+                if w.is_empty() {
+                    "none".to_string()
                 } else {
-                    "none".into()
-                },
-            ),
+                    w.join("; ")
+                }
+            }),
             ("maxImageDimension2D".into(), self.max_image_dimension_2d.to_string()),
             (
                 "maxImageDimensionCube".into(),
@@ -173,7 +185,7 @@ impl DeviceInfo {
     pub fn quirks(&self) -> Quirks {
         let lavapipe = self.driver_id == vk::DriverId::MESA_LLVMPIPE;
         Quirks {
-            multiview_layer_write: lavapipe && self.mesa_version().is_none_or(|v| v < (25, 0, 0)),
+            broken_multiview: lavapipe && self.mesa_version().is_none_or(|v| v < (25, 0, 0)),
         }
     }
 
@@ -330,7 +342,8 @@ impl Device {
             .queue_priorities(&priorities)];
         // Mirrors index their probe and materials their texture with a value that
         // is uniform per draw (it comes from the draw's push constant).
-        let core = vk::PhysicalDeviceFeatures::default().shader_sampled_image_array_dynamic_indexing(true);
+        let core =
+            vk::PhysicalDeviceFeatures::default().shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing);
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_features(&core)
@@ -575,6 +588,7 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, validation: bool
         .push_next(&mut f11)
         .push_next(&mut f12);
     unsafe { instance.get_physical_device_features2(pd, &mut features) };
+    let dynamic_indexing = features.features.shader_sampled_image_array_dynamic_indexing == vk::TRUE;
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
     let has = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str().ok() == Some(n));
     let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
@@ -599,6 +613,7 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, validation: bool
         timestamp_valid_bits: families.first().map_or(0, |f| f.timestamp_valid_bits),
         multiview: f11.multiview == vk::TRUE,
         shader_output_layer: f12.shader_output_layer == vk::TRUE,
+        dynamic_indexing,
         ray_tracing_pipeline: has(ash::khr::ray_tracing_pipeline::NAME),
         ray_query: has(ash::khr::ray_query::NAME),
         acceleration_structure: has(ash::khr::acceleration_structure::NAME),
@@ -632,6 +647,7 @@ mod tests {
             timestamp_valid_bits: 64,
             multiview: true,
             shader_output_layer: true,
+            dynamic_indexing: true,
             ray_tracing_pipeline: false,
             ray_query: false,
             acceleration_structure: false,
@@ -643,22 +659,27 @@ mod tests {
     fn mesa_versions_and_the_multiview_quirk() {
         let old = lavapipe("Mesa 22.3.6 (LLVM 15.0.6)");
         assert_eq!(old.mesa_version(), Some((22, 3, 6)));
-        assert!(old.quirks().multiview_layer_write);
+        assert!(old.quirks().broken_multiview);
+        assert!(old
+            .strategy_unsupported(Strategy::Multiview)
+            .unwrap()
+            .contains("layer 0"));
+        assert!(old.strategy_unsupported(Strategy::Layered).is_none());
         let new = lavapipe("Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)");
         assert_eq!(new.mesa_version(), Some((25, 0, 7)));
-        assert!(!new.quirks().multiview_layer_write);
+        assert!(!new.quirks().broken_multiview);
         let unknown = lavapipe("something else");
         assert_eq!(unknown.mesa_version(), None);
         assert!(
-            unknown.quirks().multiview_layer_write,
-            "an unknown lavapipe keeps the workaround"
+            unknown.quirks().broken_multiview,
+            "an unknown lavapipe counts as broken"
         );
         let nvidia = DeviceInfo {
             driver_id: vk::DriverId::NVIDIA_PROPRIETARY,
             driver_info: "575.57.08".into(),
             ..lavapipe("")
         };
-        assert!(!nvidia.quirks().multiview_layer_write);
+        assert!(!nvidia.quirks().broken_multiview);
     }
 
     #[test]

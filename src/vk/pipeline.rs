@@ -21,12 +21,11 @@ pub fn spirv(name: &str) -> &'static [u8] {
     shaders!(
         "mesh.vert",
         "mesh_multiview.vert",
-        "mesh_multiview_layer.vert",
         "mesh_layered.vert",
         "mesh.frag",
+        "mesh_static.frag",
         "sky.vert",
         "sky_multiview.vert",
-        "sky_multiview_layer.vert",
         "sky_layered.vert",
         "sky.frag",
     )

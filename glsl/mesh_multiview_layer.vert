@@ -1,4 +1,0 @@
-#version 460
-#define MULTIVIEW
-#define WRITE_LAYER
-#include "mesh_vertex.glsl"

@@ -1,4 +1,0 @@
-#version 460
-#define MULTIVIEW
-#define WRITE_LAYER
-#include "sky_vertex.glsl"
