@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod output;
+pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod vk;
@@ -233,6 +234,34 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         probes: renderer.plan().probes.len(),
         faces,
         rounds: last.unwrap_or_default(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The `cubeflect reference` command: the ray-traced image of the job's scene.
+pub fn reference_file(job: &Job, out: &Path, spp: u32) -> Result<RenderReport> {
+    let start = std::time::Instant::now();
+    check_output_path("--out", out)?;
+    check_time(job.time)?;
+    let mut scene = Scene::load(&job.scene, &job.overrides)?;
+    scene.set_time(job.time);
+    let device = Device::new(&DeviceOptions {
+        validation: job.validation,
+    })?;
+    let r = reference::render_reference(&device, &scene, spp)?;
+    output::write_png_atomic(&r.image.to_srgb8(), out)?;
+    device.check_validation()?;
+    Ok(RenderReport {
+        written: vec![out.to_path_buf()],
+        width: r.image.width,
+        height: r.image.height,
+        frames: 1,
+        probes: 0,
+        faces: 0,
+        rounds: format!(
+            "traced with {spp} sample(s) per pixel, up to {} reflection(s), over {} triangles in {:.2} s",
+            scene.render.bounces, r.triangles, r.seconds
+        ),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

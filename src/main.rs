@@ -69,6 +69,25 @@ enum Command {
         #[arg(long)]
         validate: bool,
     },
+    /// Ray-trace the scene (exact mirror reflections) for comparison.
+    Reference {
+        scene: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Samples per pixel, jittered and box-filtered.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        #[arg(long, allow_negative_numbers = true)]
+        bounces: Option<i64>,
+        #[arg(long, allow_negative_numbers = true)]
+        width: Option<i64>,
+        #[arg(long, allow_negative_numbers = true)]
+        height: Option<i64>,
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        time: f64,
+        #[arg(long)]
+        validate: bool,
+    },
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info {
         #[arg(long)]
@@ -151,6 +170,46 @@ fn run(command: Command) -> Result<(), Error> {
                 report.height,
                 report.probes,
                 report.faces,
+                report.seconds
+            );
+            Ok(())
+        }
+        Command::Reference {
+            scene,
+            out,
+            spp,
+            bounces,
+            width,
+            height,
+            time,
+            validate,
+        } => {
+            let job = Job {
+                overrides: RenderOverrides {
+                    width,
+                    height,
+                    bounces,
+                    ..Default::default()
+                },
+                validation: validate || cubeflect::validation_from_env(),
+                time,
+                scene,
+            };
+            let out = out.unwrap_or_else(|| {
+                let stem = job
+                    .scene
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "out".into());
+                PathBuf::from(format!("{stem}_reference.png"))
+            });
+            let report = cubeflect::reference_file(&job, &out, spp)?;
+            log::info!("{}", report.rounds);
+            log::info!(
+                "wrote {} ({}x{}) in {:.2} s",
+                out.display(),
+                report.width,
+                report.height,
                 report.seconds
             );
             Ok(())

@@ -45,9 +45,11 @@ layout(set = 0, binding = BINDING_ENV_CUBE) uniform samplerCube env_cube;
 layout(set = 0, binding = BINDING_ENV_EQUIRECT) uniform sampler2D env_equirect;
 layout(set = 0, binding = BINDING_PROBES) uniform samplerCube probes[MAX_PROBES];
 
+#if !defined(NO_PUSH_CONSTANTS)
 layout(push_constant) uniform Push {
     uint pass_index;
     uint draw_index;
 } pc;
+#endif
 
 #endif

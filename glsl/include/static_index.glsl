@@ -51,4 +51,26 @@ vec3 sample_texture(int i, vec2 uv) {
     return vec3(1.0);
 }
 
+vec3 sample_texture_lod(int i, vec2 uv) {
+    switch (i) {
+    case 0: return textureLod(textures[0], uv, 0.0).rgb;
+    case 1: return textureLod(textures[1], uv, 0.0).rgb;
+    case 2: return textureLod(textures[2], uv, 0.0).rgb;
+    case 3: return textureLod(textures[3], uv, 0.0).rgb;
+    case 4: return textureLod(textures[4], uv, 0.0).rgb;
+    case 5: return textureLod(textures[5], uv, 0.0).rgb;
+    case 6: return textureLod(textures[6], uv, 0.0).rgb;
+    case 7: return textureLod(textures[7], uv, 0.0).rgb;
+    case 8: return textureLod(textures[8], uv, 0.0).rgb;
+    case 9: return textureLod(textures[9], uv, 0.0).rgb;
+    case 10: return textureLod(textures[10], uv, 0.0).rgb;
+    case 11: return textureLod(textures[11], uv, 0.0).rgb;
+    case 12: return textureLod(textures[12], uv, 0.0).rgb;
+    case 13: return textureLod(textures[13], uv, 0.0).rgb;
+    case 14: return textureLod(textures[14], uv, 0.0).rgb;
+    case 15: return textureLod(textures[15], uv, 0.0).rgb;
+    }
+    return vec3(1.0);
+}
+
 #endif

@@ -17,6 +17,12 @@ pub const BINDING_ENV_CUBE: u32 = 4;
 pub const BINDING_ENV_EQUIRECT: u32 = 5;
 /// Array of `MAX_PROBES` samplerCube: the dynamic cubemaps.
 pub const BINDING_PROBES: u32 = 6;
+/// Ray-traced reference only: storage buffers of BVH nodes and triangles, the
+/// output pixels, and a uniform block of its parameters.
+pub const BINDING_BVH_NODES: u32 = 7;
+pub const BINDING_TRIANGLES: u32 = 8;
+pub const BINDING_OUTPUT: u32 = 9;
+pub const BINDING_REFERENCE: u32 = 10;
 
 /// With MAX_PROBES and the two environment samplers: 30 samplers a stage, under
 /// the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
@@ -43,6 +49,10 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_ENV_CUBE", BINDING_ENV_CUBE),
     ("BINDING_ENV_EQUIRECT", BINDING_ENV_EQUIRECT),
     ("BINDING_PROBES", BINDING_PROBES),
+    ("BINDING_BVH_NODES", BINDING_BVH_NODES),
+    ("BINDING_TRIANGLES", BINDING_TRIANGLES),
+    ("BINDING_OUTPUT", BINDING_OUTPUT),
+    ("BINDING_REFERENCE", BINDING_REFERENCE),
     ("MAX_TEXTURES", MAX_TEXTURES),
     ("MAX_PROBES", MAX_PROBES),
     ("MAX_LIGHTS", MAX_LIGHTS),

@@ -203,6 +203,74 @@ fn choose_strategy(info: &crate::vk::DeviceInfo, render: &crate::scene::RenderSe
     }
 }
 
+/// Set 0 as every scene shader sees it (numbers from bindings.rs).
+pub fn scene_bindings(stages: vk::ShaderStageFlags) -> Vec<vk::DescriptorSetLayoutBinding<'static>> {
+    let binding = |b: u32, ty: vk::DescriptorType, count: u32| {
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(b)
+            .descriptor_type(ty)
+            .descriptor_count(count)
+            .stage_flags(stages)
+    };
+    let sampler = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
+    vec![
+        binding(BINDING_FRAME, vk::DescriptorType::UNIFORM_BUFFER, 1),
+        binding(BINDING_PASSES, vk::DescriptorType::STORAGE_BUFFER, 1),
+        binding(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, 1),
+        binding(BINDING_TEXTURES, sampler, MAX_TEXTURES),
+        binding(BINDING_ENV_CUBE, sampler, 1),
+        binding(BINDING_ENV_EQUIRECT, sampler, 1),
+        binding(BINDING_PROBES, sampler, MAX_PROBES),
+    ]
+}
+
+/// Fills the scene bindings of `set`: the frame, pass and draw buffers (in that
+/// order), the scene's textures and environment, and `probes` in the probe slots.
+pub fn write_scene_set(
+    device: &Device,
+    set: vk::DescriptorSet,
+    res: &SceneResources,
+    [frame, passes, draws]: [&Buffer; 3],
+    probes: &[vk::ImageView],
+) {
+    let image = |view: vk::ImageView, sampler: vk::Sampler| vk::DescriptorImageInfo {
+        sampler,
+        image_view: view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    };
+    let buf = |b: &Buffer| {
+        [vk::DescriptorBufferInfo {
+            buffer: b.raw,
+            offset: 0,
+            range: vk::WHOLE_SIZE,
+        }]
+    };
+    let (frame, passes, draws) = (buf(frame), buf(passes), buf(draws));
+    let textures: Vec<_> = (0..MAX_TEXTURES as usize)
+        .map(|i| image(res.textures.get(i).map_or(res.white.1, |t| t.1), res.repeat_sampler.raw))
+        .collect();
+    let env_cube = [image(res.env_cube.1, res.clamp_sampler.raw)];
+    let env_equirect = [image(res.env_equirect.1, res.equirect_sampler.raw)];
+    let probes: Vec<_> = probes.iter().map(|v| image(*v, res.clamp_sampler.raw)).collect();
+    let w = |binding: u32, ty: vk::DescriptorType| {
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(binding)
+            .descriptor_type(ty)
+    };
+    let sampler = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
+    let writes = [
+        w(BINDING_FRAME, vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&frame),
+        w(BINDING_PASSES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&passes),
+        w(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&draws),
+        w(BINDING_TEXTURES, sampler).image_info(&textures),
+        w(BINDING_ENV_CUBE, sampler).image_info(&env_cube),
+        w(BINDING_ENV_EQUIRECT, sampler).image_info(&env_equirect),
+        w(BINDING_PROBES, sampler).image_info(&probes),
+    ];
+    unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
+}
+
 /// Cube images each probe needs: two once any round writes the second slot.
 fn slot_count(plan: &FramePlan) -> usize {
     if plan.renders().any(|(_, r)| r.write_slot == 1) {
@@ -238,24 +306,7 @@ impl Renderer {
             scene.render.height * scene.render.ssaa,
         )?;
 
-        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let binding = |b: u32, ty: vk::DescriptorType, count: u32| {
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(b)
-                .descriptor_type(ty)
-                .descriptor_count(count)
-                .stage_flags(stages)
-        };
-        let sampler = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
-        let bindings = [
-            binding(BINDING_FRAME, vk::DescriptorType::UNIFORM_BUFFER, 1),
-            binding(BINDING_PASSES, vk::DescriptorType::STORAGE_BUFFER, 1),
-            binding(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, 1),
-            binding(BINDING_TEXTURES, sampler, MAX_TEXTURES),
-            binding(BINDING_ENV_CUBE, sampler, 1),
-            binding(BINDING_ENV_EQUIRECT, sampler, 1),
-            binding(BINDING_PROBES, sampler, MAX_PROBES),
-        ];
+        let bindings = scene_bindings(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
         let layout = PipelineLayout::new(device, "scene layout", &bindings, PUSH_CONSTANT_BYTES)?;
         let fragments = Fragments::new(device)?;
         let main_pipelines = ViewPipelines::new(
@@ -304,7 +355,7 @@ impl Renderer {
                 descriptor_count: 2 * sets,
             },
             vk::DescriptorPoolSize {
-                ty: sampler,
+                ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
                 descriptor_count: (MAX_TEXTURES + 2 + MAX_PROBES) * sets,
             },
         ];
@@ -356,53 +407,19 @@ impl Renderer {
 
     /// Fills a descriptor set; `slots[p]` picks which cube of probe p is bound.
     fn write_set(&self, set: vk::DescriptorSet, slots: &[Option<usize>]) {
-        let res = &self.resources;
-        let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
-        let image = |view: vk::ImageView, sampler: vk::Sampler| vk::DescriptorImageInfo {
-            sampler,
-            image_view: view,
-            image_layout: read_only,
-        };
-        let buf = |b: &Buffer| {
-            [vk::DescriptorBufferInfo {
-                buffer: b.raw,
-                offset: 0,
-                range: vk::WHOLE_SIZE,
-            }]
-        };
-        let frame = buf(&self.frame_buffer);
-        let passes = buf(&self.pass_buffer);
-        let draws = buf(&self.draw_buffer);
-        let textures: Vec<_> = (0..MAX_TEXTURES as usize)
-            .map(|i| image(res.textures.get(i).map_or(res.white.1, |t| t.1), res.repeat_sampler.raw))
-            .collect();
-        let env_cube = [image(res.env_cube.1, res.clamp_sampler.raw)];
-        let env_equirect = [image(res.env_equirect.1, res.equirect_sampler.raw)];
-        let probes: Vec<_> = (0..MAX_PROBES as usize)
-            .map(|p| {
-                let view = match (self.probes.cubes.get(p), slots.get(p).copied().flatten()) {
-                    (Some(cube), Some(slot)) => cube.slots[slot].cube_view,
-                    _ => res.black_cube.1,
-                };
-                image(view, res.clamp_sampler.raw)
+        let probes: Vec<vk::ImageView> = (0..MAX_PROBES as usize)
+            .map(|p| match (self.probes.cubes.get(p), slots.get(p).copied().flatten()) {
+                (Some(cube), Some(slot)) => cube.slots[slot].cube_view,
+                _ => self.resources.black_cube.1,
             })
             .collect();
-        let w = |binding: u32, ty: vk::DescriptorType| {
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(binding)
-                .descriptor_type(ty)
-        };
-        let writes = [
-            w(BINDING_FRAME, vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&frame),
-            w(BINDING_PASSES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&passes),
-            w(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&draws),
-            w(BINDING_TEXTURES, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&textures),
-            w(BINDING_ENV_CUBE, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&env_cube),
-            w(BINDING_ENV_EQUIRECT, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&env_equirect),
-            w(BINDING_PROBES, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&probes),
-        ];
-        unsafe { self.device.raw.update_descriptor_sets(&writes, &[]) };
+        write_scene_set(
+            &self.device,
+            set,
+            &self.resources,
+            [&self.frame_buffer, &self.pass_buffer, &self.draw_buffer],
+            &probes,
+        );
     }
 
     pub fn plan(&self) -> &FramePlan {

@@ -28,6 +28,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "sky_multiview.vert",
         "sky_layered.vert",
         "sky.frag",
+        "reference.comp",
+        "reference_static.comp",
     )
 }
 
@@ -215,6 +217,7 @@ pub struct PipelineLayout {
 }
 
 impl PipelineLayout {
+    /// `push_constant_bytes` 0: no push constants.
     pub fn new(
         device: &Arc<Device>,
         name: &str,
@@ -232,9 +235,14 @@ impl PipelineLayout {
             .offset(0)
             .size(push_constant_bytes)];
         let layouts = [set_layout];
+        let ranges = if push_constant_bytes == 0 {
+            &ranges[..0]
+        } else {
+            &ranges[..]
+        };
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&layouts)
-            .push_constant_ranges(&ranges);
+            .push_constant_ranges(ranges);
         let raw = match unsafe { device.raw.create_pipeline_layout(&info, None) } {
             Ok(r) => r,
             Err(e) => {
@@ -362,6 +370,32 @@ impl Pipeline {
         }
         .map_err(|(_, e)| e)?[0];
         device.set_name(raw, desc.name);
+        Ok(Pipeline {
+            raw,
+            device: device.clone(),
+        })
+    }
+}
+
+impl Pipeline {
+    pub fn compute(
+        device: &Arc<Device>,
+        name: &str,
+        module: &ShaderModule,
+        layout: &PipelineLayout,
+    ) -> Result<Pipeline> {
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module.raw)
+            .name(ENTRY);
+        let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.raw);
+        let raw = unsafe {
+            device
+                .raw
+                .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
+        }
+        .map_err(|(_, e)| e)?[0];
+        device.set_name(raw, name);
         Ok(Pipeline {
             raw,
             device: device.clone(),

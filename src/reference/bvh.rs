@@ -1,0 +1,205 @@
+//! A bounding volume hierarchy over every triangle of the scene, built on the
+//! CPU in camera-relative f32 (positions are computed in f64 relative to the
+//! eye, like the rasterizer's), flattened for the GPU's traversal.
+
+use crate::scene::Scene;
+use bytemuck::{Pod, Zeroable};
+use glam::{DMat3, DMat4, DVec3, Vec3, Vec4};
+
+/// One triangle with its shading attributes, as glsl/include/bvh.glsl reads it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuTriangle {
+    /// xyz: the three corners relative to the eye; p0.w holds the object index.
+    pub p: [Vec4; 3],
+    /// xyz: vertex normals in world space.
+    pub n: [Vec4; 3],
+    /// uv0.xy, uv1.xy.
+    pub uv01: Vec4,
+    /// uv2.xy.
+    pub uv2: Vec4,
+}
+const _: () = assert!(size_of::<GpuTriangle>() == 128);
+
+/// A node: bounds, and in min.w / max.w (as bits) either the first child
+/// (count 0; the second child follows it) or the first triangle and its count.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuNode {
+    pub min: Vec4,
+    pub max: Vec4,
+}
+const _: () = assert!(size_of::<GpuNode>() == 32);
+
+pub struct Bvh {
+    pub nodes: Vec<GpuNode>,
+    pub triangles: Vec<GpuTriangle>,
+}
+
+const LEAF_SIZE: usize = 4;
+
+impl Bvh {
+    /// Every object's triangles, relative to `origin`.
+    pub fn build(scene: &Scene, origin: DVec3) -> Bvh {
+        let mut tris = Vec::new();
+        for (object, o) in scene.objects.iter().enumerate() {
+            let mesh = &scene.meshes[o.mesh];
+            let m = DMat4::from_translation(-origin) * o.object_to_world;
+            let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
+            let pos: Vec<Vec3> = mesh
+                .vertices
+                .iter()
+                .map(|v| m.transform_point3(Vec3::from_array(v.position).as_dvec3()).as_vec3())
+                .collect();
+            let nrm: Vec<Vec3> = mesh
+                .vertices
+                .iter()
+                .map(|v| {
+                    (normal * Vec3::from_array(v.normal).as_dvec3())
+                        .normalize_or_zero()
+                        .as_vec3()
+                })
+                .collect();
+            for t in mesh.indices.chunks_exact(3) {
+                let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+                let uv = |i: usize| mesh.vertices[i].uv;
+                tris.push(GpuTriangle {
+                    p: [
+                        pos[a].extend(f32::from_bits(object as u32)),
+                        pos[b].extend(0.0),
+                        pos[c].extend(0.0),
+                    ],
+                    n: [nrm[a].extend(0.0), nrm[b].extend(0.0), nrm[c].extend(0.0)],
+                    uv01: Vec4::new(uv(a)[0], uv(a)[1], uv(b)[0], uv(b)[1]),
+                    uv2: Vec4::new(uv(c)[0], uv(c)[1], 0.0, 0.0),
+                });
+            }
+        }
+        let mut order: Vec<usize> = (0..tris.len()).collect();
+        let centroids: Vec<Vec3> = tris
+            .iter()
+            .map(|t| (t.p[0].truncate() + t.p[1].truncate() + t.p[2].truncate()) / 3.0)
+            .collect();
+        let mut nodes = vec![GpuNode::zeroed()];
+        if !tris.is_empty() {
+            build_node(&tris, &centroids, &mut order, 0, &mut nodes, 0);
+        } else {
+            // An empty tree: a leaf with no triangles whose bounds nothing hits.
+            nodes[0] = GpuNode {
+                min: Vec3::splat(f32::MAX).extend(f32::from_bits(0)),
+                max: Vec3::splat(-f32::MAX).extend(f32::from_bits(0)),
+            };
+        }
+        let triangles = order.iter().map(|&i| tris[i]).collect();
+        Bvh { nodes, triangles }
+    }
+}
+
+fn bounds(tris: &[GpuTriangle], ids: &[usize]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for &i in ids {
+        for p in &tris[i].p {
+            lo = lo.min(p.truncate());
+            hi = hi.max(p.truncate());
+        }
+    }
+    (lo, hi)
+}
+
+/// Fills node `at` with the triangles `ids` (a window of `order` starting at
+/// `first`): a leaf when few, else split at the median centroid of the longest axis.
+fn build_node(
+    tris: &[GpuTriangle],
+    centroids: &[Vec3],
+    order: &mut [usize],
+    first: usize,
+    nodes: &mut Vec<GpuNode>,
+    at: usize,
+) {
+    let (lo, hi) = bounds(tris, order);
+    if order.len() <= LEAF_SIZE {
+        nodes[at] = GpuNode {
+            min: lo.extend(f32::from_bits(first as u32)),
+            max: hi.extend(f32::from_bits(order.len() as u32)),
+        };
+        return;
+    }
+    let (clo, chi) = order.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(a, b), &i| (a.min(centroids[i]), b.max(centroids[i])),
+    );
+    let extent = chi - clo;
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| centroids[a][axis].total_cmp(&centroids[b][axis]));
+    let left = nodes.len();
+    nodes.push(GpuNode::zeroed());
+    nodes.push(GpuNode::zeroed());
+    nodes[at] = GpuNode {
+        min: lo.extend(f32::from_bits(left as u32)),
+        max: hi.extend(f32::from_bits(0)),
+    };
+    let (a, b) = order.split_at_mut(mid);
+    build_node(tris, centroids, a, first, nodes, left);
+    build_node(tris, centroids, b, first + mid, nodes, left + 1);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::RenderOverrides;
+    use std::path::Path;
+
+    #[test]
+    fn every_triangle_sits_in_one_leaf_inside_its_ancestors() {
+        let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+            [[object]]\nmesh = \"sphere\"\nmaterial = { kind = \"mirror\" }\n\
+            [[object]]\nmesh = \"cube\"\ntranslate = [3.0, 0.0, 0.0]\nmaterial = { kind = \"unlit\" }\n";
+        let scene = Scene::parse(Path::new("b.toml"), text, &RenderOverrides::default()).unwrap();
+        let bvh = Bvh::build(&scene, scene.camera.eye);
+        let total = scene.meshes.iter().map(|m| m.indices.len() / 3).sum::<usize>();
+        assert_eq!(bvh.triangles.len(), total);
+        let mut seen = vec![0u32; total];
+        fn walk(bvh: &Bvh, n: usize, lo: Vec3, hi: Vec3, seen: &mut [u32]) {
+            let node = bvh.nodes[n];
+            assert!(node.min.truncate().cmpge(lo - 1e-6).all() && node.max.truncate().cmple(hi + 1e-6).all());
+            let (a, count) = (node.min.w.to_bits() as usize, node.max.w.to_bits() as usize);
+            if count == 0 {
+                walk(bvh, a, node.min.truncate(), node.max.truncate(), seen);
+                walk(bvh, a + 1, node.min.truncate(), node.max.truncate(), seen);
+            } else {
+                for t in &bvh.triangles[a..a + count] {
+                    for p in &t.p {
+                        assert!(p.truncate().cmpge(node.min.truncate() - 1e-6).all());
+                        assert!(p.truncate().cmple(node.max.truncate() + 1e-6).all());
+                    }
+                }
+                for s in &mut seen[a..a + count] {
+                    *s += 1;
+                }
+            }
+        }
+        walk(
+            &bvh,
+            0,
+            Vec3::splat(f32::NEG_INFINITY),
+            Vec3::splat(f32::INFINITY),
+            &mut seen,
+        );
+        assert!(seen.iter().all(|&s| s == 1), "each triangle in exactly one leaf");
+        // Relative to the eye: the sphere's nearest point is 4 units in front.
+        let z_max = bvh
+            .triangles
+            .iter()
+            .flat_map(|t| t.p.iter().map(|p| p.z))
+            .fold(f32::MIN, f32::max);
+        assert!((z_max + 4.0).abs() < 1e-5, "{z_max}");
+    }
+}

@@ -1,0 +1,280 @@
+//! The ray-traced reference: the same scene, camera, shading and bounce rule as
+//! the rasterizer, with exact mirror reflections. A compute shader traces rays
+//! through a BVH built on the CPU, so it runs on every Vulkan device (lavapipe
+//! included); samples are jittered over each pixel and box-filtered.
+
+pub mod bvh;
+
+use crate::error::{Error, Result};
+use crate::output::LinearImage;
+use crate::render::bindings::*;
+use crate::render::gpu::FrameData;
+use crate::render::plan::FramePlan;
+use crate::render::resources::SceneResources;
+use crate::render::{scene_bindings, write_scene_set};
+use crate::scene::Scene;
+use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
+use crate::vk::{Buffer, Device};
+use ash::vk;
+use bvh::Bvh;
+use bytemuck::{Pod, Zeroable};
+use glam::{IVec4, Vec4};
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// Most samples per pixel `reference` takes.
+pub const MAX_SPP: u32 = 65536;
+/// Samples traced per dispatch: keeps each submission short.
+const SPP_PER_DISPATCH: u32 = 16;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct GpuReference {
+    size: IVec4,
+    params: Vec4,
+}
+const _: () = assert!(size_of::<GpuReference>() == 32);
+
+/// A reference image and what it cost.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    pub image: LinearImage,
+    pub triangles: usize,
+    /// Wall time of the GPU work (all dispatches), in seconds.
+    pub seconds: f64,
+}
+
+/// Traces `scene` (at its current pose, `scene.render` width, height and
+/// bounces) with `spp` samples per pixel.
+pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result<Reference> {
+    if spp == 0 || spp > MAX_SPP {
+        return Err(Error::BadInput(format!(
+            "--spp must be between 1 and {MAX_SPP}, got {spp}"
+        )));
+    }
+    let (w, h) = (scene.render.width, scene.render.height);
+    // The main pass's data only: camera, lights relative to the eye, materials.
+    let mut plan = FramePlan::new(scene);
+    plan.rounds.clear();
+    let data = FrameData::build(scene, &plan);
+    let resources = SceneResources::new(device, scene)?;
+    let bvh = Bvh::build(scene, scene.camera.eye);
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let frame = Buffer::with_data(
+        device,
+        "reference frame",
+        bytemuck::bytes_of(&data.frame),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+    )?;
+    let passes = Buffer::with_data(device, "reference passes", bytemuck::cast_slice(&data.passes), storage)?;
+    let draws = Buffer::with_data(
+        device,
+        "reference materials",
+        bytemuck::cast_slice(&data.draws),
+        storage,
+    )?;
+    let nodes = Buffer::with_data(device, "bvh nodes", bytemuck::cast_slice(&bvh.nodes), storage)?;
+    let tris = Buffer::with_data(device, "bvh triangles", bytemuck::cast_slice(&bvh.triangles), storage)?;
+    let pixel_bytes = w as u64 * h as u64 * 16;
+    let output = Buffer::new(
+        device,
+        "reference pixels",
+        pixel_bytes,
+        storage | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let extent = scene.bounds().half_extent().length().max(1e-6);
+    let mut params = Buffer::new(
+        device,
+        "reference parameters",
+        size_of::<GpuReference>() as u64 * MAX_SPP.div_ceil(SPP_PER_DISPATCH) as u64,
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )?;
+
+    let stages = vk::ShaderStageFlags::COMPUTE;
+    let mut bindings = scene_bindings(stages);
+    let extra = |b: u32, ty: vk::DescriptorType| {
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(b)
+            .descriptor_type(ty)
+            .descriptor_count(1)
+            .stage_flags(stages)
+    };
+    bindings.push(extra(BINDING_BVH_NODES, vk::DescriptorType::STORAGE_BUFFER));
+    bindings.push(extra(BINDING_TRIANGLES, vk::DescriptorType::STORAGE_BUFFER));
+    bindings.push(extra(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER));
+    bindings.push(extra(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC));
+    let layout = PipelineLayout::new(device, "reference layout", &bindings, 0)?;
+    let shader = if device.info.dynamic_indexing {
+        "reference.comp"
+    } else {
+        "reference_static.comp"
+    };
+    let module = ShaderModule::new(device, shader)?;
+    let pipeline = Pipeline::compute(device, "reference", &module, &layout)?;
+
+    let sizes = [
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::UNIFORM_BUFFER,
+            descriptor_count: 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
+            descriptor_count: 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER,
+            descriptor_count: 5,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            descriptor_count: MAX_TEXTURES + 2 + MAX_PROBES,
+        },
+    ];
+    let pool = unsafe {
+        device.raw.create_descriptor_pool(
+            &vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes),
+            None,
+        )
+    }?;
+    // From here on the pool must be destroyed whatever happens.
+    let result = (|| {
+        let layouts = [layout.set_layout];
+        let set = unsafe {
+            device.raw.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )
+        }?[0];
+        let probes = vec![resources.black_cube.1; MAX_PROBES as usize];
+        write_scene_set(device, set, &resources, [&frame, &passes, &draws], &probes);
+        let buf = |b: &Buffer, range: u64| {
+            [vk::DescriptorBufferInfo {
+                buffer: b.raw,
+                offset: 0,
+                range,
+            }]
+        };
+        let (n, t, o) = (
+            buf(&nodes, vk::WHOLE_SIZE),
+            buf(&tris, vk::WHOLE_SIZE),
+            buf(&output, vk::WHOLE_SIZE),
+        );
+        let p = buf(&params, size_of::<GpuReference>() as u64);
+        let wr = |b: u32, ty: vk::DescriptorType| {
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(b)
+                .descriptor_type(ty)
+        };
+        let writes = [
+            wr(BINDING_BVH_NODES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&n),
+            wr(BINDING_TRIANGLES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&t),
+            wr(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&o),
+            wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p),
+        ];
+        unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
+
+        // One uniform block per dispatch, at offsets the device accepts.
+        let align = unsafe { device.instance.get_physical_device_properties(device.physical) }
+            .limits
+            .min_uniform_buffer_offset_alignment
+            .max(size_of::<GpuReference>() as u64);
+        let dispatches = spp.div_ceil(SPP_PER_DISPATCH);
+        if align * dispatches as u64 > params.size {
+            params = Buffer::new(
+                device,
+                "reference parameters",
+                align * dispatches as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?;
+            let p = buf(&params, size_of::<GpuReference>() as u64);
+            let write = [wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p)];
+            unsafe { device.raw.update_descriptor_sets(&write, &[]) };
+        }
+        for d in 0..dispatches {
+            let block = GpuReference {
+                size: IVec4::new(
+                    w as i32,
+                    h as i32,
+                    SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
+                    scene.render.bounces as i32,
+                ),
+                params: Vec4::new((extent * 1e-5) as f32, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
+            };
+            params.write((align * d as u64) as usize, bytemuck::bytes_of(&block));
+        }
+        let start = std::time::Instant::now();
+        device.submit_and_wait("reference: clear", |cmd| {
+            unsafe { device.raw.cmd_fill_buffer(cmd, output.raw, 0, vk::WHOLE_SIZE, 0) };
+            Ok(())
+        })?;
+        for d in 0..dispatches {
+            device.submit_and_wait("reference: trace", |cmd| {
+                let raw = &device.raw;
+                unsafe {
+                    // The clear, or the last dispatch's sums, before this one adds to them.
+                    let b = vk::MemoryBarrier::default()
+                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE)
+                        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE);
+                    raw.cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::DependencyFlags::empty(),
+                        &[b],
+                        &[],
+                        &[],
+                    );
+                    raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
+                    raw.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::COMPUTE,
+                        layout.raw,
+                        0,
+                        &[set],
+                        &[(align * d as u64) as u32],
+                    );
+                    raw.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1);
+                    // The sums are read by the host after the fence.
+                    let b = vk::MemoryBarrier::default()
+                        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                        .dst_access_mask(vk::AccessFlags::HOST_READ);
+                    raw.cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::PipelineStageFlags::HOST,
+                        vk::DependencyFlags::empty(),
+                        &[b],
+                        &[],
+                        &[],
+                    );
+                }
+                Ok(())
+            })?;
+        }
+        let seconds = start.elapsed().as_secs_f64();
+        let sums: Vec<f32> = bytemuck::pod_collect_to_vec(output.mapped());
+        let rgb = sums
+            .chunks_exact(4)
+            .map(|p| {
+                let n = p[3].max(1.0);
+                [p[0] / n, p[1] / n, p[2] / n]
+            })
+            .collect();
+        Ok(Reference {
+            image: LinearImage {
+                width: w,
+                height: h,
+                rgb,
+            },
+            triangles: bvh.triangles.len(),
+            seconds,
+        })
+    })();
+    unsafe { device.raw.destroy_descriptor_pool(pool, None) };
+    result
+}
