@@ -7,6 +7,7 @@
 #![warn(rust_2018_idioms, trivial_casts, unused_qualifications)]
 
 pub mod error;
+pub mod metrics;
 pub mod output;
 pub mod reference;
 pub mod render;
@@ -264,4 +265,21 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32) -> Result<RenderReport> {
         ),
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The `cubeflect compare` command: metrics of `a` against `b`, optionally over
+/// a mask, with an optional heat map of the difference.
+pub fn compare_files(a: &Path, b: &Path, mask: Option<&Path>, diff: Option<&Path>) -> Result<metrics::Metrics> {
+    if let Some(d) = diff {
+        check_output_path("--diff", d)?;
+    }
+    let ia = metrics::read_rgb(a, "image")?;
+    let ib = metrics::read_rgb(b, "image")?;
+    let im = mask.map(|m| metrics::read_rgb(m, "mask")).transpose()?;
+    let m = metrics::compare(&ia, &ib, im.as_ref())
+        .map_err(|e| Error::BadInput(format!("{} vs {}: {e}", a.display(), b.display())))?;
+    if let Some(d) = diff {
+        output::write_png_atomic(&metrics::heat_map(&ia, &ib, 0.25), d)?;
+    }
+    Ok(m)
 }

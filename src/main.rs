@@ -88,6 +88,20 @@ enum Command {
         #[arg(long)]
         validate: bool,
     },
+    /// Compare two images: RMSE, PSNR (dB) and SSIM, over everything or a mask.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Only pixels where this image is bright (> 127 in any channel) count.
+        #[arg(long)]
+        mask: Option<PathBuf>,
+        /// Write a heat map of the difference (white at 0.25 or more).
+        #[arg(long)]
+        diff: Option<PathBuf>,
+        /// Print JSON instead of a line of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info {
         #[arg(long)]
@@ -212,6 +226,18 @@ fn run(command: Command) -> Result<(), Error> {
                 report.height,
                 report.seconds
             );
+            Ok(())
+        }
+        Command::Compare { a, b, mask, diff, json } => {
+            let m = cubeflect::compare_files(&a, &b, mask.as_deref(), diff.as_deref())?;
+            if json {
+                println!("{}", m.to_json());
+            } else {
+                println!(
+                    "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  ({} pixels)",
+                    m.rmse, m.psnr, m.ssim, m.pixels
+                );
+            }
             Ok(())
         }
         Command::Info { validate } => {
