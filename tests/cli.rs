@@ -421,3 +421,72 @@ fn every_strategy_renders_from_the_command_line() {
         "strategies drew different pictures"
     );
 }
+
+#[test]
+fn reference_and_compare_from_the_command_line() {
+    let case = Case::new();
+    let s = case.write("scene.toml", GOOD);
+    let (raster, traced, diff) = (case.path("r.png"), case.path("t.png"), case.path("d.png"));
+    let o = cubeflect(
+        &["render", s.to_str().unwrap(), "--out", raster.to_str().unwrap()],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = cubeflect(
+        &[
+            "reference",
+            s.to_str().unwrap(),
+            "--out",
+            traced.to_str().unwrap(),
+            "--spp",
+            "4",
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("traced with 4 sample(s) per pixel"),
+        "{}",
+        stderr(&o)
+    );
+    let o = cubeflect(
+        &[
+            "compare",
+            raster.to_str().unwrap(),
+            traced.to_str().unwrap(),
+            "--json",
+            "--diff",
+            diff.to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.starts_with("{\"rmse\": ") && out.contains("\"ssim\": "), "{out}");
+    assert_eq!(image::open(&diff).unwrap().width(), 64);
+    // Bad input: a missing image, images of different sizes, a bad spp.
+    let o = cubeflect(&["compare", raster.to_str().unwrap(), "nope.png"], case.dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope.png: cannot read image"), "{}", stderr(&o));
+    let small = case.path("small.png");
+    image::RgbImage::new(8, 8).save(&small).unwrap();
+    let o = cubeflect(
+        &["compare", raster.to_str().unwrap(), small.to_str().unwrap()],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("differ in size"), "{}", stderr(&o));
+    let o = cubeflect(
+        &[
+            "reference",
+            s.to_str().unwrap(),
+            "--spp",
+            "0",
+            "--out",
+            case.path("x.png").to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!case.path("x.png").exists());
+}
