@@ -282,8 +282,12 @@ fn thirty_two_bounces_between_untinted_mirrors_stay_finite() {
             faces.iter().flatten().all(|v| v.is_finite()),
             "probe {p} holds NaN or Inf"
         );
-        // A tint-1 mirror reflecting a 0.9 environment can only ever show 0.9.
-        let max = faces.iter().flatten().fold(0.0f32, |m, v| m.max(*v));
+        // A tint-1 mirror reflecting a 0.9 environment can only ever show 0.9
+        // (alpha holds distances, the sky's the largest half float).
+        let max = faces
+            .iter()
+            .flat_map(|f| f.chunks_exact(4).flat_map(|t| t[..3].to_vec()))
+            .fold(0.0f32, f32::max);
         assert!(max <= 1.0, "probe {p} grew to {max}");
     }
     device.check_validation().unwrap();

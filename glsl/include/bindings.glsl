@@ -14,6 +14,7 @@ layout(std140, set = 0, binding = BINDING_FRAME) uniform Frame {
     ivec4 env_kind;   // x: ENV_COLOR, ENV_EQUIRECT or ENV_FACES
     vec4 env_color;   // rgb: the constant environment
     vec4 sh[9];       // rgb: SH projection of the environment's radiance
+    vec4 scene;       // x: traced rays start this far off a surface; y: scene diagonal
 } frame;
 
 // One view. Positions are relative to the pass origin (the camera's eye, or
@@ -33,7 +34,11 @@ struct Draw {
     mat4 object_to_world;   // to pass-origin-relative world space
     mat4 normal_to_world;   // inverse transpose of the upper 3x3
     vec4 color;             // unlit colour, lambert albedo or mirror tint
-    ivec4 params;           // x: material, y: texture slot or -1, z: probe slot or -1 (environment)
+    ivec4 params;           // x: material, y: texture slot or -1,
+                            // z: probe slot, -1 (environment) or REFLECT_TRACE, w: LOOKUP_*
+    vec4 probe;             // mirrors: probe centre (pass-relative); w: reflections left to trace
+    vec4 box_min;           // mirrors: proxy box of the box lookup (pass-relative)
+    vec4 box_max;
 };
 
 layout(std430, set = 0, binding = BINDING_DRAWS) readonly buffer Draws {

@@ -3,22 +3,14 @@
 // The ray-traced reference: exact mirror reflections through the BVH, the same
 // shading as the rasterizer (shading.glsl), jittered samples box-filtered per pixel.
 #define NO_PUSH_CONSTANTS
-#include "shading.glsl"
-#include "bvh.glsl"
-
-#if defined(STATIC_INDEXING)
-#include "static_index.glsl"
-#else
-vec3 sample_texture_lod(int i, vec2 uv) {
-    return textureLod(textures[i], uv, 0.0).rgb;
-}
-#endif
+#define NO_IMPLICIT_LOD
+#include "trace.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(std140, set = 0, binding = BINDING_REFERENCE) uniform Reference {
     ivec4 size;       // width, height, samples per pixel, bounces
-    vec4 params;      // x: ray offset off a surface; y: sample index base
+    vec4 params;      // y: sample index base
 } ref;
 
 layout(std430, set = 0, binding = BINDING_OUTPUT) buffer Output {
@@ -34,43 +26,6 @@ uint pcg(uint v) {
 float rand(inout uint seed) {
     seed = pcg(seed);
     return float(seed >> 8) / 16777216.0;
-}
-
-// Radiance along a camera ray: a ray may reflect off mirrors at most
-// `bounces` times; a mirror hit with none left shows the environment in the
-// reflected direction.
-vec3 radiance(vec3 o, vec3 d) {
-    vec3 throughput = vec3(1.0);
-    int bounces = ref.size.w;
-    for (int done = 0; ; ++done) {
-        Hit h;
-        if (!trace(o, d, 3.0e38, h)) {
-            return throughput * env_radiance(d);
-        }
-        Triangle tr = tris[h.tri];
-        Draw m = draws[floatBitsToUint(tr.p[0].w)];
-        float w = 1.0 - h.u - h.v;
-        vec3 n = normalize(tr.n[0].xyz * w + tr.n[1].xyz * h.u + tr.n[2].xyz * h.v);
-        vec3 p = o + d * h.t;
-        if (m.params.x == MATERIAL_MIRROR) {
-            vec3 r = reflect(d, n);
-            throughput *= m.color.rgb;
-            if (done >= bounces) {
-                return throughput * env_radiance(r);
-            }
-            vec3 g = normalize(cross(tr.p[1].xyz - tr.p[0].xyz, tr.p[2].xyz - tr.p[0].xyz));
-            o = p + g * ref.params.x;
-            d = r;
-            continue;
-        }
-        vec3 base = m.color.rgb;
-        if (m.params.y >= 0) {
-            vec2 uv = tr.uv01.xy * w + tr.uv01.zw * h.u + tr.uv2.xy * h.v;
-            base *= sample_texture_lod(m.params.y, uv);
-        }
-        vec3 c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, p, passes[0]) : base;
-        return throughput * c;
-    }
 }
 
 void main() {
@@ -89,7 +44,7 @@ void main() {
         vec2 ndc = vec2((float(px.x) + jitter.x) / float(ref.size.x) * 2.0 - 1.0,
                         1.0 - (float(px.y) + jitter.y) / float(ref.size.y) * 2.0);
         vec4 q = passes[0].clip_to_world * vec4(ndc, 1.0, 1.0);
-        sum += radiance(vec3(0.0), normalize(q.xyz / q.w));
+        sum += trace_radiance(vec3(0.0), normalize(q.xyz / q.w), ref.size.w);
     }
     pixels[index] += vec4(sum, float(spp));
 }

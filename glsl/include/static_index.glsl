@@ -11,24 +11,25 @@
 #error "regenerate static_index.glsl for the new array sizes"
 #endif
 
-vec3 sample_probe(int i, vec3 dir) {
+vec4 sample_probe4(int i, vec3 dir) {
     switch (i) {
-    case 0: return textureLod(probes[0], dir, 0.0).rgb;
-    case 1: return textureLod(probes[1], dir, 0.0).rgb;
-    case 2: return textureLod(probes[2], dir, 0.0).rgb;
-    case 3: return textureLod(probes[3], dir, 0.0).rgb;
-    case 4: return textureLod(probes[4], dir, 0.0).rgb;
-    case 5: return textureLod(probes[5], dir, 0.0).rgb;
-    case 6: return textureLod(probes[6], dir, 0.0).rgb;
-    case 7: return textureLod(probes[7], dir, 0.0).rgb;
-    case 8: return textureLod(probes[8], dir, 0.0).rgb;
-    case 9: return textureLod(probes[9], dir, 0.0).rgb;
-    case 10: return textureLod(probes[10], dir, 0.0).rgb;
-    case 11: return textureLod(probes[11], dir, 0.0).rgb;
+    case 0: return textureLod(probes[0], dir, 0.0);
+    case 1: return textureLod(probes[1], dir, 0.0);
+    case 2: return textureLod(probes[2], dir, 0.0);
+    case 3: return textureLod(probes[3], dir, 0.0);
+    case 4: return textureLod(probes[4], dir, 0.0);
+    case 5: return textureLod(probes[5], dir, 0.0);
+    case 6: return textureLod(probes[6], dir, 0.0);
+    case 7: return textureLod(probes[7], dir, 0.0);
+    case 8: return textureLod(probes[8], dir, 0.0);
+    case 9: return textureLod(probes[9], dir, 0.0);
+    case 10: return textureLod(probes[10], dir, 0.0);
+    case 11: return textureLod(probes[11], dir, 0.0);
     }
-    return vec3(0.0);
+    return vec4(0.0);
 }
 
+#if !defined(NO_IMPLICIT_LOD)
 vec3 sample_texture(int i, vec2 uv) {
     switch (i) {
     case 0: return texture(textures[0], uv).rgb;
@@ -50,6 +51,7 @@ vec3 sample_texture(int i, vec2 uv) {
     }
     return vec3(1.0);
 }
+#endif
 
 vec3 sample_texture_lod(int i, vec2 uv) {
     switch (i) {

@@ -11,7 +11,7 @@ use crate::render::bindings::*;
 use crate::render::gpu::FrameData;
 use crate::render::plan::FramePlan;
 use crate::render::resources::SceneResources;
-use crate::render::{scene_bindings, write_scene_set};
+use crate::render::{bvh_bindings, scene_bindings, write_bvh, write_scene_set};
 use crate::scene::Scene;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{Buffer, Device};
@@ -83,7 +83,6 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
         storage | vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuToCpu,
     )?;
-    let extent = scene.bounds().half_extent().length().max(1e-6);
     let mut params = Buffer::new(
         device,
         "reference parameters",
@@ -101,8 +100,7 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
             .descriptor_count(1)
             .stage_flags(stages)
     };
-    bindings.push(extra(BINDING_BVH_NODES, vk::DescriptorType::STORAGE_BUFFER));
-    bindings.push(extra(BINDING_TRIANGLES, vk::DescriptorType::STORAGE_BUFFER));
+    bindings.extend(bvh_bindings(stages));
     bindings.push(extra(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER));
     bindings.push(extra(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC));
     let layout = PipelineLayout::new(device, "reference layout", &bindings, 0)?;
@@ -157,11 +155,8 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
                 range,
             }]
         };
-        let (n, t, o) = (
-            buf(&nodes, vk::WHOLE_SIZE),
-            buf(&tris, vk::WHOLE_SIZE),
-            buf(&output, vk::WHOLE_SIZE),
-        );
+        write_bvh(device, set, &nodes, &tris);
+        let o = buf(&output, vk::WHOLE_SIZE);
         let p = buf(&params, size_of::<GpuReference>() as u64);
         let wr = |b: u32, ty: vk::DescriptorType| {
             vk::WriteDescriptorSet::default()
@@ -170,8 +165,6 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
                 .descriptor_type(ty)
         };
         let writes = [
-            wr(BINDING_BVH_NODES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&n),
-            wr(BINDING_TRIANGLES, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&t),
             wr(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&o),
             wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p),
         ];
@@ -203,7 +196,7 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
                     SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
                     scene.render.bounces as i32,
                 ),
-                params: Vec4::new((extent * 1e-5) as f32, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
+                params: Vec4::new(0.0, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
             };
             params.write((align * d as u64) as usize, bytemuck::bytes_of(&block));
         }

@@ -40,6 +40,13 @@ pub const ENV_FACES: u32 = 2;
 
 /// `Draw.params.z` for a mirror that shows the environment (probe slots are >= 0).
 pub const REFLECT_ENVIRONMENT: i32 = -1;
+/// `Draw.params.z` for a mirror that traces its reflected ray (lookup "trace").
+pub const REFLECT_TRACE: i32 = -2;
+
+/// `Draw.params.w`: how a mirror looks its probe up.
+pub const LOOKUP_INFINITE: u32 = 0;
+pub const LOOKUP_BOX: u32 = 1;
+pub const LOOKUP_DISTANCE: u32 = 2;
 
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_FRAME", BINDING_FRAME),
@@ -62,4 +69,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("ENV_COLOR", ENV_COLOR),
     ("ENV_EQUIRECT", ENV_EQUIRECT),
     ("ENV_FACES", ENV_FACES),
+    ("REFLECT_TRACE", REFLECT_TRACE as u32),
+    ("LOOKUP_INFINITE", LOOKUP_INFINITE),
+    ("LOOKUP_BOX", LOOKUP_BOX),
+    ("LOOKUP_DISTANCE", LOOKUP_DISTANCE),
 ];

@@ -5,7 +5,7 @@
 use super::bindings::*;
 use super::camera::{camera_world_to_view, view_to_clip, DepthRange};
 use super::plan::{Draw, FramePlan, ProbeRender, Reflection};
-use crate::scene::{Environment, Light, MaterialKind, Scene};
+use crate::scene::{Environment, Light, Lookup, MaterialKind, Scene};
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
 
@@ -23,8 +23,10 @@ pub struct GpuFrame {
     pub env_kind: IVec4,
     pub env_color: Vec4,
     pub sh: [Vec4; 9],
+    /// x: how far a traced ray starts off a surface; y: the scene's diagonal.
+    pub scene: Vec4,
 }
-const _: () = assert!(size_of::<GpuFrame>() == 176);
+const _: () = assert!(size_of::<GpuFrame>() == 192);
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -42,9 +44,17 @@ pub struct GpuDraw {
     pub object_to_world: Mat4,
     pub normal_to_world: Mat4,
     pub color: Vec4,
+    /// x: material, y: texture slot or -1, z: probe slot, REFLECT_ENVIRONMENT or
+    /// REFLECT_TRACE, w: LOOKUP_* of the probe.
     pub params: IVec4,
+    /// Mirrors: xyz the probe centre relative to the pass origin; w the
+    /// reflections a traced ray may still make.
+    pub probe: Vec4,
+    /// Mirrors: the proxy box of the box lookup, relative to the pass origin.
+    pub box_min: Vec4,
+    pub box_max: Vec4,
 }
-const _: () = assert!(size_of::<GpuDraw>() == 160);
+const _: () = assert!(size_of::<GpuDraw>() == 208);
 
 /// One recorded draw: which `GpuDraw` it reads and which mesh it draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,7 +87,7 @@ pub fn first_face_pass(render: usize) -> u32 {
 impl FrameData {
     pub fn build(scene: &Scene, plan: &FramePlan) -> FrameData {
         let mut data = FrameData {
-            frame: gpu_frame(&scene.environment),
+            frame: gpu_frame(scene),
             passes: Vec::new(),
             draws: Vec::new(),
             main_calls: Vec::new(),
@@ -87,14 +97,14 @@ impl FrameData {
         let aspect = scene.render.width as f64 / scene.render.height as f64;
         let view_to_clip_main = view_to_clip(cam.fov_y.to_radians(), aspect, plan.main_depth);
         data.push_pass(scene, cam.eye, view_to_clip_main * camera_world_to_view(cam));
-        data.main_calls = data.push_draws(scene, cam.eye, &plan.main_draws);
+        data.main_calls = data.push_draws(scene, plan, cam.eye, &plan.main_draws);
         for (_, render) in plan.renders() {
             let probe = &plan.probes[render.probe];
             let proj = face_projection(probe.depth);
             for face in ProbeRender::FACES {
                 data.push_pass(scene, probe.centre, proj * face.world_to_view());
             }
-            let calls = data.push_draws(scene, probe.centre, &render.draws);
+            let calls = data.push_draws(scene, plan, probe.centre, &render.draws);
             data.render_calls.push(calls);
         }
         data
@@ -122,7 +132,13 @@ impl FrameData {
         });
     }
 
-    fn push_draws(&mut self, scene: &Scene, origin: DVec3, draws: &[Draw]) -> Vec<DrawCall> {
+    fn push_draws(&mut self, scene: &Scene, plan: &FramePlan, origin: DVec3, draws: &[Draw]) -> Vec<DrawCall> {
+        let lookup = match scene.render.lookup {
+            Lookup::Infinite | Lookup::Trace => LOOKUP_INFINITE,
+            Lookup::Box => LOOKUP_BOX,
+            Lookup::Distance => LOOKUP_DISTANCE,
+        };
+        let scene_bounds = scene.bounds();
         let mut calls = Vec::with_capacity(draws.len());
         for d in draws {
             let o = &scene.objects[d.object];
@@ -133,9 +149,14 @@ impl FrameData {
                 MaterialKind::Lambert => (MATERIAL_LAMBERT, o.material.color),
                 MaterialKind::Mirror => (MATERIAL_MIRROR, o.material.tint),
             };
-            let reflection = match d.reflection {
-                Reflection::Probe(p) => p as i32,
-                Reflection::Environment | Reflection::None => REFLECT_ENVIRONMENT,
+            let (reflection, probe, proxy, left) = match d.reflection {
+                Reflection::Probe(p) => {
+                    let probe = &plan.probes[p];
+                    let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
+                    (p as i32, probe.centre, proxy, 0)
+                }
+                Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left),
+                Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0),
             };
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
@@ -145,7 +166,15 @@ impl FrameData {
                 object_to_world: relative.as_mat4(),
                 normal_to_world: DMat4::from_mat3(normal).as_mat4(),
                 color: color.as_vec3().extend(1.0),
-                params: IVec4::new(kind as i32, o.material.texture.map_or(-1, |t| t as i32), reflection, 0),
+                params: IVec4::new(
+                    kind as i32,
+                    o.material.texture.map_or(-1, |t| t as i32),
+                    reflection,
+                    lookup as i32,
+                ),
+                probe: (probe - origin).as_vec3().extend(left as f32),
+                box_min: (proxy.min - origin).as_vec3().extend(0.0),
+                box_max: (proxy.max - origin).as_vec3().extend(0.0),
             });
         }
         calls
@@ -157,8 +186,10 @@ pub fn face_projection(depth: DepthRange) -> DMat4 {
     view_to_clip(std::f64::consts::FRAC_PI_2, 1.0, depth)
 }
 
-fn gpu_frame(env: &Environment) -> GpuFrame {
+fn gpu_frame(scene: &Scene) -> GpuFrame {
+    let env = &scene.environment;
     let sh = env.sh_irradiance();
+    let diagonal = (scene.bounds().max - scene.bounds().min).length().max(1e-6);
     let (kind, color) = match env {
         Environment::Color(c) => (ENV_COLOR, *c),
         Environment::Equirect(_) => (ENV_EQUIRECT, DVec3::ZERO),
@@ -168,6 +199,7 @@ fn gpu_frame(env: &Environment) -> GpuFrame {
         env_kind: IVec4::new(kind as i32, 0, 0, 0),
         env_color: color.as_vec3().extend(1.0),
         sh: sh.0.map(|c| c.as_vec3().extend(0.0)),
+        scene: Vec4::new((diagonal * 1e-5) as f32, diagonal as f32, 0.0, 0.0),
     }
 }
 

@@ -11,8 +11,9 @@ pub mod probe;
 pub mod resources;
 
 use crate::error::{Error, Result};
+use crate::reference::bvh::Bvh;
 use crate::scene::Scene;
-use crate::scene::Strategy;
+use crate::scene::{Lookup, Strategy};
 use crate::vk::pipeline::PipelineLayout;
 use crate::vk::{Buffer, Device};
 use ash::vk;
@@ -66,8 +67,10 @@ pub struct Renderer {
     main_pipelines: ViewPipelines,
     probe_pipelines: ViewPipelines,
     layout: PipelineLayout,
-    _fragments: Fragments,
+    _fragments: (Fragments, Option<Fragments>),
     resources: SceneResources,
+    /// Lookup "trace": the BVH's nodes and triangles, rebuilt every frame.
+    bvh: Option<[Buffer; 2]>,
 }
 
 struct DescriptorPool {
@@ -224,6 +227,39 @@ pub fn scene_bindings(stages: vk::ShaderStageFlags) -> Vec<vk::DescriptorSetLayo
     ]
 }
 
+/// The BVH's storage buffers (lookup "trace" and the reference).
+pub fn bvh_bindings(stages: vk::ShaderStageFlags) -> [vk::DescriptorSetLayoutBinding<'static>; 2] {
+    [BINDING_BVH_NODES, BINDING_TRIANGLES].map(|b| {
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(b)
+            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+            .descriptor_count(1)
+            .stage_flags(stages)
+    })
+}
+
+pub fn write_bvh(device: &Device, set: vk::DescriptorSet, nodes: &Buffer, tris: &Buffer) {
+    let info = |b: &Buffer| {
+        [vk::DescriptorBufferInfo {
+            buffer: b.raw,
+            offset: 0,
+            range: vk::WHOLE_SIZE,
+        }]
+    };
+    let (n, t) = (info(nodes), info(tris));
+    let w = |binding: u32| {
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(binding)
+            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+    };
+    let writes = [
+        w(BINDING_BVH_NODES).buffer_info(&n),
+        w(BINDING_TRIANGLES).buffer_info(&t),
+    ];
+    unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
+}
+
 /// Fills the scene bindings of `set`: the frame, pass and draw buffers (in that
 /// order), the scene's textures and environment, and `probes` in the probe slots.
 pub fn write_scene_set(
@@ -306,14 +342,23 @@ impl Renderer {
             scene.render.height * scene.render.ssaa,
         )?;
 
-        let bindings = scene_bindings(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
+        let tracing = scene.render.lookup == Lookup::Trace;
+        let mut bindings = scene_bindings(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
+        if tracing {
+            bindings.extend(bvh_bindings(vk::ShaderStageFlags::FRAGMENT));
+        }
         let layout = PipelineLayout::new(device, "scene layout", &bindings, PUSH_CONSTANT_BYTES)?;
-        let fragments = Fragments::new(device)?;
+        let fragments = Fragments::new(device, false)?;
+        let main_fragments = if tracing {
+            Some(Fragments::new(device, true)?)
+        } else {
+            None
+        };
         let main_pipelines = ViewPipelines::new(
             device,
             "main",
             "",
-            &fragments,
+            main_fragments.as_ref().unwrap_or(&fragments),
             &layout,
             &main.render_pass,
             vk::FrontFace::COUNTER_CLOCKWISE,
@@ -343,6 +388,15 @@ impl Renderer {
         )?;
         let pass_buffer = Buffer::with_data(device, "passes", bytemuck::cast_slice(&data.passes), storage)?;
         let draw_buffer = Buffer::with_data(device, "draws", bytemuck::cast_slice(&data.draws), storage)?;
+        let bvh = if tracing {
+            let b = Bvh::build(scene, scene.camera.eye);
+            Some([
+                Buffer::with_data(device, "bvh nodes", bytemuck::cast_slice(&b.nodes), storage)?,
+                Buffer::with_data(device, "bvh triangles", bytemuck::cast_slice(&b.triangles), storage)?,
+            ])
+        } else {
+            None
+        };
 
         let sets = plan.rounds.len() as u32 + 1;
         let sizes = [
@@ -352,7 +406,7 @@ impl Renderer {
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::STORAGE_BUFFER,
-                descriptor_count: 2 * sets,
+                descriptor_count: 4 * sets,
             },
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
@@ -396,8 +450,9 @@ impl Renderer {
             main_pipelines,
             probe_pipelines,
             layout,
-            _fragments: fragments,
+            _fragments: (fragments, main_fragments),
             resources,
+            bvh,
         };
         for (k, set) in renderer.state_sets.iter().enumerate() {
             renderer.write_set(*set, &renderer.plan.slots_after(k));
@@ -420,6 +475,9 @@ impl Renderer {
             [&self.frame_buffer, &self.pass_buffer, &self.draw_buffer],
             &probes,
         );
+        if let Some([nodes, tris]) = &self.bvh {
+            write_bvh(&self.device, set, nodes, tris);
+        }
     }
 
     pub fn plan(&self) -> &FramePlan {
@@ -438,6 +496,13 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
+        if let Some([nodes, tris]) = &mut self.bvh {
+            // Objects and the eye move: the camera-relative BVH is rebuilt. Its
+            // shape depends on the triangle count alone, so the sizes hold.
+            let b = Bvh::build(scene, scene.camera.eye);
+            nodes.write(0, bytemuck::cast_slice(&b.nodes));
+            tris.write(0, bytemuck::cast_slice(&b.triangles));
+        }
         self.frame_buffer.write(0, bytemuck::bytes_of(&data.frame));
         self.pass_buffer.write(0, bytemuck::cast_slice(&data.passes));
         self.draw_buffer.write(0, bytemuck::cast_slice(&data.draws));

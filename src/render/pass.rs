@@ -33,11 +33,13 @@ pub struct Fragments {
 }
 
 impl Fragments {
-    pub fn new(device: &Arc<Device>) -> Result<Fragments> {
-        let mesh = if device.info.dynamic_indexing {
-            "mesh.frag"
-        } else {
-            "mesh_static.frag"
+    /// `trace`: mirrors trace their rays (the main pass of lookup "trace").
+    pub fn new(device: &Arc<Device>, trace: bool) -> Result<Fragments> {
+        let mesh = match (trace, device.info.dynamic_indexing) {
+            (false, true) => "mesh.frag",
+            (false, false) => "mesh_static.frag",
+            (true, true) => "mesh_trace.frag",
+            (true, false) => "mesh_trace_static.frag",
         };
         Ok(Fragments {
             mesh: ShaderModule::new(device, mesh)?,

@@ -9,7 +9,7 @@
 //! so a round never reads what it writes.
 
 use super::camera::{CubeFace, DepthRange};
-use crate::scene::Scene;
+use crate::scene::{Lookup, Scene};
 use glam::DVec3;
 
 /// Where a mirror's reflected light comes from in one pass.
@@ -22,6 +22,9 @@ pub enum Reflection {
     /// The cubemap of probe `n` (index into `FramePlan::probes`), as the
     /// previous round left it.
     Probe(usize),
+    /// Trace the reflected ray through the scene, with this many more
+    /// reflections allowed (lookup "trace": no probes).
+    Trace(u32),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,6 +83,8 @@ pub enum Stop {
     AllRounds,
     /// Fewer rounds than `bounces` give the same picture.
     Stable,
+    /// `lookup = "trace"`: mirrors trace their rays, no probe is rendered.
+    Traced,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -147,13 +152,16 @@ impl FramePlan {
             .collect();
         let needed = stable.iter().map(|s| s.unwrap_or(u32::MAX)).max().unwrap_or(0);
         let round_count = bounces.min(needed);
+        let traced = scene.render.lookup == Lookup::Trace;
         let stop = match (bounces, reflectors.len()) {
             (0, _) => Stop::NoBounces,
             (_, 0) => Stop::NoMirrors,
+            _ if traced => Stop::Traced,
             _ if round_count < bounces => Stop::Stable,
             _ => Stop::AllRounds,
         };
-        if bounces == 0 {
+        let round_count = if traced { 0 } else { round_count };
+        if bounces == 0 || traced {
             probes.clear();
         }
 
@@ -200,6 +208,7 @@ impl FramePlan {
                 object: i,
                 reflection: match (o.is_reflector(), probe_of(i)) {
                     (false, _) => Reflection::None,
+                    (true, _) if traced && bounces > 0 => Reflection::Trace(bounces - 1),
                     (true, Some(p)) if slots.get(p).is_some_and(Option::is_some) => Reflection::Probe(p),
                     (true, _) => Reflection::Environment,
                 },
@@ -244,6 +253,10 @@ impl FramePlan {
         match self.stop {
             Stop::NoBounces => "bounces = 0: no probe rendered, mirrors show the environment".into(),
             Stop::NoMirrors => "no mirror in the scene: no probe rendered".into(),
+            Stop::Traced => format!(
+                "lookup = trace: no probe rendered, mirror pixels trace up to {} reflection(s)",
+                self.bounces
+            ),
             Stop::AllRounds => format!("{n} round(s), as bounces = {} asks", self.bounces),
             Stop::Stable if self.probes.len() == 1 => format!(
                 "{n} round(s) of bounces = {}: a single reflector, so later rounds would be identical",
@@ -375,6 +388,17 @@ mod tests {
         assert_eq!(plan.stop, Stop::Stable);
         assert!(plan.describe().contains("a single reflector"), "{}", plan.describe());
         assert_eq!(plan.main_draws[2].reflection, Reflection::Probe(0));
+    }
+
+    #[test]
+    fn tracing_renders_no_probe() {
+        let mut s = scene(TWO_MIRRORS, 3);
+        s.render.lookup = Lookup::Trace;
+        let plan = FramePlan::new(&s);
+        assert!(plan.probes.is_empty() && plan.rounds.is_empty());
+        assert_eq!(plan.stop, Stop::Traced);
+        assert_eq!(plan.main_draws[0].reflection, Reflection::Trace(2));
+        assert_eq!(plan.main_draws[1].reflection, Reflection::None);
     }
 
     #[test]

@@ -107,6 +107,14 @@ pub struct ObjectFile {
     pub scale: Option<S<ScaleFile>>,
     pub material: S<MaterialFile>,
     pub animate: Option<S<AnimateFile>>,
+    pub probe: Option<S<ProbeFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeFile {
+    pub box_min: Option<S<[f64; 3]>>,
+    pub box_max: Option<S<[f64; 3]>>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]

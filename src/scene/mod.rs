@@ -87,19 +87,28 @@ impl Strategy {
 pub enum Lookup {
     /// Sample the cube with the reflected direction alone (environment at infinity).
     Infinite,
+    /// Parallax-corrected local cubemap (Lagarde & Zanuttini 2012): intersect the
+    /// reflected ray with a proxy box and sample toward the hit from the probe centre.
+    Box,
+    /// Distance impostors (Szirmay-Kalos et al. 2005): the probe also stores the
+    /// distance to what each texel sees, and the ray is searched against it.
+    Distance,
+    /// No probes: each mirror pixel traces its reflected ray through the BVH.
+    Trace,
 }
 
 impl Lookup {
-    pub const NAMES: &'static [&'static str] = &["infinite"];
+    pub const ALL: [Lookup; 4] = [Self::Infinite, Self::Box, Self::Distance, Self::Trace];
+    pub const NAMES: &'static [&'static str] = &["infinite", "box", "distance", "trace"];
     pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "infinite" => Some(Self::Infinite),
-            _ => None,
-        }
+        Self::ALL.into_iter().find(|x| x.name() == s)
     }
     pub fn name(self) -> &'static str {
         match self {
             Self::Infinite => "infinite",
+            Self::Box => "box",
+            Self::Distance => "distance",
+            Self::Trace => "trace",
         }
     }
 }
@@ -190,6 +199,8 @@ pub struct Object {
     pub animation: Animation,
     /// Object-space bounds of the mesh.
     pub mesh_bounds: Aabb,
+    /// Mirrors: the proxy box of `lookup = "box"` (None: the scene's bounds).
+    pub probe_box: Option<Aabb>,
 }
 
 impl Object {
@@ -840,6 +851,28 @@ impl Builder<'_> {
         let mesh = self.mesh(&f.mesh)?;
         let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
         let mesh_bounds = self.meshes[mesh].bounds;
+        let probe_box = match &f.probe {
+            None => None,
+            Some(p) => {
+                if material.kind != MaterialKind::Mirror {
+                    return Err(self.loc.at(p.span(), "[object.probe] is for mirrors"));
+                }
+                let pf = p.get_ref();
+                match (&pf.box_min, &pf.box_max) {
+                    (Some(lo), Some(hi)) => {
+                        let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
+                        if a.cmpge(b).any() {
+                            return Err(self
+                                .loc
+                                .at(hi.span(), "box_max must be greater than box_min on every axis"));
+                        }
+                        Some(Aabb { min: a, max: b })
+                    }
+                    (None, None) => None,
+                    _ => return Err(self.loc.at(p.span(), "[object.probe] needs both box_min and box_max")),
+                }
+            }
+        };
         let mut object = Object {
             name,
             mesh,
@@ -850,6 +883,7 @@ impl Builder<'_> {
             rotate_scale,
             animation,
             mesh_bounds,
+            probe_box,
         };
         object.set_time(0.0);
         Ok(object)

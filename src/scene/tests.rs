@@ -154,9 +154,9 @@ fn render_settings_are_range_checked_where_they_stand() {
             (want, 32, Some(0.001))
         );
     }
-    let e = err(&format!("{CAMERA}[render]\nlookup = \"box\"\n"));
+    let e = err(&format!("{CAMERA}[render]\nlookup = \"fisheye\"\n"));
     assert!(
-        e.contains("unknown lookup \"box\", expected one of \"infinite\""),
+        e.contains("unknown lookup \"fisheye\", expected one of \"infinite\", \"box\", \"distance\", \"trace\""),
         "{e}"
     );
     let e = err(&format!("{CAMERA}[render]\nwidth = \"big\"\n"));
@@ -466,4 +466,21 @@ fn animation_errors_are_precise() {
         cam.contains("the camera's orbit takes the eye onto the target or along the up vector"),
         "{cam}"
     );
+}
+
+#[test]
+fn probe_boxes_are_for_mirrors_and_need_both_corners() {
+    let obj = |m: &str, p: &str| {
+        err(&with_object(&format!(
+            "mesh = \"cube\"\nmaterial = {{ kind = \"{m}\" }}\n[object.probe]\n{p}"
+        )))
+    };
+    assert!(
+        obj("unlit", "box_min = [0.0, 0.0, 0.0]\nbox_max = [1.0, 1.0, 1.0]").contains("[object.probe] is for mirrors")
+    );
+    assert!(obj("mirror", "box_min = [0.0, 0.0, 0.0]").contains("needs both box_min and box_max"));
+    assert!(obj("mirror", "box_min = [0.0, 0.0, 0.0]\nbox_max = [1.0, 0.0, 1.0]")
+        .contains("box_max must be greater than box_min"));
+    let s = parse(&with_object("mesh = \"cube\"\nmaterial = { kind = \"mirror\" }\n[object.probe]\nbox_min = [-5.0, 0.0, -5.0]\nbox_max = [5.0, 3.0, 5.0]")).unwrap();
+    assert_eq!(s.objects[0].probe_box.unwrap().max, DVec3::new(5.0, 3.0, 5.0));
 }

@@ -24,6 +24,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "mesh_layered.vert",
         "mesh.frag",
         "mesh_static.frag",
+        "mesh_trace.frag",
+        "mesh_trace_static.frag",
         "sky.vert",
         "sky_multiview.vert",
         "sky_layered.vert",

@@ -1,0 +1,54 @@
+// Shading along a traced ray: what the reference computes for every pixel and
+// what lookup "trace" computes for every mirror pixel. Positions are relative
+// to the main camera's eye (the BVH and passes[0] are).
+#ifndef TRACE_GLSL
+#define TRACE_GLSL
+
+#include "shading.glsl"
+#include "bvh.glsl"
+
+#if defined(STATIC_INDEXING)
+#include "static_index.glsl"
+#else
+vec3 sample_texture_lod(int i, vec2 uv) {
+    return textureLod(textures[i], uv, 0.0).rgb;
+}
+#endif
+
+// Radiance along o + t d with `left` reflections allowed: a mirror hit with
+// none left shows the environment in the reflected direction.
+vec3 trace_radiance(vec3 o, vec3 d, int left) {
+    vec3 throughput = vec3(1.0);
+    for (;;) {
+        Hit h;
+        if (!trace(o, d, 3.0e38, h)) {
+            return throughput * env_radiance(d);
+        }
+        Triangle tr = tris[h.tri];
+        Draw m = draws[floatBitsToUint(tr.p[0].w)];
+        float w = 1.0 - h.u - h.v;
+        vec3 n = normalize(tr.n[0].xyz * w + tr.n[1].xyz * h.u + tr.n[2].xyz * h.v);
+        vec3 p = o + d * h.t;
+        if (m.params.x == MATERIAL_MIRROR) {
+            vec3 r = reflect(d, n);
+            throughput *= m.color.rgb;
+            if (left <= 0) {
+                return throughput * env_radiance(r);
+            }
+            left -= 1;
+            vec3 g = normalize(cross(tr.p[1].xyz - tr.p[0].xyz, tr.p[2].xyz - tr.p[0].xyz));
+            o = p + g * frame.scene.x;
+            d = r;
+            continue;
+        }
+        vec3 base = m.color.rgb;
+        if (m.params.y >= 0) {
+            vec2 uv = tr.uv01.xy * w + tr.uv01.zw * h.u + tr.uv2.xy * h.v;
+            base *= sample_texture_lod(m.params.y, uv);
+        }
+        vec3 c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, p, passes[0]) : base;
+        return throughput * c;
+    }
+}
+
+#endif

@@ -1,0 +1,3 @@
+#version 460
+#define TRACE
+#include "mesh_fragment.glsl"
