@@ -60,6 +60,11 @@ fn facing_mirrors_scene() {
 }
 
 #[test]
+fn room_scene() {
+    golden("room");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()
