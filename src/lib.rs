@@ -6,6 +6,7 @@
 
 #![warn(rust_2018_idioms, trivial_casts, unused_qualifications)]
 
+pub mod bench;
 pub mod error;
 pub mod metrics;
 pub mod output;

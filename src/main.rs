@@ -2,7 +2,7 @@
 //! errors to exit codes (0 success, 2 bad input or usage, 1 anything else).
 
 use clap::{Parser, Subcommand};
-use cubeflect::scene::RenderOverrides;
+use cubeflect::scene::{Lookup, RenderOverrides, Strategy};
 use cubeflect::vk::{Device, DeviceOptions};
 use cubeflect::{Error, Job, Sequence};
 use std::io::IsTerminal;
@@ -101,6 +101,38 @@ enum Command {
         /// Print JSON instead of a line of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Run time against error: sweep cube size, strategy, lookup and bounces,
+    /// time each on the GPU and measure it against the ray-traced reference.
+    Bench {
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Write every row as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Draw run time against error (Pareto front marked) as SVG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        #[arg(long, default_value_t = 240)]
+        height: u32,
+        /// The reference's samples per pixel.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// Timed frames per setting (after one warm-up); the median is reported.
+        #[arg(long, default_value_t = 5)]
+        frames: u32,
+        #[arg(long, value_delimiter = ',', default_value = "32,64,128,256,512,1024")]
+        cube_sizes: Vec<u32>,
+        #[arg(long, value_delimiter = ',', default_value = "per-face,multiview,layered")]
+        strategies: Vec<String>,
+        #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,trace")]
+        lookups: Vec<String>,
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        bounces: Vec<u32>,
+        #[arg(long)]
+        validate: bool,
     },
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info {
@@ -237,6 +269,64 @@ fn run(command: Command) -> Result<(), Error> {
                     "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  ({} pixels)",
                     m.rmse, m.psnr, m.ssim, m.pixels
                 );
+            }
+            Ok(())
+        }
+        Command::Bench {
+            scenes,
+            json,
+            plot,
+            width,
+            height,
+            spp,
+            frames,
+            cube_sizes,
+            strategies,
+            lookups,
+            bounces,
+            validate,
+        } => {
+            let parse_all = |names: &[String], what: &str, known: &[&str]| -> Result<(), Error> {
+                match names.iter().find(|n| !known.contains(&n.as_str())) {
+                    Some(n) => Err(Error::BadInput(format!(
+                        "--{what}: unknown \"{n}\", expected some of {}",
+                        known.join(", ")
+                    ))),
+                    None => Ok(()),
+                }
+            };
+            parse_all(&strategies, "strategies", Strategy::NAMES)?;
+            parse_all(&lookups, "lookups", Lookup::NAMES)?;
+            if let Some(&b) = cube_sizes.iter().find(|&&c| c == 0 || c > 16384) {
+                return Err(Error::BadInput(format!("--cube-sizes: {b} is not between 1 and 16384")));
+            }
+            if let Some(&b) = bounces.iter().find(|&&b| b > 32) {
+                return Err(Error::BadInput(format!("--bounces: {b} is above 32")));
+            }
+            for (flag, path) in [("--json", &json), ("--plot", &plot)] {
+                if let Some(p) = path {
+                    cubeflect::check_output_path(flag, p)?;
+                }
+            }
+            let opts = cubeflect::bench::BenchOptions {
+                scenes,
+                width,
+                height,
+                spp,
+                frames,
+                cube_sizes,
+                strategies: strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
+                lookups: lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
+                bounces,
+                validation: validate || cubeflect::validation_from_env(),
+            };
+            let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;
+            print!("{}", report.table());
+            if let Some(p) = &json {
+                cubeflect::output::write_text_atomic(&report.to_json(), p)?;
+            }
+            if let Some(p) = &plot {
+                cubeflect::output::write_text_atomic(&report.svg(), p)?;
             }
             Ok(())
         }

@@ -73,6 +73,14 @@ pub fn write_gif_atomic(frames: &[image::RgbImage], fps: f64, path: &Path) -> Re
     })
 }
 
+/// Writes a text file (JSON, SVG) atomically.
+pub fn write_text_atomic(text: &str, path: &Path) -> Result<()> {
+    write_atomic(path, |w| {
+        use std::io::Write;
+        w.write_all(text.as_bytes()).map_err(image::ImageError::IoError)
+    })
+}
+
 fn write_atomic(
     path: &Path,
     encode: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> image::ImageResult<()>,

@@ -490,3 +490,58 @@ fn reference_and_compare_from_the_command_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!case.path("x.png").exists());
 }
+
+#[test]
+fn bench_sweeps_and_writes_json_and_a_plot() {
+    let case = Case::new();
+    let (json, svg) = (case.path("b.json"), case.path("b.svg"));
+    let scene = repo().join("scenes/room.toml");
+    let o = cubeflect(
+        &[
+            "bench",
+            scene.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--spp",
+            "2",
+            "--frames",
+            "1",
+            "--cube-sizes",
+            "16,32",
+            "--strategies",
+            "multiview,per-face",
+            "--lookups",
+            "infinite,trace",
+            "--json",
+            json.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+            "--validate",
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    // 2 strategies x 2 cube sizes of infinite, and trace once.
+    assert_eq!(
+        table
+            .lines()
+            .filter(|l| l.contains("room.toml") && !l.starts_with("reference"))
+            .count(),
+        5,
+        "{table}"
+    );
+    assert!(table.contains('*'), "a Pareto front is marked: {table}");
+    let j = std::fs::read_to_string(&json).unwrap();
+    assert_eq!(j.matches("\"gpu_ms\": ").count(), 5, "{j}");
+    assert!(!j.contains("\"gpu_ms\": null"), "every setting was timed: {j}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("stroke=\"black\""), "the front is outlined");
+    let o = cubeflect(
+        &["bench", scene.to_str().unwrap(), "--lookups", "magic"],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--lookups: unknown \"magic\""), "{}", stderr(&o));
+}

@@ -15,6 +15,7 @@ use crate::reference::bvh::Bvh;
 use crate::scene::Scene;
 use crate::scene::{Lookup, Strategy};
 use crate::vk::pipeline::PipelineLayout;
+use crate::vk::timing::Timestamps;
 use crate::vk::{Buffer, Device};
 use ash::vk;
 use bindings::*;
@@ -35,6 +36,20 @@ pub struct Frame {
     /// Probe faces rendered for this frame.
     pub faces_rendered: usize,
     pub rounds: RoundsReport,
+    pub timing: FrameTiming,
+}
+
+/// What a frame cost.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameTiming {
+    /// GPU time of the whole frame (timestamps), when the device has them and
+    /// the frame was one submission (not with `converge`).
+    pub gpu_ms: Option<f64>,
+    /// GPU time of each bounce round (all its probe faces), then of the main pass.
+    pub round_gpu_ms: Vec<f64>,
+    pub main_gpu_ms: Option<f64>,
+    /// CPU time to plan the frame and record its commands.
+    pub cpu_ms: f64,
 }
 
 /// How many bounce rounds ran and why they stopped there.
@@ -71,6 +86,10 @@ pub struct Renderer {
     resources: SceneResources,
     /// Lookup "trace": the BVH's nodes and triangles, rebuilt every frame.
     bvh: Option<[Buffer; 2]>,
+    /// The time the BVH was built for (None: a still scene, built once).
+    bvh_pose: Option<f64>,
+    /// One stamp before the frame, one after each round, one after the main pass.
+    timestamps: Option<Timestamps>,
 }
 
 struct DescriptorPool {
@@ -398,7 +417,8 @@ impl Renderer {
             None
         };
 
-        let sets = plan.rounds.len() as u32 + 1;
+        let plan_rounds = plan.rounds.len();
+        let sets = plan_rounds as u32 + 1;
         let sizes = [
             vk::DescriptorPoolSize {
                 ty: vk::DescriptorType::UNIFORM_BUFFER,
@@ -453,6 +473,8 @@ impl Renderer {
             _fragments: (fragments, main_fragments),
             resources,
             bvh,
+            bvh_pose: Some(scene.time).filter(|_| scene.is_animated()),
+            timestamps: Timestamps::new(device, plan_rounds as u32 + 2)?,
         };
         for (k, set) in renderer.state_sets.iter().enumerate() {
             renderer.write_set(*set, &renderer.plan.slots_after(k));
@@ -488,6 +510,8 @@ impl Renderer {
     /// made for, at any time): probes follow their reflectors, each round reads
     /// the previous one, and the main pass reads the last round that ran.
     pub fn render(&mut self, scene: &Scene) -> Result<Frame> {
+        let cpu_start = std::time::Instant::now();
+        let mut cpu_ms = 0.0;
         let plan = FramePlan::new(scene);
         if shape(&plan) != shape(&self.plan) || plan.probes.len() != self.plan.probes.len() {
             return Err(Error::BadInput(format!(
@@ -496,10 +520,13 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
-        if let Some([nodes, tris]) = &mut self.bvh {
-            // Objects and the eye move: the camera-relative BVH is rebuilt. Its
-            // shape depends on the triangle count alone, so the sizes hold.
+        let posed = Some(scene.time).filter(|_| scene.is_animated());
+        if let (Some([nodes, tris]), true) = (&mut self.bvh, posed != self.bvh_pose) {
+            // Objects and the eye moved: the camera-relative BVH is rebuilt (a
+            // still scene keeps the one built with the renderer). Its shape
+            // depends on the triangle count alone, so the sizes hold.
             let b = Bvh::build(scene, scene.camera.eye);
+            self.bvh_pose = posed;
             nodes.write(0, bytemuck::cast_slice(&b.nodes));
             tris.write(0, bytemuck::cast_slice(&b.triangles));
         }
@@ -512,10 +539,22 @@ impl Renderer {
         let (run, changes) = match scene.render.converge {
             None => {
                 self.device.submit_and_wait("frame", |cmd| {
+                    let ts = self.timestamps.as_ref();
+                    if let Some(t) = ts {
+                        t.reset(cmd);
+                        t.stamp(cmd, 0);
+                    }
                     for k in 0..planned {
                         self.record_round(cmd, &plan, &data, k);
+                        if let Some(t) = ts {
+                            t.stamp(cmd, k as u32 + 1);
+                        }
                     }
                     self.record_main(cmd, &data, planned);
+                    if let Some(t) = ts {
+                        t.stamp(cmd, planned as u32 + 1);
+                    }
+                    cpu_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
                     Ok(())
                 })?;
                 (planned, Vec::new())
@@ -553,6 +592,17 @@ impl Renderer {
             _ => plan.describe(),
         };
         let faces_rendered = plan.rounds[..run].iter().map(|r| r.renders.len() * 6).sum();
+        let mut timing = FrameTiming {
+            cpu_ms,
+            ..Default::default()
+        };
+        if let (None, Some(t)) = (scene.render.converge, &self.timestamps) {
+            let ns = t.read(planned as u32 + 2)?;
+            let ms: Vec<f64> = ns.windows(2).map(|w| (w[1] - w[0]) / 1e6).collect();
+            timing.gpu_ms = ns.last().map(|n| n / 1e6);
+            timing.main_gpu_ms = ms.last().copied();
+            timing.round_gpu_ms = ms[..ms.len() - 1].to_vec();
+        }
         Ok(Frame {
             width: self.main.width,
             height: self.main.height,
@@ -564,6 +614,7 @@ impl Renderer {
                 changes,
                 reason,
             },
+            timing,
         })
     }
 

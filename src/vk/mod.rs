@@ -4,6 +4,7 @@ pub mod buffer;
 pub mod device;
 pub mod image;
 pub mod pipeline;
+pub mod timing;
 
 pub use buffer::Buffer;
 pub use device::{Device, DeviceInfo, DeviceOptions, Quirks};

@@ -1,0 +1,93 @@
+//! GPU timestamps around passes (never inside one: lavapipe 22.3.6 leaves the
+//! other views' slots of a multiview pass unavailable).
+//!
+//! Lavapipe 25.0.7 writes one query per view of the multiview pass that came
+//! before a timestamp (six slots from the index given) and crashes at submit
+//! when the pool is too small for that. Every timestamp therefore owns
+//! `SLOTS_PER_STAMP` consecutive slots, and only the first is read.
+
+use super::Device;
+use crate::error::Result;
+use ash::vk;
+use std::sync::Arc;
+
+/// Slots reserved per timestamp: the most views a probe's multiview pass has.
+pub const SLOTS_PER_STAMP: u32 = 6;
+
+pub struct Timestamps {
+    pool: vk::QueryPool,
+    stamps: u32,
+    period_ns: f64,
+    mask: u64,
+    device: Arc<Device>,
+}
+
+impl Timestamps {
+    /// None when the queue cannot write timestamps.
+    pub fn new(device: &Arc<Device>, stamps: u32) -> Result<Option<Timestamps>> {
+        let bits = device.info.timestamp_valid_bits;
+        if bits == 0 || stamps == 0 {
+            return Ok(None);
+        }
+        let info = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::TIMESTAMP)
+            .query_count(stamps * SLOTS_PER_STAMP);
+        let pool = unsafe { device.raw.create_query_pool(&info, None) }?;
+        device.set_name(pool, "frame timestamps");
+        Ok(Some(Timestamps {
+            pool,
+            stamps,
+            period_ns: device.info.timestamp_period_ns as f64,
+            mask: if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 },
+            device: device.clone(),
+        }))
+    }
+
+    /// Resets every slot; record before the frame's first pass.
+    pub fn reset(&self, cmd: vk::CommandBuffer) {
+        unsafe {
+            self.device
+                .raw
+                .cmd_reset_query_pool(cmd, self.pool, 0, self.stamps * SLOTS_PER_STAMP)
+        };
+    }
+
+    /// Writes stamp `i` once all earlier commands have finished.
+    pub fn stamp(&self, cmd: vk::CommandBuffer, i: u32) {
+        unsafe {
+            self.device.raw.cmd_write_timestamp(
+                cmd,
+                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                self.pool,
+                i * SLOTS_PER_STAMP,
+            )
+        };
+    }
+
+    /// Nanoseconds of each stamp after stamp 0, once the frame has completed.
+    pub fn read(&self, count: u32) -> Result<Vec<f64>> {
+        let mut ticks = Vec::with_capacity(count as usize);
+        for i in 0..count {
+            let mut v = [0u64; 1];
+            unsafe {
+                self.device.raw.get_query_pool_results(
+                    self.pool,
+                    i * SLOTS_PER_STAMP,
+                    &mut v,
+                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                )
+            }?;
+            ticks.push(v[0] & self.mask);
+        }
+        Ok(ticks
+            .iter()
+            .map(|&t| t.wrapping_sub(ticks[0]) as f64 * self.period_ns)
+            .collect())
+    }
+}
+
+impl Drop for Timestamps {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_query_pool(self.pool, None) };
+    }
+}
