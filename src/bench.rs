@@ -194,13 +194,25 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10} {:>9} {:>6} {:>10} {:>8} {:>7} {:>7}  pareto",
-            "scene", "strategy", "lookup", "cube", "b", "gpu ms", "cpu ms", "faces", "ms/face", "rmse", "psnr", "ssim"
+            "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10} {:>9} {:>6} {:>10} {:>8} {:>7} {:>7} {:>7}  pareto",
+            "scene",
+            "strategy",
+            "lookup",
+            "cube",
+            "b",
+            "gpu ms",
+            "cpu ms",
+            "faces",
+            "ms/face",
+            "rmse",
+            "psnr",
+            "ssim",
+            "flip"
         );
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10.3} {:>9.3} {:>6} {:>10} {:>8.5} {:>7.2} {:>7.4}  {}",
+                "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10.3} {:>9.3} {:>6} {:>10} {:>8.5} {:>7.2} {:>7.4} {:>7.4}  {}",
                 r.scene,
                 if r.lookup == Lookup::Trace {
                     "-"
@@ -221,6 +233,7 @@ impl BenchReport {
                 r.error.rmse,
                 r.error.psnr,
                 r.error.ssim,
+                r.error.flip,
                 if r.pareto { "*" } else { "" }
             );
         }
@@ -243,9 +256,9 @@ impl BenchReport {
             self.height
         );
         for (i, r) in self.references.iter().enumerate() {
-            let _ = write!(
+            let _ = writeln!(
                 s,
-                "    {{\"scene\": \"{}\", \"spp\": {}, \"seconds\": {}}}{}\n",
+                "    {{\"scene\": \"{}\", \"spp\": {}, \"seconds\": {}}}{}",
                 esc(&r.scene),
                 r.spp,
                 num(r.seconds),
@@ -254,9 +267,9 @@ impl BenchReport {
         }
         s.push_str("  ],\n  \"rows\": [\n");
         for (i, r) in self.rows.iter().enumerate() {
-            let _ = write!(
+            let _ = writeln!(
                 s,
-                "    {{\"scene\": \"{}\", \"strategy\": \"{}\", \"lookup\": \"{}\", \"cube_size\": {}, \"bounces\": {}, \"gpu_ms\": {}, \"cpu_ms\": {}, \"faces\": {}, \"face_gpu_ms\": {}, \"error\": {}, \"pareto\": {}}}{}\n",
+                "    {{\"scene\": \"{}\", \"strategy\": \"{}\", \"lookup\": \"{}\", \"cube_size\": {}, \"bounces\": {}, \"gpu_ms\": {}, \"cpu_ms\": {}, \"faces\": {}, \"face_gpu_ms\": {}, \"error\": {}, \"pareto\": {}}}{}",
                 esc(&r.scene),
                 r.strategy.name(),
                 r.lookup.name(),
@@ -437,6 +450,7 @@ mod tests {
                 rmse,
                 psnr: 20.0,
                 ssim: 0.9,
+                flip: 0.1,
                 pixels: 10,
             },
             pareto: false,

@@ -88,7 +88,7 @@ enum Command {
         #[arg(long)]
         validate: bool,
     },
-    /// Compare two images: RMSE, PSNR (dB) and SSIM, over everything or a mask.
+    /// Compare two images: RMSE, PSNR (dB), SSIM and FLIP, over everything or a mask.
     Compare {
         a: PathBuf,
         b: PathBuf,

@@ -1,8 +1,10 @@
-//! Image error metrics for `cubeflect compare` and the benchmark: RMSE, PSNR
-//! and SSIM, over a whole image or the pixels a mask selects, and a heat map of
-//! the difference. Values are the images' 8-bit sRGB codes scaled to [0, 1]
-//! (what a viewer sees); SSIM is computed on Rec. 709 luma of those values with
-//! the usual 11x11 Gaussian window (sigma 1.5, K1 0.01, K2 0.03).
+//! Image error metrics for `cubeflect compare` and the benchmark: RMSE, PSNR,
+//! SSIM and FLIP, over a whole image or the pixels a mask selects, and a heat
+//! map of the difference. Values are the images' 8-bit sRGB codes scaled to
+//! [0, 1] (what a viewer sees); SSIM is computed on Rec. 709 luma of those
+//! values with the usual 11x11 Gaussian window (sigma 1.5, K1 0.01, K2 0.03);
+//! FLIP is NVIDIA's LDR-FLIP (the gfx-rs `nv-flip` crate) at its default 67
+//! pixels per degree, averaged over the selected pixels.
 
 use crate::error::{Error, Result};
 use image::RgbImage;
@@ -14,6 +16,8 @@ pub struct Metrics {
     /// In dB; infinite for identical images.
     pub psnr: f64,
     pub ssim: f64,
+    /// Mean LDR-FLIP error, 0 (identical) to 1.
+    pub flip: f64,
     /// Pixels compared.
     pub pixels: usize,
 }
@@ -26,8 +30,8 @@ impl Metrics {
             "null".into()
         };
         format!(
-            "{{\"rmse\": {:.6}, \"psnr\": {psnr}, \"ssim\": {:.6}, \"pixels\": {}}}",
-            self.rmse, self.ssim, self.pixels
+            "{{\"rmse\": {:.6}, \"psnr\": {psnr}, \"ssim\": {:.6}, \"flip\": {:.6}, \"pixels\": {}}}",
+            self.rmse, self.ssim, self.flip, self.pixels
         )
     }
 }
@@ -117,7 +121,13 @@ pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&RgbImage>) -> std::resu
     }
     let selected = |x: u32, y: u32| mask.is_none_or(|m| m.get_pixel(x, y).0.iter().any(|&c| c > 127));
     let ssim = ssim_map(a, b);
-    let (mut sq, mut ss, mut n) = (0.0, 0.0, 0usize);
+    let flip = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(b.width(), b.height(), b.as_raw()),
+        nv_flip::FlipImageRgb8::with_data(a.width(), a.height(), a.as_raw()),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    )
+    .to_vec();
+    let (mut sq, mut ss, mut fl, mut n) = (0.0, 0.0, 0.0, 0usize);
     for y in 0..a.height() {
         for x in 0..a.width() {
             if !selected(x, y) {
@@ -128,6 +138,7 @@ pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&RgbImage>) -> std::resu
                 sq += d * d;
             }
             ss += ssim[(y * a.width() + x) as usize];
+            fl += flip[(y * a.width() + x) as usize] as f64;
             n += 1;
         }
     }
@@ -143,6 +154,7 @@ pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&RgbImage>) -> std::resu
             -20.0 * rmse.log10()
         },
         ssim: ss / n as f64,
+        flip: fl / n as f64,
         pixels: n,
     })
 }
@@ -197,7 +209,7 @@ mod tests {
         assert!((m.ssim - 1.0).abs() < 1e-12);
         assert_eq!(
             m.to_json(),
-            "{\"rmse\": 0.000000, \"psnr\": null, \"ssim\": 1.000000, \"pixels\": 768}"
+            "{\"rmse\": 0.000000, \"psnr\": null, \"ssim\": 1.000000, \"flip\": 0.000000, \"pixels\": 768}"
         );
     }
 
@@ -226,6 +238,10 @@ mod tests {
         let s = compare(&base, &shifted, None).unwrap();
         assert!((n.rmse - s.rmse).abs() < 1e-12);
         assert!(n.ssim < s.ssim - 0.1, "noise {} vs shift {}", n.ssim, s.ssim);
+        // FLIP sees both, and more error in a larger difference.
+        assert!(n.flip > 0.0 && s.flip > 0.0);
+        let far = compare(&base, &flat(64, 64, 200), None).unwrap();
+        assert!(far.flip > s.flip, "{} vs {}", far.flip, s.flip);
     }
 
     #[test]

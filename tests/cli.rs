@@ -537,7 +537,10 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
     let j = std::fs::read_to_string(&json).unwrap();
     assert_eq!(j.matches("\"gpu_ms\": ").count(), 5, "{j}");
     assert!(!j.contains("\"gpu_ms\": null"), "every setting was timed: {j}");
-    assert!(std::fs::read_to_string(&svg).unwrap().contains("stroke=\"black\""), "the front is outlined");
+    assert!(
+        std::fs::read_to_string(&svg).unwrap().contains("stroke=\"black\""),
+        "the front is outlined"
+    );
     let o = cubeflect(
         &["bench", scene.to_str().unwrap(), "--lookups", "magic"],
         case.dir.path(),
