@@ -188,7 +188,7 @@ pub fn face_projection(depth: DepthRange) -> DMat4 {
 
 fn gpu_frame(scene: &Scene) -> GpuFrame {
     let env = &scene.environment;
-    let sh = env.sh_irradiance();
+    let sh = scene.ambient;
     let diagonal = (scene.bounds().max - scene.bounds().min).length().max(1e-6);
     let (kind, color) = match env {
         Environment::Color(c) => (ENV_COLOR, *c),

@@ -35,6 +35,8 @@ pub struct Scene {
     pub camera: Camera,
     pub render: RenderSettings,
     pub environment: Environment,
+    /// The environment's irradiance, projected once at load (lambert ambient).
+    pub ambient: ShIrradiance,
     pub lights: Vec<Light>,
     pub objects: Vec<Object>,
     pub meshes: Vec<Mesh>,
@@ -347,6 +349,7 @@ impl Builder<'_> {
             path: self.loc.path.to_path_buf(),
             camera,
             render,
+            ambient: environment.sh_irradiance(),
             environment,
             lights,
             objects,
