@@ -266,8 +266,8 @@ fn run(command: Command) -> Result<(), Error> {
                 println!("{}", m.to_json());
             } else {
                 println!(
-                    "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  ({} pixels)",
-                    m.rmse, m.psnr, m.ssim, m.pixels
+                    "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  flip {:.4}  ({} pixels)",
+                    m.rmse, m.psnr, m.ssim, m.flip, m.pixels
                 );
             }
             Ok(())
