@@ -13,6 +13,7 @@ use crate::render::plan::FramePlan;
 use crate::render::resources::SceneResources;
 use crate::render::{bvh_bindings, scene_bindings, write_bvh, write_scene_set};
 use crate::scene::Scene;
+use crate::vk::image::memory_barrier;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{Buffer, Device};
 use ash::vk;
@@ -210,17 +211,17 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
                 let raw = &device.raw;
                 unsafe {
                     // The clear, or the last dispatch's sums, before this one adds to them.
-                    let b = vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE);
-                    raw.cmd_pipeline_barrier(
+                    memory_barrier(
+                        device,
                         cmd,
-                        vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::DependencyFlags::empty(),
-                        &[b],
-                        &[],
-                        &[],
+                        (
+                            vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                        ),
                     );
                     raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
                     raw.cmd_bind_descriptor_sets(
@@ -233,17 +234,11 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
                     );
                     raw.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1);
                     // The sums are read by the host after the fence.
-                    let b = vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::HOST_READ);
-                    raw.cmd_pipeline_barrier(
+                    memory_barrier(
+                        device,
                         cmd,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::HOST,
-                        vk::DependencyFlags::empty(),
-                        &[b],
-                        &[],
-                        &[],
+                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
                     );
                 }
                 Ok(())

@@ -3,8 +3,9 @@
 
 use super::gpu::{FrameData, MAIN_PASS};
 use super::pass::{record_view, ViewInputs, ViewTarget};
-use super::probe::{host_read_barrier, DEPTH_FORMAT};
+use super::probe::DEPTH_FORMAT;
 use crate::error::Result;
+use crate::vk::image::host_read_barrier;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Device, Image, ImageDesc};
 use ash::vk;

@@ -14,7 +14,7 @@ use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::plan::ProbeRender;
 use crate::error::Result;
 use crate::scene::Strategy;
-use crate::vk::image::barrier;
+use crate::vk::image::{barrier, host_read_barrier, SHADER_READ, TRANSFER_SRC};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Device, Image, ImageDesc};
 use ash::vk;
@@ -211,22 +211,7 @@ impl ProbeTargets {
         )?;
         device.submit_and_wait("read probe", |cmd| {
             let range = cube.image.all();
-            barrier(
-                device,
-                cmd,
-                cube.image.raw,
-                range,
-                (
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ,
-                ),
-                (
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_READ,
-                ),
-            );
+            barrier(device, cmd, cube.image.raw, range, SHADER_READ, TRANSFER_SRC);
             let region = vk::BufferImageCopy {
                 buffer_offset: 0,
                 buffer_row_length: 0,
@@ -253,22 +238,7 @@ impl ProbeTargets {
                     &[region],
                 )
             };
-            barrier(
-                device,
-                cmd,
-                cube.image.raw,
-                range,
-                (
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_READ,
-                ),
-                (
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ,
-                ),
-            );
+            barrier(device, cmd, cube.image.raw, range, TRANSFER_SRC, SHADER_READ);
             host_read_barrier(device, cmd);
             Ok(())
         })?;
@@ -276,24 +246,6 @@ impl ProbeTargets {
         let floats: Vec<f32> = halves.iter().map(|&h| half_to_f32(h)).collect();
         Ok(floats.chunks_exact(texels * 4).map(<[f32]>::to_vec).collect())
     }
-}
-
-/// Makes transfer writes visible to the host once the fence has been waited on.
-pub fn host_read_barrier(device: &Device, cmd: vk::CommandBuffer) {
-    let b = vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-        .dst_access_mask(vk::AccessFlags::HOST_READ);
-    unsafe {
-        device.raw.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::HOST,
-            vk::DependencyFlags::empty(),
-            &[b],
-            &[],
-            &[],
-        )
-    };
 }
 
 /// IEEE binary16 to f32.

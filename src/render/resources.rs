@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::scene::{Environment, EnvironmentImage, Scene};
-use crate::vk::image::{barrier, full_mip_count};
+use crate::vk::image::{barrier, full_mip_count, memory_barrier, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, UNDEFINED};
 use crate::vk::{Buffer, Device, Image, ImageDesc, Sampler};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -237,20 +237,15 @@ impl SceneResources {
                 record_image_upload(device, cmd, staging.raw, image, offsets);
             }
             // Vertex and index data are read by the passes that follow.
-            let b = vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::VERTEX_ATTRIBUTE_READ | vk::AccessFlags::INDEX_READ);
-            unsafe {
-                raw.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
+            memory_barrier(
+                device,
+                cmd,
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                (
                     vk::PipelineStageFlags::VERTEX_INPUT,
-                    vk::DependencyFlags::empty(),
-                    &[b],
-                    &[],
-                    &[],
-                )
-            };
+                    vk::AccessFlags::VERTEX_ATTRIBUTE_READ | vk::AccessFlags::INDEX_READ,
+                ),
+            );
             Ok(())
         })?;
         drop(staging);
@@ -313,22 +308,7 @@ fn record_image_upload(device: &Device, cmd: vk::CommandBuffer, staging: vk::Buf
         base_array_layer: 0,
         layer_count: d.layers,
     };
-    barrier(
-        device,
-        cmd,
-        image.raw,
-        image.all(),
-        (
-            vk::ImageLayout::UNDEFINED,
-            vk::PipelineStageFlags::TOP_OF_PIPE,
-            vk::AccessFlags::empty(),
-        ),
-        (
-            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        ),
-    );
+    barrier(device, cmd, image.raw, image.all(), UNDEFINED, TRANSFER_DST);
     let regions: Vec<_> = offsets
         .iter()
         .enumerate()
@@ -354,22 +334,7 @@ fn record_image_upload(device: &Device, cmd: vk::CommandBuffer, staging: vk::Buf
     let (mut w, mut h) = (d.width as i32, d.height as i32);
     for mip in 1..d.mip_levels {
         // Level mip-1 is complete: make it the blit source.
-        barrier(
-            device,
-            cmd,
-            image.raw,
-            level(mip - 1),
-            (
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_WRITE,
-            ),
-            (
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_READ,
-            ),
-        );
+        barrier(device, cmd, image.raw, level(mip - 1), TRANSFER_DST, TRANSFER_SRC);
         let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
         let sub = |m: u32| vk::ImageSubresourceLayers {
             aspect_mask: aspect,
@@ -394,22 +359,7 @@ fn record_image_upload(device: &Device, cmd: vk::CommandBuffer, staging: vk::Buf
                 vk::Filter::LINEAR,
             )
         };
-        barrier(
-            device,
-            cmd,
-            image.raw,
-            level(mip - 1),
-            (
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_READ,
-            ),
-            (
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::SHADER_READ,
-            ),
-        );
+        barrier(device, cmd, image.raw, level(mip - 1), TRANSFER_SRC, SHADER_READ);
         (w, h) = (nw, nh);
     }
     barrier(
@@ -417,15 +367,7 @@ fn record_image_upload(device: &Device, cmd: vk::CommandBuffer, staging: vk::Buf
         cmd,
         image.raw,
         level(d.mip_levels - 1),
-        (
-            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        ),
-        (
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            vk::PipelineStageFlags::FRAGMENT_SHADER,
-            vk::AccessFlags::SHADER_READ,
-        ),
+        TRANSFER_DST,
+        SHADER_READ,
     );
 }

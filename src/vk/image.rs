@@ -171,15 +171,65 @@ impl Drop for Image {
     }
 }
 
+/// An image's layout with the stage and access that last touched it (or will next).
+pub type ImageState = (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags);
+
+pub const UNDEFINED: ImageState = (
+    vk::ImageLayout::UNDEFINED,
+    vk::PipelineStageFlags::TOP_OF_PIPE,
+    vk::AccessFlags::empty(),
+);
+pub const TRANSFER_DST: ImageState = (
+    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+    vk::PipelineStageFlags::TRANSFER,
+    vk::AccessFlags::TRANSFER_WRITE,
+);
+pub const TRANSFER_SRC: ImageState = (
+    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+    vk::PipelineStageFlags::TRANSFER,
+    vk::AccessFlags::TRANSFER_READ,
+);
+pub const SHADER_READ: ImageState = (
+    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    vk::PipelineStageFlags::FRAGMENT_SHADER,
+    vk::AccessFlags::SHADER_READ,
+);
+
+/// A global memory barrier: writes of `src` stages made visible to `dst`.
+pub fn memory_barrier(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    (src_stage, src_access): (vk::PipelineStageFlags, vk::AccessFlags),
+    (dst_stage, dst_access): (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let b = vk::MemoryBarrier::default()
+        .src_access_mask(src_access)
+        .dst_access_mask(dst_access);
+    unsafe {
+        device
+            .raw
+            .cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[b], &[], &[])
+    };
+}
+
+/// Makes transfer writes visible to the host once the fence has been waited on.
+pub fn host_read_barrier(device: &Device, cmd: vk::CommandBuffer) {
+    memory_barrier(
+        device,
+        cmd,
+        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
+}
+
 /// One image layout transition as a pipeline barrier (synchronization 1).
-#[allow(clippy::too_many_arguments)]
 pub fn barrier(
     device: &Device,
     cmd: vk::CommandBuffer,
     image: vk::Image,
     range: vk::ImageSubresourceRange,
-    (old_layout, src_stage, src_access): (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags),
-    (new_layout, dst_stage, dst_access): (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags),
+    (old_layout, src_stage, src_access): ImageState,
+    (new_layout, dst_stage, dst_access): ImageState,
 ) {
     let b = vk::ImageMemoryBarrier::default()
         .image(image)
