@@ -120,14 +120,20 @@ fn check_time(t: f64) -> Result<()> {
     Ok(())
 }
 
-/// Loads the job's scene posed at its time, and a device and renderer for it.
-fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
+/// Loads the job's scene posed at its time, and a device for it.
+fn load_posed(job: &Job) -> Result<(Scene, Arc<Device>)> {
     check_time(job.time)?;
     let mut scene = Scene::load(&job.scene, &job.overrides)?;
     scene.set_time(job.time);
     let device = Device::new(&DeviceOptions {
         validation: job.validation,
     })?;
+    Ok((scene, device))
+}
+
+/// The job's posed scene, a device, and a renderer for them.
+fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
+    let (scene, device) = load_posed(job)?;
     let renderer = Renderer::new(&device, &scene)?;
     Ok((scene, device, renderer))
 }
@@ -244,12 +250,7 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
 pub fn reference_file(job: &Job, out: &Path, spp: u32) -> Result<RenderReport> {
     let start = std::time::Instant::now();
     check_output_path("--out", out)?;
-    check_time(job.time)?;
-    let mut scene = Scene::load(&job.scene, &job.overrides)?;
-    scene.set_time(job.time);
-    let device = Device::new(&DeviceOptions {
-        validation: job.validation,
-    })?;
+    let (scene, device) = load_posed(job)?;
     let r = reference::render_reference(&device, &scene, spp)?;
     output::write_png_atomic(&r.image.to_srgb8(), out)?;
     device.check_validation()?;
