@@ -489,6 +489,21 @@ fn reference_and_compare_from_the_command_line() {
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(!case.path("x.png").exists());
+    let x = case.path("x.png");
+    let huge = [
+        "reference",
+        s.to_str().unwrap(),
+        "--width",
+        "16384",
+        "--height",
+        "16384",
+        "--out",
+        x.to_str().unwrap(),
+    ];
+    let o = cubeflect(&huge, case.dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("maxStorageBufferRange"), "{}", stderr(&o));
+    assert!(!x.exists());
 }
 
 #[test]

@@ -54,6 +54,29 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
         )));
     }
     let (w, h) = (scene.render.width, scene.render.height);
+    // Every storage buffer must fit the device's range; say which does not.
+    let range = unsafe { device.instance.get_physical_device_properties(device.physical) }
+        .limits
+        .max_storage_buffer_range as u64;
+    let triangles: usize = scene
+        .objects
+        .iter()
+        .map(|o| scene.meshes[o.mesh].indices.len() / 3)
+        .sum();
+    for (what, bytes) in [
+        (format!("the {w}x{h} image"), w as u64 * h as u64 * 16),
+        (
+            format!("the scene's {triangles} triangles"),
+            triangles as u64 * size_of::<bvh::GpuTriangle>() as u64,
+        ),
+    ] {
+        if bytes > range {
+            return Err(Error::BadInput(format!(
+                "{}: {what} take {bytes} bytes of storage buffer; this device allows {range} (maxStorageBufferRange)",
+                scene.path.display()
+            )));
+        }
+    }
     // The main pass's data only: camera, lights relative to the eye, materials.
     let mut plan = FramePlan::new(scene);
     plan.rounds.clear();
