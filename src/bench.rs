@@ -78,6 +78,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
     }
     let device = Device::new(&DeviceOptions {
         validation: opts.validation,
+        ..Default::default()
     })?;
     if device.info.timestamp_valid_bits == 0 {
         return Err(Error::NoDevice(format!(

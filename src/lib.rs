@@ -120,20 +120,22 @@ fn check_time(t: f64) -> Result<()> {
     Ok(())
 }
 
-/// Loads the job's scene posed at its time, and a device for it.
-fn load_posed(job: &Job) -> Result<(Scene, Arc<Device>)> {
+/// Loads the job's scene posed at its time, and a device for it (with
+/// hardware ray queries if `ray_query`).
+fn load_posed(job: &Job, ray_query: bool) -> Result<(Scene, Arc<Device>)> {
     check_time(job.time)?;
     let mut scene = Scene::load(&job.scene, &job.overrides)?;
     scene.set_time(job.time);
     let device = Device::new(&DeviceOptions {
         validation: job.validation,
+        ray_query,
     })?;
     Ok((scene, device))
 }
 
 /// The job's posed scene, a device, and a renderer for them.
 fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
-    let (scene, device) = load_posed(job)?;
+    let (scene, device) = load_posed(job, false)?;
     let renderer = Renderer::new(&device, &scene)?;
     Ok((scene, device, renderer))
 }
@@ -247,11 +249,11 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
 }
 
 /// The `cubeflect reference` command: the ray-traced image of the job's scene.
-pub fn reference_file(job: &Job, out: &Path, spp: u32) -> Result<RenderReport> {
+pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backend) -> Result<RenderReport> {
     let start = std::time::Instant::now();
     check_output_path("--out", out)?;
-    let (scene, device) = load_posed(job)?;
-    let r = reference::render_reference(&device, &scene, spp)?;
+    let (scene, device) = load_posed(job, backend == reference::Backend::RayQuery)?;
+    let r = reference::render_reference_with(&device, &scene, spp, backend)?;
     output::write_png_atomic(&r.image.to_srgb8(), out)?;
     device.check_validation()?;
     Ok(RenderReport {
@@ -262,8 +264,14 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32) -> Result<RenderReport> {
         probes: 0,
         faces: 0,
         rounds: format!(
-            "traced with {spp} sample(s) per pixel, up to {} reflection(s), over {} triangles in {:.2} s",
-            scene.render.bounces, r.triangles, r.seconds
+            "traced with {spp} sample(s) per pixel, up to {} reflection(s), over {} triangles in {:.2} s ({})",
+            scene.render.bounces,
+            r.triangles,
+            r.seconds,
+            match backend {
+                reference::Backend::Compute => "compute BVH",
+                reference::Backend::RayQuery => "hardware ray queries",
+            }
         ),
         seconds: start.elapsed().as_secs_f64(),
     })

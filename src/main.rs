@@ -77,6 +77,10 @@ enum Command {
         /// Samples per pixel, jittered and box-filtered.
         #[arg(long, default_value_t = 16)]
         spp: u32,
+        /// How rays find what they hit: compute (a BVH walked in a compute
+        /// shader, any device) or ray-query (VK_KHR_ray_query hardware).
+        #[arg(long, default_value = "compute")]
+        backend: String,
         #[arg(long, allow_negative_numbers = true)]
         bounces: Option<i64>,
         #[arg(long, allow_negative_numbers = true)]
@@ -224,6 +228,7 @@ fn run(command: Command) -> Result<(), Error> {
             scene,
             out,
             spp,
+            backend,
             bounces,
             width,
             height,
@@ -249,7 +254,13 @@ fn run(command: Command) -> Result<(), Error> {
                     .unwrap_or_else(|| "out".into());
                 PathBuf::from(format!("{stem}_reference.png"))
             });
-            let report = cubeflect::reference_file(&job, &out, spp)?;
+            let backend = cubeflect::reference::Backend::parse(&backend).ok_or_else(|| {
+                Error::BadInput(format!(
+                    "--backend: unknown \"{backend}\", expected one of {}",
+                    cubeflect::reference::Backend::NAMES.join(", ")
+                ))
+            })?;
+            let report = cubeflect::reference_file(&job, &out, spp, backend)?;
             log::info!("{}", report.rounds);
             log::info!(
                 "wrote {} ({}x{}) in {:.2} s",
@@ -333,6 +344,7 @@ fn run(command: Command) -> Result<(), Error> {
         Command::Info { validate } => {
             let d = Device::new(&DeviceOptions {
                 validation: validate || cubeflect::validation_from_env(),
+                ..Default::default()
             })?;
             for (k, v) in d.info.report() {
                 println!("{k:>30}: {v}");

@@ -489,6 +489,46 @@ fn reference_and_compare_from_the_command_line() {
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(!case.path("x.png").exists());
+    let o = cubeflect(
+        &["reference", s.to_str().unwrap(), "--backend", "magic"],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--backend: unknown \"magic\", expected one of compute, ray-query"),
+        "{}",
+        stderr(&o)
+    );
+    let rq = case.path("rq.png");
+    let o = cubeflect(
+        &[
+            "reference",
+            s.to_str().unwrap(),
+            "--backend",
+            "ray-query",
+            "--spp",
+            "4",
+            "--out",
+            rq.to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    // Lavapipe 25 has ray queries; a device without them refuses with the reason.
+    if o.status.success() {
+        assert!(stderr(&o).contains("(hardware ray queries)"), "{}", stderr(&o));
+        let o = cubeflect(
+            &["compare", rq.to_str().unwrap(), traced.to_str().unwrap(), "--json"],
+            case.dir.path(),
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stdout).starts_with("{\"rmse\": 0.00"),
+            "{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    } else {
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("has no hardware ray queries"), "{}", stderr(&o));
+    }
     let x = case.path("x.png");
     let huge = [
         "reference",

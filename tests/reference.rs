@@ -206,3 +206,57 @@ fn with_no_mirror_in_view_it_matches_the_rasterizer_but_at_edges() {
     );
     assert!(m.rmse < 0.02 && m.ssim > 0.97, "{m:?}");
 }
+
+#[test]
+fn hardware_ray_queries_match_the_compute_bvh() {
+    use cubeflect::reference::{render_reference_with, Backend};
+    use cubeflect::vk::{Device, DeviceOptions};
+    let plain = device();
+    let options = DeviceOptions {
+        validation: true,
+        ray_query: true,
+    };
+    if !(plain.info.ray_query && plain.info.acceleration_structure) {
+        // Without the hardware the path is refused, saying why.
+        let e = Device::new(&options)
+            .err()
+            .expect("a device without ray queries refuses them")
+            .to_string();
+        assert!(e.contains("has no hardware ray queries"), "{e}");
+        return;
+    }
+    let device = Device::new(&options).unwrap_or_else(|e| panic!("{e}"));
+    let mut worst = 0usize;
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let o = RenderOverrides {
+            width: Some(96),
+            height: Some(72),
+            bounces: Some(3),
+            ..Default::default()
+        };
+        let scene = load(&path, &o);
+        let a = render_reference_with(&device, &scene, 1, Backend::Compute)
+            .unwrap()
+            .image
+            .to_srgb8();
+        let b = render_reference_with(&device, &scene, 1, Backend::RayQuery)
+            .unwrap()
+            .image
+            .to_srgb8();
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        // The same rays through the same triangles: only ties at shared edges
+        // may go the other way.
+        let off = a
+            .pixels()
+            .zip(b.pixels())
+            .filter(|(p, q)| (0..3).any(|c| p[c].abs_diff(q[c]) > 2))
+            .count();
+        worst = worst.max(off);
+        assert!(off * 200 <= a.len() / 3, "{}: {off} pixels differ", path.display());
+    }
+    eprintln!("at most {worst} pixels differ between the two paths");
+}

@@ -32,6 +32,32 @@ struct Hit {
     float v;
 };
 
+#if defined(RAY_QUERY)
+#extension GL_EXT_ray_query : require
+layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
+
+// The same query through the hardware API: the acceleration structure holds
+// these triangles in this order, so the primitive index is the triangle's.
+bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
+    rayQueryEXT q;
+    rayQueryInitializeEXT(q, tlas, gl_RayFlagsOpaqueEXT | gl_RayFlagsCullBackFacingTrianglesEXT, 0xff, o, 0.0, d, t_max);
+    while (rayQueryProceedEXT(q)) {
+    }
+    hit.t = t_max;
+    hit.tri = 0u;
+    hit.u = 0.0;
+    hit.v = 0.0;
+    if (rayQueryGetIntersectionTypeEXT(q, true) != gl_RayQueryCommittedIntersectionTriangleEXT) {
+        return false;
+    }
+    vec2 b = rayQueryGetIntersectionBarycentricsEXT(q, true);
+    hit.t = rayQueryGetIntersectionTEXT(q, true);
+    hit.tri = uint(rayQueryGetIntersectionPrimitiveIndexEXT(q, true));
+    hit.u = b.x;
+    hit.v = b.y;
+    return true;
+}
+#else
 bool hit_box(vec3 o, vec3 inv_d, vec3 lo, vec3 hi, float t_max) {
     vec3 t0 = (lo - o) * inv_d;
     vec3 t1 = (hi - o) * inv_d;
@@ -102,5 +128,6 @@ bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
     }
     return found;
 }
+#endif
 
 #endif

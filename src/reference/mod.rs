@@ -3,6 +3,7 @@
 //! through a BVH built on the CPU, so it runs on every Vulkan device (lavapipe
 //! included); samples are jittered over each pixel and box-filtered.
 
+pub mod accel;
 pub mod bvh;
 
 use crate::error::{Error, Result};
@@ -45,9 +46,35 @@ pub struct Reference {
     pub seconds: f64,
 }
 
+/// How the reference finds what a ray hits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// The compute shader walks the BVH itself: every Vulkan device.
+    Compute,
+    /// The compute shader asks the device's ray-query hardware (VK_KHR_ray_query)
+    /// about an acceleration structure of the same triangles. The device must
+    /// have been made with `DeviceOptions::ray_query`.
+    RayQuery,
+}
+
+impl Backend {
+    pub const NAMES: &'static [&'static str] = &["compute", "ray-query"];
+    pub fn parse(s: &str) -> Option<Backend> {
+        match s {
+            "compute" => Some(Backend::Compute),
+            "ray-query" => Some(Backend::RayQuery),
+            _ => None,
+        }
+    }
+}
+
 /// Traces `scene` (at its current pose, `scene.render` width, height and
 /// bounces) with `spp` samples per pixel.
 pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result<Reference> {
+    render_reference_with(device, scene, spp, Backend::Compute)
+}
+
+pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, backend: Backend) -> Result<Reference> {
     if spp == 0 || spp > MAX_SPP {
         return Err(Error::BadInput(format!(
             "--spp must be between 1 and {MAX_SPP}, got {spp}"
@@ -127,11 +154,24 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
     bindings.extend(bvh_bindings(stages));
     bindings.push(extra(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER));
     bindings.push(extra(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC));
+    let accel = match backend {
+        Backend::Compute => None,
+        Backend::RayQuery => {
+            if !device.info.dynamic_indexing {
+                return Err(Error::BadInput(format!(
+                    "{}: the ray-query reference needs dynamic indexing of textures",
+                    device.info.name
+                )));
+            }
+            bindings.push(extra(BINDING_TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR));
+            Some(accel::Accel::build(device, &bvh)?)
+        }
+    };
     let layout = PipelineLayout::new(device, "reference layout", &bindings, 0)?;
-    let shader = if device.info.dynamic_indexing {
-        "reference.comp"
-    } else {
-        "reference_static.comp"
+    let shader = match (backend, device.info.dynamic_indexing) {
+        (Backend::RayQuery, _) => "reference_rq.comp",
+        (Backend::Compute, true) => "reference.comp",
+        (Backend::Compute, false) => "reference_static.comp",
     };
     let module = ShaderModule::new(device, shader)?;
     let pipeline = Pipeline::compute(device, "reference", &module, &layout)?;
@@ -152,6 +192,10 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             descriptor_count: MAX_TEXTURES + 2 + MAX_PROBES,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+            descriptor_count: 1,
         },
     ];
     let pool = unsafe {
@@ -193,6 +237,13 @@ pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result
             wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p),
         ];
         unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
+        if let Some(a) = &accel {
+            let tlas = [a.tlas];
+            let mut info = vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(&tlas);
+            let mut write = wr(BINDING_TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR).push_next(&mut info);
+            write.descriptor_count = 1;
+            unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
+        }
 
         // One uniform block per dispatch, at offsets the device accepts.
         let align = unsafe { device.instance.get_physical_device_properties(device.physical) }

@@ -23,6 +23,8 @@ pub const BINDING_BVH_NODES: u32 = 7;
 pub const BINDING_TRIANGLES: u32 = 8;
 pub const BINDING_OUTPUT: u32 = 9;
 pub const BINDING_REFERENCE: u32 = 10;
+/// The reference's hardware path: the top-level acceleration structure.
+pub const BINDING_TLAS: u32 = 11;
 
 /// With MAX_PROBES and the two environment samplers: 30 samplers a stage, under
 /// the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
@@ -60,6 +62,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TRIANGLES", BINDING_TRIANGLES),
     ("BINDING_OUTPUT", BINDING_OUTPUT),
     ("BINDING_REFERENCE", BINDING_REFERENCE),
+    ("BINDING_TLAS", BINDING_TLAS),
     ("MAX_TEXTURES", MAX_TEXTURES),
     ("MAX_PROBES", MAX_PROBES),
     ("MAX_LIGHTS", MAX_LIGHTS),

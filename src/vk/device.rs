@@ -17,6 +17,10 @@ pub struct DeviceOptions {
     /// Turn on VK_LAYER_KHRONOS_validation; any warning or error it reports
     /// fails the next `submit_and_wait` / `check_validation`.
     pub validation: bool,
+    /// Turn on hardware ray queries (VK_KHR_ray_query with acceleration
+    /// structures and buffer device addresses) for the reference's second path.
+    /// Refused with a reason when the device has none.
+    pub ray_query: bool,
 }
 
 /// What `cubeflect info` prints and what the renderer checks sizes against.
@@ -211,6 +215,8 @@ pub struct Device {
     debug_instance: Option<ash::ext::debug_utils::Instance>,
     messenger: vk::DebugUtilsMessengerEXT,
     debug_device: Option<ash::ext::debug_utils::Device>,
+    /// VK_KHR_acceleration_structure, when the device was made for ray queries.
+    pub accel: Option<ash::khr::acceleration_structure::Device>,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     command_pool: Mutex<vk::CommandPool>,
     /// Validation messages not yet reported. Boxed: the messenger holds its address.
@@ -344,21 +350,46 @@ impl Device {
         // is uniform per draw (it comes from the draw's push constant).
         let core =
             vk::PhysicalDeviceFeatures::default().shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing);
-        let device_info = vk::DeviceCreateInfo::default()
+        let ray_query = options.ray_query;
+        if ray_query && !(info.ray_query && info.acceleration_structure) {
+            return Err(destroy_instance(Error::BadInput(format!(
+                "{} has no hardware ray queries (VK_KHR_ray_query, VK_KHR_acceleration_structure); use --backend compute",
+                info.name
+            ))));
+        }
+        let rq_extensions = [
+            ash::khr::acceleration_structure::NAME.as_ptr(),
+            ash::khr::ray_query::NAME.as_ptr(),
+            ash::khr::deferred_host_operations::NAME.as_ptr(),
+        ];
+        let mut accel_features =
+            vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut rq_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
+        if ray_query {
+            enable12 = enable12.buffer_device_address(true);
+        }
+        let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_features(&core)
             .push_next(&mut enable11)
             .push_next(&mut enable12);
+        if ray_query {
+            device_info = device_info
+                .enabled_extension_names(&rq_extensions)
+                .push_next(&mut accel_features)
+                .push_next(&mut rq_features);
+        }
         let raw =
             unsafe { instance.create_device(physical, &device_info, None) }.map_err(|e| destroy_instance(e.into()))?;
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
         let debug_device = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &raw));
+        let accel = ray_query.then(|| ash::khr::acceleration_structure::Device::new(&instance, &raw));
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: raw.clone(),
             physical_device: physical,
             debug_settings: Default::default(),
-            buffer_device_address: false,
+            buffer_device_address: ray_query,
             allocation_sizes: Default::default(),
         })
         .map_err(|e| {
@@ -383,6 +414,7 @@ impl Device {
             debug_instance,
             messenger,
             debug_device,
+            accel,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool: Mutex::new(command_pool),
             messages,

@@ -32,6 +32,7 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "sky.frag",
         "reference.comp",
         "reference_static.comp",
+        "reference_rq.comp",
     )
 }
 

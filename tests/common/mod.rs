@@ -16,7 +16,10 @@ pub fn repo() -> PathBuf {
 }
 
 pub fn device() -> Arc<Device> {
-    match Device::new(&DeviceOptions { validation: true }) {
+    match Device::new(&DeviceOptions {
+        validation: true,
+        ..Default::default()
+    }) {
         Ok(d) => d,
         Err(e) => panic!("GPU tests need a Vulkan device with the validation layer (run scripts/setup.sh): {e}"),
     }
