@@ -603,3 +603,26 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--lookups: unknown \"magic\""), "{}", stderr(&o));
 }
+
+#[test]
+fn settings_for_probes_cost_nothing_without_probes() {
+    // Lookup "trace" and bounces = 0 render no probe, so even the largest cube
+    // size allocates nothing and is not refused.
+    let case = Case::new();
+    let s = case.write("scene.toml", GOOD);
+    for flags in [["--lookup", "trace"], ["--bounces", "0"]] {
+        let out = case.path("p.png");
+        let mut args = vec![
+            "render",
+            s.to_str().unwrap(),
+            "--cube-size",
+            "16384",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(flags);
+        let o = cubeflect(&args, case.dir.path());
+        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("0 probe(s), 0 face(s)"), "{}", stderr(&o));
+    }
+}

@@ -12,8 +12,7 @@ pub mod resources;
 
 use crate::error::{Error, Result};
 use crate::reference::bvh::Bvh;
-use crate::scene::Scene;
-use crate::scene::{Lookup, Strategy};
+use crate::scene::{Lookup, Scene, Strategy};
 use crate::vk::pipeline::PipelineLayout;
 use crate::vk::timing::Timestamps;
 use crate::vk::{Buffer, Device};
@@ -45,8 +44,9 @@ pub struct FrameTiming {
     /// GPU time of the whole frame (timestamps), when the device has them and
     /// the frame was one submission (not with `converge`).
     pub gpu_ms: Option<f64>,
-    /// GPU time of each bounce round (all its probe faces), then of the main pass.
+    /// GPU time of each bounce round (all its probe faces).
     pub round_gpu_ms: Vec<f64>,
+    /// GPU time of the main pass.
     pub main_gpu_ms: Option<f64>,
     /// CPU time to plan the frame and record its commands.
     pub cpu_ms: f64,
@@ -112,8 +112,10 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan, strategy: Stra
     let info = &device.info;
     let r = &scene.render;
     let file = scene.path.display();
-    if r.cube_size > info.max_image_dimension_cube
-        || r.cube_size > info.max_framebuffer_width.min(info.max_framebuffer_height)
+    // The cube size only matters when a probe is rendered.
+    if !plan.probes.is_empty()
+        && (r.cube_size > info.max_image_dimension_cube
+            || r.cube_size > info.max_framebuffer_width.min(info.max_framebuffer_height))
     {
         return Err(Error::BadInput(format!(
             "{}: cube_size {} is above this device's limit {} (maxImageDimensionCube {}, maxFramebufferWidth/Height {}/{})",

@@ -45,7 +45,8 @@ pub struct ProbeTargets {
     pub size: u32,
     pub render_pass: RenderPass,
     pub cubes: Vec<ProbeCube>,
-    _depth: Image,
+    /// None when there is no probe (no bounce, no mirror, or lookup "trace").
+    _depth: Option<Image>,
 }
 
 impl ProbeTargets {
@@ -74,6 +75,15 @@ impl ProbeTargets {
         // Per-face passes run one after another and share one depth layer; the
         // single-pass strategies need a depth layer per face.
         let depth_layers = if strategy == Strategy::PerFace { 1 } else { 6 };
+        if names.is_empty() {
+            return Ok(ProbeTargets {
+                strategy,
+                size,
+                render_pass,
+                cubes: Vec::new(),
+                _depth: None,
+            });
+        }
         let mut depth = Image::new(
             device,
             "probe depth (shared by every probe)",
@@ -151,7 +161,7 @@ impl ProbeTargets {
             size,
             render_pass,
             cubes,
-            _depth: depth,
+            _depth: Some(depth),
         })
     }
 
