@@ -81,6 +81,8 @@ pub struct Sequence {
 
 /// Largest number of frames a sequence may ask for.
 pub const MAX_FRAMES: u32 = 100_000;
+/// Most memory the frames of one GIF may take before encoding.
+pub const MAX_GIF_BYTES: u64 = 4 << 30;
 
 /// The output path for a scene when none is given: its stem + `.png`, here.
 pub fn default_output(scene: &Path) -> PathBuf {
@@ -195,6 +197,19 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
     }
     check_time(job.time + (seq.frames - 1) as f64 / seq.fps)?;
     let (mut scene, device, mut renderer) = prepare(job)?;
+    if seq.gif.is_some() {
+        // The GIF's frames are held in memory until it is encoded.
+        let (w, h) = (scene.render.width as u64, scene.render.height as u64);
+        let bytes = seq.frames as u64 * w * h * 4;
+        if bytes > MAX_GIF_BYTES {
+            return Err(Error::BadInput(format!(
+                "--gif: {} frames of {w}x{h} take {:.1} GiB of memory, more than {} GiB; render fewer or smaller frames, or --out-dir alone",
+                seq.frames,
+                bytes as f64 / (1u64 << 30) as f64,
+                MAX_GIF_BYTES >> 30
+            )));
+        }
+    }
     if let Some(dir) = &seq.out_dir {
         std::fs::create_dir_all(dir).map_err(|source| Error::Io {
             path: dir.clone(),

@@ -382,6 +382,10 @@ fn bad_sequence_options_exit_2() {
     );
     seq(&["--gif", "x.gif"], "--out-dir and --gif go with --frames N");
     seq(
+        &["--frames", "100000", "--width", "4000", "--gif", "x.gif"],
+        "--gif: 100000 frames of 4000x48 take",
+    );
+    seq(
         &["--frames", "2", "--gif", "no/such/dir/x.gif"],
         "folder no/such/dir does not exist",
     );
