@@ -265,14 +265,20 @@ fn absurd_sizes_exit_2_naming_the_limit() {
         &["bounces must be between 0 and 32, got 33"],
     );
     case.refuses(GOOD, &["--strategy", "magic"], &["unknown strategy \"magic\""]);
-    // Two 16384-texel probes need 25 GiB: more than this machine lends.
-    let two = format!(
-        "{GOOD}\n[[object]]\nmesh = \"cube\"\ntranslate = [2.0, 0.0, 0.0]\nmaterial = {{ kind = \"mirror\" }}\n"
-    );
+    // Twelve 16384-texel probes need 150 GiB, far more than any machine this
+    // runs on lends: refused before anything is allocated.
+    let mirrors: String = (1..12)
+        .map(|i| {
+            format!(
+                "\n[[object]]\nmesh = \"cube\"\ntranslate = [{}.0, 0.0, 0.0]\nmaterial = {{ kind = \"mirror\" }}\n",
+                2 * i
+            )
+        })
+        .collect();
     case.refuses(
-        &two,
+        &format!("{GOOD}{mirrors}"),
         &["--cube-size", "16384"],
-        &["the render targets need", "of memory"],
+        &["the render targets need 150", "of memory"],
     );
 }
 
