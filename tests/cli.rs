@@ -278,7 +278,11 @@ fn absurd_sizes_exit_2_naming_the_limit() {
     case.refuses(
         &format!("{GOOD}{mirrors}"),
         &["--cube-size", "16384"],
-        &["the render targets need", "for 12 probes of cube_size 16384", "of memory"],
+        &[
+            "the render targets need",
+            "for 12 probes of cube_size 16384",
+            "of memory",
+        ],
     );
 }
 

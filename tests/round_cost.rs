@@ -1,0 +1,41 @@
+//! Bounce rounds cost about the same: with two facing mirrors at 32 bounces,
+//! every round re-renders both probes with the same draws, so its GPU time
+//! (timestamps around each round) stays near the median. Alone in its own test
+//! binary so no other test shares the device while it is timed.
+
+mod common;
+use common::*;
+use cubeflect::render::Renderer;
+use cubeflect::scene::RenderOverrides;
+
+#[test]
+fn each_of_thirty_two_rounds_costs_about_the_same() {
+    let o = RenderOverrides {
+        width: Some(96),
+        height: Some(72),
+        cube_size: Some(128),
+        bounces: Some(32),
+        ..Default::default()
+    };
+    let scene = load(&repo().join("scenes/facing_mirrors.toml"), &o);
+    let device = device();
+    let mut renderer = Renderer::new(&device, &scene).unwrap();
+    renderer.render(&scene).unwrap(); // warm-up
+    let frame = renderer.render(&scene).unwrap();
+    device.check_validation().unwrap();
+    let mut rounds = frame.timing.round_gpu_ms.clone();
+    assert_eq!(rounds.len(), 32, "{:?}", frame.rounds);
+    assert!(rounds.iter().all(|t| *t > 0.0 && t.is_finite()), "{rounds:?}");
+    rounds.sort_by(f64::total_cmp);
+    let median = rounds[16];
+    eprintln!(
+        "round GPU ms: min {:.3}, p10 {:.3}, median {median:.3}, p90 {:.3}, max {:.3}",
+        rounds[0], rounds[3], rounds[28], rounds[31]
+    );
+    // The middle 80% of rounds within a factor of two of the median.
+    let (p10, p90) = (rounds[3], rounds[28]);
+    assert!(
+        p10 > median / 2.0 && p90 < median * 2.0,
+        "round GPU ms, sorted: {rounds:?}"
+    );
+}
