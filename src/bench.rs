@@ -97,8 +97,10 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
         };
         let mut scene = Scene::load(path, &overrides)?;
         let name = path.display().to_string();
-        let mut scene_rows = Vec::new();
         for &bounces in &opts.bounces {
+            // Errors against different references do not compare: the front is
+            // per scene and bounce count.
+            let mut scene_rows = Vec::new();
             scene.render.bounces = bounces;
             progress(&format!("{name}: reference, bounces {bounces}, {} spp", opts.spp));
             let reference = render_reference(&device, &scene, opts.spp)?;
@@ -161,9 +163,9 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                     pareto: false,
                 });
             }
+            mark_pareto(&mut scene_rows);
+            rows.extend(scene_rows);
         }
-        mark_pareto(&mut scene_rows);
-        rows.extend(scene_rows);
     }
     device.check_validation()?;
     Ok(BenchReport {
@@ -292,8 +294,9 @@ impl BenchReport {
     /// Run time (log scale) against RMSE, a panel per scene; the Pareto front
     /// is joined and labelled, the reference's time drawn as a dashed line.
     pub fn svg(&self) -> String {
-        let scenes: Vec<String> = {
-            let mut v: Vec<String> = self.rows.iter().map(|r| r.scene.clone()).collect();
+        // A panel per scene and bounce count (each has its own reference).
+        let scenes: Vec<(String, u32)> = {
+            let mut v: Vec<(String, u32)> = self.rows.iter().map(|r| (r.scene.clone(), r.bounces)).collect();
             v.dedup();
             v
         };
@@ -309,12 +312,17 @@ impl BenchReport {
             Lookup::Distance => "#2ca02c",
             Lookup::Trace => "#9467bd",
         };
-        for (k, scene) in scenes.iter().enumerate() {
-            let rows: Vec<&BenchRow> = self.rows.iter().filter(|r| &r.scene == scene).collect();
+        for (k, (scene, bounces)) in scenes.iter().enumerate() {
+            let rows: Vec<&BenchRow> = self
+                .rows
+                .iter()
+                .filter(|r| &r.scene == scene && r.bounces == *bounces)
+                .collect();
+            let key = format!("{scene} (bounces {bounces})");
             let refs: Vec<f64> = self
                 .references
                 .iter()
-                .filter(|r| r.scene.starts_with(scene.as_str()))
+                .filter(|r| r.scene == key)
                 .map(|r| r.seconds * 1e3)
                 .collect();
             let top = mt + k as f64 * (ph + 80.0);
@@ -333,9 +341,10 @@ impl BenchReport {
             let y = |e: f64| top + ph - e / emax * ph;
             let _ = writeln!(
                 s,
-                "<text x=\"{ml}\" y=\"{}\" font-size=\"14\">{} — run time against error ({}x{})</text>",
+                "<text x=\"{ml}\" y=\"{}\" font-size=\"14\">{}, bounces {} — run time against error ({}x{})</text>",
                 top - 12.0,
                 scene,
+                bounces,
                 self.width,
                 self.height
             );
@@ -472,6 +481,21 @@ mod tests {
             rows.iter().map(|r| r.pareto).collect::<Vec<_>>(),
             vec![true, true, false, true, true]
         );
+    }
+
+    #[test]
+    fn each_bounce_count_has_its_own_panel() {
+        let mut two = row(1.0, 0.5);
+        two.bounces = 2;
+        let report = BenchReport {
+            device: "d".into(),
+            width: 8,
+            height: 6,
+            rows: vec![row(1.0, 0.5), two],
+            references: vec![],
+        };
+        let svg = report.svg();
+        assert!(svg.contains("s, bounces 1 —") && svg.contains("s, bounces 2 —"));
     }
 
     #[test]
