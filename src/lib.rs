@@ -122,22 +122,22 @@ fn check_time(t: f64) -> Result<()> {
     Ok(())
 }
 
-/// Loads the job's scene posed at its time, and a device for it (with
-/// hardware ray queries if `ray_query`).
-fn load_posed(job: &Job, ray_query: bool) -> Result<(Scene, Arc<Device>)> {
+/// Loads the job's scene posed at its time, and a device made with `options`
+/// (validation as the job says).
+fn load_posed(job: &Job, options: DeviceOptions) -> Result<(Scene, Arc<Device>)> {
     check_time(job.time)?;
     let mut scene = Scene::load(&job.scene, &job.overrides)?;
     scene.set_time(job.time);
     let device = Device::new(&DeviceOptions {
         validation: job.validation,
-        ray_query,
+        ..options
     })?;
     Ok((scene, device))
 }
 
 /// The job's posed scene, a device, and a renderer for them.
 fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
-    let (scene, device) = load_posed(job, false)?;
+    let (scene, device) = load_posed(job, DeviceOptions::default())?;
     let renderer = Renderer::new(&device, &scene)?;
     Ok((scene, device, renderer))
 }
@@ -267,7 +267,7 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
 pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backend) -> Result<RenderReport> {
     let start = std::time::Instant::now();
     check_output_path("--out", out)?;
-    let (scene, device) = load_posed(job, backend == reference::Backend::RayQuery)?;
+    let (scene, device) = load_posed(job, backend.device_options(job.validation))?;
     let r = reference::render_reference_with(&device, &scene, spp, backend)?;
     output::write_png_atomic(&r.image.to_srgb8(), out)?;
     device.check_validation()?;
@@ -286,6 +286,7 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backe
             match backend {
                 reference::Backend::Compute => "compute BVH",
                 reference::Backend::RayQuery => "hardware ray queries",
+                reference::Backend::RtPipeline => "ray-tracing pipeline",
             }
         ),
         seconds: start.elapsed().as_secs_f64(),

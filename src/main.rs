@@ -78,7 +78,8 @@ enum Command {
         #[arg(long, default_value_t = 16)]
         spp: u32,
         /// How rays find what they hit: compute (a BVH walked in a compute
-        /// shader, any device) or ray-query (VK_KHR_ray_query hardware).
+        /// shader, any device), ray-query (VK_KHR_ray_query) or rt-pipeline
+        /// (VK_KHR_ray_tracing_pipeline).
         #[arg(long, default_value = "compute")]
         backend: String,
         #[arg(long, allow_negative_numbers = true)]

@@ -209,20 +209,32 @@ fn with_no_mirror_in_view_it_matches_the_rasterizer_but_at_edges() {
 
 #[test]
 fn hardware_ray_queries_match_the_compute_bvh() {
+    hardware_path_matches_the_compute_bvh(cubeflect::reference::Backend::RayQuery, "has no hardware ray queries");
+}
+
+#[test]
+fn the_ray_tracing_pipeline_matches_the_compute_bvh() {
+    hardware_path_matches_the_compute_bvh(cubeflect::reference::Backend::RtPipeline, "has no ray-tracing pipeline");
+}
+
+fn hardware_path_matches_the_compute_bvh(backend: cubeflect::reference::Backend, refusal: &str) {
     use cubeflect::reference::{render_reference_with, Backend};
-    use cubeflect::vk::{Device, DeviceOptions};
+    use cubeflect::vk::Device;
     let plain = device();
-    let options = DeviceOptions {
-        validation: true,
-        ray_query: true,
-    };
-    if !(plain.info.ray_query && plain.info.acceleration_structure) {
+    let has = plain.info.acceleration_structure
+        && match backend {
+            Backend::RayQuery => plain.info.ray_query,
+            _ => plain.info.ray_tracing_pipeline,
+        };
+    drop(plain);
+    let options = backend.device_options(true);
+    if !has {
         // Without the hardware the path is refused, saying why.
         let e = Device::new(&options)
             .err()
-            .expect("a device without ray queries refuses them")
+            .expect("a device without it refuses the path")
             .to_string();
-        assert!(e.contains("has no hardware ray queries"), "{e}");
+        assert!(e.contains(refusal), "{e}");
         return;
     }
     let device = Device::new(&options).unwrap_or_else(|e| panic!("{e}"));
@@ -243,7 +255,7 @@ fn hardware_ray_queries_match_the_compute_bvh() {
             .unwrap()
             .image
             .to_srgb8();
-        let b = render_reference_with(&device, &scene, 1, Backend::RayQuery)
+        let b = render_reference_with(&device, &scene, 1, backend)
             .unwrap()
             .image
             .to_srgb8();
@@ -258,5 +270,5 @@ fn hardware_ray_queries_match_the_compute_bvh() {
         worst = worst.max(off);
         assert!(off * 200 <= a.len() / 3, "{}: {off} pixels differ", path.display());
     }
-    eprintln!("at most {worst} pixels differ between the two paths");
+    eprintln!("{backend:?}: at most {worst} pixels differ from the compute path");
 }

@@ -32,7 +32,24 @@ struct Hit {
     float v;
 };
 
-#if defined(RAY_QUERY)
+#if defined(RT_PIPELINE)
+#extension GL_EXT_ray_tracing : require
+#include "rt_payload.glsl"
+layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
+layout(location = 0) rayPayloadEXT RtPayload payload;
+
+// Through the ray-tracing pipeline: the closest-hit shader reports the
+// triangle (primitive index = the BVH's triangle index) and barycentrics.
+bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
+    payload.hit = 0u;
+    traceRayEXT(tlas, gl_RayFlagsOpaqueEXT | gl_RayFlagsCullBackFacingTrianglesEXT, 0xff, 0, 0, 0, o, 0.0, d, t_max, 0);
+    hit.t = payload.hit != 0u ? payload.t : t_max;
+    hit.tri = payload.tri;
+    hit.u = payload.u;
+    hit.v = payload.v;
+    return payload.hit != 0u;
+}
+#elif defined(RAY_QUERY)
 #extension GL_EXT_ray_query : require
 layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
 

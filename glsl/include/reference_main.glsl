@@ -6,7 +6,9 @@
 #define NO_IMPLICIT_LOD
 #include "trace.glsl"
 
+#if !defined(RT_PIPELINE)
 layout(local_size_x = 8, local_size_y = 8) in;
+#endif
 
 layout(std140, set = 0, binding = BINDING_REFERENCE) uniform Reference {
     ivec4 size;       // width, height, samples per pixel, bounces
@@ -29,7 +31,11 @@ float rand(inout uint seed) {
 }
 
 void main() {
+#if defined(RT_PIPELINE)
+    uvec2 px = gl_LaunchIDEXT.xy;
+#else
     uvec2 px = gl_GlobalInvocationID.xy;
+#endif
     if (px.x >= uint(ref.size.x) || px.y >= uint(ref.size.y)) {
         return;
     }

@@ -5,6 +5,7 @@
 
 pub mod accel;
 pub mod bvh;
+pub mod rt;
 
 use crate::error::{Error, Result};
 use crate::output::LinearImage;
@@ -37,6 +38,13 @@ struct GpuReference {
 }
 const _: () = assert!(size_of::<GpuReference>() == 32);
 
+/// What traces the rays: a compute pipeline (BVH walk or ray queries) or a
+/// ray-tracing pipeline.
+enum Tracer {
+    Compute(Pipeline),
+    Rays(rt::RtPipeline),
+}
+
 /// A reference image and what it cost.
 #[derive(Debug, Clone)]
 pub struct Reference {
@@ -55,15 +63,29 @@ pub enum Backend {
     /// about an acceleration structure of the same triangles. The device must
     /// have been made with `DeviceOptions::ray_query`.
     RayQuery,
+    /// A ray-tracing pipeline (VK_KHR_ray_tracing_pipeline) over the same
+    /// acceleration structure; the device must have been made with
+    /// `DeviceOptions::ray_tracing_pipeline`.
+    RtPipeline,
 }
 
 impl Backend {
-    pub const NAMES: &'static [&'static str] = &["compute", "ray-query"];
+    pub const NAMES: &'static [&'static str] = &["compute", "ray-query", "rt-pipeline"];
     pub fn parse(s: &str) -> Option<Backend> {
         match s {
             "compute" => Some(Backend::Compute),
             "ray-query" => Some(Backend::RayQuery),
+            "rt-pipeline" => Some(Backend::RtPipeline),
             _ => None,
+        }
+    }
+
+    /// The device options this backend needs besides validation.
+    pub fn device_options(self, validation: bool) -> crate::vk::DeviceOptions {
+        crate::vk::DeviceOptions {
+            validation,
+            ray_query: self == Backend::RayQuery,
+            ray_tracing_pipeline: self == Backend::RtPipeline,
         }
     }
 }
@@ -142,7 +164,18 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
         MemoryLocation::CpuToGpu,
     )?;
 
-    let stages = vk::ShaderStageFlags::COMPUTE;
+    let stages = match backend {
+        Backend::RtPipeline => vk::ShaderStageFlags::RAYGEN_KHR,
+        _ => vk::ShaderStageFlags::COMPUTE,
+    };
+    // Where the tracing runs, for barriers and binding.
+    let (stage, bind_point) = match backend {
+        Backend::RtPipeline => (
+            vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
+            vk::PipelineBindPoint::RAY_TRACING_KHR,
+        ),
+        _ => (vk::PipelineStageFlags::COMPUTE_SHADER, vk::PipelineBindPoint::COMPUTE),
+    };
     let mut bindings = scene_bindings(stages);
     let extra = |b: u32, ty: vk::DescriptorType| {
         vk::DescriptorSetLayoutBinding::default()
@@ -156,10 +189,10 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
     bindings.push(extra(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC));
     let accel = match backend {
         Backend::Compute => None,
-        Backend::RayQuery => {
+        Backend::RayQuery | Backend::RtPipeline => {
             if !device.info.dynamic_indexing {
                 return Err(Error::BadInput(format!(
-                    "{}: the ray-query reference needs dynamic indexing of textures",
+                    "{}: the hardware reference paths need dynamic indexing of textures",
                     device.info.name
                 )));
             }
@@ -168,13 +201,18 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
         }
     };
     let layout = PipelineLayout::new(device, "reference layout", &bindings, 0)?;
-    let shader = match (backend, device.info.dynamic_indexing) {
-        (Backend::RayQuery, _) => "reference_rq.comp",
-        (Backend::Compute, true) => "reference.comp",
-        (Backend::Compute, false) => "reference_static.comp",
+    let tracer = match (backend, device.info.dynamic_indexing) {
+        (Backend::RtPipeline, _) => Tracer::Rays(rt::RtPipeline::new(device, &layout)?),
+        (b, dynamic) => {
+            let shader = match (b, dynamic) {
+                (Backend::RayQuery, _) => "reference_rq.comp",
+                (_, true) => "reference.comp",
+                (_, false) => "reference_static.comp",
+            };
+            let module = ShaderModule::new(device, shader)?;
+            Tracer::Compute(Pipeline::compute(device, "reference", &module, &layout)?)
+        }
     };
-    let module = ShaderModule::new(device, shader)?;
-    let pipeline = Pipeline::compute(device, "reference", &module, &layout)?;
 
     let sizes = [
         vk::DescriptorPoolSize {
@@ -289,29 +327,34 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
                         device,
                         cmd,
                         (
-                            vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::PipelineStageFlags::TRANSFER | stage,
                             vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
                         ),
-                        (
-                            vk::PipelineStageFlags::COMPUTE_SHADER,
-                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                        ),
+                        (stage, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
                     );
-                    raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
-                    raw.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::COMPUTE,
-                        layout.raw,
-                        0,
-                        &[set],
-                        &[(align * d as u64) as u32],
-                    );
-                    raw.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1);
+                    let offsets = [(align * d as u64) as u32];
+                    match (&tracer, device.rt.as_ref()) {
+                        (Tracer::Rays(p), Some(ext)) => {
+                            raw.cmd_bind_pipeline(cmd, bind_point, p.raw);
+                            raw.cmd_bind_descriptor_sets(cmd, bind_point, layout.raw, 0, &[set], &offsets);
+                            ext.cmd_trace_rays(cmd, &p.raygen, &p.miss, &p.hit, &Default::default(), w, h, 1)
+                        }
+                        (Tracer::Compute(p), _) => {
+                            raw.cmd_bind_pipeline(cmd, bind_point, p.raw);
+                            raw.cmd_bind_descriptor_sets(cmd, bind_point, layout.raw, 0, &[set], &offsets);
+                            raw.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1)
+                        }
+                        (Tracer::Rays(_), None) => {
+                            return Err(Error::BadInput(
+                                "the device was not made for the ray-tracing pipeline".into(),
+                            ))
+                        }
+                    }
                     // The sums are read by the host after the fence.
                     memory_barrier(
                         device,
                         cmd,
-                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                        (stage, vk::AccessFlags::SHADER_WRITE),
                         (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
                     );
                 }

@@ -21,6 +21,9 @@ pub struct DeviceOptions {
     /// structures and buffer device addresses) for the reference's second path.
     /// Refused with a reason when the device has none.
     pub ray_query: bool,
+    /// Turn on the ray-tracing pipeline (VK_KHR_ray_tracing_pipeline, with
+    /// acceleration structures) for the reference's third path.
+    pub ray_tracing_pipeline: bool,
 }
 
 /// What `cubeflect info` prints and what the renderer checks sizes against.
@@ -217,6 +220,8 @@ pub struct Device {
     debug_device: Option<ash::ext::debug_utils::Device>,
     /// VK_KHR_acceleration_structure, when the device was made for ray queries.
     pub accel: Option<ash::khr::acceleration_structure::Device>,
+    /// VK_KHR_ray_tracing_pipeline, when the device was made for it.
+    pub rt: Option<ash::khr::ray_tracing_pipeline::Device>,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     command_pool: Mutex<vk::CommandPool>,
     /// Validation messages not yet reported. Boxed: the messenger holds its address.
@@ -350,22 +355,35 @@ impl Device {
         // is uniform per draw (it comes from the draw's push constant).
         let core =
             vk::PhysicalDeviceFeatures::default().shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing);
-        let ray_query = options.ray_query;
+        let (ray_query, rt_pipeline) = (options.ray_query, options.ray_tracing_pipeline);
         if ray_query && !(info.ray_query && info.acceleration_structure) {
             return Err(destroy_instance(Error::BadInput(format!(
                 "{} has no hardware ray queries (VK_KHR_ray_query, VK_KHR_acceleration_structure); use --backend compute",
                 info.name
             ))));
         }
-        let rq_extensions = [
+        if rt_pipeline && !(info.ray_tracing_pipeline && info.acceleration_structure) {
+            return Err(destroy_instance(Error::BadInput(format!(
+                "{} has no ray-tracing pipeline (VK_KHR_ray_tracing_pipeline, VK_KHR_acceleration_structure); use --backend compute",
+                info.name
+            ))));
+        }
+        let accelerated = ray_query || rt_pipeline;
+        let mut rq_extensions = vec![
             ash::khr::acceleration_structure::NAME.as_ptr(),
-            ash::khr::ray_query::NAME.as_ptr(),
             ash::khr::deferred_host_operations::NAME.as_ptr(),
         ];
+        if ray_query {
+            rq_extensions.push(ash::khr::ray_query::NAME.as_ptr());
+        }
+        if rt_pipeline {
+            rq_extensions.push(ash::khr::ray_tracing_pipeline::NAME.as_ptr());
+        }
         let mut accel_features =
             vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
         let mut rq_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
-        if ray_query {
+        let mut rt_features = vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
+        if accelerated {
             enable12 = enable12.buffer_device_address(true);
         }
         let mut device_info = vk::DeviceCreateInfo::default()
@@ -373,23 +391,29 @@ impl Device {
             .enabled_features(&core)
             .push_next(&mut enable11)
             .push_next(&mut enable12);
-        if ray_query {
+        if accelerated {
             device_info = device_info
                 .enabled_extension_names(&rq_extensions)
-                .push_next(&mut accel_features)
-                .push_next(&mut rq_features);
+                .push_next(&mut accel_features);
+        }
+        if ray_query {
+            device_info = device_info.push_next(&mut rq_features);
+        }
+        if rt_pipeline {
+            device_info = device_info.push_next(&mut rt_features);
         }
         let raw =
             unsafe { instance.create_device(physical, &device_info, None) }.map_err(|e| destroy_instance(e.into()))?;
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
         let debug_device = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &raw));
-        let accel = ray_query.then(|| ash::khr::acceleration_structure::Device::new(&instance, &raw));
+        let accel = accelerated.then(|| ash::khr::acceleration_structure::Device::new(&instance, &raw));
+        let rt = rt_pipeline.then(|| ash::khr::ray_tracing_pipeline::Device::new(&instance, &raw));
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: raw.clone(),
             physical_device: physical,
             debug_settings: Default::default(),
-            buffer_device_address: ray_query,
+            buffer_device_address: accelerated,
             allocation_sizes: Default::default(),
         })
         .map_err(|e| {
@@ -415,6 +439,7 @@ impl Device {
             messenger,
             debug_device,
             accel,
+            rt,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool: Mutex::new(command_pool),
             messages,

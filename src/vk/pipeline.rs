@@ -33,6 +33,9 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "reference.comp",
         "reference_static.comp",
         "reference_rq.comp",
+        "reference.rgen",
+        "reference.rchit",
+        "reference.rmiss",
     )
 }
 
