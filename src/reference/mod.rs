@@ -156,13 +156,31 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
         storage | vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuToCpu,
     )?;
+    // One uniform block per dispatch, at offsets the device accepts.
+    let align = unsafe { device.instance.get_physical_device_properties(device.physical) }
+        .limits
+        .min_uniform_buffer_offset_alignment
+        .max(size_of::<GpuReference>() as u64);
+    let dispatches = spp.div_ceil(SPP_PER_DISPATCH);
     let mut params = Buffer::new(
         device,
         "reference parameters",
-        size_of::<GpuReference>() as u64 * MAX_SPP.div_ceil(SPP_PER_DISPATCH) as u64,
+        align * dispatches as u64,
         vk::BufferUsageFlags::UNIFORM_BUFFER,
         MemoryLocation::CpuToGpu,
     )?;
+    for d in 0..dispatches {
+        let block = GpuReference {
+            size: IVec4::new(
+                w as i32,
+                h as i32,
+                SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
+                scene.render.bounces as i32,
+            ),
+            params: Vec4::new(0.0, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
+        };
+        params.write((align * d as u64) as usize, bytemuck::bytes_of(&block));
+    }
 
     let stages = match backend {
         Backend::RtPipeline => vk::ShaderStageFlags::RAYGEN_KHR,
@@ -283,36 +301,6 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
             unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
         }
 
-        // One uniform block per dispatch, at offsets the device accepts.
-        let align = unsafe { device.instance.get_physical_device_properties(device.physical) }
-            .limits
-            .min_uniform_buffer_offset_alignment
-            .max(size_of::<GpuReference>() as u64);
-        let dispatches = spp.div_ceil(SPP_PER_DISPATCH);
-        if align * dispatches as u64 > params.size {
-            params = Buffer::new(
-                device,
-                "reference parameters",
-                align * dispatches as u64,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let p = buf(&params, size_of::<GpuReference>() as u64);
-            let write = [wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p)];
-            unsafe { device.raw.update_descriptor_sets(&write, &[]) };
-        }
-        for d in 0..dispatches {
-            let block = GpuReference {
-                size: IVec4::new(
-                    w as i32,
-                    h as i32,
-                    SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
-                    scene.render.bounces as i32,
-                ),
-                params: Vec4::new(0.0, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
-            };
-            params.write((align * d as u64) as usize, bytemuck::bytes_of(&block));
-        }
         let start = std::time::Instant::now();
         device.submit_and_wait("reference: clear", |cmd| {
             unsafe { device.raw.cmd_fill_buffer(cmd, output.raw, 0, vk::WHOLE_SIZE, 0) };
