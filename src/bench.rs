@@ -7,7 +7,6 @@
 
 use crate::error::{Error, Result};
 use crate::metrics::{compare, Metrics};
-use crate::output::LinearImage;
 use crate::reference::render_reference;
 use crate::render::Renderer;
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
@@ -147,7 +146,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                         per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
                     }
                 }
-                let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, 1).to_srgb8();
+                let image = frame.image().to_srgb8();
                 let error = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
                 scene_rows.push(BenchRow {
                     scene: name.clone(),

@@ -33,12 +33,7 @@ pub fn validation_from_env() -> bool {
 pub fn render_scene(device: &Arc<Device>, scene: &Scene) -> Result<LinearImage> {
     let mut renderer = Renderer::new(device, scene)?;
     let frame = renderer.render(scene)?;
-    Ok(LinearImage::downsample(
-        frame.width,
-        frame.height,
-        &frame.rgba,
-        scene.render.ssaa,
-    ))
+    Ok(frame.image())
 }
 
 /// What `render_file` and `render_sequence` did.
@@ -148,7 +143,7 @@ pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
     check_output_path("--out", out)?;
     let (scene, device, mut renderer) = prepare(job)?;
     let frame = renderer.render(&scene)?;
-    let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, scene.render.ssaa);
+    let image = frame.image();
     output::write_png_atomic(&image.to_srgb8(), out)?;
     device.check_validation()?;
     Ok(RenderReport {
@@ -233,7 +228,7 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         scene.set_time(job.time + i as f64 / seq.fps);
         let frame = renderer.render(&scene)?;
         faces += frame.faces_rendered;
-        let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, scene.render.ssaa).to_srgb8();
+        let image = frame.image().to_srgb8();
         if let Some(dir) = &seq.out_dir {
             let path = dir.join(format!("frame_{i:04}.png"));
             output::write_png_atomic(&image, &path)?;

@@ -242,7 +242,7 @@ fn converge_stops_the_rounds_once_nothing_changes() {
             ..Default::default()
         },
     ));
-    let early = LinearImage::downsample(frame.width, frame.height, &frame.rgba, 1);
+    let early = frame.image();
     let worst = early
         .rgb
         .iter()

@@ -101,7 +101,7 @@ fn a_moving_mirror_sees_the_scene_from_where_it_is_now() {
     for t in [0.0, 2.0, 3.0, 5.0] {
         scene.set_time(t);
         let frame = renderer.render(&scene).unwrap();
-        let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, 1);
+        let image = frame.image();
         let at = orbit_position(2.5, t, 8.0);
         let n = check_mirror(&image, &Pinhole::new(&scene), (at, 0.9), &balls, &format!("t = {t}"));
         assert!(n > 200, "t = {t}: only {n} mirror pixels checked");
@@ -140,7 +140,7 @@ fn a_mirror_sees_other_objects_where_they_are_now() {
     for t in [0.0, 1.0, 2.5, 4.0] {
         scene.set_time(t);
         let frame = renderer.render(&scene).unwrap();
-        let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, 1);
+        let image = frame.image();
         let bob = 0.5 * (std::f64::consts::TAU * t / 3.0).sin();
         let balls = [
             (orbit_position(3.0, t, 6.0), 0.9, [true, false, false]),

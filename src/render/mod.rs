@@ -11,6 +11,7 @@ pub mod probe;
 pub mod resources;
 
 use crate::error::{Error, Result};
+use crate::output::LinearImage;
 use crate::reference::bvh::Bvh;
 use crate::scene::{Lookup, Scene, Strategy};
 use crate::vk::pipeline::PipelineLayout;
@@ -32,10 +33,19 @@ pub struct Frame {
     pub width: u32,
     pub height: u32,
     pub rgba: Vec<f32>,
+    /// The supersampling factor the frame was rendered at.
+    pub ssaa: u32,
     /// Probe faces rendered for this frame.
     pub faces_rendered: usize,
     pub rounds: RoundsReport,
     pub timing: FrameTiming,
+}
+
+impl Frame {
+    /// The picture at the output size: each ssaa x ssaa block box-filtered.
+    pub fn image(&self) -> LinearImage {
+        LinearImage::downsample(self.width, self.height, &self.rgba, self.ssaa)
+    }
 }
 
 /// What a frame cost.
@@ -609,6 +619,7 @@ impl Renderer {
             width: self.main.width,
             height: self.main.height,
             rgba: self.main.pixels(),
+            ssaa: scene.render.ssaa,
             faces_rendered,
             rounds: RoundsReport {
                 run,

@@ -56,7 +56,7 @@ pub fn render_with_renderer(scene: &Scene) -> (Arc<Device>, Renderer, LinearImag
     let device = device();
     let mut renderer = Renderer::new(&device, scene).unwrap_or_else(|e| panic!("{e}"));
     let frame = renderer.render(scene).unwrap_or_else(|e| panic!("{e}"));
-    let image = LinearImage::downsample(frame.width, frame.height, &frame.rgba, scene.render.ssaa);
+    let image = frame.image();
     (device, renderer, image)
 }
 
