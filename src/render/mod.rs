@@ -184,7 +184,7 @@ fn check_limits(device: &Device, scene: &Scene, plan: &FramePlan, strategy: Stra
     // Memory the render targets need, against the largest device-local heap:
     // half of it, to leave room for everything else the device holds.
     let cube = r.cube_size as u64 * r.cube_size as u64;
-    let depth_layers = if strategy == Strategy::PerFace { 1 } else { 6 };
+    let depth_layers = probe::depth_layers(strategy) as u64;
     let probes = plan.probes.len() as u64 * slot_count(plan) as u64 * cube * 6 * 8
         + if plan.probes.is_empty() {
             0

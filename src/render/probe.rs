@@ -26,6 +26,16 @@ pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// All six cube faces.
 pub const ALL_FACES_MASK: u32 = 0b11_1111;
 
+/// Layers of the shared probe depth image: per-face passes run one after
+/// another and share one; the single-pass strategies need one per face.
+pub fn depth_layers(strategy: Strategy) -> u32 {
+    if strategy == Strategy::PerFace {
+        1
+    } else {
+        6
+    }
+}
+
 /// One cube image of a probe.
 pub struct ProbeSlot {
     pub image: Image,
@@ -72,9 +82,7 @@ impl ProbeTargets {
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             view_mask,
         )?;
-        // Per-face passes run one after another and share one depth layer; the
-        // single-pass strategies need a depth layer per face.
-        let depth_layers = if strategy == Strategy::PerFace { 1 } else { 6 };
+        let depth_layers = depth_layers(strategy);
         if names.is_empty() {
             return Ok(ProbeTargets {
                 strategy,
