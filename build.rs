@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 #[allow(dead_code)]
 mod bindings {
-    include!("src/render/bindings.rs");
+    include!("src/gpu_scene/bindings.rs");
 }
 
 fn main() {
@@ -16,7 +16,7 @@ fn main() {
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     println!("cargo:rerun-if-changed={}", glsl.display());
     println!("cargo:rerun-if-changed={}", include_dir.display());
-    println!("cargo:rerun-if-changed=src/render/bindings.rs");
+    println!("cargo:rerun-if-changed=src/gpu_scene/bindings.rs");
 
     let compiler = shaderc::Compiler::new().expect("shaderc compiler");
     let mut failures = Vec::new();

@@ -8,7 +8,8 @@
 use crate::error::{Error, Result};
 use crate::metrics::{compare, Metrics};
 use crate::reference::render_reference;
-use crate::render::Renderer;
+use crate::render::limits::strategy_unsupported;
+use crate::render::{Renderer, FRAMES_IN_FLIGHT};
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
 use std::fmt::Write as _;
@@ -122,7 +123,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                 }
             }
             for (strategy, lookup, size) in settings {
-                if device.info.strategy_unsupported(strategy).is_some() {
+                if strategy_unsupported(&device.info, strategy).is_some() {
                     continue;
                 }
                 scene.render.strategy = strategy;
@@ -135,17 +136,23 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                     lookup.name()
                 ));
                 let mut renderer = Renderer::new(&device, &scene)?;
-                let mut frame = renderer.render(&scene)?;
                 let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
-                for _ in 0..opts.frames {
-                    frame = renderer.render(&scene)?;
-                    let t = &frame.timing;
-                    gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
-                    cpu.push(t.cpu_ms);
-                    if frame.faces_rendered > 0 {
-                        per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+                // One warm-up frame, then the timed ones, two in flight.
+                let times = vec![scene.time; opts.frames as usize + 1];
+                let mut last = None;
+                renderer.render_sequence(&mut scene, &times, FRAMES_IN_FLIGHT, |i, frame| {
+                    if i > 0 {
+                        let t = &frame.timing;
+                        gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
+                        cpu.push(t.cpu_ms);
+                        if frame.faces_rendered > 0 {
+                            per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+                        }
                     }
-                }
+                    last = Some(frame);
+                    Ok(())
+                })?;
+                let frame = last.expect("at least one frame rendered");
                 let image = frame.image().to_srgb8();
                 let error = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
                 scene_rows.push(BenchRow {

@@ -2,12 +2,16 @@
 //!
 //! Data flows one way: a scene file becomes a validated [`scene::Scene`], the
 //! scene a [`render::plan::FramePlan`] (what to draw this frame), the plan
-//! recorded command buffers, and those an image.
+//! recorded command buffers, and those an image. Layers, lowest first: `vk`
+//! (Vulkan objects), `scene` (plain data), `gpu_scene` (what every renderer of a
+//! scene needs on the GPU), then `render` (the technique) and `reference` (the
+//! judge) side by side; `tests/layering.rs` checks the arrows.
 
 #![warn(rust_2018_idioms, trivial_casts, unused_qualifications)]
 
 pub mod bench;
 pub mod error;
+pub mod gpu_scene;
 pub mod metrics;
 pub mod output;
 pub mod reference;
@@ -72,6 +76,9 @@ pub struct Sequence {
     /// An animated GIF of the same frames.
     pub gif: Option<PathBuf>,
     pub progress: bool,
+    /// Frames on the GPU at once (1: one at a time; at most
+    /// `render::FRAMES_IN_FLIGHT`).
+    pub frames_in_flight: usize,
 }
 
 /// Largest number of frames a sequence may ask for.
@@ -168,6 +175,13 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
             seq.frames
         )));
     }
+    if seq.frames_in_flight == 0 || seq.frames_in_flight > render::FRAMES_IN_FLIGHT {
+        return Err(Error::BadInput(format!(
+            "--frames-in-flight must be between 1 and {}, got {}",
+            render::FRAMES_IN_FLIGHT,
+            seq.frames_in_flight
+        )));
+    }
     if !(seq.fps.is_finite() && seq.fps > 0.0 && seq.fps <= 1000.0) {
         return Err(Error::BadInput(format!(
             "--fps must be above 0 and at most 1000, got {}",
@@ -224,9 +238,9 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
     let mut gif_frames = Vec::new();
     let mut faces = 0;
     let mut last = None;
-    for i in 0..seq.frames {
-        scene.set_time(job.time + i as f64 / seq.fps);
-        let frame = renderer.render(&scene)?;
+    let times: Vec<f64> = (0..seq.frames).map(|i| job.time + i as f64 / seq.fps).collect();
+    // Each finished frame is encoded and written while the next ones render.
+    renderer.render_sequence(&mut scene, &times, seq.frames_in_flight, |i, frame| {
         faces += frame.faces_rendered;
         let image = frame.image().to_srgb8();
         if let Some(dir) = &seq.out_dir {
@@ -239,7 +253,13 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         }
         last = Some(frame.rounds.reason);
         bar.inc(1);
-    }
+        if i + 1 == 20 || i + 1 == seq.frames as usize {
+            if let Some(kib) = output::resident_kib() {
+                log::debug!("resident memory after {} frame(s): {kib} KiB", i + 1);
+            }
+        }
+        Ok(())
+    })?;
     bar.finish_and_clear();
     if let Some(gif) = &seq.gif {
         output::write_gif_atomic(&gif_frames, seq.fps, gif)?;
@@ -278,11 +298,7 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backe
             scene.render.bounces,
             r.triangles,
             r.seconds,
-            match backend {
-                reference::Backend::Compute => "compute BVH",
-                reference::Backend::RayQuery => "hardware ray queries",
-                reference::Backend::RtPipeline => "ray-tracing pipeline",
-            }
+            backend.describe()
         ),
         seconds: start.elapsed().as_secs_f64(),
     })

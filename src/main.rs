@@ -1,7 +1,7 @@
 //! The `cubeflect` command line: parses arguments, calls the library, and maps
 //! errors to exit codes (0 success, 2 bad input or usage, 1 anything else).
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use cubeflect::scene::{Lookup, RenderOverrides, Strategy};
 use cubeflect::vk::{Device, DeviceOptions};
 use cubeflect::{Error, Job, Sequence};
@@ -16,343 +16,338 @@ struct Cli {
     command: Command,
 }
 
-// Parsed once per run: the size of the render variant does not matter.
-#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file to a PNG, or an animation to numbered PNGs and a GIF.
-    Render {
-        /// The scene (.toml).
-        scene: PathBuf,
-        /// Output PNG (default: the scene's stem + .png, in the current folder).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long, allow_negative_numbers = true)]
-        width: Option<i64>,
-        #[arg(long, allow_negative_numbers = true)]
-        height: Option<i64>,
-        /// Supersampling: render k*width x k*height and box-filter down.
-        #[arg(long, allow_negative_numbers = true)]
-        ssaa: Option<i64>,
-        /// Per-face resolution of every probe.
-        #[arg(long, allow_negative_numbers = true)]
-        cube_size: Option<i64>,
-        /// Mirror bounces, 0..=32: 0 = environment mapping, k = k levels of mirror-in-mirror.
-        #[arg(long, allow_negative_numbers = true)]
-        bounces: Option<i64>,
-        /// How probes are rendered: multiview, layered or per-face.
-        #[arg(long)]
-        strategy: Option<String>,
-        /// How mirrors sample their probe: infinite.
-        #[arg(long)]
-        lookup: Option<String>,
-        /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
-        #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
-        converge: Option<f64>,
-        /// The instant to render, in seconds (with --frames: the first frame's).
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        time: f64,
-        /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.
-        #[arg(long, value_name = "N")]
-        frames: Option<u32>,
-        /// Frames per second of a sequence.
-        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
-        fps: f64,
-        /// Folder for frame_0000.png, frame_0001.png, ... (created if missing).
-        #[arg(long)]
-        out_dir: Option<PathBuf>,
-        /// Also write the frames as an animated GIF.
-        #[arg(long)]
-        gif: Option<PathBuf>,
-        /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
-        /// (also CUBEFLECT_VALIDATE=1).
-        #[arg(long)]
-        validate: bool,
-    },
+    Render(RenderArgs),
     /// Ray-trace the scene (exact mirror reflections) for comparison.
-    Reference {
-        scene: PathBuf,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Samples per pixel, jittered and box-filtered.
-        #[arg(long, default_value_t = 16)]
-        spp: u32,
-        /// How rays find what they hit: compute (a BVH walked in a compute
-        /// shader, any device), ray-query (VK_KHR_ray_query) or rt-pipeline
-        /// (VK_KHR_ray_tracing_pipeline).
-        #[arg(long, default_value = "compute")]
-        backend: String,
-        #[arg(long, allow_negative_numbers = true)]
-        bounces: Option<i64>,
-        #[arg(long, allow_negative_numbers = true)]
-        width: Option<i64>,
-        #[arg(long, allow_negative_numbers = true)]
-        height: Option<i64>,
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        time: f64,
-        #[arg(long)]
-        validate: bool,
-    },
+    Reference(ReferenceArgs),
     /// Compare two images: RMSE, PSNR (dB), SSIM and FLIP, over everything or a mask.
-    Compare {
-        a: PathBuf,
-        b: PathBuf,
-        /// Only pixels where this image is bright (> 127 in any channel) count.
-        #[arg(long)]
-        mask: Option<PathBuf>,
-        /// Write a heat map of the difference (white at 0.25 or more).
-        #[arg(long)]
-        diff: Option<PathBuf>,
-        /// Print JSON instead of a line of text.
-        #[arg(long)]
-        json: bool,
-    },
+    Compare(CompareArgs),
     /// Run time against error: sweep cube size, strategy, lookup and bounces,
     /// time each on the GPU and measure it against the ray-traced reference.
-    Bench {
-        #[arg(required = true)]
-        scenes: Vec<PathBuf>,
-        /// Write every row as JSON.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Draw run time against error (Pareto front marked) as SVG.
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        #[arg(long, default_value_t = 320)]
-        width: u32,
-        #[arg(long, default_value_t = 240)]
-        height: u32,
-        /// The reference's samples per pixel.
-        #[arg(long, default_value_t = 16)]
-        spp: u32,
-        /// Timed frames per setting (after one warm-up); the median is reported.
-        #[arg(long, default_value_t = 5)]
-        frames: u32,
-        #[arg(long, value_delimiter = ',', default_value = "32,64,128,256,512,1024")]
-        cube_sizes: Vec<u32>,
-        #[arg(long, value_delimiter = ',', default_value = "per-face,multiview,layered")]
-        strategies: Vec<String>,
-        #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,trace")]
-        lookups: Vec<String>,
-        #[arg(long, value_delimiter = ',', default_value = "1")]
-        bounces: Vec<u32>,
-        #[arg(long)]
-        validate: bool,
-    },
+    Bench(BenchArgs),
     /// Show the Vulkan device in use, its driver and the limits that matter here.
-    Info {
-        #[arg(long)]
-        validate: bool,
-    },
+    Info(InfoArgs),
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// The scene (.toml).
+    scene: PathBuf,
+    /// Output PNG (default: the scene's stem + .png, in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long, allow_negative_numbers = true)]
+    width: Option<i64>,
+    #[arg(long, allow_negative_numbers = true)]
+    height: Option<i64>,
+    /// Supersampling: render k*width x k*height and box-filter down.
+    #[arg(long, allow_negative_numbers = true)]
+    ssaa: Option<i64>,
+    /// Per-face resolution of every probe.
+    #[arg(long, allow_negative_numbers = true)]
+    cube_size: Option<i64>,
+    /// Mirror bounces, 0..=32: 0 = environment mapping, k = k levels of mirror-in-mirror.
+    #[arg(long, allow_negative_numbers = true)]
+    bounces: Option<i64>,
+    /// How probes are rendered: multiview, layered or per-face.
+    #[arg(long)]
+    strategy: Option<String>,
+    /// How mirrors sample their probe: infinite.
+    #[arg(long)]
+    lookup: Option<String>,
+    /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
+    #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
+    converge: Option<f64>,
+    /// The instant to render, in seconds (with --frames: the first frame's).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    time: f64,
+    /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.
+    #[arg(long, value_name = "N")]
+    frames: Option<u32>,
+    /// Frames per second of a sequence.
+    #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
+    fps: f64,
+    /// Folder for frame_0000.png, frame_0001.png, ... (created if missing).
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+    /// Also write the frames as an animated GIF.
+    #[arg(long)]
+    gif: Option<PathBuf>,
+    /// Frames of a sequence on the GPU at once: 2 records and encodes one frame
+    /// while the other renders, 1 renders one frame at a time.
+    #[arg(long, default_value_t = cubeflect::render::FRAMES_IN_FLIGHT)]
+    frames_in_flight: usize,
+    /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
+    /// (also CUBEFLECT_VALIDATE=1).
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Args)]
+struct ReferenceArgs {
+    scene: PathBuf,
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Samples per pixel, jittered and box-filtered.
+    #[arg(long, default_value_t = 16)]
+    spp: u32,
+    /// How rays find what they hit: compute (a BVH walked in a compute
+    /// shader, any device), ray-query (VK_KHR_ray_query) or rt-pipeline
+    /// (VK_KHR_ray_tracing_pipeline).
+    #[arg(long, default_value = "compute")]
+    backend: String,
+    #[arg(long, allow_negative_numbers = true)]
+    bounces: Option<i64>,
+    #[arg(long, allow_negative_numbers = true)]
+    width: Option<i64>,
+    #[arg(long, allow_negative_numbers = true)]
+    height: Option<i64>,
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    time: f64,
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    a: PathBuf,
+    b: PathBuf,
+    /// Only pixels where this image is bright (> 127 in any channel) count.
+    #[arg(long)]
+    mask: Option<PathBuf>,
+    /// Write a heat map of the difference (white at 0.25 or more).
+    #[arg(long)]
+    diff: Option<PathBuf>,
+    /// Print JSON instead of a line of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[arg(required = true)]
+    scenes: Vec<PathBuf>,
+    /// Write every row as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Draw run time against error (Pareto front marked) as SVG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[arg(long, default_value_t = 320)]
+    width: u32,
+    #[arg(long, default_value_t = 240)]
+    height: u32,
+    /// The reference's samples per pixel.
+    #[arg(long, default_value_t = 16)]
+    spp: u32,
+    /// Timed frames per setting (after one warm-up); the median is reported.
+    #[arg(long, default_value_t = 5)]
+    frames: u32,
+    #[arg(long, value_delimiter = ',', default_value = "32,64,128,256,512,1024")]
+    cube_sizes: Vec<u32>,
+    #[arg(long, value_delimiter = ',', default_value = "per-face,multiview,layered")]
+    strategies: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,trace")]
+    lookups: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    bounces: Vec<u32>,
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    #[arg(long)]
+    validate: bool,
+}
+
+fn validation(flag: bool) -> bool {
+    flag || cubeflect::validation_from_env()
 }
 
 fn run(command: Command) -> Result<(), Error> {
     match command {
-        Command::Render {
-            scene,
-            out,
-            width,
-            height,
-            ssaa,
-            cube_size,
-            bounces,
-            strategy,
-            lookup,
-            converge,
-            time,
-            frames,
-            fps,
-            out_dir,
-            gif,
-            validate,
-        } => {
-            let job = Job {
-                overrides: RenderOverrides {
-                    width,
-                    height,
-                    ssaa,
-                    cube_size,
-                    bounces,
-                    strategy,
-                    lookup,
-                    converge,
-                },
-                validation: validate || cubeflect::validation_from_env(),
-                time,
-                scene,
-            };
-            let report = match frames {
-                None => {
-                    if out_dir.is_some() || gif.is_some() {
-                        return Err(Error::BadInput("--out-dir and --gif go with --frames N".into()));
-                    }
-                    let out = out.unwrap_or_else(|| cubeflect::default_output(&job.scene));
-                    cubeflect::render_file(&job, &out)?
-                }
-                Some(n) => {
-                    if out.is_some() {
-                        return Err(Error::BadInput(
-                            "with --frames, name the outputs with --out-dir and/or --gif, not --out".into(),
-                        ));
-                    }
-                    let seq = Sequence {
-                        frames: n,
-                        fps,
-                        out_dir,
-                        gif,
-                        progress: std::io::stderr().is_terminal(),
-                    };
-                    cubeflect::render_sequence(&job, &seq)?
-                }
-            };
-            log::info!("bounces: {}", report.rounds);
-            let shown: Vec<String> = report.written.iter().take(3).map(|p| p.display().to_string()).collect();
-            let more = report.written.len().saturating_sub(3);
-            log::info!(
-                "wrote {}{} ({} frame(s) of {}x{}, {} probe(s), {} face(s)) in {:.2} s",
-                shown.join(", "),
-                if more > 0 {
-                    format!(" and {more} more")
-                } else {
-                    String::new()
-                },
-                report.frames,
-                report.width,
-                report.height,
-                report.probes,
-                report.faces,
-                report.seconds
-            );
-            Ok(())
+        Command::Render(a) => render(a),
+        Command::Reference(a) => reference(a),
+        Command::Compare(a) => compare(a),
+        Command::Bench(a) => bench(a),
+        Command::Info(a) => info(a),
+    }
+}
+
+fn render(a: RenderArgs) -> Result<(), Error> {
+    let job = Job {
+        overrides: RenderOverrides {
+            width: a.width,
+            height: a.height,
+            ssaa: a.ssaa,
+            cube_size: a.cube_size,
+            bounces: a.bounces,
+            strategy: a.strategy,
+            lookup: a.lookup,
+            converge: a.converge,
+        },
+        validation: validation(a.validate),
+        time: a.time,
+        scene: a.scene,
+    };
+    let report = match a.frames {
+        None => {
+            if a.out_dir.is_some() || a.gif.is_some() {
+                return Err(Error::BadInput("--out-dir and --gif go with --frames N".into()));
+            }
+            let out = a.out.unwrap_or_else(|| cubeflect::default_output(&job.scene));
+            cubeflect::render_file(&job, &out)?
         }
-        Command::Reference {
-            scene,
-            out,
-            spp,
-            backend,
-            bounces,
-            width,
-            height,
-            time,
-            validate,
-        } => {
-            let job = Job {
-                overrides: RenderOverrides {
-                    width,
-                    height,
-                    bounces,
-                    ..Default::default()
-                },
-                validation: validate || cubeflect::validation_from_env(),
-                time,
-                scene,
+        Some(n) => {
+            if a.out.is_some() {
+                return Err(Error::BadInput(
+                    "with --frames, name the outputs with --out-dir and/or --gif, not --out".into(),
+                ));
+            }
+            let seq = Sequence {
+                frames: n,
+                fps: a.fps,
+                out_dir: a.out_dir,
+                gif: a.gif,
+                progress: std::io::stderr().is_terminal(),
+                frames_in_flight: a.frames_in_flight,
             };
-            let out = out.unwrap_or_else(|| {
-                let stem = job
-                    .scene
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "out".into());
-                PathBuf::from(format!("{stem}_reference.png"))
-            });
-            let backend = cubeflect::reference::Backend::parse(&backend).ok_or_else(|| {
-                Error::BadInput(format!(
-                    "--backend: unknown \"{backend}\", expected one of {}",
-                    cubeflect::reference::Backend::NAMES.join(", ")
-                ))
-            })?;
-            let report = cubeflect::reference_file(&job, &out, spp, backend)?;
-            log::info!("{}", report.rounds);
-            log::info!(
-                "wrote {} ({}x{}) in {:.2} s",
-                out.display(),
-                report.width,
-                report.height,
-                report.seconds
-            );
-            Ok(())
+            cubeflect::render_sequence(&job, &seq)?
         }
-        Command::Compare { a, b, mask, diff, json } => {
-            let m = cubeflect::compare_files(&a, &b, mask.as_deref(), diff.as_deref())?;
-            if json {
-                println!("{}", m.to_json());
-            } else {
-                println!(
-                    "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  flip {:.4}  ({} pixels)",
-                    m.rmse, m.psnr, m.ssim, m.flip, m.pixels
-                );
-            }
-            Ok(())
-        }
-        Command::Bench {
-            scenes,
-            json,
-            plot,
-            width,
-            height,
-            spp,
-            frames,
-            cube_sizes,
-            strategies,
-            lookups,
-            bounces,
-            validate,
-        } => {
-            let parse_all = |names: &[String], what: &str, known: &[&str]| -> Result<(), Error> {
-                match names.iter().find(|n| !known.contains(&n.as_str())) {
-                    Some(n) => Err(Error::BadInput(format!(
-                        "--{what}: unknown \"{n}\", expected some of {}",
-                        known.join(", ")
-                    ))),
-                    None => Ok(()),
-                }
-            };
-            parse_all(&strategies, "strategies", Strategy::NAMES)?;
-            parse_all(&lookups, "lookups", Lookup::NAMES)?;
-            if let Some(&b) = cube_sizes.iter().find(|&&c| c == 0 || c > 16384) {
-                return Err(Error::BadInput(format!("--cube-sizes: {b} is not between 1 and 16384")));
-            }
-            if let Some(&b) = bounces.iter().find(|&&b| b > 32) {
-                return Err(Error::BadInput(format!("--bounces: {b} is above 32")));
-            }
-            for (flag, path) in [("--json", &json), ("--plot", &plot)] {
-                if let Some(p) = path {
-                    cubeflect::check_output_path(flag, p)?;
-                }
-            }
-            let opts = cubeflect::bench::BenchOptions {
-                scenes,
-                width,
-                height,
-                spp,
-                frames,
-                cube_sizes,
-                strategies: strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
-                lookups: lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
-                bounces,
-                validation: validate || cubeflect::validation_from_env(),
-            };
-            let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;
-            print!("{}", report.table());
-            if let Some(p) = &json {
-                cubeflect::output::write_text_atomic(&report.to_json(), p)?;
-            }
-            if let Some(p) = &plot {
-                cubeflect::output::write_text_atomic(&report.svg(), p)?;
-            }
-            Ok(())
-        }
-        Command::Info { validate } => {
-            let d = Device::new(&DeviceOptions {
-                validation: validate || cubeflect::validation_from_env(),
-                ..Default::default()
-            })?;
-            for (k, v) in d.info.report() {
-                println!("{k:>30}: {v}");
-            }
-            d.check_validation()
+    };
+    log::info!("bounces: {}", report.rounds);
+    let shown: Vec<String> = report.written.iter().take(3).map(|p| p.display().to_string()).collect();
+    let more = report.written.len().saturating_sub(3);
+    log::info!(
+        "wrote {}{} ({} frame(s) of {}x{}, {} probe(s), {} face(s)) in {:.2} s",
+        shown.join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        },
+        report.frames,
+        report.width,
+        report.height,
+        report.probes,
+        report.faces,
+        report.seconds
+    );
+    Ok(())
+}
+
+fn reference(a: ReferenceArgs) -> Result<(), Error> {
+    let job = Job {
+        overrides: RenderOverrides {
+            width: a.width,
+            height: a.height,
+            bounces: a.bounces,
+            ..Default::default()
+        },
+        validation: validation(a.validate),
+        time: a.time,
+        scene: a.scene,
+    };
+    let out = a.out.unwrap_or_else(|| {
+        let stem = job
+            .scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        PathBuf::from(format!("{stem}_reference.png"))
+    });
+    let backend = cubeflect::reference::Backend::parse(&a.backend).ok_or_else(|| {
+        Error::BadInput(format!(
+            "--backend: unknown \"{}\", expected one of {}",
+            a.backend,
+            cubeflect::reference::Backend::NAMES.join(", ")
+        ))
+    })?;
+    let report = cubeflect::reference_file(&job, &out, a.spp, backend)?;
+    log::info!("{}", report.rounds);
+    log::info!(
+        "wrote {} ({}x{}) in {:.2} s",
+        out.display(),
+        report.width,
+        report.height,
+        report.seconds
+    );
+    Ok(())
+}
+
+fn compare(a: CompareArgs) -> Result<(), Error> {
+    let m = cubeflect::compare_files(&a.a, &a.b, a.mask.as_deref(), a.diff.as_deref())?;
+    if a.json {
+        println!("{}", m.to_json());
+    } else {
+        println!(
+            "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  flip {:.4}  ({} pixels)",
+            m.rmse, m.psnr, m.ssim, m.flip, m.pixels
+        );
+    }
+    Ok(())
+}
+
+/// Refuses a list flag naming anything not in `known`.
+fn check_names(names: &[String], what: &str, known: &[&str]) -> Result<(), Error> {
+    match names.iter().find(|n| !known.contains(&n.as_str())) {
+        Some(n) => Err(Error::BadInput(format!(
+            "--{what}: unknown \"{n}\", expected some of {}",
+            known.join(", ")
+        ))),
+        None => Ok(()),
+    }
+}
+
+fn bench(a: BenchArgs) -> Result<(), Error> {
+    check_names(&a.strategies, "strategies", Strategy::NAMES)?;
+    check_names(&a.lookups, "lookups", Lookup::NAMES)?;
+    if let Some(&b) = a.cube_sizes.iter().find(|&&c| c == 0 || c > 16384) {
+        return Err(Error::BadInput(format!("--cube-sizes: {b} is not between 1 and 16384")));
+    }
+    if let Some(&b) = a.bounces.iter().find(|&&b| b > 32) {
+        return Err(Error::BadInput(format!("--bounces: {b} is above 32")));
+    }
+    for (flag, path) in [("--json", &a.json), ("--plot", &a.plot)] {
+        if let Some(p) = path {
+            cubeflect::check_output_path(flag, p)?;
         }
     }
+    let opts = cubeflect::bench::BenchOptions {
+        scenes: a.scenes,
+        width: a.width,
+        height: a.height,
+        spp: a.spp,
+        frames: a.frames,
+        cube_sizes: a.cube_sizes,
+        strategies: a.strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
+        lookups: a.lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
+        bounces: a.bounces,
+        validation: validation(a.validate),
+    };
+    let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;
+    print!("{}", report.table());
+    if let Some(p) = &a.json {
+        cubeflect::output::write_text_atomic(&report.to_json(), p)?;
+    }
+    if let Some(p) = &a.plot {
+        cubeflect::output::write_text_atomic(&report.svg(), p)?;
+    }
+    Ok(())
+}
+
+fn info(a: InfoArgs) -> Result<(), Error> {
+    let d = Device::new(&DeviceOptions {
+        validation: validation(a.validate),
+        ..Default::default()
+    })?;
+    for (k, v) in d.info.report() {
+        println!("{k:>30}: {v}");
+    }
+    d.check_validation()
 }
 
 fn main() -> ExitCode {

@@ -387,6 +387,14 @@ fn bad_sequence_options_exit_2() {
     seq(&["--frames", "0", "--out-dir", d], "--frames must be between 1 and");
     seq(&["--frames", "2"], "--frames needs --out-dir DIR");
     seq(
+        &["--frames", "2", "--frames-in-flight", "0", "--out-dir", d],
+        "--frames-in-flight must be between 1 and 2, got 0",
+    );
+    seq(
+        &["--frames", "2", "--frames-in-flight", "3", "--out-dir", d],
+        "--frames-in-flight must be between 1 and 2, got 3",
+    );
+    seq(
         &["--frames", "2", "--fps", "0", "--out-dir", d],
         "--fps must be above 0",
     );

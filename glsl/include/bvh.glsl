@@ -1,5 +1,5 @@
 // The ray-traced reference's scene: a BVH over camera-relative triangles
-// (src/reference/bvh.rs builds it) and a closest-hit traversal.
+// (src/gpu_scene/bvh.rs builds it) and a closest-hit traversal.
 #ifndef BVH_GLSL
 #define BVH_GLSL
 
@@ -17,11 +17,11 @@ struct Node {
     vec4 hi;        // bounds; w: triangle count (bits), 0 for an inner node
 };
 
-layout(std430, set = 0, binding = BINDING_BVH_NODES) readonly buffer Nodes {
+layout(std430, set = SET_SCENE, binding = BINDING_BVH_NODES) readonly buffer Nodes {
     Node nodes[];
 };
 
-layout(std430, set = 0, binding = BINDING_TRIANGLES) readonly buffer Triangles {
+layout(std430, set = SET_SCENE, binding = BINDING_TRIANGLES) readonly buffer Triangles {
     Triangle tris[];
 };
 
@@ -35,7 +35,7 @@ struct Hit {
 #if defined(RT_PIPELINE)
 #extension GL_EXT_ray_tracing : require
 #include "rt_payload.glsl"
-layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
+layout(set = SET_TECHNIQUE, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
 layout(location = 0) rayPayloadEXT RtPayload payload;
 
 // Through the ray-tracing pipeline: the closest-hit shader reports the
@@ -51,7 +51,7 @@ bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
 }
 #elif defined(RAY_QUERY)
 #extension GL_EXT_ray_query : require
-layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
+layout(set = SET_TECHNIQUE, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
 
 // The same query through the hardware API: the acceleration structure holds
 // these triangles in this order, so the primitive index is the triangle's.

@@ -1,26 +1,18 @@
 // Materials: unlit, lambert, and mirror (tint x what the reflected ray sees, no
 // Fresnel). A mirror looks its probe up by `lookup`; with TRACE defined (lookup
 // "trace", main pass) it traces the ray instead. Alpha holds the distance from
-// the pass origin, which the distance lookup searches in probes.
+// the view origin, which the distance lookup searches in probes.
+#include "raster.glsl"
 #if defined(TRACE)
 #include "trace.glsl"
 #else
 #include "shading.glsl"
 #if defined(STATIC_INDEXING)
 #include "static_index.glsl"
-#else
-vec3 sample_texture(int i, vec2 uv) {
-    return texture(textures[i], uv).rgb;
-}
 #endif
 #endif
 
 #if !defined(STATIC_INDEXING)
-vec4 sample_probe4(int i, vec3 dir) {
-    return textureLod(probes[i], dir, 0.0);
-}
-#endif
-#if defined(TRACE) && !defined(STATIC_INDEXING)
 vec3 sample_texture(int i, vec2 uv) {
     return texture(textures[i], uv).rgb;
 }
@@ -29,7 +21,7 @@ vec3 sample_texture(int i, vec2 uv) {
 layout(location = 0) in vec3 v_position;
 layout(location = 1) in vec3 v_normal;
 layout(location = 2) in vec2 v_uv;
-layout(location = 3) flat in uint v_pass;
+layout(location = 3) flat in uint v_view;
 
 layout(location = 0) out vec4 out_color;
 
@@ -81,12 +73,12 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
 }
 
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
-    int slot = d.params.z;
+    int slot = d.params.y;
     if (slot >= 0) {
         vec3 dir = r;
-        if (d.params.w == LOOKUP_BOX) {
+        if (d.params.z == LOOKUP_BOX) {
             dir = box_direction(d, p, r);
-        } else if (d.params.w == LOOKUP_DISTANCE) {
+        } else if (d.params.z == LOOKUP_DISTANCE) {
             dir = distance_direction(slot, d, p, r);
         }
         return sample_probe4(slot, dir).rgb;
@@ -101,18 +93,19 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
 
 void main() {
     Draw d = draws[pc.draw_index];
+    Material m = materials[d.params.x];
     vec3 n = normalize(v_normal);
     vec3 c;
-    if (d.params.x == MATERIAL_MIRROR) {
-        // The pass origin is the eye, so the view vector is the position itself.
+    if (m.params.x == MATERIAL_MIRROR) {
+        // The view origin is the eye, so the view vector is the position itself.
         vec3 r = reflect(normalize(v_position), n);
-        c = d.color.rgb * reflection(d, v_position, n, r);
+        c = m.color.rgb * reflection(d, v_position, n, r);
     } else {
-        vec3 base = d.color.rgb;
-        if (d.params.y >= 0) {
-            base *= sample_texture(d.params.y, v_uv);
+        vec3 base = m.color.rgb;
+        if (m.params.y >= 0) {
+            base *= sample_texture(m.params.y, v_uv);
         }
-        c = d.params.x == MATERIAL_LAMBERT ? lambert(base, n, v_position, passes[v_pass]) : base;
+        c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, v_position, views[v_view]) : base;
     }
     out_color = vec4(c, length(v_position));
 }

@@ -2,20 +2,19 @@
 // with a switch, for devices without dynamic indexing).
 // The ray-traced reference: exact mirror reflections through the BVH, the same
 // shading as the rasterizer (shading.glsl), jittered samples box-filtered per pixel.
-#define NO_PUSH_CONSTANTS
 #define NO_IMPLICIT_LOD
 #include "trace.glsl"
 
 #if !defined(RT_PIPELINE)
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = REFERENCE_LOCAL_SIZE, local_size_y = REFERENCE_LOCAL_SIZE) in;
 #endif
 
-layout(std140, set = 0, binding = BINDING_REFERENCE) uniform Reference {
+layout(std140, set = SET_TECHNIQUE, binding = BINDING_REFERENCE) uniform Reference {
     ivec4 size;       // width, height, samples per pixel, bounces
     vec4 params;      // y: sample index base
 } ref;
 
-layout(std430, set = 0, binding = BINDING_OUTPUT) buffer Output {
+layout(std430, set = SET_TECHNIQUE, binding = BINDING_OUTPUT) buffer Output {
     vec4 pixels[];
 };
 
@@ -49,7 +48,7 @@ void main() {
         // Row 0 is the top of the image: NDC y = +1 (the main pass's flipped viewport).
         vec2 ndc = vec2((float(px.x) + jitter.x) / float(ref.size.x) * 2.0 - 1.0,
                         1.0 - (float(px.y) + jitter.y) / float(ref.size.y) * 2.0);
-        vec4 q = passes[0].clip_to_world * vec4(ndc, 1.0, 1.0);
+        vec4 q = views[0].clip_to_world * vec4(ndc, 1.0, 1.0);
         sum += trace_radiance(vec3(0.0), normalize(q.xyz / q.w), ref.size.w);
     }
     pixels[index] += vec4(sum, float(spp));

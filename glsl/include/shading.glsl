@@ -34,10 +34,10 @@ vec3 sh_ambient(vec3 n) {
 
 // Diffuse: albedo * (ambient + sum of lights * max(n.l, 0)); point lights fall
 // off with the inverse square of distance. No shadows.
-vec3 lambert(vec3 albedo, vec3 n, vec3 p, Pass pass) {
+vec3 lambert(vec3 albedo, vec3 n, vec3 p, View view) {
     vec3 sum = sh_ambient(n);
-    for (int i = 0; i < pass.counts.x; ++i) {
-        Light l = pass.lights[i];
+    for (int i = 0; i < view.counts.x; ++i) {
+        Light l = view.lights[i];
         if (l.position.w == 0.0) {
             sum += l.color.rgb * max(dot(n, -l.position.xyz), 0.0);
         } else {

@@ -1,33 +1,15 @@
-// Array lookups with constant indices, for devices without
+// Texture lookups with constant indices, for devices without
 // shaderSampledImageArrayDynamicIndexing (lavapipe before Mesa 23): a switch
 // over every slot. The index is the same for a whole draw, so every invocation
-// takes the same branch. Sizes match MAX_PROBES and MAX_TEXTURES.
+// takes the same branch. Sizes match MAX_TEXTURES (probes: raster.glsl).
 #ifndef STATIC_INDEX_GLSL
 #define STATIC_INDEX_GLSL
 
 #include "bindings.glsl"
 
-#if MAX_PROBES != 12 || MAX_TEXTURES != 16
+#if MAX_TEXTURES != 16
 #error "regenerate static_index.glsl for the new array sizes"
 #endif
-
-vec4 sample_probe4(int i, vec3 dir) {
-    switch (i) {
-    case 0: return textureLod(probes[0], dir, 0.0);
-    case 1: return textureLod(probes[1], dir, 0.0);
-    case 2: return textureLod(probes[2], dir, 0.0);
-    case 3: return textureLod(probes[3], dir, 0.0);
-    case 4: return textureLod(probes[4], dir, 0.0);
-    case 5: return textureLod(probes[5], dir, 0.0);
-    case 6: return textureLod(probes[6], dir, 0.0);
-    case 7: return textureLod(probes[7], dir, 0.0);
-    case 8: return textureLod(probes[8], dir, 0.0);
-    case 9: return textureLod(probes[9], dir, 0.0);
-    case 10: return textureLod(probes[10], dir, 0.0);
-    case 11: return textureLod(probes[11], dir, 0.0);
-    }
-    return vec4(0.0);
-}
 
 #if !defined(NO_IMPLICIT_LOD)
 vec3 sample_texture(int i, vec2 uv) {

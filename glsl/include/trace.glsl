@@ -1,6 +1,6 @@
 // Shading along a traced ray: what the reference computes for every pixel and
 // what lookup "trace" computes for every mirror pixel. Positions are relative
-// to the main camera's eye (the BVH and passes[0] are).
+// to the main camera's eye (the BVH and views[0] are).
 #ifndef TRACE_GLSL
 #define TRACE_GLSL
 
@@ -25,7 +25,7 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
             return throughput * env_radiance(d);
         }
         Triangle tr = tris[h.tri];
-        Draw m = draws[floatBitsToUint(tr.p[0].w)];
+        Material m = materials[floatBitsToUint(tr.p[0].w)];
         float w = 1.0 - h.u - h.v;
         vec3 n = normalize(tr.n[0].xyz * w + tr.n[1].xyz * h.u + tr.n[2].xyz * h.v);
         vec3 p = o + d * h.t;
@@ -46,7 +46,7 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
             vec2 uv = tr.uv01.xy * w + tr.uv01.zw * h.u + tr.uv2.xy * h.v;
             base *= sample_texture_lod(m.params.y, uv);
         }
-        vec3 c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, p, passes[0]) : base;
+        vec3 c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, p, views[0]) : base;
         return throughput * c;
     }
 }

@@ -1,6 +1,6 @@
-// Which pass (view) a vertex belongs to, for each way of rendering a probe:
-//   default    the pass index comes from the push constant (main pass, per-face);
-//   MULTIVIEW  the push constant holds face +X's pass, gl_ViewIndex adds the face;
+// Which view a vertex belongs to, for each way of rendering a probe:
+//   default    the view index comes from the push constant (main pass, per-face);
+//   MULTIVIEW  the push constant holds face +X's view, gl_ViewIndex adds the face;
 //   LAYERED    each draw is instanced six times: gl_InstanceIndex is the face,
 //              written to gl_Layer.
 #ifndef VIEW_GLSL
@@ -13,15 +13,15 @@
 #extension GL_ARB_shader_viewport_layer_array : require
 #endif
 
-#include "bindings.glsl"
+#include "raster.glsl"
 
-uint view_pass() {
+uint view_index() {
 #if defined(MULTIVIEW)
-    return pc.pass_index + gl_ViewIndex;
+    return pc.view_index + gl_ViewIndex;
 #elif defined(LAYERED)
-    return pc.pass_index + uint(gl_InstanceIndex);
+    return pc.view_index + uint(gl_InstanceIndex);
 #else
-    return pc.pass_index;
+    return pc.view_index;
 #endif
 }
 

@@ -1,25 +1,22 @@
-//! The ray-traced reference: the same scene, camera, shading and bounce rule as
-//! the rasterizer, with exact mirror reflections. A compute shader traces rays
-//! through a BVH built on the CPU, so it runs on every Vulkan device (lavapipe
-//! included); samples are jittered over each pixel and box-filtered.
-
-pub mod accel;
-pub mod bvh;
-pub mod rt;
+//! The ray-traced reference: the judge. The same scene, camera, shading and
+//! bounce rule as the rasterizer, with exact mirror reflections, standing on
+//! `gpu_scene` alone (never on the technique it judges). A compute shader walks
+//! the BVH, so it runs on every Vulkan device (lavapipe included); the hardware
+//! paths ask ray queries or a ray-tracing pipeline about the same triangles.
+//! Samples are jittered over each pixel and box-filtered.
 
 use crate::error::{Error, Result};
+use crate::gpu_scene::bindings::*;
+use crate::gpu_scene::bvh::{Bvh, BvhBuffers, GpuTriangle};
+use crate::gpu_scene::view::{FrameUniforms, GpuView};
+use crate::gpu_scene::{scene_set_bindings, write_scene_set, GpuScene, SceneSetInputs};
 use crate::output::LinearImage;
-use crate::render::bindings::*;
-use crate::render::gpu::FrameData;
-use crate::render::plan::FramePlan;
-use crate::render::resources::SceneResources;
-use crate::render::{bvh_bindings, scene_bindings, write_bvh, write_scene_set};
 use crate::scene::Scene;
-use crate::vk::image::memory_barrier;
+use crate::vk::accel::Accel;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
-use crate::vk::{Buffer, Device};
+use crate::vk::rt_pipeline::{RtPipeline, RtShaders};
+use crate::vk::{Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, DeviceOptions, SetWriter};
 use ash::vk;
-use bvh::Bvh;
 use bytemuck::{Pod, Zeroable};
 use glam::{IVec4, Vec4};
 use gpu_allocator::MemoryLocation;
@@ -37,13 +34,6 @@ struct GpuReference {
     params: Vec4,
 }
 const _: () = assert!(size_of::<GpuReference>() == 32);
-
-/// What traces the rays: a compute pipeline (BVH walk or ray queries) or a
-/// ray-tracing pipeline.
-enum Tracer {
-    Compute(Pipeline),
-    Rays(rt::RtPipeline),
-}
 
 /// A reference image and what it cost.
 #[derive(Debug, Clone)]
@@ -81,32 +71,54 @@ impl Backend {
     }
 
     /// The device options this backend needs besides validation.
-    pub fn device_options(self, validation: bool) -> crate::vk::DeviceOptions {
-        crate::vk::DeviceOptions {
+    pub fn device_options(self, validation: bool) -> DeviceOptions {
+        DeviceOptions {
             validation,
             ray_query: self == Backend::RayQuery,
             ray_tracing_pipeline: self == Backend::RtPipeline,
         }
     }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Backend::Compute => "compute BVH",
+            Backend::RayQuery => "hardware ray queries",
+            Backend::RtPipeline => "ray-tracing pipeline",
+        }
+    }
+
+    /// The stages that trace, and where their pipeline binds.
+    fn stages(self) -> (vk::ShaderStageFlags, vk::PipelineStageFlags, vk::PipelineBindPoint) {
+        match self {
+            Backend::RtPipeline => (
+                vk::ShaderStageFlags::RAYGEN_KHR,
+                vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
+                vk::PipelineBindPoint::RAY_TRACING_KHR,
+            ),
+            _ => (
+                vk::ShaderStageFlags::COMPUTE,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::PipelineBindPoint::COMPUTE,
+            ),
+        }
+    }
 }
 
 /// Traces `scene` (at its current pose, `scene.render` width, height and
-/// bounces) with `spp` samples per pixel.
+/// bounces) with `spp` samples per pixel through the compute BVH.
 pub fn render_reference(device: &Arc<Device>, scene: &Scene, spp: u32) -> Result<Reference> {
     render_reference_with(device, scene, spp, Backend::Compute)
 }
 
-pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, backend: Backend) -> Result<Reference> {
+/// Refuses sample counts and sizes the device cannot trace, naming the limit.
+fn check_sizes(device: &Device, scene: &Scene, spp: u32) -> Result<()> {
     if spp == 0 || spp > MAX_SPP {
         return Err(Error::BadInput(format!(
             "--spp must be between 1 and {MAX_SPP}, got {spp}"
         )));
     }
     let (w, h) = (scene.render.width, scene.render.height);
-    // Every storage buffer must fit the device's range; say which does not.
-    let range = unsafe { device.instance.get_physical_device_properties(device.physical) }
-        .limits
-        .max_storage_buffer_range as u64;
+    let range = device.info.max_storage_buffer_range as u64;
     let triangles: usize = scene
         .objects
         .iter()
@@ -116,7 +128,7 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
         (format!("the {w}x{h} image"), w as u64 * h as u64 * 16),
         (
             format!("the scene's {triangles} triangles"),
-            triangles as u64 * size_of::<bvh::GpuTriangle>() as u64,
+            triangles as u64 * size_of::<GpuTriangle>() as u64,
         ),
     ] {
         if bytes > range {
@@ -126,248 +138,246 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
             )));
         }
     }
-    // The main pass's data only: camera, lights relative to the eye, materials.
-    let mut plan = FramePlan::new(scene);
-    plan.rounds.clear();
-    let data = FrameData::build(scene, &plan);
-    let resources = SceneResources::new(device, scene)?;
-    let bvh = Bvh::build(scene, scene.camera.eye);
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let frame = Buffer::with_data(
-        device,
-        "reference frame",
-        bytemuck::bytes_of(&data.frame),
-        vk::BufferUsageFlags::UNIFORM_BUFFER,
-    )?;
-    let passes = Buffer::with_data(device, "reference passes", bytemuck::cast_slice(&data.passes), storage)?;
-    let draws = Buffer::with_data(
-        device,
-        "reference materials",
-        bytemuck::cast_slice(&data.draws),
-        storage,
-    )?;
-    let nodes = Buffer::with_data(device, "bvh nodes", bytemuck::cast_slice(&bvh.nodes), storage)?;
-    let tris = Buffer::with_data(device, "bvh triangles", bytemuck::cast_slice(&bvh.triangles), storage)?;
-    let pixel_bytes = w as u64 * h as u64 * 16;
-    let output = Buffer::new(
-        device,
-        "reference pixels",
-        pixel_bytes,
-        storage | vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
-    // One uniform block per dispatch, at offsets the device accepts.
-    let align = unsafe { device.instance.get_physical_device_properties(device.physical) }
-        .limits
-        .min_uniform_buffer_offset_alignment
-        .max(size_of::<GpuReference>() as u64);
-    let dispatches = spp.div_ceil(SPP_PER_DISPATCH);
-    let mut params = Buffer::new(
-        device,
-        "reference parameters",
-        align * dispatches as u64,
-        vk::BufferUsageFlags::UNIFORM_BUFFER,
-        MemoryLocation::CpuToGpu,
-    )?;
-    for d in 0..dispatches {
-        let block = GpuReference {
-            size: IVec4::new(
-                w as i32,
-                h as i32,
-                SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
-                scene.render.bounces as i32,
-            ),
-            params: Vec4::new(0.0, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
+    Ok(())
+}
+
+/// What traces the rays: a compute pipeline (BVH walk or ray queries) or a
+/// ray-tracing pipeline, and the acceleration structure of the hardware paths.
+struct Tracer {
+    compute: Option<Pipeline>,
+    rays: Option<RtPipeline>,
+    accel: Option<Accel>,
+}
+
+impl Tracer {
+    fn new(device: &Arc<Device>, backend: Backend, layout: &PipelineLayout, bvh: &Bvh) -> Result<Tracer> {
+        let accel = match backend {
+            Backend::Compute => None,
+            Backend::RayQuery | Backend::RtPipeline => Some(Accel::build(device, &bvh.corners())?),
         };
-        params.write((align * d as u64) as usize, bytemuck::bytes_of(&block));
+        let (compute, rays) = match backend {
+            Backend::RtPipeline => {
+                let raygen = ShaderModule::new(device, "reference.rgen")?;
+                let miss = ShaderModule::new(device, "reference.rmiss")?;
+                let closest_hit = ShaderModule::new(device, "reference.rchit")?;
+                let shaders = RtShaders {
+                    raygen: &raygen,
+                    miss: &miss,
+                    closest_hit: &closest_hit,
+                };
+                (None, Some(RtPipeline::new(device, "reference rays", &shaders, layout)?))
+            }
+            b => {
+                let shader = match (b, device.info.dynamic_indexing) {
+                    (Backend::RayQuery, _) => "reference_rq.comp",
+                    (_, true) => "reference.comp",
+                    (_, false) => "reference_static.comp",
+                };
+                let module = ShaderModule::new(device, shader)?;
+                (Some(Pipeline::compute(device, "reference", &module, layout)?), None)
+            }
+        };
+        Ok(Tracer { compute, rays, accel })
     }
 
-    let stages = match backend {
-        Backend::RtPipeline => vk::ShaderStageFlags::RAYGEN_KHR,
-        _ => vk::ShaderStageFlags::COMPUTE,
-    };
-    // Where the tracing runs, for barriers and binding.
-    let (stage, bind_point) = match backend {
-        Backend::RtPipeline => (
-            vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
-            vk::PipelineBindPoint::RAY_TRACING_KHR,
-        ),
-        _ => (vk::PipelineStageFlags::COMPUTE_SHADER, vk::PipelineBindPoint::COMPUTE),
-    };
-    let mut bindings = scene_bindings(stages);
-    let extra = |b: u32, ty: vk::DescriptorType| {
-        vk::DescriptorSetLayoutBinding::default()
-            .binding(b)
-            .descriptor_type(ty)
-            .descriptor_count(1)
-            .stage_flags(stages)
-    };
-    bindings.extend(bvh_bindings(stages));
-    bindings.push(extra(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER));
-    bindings.push(extra(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC));
-    let accel = match backend {
-        Backend::Compute => None,
-        Backend::RayQuery | Backend::RtPipeline => {
-            if !device.info.dynamic_indexing {
-                return Err(Error::BadInput(format!(
-                    "{}: the hardware reference paths need dynamic indexing of textures",
-                    device.info.name
-                )));
-            }
-            bindings.push(extra(BINDING_TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR));
-            Some(accel::Accel::build(device, &bvh)?)
+    /// Records one dispatch (or launch) over the `w` x `h` pixels.
+    fn record(
+        &self,
+        cmd: &Cmd<'_>,
+        bind_point: vk::PipelineBindPoint,
+        layout: &PipelineLayout,
+        sets: &[vk::DescriptorSet],
+        offset: u32,
+        (w, h): (u32, u32),
+    ) {
+        if let Some(p) = &self.rays {
+            cmd.bind_pipeline(bind_point, &p.pipeline);
+            cmd.bind_sets(bind_point, layout, 0, sets, &[offset]);
+            p.trace(cmd, w, h);
+        } else if let Some(p) = &self.compute {
+            cmd.bind_pipeline(bind_point, p);
+            cmd.bind_sets(bind_point, layout, 0, sets, &[offset]);
+            cmd.dispatch(w.div_ceil(REFERENCE_LOCAL_SIZE), h.div_ceil(REFERENCE_LOCAL_SIZE), 1);
         }
-    };
-    let layout = PipelineLayout::new(device, "reference layout", &bindings, 0)?;
-    let tracer = match (backend, device.info.dynamic_indexing) {
-        (Backend::RtPipeline, _) => Tracer::Rays(rt::RtPipeline::new(device, &layout)?),
-        (b, dynamic) => {
-            let shader = match (b, dynamic) {
-                (Backend::RayQuery, _) => "reference_rq.comp",
-                (_, true) => "reference.comp",
-                (_, false) => "reference_static.comp",
+    }
+}
+
+/// The reference's per-image buffers: the frame's uniforms and main view, the
+/// BVH, the summed output pixels and one parameter block per dispatch.
+struct Inputs {
+    frame_uniforms: Buffer,
+    views: Buffer,
+    bvh: BvhBuffers,
+    output: Buffer,
+    params: Buffer,
+    /// Bytes between parameter blocks (the device's uniform offset alignment).
+    stride: u64,
+    dispatches: u32,
+}
+
+impl Inputs {
+    fn new(device: &Arc<Device>, scene: &Scene, bvh: &Bvh, spp: u32) -> Result<Inputs> {
+        let (w, h) = (scene.render.width, scene.render.height);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let stride = device
+            .info
+            .min_uniform_buffer_offset_alignment
+            .max(size_of::<GpuReference>() as u64);
+        let dispatches = spp.div_ceil(SPP_PER_DISPATCH);
+        let mut params = Buffer::new(
+            device,
+            "reference parameters",
+            stride * dispatches as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        for d in 0..dispatches {
+            let block = GpuReference {
+                size: IVec4::new(
+                    w as i32,
+                    h as i32,
+                    SPP_PER_DISPATCH.min(spp - d * SPP_PER_DISPATCH) as i32,
+                    scene.render.bounces as i32,
+                ),
+                params: Vec4::new(0.0, (d * SPP_PER_DISPATCH) as f32, 0.0, 0.0),
             };
-            let module = ShaderModule::new(device, shader)?;
-            Tracer::Compute(Pipeline::compute(device, "reference", &module, &layout)?)
+            params.write((stride * d as u64) as usize, bytemuck::bytes_of(&block));
         }
-    };
+        Ok(Inputs {
+            frame_uniforms: Buffer::with_data(
+                device,
+                "reference frame uniforms",
+                bytemuck::bytes_of(&FrameUniforms::new(scene)),
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+            )?,
+            views: Buffer::with_data(
+                device,
+                "reference views",
+                bytemuck::bytes_of(&GpuView::main(scene)),
+                storage,
+            )?,
+            bvh: BvhBuffers::new(device, "reference bvh", bvh)?,
+            output: Buffer::new(
+                device,
+                "reference pixels",
+                w as u64 * h as u64 * 16,
+                storage | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?,
+            params,
+            stride,
+            dispatches,
+        })
+    }
+}
 
-    let sizes = [
-        vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::UNIFORM_BUFFER,
-            descriptor_count: 1,
-        },
-        vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
-            descriptor_count: 1,
-        },
-        vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::STORAGE_BUFFER,
-            descriptor_count: 5,
-        },
-        vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            descriptor_count: MAX_TEXTURES + 2 + MAX_PROBES,
-        },
-        vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
-            descriptor_count: 1,
-        },
+/// Set 1 of the reference: output, parameters, and the TLAS on hardware paths.
+fn reference_set_bindings(stages: vk::ShaderStageFlags, hardware: bool) -> Vec<Binding> {
+    let mut b = vec![
+        Binding::new(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER, 1, stages),
+        Binding::new(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC, 1, stages),
     ];
-    let pool = unsafe {
-        device.raw.create_descriptor_pool(
-            &vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes),
-            None,
-        )
-    }?;
-    // From here on the pool must be destroyed whatever happens.
-    let result = (|| {
-        let layouts = [layout.set_layout];
-        let set = unsafe {
-            device.raw.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&layouts),
-            )
-        }?[0];
-        let probes = vec![resources.black_cube.1; MAX_PROBES as usize];
-        write_scene_set(device, set, &resources, [&frame, &passes, &draws], &probes);
-        let buf = |b: &Buffer, range: u64| {
-            [vk::DescriptorBufferInfo {
-                buffer: b.raw,
-                offset: 0,
-                range,
-            }]
-        };
-        write_bvh(device, set, &nodes, &tris);
-        let o = buf(&output, vk::WHOLE_SIZE);
-        let p = buf(&params, size_of::<GpuReference>() as u64);
-        let wr = |b: u32, ty: vk::DescriptorType| {
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(b)
-                .descriptor_type(ty)
-        };
-        let writes = [
-            wr(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&o),
-            wr(BINDING_REFERENCE, vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC).buffer_info(&p),
-        ];
-        unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
-        if let Some(a) = &accel {
-            let tlas = [a.tlas];
-            let mut info = vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(&tlas);
-            let mut write = wr(BINDING_TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR).push_next(&mut info);
-            write.descriptor_count = 1;
-            unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
-        }
+    if hardware {
+        b.push(Binding::new(
+            BINDING_TLAS,
+            vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+            1,
+            stages,
+        ));
+    }
+    b
+}
 
-        let start = std::time::Instant::now();
-        device.submit_and_wait("reference: clear", |cmd| {
-            unsafe { device.raw.cmd_fill_buffer(cmd, output.raw, 0, vk::WHOLE_SIZE, 0) };
+pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, backend: Backend) -> Result<Reference> {
+    check_sizes(device, scene, spp)?;
+    if backend != Backend::Compute && !device.info.dynamic_indexing {
+        return Err(Error::BadInput(format!(
+            "{}: the hardware reference paths need dynamic indexing of textures",
+            device.info.name
+        )));
+    }
+    let (stages, stage, bind_point) = backend.stages();
+    let gpu = GpuScene::new(device, scene)?;
+    let bvh = Bvh::build(scene, scene.camera.eye);
+    let inputs = Inputs::new(device, scene, &bvh, spp)?;
+    let set_layouts = [
+        DescriptorSetLayout::new(device, "reference scene set", &scene_set_bindings(stages, true))?,
+        DescriptorSetLayout::new(
+            device,
+            "reference set",
+            &reference_set_bindings(stages, backend != Backend::Compute),
+        )?,
+    ];
+    let layout = PipelineLayout::new(device, "reference layout", &[&set_layouts[0], &set_layouts[1]], 0)?;
+    let tracer = Tracer::new(device, backend, &layout, &bvh)?;
+    let (_pool, allocated) =
+        DescriptorPool::with_sets(device, "reference sets", &[(&set_layouts[0], 1), (&set_layouts[1], 1)])?;
+    let sets = [allocated[0][0], allocated[1][0]];
+    write_scene_set(
+        device,
+        sets[0],
+        &gpu,
+        &SceneSetInputs {
+            frame_uniforms: &inputs.frame_uniforms,
+            views: &inputs.views,
+            bvh: Some(&inputs.bvh),
+        },
+    );
+    let mut writer = SetWriter::new(sets[1])
+        .buffer(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER, &inputs.output)
+        .buffer_range(
+            BINDING_REFERENCE,
+            vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
+            &inputs.params,
+            size_of::<GpuReference>() as u64,
+        );
+    if let Some(a) = &tracer.accel {
+        writer = writer.acceleration_structure(BINDING_TLAS, a.tlas.raw);
+    }
+    writer.write(device);
+
+    let start = std::time::Instant::now();
+    let (w, h) = (scene.render.width, scene.render.height);
+    device.submit_and_wait("reference: clear", |cmd| {
+        cmd.fill_buffer(&inputs.output, 0);
+        Ok(())
+    })?;
+    for d in 0..inputs.dispatches {
+        device.submit_and_wait("reference: trace", |cmd| {
+            // The clear, or the last dispatch's sums, before this one adds to them.
+            cmd.memory_barrier(
+                (
+                    vk::PipelineStageFlags::TRANSFER | stage,
+                    vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
+                ),
+                (stage, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
+            );
+            let offset = (inputs.stride * d as u64) as u32;
+            tracer.record(cmd, bind_point, &layout, &sets, offset, (w, h));
+            // The sums are read by the host after the submission completes.
+            cmd.memory_barrier(
+                (stage, vk::AccessFlags::SHADER_WRITE),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+            );
             Ok(())
         })?;
-        for d in 0..dispatches {
-            device.submit_and_wait("reference: trace", |cmd| {
-                let raw = &device.raw;
-                unsafe {
-                    // The clear, or the last dispatch's sums, before this one adds to them.
-                    memory_barrier(
-                        device,
-                        cmd,
-                        (
-                            vk::PipelineStageFlags::TRANSFER | stage,
-                            vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
-                        ),
-                        (stage, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
-                    );
-                    let offsets = [(align * d as u64) as u32];
-                    match (&tracer, device.rt.as_ref()) {
-                        (Tracer::Rays(p), Some(ext)) => {
-                            raw.cmd_bind_pipeline(cmd, bind_point, p.raw);
-                            raw.cmd_bind_descriptor_sets(cmd, bind_point, layout.raw, 0, &[set], &offsets);
-                            ext.cmd_trace_rays(cmd, &p.raygen, &p.miss, &p.hit, &Default::default(), w, h, 1)
-                        }
-                        (Tracer::Compute(p), _) => {
-                            raw.cmd_bind_pipeline(cmd, bind_point, p.raw);
-                            raw.cmd_bind_descriptor_sets(cmd, bind_point, layout.raw, 0, &[set], &offsets);
-                            raw.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1)
-                        }
-                        (Tracer::Rays(_), None) => {
-                            return Err(Error::BadInput(
-                                "the device was not made for the ray-tracing pipeline".into(),
-                            ))
-                        }
-                    }
-                    // The sums are read by the host after the fence.
-                    memory_barrier(
-                        device,
-                        cmd,
-                        (stage, vk::AccessFlags::SHADER_WRITE),
-                        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-                    );
-                }
-                Ok(())
-            })?;
-        }
-        let seconds = start.elapsed().as_secs_f64();
-        let sums: Vec<f32> = bytemuck::pod_collect_to_vec(output.mapped());
-        let rgb = sums
-            .chunks_exact(4)
-            .map(|p| {
-                let n = p[3].max(1.0);
-                [p[0] / n, p[1] / n, p[2] / n]
-            })
-            .collect();
-        Ok(Reference {
-            image: LinearImage {
-                width: w,
-                height: h,
-                rgb,
-            },
-            triangles: bvh.triangles.len(),
-            seconds,
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let sums: Vec<f32> = bytemuck::pod_collect_to_vec(inputs.output.mapped());
+    let rgb = sums
+        .chunks_exact(4)
+        .map(|p| {
+            let n = p[3].max(1.0);
+            [p[0] / n, p[1] / n, p[2] / n]
         })
-    })();
-    unsafe { device.raw.destroy_descriptor_pool(pool, None) };
-    result
+        .collect();
+    Ok(Reference {
+        image: LinearImage {
+            width: w,
+            height: h,
+            rgb,
+        },
+        triangles: bvh.triangles.len(),
+        seconds,
+    })
 }

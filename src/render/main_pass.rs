@@ -1,13 +1,15 @@
 //! The main camera pass: the scene drawn from the eye into an RGBA32F image
-//! at the supersampled size, then copied to a host buffer.
+//! at the supersampled size, then copied to a host buffer (one per frame in
+//! flight, so the host reads one frame while the next renders).
 
-use super::gpu::{FrameData, MAIN_PASS};
+use super::frame_data::FrameData;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::probe::DEPTH_FORMAT;
 use crate::error::Result;
-use crate::vk::image::host_read_barrier;
+use crate::gpu_scene::view::MAIN_VIEW;
+use crate::vk::image::texel_bytes;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
-use crate::vk::{Buffer, Device, Image, ImageDesc};
+use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -21,7 +23,6 @@ pub struct MainTarget {
     color: Image,
     _depth: Image,
     framebuffer: Framebuffer,
-    readback: Buffer,
 }
 
 impl MainTarget {
@@ -55,13 +56,6 @@ impl MainTarget {
             vk::Extent2D { width, height },
             1,
         )?;
-        let readback = Buffer::new(
-            device,
-            "main read-back",
-            width as u64 * height as u64 * 16,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
         Ok(MainTarget {
             width,
             height,
@@ -69,56 +63,37 @@ impl MainTarget {
             color,
             _depth: depth,
             framebuffer,
-            readback,
         })
     }
 
-    /// Records the main view and the copy of its colour into the read-back buffer.
-    pub fn record(&self, device: &Device, cmd: vk::CommandBuffer, data: &FrameData, inputs: &ViewInputs<'_>) {
-        let target = ViewTarget {
-            name: "main".into(),
-            render_pass: self.render_pass.raw,
-            framebuffer: self.framebuffer.raw,
-            extent: vk::Extent2D {
-                width: self.width,
-                height: self.height,
-            },
-            flip_y: true,
-        };
-        record_view(device, cmd, &target, inputs, MAIN_PASS, &data.main_calls, 1);
-        // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
-        // visible to transfers by the pass's outgoing dependency.
-        let region = vk::BufferImageCopy {
-            buffer_offset: 0,
-            buffer_row_length: 0,
-            buffer_image_height: 0,
-            image_subresource: vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            },
-            image_offset: vk::Offset3D::default(),
-            image_extent: vk::Extent3D {
-                width: self.width,
-                height: self.height,
-                depth: 1,
-            },
-        };
-        unsafe {
-            device.raw.cmd_copy_image_to_buffer(
-                cmd,
-                self.color.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                self.readback.raw,
-                &[region],
-            )
-        };
-        host_read_barrier(device, cmd);
+    /// A host buffer the colour image is copied into.
+    pub fn readback(&self, device: &Arc<Device>, name: &str) -> Result<Buffer> {
+        Buffer::new(
+            device,
+            name,
+            self.width as u64 * self.height as u64 * texel_bytes(MAIN_FORMAT),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )
     }
 
-    /// The last frame's linear RGBA, rows top to bottom.
-    pub fn pixels(&self) -> Vec<f32> {
-        bytemuck::pod_collect_to_vec::<u8, f32>(self.readback.mapped())
+    /// Records the main view and the copy of its colour into `readback`.
+    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, readback: &Buffer) {
+        let target = ViewTarget {
+            name: "main",
+            render_pass: &self.render_pass,
+            framebuffer: &self.framebuffer,
+            flip_y: true,
+        };
+        record_view(cmd, &target, inputs, MAIN_VIEW, &data.main_calls, 1);
+        // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
+        // visible to transfers by the pass's outgoing dependency.
+        cmd.copy_image_to_buffer(&self.color, 1, readback);
+        cmd.host_read_barrier();
     }
+}
+
+/// A read-back buffer's linear RGBA, rows top to bottom.
+pub fn pixels(readback: &Buffer) -> Vec<f32> {
+    bytemuck::pod_collect_to_vec::<u8, f32>(readback.mapped())
 }

@@ -2,20 +2,20 @@
 //! the sky behind everything, then the planned draws. Barriers live in the
 //! render passes' subpass dependencies (src/vk/pipeline.rs).
 
-use super::gpu::DrawCall;
-use super::resources::SceneResources;
+use super::frame_data::DrawCall;
 use crate::error::Result;
+use crate::gpu_scene::mesh::{vertex_attributes, GpuMeshes};
 use crate::scene::Vertex;
-use crate::vk::pipeline::{GraphicsDesc, Pipeline, PipelineLayout, RenderPass, ShaderModule};
-use crate::vk::Device;
+use crate::vk::pipeline::{Framebuffer, GraphicsDesc, Pipeline, PipelineLayout, RenderPass, ShaderModule};
+use crate::vk::{Cmd, Device};
 use ash::vk;
 use std::sync::Arc;
 
-/// Push constants of every draw, as glsl/include/bindings.glsl declares them.
+/// Push constants of every draw, as glsl/include/raster.glsl declares them.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct PushConstants {
-    pub pass_index: u32,
+    pub view_index: u32,
     pub draw_index: u32,
 }
 pub const PUSH_CONSTANT_BYTES: u32 = size_of::<PushConstants>() as u32;
@@ -48,40 +48,38 @@ impl Fragments {
     }
 }
 
-/// Which vertex shaders a kind of view uses: `"mesh"` + `variant` + `".vert"`.
-pub fn vertex_variant(variant: &str) -> (String, String) {
-    (format!("mesh{variant}.vert"), format!("sky{variant}.vert"))
+/// What differs between the main view's pipelines and a probe strategy's.
+pub struct ViewKind<'a> {
+    pub name: &'a str,
+    /// Picks the vertex shaders: `"mesh"` + variant + `".vert"` ("", "_multiview", "_layered").
+    pub variant: &'a str,
+    /// The main pass flips Y with a negative viewport height (counter-clockwise
+    /// stays front); the cube faces do not flip (their images are mirrored, so
+    /// clockwise is front).
+    pub front_face: vk::FrontFace,
 }
 
 impl ViewPipelines {
-    /// `front_face` follows the target's orientation: the main pass flips Y with a
-    /// negative viewport height (counter-clockwise stays front), the cube faces do
-    /// not flip (their images are mirrored, so clockwise is front). `variant`
-    /// picks the vertex shaders ("", "_multiview", "_layered").
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         device: &Arc<Device>,
-        name: &str,
-        variant: &str,
+        kind: &ViewKind<'_>,
         fragments: &Fragments,
         layout: &PipelineLayout,
         pass: &RenderPass,
-        front_face: vk::FrontFace,
     ) -> Result<ViewPipelines> {
-        let (mesh_vert, sky_vert) = vertex_variant(variant);
-        let mesh_vert = ShaderModule::new(device, &mesh_vert)?;
-        let sky_vert = ShaderModule::new(device, &sky_vert)?;
+        let mesh_vert = ShaderModule::new(device, &format!("mesh{}.vert", kind.variant))?;
+        let sky_vert = ShaderModule::new(device, &format!("sky{}.vert", kind.variant))?;
         let sky = Pipeline::graphics(
             device,
             &GraphicsDesc {
-                name: &format!("{name} sky"),
+                name: &format!("{} sky", kind.name),
                 vertex: &sky_vert,
                 fragment: &fragments.sky,
                 vertex_stride: 0,
                 attributes: &[],
                 depth_test: false,
                 cull: vk::CullModeFlags::NONE,
-                front_face,
+                front_face: kind.front_face,
             },
             layout,
             pass,
@@ -89,18 +87,14 @@ impl ViewPipelines {
         let mesh = Pipeline::graphics(
             device,
             &GraphicsDesc {
-                name: &format!("{name} meshes"),
+                name: &format!("{} meshes", kind.name),
                 vertex: &mesh_vert,
                 fragment: &fragments.mesh,
                 vertex_stride: size_of::<Vertex>() as u32,
-                attributes: &[
-                    (0, vk::Format::R32G32B32_SFLOAT, 0),
-                    (1, vk::Format::R32G32B32_SFLOAT, 12),
-                    (2, vk::Format::R32G32_SFLOAT, 24),
-                ],
+                attributes: &vertex_attributes(),
                 depth_test: true,
                 cull: vk::CullModeFlags::BACK,
-                front_face,
+                front_face: kind.front_face,
             },
             layout,
             pass,
@@ -110,35 +104,34 @@ impl ViewPipelines {
 }
 
 /// One view to record into.
-pub struct ViewTarget {
-    pub name: String,
-    pub render_pass: vk::RenderPass,
-    pub framebuffer: vk::Framebuffer,
-    pub extent: vk::Extent2D,
+pub struct ViewTarget<'a> {
+    pub name: &'a str,
+    pub render_pass: &'a RenderPass,
+    pub framebuffer: &'a Framebuffer,
     /// Negative viewport height: image rows run top to bottom like a photograph.
     pub flip_y: bool,
 }
 
+/// What a view pass draws with: pipelines, the layout, set 0 (the scene) and
+/// set 1 (draws and probes, as the round before left them), and the meshes.
 pub struct ViewInputs<'a> {
     pub pipelines: &'a ViewPipelines,
     pub layout: &'a PipelineLayout,
-    pub set: vk::DescriptorSet,
-    pub resources: &'a SceneResources,
+    pub sets: [vk::DescriptorSet; 2],
+    pub meshes: &'a GpuMeshes,
 }
 
 /// Records one render pass: the sky, then every call, each drawn `instances`
 /// times (6 for layered rendering, whose vertex shader picks the layer).
 pub fn record_view(
-    device: &Device,
-    cmd: vk::CommandBuffer,
-    target: &ViewTarget,
+    cmd: &Cmd<'_>,
+    target: &ViewTarget<'_>,
     inputs: &ViewInputs<'_>,
-    pass_index: u32,
+    view_index: u32,
     calls: &[DrawCall],
     instances: u32,
 ) {
-    let raw = &device.raw;
-    device.begin_label(cmd, &target.name);
+    cmd.begin_label(target.name);
     let clear = [
         vk::ClearValue {
             color: vk::ClearColorValue {
@@ -150,71 +143,27 @@ pub fn record_view(
             depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 },
         },
     ];
-    let area = vk::Rect2D {
-        offset: vk::Offset2D::default(),
-        extent: target.extent,
-    };
-    let begin = vk::RenderPassBeginInfo::default()
-        .render_pass(target.render_pass)
-        .framebuffer(target.framebuffer)
-        .render_area(area)
-        .clear_values(&clear);
-    let (w, h) = (target.extent.width as f32, target.extent.height as f32);
-    let viewport = if target.flip_y {
-        vk::Viewport {
-            x: 0.0,
-            y: h,
-            width: w,
-            height: -h,
-            min_depth: 0.0,
-            max_depth: 1.0,
-        }
-    } else {
-        vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: w,
-            height: h,
-            min_depth: 0.0,
-            max_depth: 1.0,
-        }
-    };
     let push = |draw_index: u32| {
-        let pc = PushConstants { pass_index, draw_index };
-        unsafe {
-            raw.cmd_push_constants(
-                cmd,
-                inputs.layout.raw,
-                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&pc),
-            )
-        };
-    };
-    unsafe {
-        raw.cmd_begin_render_pass(cmd, &begin, vk::SubpassContents::INLINE);
-        raw.cmd_set_viewport(cmd, 0, &[viewport]);
-        raw.cmd_set_scissor(cmd, 0, &[area]);
-        raw.cmd_bind_descriptor_sets(
-            cmd,
-            vk::PipelineBindPoint::GRAPHICS,
-            inputs.layout.raw,
-            0,
-            &[inputs.set],
-            &[],
+        let pc = PushConstants { view_index, draw_index };
+        cmd.push_constants(
+            inputs.layout,
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            bytemuck::bytes_of(&pc),
         );
-        raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, inputs.pipelines.sky.raw);
-        push(0);
-        raw.cmd_draw(cmd, 3, instances, 0, 0);
-        raw.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, inputs.pipelines.mesh.raw);
-        raw.cmd_bind_vertex_buffers(cmd, 0, &[inputs.resources.vertices.raw], &[0]);
-        raw.cmd_bind_index_buffer(cmd, inputs.resources.indices.raw, 0, vk::IndexType::UINT32);
-        for call in calls {
-            let m = inputs.resources.meshes[call.mesh];
-            push(call.draw_index);
-            raw.cmd_draw_indexed(cmd, m.index_count, instances, m.first_index, m.vertex_offset, 0);
-        }
-        raw.cmd_end_render_pass(cmd);
+    };
+    let graphics = vk::PipelineBindPoint::GRAPHICS;
+    cmd.begin_render_pass(target.render_pass, target.framebuffer, &clear, target.flip_y);
+    cmd.bind_sets(graphics, inputs.layout, 0, &inputs.sets, &[]);
+    cmd.bind_pipeline(graphics, &inputs.pipelines.sky);
+    push(0);
+    cmd.draw(3, instances);
+    cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
+    cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
+    for call in calls {
+        let m = inputs.meshes.ranges[call.mesh];
+        push(call.draw_index);
+        cmd.draw_indexed(m.index_count, instances, m.first_index, m.vertex_offset);
     }
-    device.end_label(cmd);
+    cmd.end_render_pass();
+    cmd.end_label();
 }

@@ -8,7 +8,7 @@
 //! the main pass samples the last round. Each probe has two cube images (slots)
 //! so a round never reads what it writes.
 
-use super::camera::{CubeFace, DepthRange};
+use crate::gpu_scene::camera::{CubeFace, DepthRange};
 use crate::scene::{Lookup, Scene};
 use glam::DVec3;
 
@@ -95,7 +95,6 @@ pub struct FramePlan {
     pub stop: Stop,
     /// Per probe, the slot the main pass samples after the last round.
     pub main_read_slots: Vec<Option<usize>>,
-    pub main_depth: DepthRange,
     pub main_draws: Vec<Draw>,
 }
 
@@ -220,13 +219,25 @@ impl FramePlan {
             rounds,
             stop,
             main_read_slots: slots,
-            main_depth: DepthRange::for_camera(
-                scene.camera.eye,
-                (scene.camera.target - scene.camera.eye).normalize(),
-                &bounds,
-            ),
             main_draws,
         }
+    }
+
+    /// Cube images each probe needs: two once any round writes the second slot.
+    pub fn slot_count(&self) -> usize {
+        if self.renders().any(|(_, r)| r.write_slot == 1) {
+            2
+        } else {
+            1
+        }
+    }
+
+    /// The plan's shape: what the GPU objects were made for (which probe each
+    /// render writes, in which round and slot).
+    pub fn shape(&self) -> Vec<(usize, usize, usize)> {
+        self.renders()
+            .map(|(r, p)| (r.number as usize, p.probe, p.write_slot))
+            .collect()
     }
 
     /// Cube faces rendered this frame, over all rounds.

@@ -8,15 +8,16 @@
 //! - layered: one pass over a six-layer framebuffer, every draw instanced six
 //!   times, the vertex shader writing gl_Layer = gl_InstanceIndex.
 
-use super::camera::CubeFace;
-use super::gpu::DrawCall;
+use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::plan::ProbeRender;
 use crate::error::Result;
+use crate::gpu_scene::camera::CubeFace;
+use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::Strategy;
-use crate::vk::image::{barrier, host_read_barrier, SHADER_READ, TRANSFER_SRC};
+use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_SRC};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
-use crate::vk::{Buffer, Device, Image, ImageDesc};
+use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Texture};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -45,6 +46,68 @@ pub struct ProbeSlot {
     pub framebuffers: Vec<Framebuffer>,
 }
 
+impl ProbeSlot {
+    /// A cube image and its framebuffers (one per face for per-face rendering,
+    /// one six-layer one otherwise), sharing `depth_view`.
+    fn new(
+        device: &Arc<Device>,
+        strategy: Strategy,
+        render_pass: &RenderPass,
+        depth_view: vk::ImageView,
+        size: u32,
+        label: &str,
+    ) -> Result<ProbeSlot> {
+        let mut image = Image::new(
+            device,
+            label,
+            ImageDesc::cube(PROBE_FORMAT, size).usage(
+                vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_SRC,
+            ),
+        )?;
+        let cube_view = image.view(&format!("{label} cube"), vk::ImageViewType::CUBE, 0, 6)?;
+        let extent = vk::Extent2D {
+            width: size,
+            height: size,
+        };
+        let mut framebuffers = Vec::new();
+        match strategy {
+            Strategy::PerFace => {
+                for face in CubeFace::ALL {
+                    let face_label = format!("{label} face {}", face.label());
+                    let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, face.layer(), 1)?;
+                    framebuffers.push(Framebuffer::new(
+                        device,
+                        &face_label,
+                        render_pass,
+                        &[view, depth_view],
+                        extent,
+                        1,
+                    )?);
+                }
+            }
+            Strategy::Multiview | Strategy::Layered => {
+                let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
+                let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                framebuffers.push(Framebuffer::new(
+                    device,
+                    label,
+                    render_pass,
+                    &[view, depth_view],
+                    extent,
+                    layers,
+                )?);
+            }
+        }
+        Ok(ProbeSlot {
+            image,
+            cube_view,
+            framebuffers,
+        })
+    }
+}
+
 pub struct ProbeCube {
     pub name: String,
     pub slots: Vec<ProbeSlot>,
@@ -55,6 +118,8 @@ pub struct ProbeTargets {
     pub size: u32,
     pub render_pass: RenderPass,
     pub cubes: Vec<ProbeCube>,
+    /// A 1x1 black cube bound in every probe slot that holds no probe yet.
+    pub placeholder: Texture,
     /// None when there is no probe (no bounce, no mirror, or lookup "trace").
     _depth: Option<Image>,
 }
@@ -83,12 +148,17 @@ impl ProbeTargets {
             view_mask,
         )?;
         let depth_layers = depth_layers(strategy);
+        let black = [0u8, 0, 0, 255];
+        let placeholder = upload_textures(device, &[Upload::solid("probe placeholder (black cube)", &black, 6)])?
+            .pop()
+            .expect("one texture per upload");
         if names.is_empty() {
             return Ok(ProbeTargets {
                 strategy,
                 size,
                 render_pass,
                 cubes: Vec::new(),
+                placeholder,
                 _depth: None,
             });
         }
@@ -105,63 +175,23 @@ impl ProbeTargets {
         } else {
             depth.view("probe depth layers", vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?
         };
-        let extent = vk::Extent2D {
-            width: size,
-            height: size,
-        };
         let mut cubes = Vec::with_capacity(names.len());
         for name in names {
-            let mut cube_slots = Vec::with_capacity(slots);
-            for slot in 0..slots {
-                let label = format!("probe {name} slot {slot}");
-                let mut image = Image::new(
-                    device,
-                    &label,
-                    ImageDesc::cube(PROBE_FORMAT, size).usage(
-                        vk::ImageUsageFlags::COLOR_ATTACHMENT
-                            | vk::ImageUsageFlags::SAMPLED
-                            | vk::ImageUsageFlags::TRANSFER_SRC,
-                    ),
-                )?;
-                let cube_view = image.view(&format!("{label} cube"), vk::ImageViewType::CUBE, 0, 6)?;
-                let mut framebuffers = Vec::new();
-                match strategy {
-                    Strategy::PerFace => {
-                        for face in CubeFace::ALL {
-                            let face_label = format!("{label} face {}", face.label());
-                            let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, face.layer(), 1)?;
-                            framebuffers.push(Framebuffer::new(
-                                device,
-                                &face_label,
-                                &render_pass,
-                                &[view, depth_view],
-                                extent,
-                                1,
-                            )?);
-                        }
-                    }
-                    Strategy::Multiview | Strategy::Layered => {
-                        let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
-                        let layers = if strategy == Strategy::Layered { 6 } else { 1 };
-                        framebuffers.push(Framebuffer::new(
-                            device,
-                            &label,
-                            &render_pass,
-                            &[view, depth_view],
-                            extent,
-                            layers,
-                        )?);
-                    }
-                }
-                cube_slots.push(ProbeSlot {
-                    image,
-                    cube_view,
-                    framebuffers,
-                });
-            }
+            let slots = (0..slots)
+                .map(|slot| {
+                    ProbeSlot::new(
+                        device,
+                        strategy,
+                        &render_pass,
+                        depth_view,
+                        size,
+                        &format!("probe {name} slot {slot}"),
+                    )
+                })
+                .collect::<Result<Vec<_>>>()?;
             cubes.push(ProbeCube {
                 name: name.clone(),
-                slots: cube_slots,
+                slots,
             });
         }
         Ok(ProbeTargets {
@@ -169,57 +199,53 @@ impl ProbeTargets {
             size,
             render_pass,
             cubes,
+            placeholder,
             _depth: Some(depth),
         })
     }
 
-    /// Records all six faces of `render.probe` into `render.write_slot`: passes
-    /// `first_pass`..+6 (+X..-Z) drawing `calls`.
+    /// Records all six faces of `render.probe` into `render.write_slot`: views
+    /// `first_view`..+6 (+X..-Z) drawing `calls`.
     pub fn record(
         &self,
-        device: &Device,
-        cmd: vk::CommandBuffer,
+        cmd: &Cmd<'_>,
         render: &ProbeRender,
-        first_pass: u32,
+        first_view: u32,
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
     ) {
-        let (probe, slot) = (render.probe, render.write_slot);
-        let cube = &self.cubes[probe];
-        let target = |name: &str, fb: &Framebuffer| ViewTarget {
-            name: name.to_string(),
-            render_pass: self.render_pass.raw,
-            framebuffer: fb.raw,
-            extent: fb.extent,
-            flip_y: false,
+        let cube = &self.cubes[render.probe];
+        let view = |name: &str, fb: &Framebuffer, first: u32, instances: u32| {
+            let target = ViewTarget {
+                name,
+                render_pass: &self.render_pass,
+                framebuffer: fb,
+                flip_y: false,
+            };
+            record_view(cmd, &target, inputs, first, calls, instances);
         };
-        let fbs = &cube.slots[slot].framebuffers;
+        let fbs = &cube.slots[render.write_slot].framebuffers;
         match self.strategy {
             Strategy::PerFace => {
                 for (f, fb) in fbs.iter().enumerate() {
                     let name = format!("probe {} face {}", cube.name, CubeFace::ALL[f].label());
-                    record_view(device, cmd, &target(&name, fb), inputs, first_pass + f as u32, calls, 1);
+                    view(&name, fb, first_view + f as u32, 1);
                 }
             }
-            // The vertex shader adds the face to the pass index (gl_ViewIndex).
-            Strategy::Multiview => {
-                let name = format!("probe {} (multiview)", cube.name);
-                record_view(device, cmd, &target(&name, &fbs[0]), inputs, first_pass, calls, 1);
-            }
+            // The vertex shader adds the face to the view index (gl_ViewIndex).
+            Strategy::Multiview => view(&format!("probe {} (multiview)", cube.name), &fbs[0], first_view, 1),
             // Six instances of every draw, one per layer (gl_InstanceIndex).
-            Strategy::Layered => {
-                let name = format!("probe {} (layered)", cube.name);
-                record_view(device, cmd, &target(&name, &fbs[0]), inputs, first_pass, calls, 6);
-            }
+            Strategy::Layered => view(&format!("probe {} (layered)", cube.name), &fbs[0], first_view, 6),
         }
     }
 
     /// Reads slot `slot` of probe `index` back: six faces of RGBA f32, rows from
     /// the face image's first row, as `texture(samplerCube, dir)` sees them.
+    /// Waits for the GPU: a measurement and test path, not a fast one.
     pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize) -> Result<Vec<Vec<f32>>> {
         let cube = &self.cubes[index].slots[slot];
         let texels = (self.size * self.size) as usize;
-        let bytes = (texels * 8 * 6) as u64;
+        let bytes = texels as u64 * texel_bytes(PROBE_FORMAT) * 6;
         let buffer = Buffer::new(
             device,
             "probe read-back",
@@ -229,35 +255,10 @@ impl ProbeTargets {
         )?;
         device.submit_and_wait("read probe", |cmd| {
             let range = cube.image.all();
-            barrier(device, cmd, cube.image.raw, range, SHADER_READ, TRANSFER_SRC);
-            let region = vk::BufferImageCopy {
-                buffer_offset: 0,
-                buffer_row_length: 0,
-                buffer_image_height: 0,
-                image_subresource: vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: 0,
-                    base_array_layer: 0,
-                    layer_count: 6,
-                },
-                image_offset: vk::Offset3D::default(),
-                image_extent: vk::Extent3D {
-                    width: self.size,
-                    height: self.size,
-                    depth: 1,
-                },
-            };
-            unsafe {
-                device.raw.cmd_copy_image_to_buffer(
-                    cmd,
-                    cube.image.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    buffer.raw,
-                    &[region],
-                )
-            };
-            barrier(device, cmd, cube.image.raw, range, TRANSFER_SRC, SHADER_READ);
-            host_read_barrier(device, cmd);
+            cmd.image_barrier(&cube.image, range, SHADER_READ, TRANSFER_SRC);
+            cmd.copy_image_to_buffer(&cube.image, 6, &buffer);
+            cmd.image_barrier(&cube.image, range, TRANSFER_SRC, SHADER_READ);
+            cmd.host_read_barrier();
             Ok(())
         })?;
         let halves: Vec<u16> = bytemuck::pod_collect_to_vec(buffer.mapped());

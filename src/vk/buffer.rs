@@ -1,6 +1,7 @@
-//! Buffers with their memory; freed on drop (see `Device::submit_and_wait` for
-//! why dropping is safe once a frame has returned).
+//! Buffers with their memory. Dropping one retires it to the deletion queue,
+//! so it may be dropped while a submission that reads it still runs.
 
+use super::deletion::Retired;
 use super::Device;
 use crate::error::Result;
 use ash::vk;
@@ -28,27 +29,28 @@ impl Buffer {
             .size(size)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_buffer(&info, None) }?;
-        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
-        let allocation = match device.allocate(name, requirements, location, true) {
-            Ok(a) => a,
-            Err(e) => {
-                unsafe { device.raw.destroy_buffer(raw, None) };
-                return Err(e);
-            }
+        // Owned at once: an error below retires the handle through Drop.
+        let mut buffer = Buffer {
+            raw,
+            size,
+            allocation: None,
+            device: device.clone(),
         };
+        // SAFETY: the buffer was just created on this device.
+        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
+        let allocation = buffer
+            .allocation
+            .insert(device.allocate(name, requirements, location, true)?);
+        // SAFETY: fresh memory of the required size and alignment, bound once.
         unsafe {
             device
                 .raw
                 .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
         }?;
         device.set_name(raw, name);
-        Ok(Buffer {
-            raw,
-            size,
-            allocation: Some(allocation),
-            device: device.clone(),
-        })
+        Ok(buffer)
     }
 
     /// A host-visible buffer filled with `data`.
@@ -76,13 +78,29 @@ impl Buffer {
         let a = self.allocation.as_mut().expect("allocation lives until drop");
         &mut a.mapped_slice_mut().expect("buffer is host visible")[..size]
     }
+
+    /// The buffer's GPU address (devices made for ray tracing).
+    pub fn device_address(&self) -> vk::DeviceAddress {
+        // SAFETY: the buffer is alive; callers create it with SHADER_DEVICE_ADDRESS.
+        unsafe {
+            self.device
+                .raw
+                .get_buffer_device_address(&vk::BufferDeviceAddressInfo::default().buffer(self.raw))
+        }
+    }
+
+    /// The whole buffer, for a descriptor.
+    pub fn whole(&self) -> vk::DescriptorBufferInfo {
+        vk::DescriptorBufferInfo {
+            buffer: self.raw,
+            offset: 0,
+            range: vk::WHOLE_SIZE,
+        }
+    }
 }
 
 impl Drop for Buffer {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_buffer(self.raw, None) };
-        if let Some(a) = self.allocation.take() {
-            self.device.free(a);
-        }
+        self.device.retire(Retired::Buffer(self.raw, self.allocation.take()));
     }
 }

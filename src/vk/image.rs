@@ -1,5 +1,7 @@
-//! Images (2D, cube, layered) with their memory and views, and samplers.
+//! Images (2D, cube, layered) with their memory and views, sampled textures,
+//! and samplers. Dropping one retires it to the deletion queue.
 
+use super::deletion::Retired;
 use super::Device;
 use crate::error::Result;
 use ash::vk;
@@ -95,28 +97,30 @@ impl Image {
             .usage(desc.usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
+        // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_image(&info, None) }?;
-        let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
-        let allocation = match device.allocate(name, requirements, MemoryLocation::GpuOnly, false) {
-            Ok(a) => a,
-            Err(e) => {
-                unsafe { device.raw.destroy_image(raw, None) };
-                return Err(e);
-            }
+        // Owned at once: an error below retires the handle through Drop.
+        let mut image = Image {
+            raw,
+            desc,
+            allocation: None,
+            views: Vec::new(),
+            device: device.clone(),
         };
+        // SAFETY: the image was just created on this device.
+        let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
+        let allocation =
+            image
+                .allocation
+                .insert(device.allocate(name, requirements, MemoryLocation::GpuOnly, false)?);
+        // SAFETY: fresh memory of the required size and alignment, bound once.
         unsafe {
             device
                 .raw
                 .bind_image_memory(raw, allocation.memory(), allocation.offset())
         }?;
         device.set_name(raw, name);
-        Ok(Image {
-            raw,
-            desc,
-            allocation: Some(allocation),
-            views: Vec::new(),
-            device: device.clone(),
-        })
+        Ok(image)
     }
 
     /// A view of `layers` starting at `base_layer` (all mips); the image keeps it
@@ -139,6 +143,7 @@ impl Image {
                 base_array_layer: base_layer,
                 layer_count: layers,
             });
+        // SAFETY: a view of this live image's own subresources.
         let view = unsafe { self.device.raw.create_image_view(&info, None) }?;
         self.device.set_name(view, name);
         self.views.push(view);
@@ -159,15 +164,9 @@ impl Image {
 
 impl Drop for Image {
     fn drop(&mut self) {
-        unsafe {
-            for v in self.views.drain(..) {
-                self.device.raw.destroy_image_view(v, None);
-            }
-            self.device.raw.destroy_image(self.raw, None);
-        }
-        if let Some(a) = self.allocation.take() {
-            self.device.free(a);
-        }
+        let views = std::mem::take(&mut self.views);
+        self.device
+            .retire(Retired::Image(self.raw, views, self.allocation.take()));
     }
 }
 
@@ -195,58 +194,6 @@ pub const SHADER_READ: ImageState = (
     vk::AccessFlags::SHADER_READ,
 );
 
-/// A global memory barrier: writes of `src` stages made visible to `dst`.
-pub fn memory_barrier(
-    device: &Device,
-    cmd: vk::CommandBuffer,
-    (src_stage, src_access): (vk::PipelineStageFlags, vk::AccessFlags),
-    (dst_stage, dst_access): (vk::PipelineStageFlags, vk::AccessFlags),
-) {
-    let b = vk::MemoryBarrier::default()
-        .src_access_mask(src_access)
-        .dst_access_mask(dst_access);
-    unsafe {
-        device
-            .raw
-            .cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[b], &[], &[])
-    };
-}
-
-/// Makes transfer writes visible to the host once the fence has been waited on.
-pub fn host_read_barrier(device: &Device, cmd: vk::CommandBuffer) {
-    memory_barrier(
-        device,
-        cmd,
-        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-    );
-}
-
-/// One image layout transition as a pipeline barrier (synchronization 1).
-pub fn barrier(
-    device: &Device,
-    cmd: vk::CommandBuffer,
-    image: vk::Image,
-    range: vk::ImageSubresourceRange,
-    (old_layout, src_stage, src_access): ImageState,
-    (new_layout, dst_stage, dst_access): ImageState,
-) {
-    let b = vk::ImageMemoryBarrier::default()
-        .image(image)
-        .subresource_range(range)
-        .old_layout(old_layout)
-        .new_layout(new_layout)
-        .src_access_mask(src_access)
-        .dst_access_mask(dst_access)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED);
-    unsafe {
-        device
-            .raw
-            .cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &[b])
-    };
-}
-
 pub struct Sampler {
     pub raw: vk::Sampler,
     device: Arc<Device>,
@@ -267,6 +214,7 @@ impl Sampler {
     }
 
     pub fn from_info(device: &Arc<Device>, name: &str, info: &vk::SamplerCreateInfo<'_>) -> Result<Sampler> {
+        // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_sampler(info, None) }?;
         device.set_name(raw, name);
         Ok(Sampler {
@@ -278,6 +226,51 @@ impl Sampler {
 
 impl Drop for Sampler {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_sampler(self.raw, None) };
+        self.device.retire(Retired::Sampler(self.raw));
+    }
+}
+
+/// A sampled image: the image and the view shaders read (every layer and mip;
+/// a cube view for cube images).
+pub struct Texture {
+    pub image: Image,
+    pub view: vk::ImageView,
+}
+
+impl Texture {
+    pub fn new(device: &Arc<Device>, name: &str, desc: ImageDesc) -> Result<Texture> {
+        let mut image = Image::new(device, name, desc)?;
+        let view_type = if desc.cube {
+            vk::ImageViewType::CUBE
+        } else {
+            vk::ImageViewType::TYPE_2D
+        };
+        let view = image.view(name, view_type, 0, desc.layers)?;
+        Ok(Texture { image, view })
+    }
+}
+
+/// Bytes per texel of the formats cubeflect uses.
+pub fn texel_bytes(format: vk::Format) -> u64 {
+    match format {
+        vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB | vk::Format::D32_SFLOAT => 4,
+        vk::Format::R16G16B16A16_SFLOAT => 8,
+        vk::Format::R32G32B32A32_SFLOAT => 16,
+        // Invariant: every format cubeflect creates is listed above.
+        other => panic!("texel size of {other:?} is not known"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texel_sizes_follow_the_formats() {
+        assert_eq!(texel_bytes(vk::Format::R16G16B16A16_SFLOAT), 8);
+        assert_eq!(texel_bytes(vk::Format::R32G32B32A32_SFLOAT), 16);
+        assert_eq!(texel_bytes(vk::Format::D32_SFLOAT), 4);
+        assert_eq!(full_mip_count(256, 64), 9);
+        assert_eq!(full_mip_count(1, 1), 1);
     }
 }

@@ -1,11 +1,23 @@
-//! Thin RAII layer over ash: one file per Vulkan object kind.
+//! Thin RAII layer over ash: one file per Vulkan object kind. Knows no scene
+//! and no command line; every handle is retired to the deletion queue on drop.
 
+pub mod accel;
 pub mod buffer;
+pub mod command;
+pub mod deletion;
+pub mod descriptor;
 pub mod device;
 pub mod image;
+pub mod info;
+pub mod instance;
 pub mod pipeline;
+pub mod rt_pipeline;
 pub mod timing;
+pub mod upload;
 
 pub use buffer::Buffer;
-pub use device::{Device, DeviceInfo, DeviceOptions, Quirks};
-pub use image::{Image, ImageDesc, Sampler};
+pub use command::Cmd;
+pub use descriptor::{Binding, DescriptorPool, DescriptorSetLayout, SetWriter};
+pub use device::{Device, DeviceOptions, Serial};
+pub use image::{Image, ImageDesc, Sampler, Texture};
+pub use info::{DeviceInfo, Quirks};

@@ -1,6 +1,8 @@
-//! Shader modules, render passes, framebuffers, pipeline layouts and graphics
-//! pipelines, each destroyed on drop.
+//! Shader modules, render passes, framebuffers, pipeline layouts and
+//! pipelines, each retired to the deletion queue on drop.
 
+use super::deletion::Retired;
+use super::descriptor::DescriptorSetLayout;
 use super::Device;
 use crate::error::Result;
 use ash::vk;
@@ -51,6 +53,7 @@ impl ShaderModule {
             .chunks_exact(4)
             .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect();
+        // SAFETY: build.rs wrote valid SPIR-V; the words outlive the call.
         let raw = unsafe {
             device
                 .raw
@@ -66,7 +69,7 @@ impl ShaderModule {
 
 impl Drop for ShaderModule {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_shader_module(self.raw, None) };
+        self.device.retire(Retired::ShaderModule(self.raw));
     }
 }
 
@@ -121,15 +124,17 @@ impl RenderPass {
         let dependencies = [
             // Before: the previous pass that used the same depth image (the six faces
             // of a probe share one) must finish its depth writes, and earlier reads
-            // of this colour image (a probe sampled by the last frame's passes) must
-            // finish before it is cleared.
+            // of this colour image (a probe sampled by the last frame's passes, or
+            // the previous frame's read-back copy still in flight) must finish
+            // before it is cleared.
             vk::SubpassDependency::default()
                 .src_subpass(vk::SUBPASS_EXTERNAL)
                 .dst_subpass(0)
                 .src_stage_mask(
                     fragment_tests
                         | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
-                        | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                        | vk::PipelineStageFlags::FRAGMENT_SHADER
+                        | vk::PipelineStageFlags::TRANSFER,
                 )
                 .src_access_mask(
                     vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
@@ -162,6 +167,7 @@ impl RenderPass {
         if view_mask != 0 {
             info = info.push_next(&mut multiview);
         }
+        // SAFETY: every array the create info points to outlives the call.
         let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
         device.set_name(raw, name);
         Ok(RenderPass {
@@ -173,7 +179,7 @@ impl RenderPass {
 
 impl Drop for RenderPass {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_render_pass(self.raw, None) };
+        self.device.retire(Retired::RenderPass(self.raw));
     }
 }
 
@@ -200,6 +206,7 @@ impl Framebuffer {
             .width(extent.width)
             .height(extent.height)
             .layers(layers);
+        // SAFETY: the pass and views are alive and match in count and format.
         let raw = unsafe { device.raw.create_framebuffer(&info, None) }?;
         device.set_name(raw, name);
         Ok(Framebuffer {
@@ -212,35 +219,29 @@ impl Framebuffer {
 
 impl Drop for Framebuffer {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_framebuffer(self.raw, None) };
+        self.device.retire(Retired::Framebuffer(self.raw));
     }
 }
 
 pub struct PipelineLayout {
     pub raw: vk::PipelineLayout,
-    pub set_layout: vk::DescriptorSetLayout,
     device: Arc<Device>,
 }
 
 impl PipelineLayout {
-    /// `push_constant_bytes` 0: no push constants.
+    /// Set `i` is `sets[i]`; `push_constant_bytes` 0: no push constants,
+    /// else one range at offset 0 for the vertex and fragment stages.
     pub fn new(
         device: &Arc<Device>,
         name: &str,
-        bindings: &[vk::DescriptorSetLayoutBinding<'_>],
+        sets: &[&DescriptorSetLayout],
         push_constant_bytes: u32,
     ) -> Result<PipelineLayout> {
-        let set_layout = unsafe {
-            device
-                .raw
-                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings), None)
-        }?;
-        device.set_name(set_layout, name);
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .offset(0)
             .size(push_constant_bytes)];
-        let layouts = [set_layout];
+        let layouts: Vec<vk::DescriptorSetLayout> = sets.iter().map(|s| s.raw).collect();
         let ranges = if push_constant_bytes == 0 {
             &ranges[..0]
         } else {
@@ -249,17 +250,12 @@ impl PipelineLayout {
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&layouts)
             .push_constant_ranges(ranges);
-        let raw = match unsafe { device.raw.create_pipeline_layout(&info, None) } {
-            Ok(r) => r,
-            Err(e) => {
-                unsafe { device.raw.destroy_descriptor_set_layout(set_layout, None) };
-                return Err(e.into());
-            }
-        };
+        // SAFETY: the set layouts are alive for the call (a pipeline layout does
+        // not need them afterwards).
+        let raw = unsafe { device.raw.create_pipeline_layout(&info, None) }?;
         device.set_name(raw, name);
         Ok(PipelineLayout {
             raw,
-            set_layout,
             device: device.clone(),
         })
     }
@@ -267,10 +263,7 @@ impl PipelineLayout {
 
 impl Drop for PipelineLayout {
     fn drop(&mut self) {
-        unsafe {
-            self.device.raw.destroy_pipeline_layout(self.raw, None);
-            self.device.raw.destroy_descriptor_set_layout(self.set_layout, None);
-        }
+        self.device.retire(Retired::PipelineLayout(self.raw));
     }
 }
 
@@ -293,7 +286,18 @@ pub struct Pipeline {
     device: Arc<Device>,
 }
 
-const ENTRY: &CStr = c"main";
+impl Pipeline {
+    /// Takes ownership of a pipeline made elsewhere in `vk` (the ray-tracing one).
+    pub(super) fn from_raw(device: &Arc<Device>, raw: vk::Pipeline, name: &str) -> Pipeline {
+        device.set_name(raw, name);
+        Pipeline {
+            raw,
+            device: device.clone(),
+        }
+    }
+}
+
+pub(super) const ENTRY: &CStr = c"main";
 
 impl Pipeline {
     pub fn graphics(
@@ -369,6 +373,7 @@ impl Pipeline {
             .layout(layout.raw)
             .render_pass(pass.raw)
             .subpass(0);
+        // SAFETY: every state the create info points to outlives the call.
         let raw = unsafe {
             device
                 .raw
@@ -395,6 +400,7 @@ impl Pipeline {
             .module(module.raw)
             .name(ENTRY);
         let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.raw);
+        // SAFETY: as for graphics pipelines.
         let raw = unsafe {
             device
                 .raw
@@ -411,6 +417,6 @@ impl Pipeline {
 
 impl Drop for Pipeline {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_pipeline(self.raw, None) };
+        self.device.retire(Retired::Pipeline(self.raw));
     }
 }

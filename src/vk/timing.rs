@@ -6,6 +6,8 @@
 //! when the pool is too small for that. Every timestamp therefore owns
 //! `SLOTS_PER_STAMP` consecutive slots, and only the first is read.
 
+use super::command::Cmd;
+use super::deletion::Retired;
 use super::Device;
 use crate::error::Result;
 use ash::vk;
@@ -24,7 +26,7 @@ pub struct Timestamps {
 
 impl Timestamps {
     /// None when the queue cannot write timestamps.
-    pub fn new(device: &Arc<Device>, stamps: u32) -> Result<Option<Timestamps>> {
+    pub fn new(device: &Arc<Device>, name: &str, stamps: u32) -> Result<Option<Timestamps>> {
         let bits = device.info.timestamp_valid_bits;
         if bits == 0 || stamps == 0 {
             return Ok(None);
@@ -32,8 +34,9 @@ impl Timestamps {
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
             .query_count(stamps * SLOTS_PER_STAMP);
+        // SAFETY: a valid create info on a live device.
         let pool = unsafe { device.raw.create_query_pool(&info, None) }?;
-        device.set_name(pool, "frame timestamps");
+        device.set_name(pool, name);
         Ok(Some(Timestamps {
             pool,
             stamps,
@@ -44,31 +47,22 @@ impl Timestamps {
     }
 
     /// Resets every slot; record before the frame's first pass.
-    pub fn reset(&self, cmd: vk::CommandBuffer) {
-        unsafe {
-            self.device
-                .raw
-                .cmd_reset_query_pool(cmd, self.pool, 0, self.stamps * SLOTS_PER_STAMP)
-        };
+    pub fn reset(&self, cmd: &Cmd<'_>) {
+        cmd.reset_queries(self.pool, 0, self.stamps * SLOTS_PER_STAMP);
     }
 
     /// Writes stamp `i` once all earlier commands have finished.
-    pub fn stamp(&self, cmd: vk::CommandBuffer, i: u32) {
-        unsafe {
-            self.device.raw.cmd_write_timestamp(
-                cmd,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-                self.pool,
-                i * SLOTS_PER_STAMP,
-            )
-        };
+    pub fn stamp(&self, cmd: &Cmd<'_>, i: u32) {
+        cmd.write_timestamp(self.pool, i * SLOTS_PER_STAMP);
     }
 
-    /// Nanoseconds of each stamp after stamp 0, once the frame has completed.
+    /// Nanoseconds of each stamp after stamp 0, once the submission has completed.
     pub fn read(&self, count: u32) -> Result<Vec<f64>> {
         let mut ticks = Vec::with_capacity(count as usize);
         for i in 0..count {
             let mut v = [0u64; 1];
+            // SAFETY: the pool is alive and the stamps were written by a
+            // submission the caller waited for.
             unsafe {
                 self.device.raw.get_query_pool_results(
                     self.pool,
@@ -81,13 +75,13 @@ impl Timestamps {
         }
         Ok(ticks
             .iter()
-            .map(|&t| t.wrapping_sub(ticks[0]) as f64 * self.period_ns)
+            .map(|&t| (t.wrapping_sub(ticks[0]) & self.mask) as f64 * self.period_ns)
             .collect())
     }
 }
 
 impl Drop for Timestamps {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_query_pool(self.pool, None) };
+        self.device.retire(Retired::QueryPool(self.pool));
     }
 }

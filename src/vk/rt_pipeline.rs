@@ -1,47 +1,49 @@
-//! The reference's third path: a ray-tracing pipeline (VK_KHR_ray_tracing_pipeline)
-//! whose ray-generation shader is the reference's per-pixel loop, with a
-//! closest-hit and a miss shader that report what `traceRayEXT` found, and its
-//! shader binding table.
+//! A ray-tracing pipeline (VK_KHR_ray_tracing_pipeline) of one ray-generation,
+//! one miss and one triangle closest-hit shader, with its shader binding table.
 
+use super::command::Cmd;
+use super::pipeline::{Pipeline, PipelineLayout, ShaderModule, ENTRY};
+use super::{Buffer, Device};
 use crate::error::{Error, Result};
-use crate::vk::pipeline::{PipelineLayout, ShaderModule};
-use crate::vk::{Buffer, Device};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
-use std::ffi::CStr;
 use std::sync::Arc;
 
-const ENTRY: &CStr = c"main";
-
 pub struct RtPipeline {
-    pub raw: vk::Pipeline,
-    pub raygen: vk::StridedDeviceAddressRegionKHR,
-    pub miss: vk::StridedDeviceAddressRegionKHR,
-    pub hit: vk::StridedDeviceAddressRegionKHR,
+    pub pipeline: Pipeline,
+    raygen: vk::StridedDeviceAddressRegionKHR,
+    miss: vk::StridedDeviceAddressRegionKHR,
+    hit: vk::StridedDeviceAddressRegionKHR,
     _table: Buffer,
-    device: Arc<Device>,
 }
 
 fn align(x: u64, a: u64) -> u64 {
     x.div_ceil(a.max(1)) * a.max(1)
 }
 
+/// The three shaders of the pipeline.
+pub struct RtShaders<'a> {
+    pub raygen: &'a ShaderModule,
+    pub miss: &'a ShaderModule,
+    pub closest_hit: &'a ShaderModule,
+}
+
 impl RtPipeline {
-    pub fn new(device: &Arc<Device>, layout: &PipelineLayout) -> Result<RtPipeline> {
+    pub fn new(
+        device: &Arc<Device>,
+        name: &str,
+        shaders: &RtShaders<'_>,
+        layout: &PipelineLayout,
+    ) -> Result<RtPipeline> {
         let Some(rt) = device.rt.as_ref() else {
             return Err(Error::BadInput(
                 "the device was not made for the ray-tracing pipeline".into(),
             ));
         };
-        let modules = [
-            ShaderModule::new(device, "reference.rgen")?,
-            ShaderModule::new(device, "reference.rmiss")?,
-            ShaderModule::new(device, "reference.rchit")?,
-        ];
         let stages = [
-            (vk::ShaderStageFlags::RAYGEN_KHR, &modules[0]),
-            (vk::ShaderStageFlags::MISS_KHR, &modules[1]),
-            (vk::ShaderStageFlags::CLOSEST_HIT_KHR, &modules[2]),
+            (vk::ShaderStageFlags::RAYGEN_KHR, shaders.raygen),
+            (vk::ShaderStageFlags::MISS_KHR, shaders.miss),
+            (vk::ShaderStageFlags::CLOSEST_HIT_KHR, shaders.closest_hit),
         ]
         .map(|(stage, m)| {
             vk::PipelineShaderStageCreateInfo::default()
@@ -73,6 +75,7 @@ impl RtPipeline {
             .groups(&groups)
             .max_pipeline_ray_recursion_depth(1)
             .layout(layout.raw);
+        // SAFETY: every array the create info points to outlives the call.
         let raw = unsafe {
             rt.create_ray_tracing_pipelines(
                 vk::DeferredOperationKHR::null(),
@@ -82,65 +85,71 @@ impl RtPipeline {
             )
         }
         .map_err(|(_, e)| e)?[0];
-        device.set_name(raw, "reference ray-tracing pipeline");
+        // Owned at once: a failure below (the table) retires it.
+        let pipeline = Pipeline::from_raw(device, raw, name);
 
         let mut props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
         let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut props);
+        // SAFETY: a plain query of this device's physical device.
         unsafe {
             device
                 .instance
+                .raw
                 .get_physical_device_properties2(device.physical, &mut props2)
         };
         let handle = props.shader_group_handle_size as u64;
         let stride = align(handle, props.shader_group_handle_alignment as u64);
         let base = props.shader_group_base_alignment.max(1) as u64;
-        let handles = match unsafe { rt.get_ray_tracing_shader_group_handles(raw, 0, 3, (handle * 3) as usize) } {
-            Ok(h) => h,
-            Err(e) => {
-                unsafe { device.raw.destroy_pipeline(raw, None) };
-                return Err(e.into());
-            }
-        };
+        // SAFETY: the pipeline has three groups.
+        let handles = unsafe { rt.get_ray_tracing_shader_group_handles(raw, 0, 3, (handle * 3) as usize) }?;
         // Three regions (raygen, miss, hit), each starting on the base alignment.
         let region = align(stride, base);
         let mut table = Buffer::new(
             device,
-            "reference shader binding table",
+            &format!("{name} shader binding table"),
             region * 3 + base,
             vk::BufferUsageFlags::SHADER_BINDING_TABLE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
             MemoryLocation::CpuToGpu,
         )?;
-        let address = unsafe {
-            device
-                .raw
-                .get_buffer_device_address(&vk::BufferDeviceAddressInfo::default().buffer(table.raw))
-        };
+        let address = table.device_address();
         let start = align(address, base);
         let skip = (start - address) as usize;
         for g in 0..3usize {
             let h = &handles[g * handle as usize..(g + 1) * handle as usize];
             table.write(skip + g * region as usize, h);
         }
+        // One record a region, so size equals stride, as the ray-generation
+        // region requires.
         let at = |g: u64| vk::StridedDeviceAddressRegionKHR {
             device_address: start + g * region,
             stride,
             size: stride,
         };
-        // One record a region, so size equals stride, as the ray-generation
-        // region requires.
         Ok(RtPipeline {
-            raw,
+            pipeline,
             raygen: at(0),
             miss: at(1),
             hit: at(2),
             _table: table,
-            device: device.clone(),
         })
     }
-}
 
-impl Drop for RtPipeline {
-    fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_pipeline(self.raw, None) };
+    /// Launches `width` x `height` rays (the pipeline and its sets bound).
+    pub fn trace(&self, cmd: &Cmd<'_>, width: u32, height: u32) {
+        if let Some(rt) = cmd.device().rt.as_ref() {
+            // SAFETY: recording with this pipeline bound; the table is alive.
+            unsafe {
+                rt.cmd_trace_rays(
+                    cmd.raw,
+                    &self.raygen,
+                    &self.miss,
+                    &self.hit,
+                    &Default::default(),
+                    width,
+                    height,
+                    1,
+                )
+            };
+        }
     }
 }

@@ -1,10 +1,15 @@
-//! A bounding volume hierarchy over every triangle of the scene, built on the
+//! A bounding volume hierarchy over every triangle of the scene (for the
+//! reference and lookup "trace"), built on the
 //! CPU in camera-relative f32 (positions are computed in f64 relative to the
 //! eye, like the rasterizer's), flattened for the GPU's traversal.
 
+use crate::error::{Error, Result};
 use crate::scene::Scene;
+use crate::vk::{Buffer, Device};
+use ash::vk;
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, Vec3, Vec4};
+use std::sync::Arc;
 
 /// One triangle with its shading attributes, as glsl/include/bvh.glsl reads it.
 #[repr(C)]
@@ -92,6 +97,59 @@ impl Bvh {
         }
         let triangles = order.iter().map(|&i| tris[i]).collect();
         Bvh { nodes, triangles }
+    }
+}
+
+impl Bvh {
+    /// The triangles' corners in BVH order, for a hardware acceleration
+    /// structure that must report the same triangle indices.
+    pub fn corners(&self) -> Vec<[[f32; 3]; 3]> {
+        self.triangles
+            .iter()
+            .map(|t| t.p.map(|p| p.truncate().to_array()))
+            .collect()
+    }
+}
+
+/// A BVH's nodes and triangles in host-visible storage buffers, rewritten in
+/// place when the scene moves (the shape depends on the triangle count alone).
+pub struct BvhBuffers {
+    pub nodes: Buffer,
+    pub triangles: Buffer,
+}
+
+impl BvhBuffers {
+    pub fn new(device: &Arc<Device>, name: &str, bvh: &Bvh) -> Result<BvhBuffers> {
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        Ok(BvhBuffers {
+            nodes: Buffer::with_data(
+                device,
+                &format!("{name} nodes"),
+                bytemuck::cast_slice(&bvh.nodes),
+                storage,
+            )?,
+            triangles: Buffer::with_data(
+                device,
+                &format!("{name} triangles"),
+                bytemuck::cast_slice(&bvh.triangles),
+                storage,
+            )?,
+        })
+    }
+
+    /// Writes a rebuilt BVH of the same scene. The GPU must not be reading
+    /// these buffers (the caller's frame-in-flight slot is free).
+    pub fn rewrite(&mut self, bvh: &Bvh) -> Result<()> {
+        let nodes: &[u8] = bytemuck::cast_slice(&bvh.nodes);
+        let tris: &[u8] = bytemuck::cast_slice(&bvh.triangles);
+        if nodes.len() as u64 > self.nodes.size || tris.len() as u64 > self.triangles.size {
+            return Err(Error::BadInput(
+                "the scene's triangles changed since its BVH buffers were made".into(),
+            ));
+        }
+        self.nodes.write(0, nodes);
+        self.triangles.write(0, tris);
+        Ok(())
     }
 }
 

@@ -1,0 +1,101 @@
+// Descriptor sets, bindings, array sizes and enum values shared by the shaders
+// and the host: the one place they are defined. build.rs `include!`s this file
+// and hands every entry of SHADER_DEFINES to the GLSL compiler as a #define, so
+// this file must stay free of `use` and crate paths.
+//
+// Set 0 is the scene as every renderer sees it (src/gpu_scene/, shaders'
+// glsl/include/bindings.glsl); set 1 belongs to the technique using it: the
+// rasterizer's draws and probes (src/render/, glsl/include/raster.glsl) or the
+// reference's output (src/reference/, glsl/include/reference_main.glsl).
+
+/// The scene: environment, views, materials, textures, and the BVH where a shader traces.
+pub const SET_SCENE: u32 = 0;
+/// The technique's own set.
+pub const SET_TECHNIQUE: u32 = 1;
+
+/// Set 0, uniform buffer: environment kind, colour, SH irradiance, scene size.
+pub const BINDING_FRAME: u32 = 0;
+/// Set 0, storage buffer: one `View` per camera (the main camera first, then
+/// whatever the technique adds, e.g. each probe face).
+pub const BINDING_VIEWS: u32 = 1;
+/// Set 0, storage buffer: one `Material` per scene object, in object order.
+pub const BINDING_MATERIALS: u32 = 2;
+/// Set 0, array of `MAX_TEXTURES` sampler2D: material textures.
+pub const BINDING_TEXTURES: u32 = 3;
+/// Set 0, samplerCube: the environment given as six faces.
+pub const BINDING_ENV_CUBE: u32 = 4;
+/// Set 0, sampler2D: the environment given as a lat-long image.
+pub const BINDING_ENV_EQUIRECT: u32 = 5;
+/// Set 0, where a shader traces rays (lookup "trace", the reference): storage
+/// buffers of BVH nodes and triangles.
+pub const BINDING_BVH_NODES: u32 = 6;
+pub const BINDING_TRIANGLES: u32 = 7;
+
+/// Set 1 of the rasterizer, storage buffer: one `Draw` per object per view origin.
+pub const BINDING_DRAWS: u32 = 0;
+/// Set 1 of the rasterizer, array of `MAX_PROBES` samplerCube: the dynamic cubemaps.
+pub const BINDING_PROBES: u32 = 1;
+
+/// Set 1 of the reference: the output pixels, a dynamic uniform block of its
+/// parameters, and (hardware paths) the top-level acceleration structure.
+pub const BINDING_OUTPUT: u32 = 0;
+pub const BINDING_REFERENCE: u32 = 1;
+pub const BINDING_TLAS: u32 = 2;
+/// The reference compute shaders' workgroup is this many pixels square.
+pub const REFERENCE_LOCAL_SIZE: u32 = 8;
+
+/// With MAX_PROBES and the two environment samplers: 30 samplers a stage, under
+/// the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
+pub const MAX_TEXTURES: u32 = 16;
+pub const MAX_PROBES: u32 = 12;
+pub const MAX_LIGHTS: u32 = 8;
+
+pub const MATERIAL_UNLIT: u32 = 0;
+pub const MATERIAL_LAMBERT: u32 = 1;
+pub const MATERIAL_MIRROR: u32 = 2;
+
+pub const ENV_COLOR: u32 = 0;
+pub const ENV_EQUIRECT: u32 = 1;
+pub const ENV_FACES: u32 = 2;
+
+/// `Draw.params.y` for a mirror that shows the environment (probe slots are >= 0).
+pub const REFLECT_ENVIRONMENT: i32 = -1;
+/// `Draw.params.y` for a mirror that traces its reflected ray (lookup "trace").
+pub const REFLECT_TRACE: i32 = -2;
+
+/// `Draw.params.z`: how a mirror looks its probe up.
+pub const LOOKUP_INFINITE: u32 = 0;
+pub const LOOKUP_BOX: u32 = 1;
+pub const LOOKUP_DISTANCE: u32 = 2;
+
+pub const SHADER_DEFINES: &[(&str, u32)] = &[
+    ("SET_SCENE", SET_SCENE),
+    ("SET_TECHNIQUE", SET_TECHNIQUE),
+    ("BINDING_FRAME", BINDING_FRAME),
+    ("BINDING_VIEWS", BINDING_VIEWS),
+    ("BINDING_MATERIALS", BINDING_MATERIALS),
+    ("BINDING_TEXTURES", BINDING_TEXTURES),
+    ("BINDING_ENV_CUBE", BINDING_ENV_CUBE),
+    ("BINDING_ENV_EQUIRECT", BINDING_ENV_EQUIRECT),
+    ("BINDING_BVH_NODES", BINDING_BVH_NODES),
+    ("BINDING_TRIANGLES", BINDING_TRIANGLES),
+    ("BINDING_DRAWS", BINDING_DRAWS),
+    ("BINDING_PROBES", BINDING_PROBES),
+    ("BINDING_OUTPUT", BINDING_OUTPUT),
+    ("BINDING_REFERENCE", BINDING_REFERENCE),
+    ("BINDING_TLAS", BINDING_TLAS),
+    ("REFERENCE_LOCAL_SIZE", REFERENCE_LOCAL_SIZE),
+    ("MAX_TEXTURES", MAX_TEXTURES),
+    ("MAX_PROBES", MAX_PROBES),
+    ("MAX_LIGHTS", MAX_LIGHTS),
+    ("MATERIAL_UNLIT", MATERIAL_UNLIT),
+    ("MATERIAL_LAMBERT", MATERIAL_LAMBERT),
+    ("MATERIAL_MIRROR", MATERIAL_MIRROR),
+    ("ENV_COLOR", ENV_COLOR),
+    ("ENV_EQUIRECT", ENV_EQUIRECT),
+    ("ENV_FACES", ENV_FACES),
+    ("REFLECT_TRACE", REFLECT_TRACE as u32),
+    ("LOOKUP_INFINITE", LOOKUP_INFINITE),
+    ("LOOKUP_BOX", LOOKUP_BOX),
+    ("LOOKUP_DISTANCE", LOOKUP_DISTANCE),
+];

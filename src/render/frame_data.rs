@@ -1,0 +1,187 @@
+//! The rasterizer's per-frame GPU data and the pure CPU step that fills it from
+//! a scene and its frame plan: the views (the main camera, then six faces per
+//! probe render) and the draws, each relative to its view's origin, computed in
+//! f64 and only then rounded to f32.
+
+use super::plan::{Draw, FramePlan, ProbeRender, Reflection};
+use crate::gpu_scene::bindings::*;
+use crate::gpu_scene::camera::{view_to_clip, DepthRange};
+use crate::gpu_scene::view::{FrameUniforms, GpuView, MAIN_VIEW};
+use crate::scene::{Lookup, Scene};
+use bytemuck::{Pod, Zeroable};
+use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
+
+/// One object as one view origin draws it (glsl/include/raster.glsl's `Draw`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GpuDraw {
+    pub object_to_world: Mat4,
+    pub normal_to_world: Mat4,
+    /// x: the object's index (its material), y: probe slot, REFLECT_ENVIRONMENT
+    /// or REFLECT_TRACE, z: LOOKUP_* of the probe.
+    pub params: IVec4,
+    /// Mirrors: xyz the probe centre relative to the view origin; w the
+    /// reflections a traced ray may still make.
+    pub probe: Vec4,
+    /// Mirrors: the proxy box of the box lookup, relative to the view origin.
+    pub box_min: Vec4,
+    pub box_max: Vec4,
+}
+const _: () = assert!(size_of::<GpuDraw>() == 192);
+
+/// One recorded draw: which `GpuDraw` it reads and which mesh it draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DrawCall {
+    pub draw_index: u32,
+    pub mesh: usize,
+}
+
+/// Everything the rasterizer's shaders read for one frame. View 0 is the main
+/// camera; then six views (+X..-Z) for each probe render, in
+/// `FramePlan::renders` order. Draws are per origin: the main camera's, then
+/// one group per probe render, shared by its six faces.
+#[derive(Debug, Clone)]
+pub struct FrameData {
+    pub frame: FrameUniforms,
+    pub views: Vec<GpuView>,
+    pub draws: Vec<GpuDraw>,
+    pub main_calls: Vec<DrawCall>,
+    /// Per probe render, its draw calls.
+    pub render_calls: Vec<Vec<DrawCall>>,
+}
+
+/// The view index of face +X of probe render `render` (the others follow).
+pub fn first_face_view(render: usize) -> u32 {
+    MAIN_VIEW + 1 + 6 * render as u32
+}
+
+/// The 90 degree, square, unflipped projection every cube face uses.
+pub fn face_projection(depth: DepthRange) -> DMat4 {
+    view_to_clip(std::f64::consts::FRAC_PI_2, 1.0, depth)
+}
+
+impl FrameData {
+    pub fn build(scene: &Scene, plan: &FramePlan) -> FrameData {
+        let mut data = FrameData {
+            frame: FrameUniforms::new(scene),
+            views: vec![GpuView::main(scene)],
+            draws: Vec::new(),
+            main_calls: Vec::new(),
+            render_calls: Vec::new(),
+        };
+        data.main_calls = data.push_draws(scene, plan, scene.camera.eye, &plan.main_draws);
+        for (_, render) in plan.renders() {
+            let probe = &plan.probes[render.probe];
+            let proj = face_projection(probe.depth);
+            for face in ProbeRender::FACES {
+                data.views
+                    .push(GpuView::new(scene, probe.centre, proj * face.world_to_view()));
+            }
+            let calls = data.push_draws(scene, plan, probe.centre, &render.draws);
+            data.render_calls.push(calls);
+        }
+        data
+    }
+
+    fn push_draws(&mut self, scene: &Scene, plan: &FramePlan, origin: DVec3, draws: &[Draw]) -> Vec<DrawCall> {
+        let lookup = match scene.render.lookup {
+            Lookup::Infinite | Lookup::Trace => LOOKUP_INFINITE,
+            Lookup::Box => LOOKUP_BOX,
+            Lookup::Distance => LOOKUP_DISTANCE,
+        };
+        let scene_bounds = scene.bounds();
+        let mut calls = Vec::with_capacity(draws.len());
+        for d in draws {
+            let o = &scene.objects[d.object];
+            let relative = DMat4::from_translation(-origin) * o.object_to_world;
+            let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
+            let (reflection, probe, proxy, left) = match d.reflection {
+                Reflection::Probe(p) => {
+                    let probe = &plan.probes[p];
+                    let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
+                    (p as i32, probe.centre, proxy, 0)
+                }
+                Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left),
+                Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0),
+            };
+            calls.push(DrawCall {
+                draw_index: self.draws.len() as u32,
+                mesh: o.mesh,
+            });
+            self.draws.push(GpuDraw {
+                object_to_world: relative.as_mat4(),
+                normal_to_world: DMat4::from_mat3(normal).as_mat4(),
+                params: IVec4::new(d.object as i32, reflection, lookup as i32, 0),
+                probe: (probe - origin).as_vec3().extend(left as f32),
+                box_min: (proxy.min - origin).as_vec3().extend(0.0),
+                box_max: (proxy.max - origin).as_vec3().extend(0.0),
+            });
+        }
+        calls
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::RenderOverrides;
+    use std::path::Path;
+
+    #[test]
+    fn far_from_the_origin_matrices_stay_exact_relative_to_the_eye() {
+        // 1e7 units from the origin an f32 world position is off by ~0.5; relative
+        // to the eye it must be as exact as near the origin.
+        let text = r#"
+            [camera]
+            eye = [10000000.0, 0.0, 10000005.0]
+            target = [10000000.0, 0.0, 10000000.0]
+            [[object]]
+            mesh = "cube"
+            translate = [10000000.25, 0.0, 10000000.0]
+            scale = 0.125
+            material = { kind = "unlit" }
+        "#;
+        let scene = Scene::parse(Path::new("far.toml"), text, &RenderOverrides::default()).unwrap();
+        let data = FrameData::build(&scene, &FramePlan::new(&scene));
+        let m = data.draws[0].object_to_world;
+        let corner = m.transform_point3(glam::Vec3::ONE);
+        assert_eq!(corner, glam::Vec3::new(0.375, 0.125, -4.875));
+    }
+
+    #[test]
+    fn view_zero_is_the_camera_then_probe_faces() {
+        let text = r#"
+            [camera]
+            eye = [0.0, 0.0, 5.0]
+            target = [0.0, 0.0, 0.0]
+            [[light]]
+            kind = "point"
+            position = [1.0, 2.0, 3.0]
+            [[object]]
+            mesh = "sphere"
+            translate = [0.0, 1.0, 0.0]
+            material = { kind = "mirror", tint = [0.5, 0.5, 0.5] }
+            [[object]]
+            mesh = "plane"
+            material = { kind = "lambert" }
+        "#;
+        let scene = Scene::parse(Path::new("p.toml"), text, &RenderOverrides::default()).unwrap();
+        let plan = FramePlan::new(&scene);
+        let data = FrameData::build(&scene, &plan);
+        assert_eq!(data.views.len(), 7);
+        assert_eq!(data.main_calls.len(), 2);
+        assert_eq!(data.render_calls.len(), 1);
+        assert_eq!(data.render_calls[0].len(), 1, "the mirror is not in its own probe");
+        assert_eq!(first_face_view(0), 1);
+        // The point light relative to each view origin.
+        assert_eq!(data.views[0].lights[0].position, Vec4::new(1.0, 2.0, -2.0, 1.0));
+        assert_eq!(data.views[1].lights[0].position, Vec4::new(1.0, 1.0, 3.0, 1.0));
+        // The mirror in the main pass samples probe 0 and names its own material.
+        let mirror = data.draws[data.main_calls[0].draw_index as usize];
+        assert_eq!(mirror.params.x, 0, "object 0's material");
+        assert_eq!(mirror.params.y, 0, "probe 0");
+        let plane = data.draws[data.render_calls[0][0].draw_index as usize];
+        assert_eq!(plane.params.x, 1);
+        assert_eq!(plane.params.y, REFLECT_ENVIRONMENT);
+    }
+}

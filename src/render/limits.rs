@@ -1,0 +1,198 @@
+//! What this device can do for a scene, decided before anything is allocated:
+//! the probe strategy (with a fallback for a defaulted one) and the sizes,
+//! counts and memory the scene asks for.
+
+use super::main_pass::MAIN_FORMAT;
+use super::plan::FramePlan;
+use super::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
+use crate::error::{Error, Result};
+use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_PROBES, MAX_TEXTURES};
+use crate::scene::{RenderSettings, Scene, Strategy};
+use crate::vk::image::texel_bytes;
+use crate::vk::DeviceInfo;
+
+/// Why `info`'s device cannot render probes with `strategy`, if it cannot.
+pub fn strategy_unsupported(info: &DeviceInfo, strategy: Strategy) -> Option<String> {
+    match strategy {
+        Strategy::PerFace => None,
+        Strategy::Multiview if !info.multiview => Some(format!(
+            "{} has no multiview (Vulkan 1.1 feature); use --strategy per-face or layered",
+            info.name
+        )),
+        Strategy::Multiview if info.max_multiview_view_count < 6 => Some(format!(
+            "{} renders at most {} views in a multiview pass, a cube needs 6; use --strategy per-face or layered",
+            info.name, info.max_multiview_view_count
+        )),
+        Strategy::Multiview if info.quirks().broken_multiview => Some(format!(
+            "{} ({}) puts every view of a multiview pass in layer 0 (a lavapipe bug before Mesa 25); \
+             use --strategy layered or per-face, or install Mesa 25 from bookworm-backports (scripts/setup.sh)",
+            info.name, info.driver_info
+        )),
+        Strategy::Layered if !info.shader_output_layer => Some(format!(
+            "{} cannot write gl_Layer from a vertex shader (shaderOutputLayer); use --strategy per-face or multiview",
+            info.name
+        )),
+        Strategy::Layered if info.max_framebuffer_layers < 6 => Some(format!(
+            "{} allows {} framebuffer layers, a cube needs 6",
+            info.name, info.max_framebuffer_layers
+        )),
+        _ => None,
+    }
+}
+
+/// The strategy asked for; a defaulted one that this device cannot do falls
+/// back to one it can (a chosen one is refused with the reason by check_limits).
+pub fn choose_strategy(info: &DeviceInfo, render: &RenderSettings) -> Strategy {
+    let asked = render.strategy;
+    match strategy_unsupported(info, asked) {
+        Some(why) if !render.origin.strategy_chosen => {
+            let other = [Strategy::Layered, Strategy::PerFace]
+                .into_iter()
+                .find(|s| strategy_unsupported(info, *s).is_none())
+                .unwrap_or(Strategy::PerFace);
+            log::warn!(
+                "the default strategy {} is unavailable, using {}: {why}",
+                asked.name(),
+                other.name()
+            );
+            other
+        }
+        _ => asked,
+    }
+}
+
+fn gib(bytes: u64) -> String {
+    format!("{:.2} GiB", bytes as f64 / (1u64 << 30) as f64)
+}
+
+/// Bytes of the render targets: (probes, main image).
+pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_in_flight: u32) -> (u64, u64) {
+    let r = &scene.render;
+    let cube = r.cube_size as u64 * r.cube_size as u64;
+    let probes = if plan.probes.is_empty() {
+        0
+    } else {
+        plan.probes.len() as u64 * plan.slot_count() as u64 * cube * 6 * texel_bytes(PROBE_FORMAT)
+            + cube * probe::depth_layers(strategy) as u64 * texel_bytes(DEPTH_FORMAT)
+    };
+    let pixels = (r.width * r.ssaa) as u64 * (r.height * r.ssaa) as u64;
+    // Colour and depth once, a host read-back copy per frame in flight.
+    let main = pixels
+        * (texel_bytes(MAIN_FORMAT) + texel_bytes(DEPTH_FORMAT) + texel_bytes(MAIN_FORMAT) * frames_in_flight as u64);
+    (probes, main)
+}
+
+/// Refuses sizes this device cannot hold before anything is allocated.
+pub fn check_limits(
+    info: &DeviceInfo,
+    scene: &Scene,
+    plan: &FramePlan,
+    strategy: Strategy,
+    frames_in_flight: u32,
+) -> Result<()> {
+    let r = &scene.render;
+    let file = scene.path.display();
+    let framebuffer_side = info.max_framebuffer_width.min(info.max_framebuffer_height);
+    // The cube size only matters when a probe is rendered.
+    if !plan.probes.is_empty() && (r.cube_size > info.max_image_dimension_cube || r.cube_size > framebuffer_side) {
+        return Err(Error::BadInput(format!(
+            "{}: cube_size {} is above this device's limit {} (maxImageDimensionCube {}, maxFramebufferWidth/Height {}/{})",
+            r.origin.cube_size,
+            r.cube_size,
+            info.max_image_dimension_cube.min(framebuffer_side),
+            info.max_image_dimension_cube,
+            info.max_framebuffer_width,
+            info.max_framebuffer_height
+        )));
+    }
+    let limit_2d = info.max_image_dimension_2d.min(framebuffer_side);
+    for (side, what, origin) in [
+        (r.width, "width", &r.origin.width),
+        (r.height, "height", &r.origin.height),
+    ] {
+        if side * r.ssaa > limit_2d {
+            return Err(Error::BadInput(format!(
+                "{origin}: {what} {side} x ssaa {} = {} is above this device's largest image side {limit_2d}",
+                r.ssaa,
+                side * r.ssaa
+            )));
+        }
+    }
+    let counts = [
+        (plan.probes.len(), MAX_PROBES, "mirrors need a probe each"),
+        (scene.textures.len(), MAX_TEXTURES, "textures are used"),
+        (scene.lights.len(), MAX_LIGHTS, "lights are in the scene"),
+    ];
+    for (n, max, what) in counts {
+        if n > max as usize {
+            return Err(Error::BadInput(format!(
+                "{file}: {n} {what}; at most {max} are supported"
+            )));
+        }
+    }
+    let samplers = MAX_TEXTURES + MAX_PROBES + 2;
+    if info.max_per_stage_descriptor_samplers < samplers {
+        return Err(Error::NoDevice(format!(
+            "{} allows {} samplers per shader stage; cubeflect needs {samplers}",
+            info.name, info.max_per_stage_descriptor_samplers
+        )));
+    }
+    if let Some(why) = strategy_unsupported(info, strategy).filter(|_| !plan.rounds.is_empty()) {
+        return Err(Error::BadInput(format!("strategy \"{}\": {why}", strategy.name())));
+    }
+    // Memory the render targets need, against the largest device-local heap:
+    // half of it, to leave room for everything else the device holds.
+    let (probes, main) = target_bytes(scene, plan, strategy, frames_in_flight);
+    let heap = info.device_local_heap_bytes;
+    if probes + main > heap / 2 {
+        return Err(Error::BadInput(format!(
+            "{file}: the render targets need {} ({} for {} probes of cube_size {}, {} for the {}x{} image at ssaa {}), more than half of this device's {} of memory",
+            gib(probes + main),
+            gib(probes),
+            plan.probes.len(),
+            r.cube_size,
+            gib(main),
+            r.width,
+            r.height,
+            r.ssaa,
+            gib(heap)
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn broken_lavapipe_multiview_is_refused_with_the_reason() {
+        let old = DeviceInfo::lavapipe_for_tests("Mesa 22.3.6 (LLVM 15.0.6)");
+        assert!(strategy_unsupported(&old, Strategy::Multiview)
+            .unwrap()
+            .contains("layer 0"));
+        assert!(strategy_unsupported(&old, Strategy::Layered).is_none());
+        let new = DeviceInfo::lavapipe_for_tests("Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)");
+        assert!(strategy_unsupported(&new, Strategy::Multiview).is_none());
+    }
+
+    #[test]
+    fn strategies_a_device_cannot_do_say_why() {
+        let mut d = DeviceInfo::lavapipe_for_tests("Mesa 25.0.7");
+        assert!(Strategy::ALL.iter().all(|s| strategy_unsupported(&d, *s).is_none()));
+        d.multiview = false;
+        assert!(strategy_unsupported(&d, Strategy::Multiview)
+            .unwrap()
+            .contains("has no multiview"));
+        assert!(strategy_unsupported(&d, Strategy::PerFace).is_none());
+        d.multiview = true;
+        d.max_multiview_view_count = 4;
+        assert!(strategy_unsupported(&d, Strategy::Multiview)
+            .unwrap()
+            .contains("at most 4 views"));
+        d.shader_output_layer = false;
+        assert!(strategy_unsupported(&d, Strategy::Layered)
+            .unwrap()
+            .contains("shaderOutputLayer"));
+    }
+}

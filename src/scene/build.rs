@@ -1,0 +1,701 @@
+//! From a parsed scene file to a validated `Scene`: every value checked (finite,
+//! in range), every asset loaded, every error naming the file, line and column.
+
+use super::error::Locator;
+use super::file::{self, ScaleFile, SceneFile, S};
+use super::*;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+pub(super) struct Builder<'a> {
+    pub(super) loc: Locator<'a>,
+    pub(super) dir: PathBuf,
+    pub(super) meshes: Vec<Mesh>,
+    pub(super) mesh_index: HashMap<String, usize>,
+    pub(super) textures: Vec<Texture>,
+    pub(super) texture_index: HashMap<PathBuf, usize>,
+}
+
+impl Builder<'_> {
+    pub(super) fn build(mut self, file: SceneFile, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
+        let camera = self.camera(&file.camera)?;
+        let render = self.render(&file.render, overrides)?;
+        let environment = match &file.environment {
+            None => Environment::Color(DVec3::ZERO),
+            Some(env) => self.environment(env)?,
+        };
+        let lights = file
+            .lights
+            .iter()
+            .map(|l| self.light(l))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut objects = Vec::with_capacity(file.objects.len());
+        let mut names: HashMap<String, std::ops::Range<usize>> = HashMap::new();
+        for (i, o) in file.objects.iter().enumerate() {
+            let object = self.object(i, o)?;
+            if let Some(name) = &o.get_ref().name {
+                if names.contains_key(&object.name) {
+                    let (line, _) = self.loc.line_col(names[&object.name].start);
+                    return Err(self.loc.at(
+                        name.span(),
+                        format!("object name \"{}\" is already used at line {line}", object.name),
+                    ));
+                }
+                names.insert(object.name.clone(), name.span());
+            }
+            objects.push(object);
+        }
+        Ok(Scene {
+            path: self.loc.path.to_path_buf(),
+            camera,
+            render,
+            ambient: environment.sh_irradiance(),
+            environment,
+            lights,
+            objects,
+            meshes: self.meshes,
+            textures: self.textures,
+            time: 0.0,
+        })
+    }
+
+    fn vec3(&self, v: &S<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
+        let a = v.get_ref();
+        if a.iter().any(|x| !x.is_finite()) {
+            return Err(self.loc.at(v.span(), format!("{what} must be finite, got {a:?}")));
+        }
+        Ok(DVec3::from_array(*a))
+    }
+
+    fn opt_vec3(&self, v: &Option<S<[f64; 3]>>, what: &str, default: DVec3) -> Result<DVec3, SceneError> {
+        v.as_ref().map_or(Ok(default), |v| self.vec3(v, what))
+    }
+
+    fn color(&self, v: &Option<S<[f64; 3]>>, what: &str) -> Result<DVec3, SceneError> {
+        let c = self.opt_vec3(v, what, DVec3::ONE)?;
+        if c.min_element() < 0.0 {
+            let span = v.as_ref().map(S::span).unwrap_or_default();
+            return Err(self
+                .loc
+                .at(span, format!("{what} must not be negative, got {:?}", c.to_array())));
+        }
+        Ok(c)
+    }
+
+    fn camera(&self, c: &S<file::CameraFile>) -> Result<Camera, SceneError> {
+        let f = c.get_ref();
+        let eye = self.vec3(&f.eye, "camera eye")?;
+        let target = self.vec3(&f.target, "camera target")?;
+        let up = self.opt_vec3(&f.up, "camera up", DVec3::Y)?;
+        let forward = target - eye;
+        if forward.length() <= 1e-12 * eye.length().max(1.0) {
+            return Err(self
+                .loc
+                .at(f.target.span(), "camera target must differ from camera eye"));
+        }
+        let up_span = f.up.as_ref().map_or(c.span(), S::span);
+        if up.length() == 0.0 || forward.normalize().cross(up.normalize()).length() < 1e-6 {
+            return Err(self.loc.at(
+                up_span,
+                "camera up must be non-zero and not parallel to the view direction",
+            ));
+        }
+        let fov_y = match &f.fov_y {
+            None => 45.0,
+            Some(v) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && x > 0.0 && x < 180.0) {
+                    return Err(self.loc.at(
+                        v.span(),
+                        format!("fov_y must be between 0 and 180 degrees (exclusive), got {x}"),
+                    ));
+                }
+                x
+            }
+        };
+        let orbit = match &f.animate {
+            None => None,
+            Some(a) => a.get_ref().orbit.as_ref().map(|o| self.orbit(o)).transpose()?,
+        };
+        let camera = Camera {
+            eye,
+            target,
+            up,
+            fov_y,
+            base_eye: eye,
+            orbit,
+        };
+        if orbit.is_some() {
+            // The orbiting eye must never reach the target or line up with `up`.
+            for i in 0..64 {
+                let p = orbit.map_or(eye, |o| o.at(o.period * i as f64 / 64.0).transform_point3(eye));
+                let fwd = target - p;
+                if fwd.length() <= 1e-9 || fwd.normalize().cross(up.normalize()).length() < 1e-6 {
+                    return Err(self.loc.at(
+                        c.span(),
+                        "the camera's orbit takes the eye onto the target or along the up vector",
+                    ));
+                }
+            }
+        }
+        Ok(camera)
+    }
+
+    fn positive(&self, v: &S<f64>, what: &str) -> Result<f64, SceneError> {
+        let x = *v.get_ref();
+        if !(x.is_finite() && x > 0.0) {
+            return Err(self
+                .loc
+                .at(v.span(), format!("{what} must be a positive finite number, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn finite(&self, v: &S<f64>, what: &str) -> Result<f64, SceneError> {
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(self.loc.at(v.span(), format!("{what} must be finite, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn axis(&self, v: &S<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
+        let a = self.vec3(v, what)?;
+        if a.length() == 0.0 {
+            return Err(self.loc.at(v.span(), format!("{what} must not be zero")));
+        }
+        Ok(a.normalize())
+    }
+
+    fn orbit(&self, o: &S<file::OrbitFile>) -> Result<Orbit, SceneError> {
+        let f = o.get_ref();
+        Ok(Orbit {
+            center: self.opt_vec3(&f.center, "orbit center", DVec3::ZERO)?,
+            axis: match &f.axis {
+                None => DVec3::Y,
+                Some(a) => self.axis(a, "orbit axis")?,
+            },
+            period: self.positive(&f.period, "orbit period")?,
+            phase: f.phase.as_ref().map_or(Ok(0.0), |p| self.finite(p, "orbit phase"))?,
+        })
+    }
+
+    fn animation(&self, a: &S<file::AnimateFile>) -> Result<Animation, SceneError> {
+        let f = a.get_ref();
+        let spin = match &f.spin {
+            None => None,
+            Some(s) => Some(Spin {
+                axis: self.axis(&s.get_ref().axis, "spin axis")?,
+                period: self.positive(&s.get_ref().period, "spin period")?,
+            }),
+        };
+        let bob = match &f.bob {
+            None => None,
+            Some(b) => Some(Bob {
+                amplitude: self.finite(&b.get_ref().amplitude, "bob amplitude")?,
+                period: self.positive(&b.get_ref().period, "bob period")?,
+            }),
+        };
+        let orbit = f.orbit.as_ref().map(|o| self.orbit(o)).transpose()?;
+        Ok(Animation { spin, bob, orbit })
+    }
+
+    fn render(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<RenderSettings, SceneError> {
+        let mut origin = RenderOrigins::default();
+        let width = self.setting(
+            &r.width,
+            o.width,
+            "width",
+            "--width",
+            640,
+            1..=MAX_IMAGE_SIDE as i64,
+            &mut origin.width,
+        )?;
+        let height = self.setting(
+            &r.height,
+            o.height,
+            "height",
+            "--height",
+            480,
+            1..=MAX_IMAGE_SIDE as i64,
+            &mut origin.height,
+        )?;
+        let ssaa = self.setting(
+            &r.ssaa,
+            o.ssaa,
+            "ssaa",
+            "--ssaa",
+            1,
+            1..=MAX_SSAA as i64,
+            &mut origin.ssaa,
+        )?;
+        let cube_size = self.setting(
+            &r.cube_size,
+            o.cube_size,
+            "cube_size",
+            "--cube-size",
+            256,
+            1..=MAX_IMAGE_SIDE as i64,
+            &mut origin.cube_size,
+        )?;
+        let mut bounces_origin = String::new();
+        let bounces = self.setting(
+            &r.bounces,
+            o.bounces,
+            "bounces",
+            "--bounces",
+            1,
+            0..=MAX_BOUNCES as i64,
+            &mut bounces_origin,
+        )?;
+        let converge = match (o.converge, &r.converge) {
+            (Some(x), _) if !(x.is_finite() && x >= 0.0) => {
+                return Err(self.flag_or_file(
+                    "--converge",
+                    None,
+                    format!("converge must be a finite number >= 0, got {x}"),
+                ))
+            }
+            (Some(x), _) => Some(x),
+            (None, Some(v)) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(self
+                        .loc
+                        .at(v.span(), format!("converge must be a finite number >= 0, got {x}")));
+                }
+                Some(x)
+            }
+            (None, None) => None,
+        };
+        for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
+            if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
+                return Err(SceneError {
+                    path: self.loc.path.to_path_buf(),
+                    position: None,
+                    message: format!(
+                        "{what} {side} x ssaa {ssaa} = {} pixels is above the largest supported side {MAX_IMAGE_SIDE} ({origin})",
+                        side as u64 * ssaa as u64
+                    ),
+                });
+            }
+        }
+        let strategy = self.choice(
+            &r.strategy,
+            &o.strategy,
+            "strategy",
+            "--strategy",
+            Strategy::NAMES,
+            Strategy::parse,
+        )?;
+        let lookup = self.choice(&r.lookup, &o.lookup, "lookup", "--lookup", Lookup::NAMES, Lookup::parse)?;
+        origin.strategy_chosen = strategy.is_some();
+        Ok(RenderSettings {
+            width,
+            height,
+            ssaa,
+            cube_size,
+            bounces,
+            strategy: strategy.unwrap_or(Strategy::Multiview),
+            lookup: lookup.unwrap_or(Lookup::Infinite),
+            converge,
+            origin,
+        })
+    }
+
+    fn flag_or_file(&self, origin: &str, span: Option<std::ops::Range<usize>>, message: String) -> SceneError {
+        match span {
+            Some(span) if !origin.starts_with("--") => self.loc.at(span, message),
+            _ => SceneError {
+                path: self.loc.path.to_path_buf(),
+                position: None,
+                message: format!("{origin}: {message}"),
+            },
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn setting(
+        &self,
+        file: &Option<S<i64>>,
+        flag: Option<i64>,
+        key: &str,
+        flag_name: &str,
+        default: u32,
+        range: std::ops::RangeInclusive<i64>,
+        origin: &mut String,
+    ) -> Result<u32, SceneError> {
+        let (value, span) = match (flag, file) {
+            (Some(v), _) => {
+                *origin = flag_name.to_string();
+                (v, None)
+            }
+            (None, Some(v)) => {
+                let (line, col) = self.loc.line_col(v.span().start);
+                *origin = format!("{}:{line}:{col}", self.loc.path.display());
+                (*v.get_ref(), Some(v.span()))
+            }
+            (None, None) => {
+                *origin = format!("default {key}");
+                (default as i64, None)
+            }
+        };
+        if !range.contains(&value) {
+            return Err(self.flag_or_file(
+                origin,
+                span,
+                format!(
+                    "{key} must be between {} and {}, got {value}",
+                    range.start(),
+                    range.end()
+                ),
+            ));
+        }
+        Ok(value as u32)
+    }
+
+    fn choice<T>(
+        &self,
+        file: &Option<S<String>>,
+        flag: &Option<String>,
+        key: &str,
+        flag_name: &str,
+        names: &[&str],
+        parse: fn(&str) -> Option<T>,
+    ) -> Result<Option<T>, SceneError> {
+        let expected = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+        if let Some(v) = flag {
+            return parse(v).map(Some).ok_or_else(|| SceneError {
+                path: self.loc.path.to_path_buf(),
+                position: None,
+                message: format!("{flag_name}: unknown {key} \"{v}\", expected one of {expected}"),
+            });
+        }
+        match file {
+            None => Ok(None),
+            Some(v) => parse(v.get_ref()).map(Some).ok_or_else(|| {
+                self.loc.at(
+                    v.span(),
+                    format!("unknown {key} \"{}\", expected one of {expected}", v.get_ref()),
+                )
+            }),
+        }
+    }
+
+    fn environment(&mut self, e: &S<file::EnvironmentFile>) -> Result<Environment, SceneError> {
+        let f = e.get_ref();
+        let given = [f.color.is_some(), f.equirect.is_some(), f.faces.is_some()]
+            .iter()
+            .filter(|x| **x)
+            .count();
+        if given > 1 {
+            return Err(self
+                .loc
+                .at(e.span(), "[environment] takes at most one of color, equirect, faces"));
+        }
+        if let Some(c) = &f.color {
+            let c = self.color(&Some(c.clone()), "environment color")?;
+            return Ok(Environment::Color(c));
+        }
+        if let Some(p) = &f.equirect {
+            let tex = self.load_image(p, "environment equirect image")?;
+            if tex.width < 2 || tex.height < 1 {
+                return Err(self
+                    .loc
+                    .at(p.span(), format!("{}: equirect image is too small", tex.path.display())));
+            }
+            return Ok(Environment::Equirect(EnvironmentImage::from_texture(&tex)));
+        }
+        if let Some(faces) = &f.faces {
+            if faces.get_ref().len() != 6 {
+                return Err(self.loc.at(
+                    faces.span(),
+                    format!(
+                        "faces needs 6 images in the order +X, -X, +Y, -Y, +Z, -Z, got {}",
+                        faces.get_ref().len()
+                    ),
+                ));
+            }
+            let mut images = Vec::with_capacity(6);
+            for name in faces.get_ref() {
+                let spanned = S::new(faces.span(), name.clone());
+                let tex = self.load_image(&spanned, "environment face image")?;
+                if tex.width != tex.height {
+                    return Err(self.loc.at(
+                        faces.span(),
+                        format!(
+                            "{}: cube face images must be square, got {}x{}",
+                            tex.path.display(),
+                            tex.width,
+                            tex.height
+                        ),
+                    ));
+                }
+                if let Some(first) = images.first() {
+                    let first: &Texture = first;
+                    if tex.width != first.width {
+                        return Err(self.loc.at(
+                            faces.span(),
+                            format!(
+                                "{}: cube face images must all be the same size ({} is {}x{}, this one {}x{})",
+                                tex.path.display(),
+                                first.path.display(),
+                                first.width,
+                                first.height,
+                                tex.width,
+                                tex.height
+                            ),
+                        ));
+                    }
+                }
+                images.push(tex);
+            }
+            return Ok(Environment::Faces(
+                images.iter().map(EnvironmentImage::from_texture).collect(),
+            ));
+        }
+        Ok(Environment::Color(DVec3::ZERO))
+    }
+
+    fn light(&self, l: &S<file::LightFile>) -> Result<Light, SceneError> {
+        let f = l.get_ref();
+        let color = self.color(&f.color, "light color")?;
+        let intensity = match &f.intensity {
+            None => 1.0,
+            Some(v) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(self.loc.at(
+                        v.span(),
+                        format!("light intensity must be finite and not negative, got {x}"),
+                    ));
+                }
+                x
+            }
+        };
+        match f.kind.get_ref().as_str() {
+            "directional" => {
+                if let Some(p) = &f.position {
+                    return Err(self
+                        .loc
+                        .at(p.span(), "a directional light takes direction, not position"));
+                }
+                let Some(d) = &f.direction else {
+                    return Err(self.loc.at(l.span(), "a directional light needs direction = [x, y, z]"));
+                };
+                let dir = self.vec3(d, "light direction")?;
+                if dir.length() == 0.0 {
+                    return Err(self.loc.at(d.span(), "light direction must not be zero"));
+                }
+                Ok(Light::Directional {
+                    direction: dir.normalize(),
+                    radiance: color * intensity,
+                })
+            }
+            "point" => {
+                if let Some(d) = &f.direction {
+                    return Err(self.loc.at(d.span(), "a point light takes position, not direction"));
+                }
+                let Some(p) = &f.position else {
+                    return Err(self.loc.at(l.span(), "a point light needs position = [x, y, z]"));
+                };
+                Ok(Light::Point {
+                    position: self.vec3(p, "light position")?,
+                    intensity: color * intensity,
+                })
+            }
+            other => Err(self.loc.at(
+                f.kind.span(),
+                format!("unknown light kind \"{other}\", expected one of \"directional\", \"point\""),
+            )),
+        }
+    }
+
+    fn object(&mut self, index: usize, o: &S<file::ObjectFile>) -> Result<Object, SceneError> {
+        let f = o.get_ref();
+        let name = match &f.name {
+            Some(n) if n.get_ref().trim().is_empty() => {
+                return Err(self.loc.at(n.span(), "object name must not be empty"))
+            }
+            Some(n) => n.get_ref().clone(),
+            None => format!("object {} ({})", index + 1, f.mesh.get_ref()),
+        };
+        let translate = self.opt_vec3(&f.translate, "translate", DVec3::ZERO)?;
+        let rotate = self.opt_vec3(&f.rotate, "rotate", DVec3::ZERO)?;
+        let scale = match &f.scale {
+            None => DVec3::ONE,
+            Some(s) => {
+                let v = match *s.get_ref() {
+                    ScaleFile::Uniform(x) => DVec3::splat(x),
+                    ScaleFile::PerAxis(a) => DVec3::from_array(a),
+                };
+                if !v.is_finite() {
+                    return Err(self
+                        .loc
+                        .at(s.span(), format!("scale must be finite, got {:?}", v.to_array())));
+                }
+                if v.min_element() <= 0.0 {
+                    return Err(self.loc.at(
+                        s.span(),
+                        format!(
+                            "scale must be positive on every axis, got {:?} (a zero scale flattens the object, a negative one turns it inside out)",
+                            v.to_array()
+                        ),
+                    ));
+                }
+                v
+            }
+        };
+        let material = self.material(&f.material)?;
+        let animation = f
+            .animate
+            .as_ref()
+            .map_or(Ok(Animation::default()), |a| self.animation(a))?;
+        let mesh = self.mesh(&f.mesh)?;
+        let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
+        let mesh_bounds = self.meshes[mesh].bounds;
+        let probe_box = match &f.probe {
+            None => None,
+            Some(p) => {
+                if material.kind != MaterialKind::Mirror {
+                    return Err(self.loc.at(p.span(), "[object.probe] is for mirrors"));
+                }
+                let pf = p.get_ref();
+                match (&pf.box_min, &pf.box_max) {
+                    (Some(lo), Some(hi)) => {
+                        let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
+                        if a.cmpge(b).any() {
+                            return Err(self
+                                .loc
+                                .at(hi.span(), "box_max must be greater than box_min on every axis"));
+                        }
+                        Some(Aabb { min: a, max: b })
+                    }
+                    (None, None) => None,
+                    _ => return Err(self.loc.at(p.span(), "[object.probe] needs both box_min and box_max")),
+                }
+            }
+        };
+        let mut object = Object {
+            name,
+            mesh,
+            object_to_world: DMat4::IDENTITY,
+            material,
+            bounds: mesh_bounds,
+            translate,
+            rotate_scale,
+            animation,
+            mesh_bounds,
+            probe_box,
+        };
+        object.set_time(0.0);
+        Ok(object)
+    }
+
+    fn material(&mut self, m: &S<file::MaterialFile>) -> Result<Material, SceneError> {
+        let f = m.get_ref();
+        let kind = match f.kind.get_ref().as_str() {
+            "unlit" => MaterialKind::Unlit,
+            "lambert" => MaterialKind::Lambert,
+            "mirror" => MaterialKind::Mirror,
+            other => {
+                return Err(self.loc.at(
+                    f.kind.span(),
+                    format!("unknown material kind \"{other}\", expected one of \"unlit\", \"lambert\", \"mirror\""),
+                ))
+            }
+        };
+        if kind == MaterialKind::Mirror {
+            if let Some(c) = &f.color {
+                return Err(self.loc.at(c.span(), "a mirror material takes tint, not color"));
+            }
+            if let Some(t) = &f.texture {
+                return Err(self.loc.at(t.span(), "a mirror material takes no texture"));
+            }
+        } else if let Some(t) = &f.tint {
+            return Err(self.loc.at(t.span(), "tint is for mirror materials; use color"));
+        }
+        let texture = match &f.texture {
+            None => None,
+            Some(p) => Some(self.texture(p)?),
+        };
+        Ok(Material {
+            kind,
+            color: self.color(&f.color, "material color")?,
+            texture,
+            tint: self.color(&f.tint, "mirror tint")?,
+        })
+    }
+
+    fn resolve(&self, relative: &str) -> PathBuf {
+        self.dir.join(relative)
+    }
+
+    fn mesh(&mut self, m: &S<String>) -> Result<usize, SceneError> {
+        let key = m.get_ref().clone();
+        if let Some(&i) = self.mesh_index.get(&key) {
+            return Ok(i);
+        }
+        let mesh = match key.as_str() {
+            "sphere" => Mesh::sphere(128, 64),
+            "cube" => Mesh::cube(),
+            "plane" => Mesh::plane(),
+            path if path.to_ascii_lowercase().ends_with(".obj") => {
+                let full = self.resolve(path);
+                if !full.is_file() {
+                    return Err(self
+                        .loc
+                        .at(m.span(), format!("mesh file not found: {}", full.display())));
+                }
+                Mesh::load_obj(&full).map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?
+            }
+            other => {
+                return Err(self.loc.at(
+                    m.span(),
+                    format!(
+                        "unknown mesh \"{other}\", expected \"sphere\", \"cube\", \"plane\" or a path to an .obj file"
+                    ),
+                ))
+            }
+        };
+        self.meshes.push(mesh);
+        self.mesh_index.insert(key, self.meshes.len() - 1);
+        Ok(self.meshes.len() - 1)
+    }
+
+    fn load_image(&self, p: &S<String>, what: &str) -> Result<Texture, SceneError> {
+        let full = self.resolve(p.get_ref());
+        if !full.is_file() {
+            return Err(self.loc.at(p.span(), format!("{what} not found: {}", full.display())));
+        }
+        let img = image::ImageReader::open(&full)
+            .and_then(|r| r.with_guessed_format())
+            .map_err(|e| {
+                self.loc
+                    .at(p.span(), format!("{}: cannot read {what}: {e}", full.display()))
+            })?
+            .decode()
+            .map_err(|e| {
+                self.loc
+                    .at(p.span(), format!("{}: cannot decode {what}: {e}", full.display()))
+            })?;
+        let rgba = img.to_rgba8();
+        Ok(Texture {
+            path: full,
+            width: rgba.width(),
+            height: rgba.height(),
+            rgba8: rgba.into_raw(),
+        })
+    }
+
+    fn texture(&mut self, p: &S<String>) -> Result<usize, SceneError> {
+        let full = self.resolve(p.get_ref());
+        if let Some(&i) = self.texture_index.get(&full) {
+            return Ok(i);
+        }
+        let tex = self.load_image(p, "texture")?;
+        self.textures.push(tex);
+        self.texture_index.insert(full, self.textures.len() - 1);
+        Ok(self.textures.len() - 1)
+    }
+}

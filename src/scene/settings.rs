@@ -1,0 +1,96 @@
+//! How a scene is rendered: the `[render]` table and the command line's
+//! overrides of it, with where each value came from (for messages).
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// A framebuffer per cube face, sharing one depth image: six passes per probe.
+    PerFace,
+    /// One multiview render pass (view mask 0b111111) writes all six faces.
+    Multiview,
+    /// One pass over a six-layer framebuffer, each draw instanced six times and
+    /// the vertex shader writing gl_Layer.
+    Layered,
+}
+
+impl Strategy {
+    pub const ALL: [Strategy; 3] = [Self::PerFace, Self::Multiview, Self::Layered];
+    pub const NAMES: &'static [&'static str] = &["per-face", "multiview", "layered"];
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|x| x.name() == s)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PerFace => "per-face",
+            Self::Multiview => "multiview",
+            Self::Layered => "layered",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lookup {
+    /// Sample the cube with the reflected direction alone (environment at infinity).
+    Infinite,
+    /// Parallax-corrected local cubemap (Lagarde & Zanuttini 2012): intersect the
+    /// reflected ray with a proxy box and sample toward the hit from the probe centre.
+    Box,
+    /// Distance impostors (Szirmay-Kalos et al. 2005): the probe also stores the
+    /// distance to what each texel sees, and the ray is searched against it.
+    Distance,
+    /// No probes: each mirror pixel traces its reflected ray through the BVH.
+    Trace,
+}
+
+impl Lookup {
+    pub const ALL: [Lookup; 4] = [Self::Infinite, Self::Box, Self::Distance, Self::Trace];
+    pub const NAMES: &'static [&'static str] = &["infinite", "box", "distance", "trace"];
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|x| x.name() == s)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Infinite => "infinite",
+            Self::Box => "box",
+            Self::Distance => "distance",
+            Self::Trace => "trace",
+        }
+    }
+}
+
+/// Where a render setting came from, for messages ("scenes/a.toml:7:1" or "--width").
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RenderOrigins {
+    pub width: String,
+    pub height: String,
+    pub ssaa: String,
+    pub cube_size: String,
+    /// The strategy was asked for (by the file or a flag), not defaulted.
+    pub strategy_chosen: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub ssaa: u32,
+    pub cube_size: u32,
+    pub bounces: u32,
+    pub strategy: Strategy,
+    pub lookup: Lookup,
+    /// Stop the bounce rounds once no probe texel changes by more than this.
+    pub converge: Option<f64>,
+    pub origin: RenderOrigins,
+}
+
+/// Command-line values that replace the scene's `[render]` keys.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RenderOverrides {
+    pub width: Option<i64>,
+    pub height: Option<i64>,
+    pub ssaa: Option<i64>,
+    pub cube_size: Option<i64>,
+    pub bounces: Option<i64>,
+    pub strategy: Option<String>,
+    pub lookup: Option<String>,
+    pub converge: Option<f64>,
+}

@@ -1,0 +1,203 @@
+//! Resource lifetimes on the GPU with validation on: the deletion queue keeps
+//! what a running submission uses, a construction that fails half-way leaks
+//! nothing, frames in flight give the same pictures as frames one at a time,
+//! and a long sequence does not grow.
+
+mod common;
+use ash::vk;
+use common::{device, load, repo, small};
+use cubeflect::reference::{render_reference_with, Backend};
+use cubeflect::render::{Renderer, FRAMES_IN_FLIGHT};
+use cubeflect::scene::Scene;
+use cubeflect::vk::{Buffer, Device, DeviceOptions};
+use cubeflect::Error;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// What the validation layer said up to and including the device's
+/// destruction (where it names every object never destroyed).
+fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
+    let sink = device.validation_sink();
+    assert_eq!(Arc::strong_count(&device), 1, "the test holds the last reference");
+    drop(device);
+    let m = sink.lock().unwrap().clone();
+    m
+}
+
+#[test]
+fn the_leak_check_sees_a_handle_never_destroyed() {
+    // The check the tests below rely on: destroying a device with a live
+    // object of it makes the layer say so.
+    let device = device();
+    let info = vk::BufferCreateInfo::default()
+        .size(256)
+        .usage(vk::BufferUsageFlags::STORAGE_BUFFER);
+    // SAFETY: a valid buffer on a live device, deliberately never destroyed.
+    let _leaked = unsafe { device.raw.create_buffer(&info, None) }.unwrap();
+    let messages = messages_after_drop(device);
+    assert!(
+        messages
+            .iter()
+            .any(|m| m.contains("VkBuffer") && m.contains("not been destroyed")),
+        "no leak reported: {messages:?}"
+    );
+}
+
+#[test]
+fn a_buffer_dropped_while_the_gpu_uses_it_outlives_the_submission() {
+    let device = device();
+    let buffer = Buffer::new(
+        &device,
+        "busy",
+        64 << 20,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )
+    .unwrap();
+    let ((), serial) = device
+        .submit("fill", |cmd| {
+            cmd.fill_buffer(&buffer, 7);
+            Ok(())
+        })
+        .unwrap();
+    // Destroying it now would be an error the layer reports ("in use by a
+    // command buffer"): the queue must keep it until the fill has completed.
+    drop(buffer);
+    assert!(device.pending_deletions() >= 1, "the buffer went at once");
+    assert_eq!(device.live_allocations(), 1, "its memory is still held");
+    device.wait(serial).unwrap();
+    assert_eq!(device.pending_deletions(), 0, "completed work frees what it held");
+    assert_eq!(device.live_allocations(), 0);
+    let messages = messages_after_drop(device);
+    assert!(messages.is_empty(), "{messages:?}");
+}
+
+/// Makes allocation n (0, 1, 2, ...) fail in `build` until it succeeds; after
+/// each failure nothing may be left: no allocation, no retired object once
+/// idle, and (at the end) no object the layer finds at device destruction.
+/// Returns how many allocations the successful build made.
+fn fails_cleanly_at_every_allocation(device: Arc<Device>, build: impl Fn(&Arc<Device>) -> Result<(), Error>) -> u64 {
+    let mut n = 0;
+    loop {
+        device.fail_allocations_after(n);
+        let result = build(&device);
+        device.fail_allocations_after(u64::MAX);
+        device.wait_idle().unwrap();
+        assert_eq!(
+            device.live_allocations(),
+            0,
+            "allocation {n} failed: memory left behind"
+        );
+        assert_eq!(device.pending_deletions(), 0);
+        match result {
+            Err(Error::Allocation { what, .. }) => assert!(what.contains("injected"), "{what}"),
+            Err(e) => panic!("allocation {n}: expected the injected failure, got {e}"),
+            Ok(()) => break,
+        }
+        n += 1;
+    }
+    let messages = messages_after_drop(device);
+    assert!(messages.is_empty(), "objects left behind: {messages:?}");
+    n
+}
+
+#[test]
+fn a_renderer_that_fails_half_way_leaks_nothing() {
+    // Two mirrors (probe slots), a texture and an OBJ: every kind of resource.
+    for (name, lookup) in [("two_mirrors.toml", None), ("obj.toml", Some("trace"))] {
+        let mut scene = load(&repo().join("scenes").join(name), &small());
+        if let Some(l) = lookup {
+            scene.render.lookup = cubeflect::scene::Lookup::parse(l).unwrap();
+        }
+        let made = fails_cleanly_at_every_allocation(device(), |d| {
+            let mut r = Renderer::new(d, &scene)?;
+            r.render(&scene).map(|_| ())
+        });
+        assert!(
+            made > 10,
+            "{name}: only {made} allocations: the failure never reached the late steps"
+        );
+    }
+}
+
+#[test]
+fn a_reference_that_fails_half_way_leaks_nothing() {
+    let mut scene = load(&repo().join("scenes/default.toml"), &small());
+    scene.render.width = 32;
+    scene.render.height = 24;
+    let plain = device();
+    let rt = plain.info.ray_tracing_pipeline && plain.info.acceleration_structure;
+    drop(plain);
+    // The ray-tracing pipeline path builds acceleration structures and a shader
+    // binding table too; lavapipe 25 has it.
+    let (backend, options) = if rt {
+        (Backend::RtPipeline, Backend::RtPipeline.device_options(true))
+    } else {
+        (
+            Backend::Compute,
+            DeviceOptions {
+                validation: true,
+                ..Default::default()
+            },
+        )
+    };
+    let device = Device::new(&options).unwrap();
+    let made = fails_cleanly_at_every_allocation(device, |d| render_reference_with(d, &scene, 1, backend).map(|_| ()));
+    assert!(made > 5, "only {made} allocations");
+}
+
+fn orbit() -> Scene {
+    load(&repo().join("scenes/orbit.toml"), &small())
+}
+
+fn sequence(scene: &mut Scene, renderer: &mut Renderer, frames: usize, in_flight: usize) -> Vec<Vec<f32>> {
+    let times: Vec<f64> = (0..frames).map(|i| i as f64 * 0.37).collect();
+    let mut out = Vec::new();
+    renderer
+        .render_sequence(scene, &times, in_flight, |i, f| {
+            assert_eq!(i, out.len(), "frames arrive in order");
+            out.push(f.rgba);
+            Ok(())
+        })
+        .unwrap();
+    out
+}
+
+#[test]
+fn frames_in_flight_give_the_pictures_of_frames_one_at_a_time() {
+    assert_eq!(FRAMES_IN_FLIGHT, 2);
+    let device = device();
+    let mut scene = orbit();
+    let mut renderer = Renderer::new(&device, &scene).unwrap();
+    let overlapped = sequence(&mut scene, &mut renderer, 6, 2);
+    let one_by_one = sequence(&mut scene, &mut renderer, 6, 1);
+    for (i, (a, b)) in overlapped.iter().zip(&one_by_one).enumerate() {
+        assert!(a == b, "frame {i} differs between two in flight and one at a time");
+    }
+    assert!(overlapped[0] != overlapped[3], "the scene moves: frames must differ");
+    device.check_validation().unwrap();
+}
+
+#[test]
+fn a_long_sequence_holds_no_more_memory_than_a_short_one() {
+    let device = device();
+    let mut scene = orbit();
+    let mut renderer = Renderer::new(&device, &scene).unwrap();
+    let times: Vec<f64> = (0..60).map(|i| i as f64 / 24.0).collect();
+    let mut seen = Vec::new();
+    renderer
+        .render_sequence(&mut scene, &times, 2, |_, _| {
+            seen.push((device.live_allocations(), device.pending_deletions()));
+            Ok(())
+        })
+        .unwrap();
+    let (allocations, _) = seen[5];
+    for (i, &(a, pending)) in seen.iter().enumerate().skip(5) {
+        assert_eq!(a, allocations, "frame {i}: allocations grew from {allocations} to {a}");
+        assert!(
+            pending <= 4,
+            "frame {i}: {pending} retired objects wait: the queue does not drain"
+        );
+    }
+    device.check_validation().unwrap();
+}
