@@ -9,11 +9,12 @@ use crate::error::{Error, Result};
 use crate::metrics::{compare, Metrics};
 use crate::reference::render_reference;
 use crate::render::limits::strategy_unsupported;
-use crate::render::{Renderer, FRAMES_IN_FLIGHT};
+use crate::render::{Frame, Renderer, FRAMES_IN_FLIGHT};
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
@@ -135,24 +136,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                     strategy.name(),
                     lookup.name()
                 ));
-                let mut renderer = Renderer::new(&device, &scene)?;
-                let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
-                // One warm-up frame, then the timed ones, two in flight.
-                let times = vec![scene.time; opts.frames as usize + 1];
-                let mut last = None;
-                renderer.render_sequence(&mut scene, &times, FRAMES_IN_FLIGHT, |i, frame| {
-                    if i > 0 {
-                        let t = &frame.timing;
-                        gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
-                        cpu.push(t.cpu_ms);
-                        if frame.faces_rendered > 0 {
-                            per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
-                        }
-                    }
-                    last = Some(frame);
-                    Ok(())
-                })?;
-                let frame = last.expect("at least one frame rendered");
+                let (frame, timing) = time_setting(&device, &mut scene, opts.frames)?;
                 let image = frame.image().to_srgb8();
                 let error = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
                 scene_rows.push(BenchRow {
@@ -161,10 +145,10 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                     lookup,
                     cube_size: size,
                     bounces,
-                    gpu_ms: median(gpu),
-                    cpu_ms: median(cpu),
+                    gpu_ms: timing.gpu_ms,
+                    cpu_ms: timing.cpu_ms,
                     faces: frame.faces_rendered,
-                    face_gpu_ms: (!per_face.is_empty()).then(|| median(per_face)),
+                    face_gpu_ms: timing.face_gpu_ms,
                     error,
                     pareto: false,
                 });
@@ -181,6 +165,43 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
         rows,
         references,
     })
+}
+
+/// Medians over the timed frames of one setting.
+struct SettingTiming {
+    gpu_ms: f64,
+    cpu_ms: f64,
+    face_gpu_ms: Option<f64>,
+}
+
+/// One warm-up frame, then `frames` timed ones, two in flight; returns the
+/// last frame and the medians.
+fn time_setting(device: &Arc<Device>, scene: &mut Scene, frames: u32) -> Result<(Frame, SettingTiming)> {
+    let mut renderer = Renderer::new(device, scene)?;
+    let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
+    let times = vec![scene.time; frames as usize + 1];
+    let mut last = None;
+    renderer.render_sequence(scene, &times, FRAMES_IN_FLIGHT, |i, frame| {
+        if i > 0 {
+            let t = &frame.timing;
+            gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
+            cpu.push(t.cpu_ms);
+            if frame.faces_rendered > 0 {
+                per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+            }
+        }
+        last = Some(frame);
+        Ok(())
+    })?;
+    let frame = last.expect("at least one frame rendered");
+    Ok((
+        frame,
+        SettingTiming {
+            gpu_ms: median(gpu),
+            cpu_ms: median(cpu),
+            face_gpu_ms: (!per_face.is_empty()).then(|| median(per_face)),
+        },
+    ))
 }
 
 /// Marks the rows no other row beats on both GPU time and RMSE.

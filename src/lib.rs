@@ -167,8 +167,8 @@ pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
 
 /// `cubeflect render --frames N`: one device, renderer, set of pipelines and
 /// probes for every frame; the scene is re-posed and re-planned per frame.
-pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
-    let start = std::time::Instant::now();
+/// Refuses sequence options that cannot work, before any work is done.
+fn check_sequence(job: &Job, seq: &Sequence) -> Result<()> {
     if seq.frames == 0 || seq.frames > MAX_FRAMES {
         return Err(Error::BadInput(format!(
             "--frames must be between 1 and {MAX_FRAMES}, got {}",
@@ -204,7 +204,12 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
             )));
         }
     }
-    check_time(job.time + (seq.frames - 1) as f64 / seq.fps)?;
+    check_time(job.time + (seq.frames - 1) as f64 / seq.fps)
+}
+
+pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
+    let start = std::time::Instant::now();
+    check_sequence(job, seq)?;
     let (mut scene, device, mut renderer) = prepare(job)?;
     if seq.gif.is_some() {
         // The GIF's frames are held in memory until it is encoded.

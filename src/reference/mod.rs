@@ -271,6 +271,31 @@ impl Inputs {
     }
 }
 
+impl Inputs {
+    /// Points set 0 at the scene and these buffers, set 1 at the output, the
+    /// parameters and (hardware paths) the top-level acceleration structure.
+    fn write_sets(&self, device: &Device, gpu: &GpuScene, tracer: &Tracer, [scene_set, own]: [vk::DescriptorSet; 2]) {
+        let scene_inputs = SceneSetInputs {
+            frame_uniforms: &self.frame_uniforms,
+            views: &self.views,
+            bvh: Some(&self.bvh),
+        };
+        write_scene_set(device, scene_set, gpu, &scene_inputs);
+        let mut writer = SetWriter::new(own)
+            .buffer(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER, &self.output)
+            .buffer_range(
+                BINDING_REFERENCE,
+                vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
+                &self.params,
+                size_of::<GpuReference>() as u64,
+            );
+        if let Some(a) = &tracer.accel {
+            writer = writer.acceleration_structure(BINDING_TLAS, a.tlas.raw);
+        }
+        writer.write(device);
+    }
+}
+
 /// Set 1 of the reference: output, parameters, and the TLAS on hardware paths.
 fn reference_set_bindings(stages: vk::ShaderStageFlags, hardware: bool) -> Vec<Binding> {
     let mut b = vec![
@@ -313,28 +338,7 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
     let (_pool, allocated) =
         DescriptorPool::with_sets(device, "reference sets", &[(&set_layouts[0], 1), (&set_layouts[1], 1)])?;
     let sets = [allocated[0][0], allocated[1][0]];
-    write_scene_set(
-        device,
-        sets[0],
-        &gpu,
-        &SceneSetInputs {
-            frame_uniforms: &inputs.frame_uniforms,
-            views: &inputs.views,
-            bvh: Some(&inputs.bvh),
-        },
-    );
-    let mut writer = SetWriter::new(sets[1])
-        .buffer(BINDING_OUTPUT, vk::DescriptorType::STORAGE_BUFFER, &inputs.output)
-        .buffer_range(
-            BINDING_REFERENCE,
-            vk::DescriptorType::UNIFORM_BUFFER_DYNAMIC,
-            &inputs.params,
-            size_of::<GpuReference>() as u64,
-        );
-    if let Some(a) = &tracer.accel {
-        writer = writer.acceleration_structure(BINDING_TLAS, a.tlas.raw);
-    }
-    writer.write(device);
+    inputs.write_sets(device, &gpu, &tracer, sets);
 
     let start = std::time::Instant::now();
     let (w, h) = (scene.render.width, scene.render.height);

@@ -110,6 +110,66 @@ struct FrameSlot {
     pending: Option<Pending>,
 }
 
+impl FrameSlot {
+    /// Frame slot `i`'s buffers, made for `data`'s sizes, with its sets.
+    fn new(
+        device: &Arc<Device>,
+        i: usize,
+        scene: &Scene,
+        data: &FrameData,
+        tracing: bool,
+        (scene_set, state_sets): (vk::DescriptorSet, Vec<vk::DescriptorSet>),
+        main: &MainTarget,
+    ) -> Result<FrameSlot> {
+        let name = |what: &str| format!("frame {i} {what}");
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let bvh = if tracing {
+            Some(BvhBuffers::new(
+                device,
+                &name("bvh"),
+                &Bvh::build(scene, scene.camera.eye),
+            )?)
+        } else {
+            None
+        };
+        device.set_name(scene_set, &name("scene set"));
+        for (k, set) in state_sets.iter().enumerate() {
+            device.set_name(*set, &name(&format!("probes after round {k}")));
+        }
+        Ok(FrameSlot {
+            frame_uniforms: buffer_for(
+                device,
+                &name("uniforms"),
+                &[data.frame],
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+            )?,
+            views: buffer_for::<GpuView>(device, &name("views"), &data.views, storage)?,
+            draws: buffer_for::<GpuDraw>(device, &name("draws"), &data.draws, storage)?,
+            bvh,
+            bvh_time: Some(scene.time).filter(|_| scene.is_animated()),
+            scene_set,
+            timestamps: Timestamps::new(device, &name("timestamps"), state_sets.len() as u32 + 1)?,
+            state_sets,
+            readback: main.readback(device, &name("read-back"))?,
+            pending: None,
+        })
+    }
+
+    /// Points set 0 at this slot's buffers and each state's set 1 at its draws
+    /// and at the probe slots that state reads.
+    fn write_sets(&self, device: &Device, gpu: &GpuScene, probes: &ProbeTargets, plan: &FramePlan) {
+        let inputs = SceneSetInputs {
+            frame_uniforms: &self.frame_uniforms,
+            views: &self.views,
+            bvh: self.bvh.as_ref(),
+        };
+        write_scene_set(device, self.scene_set, gpu, &inputs);
+        for (k, set) in self.state_sets.iter().enumerate() {
+            sets::write_raster_set(device, *set, &self.draws, probes, gpu, &plan.slots_after(k));
+        }
+    }
+}
+
 /// The GPU objects every frame records with.
 struct Passes {
     layout: PipelineLayout,
@@ -247,51 +307,11 @@ impl Renderer {
         )?;
         let (scene_sets, mut state_sets) = (allocated.remove(0), allocated.remove(0));
         let data = FrameData::build(scene, &plan);
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
-            let name = |what: &str| format!("frame {i} {what}");
-            let bvh = if tracing {
-                Some(BvhBuffers::new(
-                    device,
-                    &name("bvh"),
-                    &Bvh::build(scene, scene.camera.eye),
-                )?)
-            } else {
-                None
-            };
-            let slot = FrameSlot {
-                frame_uniforms: buffer_for(
-                    device,
-                    &name("uniforms"),
-                    &[data.frame],
-                    vk::BufferUsageFlags::UNIFORM_BUFFER,
-                )?,
-                views: buffer_for::<GpuView>(device, &name("views"), &data.views, storage)?,
-                draws: buffer_for::<GpuDraw>(device, &name("draws"), &data.draws, storage)?,
-                bvh,
-                bvh_time: Some(scene.time).filter(|_| scene.is_animated()),
-                scene_set,
-                state_sets: state_sets.drain(..states as usize).collect(),
-                readback: main.readback(device, &name("read-back"))?,
-                timestamps: Timestamps::new(device, &name("timestamps"), plan.rounds.len() as u32 + 2)?,
-                pending: None,
-            };
-            device.set_name(slot.scene_set, &name("scene set"));
-            write_scene_set(
-                device,
-                slot.scene_set,
-                &gpu,
-                &SceneSetInputs {
-                    frame_uniforms: &slot.frame_uniforms,
-                    views: &slot.views,
-                    bvh: slot.bvh.as_ref(),
-                },
-            );
-            for (k, set) in slot.state_sets.iter().enumerate() {
-                device.set_name(*set, &name(&format!("probes after round {k}")));
-                sets::write_raster_set(device, *set, &slot.draws, &probes, &gpu, &plan.slots_after(k));
-            }
+            let sets = (scene_set, state_sets.drain(..states as usize).collect());
+            let slot = FrameSlot::new(device, i, scene, &data, tracing, sets, &main)?;
+            slot.write_sets(device, &gpu, &probes, &plan);
             slots.push(slot);
         }
         Ok(Renderer {

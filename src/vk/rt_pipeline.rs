@@ -88,48 +88,12 @@ impl RtPipeline {
         // Owned at once: a failure below (the table) retires it.
         let pipeline = Pipeline::from_raw(device, raw, name);
 
-        let mut props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
-        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut props);
-        // SAFETY: a plain query of this device's physical device.
-        unsafe {
-            device
-                .instance
-                .raw
-                .get_physical_device_properties2(device.physical, &mut props2)
-        };
-        let handle = props.shader_group_handle_size as u64;
-        let stride = align(handle, props.shader_group_handle_alignment as u64);
-        let base = props.shader_group_base_alignment.max(1) as u64;
-        // SAFETY: the pipeline has three groups.
-        let handles = unsafe { rt.get_ray_tracing_shader_group_handles(raw, 0, 3, (handle * 3) as usize) }?;
-        // Three regions (raygen, miss, hit), each starting on the base alignment.
-        let region = align(stride, base);
-        let mut table = Buffer::new(
-            device,
-            &format!("{name} shader binding table"),
-            region * 3 + base,
-            vk::BufferUsageFlags::SHADER_BINDING_TABLE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let address = table.device_address();
-        let start = align(address, base);
-        let skip = (start - address) as usize;
-        for g in 0..3usize {
-            let h = &handles[g * handle as usize..(g + 1) * handle as usize];
-            table.write(skip + g * region as usize, h);
-        }
-        // One record a region, so size equals stride, as the ray-generation
-        // region requires.
-        let at = |g: u64| vk::StridedDeviceAddressRegionKHR {
-            device_address: start + g * region,
-            stride,
-            size: stride,
-        };
+        let (table, [raygen, miss, hit]) = shader_binding_table(device, rt, raw, name)?;
         Ok(RtPipeline {
             pipeline,
-            raygen: at(0),
-            miss: at(1),
-            hit: at(2),
+            raygen,
+            miss,
+            hit,
             _table: table,
         })
     }
@@ -152,4 +116,52 @@ impl RtPipeline {
             };
         }
     }
+}
+
+/// The table of the three groups' handles (raygen, miss, hit), each region on
+/// the base alignment, and the regions that point into it.
+fn shader_binding_table(
+    device: &Arc<Device>,
+    rt: &ash::khr::ray_tracing_pipeline::Device,
+    raw: vk::Pipeline,
+    name: &str,
+) -> Result<(Buffer, [vk::StridedDeviceAddressRegionKHR; 3])> {
+    let mut props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut props);
+    // SAFETY: a plain query of this device's physical device.
+    unsafe {
+        device
+            .instance
+            .raw
+            .get_physical_device_properties2(device.physical, &mut props2)
+    };
+    let handle = props.shader_group_handle_size as u64;
+    let stride = align(handle, props.shader_group_handle_alignment as u64);
+    let base = props.shader_group_base_alignment.max(1) as u64;
+    // SAFETY: the pipeline has three groups.
+    let handles = unsafe { rt.get_ray_tracing_shader_group_handles(raw, 0, 3, (handle * 3) as usize) }?;
+    // Three regions (raygen, miss, hit), each starting on the base alignment.
+    let region = align(stride, base);
+    let mut table = Buffer::new(
+        device,
+        &format!("{name} shader binding table"),
+        region * 3 + base,
+        vk::BufferUsageFlags::SHADER_BINDING_TABLE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+        MemoryLocation::CpuToGpu,
+    )?;
+    let address = table.device_address();
+    let start = align(address, base);
+    let skip = (start - address) as usize;
+    for g in 0..3usize {
+        let h = &handles[g * handle as usize..(g + 1) * handle as usize];
+        table.write(skip + g * region as usize, h);
+    }
+    // One record a region, so size equals stride, as the ray-generation
+    // region requires.
+    let at = |g: u64| vk::StridedDeviceAddressRegionKHR {
+        device_address: start + g * region,
+        stride,
+        size: stride,
+    };
+    Ok((table, [at(0), at(1), at(2)]))
 }
