@@ -246,6 +246,7 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
     let times: Vec<f64> = (0..seq.frames).map(|i| job.time + i as f64 / seq.fps).collect();
     // Each finished frame is encoded and written while the next ones render.
     renderer.render_sequence(&mut scene, &times, seq.frames_in_flight, |i, frame| {
+        let written_in = std::time::Instant::now();
         faces += frame.faces_rendered;
         let image = frame.image().to_srgb8();
         if let Some(dir) = &seq.out_dir {
@@ -258,6 +259,10 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         }
         last = Some(frame.rounds.reason);
         bar.inc(1);
+        log::debug!(
+            "frame {i}: read back, encoded and written in {:.1} ms",
+            written_in.elapsed().as_secs_f64() * 1e3
+        );
         if i + 1 == 20 || i + 1 == seq.frames as usize {
             if let Some(kib) = output::resident_kib() {
                 log::debug!("resident memory after {} frame(s): {kib} KiB", i + 1);

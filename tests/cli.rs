@@ -348,6 +348,20 @@ fn frames_write_a_numbered_sequence_and_a_gif() {
         .collect();
     assert!(!dir.join("frame_0003.png").exists());
     assert_ne!(frames[0], frames[1], "the scene moves between frames");
+    // One frame at a time writes the same files as two in flight (the default).
+    let one = case.path("one");
+    let mut args = vec!["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "2"];
+    args.extend(["--out-dir", one.to_str().unwrap(), "--frames-in-flight", "1"]);
+    args.extend(small);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (i, f) in frames.iter().enumerate() {
+        assert_eq!(
+            &std::fs::read(one.join(format!("frame_{i:04}.png"))).unwrap(),
+            f,
+            "frame {i}"
+        );
+    }
     // Frame i shows t = i / fps: frame 2 at 2 fps is the instant t = 1.
     let still = case.path("t1.png");
     let mut args = vec![

@@ -49,31 +49,73 @@ fn code_only(text: &str) -> String {
     out
 }
 
-/// Every crate module named in `code`: `crate::m`, `crate::{m, n::x}`, and for
-/// a file directly in `src/` (or a module's own mod.rs one level down) the
-/// `super::m` that means the same.
-fn named_modules(code: &str, super_is_crate: bool) -> BTreeSet<String> {
-    let mut found = BTreeSet::new();
-    let mut prefixes = vec!["crate::"];
-    if super_is_crate {
-        prefixes.push("super::");
+/// Byte ranges of inline module blocks (`mod tests { ... }`) in `code`.
+fn inline_modules(code: &str) -> Vec<std::ops::Range<usize>> {
+    let mut ranges = Vec::new();
+    let mut from = 0;
+    while let Some(at) = code[from..].find("mod ") {
+        let start = from + at;
+        from = start + 4;
+        if start > 0
+            && code[..start]
+                .chars()
+                .last()
+                .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        {
+            continue;
+        }
+        let rest = code[from..].trim_start();
+        let name = first_ident(rest);
+        let after = rest[name.len()..].trim_start();
+        if !name.is_empty() && after.starts_with('{') {
+            let open = code.len() - after.len() + 1;
+            ranges.push(open..open + matching_brace(&code[open..]));
+        }
     }
-    for prefix in prefixes {
-        let mut rest = code;
-        while let Some(at) = rest.find(prefix) {
-            let before = rest[..at].chars().last();
-            rest = &rest[at + prefix.len()..];
-            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
-                continue;
+    ranges
+}
+
+/// Every crate module named in `code`: `crate::m`, `crate::{m, n::x}`, and
+/// `super::...::m` where that many `super`s reach the crate root from where
+/// they stand: a file `depth` modules down (src/x.rs and src/x/mod.rs: 1,
+/// src/x/y.rs: 2) plus the inline modules around them. A glob of the root
+/// (`crate::*`) names everything: it is reported as "*".
+fn named_modules(code: &str, depth: usize) -> BTreeSet<String> {
+    let inline = inline_modules(code);
+    let mut found = BTreeSet::new();
+    let mut take = |rest: &str| {
+        if rest.starts_with('*') {
+            found.insert("*".to_string());
+        } else if let Some(group) = rest.strip_prefix('{') {
+            let end = matching_brace(group);
+            for item in split_top_level(&group[..end]) {
+                found.insert(first_ident(item.trim()));
             }
-            if let Some(group) = rest.strip_prefix('{') {
-                let end = matching_brace(group);
-                for item in split_top_level(&group[..end]) {
-                    found.insert(first_ident(item.trim()));
-                }
-            } else {
-                found.insert(first_ident(rest));
+        } else {
+            found.insert(first_ident(rest));
+        }
+    };
+    let mut i = 0;
+    while i < code.len() {
+        let before = code[..i].chars().last();
+        let word_start = !before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':');
+        if word_start && code[i..].starts_with("crate::") {
+            take(&code[i + 7..]);
+            i += 7;
+        } else if word_start && code[i..].starts_with("super::") {
+            let mut k = 0;
+            let mut j = i;
+            while code[j..].starts_with("super::") {
+                k += 1;
+                j += 7;
             }
+            let levels = depth + inline.iter().filter(|r| r.contains(&i)).count();
+            if k == levels {
+                take(&code[j..]);
+            }
+            i = j;
+        } else {
+            i += code[i..].chars().next().map_or(1, char::len_utf8);
         }
     }
     found.retain(|m| !m.is_empty() && m != "self" && m != "super");
@@ -126,17 +168,18 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 /// The top-level modules of the crate.
-fn top_level(files: &[(String, String, bool)]) -> BTreeSet<String> {
+fn top_level(files: &[(String, String, usize)]) -> BTreeSet<String> {
     files.iter().map(|f| f.0.clone()).collect()
 }
 
 /// (module, file) -> the crate modules it names that its rule does not allow.
 /// Only names of top-level modules count (`super::bvh` inside an inline test
 /// module is the module's own child; `crate::Error` is a root re-export).
-fn violations(files: &[(String, String, bool)]) -> BTreeMap<String, Vec<String>> {
-    let known = top_level(files);
+fn violations(files: &[(String, String, usize)]) -> BTreeMap<String, Vec<String>> {
+    let mut known = top_level(files);
+    known.insert("*".to_string());
     let mut bad = BTreeMap::new();
-    for (module, text, super_is_crate) in files {
+    for (module, text, depth) in files {
         if COMMANDS.contains(&module.as_str()) {
             continue;
         }
@@ -145,7 +188,7 @@ fn violations(files: &[(String, String, bool)]) -> BTreeMap<String, Vec<String>>
             .find(|(m, _)| m == module)
             .map(|(_, a)| *a)
             .unwrap_or_else(|| panic!("module {module} has no layering rule: add it to RULES"));
-        let wrong: Vec<String> = named_modules(&code_only(text), *super_is_crate)
+        let wrong: Vec<String> = named_modules(&code_only(text), *depth)
             .into_iter()
             .filter(|m| known.contains(m) && m != module && !allowed.contains(&m.as_str()))
             .collect();
@@ -156,20 +199,32 @@ fn violations(files: &[(String, String, bool)]) -> BTreeMap<String, Vec<String>>
     bad
 }
 
+/// How many modules down from the crate root a file under src/ is.
+fn module_depth(rel: &Path) -> usize {
+    let parts: Vec<_> = rel.iter().map(|c| c.to_string_lossy().into_owned()).collect();
+    let mod_rs = parts
+        .last()
+        .is_some_and(|p| p == "mod.rs" || p == "lib.rs" || p == "main.rs");
+    parts.len() - usize::from(mod_rs && parts.len() > 1)
+}
+
 #[test]
 fn every_module_names_only_the_layers_below_it() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut paths = Vec::new();
     rust_files(&src, &mut paths);
-    let files: Vec<(String, String, bool)> = paths
+    let files: Vec<(String, String, usize)> = paths
         .iter()
         .map(|p| {
             let rel = p.strip_prefix(&src).unwrap();
-            let parts: Vec<_> = rel.iter().map(|c| c.to_string_lossy().into_owned()).collect();
-            let module = parts[0].trim_end_matches(".rs").to_string();
-            // `super::` reaches the crate root from src/x.rs and src/x/mod.rs.
-            let super_is_crate = parts.len() == 1 || (parts.len() == 2 && parts[1] == "mod.rs");
-            (module, std::fs::read_to_string(p).unwrap(), super_is_crate)
+            let module = rel
+                .iter()
+                .next()
+                .unwrap()
+                .to_string_lossy()
+                .trim_end_matches(".rs")
+                .to_string();
+            (module, std::fs::read_to_string(p).unwrap(), module_depth(rel))
         })
         .collect();
     let modules: BTreeSet<&str> = files.iter().map(|f| f.0.as_str()).collect();
@@ -182,35 +237,43 @@ fn every_module_names_only_the_layers_below_it() {
 
 #[test]
 fn the_checker_catches_each_kind_of_wrong_arrow() {
-    let f = |m: &str, text: &str, sup: bool| (m.to_string(), text.to_string(), sup);
+    let f = |m: &str, text: &str, depth: usize| (m.to_string(), text.to_string(), depth);
     let files = vec![
-        f("reference", "use crate::render::plan::FramePlan;", false),
-        f("render", "use crate::{gpu_scene::bvh::Bvh, reference::bvh};", false),
-        f("vk", "fn x(s: crate::scene::Strategy) {}", false),
-        f("gpu_scene", "use super::render::Renderer;", true),
-        // Allowed: prose, strings, and what the rules permit.
+        f("reference", "use crate::render::plan::FramePlan;", 2),
+        f("render", "use crate::{gpu_scene::bvh::Bvh, reference::bvh};", 1),
+        f("vk", "fn x(s: crate::scene::Strategy) {}", 2),
+        f("gpu_scene", "use super::render::Renderer;", 1),
+        f("output", "use super::super::render::Frame;", 2),
+        f("metrics", "use crate::*;", 1),
+        // Allowed: prose, strings, a module's own children, what the rules permit.
         f(
             "scene",
             "// crate::vk is mentioned here\nlet s = \"crate::render\"; use crate::error::Result;",
-            false,
+            1,
         ),
         f(
             "render",
             "use crate::{gpu_scene::{bindings::*, view::GpuView}, vk::Device};",
-            false,
+            2,
         ),
-        f("error", "", false),
-        f("output", "", false),
-        f("gpu_scene", "mod tests { use super::bvh::Bvh; }", true),
+        f("render", "use super::plan::FramePlan;", 2),
+        f("error", "", 1),
+        f("gpu_scene", "mod tests { use super::bvh::Bvh; }", 1),
+        f("metrics", "mod tests { use super::*; }", 1),
+        f("scene", "mod tests { use super::super::render::Frame; }", 1),
     ];
     let bad = violations(&files);
     assert_eq!(bad.get("reference"), Some(&vec!["render".to_string()]));
     assert_eq!(bad.get("render"), Some(&vec!["reference".to_string()]));
     assert_eq!(bad.get("vk"), Some(&vec!["scene".to_string()]));
     assert_eq!(bad.get("gpu_scene"), Some(&vec!["render".to_string()]));
-    assert!(
-        !bad.contains_key("scene"),
-        "comments and strings are not dependencies: {bad:?}"
-    );
-    assert_eq!(bad.len(), 4, "{bad:?}");
+    assert_eq!(bad.get("output"), Some(&vec!["render".to_string()]));
+    assert_eq!(bad.get("metrics"), Some(&vec!["*".to_string()]));
+    // Comments and strings are not dependencies; only the test module's arrow counts.
+    assert_eq!(bad.get("scene"), Some(&vec!["render".to_string()]));
+    assert_eq!(bad.len(), 7, "{bad:?}");
+    // Where super:: reaches the root.
+    assert_eq!(module_depth(Path::new("metrics.rs")), 1);
+    assert_eq!(module_depth(Path::new("render/mod.rs")), 1);
+    assert_eq!(module_depth(Path::new("render/plan.rs")), 2);
 }

@@ -9,7 +9,7 @@ use common::{device, load, repo, small};
 use cubeflect::reference::{render_reference_with, Backend};
 use cubeflect::render::{Renderer, FRAMES_IN_FLIGHT};
 use cubeflect::scene::Scene;
-use cubeflect::vk::{Buffer, Device, DeviceOptions};
+use cubeflect::vk::{Buffer, Device};
 use cubeflect::Error;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -126,35 +126,34 @@ fn a_reference_that_fails_half_way_leaks_nothing() {
     scene.render.width = 32;
     scene.render.height = 24;
     let plain = device();
-    let rt = plain.info.ray_tracing_pipeline && plain.info.acceleration_structure;
+    let info = plain.info.clone();
     drop(plain);
-    // The ray-tracing pipeline path builds acceleration structures and a shader
-    // binding table too; lavapipe 25 has it.
-    let (backend, options) = if rt {
-        (Backend::RtPipeline, Backend::RtPipeline.device_options(true))
-    } else {
-        (
-            Backend::Compute,
-            DeviceOptions {
-                validation: true,
-                ..Default::default()
-            },
-        )
-    };
-    let device = Device::new(&options).unwrap();
-    let made = fails_cleanly_at_every_allocation(device, |d| render_reference_with(d, &scene, 1, backend).map(|_| ()));
-    assert!(made > 5, "only {made} allocations");
+    // Every backend this device has: the hardware ones also build acceleration
+    // structures, and the ray-tracing pipeline a shader binding table.
+    let mut backends = vec![Backend::Compute];
+    if info.acceleration_structure && info.ray_query {
+        backends.push(Backend::RayQuery);
+    }
+    if info.acceleration_structure && info.ray_tracing_pipeline {
+        backends.push(Backend::RtPipeline);
+    }
+    for backend in backends {
+        let device = Device::new(&backend.device_options(true)).unwrap();
+        let made =
+            fails_cleanly_at_every_allocation(device, |d| render_reference_with(d, &scene, 1, backend).map(|_| ()));
+        // Compute: the scene's textures, uniforms, views, BVH, output, parameters.
+        assert!(made >= 9, "{backend:?}: only {made} allocations");
+    }
 }
 
 fn orbit() -> Scene {
     load(&repo().join("scenes/orbit.toml"), &small())
 }
 
-fn sequence(scene: &mut Scene, renderer: &mut Renderer, frames: usize, in_flight: usize) -> Vec<Vec<f32>> {
-    let times: Vec<f64> = (0..frames).map(|i| i as f64 * 0.37).collect();
+fn sequence(scene: &mut Scene, renderer: &mut Renderer, times: &[f64], in_flight: usize) -> Vec<Vec<f32>> {
     let mut out = Vec::new();
     renderer
-        .render_sequence(scene, &times, in_flight, |i, f| {
+        .render_sequence(scene, times, in_flight, |i, f| {
             assert_eq!(i, out.len(), "frames arrive in order");
             out.push(f.rgba);
             Ok(())
@@ -165,16 +164,39 @@ fn sequence(scene: &mut Scene, renderer: &mut Renderer, frames: usize, in_flight
 
 #[test]
 fn frames_in_flight_give_the_pictures_of_frames_one_at_a_time() {
-    assert_eq!(FRAMES_IN_FLIGHT, 2);
     let device = device();
     let mut scene = orbit();
     let mut renderer = Renderer::new(&device, &scene).unwrap();
-    let overlapped = sequence(&mut scene, &mut renderer, 6, 2);
-    let one_by_one = sequence(&mut scene, &mut renderer, 6, 1);
+    let times = [0.0, 0.37, 0.74, 1.11, 1.48, 1.85];
+    // Two frames on the GPU at once: the second is planned, written and
+    // submitted while the first may still run, each in its own slot.
+    let mut overlapped = Vec::new();
+    for pair in times.chunks(FRAMES_IN_FLIGHT) {
+        for &t in pair {
+            scene.set_time(t);
+            renderer.submit(&scene).unwrap();
+        }
+        assert_eq!(renderer.in_flight(), FRAMES_IN_FLIGHT);
+        assert!(renderer.submit(&scene).is_err(), "a third frame has no slot");
+        for _ in pair {
+            overlapped.push(renderer.finish().unwrap().rgba);
+        }
+    }
+    let one_by_one = sequence(&mut scene, &mut renderer, &times, 1);
     for (i, (a, b)) in overlapped.iter().zip(&one_by_one).enumerate() {
         assert!(a == b, "frame {i} differs between two in flight and one at a time");
     }
     assert!(overlapped[0] != overlapped[3], "the scene moves: frames must differ");
+    // The same through render_sequence, and with lookup "trace" (a BVH per
+    // frame slot, rebuilt as the scene moves).
+    assert!(sequence(&mut scene, &mut renderer, &times, 2) == one_by_one);
+    scene.render.lookup = cubeflect::scene::Lookup::Trace;
+    let mut tracer = Renderer::new(&device, &scene).unwrap();
+    let traced = sequence(&mut scene, &mut tracer, &times, 2);
+    assert!(
+        traced == sequence(&mut scene, &mut tracer, &times, 1),
+        "trace: frames differ"
+    );
     device.check_validation().unwrap();
 }
 

@@ -405,6 +405,12 @@ impl Renderer {
             None => self.submit_whole(k, &plan, &data, cpu_start)?,
             Some(eps) => self.submit_converging(k, &plan, &data, eps, cpu_start)?,
         };
+        log::debug!(
+            "frame {}: planned and recorded in {:.1} ms, submitted after {:.1} ms",
+            self.submitted,
+            pending.cpu_ms,
+            cpu_start.elapsed().as_secs_f64() * 1e3
+        );
         self.slots[k].pending = Some(Pending {
             ssaa: scene.render.ssaa,
             ..pending
@@ -455,6 +461,7 @@ impl Renderer {
             self.record_main(cmd, slot, data, planned);
             if let Some(t) = ts {
                 t.stamp(cmd, planned as u32 + 1);
+                t.copy_results(cmd);
             }
             cpu_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
             Ok(())
@@ -536,14 +543,20 @@ impl Renderer {
         let k = (self.finished % self.slots.len() as u64) as usize;
         let slot = &mut self.slots[k];
         let p = slot.pending.take().expect("a slot in flight has a pending frame");
+        let waited = std::time::Instant::now();
         self.device.wait(p.serial)?;
+        log::debug!(
+            "frame {}: waited {:.1} ms for the GPU",
+            self.finished,
+            waited.elapsed().as_secs_f64() * 1e3
+        );
         self.finished += 1;
         let mut timing = FrameTiming {
             cpu_ms: p.cpu_ms,
             ..Default::default()
         };
         if let (true, Some(t)) = (p.timed, &slot.timestamps) {
-            let ns = t.read(p.rounds.planned as u32 + 2)?;
+            let ns = t.read(p.rounds.planned as u32 + 2);
             let ms: Vec<f64> = ns.windows(2).map(|w| (w[1] - w[0]) / 1e6).collect();
             timing.gpu_ms = ns.last().map(|n| n / 1e6);
             timing.main_gpu_ms = ms.last().copied();

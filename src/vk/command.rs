@@ -276,6 +276,24 @@ impl<'a> Cmd<'a> {
         unsafe { self.d().cmd_reset_query_pool(self.raw, pool, first, count) };
     }
 
+    /// Copies query `query`'s 64-bit result to `dst` at `offset` (waiting on
+    /// the GPU for the query, which this submission wrote earlier).
+    pub(super) fn copy_query_result(&self, pool: vk::QueryPool, query: u32, dst: &Buffer, offset: u64) {
+        // SAFETY: recording outside a render pass; the pool and buffer are alive.
+        unsafe {
+            self.d().cmd_copy_query_pool_results(
+                self.raw,
+                pool,
+                query,
+                1,
+                dst.raw,
+                offset,
+                8,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+        };
+    }
+
     pub(super) fn write_timestamp(&self, pool: vk::QueryPool, query: u32) {
         // SAFETY: recording; the query was reset earlier in this submission.
         unsafe {

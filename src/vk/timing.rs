@@ -5,12 +5,19 @@
 //! before a timestamp (six slots from the index given) and crashes at submit
 //! when the pool is too small for that. Every timestamp therefore owns
 //! `SLOTS_PER_STAMP` consecutive slots, and only the first is read.
+//!
+//! The GPU copies the results into a host buffer at the end of the submission
+//! (`copy_results`), read once the submission has completed: lavapipe's
+//! vkGetQueryPoolResults blocks until the submission running at that moment
+//! has finished (WAIT or not), which would serialise a frame in flight behind
+//! the read of the frame before it.
 
 use super::command::Cmd;
 use super::deletion::Retired;
-use super::Device;
+use super::{Buffer, Device};
 use crate::error::Result;
 use ash::vk;
+use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
 /// Slots reserved per timestamp: the most views a probe's multiview pass has.
@@ -21,6 +28,8 @@ pub struct Timestamps {
     stamps: u32,
     period_ns: f64,
     mask: u64,
+    /// One u64 per stamp, filled by `copy_results`.
+    results: Buffer,
     device: Arc<Device>,
 }
 
@@ -34,10 +43,18 @@ impl Timestamps {
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
             .query_count(stamps * SLOTS_PER_STAMP);
+        let results = Buffer::new(
+            device,
+            &format!("{name} results"),
+            stamps as u64 * 8,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
         // SAFETY: a valid create info on a live device.
         let pool = unsafe { device.raw.create_query_pool(&info, None) }?;
         device.set_name(pool, name);
         Ok(Some(Timestamps {
+            results,
             pool,
             stamps,
             period_ns: device.info.timestamp_period_ns as f64,
@@ -56,27 +73,23 @@ impl Timestamps {
         cmd.write_timestamp(self.pool, i * SLOTS_PER_STAMP);
     }
 
-    /// Nanoseconds of each stamp after stamp 0, once the submission has completed.
-    pub fn read(&self, count: u32) -> Result<Vec<f64>> {
-        let mut ticks = Vec::with_capacity(count as usize);
-        for i in 0..count {
-            let mut v = [0u64; 1];
-            // SAFETY: the pool is alive and the stamps were written by a
-            // submission the caller waited for.
-            unsafe {
-                self.device.raw.get_query_pool_results(
-                    self.pool,
-                    i * SLOTS_PER_STAMP,
-                    &mut v,
-                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
-                )
-            }?;
-            ticks.push(v[0] & self.mask);
+    /// Copies every stamp into the host buffer; record after the last stamp.
+    pub fn copy_results(&self, cmd: &Cmd<'_>) {
+        for i in 0..self.stamps {
+            cmd.copy_query_result(self.pool, i * SLOTS_PER_STAMP, &self.results, i as u64 * 8);
         }
-        Ok(ticks
+        cmd.host_read_barrier();
+    }
+
+    /// Nanoseconds of each of the first `count` stamps after stamp 0, once the
+    /// submission that wrote and copied them has completed.
+    pub fn read(&self, count: u32) -> Vec<f64> {
+        let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(self.results.mapped());
+        let t0 = ticks[0] & self.mask;
+        ticks[..count as usize]
             .iter()
-            .map(|&t| (t.wrapping_sub(ticks[0]) & self.mask) as f64 * self.period_ns)
-            .collect())
+            .map(|&t| ((t & self.mask).wrapping_sub(t0) & self.mask) as f64 * self.period_ns)
+            .collect()
     }
 }
 
