@@ -75,6 +75,10 @@ struct RenderArgs {
     /// Also write the frames as an animated GIF.
     #[arg(long)]
     gif: Option<PathBuf>,
+    /// Render everything: no culling, no probes kept from an earlier frame
+    /// (the picture every skip is checked against).
+    #[arg(long)]
+    no_skip: bool,
     /// Frames of a sequence on the GPU at once: 2 records and encodes one frame
     /// while the other renders, 1 renders one frame at a time.
     #[arg(long, default_value_t = cubeflect::render::FRAMES_IN_FLIGHT)]
@@ -188,6 +192,7 @@ fn render(a: RenderArgs) -> Result<(), Error> {
             strategy: a.strategy,
             lookup: a.lookup,
             converge: a.converge,
+            no_skip: a.no_skip,
         },
         validation: validation(a.validate),
         time: a.time,

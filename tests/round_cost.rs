@@ -17,7 +17,9 @@ fn each_of_thirty_two_rounds_costs_about_the_same() {
         bounces: Some(32),
         ..Default::default()
     };
-    let scene = load(&repo().join("scenes/facing_mirrors.toml"), &o);
+    let mut scene = load(&repo().join("scenes/facing_mirrors.toml"), &o);
+    // The second frame must render its rounds again, not keep the first's probes.
+    scene.render.no_skip = true;
     let device = device();
     let mut renderer = Renderer::new(&device, &scene).unwrap();
     renderer.render(&scene).unwrap(); // warm-up

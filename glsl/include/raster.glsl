@@ -1,5 +1,5 @@
 // Descriptor set 1 of the rasterizer and its push constants (src/render/
-// mirrors them): the draws of every view origin and the probe cubes.
+// mirrors them): the draws of every view origin and the probe cube array.
 #ifndef RASTER_GLSL
 #define RASTER_GLSL
 
@@ -19,40 +19,17 @@ layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Dra
     Draw draws[];
 };
 
-layout(set = SET_TECHNIQUE, binding = BINDING_PROBES) uniform samplerCube probes[MAX_PROBES];
+// Every probe's cube in the slot this pass reads, one cube-array layer each.
+layout(set = SET_TECHNIQUE, binding = BINDING_PROBES) uniform samplerCubeArray probes;
 
 layout(push_constant) uniform Push {
     uint view_index;
     uint draw_index;
 } pc;
 
-#if MAX_PROBES != 12
-#error "update sample_probe4's switch for the new MAX_PROBES"
-#endif
-
-// Probe i in direction dir. Without dynamic indexing (lavapipe before Mesa 23)
-// a switch over constant indices; the index is the same for a whole draw, so
-// every invocation takes the same branch.
+// Probe i in direction dir.
 vec4 sample_probe4(int i, vec3 dir) {
-#if defined(STATIC_INDEXING)
-    switch (i) {
-    case 0: return textureLod(probes[0], dir, 0.0);
-    case 1: return textureLod(probes[1], dir, 0.0);
-    case 2: return textureLod(probes[2], dir, 0.0);
-    case 3: return textureLod(probes[3], dir, 0.0);
-    case 4: return textureLod(probes[4], dir, 0.0);
-    case 5: return textureLod(probes[5], dir, 0.0);
-    case 6: return textureLod(probes[6], dir, 0.0);
-    case 7: return textureLod(probes[7], dir, 0.0);
-    case 8: return textureLod(probes[8], dir, 0.0);
-    case 9: return textureLod(probes[9], dir, 0.0);
-    case 10: return textureLod(probes[10], dir, 0.0);
-    case 11: return textureLod(probes[11], dir, 0.0);
-    }
-    return vec4(0.0);
-#else
-    return textureLod(probes[i], dir, 0.0);
-#endif
+    return textureLod(probes, vec4(dir, float(i)), 0.0);
 }
 
 #endif

@@ -33,7 +33,7 @@ pub const BINDING_TRIANGLES: u32 = 7;
 
 /// Set 1 of the rasterizer, storage buffer: one `Draw` per object per view origin.
 pub const BINDING_DRAWS: u32 = 0;
-/// Set 1 of the rasterizer, array of `MAX_PROBES` samplerCube: the dynamic cubemaps.
+/// Set 1 of the rasterizer, samplerCubeArray: the dynamic cubemaps of one slot.
 pub const BINDING_PROBES: u32 = 1;
 
 /// Set 1 of the reference: the output pixels, a dynamic uniform block of its
@@ -44,10 +44,9 @@ pub const BINDING_TLAS: u32 = 2;
 /// The reference compute shaders' workgroup is this many pixels square.
 pub const REFERENCE_LOCAL_SIZE: u32 = 8;
 
-/// With MAX_PROBES and the two environment samplers: 30 samplers a stage, under
-/// the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
+/// With the probe array and the two environment samplers: 19 samplers a stage,
+/// under the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
 pub const MAX_TEXTURES: u32 = 16;
-pub const MAX_PROBES: u32 = 12;
 pub const MAX_LIGHTS: u32 = 8;
 
 pub const MATERIAL_UNLIT: u32 = 0;
@@ -86,7 +85,6 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TLAS", BINDING_TLAS),
     ("REFERENCE_LOCAL_SIZE", REFERENCE_LOCAL_SIZE),
     ("MAX_TEXTURES", MAX_TEXTURES),
-    ("MAX_PROBES", MAX_PROBES),
     ("MAX_LIGHTS", MAX_LIGHTS),
     ("MATERIAL_UNLIT", MATERIAL_UNLIT),
     ("MATERIAL_LAMBERT", MATERIAL_LAMBERT),

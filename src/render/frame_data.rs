@@ -29,11 +29,13 @@ pub struct GpuDraw {
 }
 const _: () = assert!(size_of::<GpuDraw>() == 192);
 
-/// One recorded draw: which `GpuDraw` it reads and which mesh it draws.
+/// One recorded draw: which `GpuDraw` it reads, which mesh it draws, and (in
+/// a probe render) the cube faces it is drawn into.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DrawCall {
     pub draw_index: u32,
     pub mesh: usize,
+    pub faces: u8,
 }
 
 /// Everything the rasterizer's shaders read for one frame. View 0 is the main
@@ -107,6 +109,7 @@ impl FrameData {
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
                 mesh: o.mesh,
+                faces: d.faces,
             });
             self.draws.push(GpuDraw {
                 object_to_world: relative.as_mat4(),

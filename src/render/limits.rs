@@ -6,7 +6,7 @@ use super::main_pass::MAIN_FORMAT;
 use super::plan::FramePlan;
 use super::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
 use crate::error::{Error, Result};
-use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_PROBES, MAX_TEXTURES};
+use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_TEXTURES};
 use crate::scene::{RenderSettings, Scene, Strategy};
 use crate::vk::image::texel_bytes;
 use crate::vk::DeviceInfo;
@@ -118,8 +118,24 @@ pub fn check_limits(
             )));
         }
     }
+    if !plan.probes.is_empty() {
+        if !info.image_cube_array {
+            return Err(Error::NoDevice(format!(
+                "{} has no cube-map arrays (imageCubeArray), where cubeflect keeps its probes",
+                info.name
+            )));
+        }
+        let layers = probe::array_layers(plan.probes.len(), plan.slot_count());
+        if layers > info.max_image_array_layers {
+            return Err(Error::BadInput(format!(
+                "{file}: {} mirrors need {layers} probe layers ({} slot(s) of 6 faces each); this device allows {} (maxImageArrayLayers)",
+                plan.probes.len(),
+                plan.slot_count(),
+                info.max_image_array_layers
+            )));
+        }
+    }
     let counts = [
-        (plan.probes.len(), MAX_PROBES, "mirrors need a probe each"),
         (scene.textures.len(), MAX_TEXTURES, "textures are used"),
         (scene.lights.len(), MAX_LIGHTS, "lights are in the scene"),
     ];
@@ -130,7 +146,7 @@ pub fn check_limits(
             )));
         }
     }
-    let samplers = MAX_TEXTURES + MAX_PROBES + 2;
+    let samplers = MAX_TEXTURES + 3;
     if info.max_per_stage_descriptor_samplers < samplers {
         return Err(Error::NoDevice(format!(
             "{} allows {} samplers per shader stage; cubeflect needs {samplers}",

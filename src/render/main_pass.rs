@@ -85,10 +85,11 @@ impl MainTarget {
             framebuffer: &self.framebuffer,
             flip_y: true,
         };
-        record_view(cmd, &target, inputs, MAIN_VIEW, &data.main_calls, 1);
+        let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
+        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, 0..1);
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
         // visible to transfers by the pass's outgoing dependency.
-        cmd.copy_image_to_buffer(&self.color, 1, readback);
+        cmd.copy_image_to_buffer(&self.color, 0..1, readback);
         cmd.host_read_barrier();
     }
 }

@@ -24,7 +24,7 @@ use ash::vk;
 use frame_data::{first_face_view, FrameData, GpuDraw};
 use main_pass::MainTarget;
 use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
-use plan::{FramePlan, Round};
+use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
 use probe::ProbeTargets;
 use std::sync::Arc;
 
@@ -44,6 +44,8 @@ pub struct Frame {
     pub ssaa: u32,
     /// Probe faces rendered for this frame.
     pub faces_rendered: usize,
+    /// What the frame rendered and what it skipped.
+    pub work: Work,
     pub rounds: RoundsReport,
     pub timing: FrameTiming,
 }
@@ -84,6 +86,7 @@ struct Pending {
     serial: Serial,
     ssaa: u32,
     faces_rendered: usize,
+    work: Work,
     rounds: RoundsReport,
     cpu_ms: f64,
     /// Timestamps were written (one submission with every round).
@@ -100,10 +103,10 @@ struct FrameSlot {
     /// The scene time the BVH was built for (None: a still scene, built once).
     bvh_time: Option<f64>,
     scene_set: vk::DescriptorSet,
-    /// `state_sets[k]` binds the draws and each probe's cube as it is after k
-    /// rounds (k = 0: placeholders). Round k reads state k - 1, the main pass
-    /// the last state. A probe being written is never bound: its other slot is.
-    state_sets: Vec<vk::DescriptorSet>,
+    /// `probe_sets[s]` binds the draws and every probe's cube in slot s; the
+    /// last binds the placeholder (passes that sample no probe). A round binds
+    /// the slot it reads, never the one it writes.
+    probe_sets: Vec<vk::DescriptorSet>,
     readback: Buffer,
     /// One stamp before the frame, one after each round, one after the main pass.
     timestamps: Option<Timestamps>,
@@ -117,13 +120,13 @@ impl FrameSlot {
         i: usize,
         scene: &Scene,
         data: &FrameData,
-        tracing: bool,
-        (scene_set, state_sets): (vk::DescriptorSet, Vec<vk::DescriptorSet>),
+        (scene_set, probe_sets): (vk::DescriptorSet, Vec<vk::DescriptorSet>),
         main: &MainTarget,
+        stamps: u32,
     ) -> Result<FrameSlot> {
         let name = |what: &str| format!("frame {i} {what}");
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let bvh = if tracing {
+        let bvh = if scene.render.lookup == Lookup::Trace {
             Some(BvhBuffers::new(
                 device,
                 &name("bvh"),
@@ -133,8 +136,11 @@ impl FrameSlot {
             None
         };
         device.set_name(scene_set, &name("scene set"));
-        for (k, set) in state_sets.iter().enumerate() {
-            device.set_name(*set, &name(&format!("probes after round {k}")));
+        for (s, set) in probe_sets.iter().enumerate() {
+            device.set_name(*set, &name(&format!("draws, probes of slot {s}")));
+        }
+        if let Some(last) = probe_sets.last() {
+            device.set_name(*last, &name("draws, no probes"));
         }
         Ok(FrameSlot {
             frame_uniforms: buffer_for(
@@ -148,24 +154,26 @@ impl FrameSlot {
             bvh,
             bvh_time: Some(scene.time).filter(|_| scene.is_animated()),
             scene_set,
-            timestamps: Timestamps::new(device, &name("timestamps"), state_sets.len() as u32 + 1)?,
-            state_sets,
+            timestamps: Timestamps::new(device, &name("timestamps"), stamps)?,
+            probe_sets,
             readback: main.readback(device, &name("read-back"))?,
             pending: None,
         })
     }
 
-    /// Points set 0 at this slot's buffers and each state's set 1 at its draws
-    /// and at the probe slots that state reads.
-    fn write_sets(&self, device: &Device, gpu: &GpuScene, probes: &ProbeTargets, plan: &FramePlan) {
+    /// Points set 0 at this slot's buffers and each set 1 at its draws and at
+    /// the probes of its slot.
+    fn write_sets(&self, device: &Device, gpu: &GpuScene, probes: &ProbeTargets) {
         let inputs = SceneSetInputs {
             frame_uniforms: &self.frame_uniforms,
             views: &self.views,
             bvh: self.bvh.as_ref(),
         };
         write_scene_set(device, self.scene_set, gpu, &inputs);
-        for (k, set) in self.state_sets.iter().enumerate() {
-            sets::write_raster_set(device, *set, &self.draws, probes, gpu, &plan.slots_after(k));
+        let last = self.probe_sets.len() - 1;
+        for (slot, set) in self.probe_sets.iter().enumerate() {
+            let read = (slot < last).then_some(slot);
+            sets::write_raster_set(device, *set, &self.draws, probes, gpu, read);
         }
     }
 }
@@ -192,6 +200,8 @@ pub struct Renderer {
     _set_layouts: [DescriptorSetLayout; 2],
     _pool: DescriptorPool,
     slots: Vec<FrameSlot>,
+    /// The probe inputs the probe images were last rendered for.
+    history: Option<ProbeHistory>,
     /// Frames submitted and frames finished so far; frame i uses slot i % N.
     submitted: u64,
     finished: u64,
@@ -298,20 +308,27 @@ impl Renderer {
             DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
         ];
         let passes = Passes::new(device, strategy, tracing, &set_layouts, &probes, &main)?;
-        let states = plan.rounds.len() as u32 + 1;
+        // A set per probe slot and one binding no probe.
+        let probe_slots = if plan.probes.is_empty() {
+            0
+        } else {
+            plan.slot_count() as u32
+        } + 1;
         let n = FRAMES_IN_FLIGHT as u32;
         let (pool, mut allocated) = DescriptorPool::with_sets(
             device,
             "renderer sets",
-            &[(&set_layouts[0], n), (&set_layouts[1], n * states)],
+            &[(&set_layouts[0], n), (&set_layouts[1], n * probe_slots)],
         )?;
-        let (scene_sets, mut state_sets) = (allocated.remove(0), allocated.remove(0));
+        let (scene_sets, mut probe_sets) = (allocated.remove(0), allocated.remove(0));
         let data = FrameData::build(scene, &plan);
         let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
-            let sets = (scene_set, state_sets.drain(..states as usize).collect());
-            let slot = FrameSlot::new(device, i, scene, &data, tracing, sets, &main)?;
-            slot.write_sets(device, &gpu, &probes, &plan);
+            let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
+            // One stamp before the frame, one after each round, one after the main pass.
+            let stamps = plan.planned_rounds as u32 + 2;
+            let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
+            slot.write_sets(device, &gpu, &probes);
             slots.push(slot);
         }
         Ok(Renderer {
@@ -325,6 +342,7 @@ impl Renderer {
             _set_layouts: set_layouts,
             _pool: pool,
             slots,
+            history: None,
             submitted: 0,
             finished: 0,
         })
@@ -389,8 +407,14 @@ impl Renderer {
                 self.in_flight()
             )));
         }
-        let plan = FramePlan::new(scene);
-        if plan.shape() != self.plan.shape() || plan.probes.len() != self.plan.probes.len() {
+        let options = PlanOptions {
+            no_skip: scene.render.no_skip,
+            // With `converge` the rounds that run depend on the probes' content:
+            // nothing is reused across frames.
+            history: self.history.filter(|_| scene.render.converge.is_none()),
+        };
+        let plan = FramePlan::with_options(scene, &options);
+        if plan.shape() != self.plan.shape() {
             return Err(Error::BadInput(format!(
                 "{}: the scene's mirrors or bounces changed since the renderer was made",
                 scene.path.display()
@@ -415,6 +439,8 @@ impl Renderer {
             ssaa: scene.render.ssaa,
             ..pending
         });
+        // What the probes hold once this frame has run.
+        self.history = Some(plan.inputs);
         self.submitted += 1;
         Ok(())
     }
@@ -458,10 +484,10 @@ impl Renderer {
                     t.stamp(cmd, round as u32 + 1);
                 }
             }
-            self.record_main(cmd, slot, data, planned);
+            self.record_main(cmd, slot, data, plan.main_read_slot);
             if let Some(t) = ts {
                 t.stamp(cmd, planned as u32 + 1);
-                t.copy_results(cmd);
+                t.copy_results(cmd, planned as u32 + 2);
             }
             cpu_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
             Ok(())
@@ -470,6 +496,7 @@ impl Renderer {
             serial,
             ssaa: 1,
             faces_rendered: plan.face_count(),
+            work: plan.work(self.probes.strategy),
             rounds: RoundsReport {
                 run: planned,
                 planned,
@@ -510,8 +537,9 @@ impl Renderer {
                 }
             }
         }
+        let read = run.checked_sub(1).map(|last| plan.rounds[last].write_slot);
         let ((), serial) = self.device.submit("main pass", |cmd| {
-            self.record_main(cmd, slot, data, run);
+            self.record_main(cmd, slot, data, read);
             Ok(())
         })?;
         let reason = match changes.last() {
@@ -524,6 +552,7 @@ impl Renderer {
             serial,
             ssaa: 1,
             faces_rendered: plan.rounds[..run].iter().map(|r| r.renders.len() * 6).sum(),
+            work: plan.work(self.probes.strategy),
             rounds: RoundsReport {
                 run,
                 planned,
@@ -568,16 +597,20 @@ impl Renderer {
             rgba: main_pass::pixels(&slot.readback),
             ssaa: p.ssaa,
             faces_rendered: p.faces_rendered,
+            work: p.work,
             rounds: p.rounds,
             timing,
         })
     }
 
-    fn inputs<'a>(&'a self, slot: &FrameSlot, pipelines: &'a ViewPipelines, state: usize) -> ViewInputs<'a> {
+    /// What a pass binds: the frame's scene set and the set of the probe slot
+    /// it samples (any, when it samples none).
+    fn inputs<'a>(&'a self, slot: &FrameSlot, pipelines: &'a ViewPipelines, read: Option<usize>) -> ViewInputs<'a> {
+        let probes = slot.probe_sets[read.unwrap_or(slot.probe_sets.len() - 1)];
         ViewInputs {
             pipelines,
             layout: &self.passes.layout,
-            sets: [slot.scene_set, slot.state_sets[state]],
+            sets: [slot.scene_set, probes],
             meshes: &self.meshes,
         }
     }
@@ -585,19 +618,22 @@ impl Renderer {
     /// Records round `round` (0-based) of the plan: every probe render it
     /// holds, reading the probes as round - 1 left them.
     fn record_round(&self, cmd: &Cmd<'_>, slot: &FrameSlot, plan: &FramePlan, data: &FrameData, round: usize) {
-        let inputs = self.inputs(slot, &self.passes.probe, round);
+        let r = &plan.rounds[round];
+        let inputs = self.inputs(slot, &self.passes.probe, r.read_slot);
         let first_render: usize = plan.rounds[..round].iter().map(|r| r.renders.len()).sum();
         cmd.begin_label(&format!("bounce round {}", round + 1));
-        for (j, render) in plan.rounds[round].renders.iter().enumerate() {
+        for (j, render) in r.renders.iter().enumerate() {
             let index = first_render + j;
+            let calls = &data.render_calls[index];
             self.probes
-                .record(cmd, render, first_face_view(index), &data.render_calls[index], &inputs);
+                .record(cmd, render, r.write_slot, first_face_view(index), calls, &inputs);
         }
         cmd.end_label();
     }
 
-    fn record_main(&self, cmd: &Cmd<'_>, slot: &FrameSlot, data: &FrameData, rounds_done: usize) {
-        let inputs = self.inputs(slot, &self.passes.main, rounds_done);
+    /// The main pass, sampling the probes of slot `read`.
+    fn record_main(&self, cmd: &Cmd<'_>, slot: &FrameSlot, data: &FrameData, read: Option<usize>) {
+        let inputs = self.inputs(slot, &self.passes.main, read);
         self.main.record(cmd, data, &inputs, &slot.readback);
     }
 
@@ -606,12 +642,12 @@ impl Renderer {
     /// CPU: `--converge` is a measurement, not a fast path.
     fn round_change(&self, round: &Round) -> Result<f32> {
         let mut worst = 0.0f32;
+        let Some(before) = round.read_slot else {
+            return Ok(worst);
+        };
         for r in &round.renders {
-            let Some(before) = round.read_slots[r.probe] else {
-                continue;
-            };
             let a = self.probes.read_back(&self.device, r.probe, before)?;
-            let b = self.probes.read_back(&self.device, r.probe, r.write_slot)?;
+            let b = self.probes.read_back(&self.device, r.probe, round.write_slot)?;
             for (fa, fb) in a.iter().zip(&b) {
                 for (x, y) in fa.iter().zip(fb) {
                     let d = (x - y).abs();
@@ -630,8 +666,8 @@ impl Renderer {
         if self.in_flight() > 0 {
             return Err(Error::BadInput("read_probe() with frames in flight".into()));
         }
-        let slot = self.plan.main_read_slots.get(index).copied().flatten().unwrap_or(0);
-        self.probes.read_back(&self.device, index, slot)
+        self.probes
+            .read_back(&self.device, index, self.plan.main_read_slot.unwrap_or(0))
     }
 
     pub fn probe_size(&self) -> u32 {

@@ -9,6 +9,7 @@ use crate::scene::Vertex;
 use crate::vk::pipeline::{Framebuffer, GraphicsDesc, Pipeline, PipelineLayout, RenderPass, ShaderModule};
 use crate::vk::{Cmd, Device};
 use ash::vk;
+use std::ops::Range;
 use std::sync::Arc;
 
 /// Push constants of every draw, as glsl/include/raster.glsl declares them.
@@ -121,15 +122,16 @@ pub struct ViewInputs<'a> {
     pub meshes: &'a GpuMeshes,
 }
 
-/// Records one render pass: the sky, then every call, each drawn `instances`
-/// times (6 for layered rendering, whose vertex shader picks the layer).
+/// Records one render pass: the sky (over `sky_instances`), then every call
+/// over its instance range (layered rendering: the instance is the face, which
+/// the vertex shader writes to gl_Layer; otherwise 0..1).
 pub fn record_view(
     cmd: &Cmd<'_>,
     target: &ViewTarget<'_>,
     inputs: &ViewInputs<'_>,
     view_index: u32,
-    calls: &[DrawCall],
-    instances: u32,
+    calls: &[(DrawCall, Range<u32>)],
+    sky_instances: Range<u32>,
 ) {
     cmd.begin_label(target.name);
     let clear = [
@@ -156,13 +158,13 @@ pub fn record_view(
     cmd.bind_sets(graphics, inputs.layout, 0, &inputs.sets, &[]);
     cmd.bind_pipeline(graphics, &inputs.pipelines.sky);
     push(0);
-    cmd.draw(3, instances);
+    cmd.draw(3, sky_instances);
     cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
     cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
-    for call in calls {
+    for (call, instances) in calls {
         let m = inputs.meshes.ranges[call.mesh];
         push(call.draw_index);
-        cmd.draw_indexed(m.index_count, instances, m.first_index, m.vertex_offset);
+        cmd.draw_indexed(m.index_count, instances.clone(), m.first_index, m.vertex_offset);
     }
     cmd.end_render_pass();
     cmd.end_label();

@@ -1,15 +1,19 @@
 //! Frame planning: what must be drawn this frame, decided on the CPU from the
 //! scene alone: which probes exist, their cameras, how many bounce rounds run
-//! and which probes each round re-renders, which objects each probe draws and
-//! where each mirror's reflection comes from. The Vulkan passes only record it.
+//! and which probes each round re-renders, which objects each probe face draws
+//! and where each mirror's reflection comes from. Every skip is decided here;
+//! the Vulkan passes only record what the plan says.
 //!
 //! Bounces: round 0 is the environment; in round k every probe that can still
 //! change is re-rendered with the other mirrors sampling their round k-1 cubes;
-//! the main pass samples the last round. Each probe has two cube images (slots)
-//! so a round never reads what it writes.
+//! the main pass samples the last round. Each probe has two cube images
+//! (slots) and every round writes one slot of all the probes it renders while
+//! reading the other (round k writes slot (k-1) % 2), so a round never samples
+//! what it writes. A probe that is stable after s rounds is rendered in rounds
+//! 1..=s+1: both of its slots then hold its final content.
 
 use crate::gpu_scene::camera::{CubeFace, DepthRange};
-use crate::scene::{Lookup, Scene};
+use crate::scene::{Aabb, Lookup, Scene};
 use glam::DVec3;
 
 /// Where a mirror's reflected light comes from in one pass.
@@ -27,11 +31,17 @@ pub enum Reflection {
     Trace(u32),
 }
 
+/// Every cube face, as a mask (bit f: face f in Vulkan's order).
+pub const ALL_FACES: u8 = 0b11_1111;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Draw {
     /// Index into `Scene::objects`.
     pub object: usize,
     pub reflection: Reflection,
+    /// In a probe render, the faces whose view the object's bounds meet (bit
+    /// f: face f); the main pass draws everything (`ALL_FACES`).
+    pub faces: u8,
 }
 
 /// One dynamic cubemap: a camera at the reflector's centre.
@@ -47,28 +57,36 @@ pub struct ProbePlan {
     pub stable_after: Option<u32>,
 }
 
-/// One probe re-rendered in one round: all six faces, in Vulkan's layer order.
+/// One probe re-rendered in one round: its six faces, in Vulkan's layer order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProbeRender {
     /// Index into `FramePlan::probes`.
     pub probe: usize,
-    /// Which of the probe's two cube images this round writes.
-    pub write_slot: usize,
-    /// The objects every face draws (never the reflector itself).
+    /// The objects some face draws (never the reflector itself), each with
+    /// the faces it meets.
     pub draws: Vec<Draw>,
 }
 
 impl ProbeRender {
     pub const FACES: [CubeFace; 6] = CubeFace::ALL;
+
+    /// Draw calls over the six faces: issued (an object once per face it
+    /// meets) and culled (faces it misses).
+    pub fn draw_counts(&self) -> (usize, usize) {
+        let issued: usize = self.draws.iter().map(|d| d.faces.count_ones() as usize).sum();
+        (issued, self.draws.len() * 6 - issued)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Round {
     /// 1-based: round k shows k levels of mirror-in-mirror.
     pub number: u32,
-    /// Per probe, the slot holding what the previous round left (None: no
+    /// The slot holding what the previous round left (None in round 1: no
     /// content yet; mirrors then show the environment).
-    pub read_slots: Vec<Option<usize>>,
+    pub read_slot: Option<usize>,
+    /// The slot every render of this round writes.
+    pub write_slot: usize,
     pub renders: Vec<ProbeRender>,
 }
 
@@ -87,14 +105,51 @@ pub enum Stop {
     Traced,
 }
 
+/// The work of one frame: probe renders (a probe in a round), cube faces, and
+/// draws as object-and-face pairs (the main pass counts an object once).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Work {
+    /// Probe renders a frame that skips nothing would make.
+    pub probes_total: usize,
+    pub probes_rendered: usize,
+    pub faces_rendered: usize,
+    pub faces_skipped: usize,
+    pub draws_issued: usize,
+    pub draws_culled: usize,
+}
+
+/// What the probe images hold from an earlier frame: the signature of the
+/// probe inputs (object poses) they were rendered for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProbeHistory {
+    pub inputs: u64,
+}
+
+/// What a plan may skip.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Render everything (`--no-skip`): no culling, no reuse.
+    pub no_skip: bool,
+    /// What the probes hold, when an earlier frame rendered them.
+    pub history: Option<ProbeHistory>,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct FramePlan {
     pub bounces: u32,
     pub probes: Vec<ProbePlan>,
+    /// The rounds to render this frame (none when the probes are reused).
     pub rounds: Vec<Round>,
+    /// Rounds the probes' content needs; equals `rounds.len()` unless reused.
+    pub planned_rounds: usize,
+    /// The probes hold this frame's content already: an earlier frame
+    /// rendered them for the same inputs (nothing they see has moved).
+    pub reused: bool,
+    /// The probe inputs (object poses) this frame's probe content is for.
+    pub inputs: ProbeHistory,
     pub stop: Stop,
-    /// Per probe, the slot the main pass samples after the last round.
-    pub main_read_slots: Vec<Option<usize>>,
+    /// The slot the main pass samples after the last round.
+    pub main_read_slot: Option<usize>,
     pub main_draws: Vec<Draw>,
 }
 
@@ -125,8 +180,70 @@ fn stable_after(sees: &[Vec<usize>]) -> Vec<Option<u32>> {
     (0..sees.len()).map(|p| visit(p, sees, &mut state, &mut memo)).collect()
 }
 
+/// The faces of a probe at `centre` whose 90 degree views meet `bounds`. Face
+/// +X sees the points with x >= |y| and x >= |z| (relative to the centre); a
+/// box holds such a point exactly when its largest x is at least its smallest
+/// |y| and its smallest |z| (x, y and z are free to choose apart), likewise for
+/// every face. A small margin keeps the test conservative under rounding.
+pub fn faces_meeting(centre: DVec3, bounds: &Aabb) -> u8 {
+    let lo = bounds.min - centre;
+    let hi = bounds.max - centre;
+    let margin = 1e-9 * (hi - lo).length().max(1.0);
+    // Smallest |v| over [lo, hi] per axis.
+    let near = |l: f64, h: f64| {
+        if l <= 0.0 && h >= 0.0 {
+            0.0
+        } else {
+            l.abs().min(h.abs())
+        }
+    };
+    let n = [near(lo.x, hi.x), near(lo.y, hi.y), near(lo.z, hi.z)];
+    let mut mask = 0;
+    for (f, face) in CubeFace::ALL.iter().enumerate() {
+        let (forward, _) = face.forward_up();
+        let axis = if forward.x != 0.0 {
+            0
+        } else if forward.y != 0.0 {
+            1
+        } else {
+            2
+        };
+        // The farthest reach of the box along the face's direction.
+        let reach = if forward[axis] > 0.0 { hi[axis] } else { -lo[axis] };
+        let others = [(axis + 1) % 3, (axis + 2) % 3];
+        if others.iter().all(|&o| reach + margin >= n[o]) && reach + margin >= 0.0 {
+            mask |= 1 << f;
+        }
+    }
+    mask
+}
+
+/// A signature of what probes show that can change while a renderer lives:
+/// every object's pose (materials, lights and the environment are fixed).
+pub fn probe_inputs(scene: &Scene) -> ProbeHistory {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for o in &scene.objects {
+        for v in o.object_to_world.to_cols_array() {
+            v.to_bits().hash(&mut h);
+        }
+    }
+    ProbeHistory { inputs: h.finish() }
+}
+
 impl FramePlan {
+    /// The plan with every skip on and no earlier frame to reuse.
     pub fn new(scene: &Scene) -> FramePlan {
+        FramePlan::with_options(
+            scene,
+            &PlanOptions {
+                no_skip: scene.render.no_skip,
+                history: None,
+            },
+        )
+    }
+
+    pub fn with_options(scene: &Scene, options: &PlanOptions) -> FramePlan {
         let bounds = scene.bounds();
         let bounces = scene.render.bounces;
         let reflectors: Vec<usize> = scene.reflectors().collect();
@@ -164,16 +281,14 @@ impl FramePlan {
             probes.clear();
         }
 
-        let mut slots: Vec<Option<usize>> = vec![None; probes.len()];
         let mut rounds = Vec::new();
         for number in 1..=round_count {
-            let read_slots = slots.clone();
+            let read_slot = (number >= 2).then_some(number as usize % 2);
             let renders: Vec<ProbeRender> = (0..probes.len())
-                .filter(|&p| probes[p].stable_after.is_none_or(|s| number <= s))
-                .map(|p| ProbeRender {
-                    probe: p,
-                    write_slot: read_slots[p].map_or(0, |s| 1 - s),
-                    draws: scene
+                .filter(|&p| probes[p].stable_after.is_none_or(|s| number <= s + 1))
+                .map(|p| {
+                    let centre = probes[p].centre;
+                    let draws = scene
                         .objects
                         .iter()
                         .enumerate()
@@ -183,22 +298,29 @@ impl FramePlan {
                             object: i,
                             reflection: match (o.is_reflector(), probe_of(i)) {
                                 (false, _) => Reflection::None,
-                                (true, Some(q)) if read_slots[q].is_some() => Reflection::Probe(q),
+                                (true, Some(q)) if read_slot.is_some() => Reflection::Probe(q),
                                 (true, _) => Reflection::Environment,
                             },
+                            faces: if options.no_skip {
+                                ALL_FACES
+                            } else {
+                                faces_meeting(centre, &o.bounds)
+                            },
                         })
-                        .collect(),
+                        // An object no face sees is not drawn at all.
+                        .filter(|d| d.faces != 0)
+                        .collect();
+                    ProbeRender { probe: p, draws }
                 })
                 .collect();
-            for r in &renders {
-                slots[r.probe] = Some(r.write_slot);
-            }
             rounds.push(Round {
                 number,
-                read_slots,
+                read_slot,
+                write_slot: (number as usize - 1) % 2,
                 renders,
             });
         }
+        let main_read_slot = rounds.last().map(|r| r.write_slot);
         let main_draws = scene
             .objects
             .iter()
@@ -208,36 +330,46 @@ impl FramePlan {
                 reflection: match (o.is_reflector(), probe_of(i)) {
                     (false, _) => Reflection::None,
                     (true, _) if traced && bounces > 0 => Reflection::Trace(bounces - 1),
-                    (true, Some(p)) if slots.get(p).is_some_and(Option::is_some) => Reflection::Probe(p),
+                    (true, Some(p)) if main_read_slot.is_some() => Reflection::Probe(p),
                     (true, _) => Reflection::Environment,
                 },
+                faces: ALL_FACES,
             })
             .collect();
+        let inputs = probe_inputs(scene);
+        let planned_rounds = rounds.len();
+        // Static probes stay: content does not depend on the camera, so when
+        // no pose changed since the probes were rendered, they are reused.
+        let reused = !options.no_skip && planned_rounds > 0 && options.history == Some(inputs);
+        if reused {
+            rounds.clear();
+        }
         FramePlan {
             bounces,
             probes,
             rounds,
+            planned_rounds,
+            reused,
+            inputs,
             stop,
-            main_read_slots: slots,
+            main_read_slot,
             main_draws,
         }
     }
 
-    /// Cube images each probe needs: two once any round writes the second slot.
+    /// Cube images each probe needs: two once a second round runs.
     pub fn slot_count(&self) -> usize {
-        if self.renders().any(|(_, r)| r.write_slot == 1) {
+        if self.planned_rounds >= 2 {
             2
         } else {
             1
         }
     }
 
-    /// The plan's shape: what the GPU objects were made for (which probe each
-    /// render writes, in which round and slot).
-    pub fn shape(&self) -> Vec<(usize, usize, usize)> {
-        self.renders()
-            .map(|(r, p)| (r.number as usize, p.probe, p.write_slot))
-            .collect()
+    /// The plan's shape: what the GPU objects were made for (probes and the
+    /// rounds their content needs).
+    pub fn shape(&self) -> (usize, usize) {
+        (self.probes.len(), self.planned_rounds)
     }
 
     /// Cube faces rendered this frame, over all rounds.
@@ -250,16 +382,41 @@ impl FramePlan {
         self.rounds.iter().flat_map(|r| r.renders.iter().map(move |p| (r, p)))
     }
 
-    /// Per probe, the slot it was last written to after `rounds_done` rounds.
-    pub fn slots_after(&self, rounds_done: usize) -> Vec<Option<usize>> {
-        match self.rounds.get(rounds_done) {
-            Some(next) => next.read_slots.clone(),
-            None => self.main_read_slots.clone(),
+    /// What this frame renders and skips against a frame that skips nothing,
+    /// for probes drawn with `strategy` (multiview draws an object into all
+    /// six faces of a pass once it meets any).
+    pub fn work(&self, strategy: crate::scene::Strategy) -> Work {
+        let objects = self.main_draws.len();
+        let total = self.probes.len() * self.planned_rounds;
+        let rendered = self.renders().count();
+        let mut issued = objects;
+        let mut candidates = objects;
+        for (_, r) in self.renders() {
+            candidates += objects.saturating_sub(1) * 6;
+            issued += match strategy {
+                crate::scene::Strategy::Multiview => r.draws.len() * 6,
+                _ => r.draw_counts().0,
+            };
+        }
+        Work {
+            probes_total: total,
+            probes_rendered: rendered,
+            faces_rendered: rendered * 6,
+            faces_skipped: (total - rendered) * 6,
+            draws_issued: issued,
+            draws_culled: candidates - issued,
         }
     }
 
     /// What the log says about the rounds.
     pub fn describe(&self) -> String {
+        if self.reused {
+            return format!(
+                "{} probe(s) kept from an earlier frame: nothing they see moved, so their {} round(s) were not rendered again",
+                self.probes.len(),
+                self.planned_rounds
+            );
+        }
         let n = self.rounds.len();
         match self.stop {
             Stop::NoBounces => "bounces = 0: no probe rendered, mirrors show the environment".into(),
@@ -323,13 +480,14 @@ mod tests {
         assert_eq!(plan.rounds.len(), 1);
         assert_eq!(plan.face_count(), 12);
         for (round, render) in plan.renders() {
-            assert_eq!(round.read_slots, vec![None, None]);
+            assert_eq!(round.read_slot, None);
             let reflector = plan.probes[render.probe].reflector;
             assert!(
                 render.draws.iter().all(|d| d.object != reflector),
                 "reflector in its own probe"
             );
             assert_eq!(render.draws.len(), 2);
+            assert!(render.draws.iter().all(|d| d.faces != 0));
             for d in &render.draws {
                 let expected = if d.object == 1 {
                     Reflection::None
@@ -368,12 +526,8 @@ mod tests {
             // Every round costs the same: both probes, all faces, the same draws.
             assert_eq!(round.renders.len(), 2);
             assert!(round.renders.iter().all(|r| r.draws.len() == 2));
+            assert_ne!(Some(round.write_slot), round.read_slot, "a round reads what it writes");
             for r in &round.renders {
-                assert_ne!(
-                    Some(r.write_slot),
-                    round.read_slots[r.probe],
-                    "a round reads what it writes"
-                );
                 let other = r.draws.iter().find(|d| d.object != 1).unwrap();
                 let expected = if k == 0 {
                     Reflection::Environment
@@ -383,7 +537,7 @@ mod tests {
                 assert_eq!(other.reflection, expected, "round {}", round.number);
             }
         }
-        assert_eq!(plan.main_read_slots, vec![Some(1), Some(1)]);
+        assert_eq!(plan.main_read_slot, Some(1));
         assert_eq!(plan.face_count(), 32 * 12);
     }
 
@@ -424,11 +578,132 @@ mod tests {
     }
 
     #[test]
-    fn slots_after_each_round_are_what_the_next_round_reads() {
+    fn each_round_reads_the_slot_the_round_before_wrote() {
         let plan = FramePlan::new(&scene(TWO_MIRRORS, 3));
-        assert_eq!(plan.slots_after(0), vec![None, None]);
-        assert_eq!(plan.slots_after(1), vec![Some(0), Some(0)]);
-        assert_eq!(plan.slots_after(2), vec![Some(1), Some(1)]);
-        assert_eq!(plan.slots_after(3), plan.main_read_slots);
+        let slots: Vec<_> = plan.rounds.iter().map(|r| (r.read_slot, r.write_slot)).collect();
+        assert_eq!(slots, vec![(None, 0), (Some(0), 1), (Some(1), 0)]);
+        assert_eq!(plan.main_read_slot, Some(0));
+    }
+
+    #[test]
+    fn faces_meeting_follows_the_face_pyramids() {
+        let c = DVec3::ZERO;
+        let unit = |x: f64, y: f64, z: f64| Aabb {
+            min: DVec3::new(x, y, z) - 0.1,
+            max: DVec3::new(x, y, z) + 0.1,
+        };
+        // Straight along each axis: that face only.
+        assert_eq!(faces_meeting(c, &unit(5.0, 0.0, 0.0)), 0b00_0001);
+        assert_eq!(faces_meeting(c, &unit(-5.0, 0.0, 0.0)), 0b00_0010);
+        assert_eq!(faces_meeting(c, &unit(0.0, 5.0, 0.0)), 0b00_0100);
+        assert_eq!(faces_meeting(c, &unit(0.0, -5.0, 0.0)), 0b00_1000);
+        assert_eq!(faces_meeting(c, &unit(0.0, 0.0, 5.0)), 0b01_0000);
+        assert_eq!(faces_meeting(c, &unit(0.0, 0.0, -5.0)), 0b10_0000);
+        // On the +X/+Y edge: both faces.
+        assert_eq!(faces_meeting(c, &unit(5.0, 5.0, 0.0)), 0b00_0101);
+        // A box around the probe: every face.
+        let around = Aabb {
+            min: DVec3::splat(-1.0),
+            max: DVec3::splat(1.0),
+        };
+        assert_eq!(faces_meeting(c, &around), ALL_FACES);
+        // A floor under the probe, wide: -Y and the four side faces.
+        let floor = Aabb {
+            min: DVec3::new(-10.0, -1.01, -10.0),
+            max: DVec3::new(10.0, -0.99, 10.0),
+        };
+        assert_eq!(faces_meeting(c, &floor), ALL_FACES & !0b00_0100);
+    }
+
+    #[test]
+    fn faces_meeting_agrees_with_the_cube_face_of_every_point() {
+        // Independent check: the face Vulkan's selection picks for random points
+        // in a box must be in the box's mask.
+        let mut seed = 7u64;
+        let mut rand = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for _ in 0..300 {
+            let c = DVec3::new(rand(), rand(), rand()) * 3.0;
+            let a = DVec3::new(rand(), rand(), rand()) * 5.0;
+            let b = a + DVec3::new(rand().abs(), rand().abs(), rand().abs()) * 2.0;
+            let bounds = Aabb { min: a, max: b };
+            let mask = faces_meeting(c, &bounds);
+            for _ in 0..50 {
+                let t = DVec3::new(rand().abs(), rand().abs(), rand().abs());
+                let d = a + (b - a) * t - c;
+                let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
+                let face = if ax >= ay && ax >= az {
+                    if d.x > 0.0 {
+                        0
+                    } else {
+                        1
+                    }
+                } else if ay >= az {
+                    if d.y > 0.0 {
+                        2
+                    } else {
+                        3
+                    }
+                } else if d.z > 0.0 {
+                    4
+                } else {
+                    5
+                };
+                assert!(
+                    mask & (1 << face) != 0,
+                    "point {d:?} is on face {face}, mask {mask:06b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn probes_are_reused_when_no_pose_changed_and_never_without_skipping() {
+        let s = scene(TWO_MIRRORS, 2);
+        let first = FramePlan::new(&s);
+        assert!(!first.reused && first.rounds.len() == 2);
+        let history = Some(first.inputs);
+        let again = FramePlan::with_options(
+            &s,
+            &PlanOptions {
+                no_skip: false,
+                history,
+            },
+        );
+        assert!(again.reused && again.rounds.is_empty());
+        assert_eq!(again.main_read_slot, first.main_read_slot);
+        assert_eq!(
+            again.main_draws, first.main_draws,
+            "the main pass samples the kept probes"
+        );
+        assert_eq!(again.shape(), first.shape());
+        let forced = FramePlan::with_options(&s, &PlanOptions { no_skip: true, history });
+        assert!(!forced.reused && forced.rounds.len() == 2);
+        // A moved object: re-render.
+        let mut moved = s.clone();
+        moved.objects[1].object_to_world.w_axis.x += 0.5;
+        let plan = FramePlan::with_options(
+            &moved,
+            &PlanOptions {
+                no_skip: false,
+                history,
+            },
+        );
+        assert!(!plan.reused && plan.rounds.len() == 2);
+        // A moved camera alone does not count.
+        let mut looked = s.clone();
+        looked.camera.eye.x += 3.0;
+        assert!(
+            FramePlan::with_options(
+                &looked,
+                &PlanOptions {
+                    no_skip: false,
+                    history
+                }
+            )
+            .reused
+        );
     }
 }

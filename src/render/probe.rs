@@ -1,12 +1,15 @@
-//! Dynamic cubemap probes: one RGBA16F cube image per reflector and slot (two
-//! slots when bounce rounds ping-pong), rendered by one of three strategies:
+//! Dynamic cubemap probes in one cube-map array image: slot s of probe p is
+//! the cube at layers (s * probes + p) * 6 .. + 6, so each slot's probes form
+//! one contiguous `samplerCubeArray` view (round k samples the slot it does not
+//! write). Three strategies render a probe's faces:
 //! - per-face: a 2D view and a framebuffer per face, six passes sharing one
-//!   depth image (the render pass's external dependency orders their depth writes);
+//!   depth image (the render pass's external dependency orders their depth
+//!   writes), each drawing only the objects that face sees;
 //! - multiview: one pass with view mask 0b111111 into a 2D-array view of the
 //!   cube and a six-layer depth image; the vertex shader picks the face with
 //!   gl_ViewIndex;
-//! - layered: one pass over a six-layer framebuffer, every draw instanced six
-//!   times, the vertex shader writing gl_Layer = gl_InstanceIndex.
+//! - layered: one pass over a six-layer framebuffer, every draw instanced over
+//!   the faces it meets, the vertex shader writing gl_Layer = gl_InstanceIndex.
 
 use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
@@ -15,11 +18,12 @@ use crate::error::Result;
 use crate::gpu_scene::camera::CubeFace;
 use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::Strategy;
-use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_SRC};
+use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, UNDEFINED};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Texture};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
+use std::ops::Range;
 use std::sync::Arc;
 
 pub const PROBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
@@ -37,96 +41,38 @@ pub fn depth_layers(strategy: Strategy) -> u32 {
     }
 }
 
-/// One cube image of a probe.
-pub struct ProbeSlot {
-    pub image: Image,
-    /// The cube view mirrors sample.
-    pub cube_view: vk::ImageView,
-    /// Per-face: one framebuffer per face, +X..-Z; single-pass strategies: one.
-    pub framebuffers: Vec<Framebuffer>,
-}
-
-impl ProbeSlot {
-    /// A cube image and its framebuffers (one per face for per-face rendering,
-    /// one six-layer one otherwise), sharing `depth_view`.
-    fn new(
-        device: &Arc<Device>,
-        strategy: Strategy,
-        render_pass: &RenderPass,
-        depth_view: vk::ImageView,
-        size: u32,
-        label: &str,
-    ) -> Result<ProbeSlot> {
-        let mut image = Image::new(
-            device,
-            label,
-            ImageDesc::cube(PROBE_FORMAT, size).usage(
-                vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC,
-            ),
-        )?;
-        let cube_view = image.view(&format!("{label} cube"), vk::ImageViewType::CUBE, 0, 6)?;
-        let extent = vk::Extent2D {
-            width: size,
-            height: size,
-        };
-        let mut framebuffers = Vec::new();
-        match strategy {
-            Strategy::PerFace => {
-                for face in CubeFace::ALL {
-                    let face_label = format!("{label} face {}", face.label());
-                    let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, face.layer(), 1)?;
-                    framebuffers.push(Framebuffer::new(
-                        device,
-                        &face_label,
-                        render_pass,
-                        &[view, depth_view],
-                        extent,
-                        1,
-                    )?);
-                }
-            }
-            Strategy::Multiview | Strategy::Layered => {
-                let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
-                let layers = if strategy == Strategy::Layered { 6 } else { 1 };
-                framebuffers.push(Framebuffer::new(
-                    device,
-                    label,
-                    render_pass,
-                    &[view, depth_view],
-                    extent,
-                    layers,
-                )?);
-            }
-        }
-        Ok(ProbeSlot {
-            image,
-            cube_view,
-            framebuffers,
-        })
-    }
-}
-
-pub struct ProbeCube {
-    pub name: String,
-    pub slots: Vec<ProbeSlot>,
+/// Layers of the probe array: six per probe and slot.
+pub fn array_layers(probes: usize, slots: usize) -> u32 {
+    (probes * slots * 6) as u32
 }
 
 pub struct ProbeTargets {
     pub strategy: Strategy,
     pub size: u32,
+    pub probes: usize,
+    pub slots: usize,
     pub render_pass: RenderPass,
-    pub cubes: Vec<ProbeCube>,
-    /// A 1x1 black cube bound in every probe slot that holds no probe yet.
-    pub placeholder: Texture,
+    /// Names of the reflectors, for debug labels.
+    names: Vec<String>,
     /// None when there is no probe (no bounce, no mirror, or lookup "trace").
-    _depth: Option<Image>,
+    array: Option<ProbeArray>,
+    /// A black 1x1 cube array bound by passes that sample no probe (round 1,
+    /// a scene without probes): never one whose layers a pass writes.
+    placeholder: (Texture, vk::ImageView),
+}
+
+struct ProbeArray {
+    image: Image,
+    /// Per slot, the cube-array view of every probe's cube in it.
+    slot_views: Vec<vk::ImageView>,
+    /// Per (slot, probe): per-face, one framebuffer per face (+X..-Z);
+    /// single-pass strategies, one.
+    framebuffers: Vec<Vec<Framebuffer>>,
+    _depth: Image,
 }
 
 impl ProbeTargets {
-    /// `names` are the reflectors' names, one probe each, with `slots` cube
-    /// images apiece.
+    /// `names` are the reflectors' names, one probe each, with `slots` cubes apiece.
     pub fn new(
         device: &Arc<Device>,
         strategy: Strategy,
@@ -147,21 +93,160 @@ impl ProbeTargets {
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             view_mask,
         )?;
-        let depth_layers = depth_layers(strategy);
         let black = [0u8, 0, 0, 255];
-        let placeholder = upload_textures(device, &[Upload::solid("probe placeholder (black cube)", &black, 6)])?
+        let mut t = upload_textures(device, &[Upload::solid("no probes (black cube array)", &black, 6)])?
             .pop()
             .expect("one texture per upload");
-        if names.is_empty() {
-            return Ok(ProbeTargets {
-                strategy,
-                size,
-                render_pass,
-                cubes: Vec::new(),
-                placeholder,
-                _depth: None,
-            });
+        let view = t.image.view("no probes", vk::ImageViewType::CUBE_ARRAY, 0, 6)?;
+        let placeholder = (t, view);
+        let array = if names.is_empty() {
+            None
+        } else {
+            Some(ProbeArray::new(device, strategy, &render_pass, size, names, slots)?)
+        };
+        Ok(ProbeTargets {
+            strategy,
+            size,
+            probes: names.len(),
+            slots,
+            render_pass,
+            names: names.to_vec(),
+            array,
+            placeholder,
+        })
+    }
+
+    /// The first layer of probe `probe`'s cube in `slot`.
+    fn first_layer(&self, slot: usize, probe: usize) -> u32 {
+        ((slot * self.probes + probe) * 6) as u32
+    }
+
+    /// The cube-array view of `slot` (every probe's cube, in probe order);
+    /// None: the placeholder.
+    pub fn slot_view(&self, slot: Option<usize>) -> vk::ImageView {
+        match (&self.array, slot) {
+            (Some(a), Some(s)) => a.slot_views[s],
+            _ => self.placeholder.1,
         }
+    }
+
+    /// Records the six faces of `render.probe` into `write_slot`: views
+    /// `first_view`..+6 (+X..-Z), each face drawing the calls that meet it.
+    pub fn record(
+        &self,
+        cmd: &Cmd<'_>,
+        render: &ProbeRender,
+        write_slot: usize,
+        first_view: u32,
+        calls: &[DrawCall],
+        inputs: &ViewInputs<'_>,
+    ) {
+        let Some(array) = &self.array else { return };
+        let name = &self.names[render.probe];
+        let fbs = &array.framebuffers[write_slot * self.probes + render.probe];
+        let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: Range<u32>| {
+            let target = ViewTarget {
+                name: label,
+                render_pass: &self.render_pass,
+                framebuffer: fb,
+                flip_y: false,
+            };
+            record_view(cmd, &target, inputs, first, calls, sky);
+        };
+        match self.strategy {
+            Strategy::PerFace => {
+                for (f, fb) in fbs.iter().enumerate() {
+                    let face: Vec<_> = calls
+                        .iter()
+                        .filter(|c| c.faces & (1 << f) != 0)
+                        .map(|&c| (c, 0..1))
+                        .collect();
+                    let label = format!("probe {name} face {}", CubeFace::ALL[f].label());
+                    view(&label, fb, first_view + f as u32, &face, 0..1);
+                }
+            }
+            // The vertex shader adds the face to the view index (gl_ViewIndex);
+            // every face sees the union of the calls.
+            Strategy::Multiview => {
+                let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
+                view(&format!("probe {name} (multiview)"), &fbs[0], first_view, &all, 0..1);
+            }
+            // One instance per face an object meets (gl_InstanceIndex is the
+            // face): a draw per run of consecutive faces.
+            Strategy::Layered => {
+                let runs: Vec<_> = calls
+                    .iter()
+                    .flat_map(|&c| face_runs(c.faces).into_iter().map(move |r| (c, r)))
+                    .collect();
+                view(&format!("probe {name} (layered)"), &fbs[0], first_view, &runs, 0..6);
+            }
+        }
+    }
+
+    /// Reads slot `slot` of probe `index` back: six faces of RGBA f32, rows from
+    /// the face image's first row, as `texture(samplerCube, dir)` sees them.
+    /// Waits for the GPU: a measurement and test path, not a fast one.
+    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize) -> Result<Vec<Vec<f32>>> {
+        let Some(array) = &self.array else {
+            return Ok(Vec::new());
+        };
+        let texels = (self.size * self.size) as usize;
+        let bytes = texels as u64 * texel_bytes(PROBE_FORMAT) * 6;
+        let buffer = Buffer::new(
+            device,
+            "probe read-back",
+            bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let first = self.first_layer(slot, index);
+        device.submit_and_wait("read probe", |cmd| {
+            let range = vk::ImageSubresourceRange {
+                base_array_layer: first,
+                layer_count: 6,
+                ..array.image.all()
+            };
+            cmd.image_barrier(&array.image, range, SHADER_READ, TRANSFER_SRC);
+            cmd.copy_image_to_buffer(&array.image, first..first + 6, &buffer);
+            cmd.image_barrier(&array.image, range, TRANSFER_SRC, SHADER_READ);
+            cmd.host_read_barrier();
+            Ok(())
+        })?;
+        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(buffer.mapped());
+        let floats: Vec<f32> = halves.iter().map(|&h| half_to_f32(h)).collect();
+        Ok(floats.chunks_exact(texels * 4).map(<[f32]>::to_vec).collect())
+    }
+}
+
+/// The runs of consecutive set bits of a face mask, as instance ranges.
+pub fn face_runs(mask: u8) -> Vec<Range<u32>> {
+    let mut runs = Vec::new();
+    let mut f = 0;
+    while f < 6 {
+        if mask & (1 << f) != 0 {
+            let start = f;
+            while f < 6 && mask & (1 << f) != 0 {
+                f += 1;
+            }
+            runs.push(start..f);
+        } else {
+            f += 1;
+        }
+    }
+    runs
+}
+
+impl ProbeArray {
+    fn new(
+        device: &Arc<Device>,
+        strategy: Strategy,
+        render_pass: &RenderPass,
+        size: u32,
+        names: &[String],
+        slots: usize,
+    ) -> Result<ProbeArray> {
+        let probes = names.len();
+        let depth_layers = depth_layers(strategy);
         let mut depth = Image::new(
             device,
             "probe depth (shared by every probe)",
@@ -175,95 +260,85 @@ impl ProbeTargets {
         } else {
             depth.view("probe depth layers", vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?
         };
-        let mut cubes = Vec::with_capacity(names.len());
-        for name in names {
-            let slots = (0..slots)
-                .map(|slot| {
-                    ProbeSlot::new(
-                        device,
-                        strategy,
-                        &render_pass,
-                        depth_view,
-                        size,
-                        &format!("probe {name} slot {slot}"),
-                    )
-                })
-                .collect::<Result<Vec<_>>>()?;
-            cubes.push(ProbeCube {
-                name: name.clone(),
-                slots,
-            });
-        }
-        Ok(ProbeTargets {
-            strategy,
-            size,
-            render_pass,
-            cubes,
-            placeholder,
-            _depth: Some(depth),
-        })
-    }
-
-    /// Records all six faces of `render.probe` into `render.write_slot`: views
-    /// `first_view`..+6 (+X..-Z) drawing `calls`.
-    pub fn record(
-        &self,
-        cmd: &Cmd<'_>,
-        render: &ProbeRender,
-        first_view: u32,
-        calls: &[DrawCall],
-        inputs: &ViewInputs<'_>,
-    ) {
-        let cube = &self.cubes[render.probe];
-        let view = |name: &str, fb: &Framebuffer, first: u32, instances: u32| {
-            let target = ViewTarget {
-                name,
-                render_pass: &self.render_pass,
-                framebuffer: fb,
-                flip_y: false,
-            };
-            record_view(cmd, &target, inputs, first, calls, instances);
+        let mut image = Image::new(
+            device,
+            "probes (cube array)",
+            ImageDesc {
+                layers: array_layers(probes, slots),
+                ..ImageDesc::cube(PROBE_FORMAT, size).usage(
+                    vk::ImageUsageFlags::COLOR_ATTACHMENT
+                        | vk::ImageUsageFlags::SAMPLED
+                        | vk::ImageUsageFlags::TRANSFER_SRC
+                        | vk::ImageUsageFlags::TRANSFER_DST,
+                )
+            },
+        )?;
+        let per_slot = (probes * 6) as u32;
+        let slot_views = (0..slots)
+            .map(|s| {
+                image.view(
+                    &format!("probes slot {s} (cube array)"),
+                    vk::ImageViewType::CUBE_ARRAY,
+                    s as u32 * per_slot,
+                    per_slot,
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let extent = vk::Extent2D {
+            width: size,
+            height: size,
         };
-        let fbs = &cube.slots[render.write_slot].framebuffers;
-        match self.strategy {
-            Strategy::PerFace => {
-                for (f, fb) in fbs.iter().enumerate() {
-                    let name = format!("probe {} face {}", cube.name, CubeFace::ALL[f].label());
-                    view(&name, fb, first_view + f as u32, 1);
+        let mut framebuffers = Vec::with_capacity(slots * probes);
+        for cube in 0..slots * probes {
+            let (slot, probe) = (cube / probes, cube % probes);
+            let label = format!("probe {} slot {slot}", names[probe]);
+            let first = (cube * 6) as u32;
+            let mut fbs = Vec::new();
+            match strategy {
+                Strategy::PerFace => {
+                    for face in CubeFace::ALL {
+                        let face_label = format!("{label} face {}", face.label());
+                        let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, first + face.layer(), 1)?;
+                        fbs.push(Framebuffer::new(
+                            device,
+                            &face_label,
+                            render_pass,
+                            &[view, depth_view],
+                            extent,
+                            1,
+                        )?);
+                    }
+                }
+                Strategy::Multiview | Strategy::Layered => {
+                    let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, first, 6)?;
+                    let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                    fbs.push(Framebuffer::new(
+                        device,
+                        &label,
+                        render_pass,
+                        &[view, depth_view],
+                        extent,
+                        layers,
+                    )?);
                 }
             }
-            // The vertex shader adds the face to the view index (gl_ViewIndex).
-            Strategy::Multiview => view(&format!("probe {} (multiview)", cube.name), &fbs[0], first_view, 1),
-            // Six instances of every draw, one per layer (gl_InstanceIndex).
-            Strategy::Layered => view(&format!("probe {} (layered)", cube.name), &fbs[0], first_view, 6),
+            framebuffers.push(fbs);
         }
-    }
-
-    /// Reads slot `slot` of probe `index` back: six faces of RGBA f32, rows from
-    /// the face image's first row, as `texture(samplerCube, dir)` sees them.
-    /// Waits for the GPU: a measurement and test path, not a fast one.
-    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize) -> Result<Vec<Vec<f32>>> {
-        let cube = &self.cubes[index].slots[slot];
-        let texels = (self.size * self.size) as usize;
-        let bytes = texels as u64 * texel_bytes(PROBE_FORMAT) * 6;
-        let buffer = Buffer::new(
-            device,
-            "probe read-back",
-            bytes,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        device.submit_and_wait("read probe", |cmd| {
-            let range = cube.image.all();
-            cmd.image_barrier(&cube.image, range, SHADER_READ, TRANSFER_SRC);
-            cmd.copy_image_to_buffer(&cube.image, 6, &buffer);
-            cmd.image_barrier(&cube.image, range, TRANSFER_SRC, SHADER_READ);
-            cmd.host_read_barrier();
+        // Every layer starts black and ready for sampling: a view of a slot is
+        // sampled whole, including cubes no round has written yet.
+        device.submit_and_wait("clear probes", |cmd| {
+            let all = image.all();
+            cmd.image_barrier(&image, all, UNDEFINED, TRANSFER_DST);
+            cmd.clear_color_image(&image, all, [0.0, 0.0, 0.0, 0.0]);
+            cmd.image_barrier(&image, all, TRANSFER_DST, SHADER_READ);
             Ok(())
         })?;
-        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(buffer.mapped());
-        let floats: Vec<f32> = halves.iter().map(|&h| half_to_f32(h)).collect();
-        Ok(floats.chunks_exact(texels * 4).map(<[f32]>::to_vec).collect())
+        Ok(ProbeArray {
+            image,
+            slot_views,
+            framebuffers,
+            _depth: depth,
+        })
     }
 }
 
@@ -287,7 +362,7 @@ pub fn half_to_f32(h: u16) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::half_to_f32;
+    use super::{face_runs, half_to_f32};
 
     #[test]
     fn halves_decode() {
@@ -298,5 +373,13 @@ mod tests {
         assert_eq!(half_to_f32(0x7bff), 65504.0);
         assert!(half_to_f32(0x7c00).is_infinite());
         assert!(half_to_f32(0x7e00).is_nan());
+    }
+
+    #[test]
+    fn face_masks_become_instance_runs() {
+        assert_eq!(face_runs(0b11_1111), vec![0..6]);
+        assert_eq!(face_runs(0), Vec::<std::ops::Range<u32>>::new());
+        assert_eq!(face_runs(0b10_0101), vec![0..1, 2..3, 5..6]);
+        assert_eq!(face_runs(0b01_1110), vec![1..5]);
     }
 }

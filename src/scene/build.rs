@@ -299,6 +299,7 @@ impl Builder<'_> {
             strategy: strategy.unwrap_or(Strategy::Multiview),
             lookup: lookup.unwrap_or(Lookup::Infinite),
             converge,
+            no_skip: o.no_skip,
             origin,
         })
     }

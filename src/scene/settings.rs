@@ -79,6 +79,9 @@ pub struct RenderSettings {
     pub lookup: Lookup,
     /// Stop the bounce rounds once no probe texel changes by more than this.
     pub converge: Option<f64>,
+    /// Render everything: no culling, no reuse of earlier probes (`--no-skip`,
+    /// the picture every skip is checked against).
+    pub no_skip: bool,
     pub origin: RenderOrigins,
 }
 
@@ -93,4 +96,5 @@ pub struct RenderOverrides {
     pub strategy: Option<String>,
     pub lookup: Option<String>,
     pub converge: Option<f64>,
+    pub no_skip: bool,
 }

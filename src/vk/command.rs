@@ -184,16 +184,26 @@ impl<'a> Cmd<'a> {
         }
     }
 
-    pub fn draw(&self, vertices: u32, instances: u32) {
+    pub fn draw(&self, vertices: u32, instances: std::ops::Range<u32>) {
         // SAFETY: recording inside a render pass with a pipeline bound.
-        unsafe { self.d().cmd_draw(self.raw, vertices, instances, 0, 0) };
-    }
-
-    pub fn draw_indexed(&self, indices: u32, instances: u32, first_index: u32, vertex_offset: i32) {
-        // SAFETY: as draw.
         unsafe {
             self.d()
-                .cmd_draw_indexed(self.raw, indices, instances, first_index, vertex_offset, 0)
+                .cmd_draw(self.raw, vertices, instances.len() as u32, 0, instances.start)
+        };
+    }
+
+    /// `instances`: gl_InstanceIndex runs over this range.
+    pub fn draw_indexed(&self, indices: u32, instances: std::ops::Range<u32>, first_index: u32, vertex_offset: i32) {
+        // SAFETY: as draw.
+        unsafe {
+            self.d().cmd_draw_indexed(
+                self.raw,
+                indices,
+                instances.len() as u32,
+                first_index,
+                vertex_offset,
+                instances.start,
+            )
         };
     }
 
@@ -212,8 +222,8 @@ impl<'a> Cmd<'a> {
         unsafe { self.d().cmd_copy_buffer(self.raw, src.raw, dst.raw, regions) };
     }
 
-    /// Copies `layers` layers of mip 0 from an image in TRANSFER_SRC_OPTIMAL.
-    pub fn copy_image_to_buffer(&self, image: &Image, layers: u32, dst: &Buffer) {
+    /// Copies `layers` of mip 0 from an image in TRANSFER_SRC_OPTIMAL.
+    pub fn copy_image_to_buffer(&self, image: &Image, layers: std::ops::Range<u32>, dst: &Buffer) {
         let region = vk::BufferImageCopy {
             buffer_offset: 0,
             buffer_row_length: 0,
@@ -221,8 +231,8 @@ impl<'a> Cmd<'a> {
             image_subresource: vk::ImageSubresourceLayers {
                 aspect_mask: image.desc.aspect(),
                 mip_level: 0,
-                base_array_layer: 0,
-                layer_count: layers,
+                base_array_layer: layers.start,
+                layer_count: layers.len() as u32,
             },
             image_offset: vk::Offset3D::default(),
             image_extent: vk::Extent3D {
@@ -239,6 +249,21 @@ impl<'a> Cmd<'a> {
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                 dst.raw,
                 &[region],
+            )
+        };
+    }
+
+    /// Clears `range` of a colour image in TRANSFER_DST_OPTIMAL to `color`.
+    pub fn clear_color_image(&self, image: &Image, range: vk::ImageSubresourceRange, color: [f32; 4]) {
+        let value = vk::ClearColorValue { float32: color };
+        // SAFETY: recording outside a render pass; the caller made the layout TRANSFER_DST_OPTIMAL.
+        unsafe {
+            self.d().cmd_clear_color_image(
+                self.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &value,
+                &[range],
             )
         };
     }

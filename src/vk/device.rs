@@ -477,7 +477,9 @@ fn create_logical_device(
         .queue_priorities(&priorities)];
     // Mirrors index their probe and materials their texture with a value that
     // is uniform per draw (it comes from the draw's push constant).
-    let core = vk::PhysicalDeviceFeatures::default().shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing);
+    let core = vk::PhysicalDeviceFeatures::default()
+        .shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing)
+        .image_cube_array(info.image_cube_array);
     let mut extensions = Vec::new();
     if accelerated {
         extensions.push(ash::khr::acceleration_structure::NAME.as_ptr());

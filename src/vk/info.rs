@@ -20,6 +20,9 @@ pub struct DeviceInfo {
     pub max_framebuffer_width: u32,
     pub max_framebuffer_height: u32,
     pub max_framebuffer_layers: u32,
+    pub max_image_array_layers: u32,
+    /// imageCubeArray: samplerCubeArray (the probes live in one).
+    pub image_cube_array: bool,
     pub max_push_constants_size: u32,
     pub max_per_stage_descriptor_samplers: u32,
     pub max_multiview_view_count: u32,
@@ -79,6 +82,8 @@ impl DeviceInfo {
             max_framebuffer_width: 16384,
             max_framebuffer_height: 16384,
             max_framebuffer_layers: 2048,
+            max_image_array_layers: 2048,
+            image_cube_array: true,
             max_push_constants_size: 256,
             max_per_stage_descriptor_samplers: 1 << 20,
             max_multiview_view_count: 6,
@@ -134,6 +139,14 @@ impl DeviceInfo {
                 format!("{} x {}", self.max_framebuffer_width, self.max_framebuffer_height),
             ),
             ("maxFramebufferLayers".into(), self.max_framebuffer_layers.to_string()),
+            (
+                "maxImageArrayLayers".into(),
+                format!(
+                    "{} (cube arrays: {})",
+                    self.max_image_array_layers,
+                    yes(self.image_cube_array)
+                ),
+            ),
             ("maxPushConstantsSize".into(), self.max_push_constants_size.to_string()),
             (
                 "maxPerStageDescriptorSamplers".into(),
@@ -285,6 +298,8 @@ pub(super) fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, valid
         max_framebuffer_width: props.limits.max_framebuffer_width,
         max_framebuffer_height: props.limits.max_framebuffer_height,
         max_framebuffer_layers: props.limits.max_framebuffer_layers,
+        max_image_array_layers: props.limits.max_image_array_layers,
+        image_cube_array: features.features.image_cube_array == vk::TRUE,
         max_push_constants_size: props.limits.max_push_constants_size,
         max_per_stage_descriptor_samplers: props.limits.max_per_stage_descriptor_samplers,
         max_multiview_view_count: multiview.max_multiview_view_count,

@@ -73,9 +73,10 @@ impl Timestamps {
         cmd.write_timestamp(self.pool, i * SLOTS_PER_STAMP);
     }
 
-    /// Copies every stamp into the host buffer; record after the last stamp.
-    pub fn copy_results(&self, cmd: &Cmd<'_>) {
-        for i in 0..self.stamps {
+    /// Copies stamps 0..count into the host buffer; record after the last of
+    /// them (a stamp never written would stall the copy).
+    pub fn copy_results(&self, cmd: &Cmd<'_>, count: u32) {
+        for i in 0..count.min(self.stamps) {
             cmd.copy_query_result(self.pool, i * SLOTS_PER_STAMP, &self.results, i as u64 * 8);
         }
         cmd.host_read_barrier();

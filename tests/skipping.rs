@@ -1,0 +1,189 @@
+//! What a frame skips, on the GPU with validation on: every skip gives the
+//! picture of `--no-skip` (max difference 1/255) while the counts show less
+//! work; still probes are rendered once; many reflectors render.
+
+mod common;
+use common::{device, load, repo, scene_text, small};
+use cubeflect::output::LinearImage;
+use cubeflect::render::{Frame, Renderer};
+use cubeflect::scene::{Orbit, Scene};
+use glam::DVec3;
+
+fn max_difference(a: &LinearImage, b: &LinearImage) -> u8 {
+    let (a, b) = (a.to_srgb8(), b.to_srgb8());
+    a.pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .max()
+        .unwrap_or(0)
+}
+
+/// Frames of `scene` at `times`, skipping (or not) as `no_skip` says.
+fn frames(scene: &Scene, times: &[f64], no_skip: bool) -> Vec<Frame> {
+    let device = device();
+    let mut s = scene.clone();
+    s.render.no_skip = no_skip;
+    let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+    let mut out = Vec::new();
+    renderer
+        .render_sequence(&mut s, times, 2, |_, f| {
+            out.push(f);
+            Ok(())
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    out
+}
+
+fn shipped() -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(repo().join("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn culling_each_face_gives_the_no_skip_picture_on_every_shipped_scene() {
+    let mut culled_somewhere = false;
+    for path in shipped() {
+        let scene = load(&path, &small());
+        for strategy in cubeflect::scene::Strategy::ALL {
+            let mut s = scene.clone();
+            s.render.strategy = strategy;
+            let skip = &frames(&s, &[0.0], false)[0];
+            let all = &frames(&s, &[0.0], true)[0];
+            let d = max_difference(&skip.image(), &all.image());
+            assert!(
+                d <= 1,
+                "{} {}: differs by {d}/255 from --no-skip",
+                path.display(),
+                strategy.name()
+            );
+            assert_eq!(skip.work.faces_rendered, all.work.faces_rendered);
+            assert!(skip.work.draws_issued <= all.work.draws_issued);
+            assert_eq!(all.work.draws_culled, 0, "--no-skip culls nothing");
+            culled_somewhere |= skip.work.draws_culled > 0 && strategy != cubeflect::scene::Strategy::Multiview;
+        }
+    }
+    assert!(
+        culled_somewhere,
+        "no shipped scene culled a single draw: culling is off"
+    );
+}
+
+#[test]
+fn a_still_scene_renders_its_probes_once_however_the_camera_moves() {
+    let mut scene = load(&repo().join("scenes/two_mirrors.toml"), &small());
+    assert!(!scene.is_animated());
+    // The eye circles the scene; no object moves.
+    scene.camera.orbit = Some(Orbit {
+        center: DVec3::ZERO,
+        axis: DVec3::Y,
+        period: 4.0,
+        phase: 0.0,
+    });
+    scene.camera.base_eye = scene.camera.eye;
+    let times = [0.0, 0.5, 1.0, 1.5];
+    let skip = frames(&scene, &times, false);
+    let all = frames(&scene, &times, true);
+    for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+        let d = max_difference(&a.image(), &b.image());
+        assert!(d <= 1, "frame {i}: differs by {d}/255 from --no-skip");
+        assert!(b.faces_rendered > 0, "--no-skip renders the probes in frame {i}");
+        if i == 0 {
+            assert_eq!(a.faces_rendered, b.faces_rendered, "frame 0 renders every probe");
+        } else {
+            assert_eq!(a.faces_rendered, 0, "frame {i} re-rendered a still probe");
+            assert!(
+                a.rounds.reason.contains("kept from an earlier frame"),
+                "{}",
+                a.rounds.reason
+            );
+        }
+    }
+    assert!(
+        max_difference(&skip[0].image(), &skip[2].image()) > 8,
+        "the camera moved: the pictures must change"
+    );
+}
+
+#[test]
+fn moving_mirrors_are_rendered_every_frame_and_match_no_skip() {
+    let scene = load(&repo().join("scenes/orbit.toml"), &small());
+    let times = [0.0, 0.3, 0.6];
+    let skip = frames(&scene, &times, false);
+    let all = frames(&scene, &times, true);
+    for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+        assert!(max_difference(&a.image(), &b.image()) <= 1, "frame {i}");
+        assert_eq!(
+            a.faces_rendered, b.faces_rendered,
+            "frame {i}: a moving scene re-renders"
+        );
+    }
+}
+
+/// `n` x `n` mirror spheres, each above its own floor tile of a distinct colour.
+fn tiled_mirrors(n: usize) -> String {
+    let mut text = String::from(
+        "[camera]\neye = [0.0, 14.0, 16.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\ncolor = [0.2, 0.3, 0.9]\n",
+    );
+    for i in 0..n * n {
+        let (x, z) = ((i % n) as f64 - n as f64 / 2.0, (i / n) as f64 - n as f64 / 2.0);
+        let color = tile_color(i);
+        text += &format!(
+            "[[object]]\nname = \"tile {i}\"\nmesh = \"plane\"\ntranslate = [{x}, 0.0, {z}]\nscale = 0.45\n\
+             material = {{ kind = \"unlit\", color = [{}, {}, {}] }}\n\
+             [[object]]\nname = \"mirror {i}\"\nmesh = \"sphere\"\ntranslate = [{x}, 1.0, {z}]\nscale = 0.3\n\
+             material = {{ kind = \"mirror\" }}\n",
+            color[0], color[1], color[2]
+        );
+    }
+    text
+}
+
+fn tile_color(i: usize) -> [f64; 3] {
+    [0.1 + 0.1 * (i / 8 % 8) as f64, 0.1 + 0.1 * (i % 8) as f64, 0.05]
+}
+
+#[test]
+fn sixty_four_mirrors_render_each_into_its_own_cube() {
+    let o = cubeflect::scene::RenderOverrides {
+        cube_size: Some(128),
+        bounces: Some(1),
+        ..small()
+    };
+    let mut scene = scene_text("tiles.toml", &tiled_mirrors(8), &o);
+    // Per-face passes draw per-face lists (multiview draws their union).
+    scene.render.strategy = cubeflect::scene::Strategy::PerFace;
+    let device = device();
+    let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(renderer.plan().probes.len(), 64);
+    assert_eq!(frame.faces_rendered, 64 * 6);
+    // Each probe looks straight down (-Y, face 3) onto its own tile.
+    let size = renderer.probe_size() as usize;
+    for p in 0..64 {
+        let faces = renderer.read_probe(p).unwrap();
+        let centre = (size / 2 * size + size / 2) * 4;
+        let got = &faces[3][centre..centre + 3];
+        let want = tile_color(p);
+        for c in 0..3 {
+            assert!(
+                (got[c] as f64 - want[c]).abs() < 2e-3,
+                "probe {p} sees {got:?} below it, its tile is {want:?}"
+            );
+        }
+    }
+    // Culling: a tile far off meets few faces of a probe.
+    assert!(
+        frame.work.draws_culled > frame.work.draws_issued / 2,
+        "{:?}",
+        frame.work
+    );
+    let all = frames(&scene, &[0.0], true);
+    assert!(max_difference(&frame.image(), &all[0].image()) <= 1);
+}
