@@ -14,6 +14,7 @@ pub mod error;
 pub mod gpu_scene;
 pub mod metrics;
 pub mod output;
+pub mod profile;
 pub mod reference;
 pub mod render;
 pub mod scene;
@@ -138,10 +139,26 @@ fn load_posed(job: &Job, options: DeviceOptions) -> Result<(Scene, Arc<Device>)>
 }
 
 /// The job's posed scene, a device, and a renderer for them.
-fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
+pub(crate) fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
     let (scene, device) = load_posed(job, DeviceOptions::default())?;
     let renderer = Renderer::new(&device, &scene)?;
     Ok((scene, device, renderer))
+}
+
+/// One line on what a frame cost and did.
+fn log_frame(frame: &render::Frame) {
+    let w = &frame.work;
+    log::info!(
+        "frame: GPU {}, CPU {:.2} ms; probe renders {}/{}, faces {} rendered, {} skipped; draws {} issued, {} culled",
+        frame.timing.gpu_ms.map_or("not timed".into(), |g| format!("{g:.2} ms")),
+        frame.timing.cpu_ms,
+        w.probes_rendered,
+        w.probes_total,
+        w.faces_rendered,
+        w.faces_skipped,
+        w.draws_issued,
+        w.draws_culled
+    );
 }
 
 /// The `cubeflect render` command: scene file in, PNG out.
@@ -150,6 +167,7 @@ pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
     check_output_path("--out", out)?;
     let (scene, device, mut renderer) = prepare(job)?;
     let frame = renderer.render(&scene)?;
+    log_frame(&frame);
     let image = frame.image();
     output::write_png_atomic(&image.to_srgb8(), out)?;
     device.check_validation()?;
@@ -168,24 +186,28 @@ pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
 /// `cubeflect render --frames N`: one device, renderer, set of pipelines and
 /// probes for every frame; the scene is re-posed and re-planned per frame.
 /// Refuses sequence options that cannot work, before any work is done.
-fn check_sequence(job: &Job, seq: &Sequence) -> Result<()> {
-    if seq.frames == 0 || seq.frames > MAX_FRAMES {
+/// Refuses a frame count or rate that cannot work.
+pub(crate) fn check_frames(frames: u32, fps: f64) -> Result<()> {
+    if frames == 0 || frames > MAX_FRAMES {
         return Err(Error::BadInput(format!(
-            "--frames must be between 1 and {MAX_FRAMES}, got {}",
-            seq.frames
+            "--frames must be between 1 and {MAX_FRAMES}, got {frames}"
         )));
     }
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(Error::BadInput(format!(
+            "--fps must be above 0 and at most 1000, got {fps}"
+        )));
+    }
+    Ok(())
+}
+
+fn check_sequence(job: &Job, seq: &Sequence) -> Result<()> {
+    check_frames(seq.frames, seq.fps)?;
     if seq.frames_in_flight == 0 || seq.frames_in_flight > render::FRAMES_IN_FLIGHT {
         return Err(Error::BadInput(format!(
             "--frames-in-flight must be between 1 and {}, got {}",
             render::FRAMES_IN_FLIGHT,
             seq.frames_in_flight
-        )));
-    }
-    if !(seq.fps.is_finite() && seq.fps > 0.0 && seq.fps <= 1000.0) {
-        return Err(Error::BadInput(format!(
-            "--fps must be above 0 and at most 1000, got {}",
-            seq.fps
         )));
     }
     if seq.out_dir.is_none() && seq.gif.is_none() {

@@ -27,17 +27,18 @@ enum Command {
     /// Run time against error: sweep cube size, strategy, lookup and bounces,
     /// time each on the GPU and measure it against the ray-traced reference.
     Bench(BenchArgs),
+    /// What each frame costs, pass by pass: GPU time of every probe face (or
+    /// probe pass), round, the sky and the main pass; CPU time; work skipped.
+    Profile(ProfileArgs),
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info(InfoArgs),
 }
 
+/// The scene and the flags that override its `[render]` keys (render, profile).
 #[derive(Args)]
-struct RenderArgs {
+struct SceneArgs {
     /// The scene (.toml).
     scene: PathBuf,
-    /// Output PNG (default: the scene's stem + .png, in the current folder).
-    #[arg(long)]
-    out: Option<PathBuf>,
     #[arg(long, allow_negative_numbers = true)]
     width: Option<i64>,
     #[arg(long, allow_negative_numbers = true)]
@@ -54,7 +55,7 @@ struct RenderArgs {
     /// How probes are rendered: multiview, layered or per-face.
     #[arg(long)]
     strategy: Option<String>,
-    /// How mirrors sample their probe: infinite.
+    /// How mirrors sample their probe: infinite, box, distance, or trace.
     #[arg(long)]
     lookup: Option<String>,
     /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
@@ -63,6 +64,44 @@ struct RenderArgs {
     /// The instant to render, in seconds (with --frames: the first frame's).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     time: f64,
+    /// Render everything: no culling, no probes kept from an earlier frame
+    /// (the picture every skip is checked against).
+    #[arg(long)]
+    no_skip: bool,
+    /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
+    /// (also CUBEFLECT_VALIDATE=1).
+    #[arg(long)]
+    validate: bool,
+}
+
+impl SceneArgs {
+    fn job(self) -> Job {
+        Job {
+            overrides: RenderOverrides {
+                width: self.width,
+                height: self.height,
+                ssaa: self.ssaa,
+                cube_size: self.cube_size,
+                bounces: self.bounces,
+                strategy: self.strategy,
+                lookup: self.lookup,
+                converge: self.converge,
+                no_skip: self.no_skip,
+            },
+            validation: validation(self.validate),
+            time: self.time,
+            scene: self.scene,
+        }
+    }
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Output PNG (default: the scene's stem + .png, in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.
     #[arg(long, value_name = "N")]
     frames: Option<u32>,
@@ -75,18 +114,27 @@ struct RenderArgs {
     /// Also write the frames as an animated GIF.
     #[arg(long)]
     gif: Option<PathBuf>,
-    /// Render everything: no culling, no probes kept from an earlier frame
-    /// (the picture every skip is checked against).
-    #[arg(long)]
-    no_skip: bool,
     /// Frames of a sequence on the GPU at once: 2 records and encodes one frame
     /// while the other renders, 1 renders one frame at a time.
     #[arg(long, default_value_t = cubeflect::render::FRAMES_IN_FLIGHT)]
     frames_in_flight: usize,
-    /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
-    /// (also CUBEFLECT_VALIDATE=1).
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Frames to profile (frame i at time + i / fps), two in flight.
+    #[arg(long, default_value_t = 10)]
+    frames: u32,
+    #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
+    fps: f64,
+    /// Write every frame's passes, timings and counts as JSON.
     #[arg(long)]
-    validate: bool,
+    json: Option<PathBuf>,
+    /// Write a Chrome trace-event file (Perfetto, chrome://tracing).
+    #[arg(long)]
+    trace: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -177,27 +225,13 @@ fn run(command: Command) -> Result<(), Error> {
         Command::Reference(a) => reference(a),
         Command::Compare(a) => compare(a),
         Command::Bench(a) => bench(a),
+        Command::Profile(a) => profile(a),
         Command::Info(a) => info(a),
     }
 }
 
 fn render(a: RenderArgs) -> Result<(), Error> {
-    let job = Job {
-        overrides: RenderOverrides {
-            width: a.width,
-            height: a.height,
-            ssaa: a.ssaa,
-            cube_size: a.cube_size,
-            bounces: a.bounces,
-            strategy: a.strategy,
-            lookup: a.lookup,
-            converge: a.converge,
-            no_skip: a.no_skip,
-        },
-        validation: validation(a.validate),
-        time: a.time,
-        scene: a.scene,
-    };
+    let job = a.scene.job();
     let report = match a.frames {
         None => {
             if a.out_dir.is_some() || a.gif.is_some() {
@@ -340,6 +374,23 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
     }
     if let Some(p) = &a.plot {
         cubeflect::output::write_text_atomic(&report.svg(), p)?;
+    }
+    Ok(())
+}
+
+fn profile(a: ProfileArgs) -> Result<(), Error> {
+    for (flag, path) in [("--json", &a.json), ("--trace", &a.trace)] {
+        if let Some(p) = path {
+            cubeflect::check_output_path(flag, p)?;
+        }
+    }
+    let report = cubeflect::profile::profile(&a.scene.job(), a.frames, a.fps)?;
+    print!("{}", report.table());
+    if let Some(p) = &a.json {
+        cubeflect::output::write_text_atomic(&format!("{:#}\n", report.to_json()), p)?;
+    }
+    if let Some(p) = &a.trace {
+        cubeflect::output::write_text_atomic(&format!("{}\n", report.trace()), p)?;
     }
     Ok(())
 }

@@ -662,3 +662,109 @@ fn settings_for_probes_cost_nothing_without_probes() {
         assert!(stderr(&o).contains("0 probe(s), 0 face(s)"), "{}", stderr(&o));
     }
 }
+
+#[test]
+fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
+    let case = Case::new();
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let (json, trace) = (case.path("p.json"), case.path("p.trace.json"));
+    let mut args = vec![
+        "profile",
+        scene.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--strategy",
+        "per-face",
+    ];
+    args.extend(["--width", "64", "--height", "48", "--cube-size", "32", "--bounces", "2"]);
+    args.extend(["--json", json.to_str().unwrap(), "--trace", trace.to_str().unwrap()]);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(table.contains("probe left mirror round 2 face -Z"), "{table}");
+    assert!(table.contains("median ms"), "{table}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(j["device"].as_str().is_some_and(|d| !d.is_empty()));
+    assert!(j["scene"].as_str().unwrap().ends_with("two_mirrors.toml"));
+    let frames = j["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    let f0 = &frames[0];
+    for key in [
+        "index", "time", "gpu_ms", "cpu_ms", "rounds", "probes", "faces", "draws", "passes",
+    ] {
+        assert!(!f0[key].is_null(), "frame key {key} missing: {f0}");
+    }
+    assert_eq!(f0["rounds"], 2);
+    assert_eq!(f0["probes"]["total"], 4, "two probes, two rounds");
+    assert_eq!(f0["probes"]["rendered"], 4);
+    assert_eq!(f0["faces"]["rendered"], 24);
+    assert!(f0["draws"]["culled"].as_u64().unwrap() > 0, "per-face culling: {f0}");
+    let passes = f0["passes"].as_array().unwrap();
+    let kinds = |k: &str| passes.iter().filter(|p| p["kind"] == k).count();
+    assert_eq!(kinds("face"), 24, "every face of both probes in both rounds");
+    assert_eq!((kinds("round"), kinds("sky"), kinds("main")), (2, 1, 1));
+    assert!(passes
+        .iter()
+        .all(|p| p["gpu_ms"].as_f64().is_some_and(|t| t >= 0.0 && t.is_finite())));
+    // The round encloses its faces: its time is at least their sum.
+    let sum_faces: f64 = passes
+        .iter()
+        .filter(|p| p["kind"] == "face" && p["name"].as_str().unwrap().contains("round 1 "))
+        .map(|p| p["gpu_ms"].as_f64().unwrap())
+        .sum();
+    let round1 = passes.iter().find(|p| p["name"] == "round 1").unwrap()["gpu_ms"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        round1 + 1e-6 >= sum_faces,
+        "round 1 {round1} ms < its faces {sum_faces} ms"
+    );
+    // A still scene: the next frames keep their probes.
+    assert_eq!(frames[1]["probes"]["rendered"], 0);
+    assert_eq!(frames[1]["faces"]["skipped"], 24);
+    // The trace: complete events on a GPU and a CPU track, named as in the JSON.
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
+    let events = t["traceEvents"].as_array().unwrap();
+    let complete: Vec<_> = events.iter().filter(|e| e["ph"] == "X").collect();
+    assert!(complete
+        .iter()
+        .any(|e| e["pid"] == 1 && e["name"] == "probe right mirror round 1 face +Y"));
+    assert!(complete.iter().any(|e| e["pid"] == 2 && e["name"] == "record frame 0"));
+    assert!(complete.iter().all(|e| e["ts"].is_i64() && e["dur"].is_i64()));
+    // Multiview says plainly that it has no per-face share.
+    let o = cubeflect(
+        &[
+            "profile",
+            scene.to_str().unwrap(),
+            "--frames",
+            "1",
+            "--strategy",
+            "multiview",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--cube-size",
+            "16",
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(table.contains("a per-face share is not measured"), "{table}");
+    assert!(table.contains("probe left mirror round 1 (multiview)"), "{table}");
+    // Bad input: exit 2, no file.
+    let o = cubeflect(
+        &[
+            "profile",
+            scene.to_str().unwrap(),
+            "--frames",
+            "0",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--frames must be between 1 and"), "{}", stderr(&o));
+}

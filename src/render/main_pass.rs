@@ -5,6 +5,7 @@
 use super::frame_data::FrameData;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::probe::DEPTH_FORMAT;
+use super::timing::{PassKind, Stamper};
 use crate::error::Result;
 use crate::gpu_scene::view::MAIN_VIEW;
 use crate::vk::image::texel_bytes;
@@ -77,8 +78,16 @@ impl MainTarget {
         )
     }
 
-    /// Records the main view and the copy of its colour into `readback`.
-    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, readback: &Buffer) {
+    /// Records the main view and the copy of its colour into `readback`,
+    /// timing the sky and the rest as two passes.
+    pub fn record(
+        &self,
+        cmd: &Cmd<'_>,
+        data: &FrameData,
+        inputs: &ViewInputs<'_>,
+        readback: &Buffer,
+        stamper: &Stamper<'_>,
+    ) {
         let target = ViewTarget {
             name: "main",
             render_pass: &self.render_pass,
@@ -86,11 +95,18 @@ impl MainTarget {
             flip_y: true,
         };
         let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
-        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, 0..1);
+        let start = stamper.last();
+        let sky_end = std::cell::Cell::new(start);
+        let after_sky = || {
+            stamper.pass(cmd, "sky".into(), PassKind::Sky, start);
+            sky_end.set(stamper.last());
+        };
+        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, 0..1, Some(&after_sky));
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
         // visible to transfers by the pass's outgoing dependency.
         cmd.copy_image_to_buffer(&self.color, 0..1, readback);
         cmd.host_read_barrier();
+        stamper.pass(cmd, "main".into(), PassKind::Main, sky_end.get());
     }
 }
 

@@ -9,6 +9,7 @@ pub mod pass;
 pub mod plan;
 pub mod probe;
 mod sets;
+pub mod timing;
 
 use crate::error::{Error, Result};
 use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
@@ -27,6 +28,7 @@ use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
 use probe::ProbeTargets;
 use std::sync::Arc;
+use timing::{pass_timings, PassKind, PassStamps, PassTiming, Stamper};
 
 /// Frames that may be on the GPU at once: frame N + 1 is planned and recorded
 /// while frame N renders. Each has its own buffers, descriptor sets, read-back
@@ -65,10 +67,15 @@ pub struct FrameTiming {
     pub gpu_ms: Option<f64>,
     /// GPU time of each bounce round (all its probe faces).
     pub round_gpu_ms: Vec<f64>,
-    /// GPU time of the main pass.
+    /// GPU time of the main pass (its sky included).
     pub main_gpu_ms: Option<f64>,
+    /// Every timed pass in recording order: probe faces (or probe passes),
+    /// rounds, the sky and the main pass.
+    pub passes: Vec<PassTiming>,
     /// CPU time to plan the frame and record its commands.
     pub cpu_ms: f64,
+    /// Of `cpu_ms`, the time to plan and fill the frame's data.
+    pub plan_ms: f64,
 }
 
 /// How many bounce rounds ran and why they stopped there.
@@ -89,8 +96,10 @@ struct Pending {
     work: Work,
     rounds: RoundsReport,
     cpu_ms: f64,
-    /// Timestamps were written (one submission with every round).
-    timed: bool,
+    plan_ms: f64,
+    /// The timed passes and how many stamps were written (0: not timed).
+    passes: Vec<PassStamps>,
+    stamps: u32,
 }
 
 /// What one frame in flight owns.
@@ -325,8 +334,9 @@ impl Renderer {
         let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
             let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
-            // One stamp before the frame, one after each round, one after the main pass.
-            let stamps = plan.planned_rounds as u32 + 2;
+            // One stamp before the frame, one after each probe face, each
+            // round, the sky and the main pass.
+            let stamps = 1 + plan.planned_rounds as u32 * (1 + 6 * plan.probes.len() as u32) + 2;
             let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
             slot.write_sets(device, &gpu, &probes);
             slots.push(slot);
@@ -421,6 +431,7 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
+        let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
         self.write_slot(k, scene, &data)?;
         // Host writes to the slot's buffers are visible to the submissions below
@@ -437,6 +448,7 @@ impl Renderer {
         );
         self.slots[k].pending = Some(Pending {
             ssaa: scene.render.ssaa,
+            plan_ms,
             ..pending
         });
         // What the probes hold once this frame has run.
@@ -472,26 +484,25 @@ impl Renderer {
         let planned = plan.rounds.len();
         let slot = &self.slots[k];
         let mut cpu_ms = 0.0;
+        let stamper = Stamper::new(slot.timestamps.as_ref());
         let ((), serial) = self.device.submit(&format!("frame {}", self.submitted), |cmd| {
-            let ts = slot.timestamps.as_ref();
-            if let Some(t) = ts {
+            if let Some(t) = &slot.timestamps {
                 t.reset(cmd);
-                t.stamp(cmd, 0);
             }
+            stamper.stamp(cmd);
             for round in 0..planned {
-                self.record_round(cmd, slot, plan, data, round);
-                if let Some(t) = ts {
-                    t.stamp(cmd, round as u32 + 1);
-                }
+                let start = stamper.last();
+                self.record_round(cmd, slot, plan, data, round, &stamper);
+                stamper.pass(cmd, format!("round {}", round + 1), PassKind::Round, start);
             }
-            self.record_main(cmd, slot, data, plan.main_read_slot);
-            if let Some(t) = ts {
-                t.stamp(cmd, planned as u32 + 1);
-                t.copy_results(cmd, planned as u32 + 2);
+            self.record_main(cmd, slot, data, plan.main_read_slot, &stamper);
+            if let Some(t) = &slot.timestamps {
+                t.copy_results(cmd, stamper.stamps_written());
             }
             cpu_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
             Ok(())
         })?;
+        let stamps = stamper.stamps_written();
         Ok(Pending {
             serial,
             ssaa: 1,
@@ -504,7 +515,9 @@ impl Renderer {
                 reason: plan.describe(),
             },
             cpu_ms,
-            timed: slot.timestamps.is_some(),
+            plan_ms: 0.0,
+            passes: stamper.into_passes(),
+            stamps,
         })
     }
 
@@ -525,7 +538,7 @@ impl Renderer {
         let mut run = 0;
         while run < planned {
             self.device.submit_and_wait("bounce round", |cmd| {
-                self.record_round(cmd, slot, plan, data, run);
+                self.record_round(cmd, slot, plan, data, run, &Stamper::new(None));
                 Ok(())
             })?;
             run += 1;
@@ -539,7 +552,7 @@ impl Renderer {
         }
         let read = run.checked_sub(1).map(|last| plan.rounds[last].write_slot);
         let ((), serial) = self.device.submit("main pass", |cmd| {
-            self.record_main(cmd, slot, data, read);
+            self.record_main(cmd, slot, data, read, &Stamper::new(None));
             Ok(())
         })?;
         let reason = match changes.last() {
@@ -560,7 +573,9 @@ impl Renderer {
                 reason,
             },
             cpu_ms: cpu_start.elapsed().as_secs_f64() * 1e3,
-            timed: false,
+            plan_ms: 0.0,
+            passes: Vec::new(),
+            stamps: 0,
         })
     }
 
@@ -582,14 +597,16 @@ impl Renderer {
         self.finished += 1;
         let mut timing = FrameTiming {
             cpu_ms: p.cpu_ms,
+            plan_ms: p.plan_ms,
             ..Default::default()
         };
-        if let (true, Some(t)) = (p.timed, &slot.timestamps) {
-            let ns = t.read(p.rounds.planned as u32 + 2);
-            let ms: Vec<f64> = ns.windows(2).map(|w| (w[1] - w[0]) / 1e6).collect();
+        if let (true, Some(t)) = (p.stamps > 0, &slot.timestamps) {
+            let ns = t.read(p.stamps);
             timing.gpu_ms = ns.last().map(|n| n / 1e6);
-            timing.main_gpu_ms = ms.last().copied();
-            timing.round_gpu_ms = ms[..ms.len() - 1].to_vec();
+            timing.passes = pass_timings(&p.passes, &ns);
+            let of = |kind: PassKind| timing.passes.iter().filter(move |t| t.kind == kind).map(|t| t.gpu_ms);
+            timing.round_gpu_ms = of(PassKind::Round).collect();
+            timing.main_gpu_ms = Some(of(PassKind::Sky).chain(of(PassKind::Main)).sum());
         }
         Ok(Frame {
             width: self.main.width,
@@ -617,24 +634,40 @@ impl Renderer {
 
     /// Records round `round` (0-based) of the plan: every probe render it
     /// holds, reading the probes as round - 1 left them.
-    fn record_round(&self, cmd: &Cmd<'_>, slot: &FrameSlot, plan: &FramePlan, data: &FrameData, round: usize) {
+    fn record_round(
+        &self,
+        cmd: &Cmd<'_>,
+        slot: &FrameSlot,
+        plan: &FramePlan,
+        data: &FrameData,
+        round: usize,
+        stamper: &Stamper<'_>,
+    ) {
         let r = &plan.rounds[round];
         let inputs = self.inputs(slot, &self.passes.probe, r.read_slot);
         let first_render: usize = plan.rounds[..round].iter().map(|r| r.renders.len()).sum();
-        cmd.begin_label(&format!("bounce round {}", round + 1));
+        cmd.begin_label(&format!("round {}", round + 1));
         for (j, render) in r.renders.iter().enumerate() {
             let index = first_render + j;
             let calls = &data.render_calls[index];
+            let target = (r.number, r.write_slot);
             self.probes
-                .record(cmd, render, r.write_slot, first_face_view(index), calls, &inputs);
+                .record(cmd, render, target, first_face_view(index), calls, &inputs, stamper);
         }
         cmd.end_label();
     }
 
     /// The main pass, sampling the probes of slot `read`.
-    fn record_main(&self, cmd: &Cmd<'_>, slot: &FrameSlot, data: &FrameData, read: Option<usize>) {
+    fn record_main(
+        &self,
+        cmd: &Cmd<'_>,
+        slot: &FrameSlot,
+        data: &FrameData,
+        read: Option<usize>,
+        stamper: &Stamper<'_>,
+    ) {
         let inputs = self.inputs(slot, &self.passes.main, read);
-        self.main.record(cmd, data, &inputs, &slot.readback);
+        self.main.record(cmd, data, &inputs, &slot.readback, stamper);
     }
 
     /// The largest change of any texel channel between what `round` wrote and
@@ -668,6 +701,11 @@ impl Renderer {
         }
         self.probes
             .read_back(&self.device, index, self.plan.main_read_slot.unwrap_or(0))
+    }
+
+    /// The strategy probes are rendered with (after any fallback).
+    pub fn strategy(&self) -> Strategy {
+        self.probes.strategy
     }
 
     pub fn probe_size(&self) -> u32 {

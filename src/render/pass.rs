@@ -132,6 +132,7 @@ pub fn record_view(
     view_index: u32,
     calls: &[(DrawCall, Range<u32>)],
     sky_instances: Range<u32>,
+    after_sky: Option<&dyn Fn()>,
 ) {
     cmd.begin_label(target.name);
     let clear = [
@@ -159,6 +160,9 @@ pub fn record_view(
     cmd.bind_pipeline(graphics, &inputs.pipelines.sky);
     push(0);
     cmd.draw(3, sky_instances);
+    if let Some(f) = after_sky {
+        f();
+    }
     cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
     cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
     for (call, instances) in calls {

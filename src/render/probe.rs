@@ -14,6 +14,7 @@
 use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::plan::ProbeRender;
+use super::timing::{PassKind, Stamper};
 use crate::error::Result;
 use crate::gpu_scene::camera::CubeFace;
 use crate::gpu_scene::texture::{upload_textures, Upload};
@@ -130,16 +131,20 @@ impl ProbeTargets {
         }
     }
 
-    /// Records the six faces of `render.probe` into `write_slot`: views
-    /// `first_view`..+6 (+X..-Z), each face drawing the calls that meet it.
+    /// Records the six faces of `render.probe` in `round` into `write_slot`:
+    /// views `first_view`..+6 (+X..-Z), each face drawing the calls that meet
+    /// it, each pass timed and labelled "probe NAME round K face +X" (or
+    /// "probe NAME round K (multiview)").
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         cmd: &Cmd<'_>,
         render: &ProbeRender,
-        write_slot: usize,
+        (round, write_slot): (u32, usize),
         first_view: u32,
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
+        stamper: &Stamper<'_>,
     ) {
         let Some(array) = &self.array else { return };
         let name = &self.names[render.probe];
@@ -151,7 +156,14 @@ impl ProbeTargets {
                 framebuffer: fb,
                 flip_y: false,
             };
-            record_view(cmd, &target, inputs, first, calls, sky);
+            let start = stamper.last();
+            record_view(cmd, &target, inputs, first, calls, sky, None);
+            let kind = if self.strategy == Strategy::PerFace {
+                PassKind::Face
+            } else {
+                PassKind::Probe
+            };
+            stamper.pass(cmd, label.to_string(), kind, start);
         };
         match self.strategy {
             Strategy::PerFace => {
@@ -161,7 +173,7 @@ impl ProbeTargets {
                         .filter(|c| c.faces & (1 << f) != 0)
                         .map(|&c| (c, 0..1))
                         .collect();
-                    let label = format!("probe {name} face {}", CubeFace::ALL[f].label());
+                    let label = format!("probe {name} round {round} face {}", CubeFace::ALL[f].label());
                     view(&label, fb, first_view + f as u32, &face, 0..1);
                 }
             }
@@ -169,7 +181,13 @@ impl ProbeTargets {
             // every face sees the union of the calls.
             Strategy::Multiview => {
                 let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
-                view(&format!("probe {name} (multiview)"), &fbs[0], first_view, &all, 0..1);
+                view(
+                    &format!("probe {name} round {round} (multiview)"),
+                    &fbs[0],
+                    first_view,
+                    &all,
+                    0..1,
+                );
             }
             // One instance per face an object meets (gl_InstanceIndex is the
             // face): a draw per run of consecutive faces.
@@ -178,7 +196,13 @@ impl ProbeTargets {
                     .iter()
                     .flat_map(|&c| face_runs(c.faces).into_iter().map(move |r| (c, r)))
                     .collect();
-                view(&format!("probe {name} (layered)"), &fbs[0], first_view, &runs, 0..6);
+                view(
+                    &format!("probe {name} round {round} (layered)"),
+                    &fbs[0],
+                    first_view,
+                    &runs,
+                    0..6,
+                );
             }
         }
     }

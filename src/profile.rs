@@ -1,0 +1,254 @@
+//! `cubeflect profile`: what each frame of a scene costs, pass by pass. GPU
+//! timestamps around every probe face (per-face rendering) or probe pass
+//! (multiview, layered), every bounce round, the sky and the main pass; CPU
+//! time to plan and record; the work each frame did and skipped. Reported as a
+//! table (median, min, max over the frames), JSON, and a Chrome trace-event
+//! file that Perfetto and chrome://tracing open.
+
+use crate::error::Result;
+use crate::render::plan::Work;
+use crate::render::timing::{PassKind, PassTiming};
+use crate::scene::Strategy;
+use crate::{prepare, Job};
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// One profiled frame.
+#[derive(Debug, Clone)]
+pub struct FrameProfile {
+    pub index: usize,
+    /// Scene time, in seconds.
+    pub time: f64,
+    pub gpu_ms: Option<f64>,
+    pub cpu_ms: f64,
+    pub plan_ms: f64,
+    pub rounds: usize,
+    pub work: Work,
+    pub passes: Vec<PassTiming>,
+    /// On the profile's clock (ms since it began): when the frame's submit
+    /// began and ended, and when the host waited for it and read it back.
+    pub submitted_at_ms: f64,
+    pub submit_ms: f64,
+    pub finish_at_ms: f64,
+    pub finish_ms: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct ProfileReport {
+    pub device: String,
+    pub scene: String,
+    pub strategy: Strategy,
+    pub frames: Vec<FrameProfile>,
+}
+
+/// Renders `frames` frames of the job's scene, frame i at `time + i / fps`,
+/// two in flight, and times them.
+pub fn profile(job: &Job, frames: u32, fps: f64) -> Result<ProfileReport> {
+    crate::check_frames(frames, fps)?;
+    let (mut scene, device, mut renderer) = prepare(job)?;
+    let start = Instant::now();
+    let ms = |t: Instant| (t - start).as_secs_f64() * 1e3;
+    let mut out: Vec<FrameProfile> = Vec::new();
+    let mut pending: Vec<(f64, f64, f64)> = Vec::new();
+    let mut finish = |renderer: &mut crate::render::Renderer, pending: &mut Vec<(f64, f64, f64)>| -> Result<()> {
+        let (time, at, dur) = pending.remove(0);
+        let t0 = Instant::now();
+        let frame = renderer.finish()?;
+        let index = out.len();
+        out.push(FrameProfile {
+            index,
+            time,
+            gpu_ms: frame.timing.gpu_ms,
+            cpu_ms: frame.timing.cpu_ms,
+            plan_ms: frame.timing.plan_ms,
+            rounds: frame.rounds.run,
+            work: frame.work,
+            passes: frame.timing.passes,
+            submitted_at_ms: at,
+            submit_ms: dur,
+            finish_at_ms: ms(t0),
+            finish_ms: t0.elapsed().as_secs_f64() * 1e3,
+        });
+        Ok(())
+    };
+    for i in 0..frames {
+        if renderer.in_flight() >= crate::render::FRAMES_IN_FLIGHT {
+            finish(&mut renderer, &mut pending)?;
+        }
+        let time = job.time + i as f64 / fps;
+        scene.set_time(time);
+        let t0 = Instant::now();
+        renderer.submit(&scene)?;
+        pending.push((time, ms(t0), t0.elapsed().as_secs_f64() * 1e3));
+    }
+    while renderer.in_flight() > 0 {
+        finish(&mut renderer, &mut pending)?;
+    }
+    device.check_validation()?;
+    Ok(ProfileReport {
+        device: format!("{} ({})", device.info.name, device.info.driver_info),
+        scene: job.scene.display().to_string(),
+        strategy: renderer.strategy(),
+        frames: out,
+    })
+}
+
+/// (median, min, max); NaN for no values.
+fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    v.sort_by(f64::total_cmp);
+    (v[v.len() / 2], v[0], v[v.len() - 1])
+}
+
+impl ProfileReport {
+    /// Passes by name in first-seen order, with every frame's time for them.
+    fn by_pass(&self) -> Vec<(String, PassKind, Vec<f64>)> {
+        let mut rows: Vec<(String, PassKind, Vec<f64>)> = Vec::new();
+        for f in &self.frames {
+            for p in &f.passes {
+                match rows.iter_mut().find(|r| r.0 == p.name) {
+                    Some(r) => r.2.push(p.gpu_ms),
+                    None => rows.push((p.name.clone(), p.kind, vec![p.gpu_ms])),
+                }
+            }
+        }
+        rows
+    }
+
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "device: {}\nscene: {}\nstrategy: {}, {} frame(s)\n",
+            self.device,
+            self.scene,
+            self.strategy.name(),
+            self.frames.len()
+        );
+        if self.strategy != Strategy::PerFace {
+            let _ = writeln!(
+                s,
+                "note: {} renders all six faces of a probe in one pass: probe passes are timed, a per-face share is not measured",
+                self.strategy.name()
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{:<44} {:>6} {:>10} {:>10} {:>10}",
+            "pass", "kind", "median ms", "min ms", "max ms"
+        );
+        for (name, kind, times) in self.by_pass() {
+            let (med, min, max) = spread(times);
+            let _ = writeln!(s, "{name:<44} {:>6} {med:>10.3} {min:>10.3} {max:>10.3}", kind.name());
+        }
+        let rows: [(&str, Vec<f64>); 4] = [
+            ("frame GPU", self.frames.iter().filter_map(|f| f.gpu_ms).collect()),
+            (
+                "frame CPU (plan + record)",
+                self.frames.iter().map(|f| f.cpu_ms).collect(),
+            ),
+            ("  plan", self.frames.iter().map(|f| f.plan_ms).collect()),
+            ("  record", self.frames.iter().map(|f| f.cpu_ms - f.plan_ms).collect()),
+        ];
+        for (name, v) in rows {
+            let (med, min, max) = spread(v);
+            let _ = writeln!(s, "{name:<44} {:>6} {med:>10.3} {min:>10.3} {max:>10.3}", "");
+        }
+        let _ = writeln!(s, "frame  time   GPU ms  probes r/s  faces r/s   draws issued/culled");
+        for f in &self.frames {
+            let w = &f.work;
+            let _ = writeln!(
+                s,
+                "{:>5} {:>6.3} {:>8} {:>5}/{:<5} {:>5}/{:<5} {:>8}/{}",
+                f.index,
+                f.time,
+                f.gpu_ms.map_or("-".into(), |g| format!("{g:.3}")),
+                w.probes_rendered,
+                w.probes_total - w.probes_rendered,
+                w.faces_rendered,
+                w.faces_skipped,
+                w.draws_issued,
+                w.draws_culled
+            );
+        }
+        s
+    }
+
+    pub fn to_json(&self) -> Value {
+        let frames: Vec<Value> = self
+            .frames
+            .iter()
+            .map(|f| {
+                let w = &f.work;
+                json!({
+                    "index": f.index,
+                    "time": f.time,
+                    "gpu_ms": f.gpu_ms,
+                    "cpu_ms": f.cpu_ms,
+                    "plan_ms": f.plan_ms,
+                    "rounds": f.rounds,
+                    "probes": {"total": w.probes_total, "rendered": w.probes_rendered,
+                               "skipped": w.probes_total - w.probes_rendered},
+                    "faces": {"rendered": w.faces_rendered, "skipped": w.faces_skipped},
+                    "draws": {"issued": w.draws_issued, "culled": w.draws_culled},
+                    "passes": f.passes.iter().map(|p| json!({
+                        "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        json!({
+            "device": self.device,
+            "scene": self.scene,
+            "strategy": self.strategy.name(),
+            "frames": frames,
+        })
+    }
+
+    /// Chrome trace events: pid 1 is the GPU (each frame's passes, placed from
+    /// the later of its submission and the previous frame's end: Vulkan does
+    /// not tie the two clocks together here), pid 2 the CPU (plan, record,
+    /// wait and read back). Times in microseconds.
+    pub fn trace(&self) -> Value {
+        let us = |ms: f64| (ms * 1e3).round() as i64;
+        let mut events = vec![
+            json!({"ph": "M", "pid": 1, "name": "process_name", "args": {"name": "GPU"}}),
+            json!({"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "CPU"}}),
+        ];
+        let mut gpu_free = 0.0f64;
+        for f in &self.frames {
+            let submit_end = f.submitted_at_ms + f.submit_ms;
+            let cpu = [
+                (format!("plan frame {}", f.index), f.submitted_at_ms, f.plan_ms),
+                (
+                    format!("record frame {}", f.index),
+                    f.submitted_at_ms + f.plan_ms,
+                    (f.submit_ms - f.plan_ms).max(0.0),
+                ),
+                (
+                    format!("wait and read back frame {}", f.index),
+                    f.finish_at_ms,
+                    f.finish_ms,
+                ),
+            ];
+            for (name, at, dur) in cpu {
+                events.push(
+                    json!({"ph": "X", "pid": 2, "tid": 1, "name": name, "ts": us(at), "dur": us(dur), "cat": "cpu"}),
+                );
+            }
+            let begin = submit_end.max(gpu_free);
+            for p in &f.passes {
+                // Rounds enclose their probe passes: a track of their own.
+                let tid = if p.kind == PassKind::Round { 2 } else { 1 };
+                events.push(json!({
+                    "ph": "X", "pid": 1, "tid": tid, "name": p.name, "cat": p.kind.name(),
+                    "ts": us(begin + p.start_ms), "dur": us(p.gpu_ms),
+                    "args": {"frame": f.index},
+                }));
+            }
+            gpu_free = begin + f.gpu_ms.unwrap_or(0.0);
+        }
+        json!({"traceEvents": events, "displayTimeUnit": "ms"})
+    }
+}
