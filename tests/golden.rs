@@ -65,6 +65,16 @@ fn room_scene() {
 }
 
 #[test]
+fn gallery_scene() {
+    golden("gallery");
+}
+
+#[test]
+fn gallery_moving_scene() {
+    golden("gallery_moving");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()

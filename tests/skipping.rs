@@ -46,8 +46,8 @@ fn shipped() -> Vec<std::path::PathBuf> {
 }
 
 #[test]
-fn culling_each_face_gives_the_no_skip_picture_on_every_shipped_scene() {
-    let mut culled_somewhere = false;
+fn every_skip_gives_the_no_skip_picture_on_every_shipped_scene() {
+    let (mut culled_somewhere, mut faces_skipped_somewhere, mut probes_skipped_somewhere) = (false, false, false);
     for path in shipped() {
         let scene = load(&path, &small());
         for strategy in cubeflect::scene::Strategy::ALL {
@@ -62,12 +62,18 @@ fn culling_each_face_gives_the_no_skip_picture_on_every_shipped_scene() {
                 path.display(),
                 strategy.name()
             );
-            assert_eq!(skip.work.faces_rendered, all.work.faces_rendered);
+            assert!(skip.work.faces_rendered <= all.work.faces_rendered);
             assert!(skip.work.draws_issued <= all.work.draws_issued);
             assert_eq!(all.work.draws_culled, 0, "--no-skip culls nothing");
+            assert_eq!(all.work.faces_skipped, 0, "--no-skip renders every face");
             culled_somewhere |= skip.work.draws_culled > 0 && strategy != cubeflect::scene::Strategy::Multiview;
+            faces_skipped_somewhere |= skip.work.faces_skipped > 0;
+            probes_skipped_somewhere |= skip.work.probes_rendered < all.work.probes_rendered;
         }
     }
+    // scenes/gallery.toml: flat mirrors need few faces, mirrors behind the camera none.
+    assert!(faces_skipped_somewhere, "no shipped scene skipped a face");
+    assert!(probes_skipped_somewhere, "no shipped scene left an unseen mirror alone");
     assert!(
         culled_somewhere,
         "no shipped scene culled a single draw: culling is off"

@@ -2,6 +2,7 @@
 //! GPU's per-frame data, records the probe faces and the main pass, and reads
 //! the picture back, with up to `FRAMES_IN_FLIGHT` frames on the GPU at once.
 
+pub mod faces;
 pub mod frame_data;
 pub mod limits;
 pub mod main_pass;
@@ -209,8 +210,10 @@ pub struct Renderer {
     _set_layouts: [DescriptorSetLayout; 2],
     _pool: DescriptorPool,
     slots: Vec<FrameSlot>,
-    /// The probe inputs the probe images were last rendered for.
+    /// What the probe images hold from the frames submitted so far.
     history: Option<ProbeHistory>,
+    /// The slot the last submitted frame's main pass sampled.
+    main_read_slot: Option<usize>,
     /// Frames submitted and frames finished so far; frame i uses slot i % N.
     submitted: u64,
     finished: u64,
@@ -293,7 +296,12 @@ impl Renderer {
     /// Uploads the scene and creates every target, pipeline and per-frame
     /// resource its frames need.
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<Renderer> {
-        let plan = FramePlan::new(scene);
+        // Sized for the most any frame renders: every face of every probe.
+        let everything = PlanOptions {
+            no_skip: true,
+            history: None,
+        };
+        let plan = FramePlan::with_options(scene, &everything);
         let strategy = limits::choose_strategy(&device.info, &scene.render);
         limits::check_limits(&device.info, scene, &plan, strategy, FRAMES_IN_FLIGHT as u32)?;
         let gpu = GpuScene::new(device, scene)?;
@@ -353,6 +361,7 @@ impl Renderer {
             _pool: pool,
             slots,
             history: None,
+            main_read_slot: None,
             submitted: 0,
             finished: 0,
         })
@@ -421,10 +430,12 @@ impl Renderer {
             no_skip: scene.render.no_skip,
             // With `converge` the rounds that run depend on the probes' content:
             // nothing is reused across frames.
-            history: self.history.filter(|_| scene.render.converge.is_none()),
+            history: self.history.clone().filter(|_| scene.render.converge.is_none()),
         };
         let plan = FramePlan::with_options(scene, &options);
-        if plan.shape() != self.plan.shape() {
+        // The renderer was made for every face of every probe (the plan of
+        // `--no-skip`); a frame may need fewer rounds, never more.
+        if plan.probes.len() != self.plan.probes.len() || plan.planned_rounds > self.plan.planned_rounds {
             return Err(Error::BadInput(format!(
                 "{}: the scene's mirrors or bounces changed since the renderer was made",
                 scene.path.display()
@@ -452,7 +463,8 @@ impl Renderer {
             ..pending
         });
         // What the probes hold once this frame has run.
-        self.history = Some(plan.inputs);
+        self.history = Some(plan.history.clone());
+        self.main_read_slot = plan.main_read_slot;
         self.submitted += 1;
         Ok(())
     }
@@ -506,7 +518,7 @@ impl Renderer {
         Ok(Pending {
             serial,
             ssaa: 1,
-            faces_rendered: plan.face_count(),
+            faces_rendered: plan.face_count(self.probes.strategy),
             work: plan.work(self.probes.strategy),
             rounds: RoundsReport {
                 run: planned,
@@ -700,7 +712,7 @@ impl Renderer {
             return Err(Error::BadInput("read_probe() with frames in flight".into()));
         }
         self.probes
-            .read_back(&self.device, index, self.plan.main_read_slot.unwrap_or(0))
+            .read_back(&self.device, index, self.main_read_slot.unwrap_or(0))
     }
 
     /// The strategy probes are rendered with (after any fallback).

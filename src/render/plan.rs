@@ -12,6 +12,7 @@
 //! what it writes. A probe that is stable after s rounds is rendered in rounds
 //! 1..=s+1: both of its slots then hold its final content.
 
+use super::faces::{flat_mirror, flat_mirror_faces, visible_from_camera, FlatMirror};
 use crate::gpu_scene::camera::{CubeFace, DepthRange};
 use crate::scene::{Aabb, Lookup, Scene};
 use glam::DVec3;
@@ -55,6 +56,9 @@ pub struct ProbePlan {
     /// Rounds after which more rounds cannot change this probe (None: never,
     /// it sees a cycle of mirrors).
     pub stable_after: Option<u32>,
+    /// The faces anything samples this frame (0: nobody sees the reflector,
+    /// the probe is not updated).
+    pub faces: u8,
 }
 
 /// One probe re-rendered in one round: its six faces, in Vulkan's layer order.
@@ -62,6 +66,8 @@ pub struct ProbePlan {
 pub struct ProbeRender {
     /// Index into `FramePlan::probes`.
     pub probe: usize,
+    /// The faces rendered (bit f: face f); the others keep what they held.
+    pub faces: u8,
     /// The objects some face draws (never the reflector itself), each with
     /// the faces it meets.
     pub draws: Vec<Draw>,
@@ -103,6 +109,8 @@ pub enum Stop {
     Stable,
     /// `lookup = "trace"`: mirrors trace their rays, no probe is rendered.
     Traced,
+    /// No reflector is in view, nor seen by a probe that is: none is updated.
+    Unseen,
 }
 
 /// The work of one frame: probe renders (a probe in a round), cube faces, and
@@ -118,15 +126,17 @@ pub struct Work {
     pub draws_culled: usize,
 }
 
-/// What the probe images hold from an earlier frame: the signature of the
-/// probe inputs (object poses) they were rendered for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What the probe images hold from earlier frames: the signature of the probe
+/// inputs (object poses) they were rendered for, and per probe the faces
+/// rendered for those inputs.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ProbeHistory {
     pub inputs: u64,
+    pub valid: Vec<u8>,
 }
 
 /// What a plan may skip.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct PlanOptions {
     /// Render everything (`--no-skip`): no culling, no reuse.
     pub no_skip: bool,
@@ -145,8 +155,8 @@ pub struct FramePlan {
     /// The probes hold this frame's content already: an earlier frame
     /// rendered them for the same inputs (nothing they see has moved).
     pub reused: bool,
-    /// The probe inputs (object poses) this frame's probe content is for.
-    pub inputs: ProbeHistory,
+    /// What the probes hold once this frame has run.
+    pub history: ProbeHistory,
     pub stop: Stop,
     /// The slot the main pass samples after the last round.
     pub main_read_slot: Option<usize>,
@@ -218,9 +228,55 @@ pub fn faces_meeting(centre: DVec3, bounds: &Aabb) -> u8 {
     mask
 }
 
+/// Per reflector, the faces of its probe that anything samples this frame: the
+/// main camera's view of it, then (bounces >= 2) every probe whose rendered
+/// faces meet it, until nothing grows. `no_skip`: every face of every probe.
+fn needed_faces(scene: &Scene, reflectors: &[usize], no_skip: bool) -> Vec<u8> {
+    if no_skip {
+        return vec![ALL_FACES; reflectors.len()];
+    }
+    let lookup = scene.render.lookup;
+    // Bilinear fetches reach a texel or two across a face edge.
+    let margin = 4.0 / scene.render.cube_size.max(1) as f64;
+    let bounds: Vec<Aabb> = reflectors.iter().map(|&r| scene.objects[r].bounds).collect();
+    let centres: Vec<DVec3> = bounds.iter().map(Aabb::center).collect();
+    let flat: Vec<Option<FlatMirror>> = reflectors.iter().map(|&r| flat_mirror(scene, r)).collect();
+    let seen_from = |p: usize, viewer: DVec3| match &flat[p] {
+        Some(m) => flat_mirror_faces(m, centres[p], viewer, lookup, margin),
+        None => ALL_FACES,
+    };
+    let mut faces: Vec<u8> = (0..reflectors.len())
+        .map(|p| {
+            if visible_from_camera(scene, &bounds[p]) {
+                seen_from(p, scene.camera.eye)
+            } else {
+                0
+            }
+        })
+        .collect();
+    if scene.render.bounces >= 2 {
+        loop {
+            let mut grew = false;
+            for q in 0..reflectors.len() {
+                for p in 0..reflectors.len() {
+                    if p != q && faces_meeting(centres[q], &bounds[p]) & faces[q] != 0 {
+                        let more = faces[p] | seen_from(p, centres[q]);
+                        grew |= more != faces[p];
+                        faces[p] = more;
+                    }
+                }
+            }
+            if !grew {
+                break;
+            }
+        }
+    }
+    faces
+}
+
 /// A signature of what probes show that can change while a renderer lives:
 /// every object's pose (materials, lights and the environment are fixed).
-pub fn probe_inputs(scene: &Scene) -> ProbeHistory {
+pub fn probe_inputs(scene: &Scene) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
     for o in &scene.objects {
@@ -228,7 +284,7 @@ pub fn probe_inputs(scene: &Scene) -> ProbeHistory {
             v.to_bits().hash(&mut h);
         }
     }
-    ProbeHistory { inputs: h.finish() }
+    h.finish()
 }
 
 impl FramePlan {
@@ -248,31 +304,45 @@ impl FramePlan {
         let bounces = scene.render.bounces;
         let reflectors: Vec<usize> = scene.reflectors().collect();
         let probe_of = |object: usize| reflectors.iter().position(|&r| r == object);
-        // Every probe draws every other object, so it sees every other reflector.
+        let faces = needed_faces(scene, &reflectors, options.no_skip);
+        // Probe q sees reflector p when p meets a face of q that is rendered.
         let sees: Vec<Vec<usize>> = (0..reflectors.len())
-            .map(|p| (0..reflectors.len()).filter(|&q| q != p).collect())
+            .map(|q| {
+                let centre = scene.objects[reflectors[q]].bounds.center();
+                (0..reflectors.len())
+                    .filter(|&p| p != q && faces_meeting(centre, &scene.objects[reflectors[p]].bounds) & faces[q] != 0)
+                    .collect()
+            })
             .collect();
         let stable = stable_after(&sees);
         let mut probes: Vec<ProbePlan> = reflectors
             .iter()
             .zip(&stable)
-            .map(|(&r, &stable_after)| {
+            .zip(&faces)
+            .map(|((&r, &stable_after), &faces)| {
                 let b = &scene.objects[r].bounds;
                 ProbePlan {
                     reflector: r,
                     centre: b.center(),
                     depth: DepthRange::for_probe(b, &bounds),
                     stable_after,
+                    faces,
                 }
             })
             .collect();
-        let needed = stable.iter().map(|s| s.unwrap_or(u32::MAX)).max().unwrap_or(0);
+        let needed = probes
+            .iter()
+            .filter(|p| p.faces != 0)
+            .map(|p| p.stable_after.unwrap_or(u32::MAX))
+            .max()
+            .unwrap_or(0);
         let round_count = bounces.min(needed);
         let traced = scene.render.lookup == Lookup::Trace;
         let stop = match (bounces, reflectors.len()) {
             (0, _) => Stop::NoBounces,
             (_, 0) => Stop::NoMirrors,
             _ if traced => Stop::Traced,
+            _ if needed == 0 => Stop::Unseen,
             _ if round_count < bounces => Stop::Stable,
             _ => Stop::AllRounds,
         };
@@ -285,9 +355,9 @@ impl FramePlan {
         for number in 1..=round_count {
             let read_slot = (number >= 2).then_some(number as usize % 2);
             let renders: Vec<ProbeRender> = (0..probes.len())
-                .filter(|&p| probes[p].stable_after.is_none_or(|s| number <= s + 1))
+                .filter(|&p| probes[p].faces != 0 && probes[p].stable_after.is_none_or(|s| number <= s + 1))
                 .map(|p| {
-                    let centre = probes[p].centre;
+                    let (centre, rendered) = (probes[p].centre, probes[p].faces);
                     let draws = scene
                         .objects
                         .iter()
@@ -304,13 +374,17 @@ impl FramePlan {
                             faces: if options.no_skip {
                                 ALL_FACES
                             } else {
-                                faces_meeting(centre, &o.bounds)
+                                faces_meeting(centre, &o.bounds) & rendered
                             },
                         })
                         // An object no face sees is not drawn at all.
                         .filter(|d| d.faces != 0)
                         .collect();
-                    ProbeRender { probe: p, draws }
+                    ProbeRender {
+                        probe: p,
+                        faces: rendered,
+                        draws,
+                    }
                 })
                 .collect();
             rounds.push(Round {
@@ -339,18 +413,34 @@ impl FramePlan {
         let inputs = probe_inputs(scene);
         let planned_rounds = rounds.len();
         // Static probes stay: content does not depend on the camera, so when
-        // no pose changed since the probes were rendered, they are reused.
-        let reused = !options.no_skip && planned_rounds > 0 && options.history == Some(inputs);
+        // no pose changed since the probes were rendered, and every face needed
+        // now was rendered then, they are reused.
+        let kept = options
+            .history
+            .as_ref()
+            .filter(|h| h.inputs == inputs && h.valid.len() == probes.len());
+        let reused = !options.no_skip
+            && planned_rounds > 0
+            && kept.is_some_and(|h| probes.iter().zip(&h.valid).all(|(p, v)| p.faces & !v == 0));
         if reused {
             rounds.clear();
         }
+        let history = ProbeHistory {
+            inputs,
+            valid: (0..probes.len())
+                .map(|p| {
+                    let rendered = if rounds.is_empty() { 0 } else { probes[p].faces };
+                    rendered | kept.map_or(0, |h| h.valid[p])
+                })
+                .collect(),
+        };
         FramePlan {
             bounces,
             probes,
             rounds,
             planned_rounds,
             reused,
-            inputs,
+            history,
             stop,
             main_read_slot,
             main_draws,
@@ -372,9 +462,15 @@ impl FramePlan {
         (self.probes.len(), self.planned_rounds)
     }
 
-    /// Cube faces rendered this frame, over all rounds.
-    pub fn face_count(&self) -> usize {
-        self.rounds.iter().map(|r| r.renders.len() * 6).sum()
+    /// Cube faces rendered this frame, over all rounds (multiview renders
+    /// all six of a probe it renders at all).
+    pub fn face_count(&self, strategy: crate::scene::Strategy) -> usize {
+        self.renders()
+            .map(|(_, r)| match strategy {
+                crate::scene::Strategy::Multiview => 6,
+                _ => r.faces.count_ones() as usize,
+            })
+            .sum()
     }
 
     /// Every probe render of the frame in recording order, with its round.
@@ -387,6 +483,7 @@ impl FramePlan {
     /// six faces of a pass once it meets any).
     pub fn work(&self, strategy: crate::scene::Strategy) -> Work {
         let objects = self.main_draws.len();
+        // A frame that skips nothing renders every probe in every round it needs.
         let total = self.probes.len() * self.planned_rounds;
         let rendered = self.renders().count();
         let mut issued = objects;
@@ -398,11 +495,12 @@ impl FramePlan {
                 _ => r.draw_counts().0,
             };
         }
+        let faces = self.face_count(strategy);
         Work {
             probes_total: total,
             probes_rendered: rendered,
-            faces_rendered: rendered * 6,
-            faces_skipped: (total - rendered) * 6,
+            faces_rendered: faces,
+            faces_skipped: total * 6 - faces,
             draws_issued: issued,
             draws_culled: candidates - issued,
         }
@@ -426,6 +524,7 @@ impl FramePlan {
                 self.bounces
             ),
             Stop::AllRounds => format!("{n} round(s), as bounces = {} asks", self.bounces),
+            Stop::Unseen => "no mirror is in view: no probe rendered".into(),
             Stop::Stable if self.probes.len() == 1 => format!(
                 "{n} round(s) of bounces = {}: a single reflector, so later rounds would be identical",
                 self.bounces
@@ -478,7 +577,7 @@ mod tests {
         let plan = FramePlan::new(&scene(TWO_MIRRORS, 1));
         assert_eq!(plan.probes.len(), 2);
         assert_eq!(plan.rounds.len(), 1);
-        assert_eq!(plan.face_count(), 12);
+        assert_eq!(plan.face_count(crate::scene::Strategy::PerFace), 12);
         for (round, render) in plan.renders() {
             assert_eq!(round.read_slot, None);
             let reflector = plan.probes[render.probe].reflector;
@@ -538,7 +637,7 @@ mod tests {
             }
         }
         assert_eq!(plan.main_read_slot, Some(1));
-        assert_eq!(plan.face_count(), 32 * 12);
+        assert_eq!(plan.face_count(crate::scene::Strategy::PerFace), 32 * 12);
     }
 
     #[test]
@@ -664,14 +763,11 @@ mod tests {
         let s = scene(TWO_MIRRORS, 2);
         let first = FramePlan::new(&s);
         assert!(!first.reused && first.rounds.len() == 2);
-        let history = Some(first.inputs);
-        let again = FramePlan::with_options(
-            &s,
-            &PlanOptions {
-                no_skip: false,
-                history,
-            },
-        );
+        let keep = |no_skip: bool| PlanOptions {
+            no_skip,
+            history: Some(first.history.clone()),
+        };
+        let again = FramePlan::with_options(&s, &keep(false));
         assert!(again.reused && again.rounds.is_empty());
         assert_eq!(again.main_read_slot, first.main_read_slot);
         assert_eq!(
@@ -679,31 +775,17 @@ mod tests {
             "the main pass samples the kept probes"
         );
         assert_eq!(again.shape(), first.shape());
-        let forced = FramePlan::with_options(&s, &PlanOptions { no_skip: true, history });
+        assert_eq!(again.history, first.history);
+        let forced = FramePlan::with_options(&s, &keep(true));
         assert!(!forced.reused && forced.rounds.len() == 2);
         // A moved object: re-render.
         let mut moved = s.clone();
         moved.objects[1].object_to_world.w_axis.x += 0.5;
-        let plan = FramePlan::with_options(
-            &moved,
-            &PlanOptions {
-                no_skip: false,
-                history,
-            },
-        );
+        let plan = FramePlan::with_options(&moved, &keep(false));
         assert!(!plan.reused && plan.rounds.len() == 2);
-        // A moved camera alone does not count.
+        // A moved camera alone does not count (spheres: every face is needed anyway).
         let mut looked = s.clone();
         looked.camera.eye.x += 3.0;
-        assert!(
-            FramePlan::with_options(
-                &looked,
-                &PlanOptions {
-                    no_skip: false,
-                    history
-                }
-            )
-            .reused
-        );
+        assert!(FramePlan::with_options(&looked, &keep(false)).reused);
     }
 }

@@ -167,7 +167,8 @@ impl ProbeTargets {
         };
         match self.strategy {
             Strategy::PerFace => {
-                for (f, fb) in fbs.iter().enumerate() {
+                // Faces nothing samples are not rendered: they keep what they hold.
+                for (f, fb) in fbs.iter().enumerate().filter(|(f, _)| render.faces & (1 << f) != 0) {
                     let face: Vec<_> = calls
                         .iter()
                         .filter(|c| c.faces & (1 << f) != 0)
