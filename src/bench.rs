@@ -28,6 +28,8 @@ pub struct BenchOptions {
     pub strategies: Vec<Strategy>,
     pub lookups: Vec<Lookup>,
     pub bounces: Vec<u32>,
+    /// Also time every setting with every skip off (`--no-skip`).
+    pub no_skip: bool,
     pub validation: bool,
 }
 
@@ -39,6 +41,8 @@ pub struct BenchRow {
     /// 0 for lookup "trace" (no probes).
     pub cube_size: u32,
     pub bounces: u32,
+    /// Rendered with every skip off.
+    pub no_skip: bool,
     pub gpu_ms: f64,
     pub cpu_ms: f64,
     /// Probe faces per frame and the GPU time of one, on average.
@@ -112,18 +116,21 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                 seconds: reference.seconds,
             });
             let mut settings = Vec::new();
-            for &lookup in &opts.lookups {
-                if lookup == Lookup::Trace {
-                    settings.push((Strategy::Multiview, lookup, 0));
-                    continue;
-                }
-                for &strategy in &opts.strategies {
-                    for &size in &opts.cube_sizes {
-                        settings.push((strategy, lookup, size));
+            let skips: &[bool] = if opts.no_skip { &[false, true] } else { &[false] };
+            for &no_skip in skips {
+                for &lookup in &opts.lookups {
+                    if lookup == Lookup::Trace {
+                        settings.push((Strategy::Multiview, lookup, 0, no_skip));
+                        continue;
+                    }
+                    for &strategy in &opts.strategies {
+                        for &size in &opts.cube_sizes {
+                            settings.push((strategy, lookup, size, no_skip));
+                        }
                     }
                 }
             }
-            for (strategy, lookup, size) in settings {
+            for (strategy, lookup, size, no_skip) in settings {
                 if strategy_unsupported(&device.info, strategy).is_some() {
                     continue;
                 }
@@ -131,10 +138,12 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                 scene.render.origin.strategy_chosen = true;
                 scene.render.lookup = lookup;
                 scene.render.cube_size = size.max(1);
+                scene.render.no_skip = no_skip;
                 progress(&format!(
-                    "{name}: {} {} cube {size} bounces {bounces}",
+                    "{name}: {} {} cube {size} bounces {bounces}{}",
                     strategy.name(),
-                    lookup.name()
+                    lookup.name(),
+                    if no_skip { " (no skip)" } else { "" }
                 ));
                 let (frame, timing) = time_setting(&device, &mut scene, opts.frames)?;
                 let image = frame.image().to_srgb8();
@@ -145,6 +154,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
                     lookup,
                     cube_size: size,
                     bounces,
+                    no_skip,
                     gpu_ms: timing.gpu_ms,
                     cpu_ms: timing.cpu_ms,
                     faces: frame.faces_rendered,
@@ -175,13 +185,15 @@ struct SettingTiming {
 }
 
 /// One warm-up frame, then `frames` timed ones, two in flight; returns the
-/// last frame and the medians.
+/// last frame and the medians. Every frame renders its probes as a frame of
+/// a moving scene would (nothing is kept from the frame before): a still
+/// scene would otherwise time its main pass alone. Culling and face skipping
+/// stay on unless the scene says `no_skip`.
 fn time_setting(device: &Arc<Device>, scene: &mut Scene, frames: u32) -> Result<(Frame, SettingTiming)> {
     let mut renderer = Renderer::new(device, scene)?;
     let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
-    let times = vec![scene.time; frames as usize + 1];
     let mut last = None;
-    renderer.render_sequence(scene, &times, FRAMES_IN_FLIGHT, |i, frame| {
+    let mut take = |i: usize, frame: Frame| {
         if i > 0 {
             let t = &frame.timing;
             gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
@@ -191,8 +203,20 @@ fn time_setting(device: &Arc<Device>, scene: &mut Scene, frames: u32) -> Result<
             }
         }
         last = Some(frame);
-        Ok(())
-    })?;
+    };
+    let mut done = 0;
+    for _ in 0..=frames {
+        if renderer.in_flight() >= FRAMES_IN_FLIGHT {
+            take(done, renderer.finish()?);
+            done += 1;
+        }
+        renderer.forget_probes();
+        renderer.submit(scene)?;
+    }
+    while renderer.in_flight() > 0 {
+        take(done, renderer.finish()?);
+        done += 1;
+    }
     let frame = last.expect("at least one frame rendered");
     Ok((
         frame,
@@ -224,12 +248,13 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10} {:>9} {:>6} {:>10} {:>8} {:>7} {:>7} {:>7}  pareto",
+            "{:<28} {:>9} {:>9} {:>5} {:>3} {:>4} {:>10} {:>9} {:>6} {:>10} {:>8} {:>7} {:>7} {:>7}  pareto",
             "scene",
             "strategy",
             "lookup",
             "cube",
             "b",
+            "skip",
             "gpu ms",
             "cpu ms",
             "faces",
@@ -242,7 +267,7 @@ impl BenchReport {
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "{:<28} {:>9} {:>9} {:>5} {:>3} {:>10.3} {:>9.3} {:>6} {:>10} {:>8.5} {:>7.2} {:>7.4} {:>7.4}  {}",
+                "{:<28} {:>9} {:>9} {:>5} {:>3} {:>4} {:>10.3} {:>9.3} {:>6} {:>10} {:>8.5} {:>7.2} {:>7.4} {:>7.4}  {}",
                 r.scene,
                 if r.lookup == Lookup::Trace {
                     "-"
@@ -256,6 +281,7 @@ impl BenchReport {
                     r.cube_size.to_string()
                 },
                 r.bounces,
+                if r.no_skip { "off" } else { "on" },
                 r.gpu_ms,
                 r.cpu_ms,
                 r.faces,
@@ -299,12 +325,13 @@ impl BenchReport {
         for (i, r) in self.rows.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "    {{\"scene\": \"{}\", \"strategy\": \"{}\", \"lookup\": \"{}\", \"cube_size\": {}, \"bounces\": {}, \"gpu_ms\": {}, \"cpu_ms\": {}, \"faces\": {}, \"face_gpu_ms\": {}, \"error\": {}, \"pareto\": {}}}{}",
+                "    {{\"scene\": \"{}\", \"strategy\": \"{}\", \"lookup\": \"{}\", \"cube_size\": {}, \"bounces\": {}, \"no_skip\": {}, \"gpu_ms\": {}, \"cpu_ms\": {}, \"faces\": {}, \"face_gpu_ms\": {}, \"error\": {}, \"pareto\": {}}}{}",
                 esc(&r.scene),
                 r.strategy.name(),
                 r.lookup.name(),
                 r.cube_size,
                 r.bounces,
+                r.no_skip,
                 num(r.gpu_ms),
                 num(r.cpu_ms),
                 r.faces,
@@ -479,6 +506,7 @@ mod tests {
             lookup: Lookup::Infinite,
             cube_size: 64,
             bounces: 1,
+            no_skip: false,
             gpu_ms: gpu,
             cpu_ms: 0.1,
             faces: 6,

@@ -205,6 +205,9 @@ struct BenchArgs {
     lookups: Vec<String>,
     #[arg(long, value_delimiter = ',', default_value = "1")]
     bounces: Vec<u32>,
+    /// Also time every setting with every skip off: what skipping buys.
+    #[arg(long)]
+    no_skip: bool,
     #[arg(long)]
     validate: bool,
 }
@@ -365,6 +368,7 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         strategies: a.strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
         lookups: a.lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
         bounces: a.bounces,
+        no_skip: a.no_skip,
         validation: validation(a.validate),
     };
     let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;

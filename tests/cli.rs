@@ -768,3 +768,46 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--frames must be between 1 and"), "{}", stderr(&o));
 }
+
+#[test]
+fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
+    let case = Case::new();
+    let json = case.path("b.json");
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let mut args = vec![
+        "bench",
+        scene.to_str().unwrap(),
+        "--width",
+        "48",
+        "--height",
+        "36",
+        "--spp",
+        "2",
+    ];
+    args.extend([
+        "--frames",
+        "1",
+        "--cube-sizes",
+        "32",
+        "--strategies",
+        "per-face",
+        "--lookups",
+        "infinite",
+    ]);
+    args.extend(["--no-skip", "--json", json.to_str().unwrap()]);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{j}");
+    assert_eq!(
+        (rows[0]["no_skip"].clone(), rows[1]["no_skip"].clone()),
+        (false.into(), true.into())
+    );
+    let rmse = |r: &serde_json::Value| r["error"]["rmse"].as_f64().unwrap();
+    assert!(
+        (rmse(&rows[0]) - rmse(&rows[1])).abs() < 1e-3,
+        "skipping changed the error: {j}"
+    );
+    assert_eq!(rows[0]["faces"], rows[1]["faces"], "spheres need every face either way");
+}

@@ -715,6 +715,12 @@ impl Renderer {
             .read_back(&self.device, index, self.main_read_slot.unwrap_or(0))
     }
 
+    /// Forgets what the probes hold: the next frame renders them whatever
+    /// moved (the benchmark times frames of a moving scene this way).
+    pub fn forget_probes(&mut self) {
+        self.history = None;
+    }
+
     /// The strategy probes are rendered with (after any fallback).
     pub fn strategy(&self) -> Strategy {
         self.probes.strategy
