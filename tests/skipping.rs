@@ -193,3 +193,27 @@ fn sixty_four_mirrors_render_each_into_its_own_cube() {
     let all = frames(&scene, &[0.0], true);
     assert!(max_difference(&frame.image(), &all[0].image()) <= 1);
 }
+
+#[test]
+fn update_modes_decide_which_frames_render_a_probe() {
+    // The orbit scene moves: on-change would render every frame; "once" and
+    // "every 2" render what they promise, and the frames still validate.
+    let path = repo().join("scenes/orbit.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    for (mode, expect) in [
+        ("\"once\"", [true, false, false, false]),
+        ("{ every = 2 }", [true, false, true, false]),
+    ] {
+        let moded = text.replace(
+            "material = { kind = \"mirror\"",
+            &format!("probe = {{ update = {mode} }}\nmaterial = {{ kind = \"mirror\""),
+        );
+        assert_ne!(moded, text, "the scene has mirrors to give a mode");
+        let scene = scene_text("orbit.toml", &moded, &small());
+        let got: Vec<bool> = frames(&scene, &[0.0, 0.25, 0.5, 0.75], false)
+            .iter()
+            .map(|f| f.faces_rendered > 0)
+            .collect();
+        assert_eq!(got, expect, "update = {mode}");
+    }
+}

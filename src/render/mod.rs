@@ -300,6 +300,7 @@ impl Renderer {
         let everything = PlanOptions {
             no_skip: true,
             history: None,
+            frame: 0,
         };
         let plan = FramePlan::with_options(scene, &everything);
         let strategy = limits::choose_strategy(&device.info, &scene.render);
@@ -431,6 +432,7 @@ impl Renderer {
             // With `converge` the rounds that run depend on the probes' content:
             // nothing is reused across frames.
             history: self.history.clone().filter(|_| scene.render.converge.is_none()),
+            frame: self.submitted,
         };
         let plan = FramePlan::with_options(scene, &options);
         // The renderer was made for every face of every probe (the plan of

@@ -14,7 +14,7 @@
 
 use super::faces::{flat_mirror, flat_mirror_faces, visible_from_camera, FlatMirror};
 use crate::gpu_scene::camera::{CubeFace, DepthRange};
-use crate::scene::{Aabb, Lookup, Scene};
+use crate::scene::{Aabb, Lookup, Scene, UpdateMode};
 use glam::DVec3;
 
 /// Where a mirror's reflected light comes from in one pass.
@@ -133,6 +133,8 @@ pub struct Work {
 pub struct ProbeHistory {
     pub inputs: u64,
     pub valid: Vec<u8>,
+    /// Per probe, the frame that last rendered it.
+    pub last_rendered: Vec<Option<u64>>,
 }
 
 /// What a plan may skip.
@@ -142,6 +144,8 @@ pub struct PlanOptions {
     pub no_skip: bool,
     /// What the probes hold, when an earlier frame rendered them.
     pub history: Option<ProbeHistory>,
+    /// This frame's number (update modes count frames).
+    pub frame: u64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -274,6 +278,49 @@ fn needed_faces(scene: &Scene, reflectors: &[usize], no_skip: bool) -> Vec<u8> {
     faces
 }
 
+/// Per probe, the faces to render this frame. Static probes stay: content does
+/// not depend on the camera, so "on-change" probes (the default) are rendered
+/// only when a pose changed since the probes were rendered or a face needed
+/// now was not rendered then, and then all of them together (a probe's rounds
+/// read the others' rounds of the same frame). The other modes trade that
+/// exactness for time: "always" every frame, "once" the first time, "every N"
+/// N frames after the last; `slice = "faces"` one face a frame in turn after
+/// the first render.
+fn faces_this_frame(scene: &Scene, probes: &[ProbePlan], options: &PlanOptions, inputs: u64) -> Vec<u8> {
+    if options.no_skip {
+        return vec![ALL_FACES; probes.len()];
+    }
+    let history = options
+        .history
+        .as_ref()
+        .filter(|h| h.valid.len() == probes.len() && h.last_rendered.len() == probes.len());
+    let last = |p: usize| history.and_then(|h| h.last_rendered[p]);
+    let on_change_due = probes.iter().enumerate().any(|(p, probe)| {
+        scene.objects[probe.reflector].probe_update.mode == UpdateMode::OnChange
+            && probe.faces != 0
+            && !history.is_some_and(|h| h.inputs == inputs && probe.faces & !h.valid[p] == 0)
+    });
+    let frame = options.frame;
+    probes
+        .iter()
+        .enumerate()
+        .map(|(p, probe)| {
+            let update = scene.objects[probe.reflector].probe_update;
+            let due = match update.mode {
+                UpdateMode::OnChange => on_change_due,
+                UpdateMode::Always => true,
+                UpdateMode::Once => last(p).is_none(),
+                UpdateMode::Every(n) => last(p).is_none_or(|l| frame >= l + n as u64),
+            };
+            match (due, update.slice_faces && last(p).is_some()) {
+                (false, _) => 0,
+                (true, false) => probe.faces,
+                (true, true) => probe.faces & (1 << (frame % 6)),
+            }
+        })
+        .collect()
+}
+
 /// A signature of what probes show that can change while a renderer lives:
 /// every object's pose (materials, lights and the environment are fixed).
 pub fn probe_inputs(scene: &Scene) -> u64 {
@@ -295,6 +342,7 @@ impl FramePlan {
             &PlanOptions {
                 no_skip: scene.render.no_skip,
                 history: None,
+                frame: 0,
             },
         )
     }
@@ -412,25 +460,42 @@ impl FramePlan {
             .collect();
         let inputs = probe_inputs(scene);
         let planned_rounds = rounds.len();
-        // Static probes stay: content does not depend on the camera, so when
-        // no pose changed since the probes were rendered, and every face needed
-        // now was rendered then, they are reused.
-        let kept = options
-            .history
-            .as_ref()
-            .filter(|h| h.inputs == inputs && h.valid.len() == probes.len());
-        let reused = !options.no_skip
-            && planned_rounds > 0
-            && kept.is_some_and(|h| probes.iter().zip(&h.valid).all(|(p, v)| p.faces & !v == 0));
+        let this_frame = faces_this_frame(scene, &probes, options, inputs);
+        // Only the probes due this frame are rendered, each with its faces.
+        for round in &mut rounds {
+            round.renders.retain_mut(|r| {
+                r.faces &= this_frame[r.probe];
+                for d in &mut r.draws {
+                    d.faces &= this_frame[r.probe];
+                }
+                r.draws.retain(|d| d.faces != 0);
+                r.faces != 0
+            });
+        }
+        let reused = planned_rounds > 0 && rounds.iter().all(|r| r.renders.is_empty());
         if reused {
             rounds.clear();
         }
+        let kept = options
+            .history
+            .as_ref()
+            .filter(|h| h.valid.len() == probes.len() && h.last_rendered.len() == probes.len());
+        let rendered = |p: usize| rounds.iter().any(|r| r.renders.iter().any(|x| x.probe == p));
         let history = ProbeHistory {
             inputs,
             valid: (0..probes.len())
                 .map(|p| {
-                    let rendered = if rounds.is_empty() { 0 } else { probes[p].faces };
-                    rendered | kept.map_or(0, |h| h.valid[p])
+                    let now = if rendered(p) { this_frame[p] } else { 0 };
+                    now | kept.filter(|h| h.inputs == inputs).map_or(0, |h| h.valid[p])
+                })
+                .collect(),
+            last_rendered: (0..probes.len())
+                .map(|p| {
+                    if rendered(p) {
+                        Some(options.frame)
+                    } else {
+                        kept.and_then(|h| h.last_rendered[p])
+                    }
                 })
                 .collect(),
         };
@@ -766,6 +831,7 @@ mod tests {
         let keep = |no_skip: bool| PlanOptions {
             no_skip,
             history: Some(first.history.clone()),
+            frame: 1,
         };
         let again = FramePlan::with_options(&s, &keep(false));
         assert!(again.reused && again.rounds.is_empty());
@@ -787,5 +853,81 @@ mod tests {
         let mut looked = s.clone();
         looked.camera.eye.x += 3.0;
         assert!(FramePlan::with_options(&looked, &keep(false)).reused);
+    }
+
+    #[test]
+    fn update_modes_re_render_on_their_own_schedule() {
+        let probe = |name: &str, x: f64, probe: &str| {
+            format!(
+                "[[object]]\nname = \"{name}\"\nmesh = \"sphere\"\ntranslate = [{x}, 0.0, 0.0]\nscale = 0.4\n\
+                 material = {{ kind = \"mirror\" }}\n[object.probe]\n{probe}\n"
+            )
+        };
+        let mut text = String::from("[camera]\neye = [0.0, 0.0, 12.0]\ntarget = [0.0, 0.0, 0.0]\n");
+        text += &probe("still", -4.0, "update = \"on-change\"");
+        text += &probe("always", -2.0, "update = \"always\"");
+        text += &probe("once", 0.0, "update = \"once\"");
+        text += &probe("every3", 2.0, "update = { every = 3 }");
+        text += &probe("sliced", 4.0, "update = \"always\"\nslice = \"faces\"");
+        let s = scene(&text, 1);
+        let mut history = None;
+        let mut seen: Vec<Vec<u8>> = Vec::new();
+        for frame in 0..7 {
+            let plan = FramePlan::with_options(
+                &s,
+                &PlanOptions {
+                    no_skip: false,
+                    history: history.clone(),
+                    frame,
+                },
+            );
+            let mut faces = vec![0u8; 5];
+            for (_, r) in plan.renders() {
+                faces[r.probe] |= r.faces;
+            }
+            seen.push(faces);
+            history = Some(plan.history);
+        }
+        let rendered = |p: usize| (0..7).filter(|&f| seen[f][p] != 0).collect::<Vec<_>>();
+        assert_eq!(rendered(0), vec![0], "on-change, nothing moves: frame 0 only");
+        assert_eq!(rendered(1), (0..7).collect::<Vec<_>>(), "always");
+        assert_eq!(rendered(2), vec![0], "once");
+        assert_eq!(rendered(3), vec![0, 3, 6], "every 3 frames");
+        assert_eq!(seen[0][4], ALL_FACES, "a sliced probe renders whole the first time");
+        for f in 1..7 {
+            assert_eq!(seen[f as usize][4], 1 << (f % 6), "frame {f}: one face in turn");
+        }
+        // Without skipping every probe renders every frame, whatever its mode.
+        let plan = FramePlan::with_options(
+            &s,
+            &PlanOptions {
+                no_skip: true,
+                history,
+                frame: 7,
+            },
+        );
+        assert_eq!(plan.renders().count(), 5);
+    }
+
+    #[test]
+    fn bad_update_modes_name_the_file_and_line() {
+        let base = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n[[object]]\nmesh = \"sphere\"\nmaterial = { kind = \"mirror\" }\n[object.probe]\n";
+        for (probe, wanted) in [
+            ("update = \"sometimes\"", "unknown update \"sometimes\""),
+            (
+                "update = { every = 0 }",
+                "update every must be 1 to 100000 frames, got 0",
+            ),
+            ("slice = \"rows\"", "unknown slice \"rows\""),
+        ] {
+            let e = Scene::parse(
+                Path::new("u.toml"),
+                &format!("{base}{probe}\n"),
+                &RenderOverrides::default(),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("u.toml:8:") && e.contains(wanted), "{e}");
+        }
     }
 }

@@ -555,6 +555,7 @@ impl Builder<'_> {
         let mesh = self.mesh(&f.mesh)?;
         let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
         let mesh_bounds = self.meshes[mesh].bounds;
+        let mut probe_update = ProbeUpdate::default();
         let probe_box = match &f.probe {
             None => None,
             Some(p) => {
@@ -562,6 +563,7 @@ impl Builder<'_> {
                     return Err(self.loc.at(p.span(), "[object.probe] is for mirrors"));
                 }
                 let pf = p.get_ref();
+                probe_update = self.probe_update(pf)?;
                 match (&pf.box_min, &pf.box_max) {
                     (Some(lo), Some(hi)) => {
                         let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
@@ -588,9 +590,51 @@ impl Builder<'_> {
             animation,
             mesh_bounds,
             probe_box,
+            probe_update,
         };
         object.set_time(0.0);
         Ok(object)
+    }
+
+    fn probe_update(&self, pf: &file::ProbeFile) -> Result<ProbeUpdate, SceneError> {
+        let mode = match &pf.update {
+            None => UpdateMode::OnChange,
+            Some(u) => match u.get_ref() {
+                file::UpdateFile::Named(n) => match n.as_str() {
+                    "on-change" => UpdateMode::OnChange,
+                    "always" => UpdateMode::Always,
+                    "once" => UpdateMode::Once,
+                    other => {
+                        return Err(self.loc.at(
+                            u.span(),
+                            format!("unknown update \"{other}\", expected \"on-change\", \"always\", \"once\" or {{ every = N }}"),
+                        ))
+                    }
+                },
+                file::UpdateFile::Every(e) => {
+                    if !(1..=100_000).contains(&e.every) {
+                        return Err(self
+                            .loc
+                            .at(u.span(), format!("update every must be 1 to 100000 frames, got {}", e.every)));
+                    }
+                    UpdateMode::Every(e.every as u32)
+                }
+            },
+        };
+        let slice_faces = match &pf.slice {
+            None => false,
+            Some(s) => match s.get_ref().as_str() {
+                "faces" => true,
+                "none" => false,
+                other => {
+                    return Err(self.loc.at(
+                        s.span(),
+                        format!("unknown slice \"{other}\", expected \"faces\" or \"none\""),
+                    ))
+                }
+            },
+        };
+        Ok(ProbeUpdate { mode, slice_faces })
     }
 
     fn material(&mut self, m: &S<file::MaterialFile>) -> Result<Material, SceneError> {

@@ -115,6 +115,22 @@ pub struct ObjectFile {
 pub struct ProbeFile {
     pub box_min: Option<S<[f64; 3]>>,
     pub box_max: Option<S<[f64; 3]>>,
+    pub update: Option<S<UpdateFile>>,
+    pub slice: Option<S<String>>,
+}
+
+/// `update = "on-change" | "always" | "once"` or `update = { every = N }`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum UpdateFile {
+    Named(String),
+    Every(EveryFile),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EveryFile {
+    pub every: i64,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]

@@ -113,6 +113,29 @@ pub struct Object {
     pub mesh_bounds: Aabb,
     /// Mirrors: the proxy box of `lookup = "box"` (None: the scene's bounds).
     pub probe_box: Option<Aabb>,
+    /// Mirrors: when the probe is re-rendered.
+    pub probe_update: ProbeUpdate,
+}
+
+/// When a mirror's probe is re-rendered (`[object.probe] update`, `slice`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ProbeUpdate {
+    pub mode: UpdateMode,
+    /// `slice = "faces"`: after its first render, one face a frame in turn.
+    pub slice_faces: bool,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum UpdateMode {
+    /// When anything it shows may have changed (the default).
+    #[default]
+    OnChange,
+    /// Every frame.
+    Always,
+    /// The first frame only.
+    Once,
+    /// Every N frames (frame 0, N, 2N, ...).
+    Every(u32),
 }
 
 impl Object {
