@@ -31,7 +31,7 @@ pub struct DeviceInfo {
     pub multiview: bool,
     pub shader_output_layer: bool,
     /// shaderSampledImageArrayDynamicIndexing; without it the fragment shader
-    /// selects probes and textures with a switch over constant indices.
+    /// selects textures with a switch over constant indices.
     pub dynamic_indexing: bool,
     pub ray_tracing_pipeline: bool,
     pub ray_query: bool,
@@ -121,7 +121,7 @@ impl DeviceInfo {
                     w.push("multiview refused (lavapipe before Mesa 25 puts every view in layer 0)");
                 }
                 if !self.dynamic_indexing {
-                    w.push("probes and textures picked by a switch (no shaderSampledImageArrayDynamicIndexing)");
+                    w.push("textures picked by a switch (no shaderSampledImageArrayDynamicIndexing)");
                 }
                 if w.is_empty() {
                     "none".to_string()
