@@ -194,6 +194,7 @@ impl ProfileReport {
                     "draws": {"issued": w.draws_issued, "culled": w.draws_culled},
                     "passes": f.passes.iter().map(|p| json!({
                         "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,
+                        "start_ms": p.start_ms,
                     })).collect::<Vec<_>>(),
                 })
             })

@@ -719,6 +719,41 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
         round1 + 1e-6 >= sum_faces,
         "round 1 {round1} ms < its faces {sum_faces} ms"
     );
+    // The passes chain: each face starts where the one before ended, a round
+    // spans its faces, the sky starts where the last round ended, the main
+    // pass where the sky did, and it ends the frame.
+    let (start, dur) = (
+        |p: &serde_json::Value| p["start_ms"].as_f64().unwrap(),
+        |p: &serde_json::Value| p["gpu_ms"].as_f64().unwrap(),
+    );
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+    let faces: Vec<_> = passes.iter().filter(|p| p["kind"] == "face").collect();
+    assert!(close(start(faces[0]), 0.0), "the first face starts the frame");
+    for w in faces.windows(2) {
+        let same_round =
+            w[0]["name"].as_str().unwrap().contains("round 1 ") == w[1]["name"].as_str().unwrap().contains("round 1 ");
+        if same_round {
+            assert!(
+                close(start(w[0]) + dur(w[0]), start(w[1])),
+                "{} then {}",
+                w[0]["name"],
+                w[1]["name"]
+            );
+        }
+    }
+    let find = |n: &str| passes.iter().find(|p| p["name"] == n).unwrap();
+    let (r1, r2, sky, main) = (find("round 1"), find("round 2"), find("sky"), find("main"));
+    assert!(close(start(r1), 0.0) && close(start(r1) + dur(r1), start(r2)));
+    let last_face = faces.last().unwrap();
+    assert!(
+        start(last_face) + dur(last_face) <= start(r2) + dur(r2) + 1e-6,
+        "round 2 ends after its last face (its own stamp follows the face's)"
+    );
+    assert!(close(start(sky), start(r2) + dur(r2)) && close(start(main), start(sky) + dur(sky)));
+    assert!(
+        close(start(main) + dur(main), f0["gpu_ms"].as_f64().unwrap()),
+        "main ends the frame"
+    );
     // A still scene: the next frames keep their probes.
     assert_eq!(frames[1]["probes"]["rendered"], 0);
     assert_eq!(frames[1]["faces"]["skipped"], 24);
@@ -773,7 +808,7 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
 fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
     let case = Case::new();
     let json = case.path("b.json");
-    let scene = repo().join("scenes/two_mirrors.toml");
+    let scene = repo().join("scenes/gallery.toml");
     let mut args = vec![
         "bench",
         scene.to_str().unwrap(),
@@ -809,5 +844,9 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
         (rmse(&rows[0]) - rmse(&rows[1])).abs() < 1e-3,
         "skipping changed the error: {j}"
     );
-    assert_eq!(rows[0]["faces"], rows[1]["faces"], "spheres need every face either way");
+    let faces = |r: &serde_json::Value| r["faces"].as_u64().unwrap();
+    assert!(
+        faces(&rows[0]) < faces(&rows[1]),
+        "the gallery's flat panels need fewer faces: {j}"
+    );
 }

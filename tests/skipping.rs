@@ -217,3 +217,33 @@ fn update_modes_decide_which_frames_render_a_probe() {
         assert_eq!(got, expect, "update = {mode}");
     }
 }
+
+#[test]
+fn the_moving_gallery_matches_no_skip_along_its_walk_with_two_bounces() {
+    // Flat panels, spheres and moving objects, with faces grown through the
+    // probes that see each mirror (bounces = 2), frame after frame.
+    let o = cubeflect::scene::RenderOverrides {
+        bounces: Some(2),
+        ..small()
+    };
+    let scene = load(&repo().join("scenes/gallery_moving.toml"), &o);
+    let times = [0.0, 3.0, 7.0, 13.0];
+    let skip = frames(&scene, &times, false);
+    let all = frames(&scene, &times, true);
+    for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+        let d = max_difference(&a.image(), &b.image());
+        assert!(d <= 1, "t = {}: differs by {d}/255 from --no-skip", times[i]);
+        assert!(
+            a.work.faces_skipped > 0,
+            "t = {}: no face skipped: {:?}",
+            times[i],
+            a.work
+        );
+        assert!(
+            a.work.draws_issued < b.work.draws_issued / 2,
+            "t = {}: {:?}",
+            times[i],
+            a.work
+        );
+    }
+}

@@ -930,4 +930,62 @@ mod tests {
             assert!(e.contains("u.toml:8:") && e.contains(wanted), "{e}");
         }
     }
+
+    #[test]
+    fn faces_grow_from_the_camera_through_the_probes_that_see_a_mirror() {
+        // A flat mirror in front of the camera facing it, and a flat mirror
+        // behind the camera facing the first: the camera never sees the second,
+        // but with two bounces the first one's probe does.
+        let text = r#"
+            [camera]
+            eye = [0.0, 0.0, 0.0]
+            target = [0.0, 0.0, -1.0]
+            fov_y = 40.0
+            [[object]]
+            name = "ahead"
+            mesh = "plane"
+            translate = [0.0, 0.0, -5.0]
+            rotate = [90.0, 0.0, 0.0]
+            material = { kind = "mirror" }
+            [[object]]
+            name = "behind"
+            mesh = "plane"
+            translate = [0.0, 0.0, 5.0]
+            rotate = [-90.0, 0.0, 0.0]
+            material = { kind = "mirror" }
+            [[object]]
+            mesh = "cube"
+            translate = [3.0, 0.0, 0.0]
+            scale = 0.3
+            material = { kind = "unlit" }
+        "#;
+        let one = FramePlan::new(&scene(text, 1));
+        let ahead = one.probes[0].faces;
+        assert!(
+            ahead != 0 && ahead != ALL_FACES,
+            "a flat mirror in view needs some faces: {ahead:06b}"
+        );
+        assert_eq!(ahead & 0b10_0000, 0, "it faces +Z: its probe's -Z face is behind it");
+        assert_eq!(
+            one.probes[1].faces, 0,
+            "one bounce: nothing samples the mirror behind the camera"
+        );
+        assert_eq!(one.renders().count(), 1);
+        let two = FramePlan::new(&scene(text, 2));
+        assert_ne!(
+            two.probes[1].faces, 0,
+            "two bounces: the probe ahead sees the mirror behind"
+        );
+        assert!(two.renders().any(|(_, r)| r.probe == 1));
+        // Without skipping, every face of both.
+        let all = FramePlan::with_options(
+            &scene(text, 2),
+            &PlanOptions {
+                no_skip: true,
+                history: None,
+                frame: 0,
+            },
+        );
+        assert!(all.probes.iter().all(|p| p.faces == ALL_FACES));
+    }
 }
