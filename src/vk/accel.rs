@@ -122,14 +122,7 @@ fn build_one(
     name: &str,
 ) -> Result<AccelerationStructure> {
     let mut props = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut props);
-    // SAFETY: a plain query of this device's physical device.
-    unsafe {
-        device
-            .instance
-            .raw
-            .get_physical_device_properties2(device.physical, &mut props2)
-    };
+    device.query_properties(&mut props);
     let scratch_align = props.min_acceleration_structure_scratch_offset_alignment.max(1) as u64;
     let geometries = [geometry];
     let mut info = vk::AccelerationStructureBuildGeometryInfoKHR::default()

@@ -402,6 +402,18 @@ impl Device {
         self.check_validation()
     }
 
+    /// Fills an extension block of the physical device's properties
+    /// (acceleration structure, ray-tracing pipeline limits, ...).
+    pub fn query_properties<T: vk::ExtendsPhysicalDeviceProperties2 + ?Sized>(&self, block: &mut T) {
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(block);
+        // SAFETY: a plain query of this device's physical device.
+        unsafe {
+            self.instance
+                .raw
+                .get_physical_device_properties2(self.physical, &mut props2)
+        };
+    }
+
     /// The optimal-tiling features of `format`.
     pub fn format_features(&self, format: vk::Format) -> vk::FormatFeatureFlags {
         // SAFETY: a plain query of this device's physical device.

@@ -127,14 +127,7 @@ fn shader_binding_table(
     name: &str,
 ) -> Result<(Buffer, [vk::StridedDeviceAddressRegionKHR; 3])> {
     let mut props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut props);
-    // SAFETY: a plain query of this device's physical device.
-    unsafe {
-        device
-            .instance
-            .raw
-            .get_physical_device_properties2(device.physical, &mut props2)
-    };
+    device.query_properties(&mut props);
     let handle = props.shader_group_handle_size as u64;
     let stride = align(handle, props.shader_group_handle_alignment as u64);
     let base = props.shader_group_base_alignment.max(1) as u64;
