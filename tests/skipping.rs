@@ -247,3 +247,48 @@ fn the_moving_gallery_matches_no_skip_along_its_walk_with_two_bounces() {
         );
     }
 }
+
+#[test]
+fn a_floor_mirror_with_skipped_faces_matches_the_ray_traced_reference() {
+    // An independent check of the faces a flat mirror needs: it reflects the
+    // sky (infinitely far: the infinite lookup is exact there) and a far box,
+    // and the ray tracer knows what it must show. A face wrongly skipped would
+    // leave black or stale texels in the mirror.
+    let text = r#"
+        [camera]
+        eye = [0.0, 2.0, 6.0]
+        target = [0.0, 0.0, 0.0]
+        fov_y = 50.0
+        [render]
+        width = 160
+        height = 120
+        cube_size = 128
+        strategy = "per-face"
+        [environment]
+        equirect = "assets/sky.png"
+        [[object]]
+        name = "floor mirror"
+        mesh = "plane"
+        scale = 3.0
+        material = { kind = "mirror" }
+        [[object]]
+        mesh = "cube"
+        translate = [0.0, 4.0, -40.0]
+        scale = 3.0
+        material = { kind = "unlit", color = [0.9, 0.1, 0.1] }
+    "#;
+    let scene = scene_text("floor_mirror.toml", text, &cubeflect::scene::RenderOverrides::default());
+    let device = device();
+    let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        frame.work.faces_skipped >= 3,
+        "a floor mirror seen from above needs few faces: {:?}",
+        frame.work
+    );
+    let reference = cubeflect::reference::render_reference(&device, &scene, 16).unwrap();
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    let m = cubeflect::metrics::compare(&frame.image().to_srgb8(), &reference.image.to_srgb8(), None).unwrap();
+    eprintln!("floor mirror against the reference: {m:?}");
+    assert!(m.rmse < 0.03 && m.ssim > 0.9, "{m:?}");
+}
