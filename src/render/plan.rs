@@ -1,5 +1,6 @@
 //! Frame planning: what must be drawn this frame, decided on the CPU from the
-//! scene alone: which probes exist, their cameras, how many bounce rounds run
+//! scene and what earlier frames left in the probes (`PlanOptions`): which
+//! probes exist, their cameras, which faces anything samples, how many bounce rounds run
 //! and which probes each round re-renders, which objects each probe face draws
 //! and where each mirror's reflection comes from. Every skip is decided here;
 //! the Vulkan passes only record what the plan says.
