@@ -277,18 +277,27 @@ fn a_floor_mirror_with_skipped_faces_matches_the_ray_traced_reference() {
         scale = 3.0
         material = { kind = "unlit", color = [0.9, 0.1, 0.1] }
     "#;
-    let scene = scene_text("floor_mirror.toml", text, &cubeflect::scene::RenderOverrides::default());
     let device = device();
-    let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
-    let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        frame.work.faces_skipped >= 3,
-        "a floor mirror seen from above needs few faces: {:?}",
-        frame.work
-    );
-    let reference = cubeflect::reference::render_reference(&device, &scene, 16).unwrap();
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    let m = cubeflect::metrics::compare(&frame.image().to_srgb8(), &reference.image.to_srgb8(), None).unwrap();
-    eprintln!("floor mirror against the reference: {m:?}");
-    assert!(m.rmse < 0.03 && m.ssim > 0.9, "{m:?}");
+    let base = scene_text("floor_mirror.toml", text, &cubeflect::scene::RenderOverrides::default());
+    let reference = cubeflect::reference::render_reference(&device, &base, 16).unwrap();
+    // Per-face passes skip the faces; multiview narrows its view mask to them.
+    for strategy in [
+        cubeflect::scene::Strategy::PerFace,
+        cubeflect::scene::Strategy::Multiview,
+    ] {
+        let mut scene = base.clone();
+        scene.render.strategy = strategy;
+        let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+        let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            frame.work.faces_skipped >= 3,
+            "{}: a floor mirror seen from above needs few faces: {:?}",
+            strategy.name(),
+            frame.work
+        );
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        let m = cubeflect::metrics::compare(&frame.image().to_srgb8(), &reference.image.to_srgb8(), None).unwrap();
+        eprintln!("floor mirror ({}) against the reference: {m:?}", strategy.name());
+        assert!(m.rmse < 0.03 && m.ssim > 0.9, "{}: {m:?}", strategy.name());
+    }
 }

@@ -28,6 +28,7 @@ use main_pass::MainTarget;
 use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
 use probe::ProbeTargets;
+use std::collections::HashMap;
 use std::sync::Arc;
 use timing::{pass_timings, PassKind, PassStamps, PassTiming, Stamper};
 
@@ -193,7 +194,9 @@ struct Passes {
     layout: PipelineLayout,
     main: ViewPipelines,
     probe: ViewPipelines,
-    _fragments: (Fragments, Option<Fragments>),
+    /// Multiview: the probe pipelines of each narrowed view mask, made with it.
+    narrowed: HashMap<u8, ViewPipelines>,
+    fragments: (Fragments, Option<Fragments>),
 }
 
 pub struct Renderer {
@@ -287,7 +290,8 @@ impl Passes {
             layout,
             main: main_pipelines,
             probe: probe_pipelines,
-            _fragments: (fragments, main_fragments),
+            narrowed: HashMap::new(),
+            fragments: (fragments, main_fragments),
         })
     }
 }
@@ -444,6 +448,7 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
+        self.prepare_narrowed(&plan)?;
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
         self.write_slot(k, scene, &data)?;
@@ -468,6 +473,33 @@ impl Renderer {
         self.history = Some(plan.history.clone());
         self.main_read_slot = plan.main_read_slot;
         self.submitted += 1;
+        Ok(())
+    }
+
+    /// Multiview: makes the passes and pipelines of every view mask this plan
+    /// narrows a probe to (once per mask for the renderer's life).
+    fn prepare_narrowed(&mut self, plan: &FramePlan) -> Result<()> {
+        if self.probes.strategy != Strategy::Multiview {
+            return Ok(());
+        }
+        for (_, render) in plan.renders() {
+            let mask = render.faces;
+            if mask == plan::ALL_FACES || self.passes.narrowed.contains_key(&mask) {
+                continue;
+            }
+            self.probes.ensure_narrowed(&self.device, mask)?;
+            let Some(pass) = self.probes.narrowed_pass(mask) else {
+                continue;
+            };
+            let kind = ViewKind {
+                name: &format!("probe multiview {mask:06b}"),
+                variant: "_multiview",
+                front_face: vk::FrontFace::CLOCKWISE,
+            };
+            let pipelines =
+                ViewPipelines::new(&self.device, &kind, &self.passes.fragments.0, &self.passes.layout, pass)?;
+            self.passes.narrowed.insert(mask, pipelines);
+        }
         Ok(())
     }
 
@@ -520,7 +552,7 @@ impl Renderer {
         Ok(Pending {
             serial,
             ssaa: 1,
-            faces_rendered: plan.face_count(self.probes.strategy),
+            faces_rendered: plan.face_count(),
             work: plan.work(self.probes.strategy),
             rounds: RoundsReport {
                 run: planned,
@@ -665,8 +697,15 @@ impl Renderer {
             let index = first_render + j;
             let calls = &data.render_calls[index];
             let target = (r.number, r.write_slot);
+            // A narrowed multiview pass draws with the pipelines of its view mask.
+            let narrowed = self
+                .passes
+                .narrowed
+                .get(&render.faces)
+                .map(|p| self.inputs(slot, p, r.read_slot));
+            let inputs = narrowed.as_ref().unwrap_or(&inputs);
             self.probes
-                .record(cmd, render, target, first_face_view(index), calls, &inputs, stamper);
+                .record(cmd, render, target, first_face_view(index), calls, inputs, stamper);
         }
         cmd.end_label();
     }

@@ -528,15 +528,9 @@ impl FramePlan {
         (self.probes.len(), self.planned_rounds)
     }
 
-    /// Cube faces rendered this frame, over all rounds (multiview renders
-    /// all six of a probe it renders at all).
-    pub fn face_count(&self, strategy: crate::scene::Strategy) -> usize {
-        self.renders()
-            .map(|(_, r)| match strategy {
-                crate::scene::Strategy::Multiview => 6,
-                _ => r.faces.count_ones() as usize,
-            })
-            .sum()
+    /// Cube faces rendered this frame, over all rounds.
+    pub fn face_count(&self) -> usize {
+        self.renders().map(|(_, r)| r.faces.count_ones() as usize).sum()
     }
 
     /// Every probe render of the frame in recording order, with its round.
@@ -545,8 +539,8 @@ impl FramePlan {
     }
 
     /// What this frame renders and skips against a frame that skips nothing,
-    /// for probes drawn with `strategy` (multiview draws an object into all
-    /// six faces of a pass once it meets any).
+    /// for probes drawn with `strategy` (multiview draws an object into every
+    /// face of its pass once it meets any).
     pub fn work(&self, strategy: crate::scene::Strategy) -> Work {
         let objects = self.main_draws.len();
         // A frame that skips nothing renders every probe in every round it needs.
@@ -557,11 +551,11 @@ impl FramePlan {
         for (_, r) in self.renders() {
             candidates += objects.saturating_sub(1) * 6;
             issued += match strategy {
-                crate::scene::Strategy::Multiview => r.draws.len() * 6,
+                crate::scene::Strategy::Multiview => r.draws.len() * r.faces.count_ones() as usize,
                 _ => r.draw_counts().0,
             };
         }
-        let faces = self.face_count(strategy);
+        let faces = self.face_count();
         Work {
             probes_total: total,
             probes_rendered: rendered,
@@ -643,7 +637,7 @@ mod tests {
         let plan = FramePlan::new(&scene(TWO_MIRRORS, 1));
         assert_eq!(plan.probes.len(), 2);
         assert_eq!(plan.rounds.len(), 1);
-        assert_eq!(plan.face_count(crate::scene::Strategy::PerFace), 12);
+        assert_eq!(plan.face_count(), 12);
         for (round, render) in plan.renders() {
             assert_eq!(round.read_slot, None);
             let reflector = plan.probes[render.probe].reflector;
@@ -703,7 +697,7 @@ mod tests {
             }
         }
         assert_eq!(plan.main_read_slot, Some(1));
-        assert_eq!(plan.face_count(crate::scene::Strategy::PerFace), 32 * 12);
+        assert_eq!(plan.face_count(), 32 * 12);
     }
 
     #[test]

@@ -13,7 +13,7 @@
 
 use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
-use super::plan::ProbeRender;
+use super::plan::{ProbeRender, ALL_FACES};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
 use crate::gpu_scene::camera::CubeFace;
@@ -24,6 +24,7 @@ use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Texture};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
+use std::collections::HashMap;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -60,10 +61,23 @@ pub struct ProbeTargets {
     /// A black 1x1 cube array bound by passes that sample no probe (round 1,
     /// a scene without probes): never one whose layers a pass writes.
     placeholder: (Texture, vk::ImageView),
+    /// Multiview passes narrowed to the faces a probe needs, by face mask
+    /// (made when a frame first needs them: render passes of different view
+    /// masks are not compatible, so each has its own framebuffers).
+    narrowed: HashMap<u8, NarrowedPass>,
+}
+
+/// A multiview render pass over some faces, and its framebuffer per cube.
+pub struct NarrowedPass {
+    pub render_pass: RenderPass,
+    framebuffers: Vec<Framebuffer>,
 }
 
 struct ProbeArray {
     image: Image,
+    /// Single-pass strategies: per (slot, probe), the 2D-array view of its six faces.
+    cube_views: Vec<vk::ImageView>,
+    depth_view: vk::ImageView,
     /// Per slot, the cube-array view of every probe's cube in it.
     slot_views: Vec<vk::ImageView>,
     /// Per (slot, probe): per-face, one framebuffer per face (+X..-Z);
@@ -114,7 +128,50 @@ impl ProbeTargets {
             names: names.to_vec(),
             array,
             placeholder,
+            narrowed: HashMap::new(),
         })
+    }
+
+    /// Makes the multiview pass over the faces in `mask` unless it exists.
+    pub fn ensure_narrowed(&mut self, device: &Arc<Device>, mask: u8) -> Result<()> {
+        let Some(array) = &self.array else { return Ok(()) };
+        if self.strategy != Strategy::Multiview || mask == ALL_FACES || self.narrowed.contains_key(&mask) {
+            return Ok(());
+        }
+        let render_pass = RenderPass::new(
+            device,
+            &format!("probe pass (multiview {mask:06b})"),
+            PROBE_FORMAT,
+            DEPTH_FORMAT,
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            mask as u32,
+        )?;
+        let extent = vk::Extent2D {
+            width: self.size,
+            height: self.size,
+        };
+        let framebuffers = array
+            .cube_views
+            .iter()
+            .enumerate()
+            .map(|(cube, view)| {
+                let label = format!("probe cube {cube} faces {mask:06b}");
+                Framebuffer::new(device, &label, &render_pass, &[*view, array.depth_view], extent, 1)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        self.narrowed.insert(
+            mask,
+            NarrowedPass {
+                render_pass,
+                framebuffers,
+            },
+        );
+        Ok(())
+    }
+
+    /// The multiview pass over the faces in `mask`, once `ensure_narrowed` made it.
+    pub fn narrowed_pass(&self, mask: u8) -> Option<&RenderPass> {
+        self.narrowed.get(&mask).map(|n| &n.render_pass)
     }
 
     /// The first layer of probe `probe`'s cube in `slot`.
@@ -178,17 +235,28 @@ impl ProbeTargets {
                     view(&label, fb, first_view + f as u32, &face, 0..1);
                 }
             }
-            // The vertex shader adds the face to the view index (gl_ViewIndex);
-            // every face sees the union of the calls.
+            // The vertex shader adds the face to the view index (gl_ViewIndex,
+            // the face's bit in the view mask); every face of the pass sees the
+            // union of the calls. A probe needing fewer faces uses the pass
+            // whose view mask holds just those (`inputs` carries its pipelines).
             Strategy::Multiview => {
                 let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
-                view(
-                    &format!("probe {name} round {round} (multiview)"),
-                    &fbs[0],
-                    first_view,
-                    &all,
-                    0..1,
-                );
+                let label = format!("probe {name} round {round} (multiview)");
+                match self.narrowed.get(&render.faces) {
+                    Some(n) if render.faces != ALL_FACES => {
+                        let cube = write_slot * self.probes + render.probe;
+                        let start = stamper.last();
+                        let target = ViewTarget {
+                            name: &label,
+                            render_pass: &n.render_pass,
+                            framebuffer: &n.framebuffers[cube],
+                            flip_y: false,
+                        };
+                        record_view(cmd, &target, inputs, first_view, &all, 0..1, None);
+                        stamper.pass(cmd, label.clone(), PassKind::Probe, start);
+                    }
+                    _ => view(&label, &fbs[0], first_view, &all, 0..1),
+                }
             }
             // One instance per face an object meets (gl_InstanceIndex is the
             // face): a draw per run of consecutive faces.
@@ -314,6 +382,7 @@ impl ProbeArray {
             height: size,
         };
         let mut framebuffers = Vec::with_capacity(slots * probes);
+        let mut cube_views = Vec::new();
         for cube in 0..slots * probes {
             let (slot, probe) = (cube / probes, cube % probes);
             let label = format!("probe {} slot {slot}", names[probe]);
@@ -336,6 +405,7 @@ impl ProbeArray {
                 }
                 Strategy::Multiview | Strategy::Layered => {
                     let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, first, 6)?;
+                    cube_views.push(view);
                     let layers = if strategy == Strategy::Layered { 6 } else { 1 };
                     fbs.push(Framebuffer::new(
                         device,
@@ -360,6 +430,8 @@ impl ProbeArray {
         })?;
         Ok(ProbeArray {
             image,
+            cube_views,
+            depth_view,
             slot_views,
             framebuffers,
             _depth: depth,
