@@ -193,30 +193,27 @@ fn time_setting(device: &Arc<Device>, scene: &mut Scene, frames: u32) -> Result<
     let mut renderer = Renderer::new(device, scene)?;
     let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
     let mut last = None;
-    let mut take = |i: usize, frame: Frame| {
-        if i > 0 {
-            let t = &frame.timing;
-            gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
-            cpu.push(t.cpu_ms);
-            if frame.faces_rendered > 0 {
-                per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+    renderer.run_frames(
+        frames as usize + 1,
+        FRAMES_IN_FLIGHT,
+        |r, _| {
+            r.forget_probes();
+            r.submit(scene)
+        },
+        |i, frame, _| {
+            // Frame 0 is the warm-up.
+            if i > 0 {
+                let t = &frame.timing;
+                gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
+                cpu.push(t.cpu_ms);
+                if frame.faces_rendered > 0 {
+                    per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+                }
             }
-        }
-        last = Some(frame);
-    };
-    let mut done = 0;
-    for _ in 0..=frames {
-        if renderer.in_flight() >= FRAMES_IN_FLIGHT {
-            take(done, renderer.finish()?);
-            done += 1;
-        }
-        renderer.forget_probes();
-        renderer.submit(scene)?;
-    }
-    while renderer.in_flight() > 0 {
-        take(done, renderer.finish()?);
-        done += 1;
-    }
+            last = Some(frame);
+            Ok(())
+        },
+    )?;
     let frame = last.expect("at least one frame rendered");
     Ok((
         frame,

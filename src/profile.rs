@@ -8,9 +8,11 @@
 use crate::error::Result;
 use crate::render::plan::Work;
 use crate::render::timing::{PassKind, PassTiming};
+use crate::render::FRAMES_IN_FLIGHT;
 use crate::scene::Strategy;
 use crate::{prepare, Job};
 use serde_json::{json, Value};
+use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -50,41 +52,40 @@ pub fn profile(job: &Job, frames: u32, fps: f64) -> Result<ProfileReport> {
     let start = Instant::now();
     let ms = |t: Instant| (t - start).as_secs_f64() * 1e3;
     let mut out: Vec<FrameProfile> = Vec::new();
-    let mut pending: Vec<(f64, f64, f64)> = Vec::new();
-    let mut finish = |renderer: &mut crate::render::Renderer, pending: &mut Vec<(f64, f64, f64)>| -> Result<()> {
-        let (time, at, dur) = pending.remove(0);
-        let t0 = Instant::now();
-        let frame = renderer.finish()?;
-        let index = out.len();
-        out.push(FrameProfile {
-            index,
-            time,
-            gpu_ms: frame.timing.gpu_ms,
-            cpu_ms: frame.timing.cpu_ms,
-            plan_ms: frame.timing.plan_ms,
-            rounds: frame.rounds.run,
-            work: frame.work,
-            passes: frame.timing.passes,
-            submitted_at_ms: at,
-            submit_ms: dur,
-            finish_at_ms: ms(t0),
-            finish_ms: t0.elapsed().as_secs_f64() * 1e3,
-        });
-        Ok(())
-    };
-    for i in 0..frames {
-        if renderer.in_flight() >= crate::render::FRAMES_IN_FLIGHT {
-            finish(&mut renderer, &mut pending)?;
-        }
-        let time = job.time + i as f64 / fps;
-        scene.set_time(time);
-        let t0 = Instant::now();
-        renderer.submit(&scene)?;
-        pending.push((time, ms(t0), t0.elapsed().as_secs_f64() * 1e3));
-    }
-    while renderer.in_flight() > 0 {
-        finish(&mut renderer, &mut pending)?;
-    }
+    // Per frame submitted: its scene time, when its submit began, how long it took.
+    let submitted: RefCell<Vec<(f64, f64, f64)>> = RefCell::new(Vec::new());
+    renderer.run_frames(
+        frames as usize,
+        FRAMES_IN_FLIGHT,
+        |r, i| {
+            let time = job.time + i as f64 / fps;
+            scene.set_time(time);
+            let t0 = Instant::now();
+            r.submit(&scene)?;
+            submitted
+                .borrow_mut()
+                .push((time, ms(t0), t0.elapsed().as_secs_f64() * 1e3));
+            Ok(())
+        },
+        |index, frame, began| {
+            let (time, at, dur) = submitted.borrow()[index];
+            out.push(FrameProfile {
+                index,
+                time,
+                gpu_ms: frame.timing.gpu_ms,
+                cpu_ms: frame.timing.cpu_ms,
+                plan_ms: frame.timing.plan_ms,
+                rounds: frame.rounds.run,
+                work: frame.work,
+                passes: frame.timing.passes,
+                submitted_at_ms: at,
+                submit_ms: dur,
+                finish_at_ms: ms(began),
+                finish_ms: began.elapsed().as_secs_f64() * 1e3,
+            });
+            Ok(())
+        },
+    )?;
     device.check_validation()?;
     Ok(ProfileReport {
         device: format!("{} ({})", device.info.name, device.info.driver_info),

@@ -94,7 +94,6 @@ pub struct RoundsReport {
 struct Pending {
     serial: Serial,
     ssaa: u32,
-    faces_rendered: usize,
     work: Work,
     rounds: RoundsReport,
     cpu_ms: f64,
@@ -402,18 +401,40 @@ impl Renderer {
         in_flight: usize,
         mut consume: impl FnMut(usize, Frame) -> Result<()>,
     ) -> Result<()> {
+        self.run_frames(
+            times.len(),
+            in_flight,
+            |r, i| {
+                scene.set_time(times[i]);
+                r.submit(scene)
+            },
+            |i, frame, _| consume(i, frame),
+        )
+    }
+
+    /// The frame loop: `submit(self, i)` submits frame i (posing the scene as
+    /// it likes) while at most `in_flight` frames are on the GPU; each finished
+    /// frame goes to `consume(i, frame, when its finish began)`, in order.
+    pub fn run_frames(
+        &mut self,
+        count: usize,
+        in_flight: usize,
+        mut submit: impl FnMut(&mut Renderer, usize) -> Result<()>,
+        mut consume: impl FnMut(usize, Frame, std::time::Instant) -> Result<()>,
+    ) -> Result<()> {
         let in_flight = in_flight.clamp(1, FRAMES_IN_FLIGHT);
         let mut done = 0;
-        for &t in times {
+        for i in 0..count {
             if self.in_flight() >= in_flight {
-                consume(done, self.finish()?)?;
+                let began = std::time::Instant::now();
+                consume(done, self.finish()?, began)?;
                 done += 1;
             }
-            scene.set_time(t);
-            self.submit(scene)?;
+            submit(self, i)?;
         }
         while self.in_flight() > 0 {
-            consume(done, self.finish()?)?;
+            let began = std::time::Instant::now();
+            consume(done, self.finish()?, began)?;
             done += 1;
         }
         Ok(())
@@ -552,8 +573,7 @@ impl Renderer {
         Ok(Pending {
             serial,
             ssaa: 1,
-            faces_rendered: plan.face_count(),
-            work: plan.work(self.probes.strategy),
+            work: plan.work(self.probes.strategy, planned),
             rounds: RoundsReport {
                 run: planned,
                 planned,
@@ -610,8 +630,7 @@ impl Renderer {
         Ok(Pending {
             serial,
             ssaa: 1,
-            faces_rendered: plan.rounds[..run].iter().map(|r| r.renders.len() * 6).sum(),
-            work: plan.work(self.probes.strategy),
+            work: plan.work(self.probes.strategy, run),
             rounds: RoundsReport {
                 run,
                 planned,
@@ -659,7 +678,7 @@ impl Renderer {
             height: self.main.height,
             rgba: main_pass::pixels(&slot.readback),
             ssaa: p.ssaa,
-            faces_rendered: p.faces_rendered,
+            faces_rendered: p.work.faces_rendered,
             work: p.work,
             rounds: p.rounds,
             timing,

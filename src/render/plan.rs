@@ -77,11 +77,9 @@ pub struct ProbeRender {
 impl ProbeRender {
     pub const FACES: [CubeFace; 6] = CubeFace::ALL;
 
-    /// Draw calls over the six faces: issued (an object once per face it
-    /// meets) and culled (faces it misses).
-    pub fn draw_counts(&self) -> (usize, usize) {
-        let issued: usize = self.draws.iter().map(|d| d.faces.count_ones() as usize).sum();
-        (issued, self.draws.len() * 6 - issued)
+    /// Draws over the six faces: an object once per face it meets.
+    pub fn face_draws(&self) -> usize {
+        self.draws.iter().map(|d| d.faces.count_ones() as usize).sum()
     }
 }
 
@@ -147,6 +145,15 @@ pub struct PlanOptions {
     pub history: Option<ProbeHistory>,
     /// This frame's number (update modes count frames).
     pub frame: u64,
+}
+
+impl PlanOptions {
+    /// The history, when it is one of a scene with `probes` probes.
+    fn history_for(&self, probes: usize) -> Option<&ProbeHistory> {
+        self.history
+            .as_ref()
+            .filter(|h| h.valid.len() == probes && h.last_rendered.len() == probes)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -291,10 +298,7 @@ fn faces_this_frame(scene: &Scene, probes: &[ProbePlan], options: &PlanOptions, 
     if options.no_skip {
         return vec![ALL_FACES; probes.len()];
     }
-    let history = options
-        .history
-        .as_ref()
-        .filter(|h| h.valid.len() == probes.len() && h.last_rendered.len() == probes.len());
+    let history = options.history_for(probes.len());
     let last = |p: usize| history.and_then(|h| h.last_rendered[p]);
     let on_change_due = probes.iter().enumerate().any(|(p, probe)| {
         scene.objects[probe.reflector].probe_update.mode == UpdateMode::OnChange
@@ -477,10 +481,7 @@ impl FramePlan {
         if reused {
             rounds.clear();
         }
-        let kept = options
-            .history
-            .as_ref()
-            .filter(|h| h.valid.len() == probes.len() && h.last_rendered.len() == probes.len());
+        let kept = options.history_for(probes.len());
         let rendered = |p: usize| rounds.iter().any(|r| r.renders.iter().any(|x| x.probe == p));
         let history = ProbeHistory {
             inputs,
@@ -522,15 +523,10 @@ impl FramePlan {
         }
     }
 
-    /// The plan's shape: what the GPU objects were made for (probes and the
-    /// rounds their content needs).
-    pub fn shape(&self) -> (usize, usize) {
-        (self.probes.len(), self.planned_rounds)
-    }
-
     /// Cube faces rendered this frame, over all rounds.
     pub fn face_count(&self) -> usize {
-        self.renders().map(|(_, r)| r.faces.count_ones() as usize).sum()
+        self.work(crate::scene::Strategy::PerFace, self.rounds.len())
+            .faces_rendered
     }
 
     /// Every probe render of the frame in recording order, with its round.
@@ -539,23 +535,25 @@ impl FramePlan {
     }
 
     /// What this frame renders and skips against a frame that skips nothing,
-    /// for probes drawn with `strategy` (multiview draws an object into every
+    /// when its first `rounds_run` rounds run (fewer with `converge`), for
+    /// probes drawn with `strategy` (multiview draws an object into every
     /// face of its pass once it meets any).
-    pub fn work(&self, strategy: crate::scene::Strategy) -> Work {
+    pub fn work(&self, strategy: crate::scene::Strategy, rounds_run: usize) -> Work {
         let objects = self.main_draws.len();
         // A frame that skips nothing renders every probe in every round it needs.
         let total = self.probes.len() * self.planned_rounds;
-        let rendered = self.renders().count();
+        let renders = || self.rounds[..rounds_run].iter().flat_map(|r| r.renders.iter());
+        let rendered = renders().count();
+        let faces: usize = renders().map(|r| r.faces.count_ones() as usize).sum();
         let mut issued = objects;
         let mut candidates = objects;
-        for (_, r) in self.renders() {
+        for r in renders() {
             candidates += objects.saturating_sub(1) * 6;
             issued += match strategy {
                 crate::scene::Strategy::Multiview => r.draws.len() * r.faces.count_ones() as usize,
-                _ => r.draw_counts().0,
+                _ => r.face_draws(),
             };
         }
-        let faces = self.face_count();
         Work {
             probes_total: total,
             probes_rendered: rendered,
@@ -835,7 +833,10 @@ mod tests {
             again.main_draws, first.main_draws,
             "the main pass samples the kept probes"
         );
-        assert_eq!(again.shape(), first.shape());
+        assert_eq!(
+            (again.probes.len(), again.planned_rounds),
+            (first.probes.len(), first.planned_rounds)
+        );
         assert_eq!(again.history, first.history);
         let forced = FramePlan::with_options(&s, &keep(true));
         assert!(!forced.reused && forced.rounds.len() == 2);

@@ -30,8 +30,6 @@ use std::sync::Arc;
 
 pub const PROBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
-/// All six cube faces.
-pub const ALL_FACES_MASK: u32 = 0b11_1111;
 
 /// Layers of the shared probe depth image: per-face passes run one after
 /// another and share one; the single-pass strategies need one per face.
@@ -96,7 +94,7 @@ impl ProbeTargets {
         slots: usize,
     ) -> Result<ProbeTargets> {
         let view_mask = if strategy == Strategy::Multiview {
-            ALL_FACES_MASK
+            ALL_FACES as u32
         } else {
             0
         };
