@@ -150,6 +150,53 @@ fn tiled_mirrors(n: usize) -> String {
     text
 }
 
+#[test]
+fn a_moving_object_re_renders_only_the_probe_faces_it_meets() {
+    // Nine mirrors over their tiles and a small cube bobbing beside mirror 0
+    // (at x = -1.5, z = -1.5). Frame 0 renders every probe; later frames only
+    // the faces whose view the cube meets (with two bounces, also those
+    // showing a mirror that sees it), and the picture stays the one
+    // `--no-skip` gives.
+    let mut text = tiled_mirrors(3);
+    text += "[[object]]\nname = \"bob\"\nmesh = \"cube\"\ntranslate = [-2.2, 1.0, -1.5]\nscale = 0.1\n\
+             material = { kind = \"unlit\", color = [1.0, 1.0, 1.0] }\n[object.animate]\n\
+             bob = { amplitude = 0.2, period = 2.0 }\n";
+    for bounces in [1, 2] {
+        let o = cubeflect::scene::RenderOverrides {
+            bounces: Some(bounces),
+            ..small()
+        };
+        let scene = scene_text("bob.toml", &text, &o);
+        let times = [0.0, 0.5, 1.0];
+        let skip = frames(&scene, &times, false);
+        let all = frames(&scene, &times, true);
+        for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+            let d = max_difference(&a.image(), &b.image());
+            assert!(
+                d <= 1,
+                "bounces {bounces}, frame {i}: differs by {d}/255 from --no-skip"
+            );
+            assert!(a.faces_rendered > 0, "bounces {bounces}, frame {i}: the cube moved");
+        }
+        let first = skip[0].faces_rendered;
+        eprintln!(
+            "bounces {bounces}: faces rendered per frame {:?}",
+            skip.iter().map(|f| f.faces_rendered).collect::<Vec<_>>()
+        );
+        for f in &skip[1..] {
+            // Every probe sees the cube, in two or three of its faces (25 of
+            // 54 measured with one bounce). With two, every face showing a
+            // mirror as well (in rounds 1 and 2: 50 of 108 measured).
+            let most = if bounces == 1 { first / 2 } else { first * 3 / 4 };
+            assert!(
+                f.faces_rendered < most,
+                "bounces {bounces}: {} faces re-rendered of {first}",
+                f.faces_rendered
+            );
+        }
+    }
+}
+
 fn tile_color(i: usize) -> [f64; 3] {
     [0.1 + 0.1 * (i / 8 % 8) as f64, 0.1 + 0.1 * (i % 8) as f64, 0.05]
 }

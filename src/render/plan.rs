@@ -125,13 +125,20 @@ pub struct Work {
     pub draws_culled: usize,
 }
 
-/// What the probe images hold from earlier frames: the signature of the probe
-/// inputs (object poses) they were rendered for, and per probe the faces
-/// rendered for those inputs.
+/// What one probe face holds from earlier frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FaceRecord {
+    /// The signature of the inputs it was rendered for (`face_inputs`).
+    pub inputs: u64,
+    /// The slots holding that content (bit s: slot s; 0: never rendered).
+    pub slots: u8,
+}
+
+/// What the probe images hold from earlier frames: per probe and face, the
+/// inputs its content was rendered for and the slots holding it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ProbeHistory {
-    pub inputs: u64,
-    pub valid: Vec<u8>,
+    pub faces: Vec<[FaceRecord; 6]>,
     /// Per probe, the frame that last rendered it.
     pub last_rendered: Vec<Option<u64>>,
 }
@@ -152,7 +159,7 @@ impl PlanOptions {
     fn history_for(&self, probes: usize) -> Option<&ProbeHistory> {
         self.history
             .as_ref()
-            .filter(|h| h.valid.len() == probes && h.last_rendered.len() == probes)
+            .filter(|h| h.faces.len() == probes && h.last_rendered.len() == probes)
     }
 }
 
@@ -286,57 +293,157 @@ fn needed_faces(scene: &Scene, reflectors: &[usize], no_skip: bool) -> Vec<u8> {
     faces
 }
 
-/// Per probe, the faces to render this frame. Static probes stay: content does
-/// not depend on the camera, so "on-change" probes (the default) are rendered
-/// only when a pose changed since the probes were rendered or a face needed
-/// now was not rendered then, and then all of them together (a probe's rounds
-/// read the others' rounds of the same frame). The other modes trade that
-/// exactness for time: "always" every frame, "once" the first time, "every N"
-/// N frames after the last; `slice = "faces"` one face a frame in turn after
-/// the first render.
-fn faces_this_frame(scene: &Scene, probes: &[ProbePlan], options: &PlanOptions, inputs: u64) -> Vec<u8> {
-    if options.no_skip {
-        return vec![ALL_FACES; probes.len()];
-    }
-    let history = options.history_for(probes.len());
-    let last = |p: usize| history.and_then(|h| h.last_rendered[p]);
-    let on_change_due = probes.iter().enumerate().any(|(p, probe)| {
-        scene.objects[probe.reflector].probe_update.mode == UpdateMode::OnChange
-            && probe.faces != 0
-            && !history.is_some_and(|h| h.inputs == inputs && probe.faces & !h.valid[p] == 0)
-    });
-    let frame = options.frame;
+/// What a probe face's content depends on, as a signature to compare across
+/// frames. An *independent* face meets no other reflector: its content is a
+/// function of the objects its view meets (poses and materials), the probe's
+/// own pose and depth range, and the settings, and it is the same in every
+/// round. A *dependent* face shows other mirrors, whose content follows every
+/// pose in the scene through the rounds: its signature covers all objects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FaceInputs {
+    inputs: u64,
+    independent: bool,
+}
+
+fn signature(parts: &[u64]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    parts.hash(&mut h);
+    h.finish()
+}
+
+fn debug_signature(value: &impl std::fmt::Debug) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    format!("{value:?}").hash(&mut h);
+    h.finish()
+}
+
+/// Per probe and face, what its content depends on (see `FaceInputs`). The
+/// camera is not among the inputs: probe content does not depend on it.
+fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
+    // Materials, lights and the environment are fixed for a renderer's life;
+    // hashing them with the settings keeps a changed one from being missed.
+    let settings = signature(&[
+        debug_signature(&scene.render),
+        debug_signature(&scene.environment),
+        debug_signature(&scene.lights),
+    ]);
+    let objects: Vec<u64> = scene.objects.iter().map(debug_signature).collect();
+    let everything = signature(&[&[settings, u64::MAX][..], &objects].concat());
     probes
         .iter()
-        .enumerate()
-        .map(|(p, probe)| {
-            let update = scene.objects[probe.reflector].probe_update;
-            let due = match update.mode {
-                UpdateMode::OnChange => on_change_due,
-                UpdateMode::Always => true,
-                UpdateMode::Once => last(p).is_none(),
-                UpdateMode::Every(n) => last(p).is_none_or(|l| frame >= l + n as u64),
-            };
-            match (due, update.slice_faces && last(p).is_some()) {
-                (false, _) => 0,
-                (true, false) => probe.faces,
-                (true, true) => probe.faces & (1 << (frame % 6)),
+        .map(|probe| {
+            let own = [
+                settings,
+                probe.reflector as u64,
+                objects[probe.reflector],
+                probe.depth.near.to_bits(),
+                probe.depth.far.to_bits(),
+            ];
+            let mut parts: [Vec<u64>; 6] = std::array::from_fn(|_| own.to_vec());
+            let mut independent = [true; 6];
+            for (i, o) in scene.objects.iter().enumerate() {
+                if i == probe.reflector {
+                    continue;
+                }
+                let meets = faces_meeting(probe.centre, &o.bounds);
+                for f in 0..6 {
+                    if meets & (1 << f) != 0 {
+                        parts[f].extend([i as u64, objects[i]]);
+                        independent[f] &= !o.is_reflector();
+                    }
+                }
             }
+            std::array::from_fn(|f| FaceInputs {
+                inputs: if independent[f] {
+                    signature(&parts[f])
+                } else {
+                    everything
+                },
+                independent: independent[f],
+            })
         })
         .collect()
 }
 
-/// A signature of what probes show that can change while a renderer lives:
-/// every object's pose (materials, lights and the environment are fixed).
-pub fn probe_inputs(scene: &Scene) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    for o in &scene.objects {
-        for v in o.object_to_world.to_cols_array() {
-            v.to_bits().hash(&mut h);
-        }
+/// The faces of one probe a frame renders, by how many rounds they need.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct Due {
+    /// Rendered in every round the probe needs (they show other mirrors).
+    every_round: u8,
+    /// The same in every round: rendered in the first two only (one per
+    /// slot), or the first when there is one.
+    first_rounds: u8,
+}
+
+/// Per probe, the faces to render this frame. Static probes stay: content does
+/// not depend on the camera, so "on-change" faces (the default) are rendered
+/// when they are needed now and do not hold content for their current inputs.
+/// An independent face is decided alone. Dependent faces read the other
+/// probes' rounds of the same frame, so they are rendered together: all of
+/// them when any one is due. The other modes trade that exactness for time:
+/// "always" every frame, "once" the first time, "every N" N frames after the
+/// last; `slice = "faces"` one face a frame in turn after the first render.
+fn faces_this_frame(
+    scene: &Scene,
+    probes: &[ProbePlan],
+    options: &PlanOptions,
+    inputs: &[[FaceInputs; 6]],
+    round_count: u32,
+) -> Vec<Due> {
+    if options.no_skip {
+        return vec![
+            Due {
+                every_round: ALL_FACES,
+                first_rounds: 0,
+            };
+            probes.len()
+        ];
     }
-    h.finish()
+    let history = options.history_for(probes.len());
+    let last = |p: usize| history.and_then(|h| h.last_rendered[p]);
+    // The slots a face's content is read from this frame.
+    let wanted_slots = if round_count >= 2 { 0b11 } else { 0b01 };
+    let held = |p: usize, f: usize| {
+        history.is_some_and(|h| {
+            let r = h.faces[p][f];
+            r.inputs == inputs[p][f].inputs && r.slots & wanted_slots == wanted_slots
+        })
+    };
+    let mask = |p: usize, independent: bool| {
+        (0..6)
+            .filter(|&f| inputs[p][f].independent == independent)
+            .fold(0u8, |m, f| m | 1 << f)
+    };
+    let stale = |p: usize| (0..6).filter(|&f| !held(p, f)).fold(0u8, |m, f| m | 1 << f);
+    let on_change = |p: usize| scene.objects[probes[p].reflector].probe_update.mode == UpdateMode::OnChange;
+    let dependent_due = (0..probes.len()).any(|p| on_change(p) && probes[p].faces & mask(p, false) & stale(p) != 0);
+    let frame = options.frame;
+    (0..probes.len())
+        .map(|p| {
+            let probe = &probes[p];
+            let update = scene.objects[probe.reflector].probe_update;
+            let faces = match update.mode {
+                UpdateMode::OnChange => {
+                    let dependent = if dependent_due { mask(p, false) } else { 0 };
+                    probe.faces & (dependent | (mask(p, true) & stale(p)))
+                }
+                UpdateMode::Always => probe.faces,
+                UpdateMode::Once if last(p).is_none() => probe.faces,
+                UpdateMode::Every(n) if last(p).is_none_or(|l| frame >= l + n as u64) => probe.faces,
+                _ => 0,
+            };
+            let faces = match update.slice_faces && last(p).is_some() {
+                true => faces & (1 << (frame % 6)),
+                false => faces,
+            };
+            Due {
+                every_round: faces & mask(p, false),
+                first_rounds: faces & mask(p, true),
+            }
+        })
+        .collect()
 }
 
 impl FramePlan {
@@ -404,14 +511,21 @@ impl FramePlan {
             probes.clear();
         }
 
+        let inputs = face_inputs(scene, &probes);
+        let due = faces_this_frame(scene, &probes, options, &inputs, round_count);
         let mut rounds = Vec::new();
+        let mut planned_renders = 0;
         for number in 1..=round_count {
             let read_slot = (number >= 2).then_some(number as usize % 2);
+            let needs_round = |p: usize| probes[p].faces != 0 && probes[p].stable_after.is_none_or(|s| number <= s + 1);
+            planned_renders += (0..probes.len()).filter(|&p| needs_round(p)).count();
             let renders: Vec<ProbeRender> = (0..probes.len())
-                .filter(|&p| probes[p].faces != 0 && probes[p].stable_after.is_none_or(|s| number <= s + 1))
-                .map(|p| {
-                    let (centre, rendered) = (probes[p].centre, probes[p].faces);
-                    let draws = scene
+                .filter(|&p| needs_round(p))
+                .filter_map(|p| {
+                    let d = due[p];
+                    let rendered = d.every_round | if number <= 2 { d.first_rounds } else { 0 };
+                    let centre = probes[p].centre;
+                    let draws: Vec<Draw> = scene
                         .objects
                         .iter()
                         .enumerate()
@@ -433,11 +547,11 @@ impl FramePlan {
                         // An object no face sees is not drawn at all.
                         .filter(|d| d.faces != 0)
                         .collect();
-                    ProbeRender {
+                    (rendered != 0).then_some(ProbeRender {
                         probe: p,
                         faces: rendered,
                         draws,
-                    }
+                    })
                 })
                 .collect();
             rounds.push(Round {
@@ -463,37 +577,34 @@ impl FramePlan {
                 faces: ALL_FACES,
             })
             .collect();
-        let inputs = probe_inputs(scene);
         let planned_rounds = rounds.len();
-        let this_frame = faces_this_frame(scene, &probes, options, inputs);
-        // Only the probes due this frame are rendered, each with its faces.
-        for round in &mut rounds {
-            round.renders.retain_mut(|r| {
-                r.faces &= this_frame[r.probe];
-                for d in &mut r.draws {
-                    d.faces &= this_frame[r.probe];
-                }
-                r.draws.retain(|d| d.faces != 0);
-                r.faces != 0
-            });
-        }
-        let reused = planned_rounds > 0 && rounds.iter().all(|r| r.renders.is_empty());
+        let reused = planned_renders > 0 && rounds.iter().all(|r| r.renders.is_empty());
         if reused {
             rounds.clear();
         }
         let kept = options.history_for(probes.len());
-        let rendered = |p: usize| rounds.iter().any(|r| r.renders.iter().any(|x| x.probe == p));
         let history = ProbeHistory {
-            inputs,
-            valid: (0..probes.len())
+            faces: (0..probes.len())
                 .map(|p| {
-                    let now = if rendered(p) { this_frame[p] } else { 0 };
-                    now | kept.filter(|h| h.inputs == inputs).map_or(0, |h| h.valid[p])
+                    std::array::from_fn(|f| {
+                        let slots = rounds
+                            .iter()
+                            .filter(|r| r.renders.iter().any(|x| x.probe == p && x.faces & (1 << f) != 0))
+                            .fold(0u8, |m, r| m | 1 << r.write_slot);
+                        match (slots, kept) {
+                            (0, Some(h)) => h.faces[p][f],
+                            (0, None) => FaceRecord::default(),
+                            _ => FaceRecord {
+                                inputs: inputs[p][f].inputs,
+                                slots,
+                            },
+                        }
+                    })
                 })
                 .collect(),
             last_rendered: (0..probes.len())
                 .map(|p| {
-                    if rendered(p) {
+                    if rounds.iter().any(|r| r.renders.iter().any(|x| x.probe == p)) {
                         Some(options.frame)
                     } else {
                         kept.and_then(|h| h.last_rendered[p])
@@ -680,9 +791,7 @@ mod tests {
         assert_eq!(plan.rounds.len(), 32);
         assert_eq!(plan.stop, Stop::AllRounds);
         for (k, round) in plan.rounds.iter().enumerate() {
-            // Every round costs the same: both probes, all faces, the same draws.
             assert_eq!(round.renders.len(), 2);
-            assert!(round.renders.iter().all(|r| r.draws.len() == 2));
             assert_ne!(Some(round.write_slot), round.read_slot, "a round reads what it writes");
             for r in &round.renders {
                 let other = r.draws.iter().find(|d| d.object != 1).unwrap();
@@ -695,7 +804,27 @@ mod tests {
             }
         }
         assert_eq!(plan.main_read_slot, Some(1));
-        assert_eq!(plan.face_count(), 32 * 12);
+        // Each probe's +X or -X face sees the other mirror; its five other
+        // faces show the same in every round: one render per slot is enough.
+        for round in &plan.rounds {
+            let wanted = if round.number <= 2 {
+                [ALL_FACES; 2]
+            } else {
+                [0b01, 0b10]
+            };
+            let faces: Vec<u8> = round.renders.iter().map(|r| r.faces).collect();
+            assert_eq!(faces, wanted, "round {}", round.number);
+        }
+        assert_eq!(plan.face_count(), 2 * 12 + 30 * 2);
+        let all = FramePlan::with_options(
+            &scene(TWO_MIRRORS, 32),
+            &PlanOptions {
+                no_skip: true,
+                history: None,
+                frame: 0,
+            },
+        );
+        assert_eq!(all.face_count(), 32 * 12, "--no-skip renders every face in every round");
     }
 
     #[test]
@@ -849,6 +978,72 @@ mod tests {
         let mut looked = s.clone();
         looked.camera.eye.x += 3.0;
         assert!(FramePlan::with_options(&looked, &keep(false)).reused);
+    }
+
+    #[test]
+    fn a_moved_object_re_renders_the_faces_that_meet_it_and_those_showing_mirrors() {
+        let text = r#"
+            [camera]
+            eye = [-5.0, 0.0, 30.0]
+            target = [-5.0, 0.0, 0.0]
+            [[object]]
+            name = "a"
+            mesh = "sphere"
+            material = { kind = "mirror" }
+            [[object]]
+            name = "b"
+            mesh = "sphere"
+            translate = [-10.0, 0.0, 0.0]
+            material = { kind = "mirror" }
+            [[object]]
+            name = "east"
+            mesh = "cube"
+            translate = [5.0, 0.0, 0.0]
+            scale = 0.3
+            material = { kind = "unlit" }
+            [[object]]
+            name = "south"
+            mesh = "cube"
+            translate = [0.0, 0.0, 5.0]
+            scale = 0.3
+            material = { kind = "unlit" }
+        "#;
+        let s = scene(text, 2);
+        let first = FramePlan::new(&s);
+        assert!(first.probes.iter().all(|p| p.faces == ALL_FACES));
+        let next = |s: &Scene| {
+            let plan = FramePlan::with_options(
+                s,
+                &PlanOptions {
+                    no_skip: false,
+                    history: Some(first.history.clone()),
+                    frame: 1,
+                },
+            );
+            let mut faces = [0u8; 2];
+            for (_, r) in plan.renders() {
+                faces[r.probe] |= r.faces;
+            }
+            faces
+        };
+        assert_eq!(next(&s), [0, 0], "nothing moved");
+        // "east" moves within a's +X face. From b it is in +X, beside a.
+        let mut moved = s.clone();
+        moved.objects[2].object_to_world.w_axis.y += 0.5;
+        moved.objects[2].bounds.min.y += 0.5;
+        moved.objects[2].bounds.max.y += 0.5;
+        assert_eq!(
+            next(&moved),
+            [0b00_0011, 0b00_0001],
+            "a: +X (meets east) and -X (shows b); b: +X (shows a); the other faces keep their content"
+        );
+        // "south" moves, and only a sees it apart from b's +X face: a's +Z
+        // face and the faces showing mirrors.
+        let mut moved = s.clone();
+        moved.objects[3].object_to_world.w_axis.x += 0.5;
+        moved.objects[3].bounds.min.x += 0.5;
+        moved.objects[3].bounds.max.x += 0.5;
+        assert_eq!(next(&moved), [0b01_0010, 0b00_0001]);
     }
 
     #[test]
