@@ -149,12 +149,13 @@ pub(crate) fn prepare(job: &Job) -> Result<(Scene, Arc<Device>, Renderer)> {
 fn log_frame(frame: &render::Frame) {
     let w = &frame.work;
     log::info!(
-        "frame: GPU {}, CPU {:.2} ms; probe renders {}/{}, faces {} rendered, {} skipped; draws {} issued, {} culled",
+        "frame: GPU {}, CPU {:.2} ms; probe renders {}/{}, faces {} rendered ({} texels), {} skipped; draws {} issued, {} culled",
         frame.timing.gpu_ms.map_or("not timed".into(), |g| format!("{g:.2} ms")),
         frame.timing.cpu_ms,
         w.probes_rendered,
         w.probes_total,
         w.faces_rendered,
+        w.texels_rendered,
         w.faces_skipped,
         w.draws_issued,
         w.draws_culled

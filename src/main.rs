@@ -46,9 +46,10 @@ struct SceneArgs {
     /// Supersampling: render k*width x k*height and box-filter down.
     #[arg(long, allow_negative_numbers = true)]
     ssaa: Option<i64>,
-    /// Per-face resolution of every probe.
-    #[arg(long, allow_negative_numbers = true)]
-    cube_size: Option<i64>,
+    /// Per-face resolution of every probe, or "auto": each probe sized from
+    /// its reflector's size on screen (16 to 256).
+    #[arg(long, allow_negative_numbers = true, value_name = "N|auto", value_parser = cube_arg)]
+    cube_size: Option<CubeArg>,
     /// Mirror bounces, 0..=32: 0 = environment mapping, k = k levels of mirror-in-mirror.
     #[arg(long, allow_negative_numbers = true)]
     bounces: Option<i64>,
@@ -74,6 +75,22 @@ struct SceneArgs {
     validate: bool,
 }
 
+#[derive(Debug, Clone, Copy)]
+enum CubeArg {
+    Size(i64),
+    Auto,
+}
+
+fn cube_arg(s: &str) -> Result<CubeArg, String> {
+    match s {
+        "auto" => Ok(CubeArg::Auto),
+        _ => s
+            .parse()
+            .map(CubeArg::Size)
+            .map_err(|_| format!("expected a size in texels or \"auto\", got {s:?}")),
+    }
+}
+
 impl SceneArgs {
     fn job(self) -> Job {
         Job {
@@ -81,7 +98,11 @@ impl SceneArgs {
                 width: self.width,
                 height: self.height,
                 ssaa: self.ssaa,
-                cube_size: self.cube_size,
+                cube_size: match self.cube_size {
+                    Some(CubeArg::Size(n)) => Some(n),
+                    _ => None,
+                },
+                cube_auto: matches!(self.cube_size, Some(CubeArg::Auto)),
                 bounces: self.bounces,
                 strategy: self.strategy,
                 lookup: self.lookup,

@@ -191,7 +191,7 @@ impl ProfileReport {
                     "rounds": f.rounds,
                     "probes": {"total": w.probes_total, "rendered": w.probes_rendered,
                                "skipped": w.probes_total - w.probes_rendered},
-                    "faces": {"rendered": w.faces_rendered, "skipped": w.faces_skipped},
+                    "faces": {"rendered": w.faces_rendered, "skipped": w.faces_skipped, "texels": w.texels_rendered},
                     "draws": {"issued": w.draws_issued, "culled": w.draws_culled},
                     "passes": f.passes.iter().map(|p| json!({
                         "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,

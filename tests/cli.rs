@@ -122,6 +122,39 @@ fn renders_a_scene_to_the_named_png() {
 }
 
 #[test]
+fn cube_size_auto_renders_and_logs_the_texels_it_rendered() {
+    let case = Case::new();
+    let s = case.write("scene.toml", GOOD);
+    let out = case.path("pic.png");
+    let mut texels = Vec::new();
+    for size in ["auto", "256"] {
+        let o = cubeflect(
+            &[
+                "render",
+                s.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--cube-size",
+                size,
+                "--validate",
+            ],
+            case.dir.path(),
+        );
+        let err = stderr(&o);
+        assert!(o.status.success(), "{err}");
+        let n: u64 = err
+            .split(" texels)")
+            .next()
+            .and_then(|head| head.rsplit('(').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no texel count in: {err}"));
+        texels.push(n);
+    }
+    // The scene's mirror is small on its 64 x 48 image: a smaller probe.
+    assert!(texels[0] < texels[1], "auto rendered {texels:?} texels against 256");
+}
+
+#[test]
 fn default_output_is_the_scene_stem_in_the_current_folder() {
     let case = Case::new();
     case.write("my_scene.toml", GOOD);
@@ -259,6 +292,11 @@ fn absurd_sizes_exit_2_naming_the_limit() {
         &["is above this device's largest image side"],
     );
     case.refuses(GOOD, &["--ssaa", "1000"], &["ssaa must be between 1 and 8"]);
+    case.refuses(
+        GOOD,
+        &["--cube-size", "big"],
+        &["--cube-size", "expected a size in texels or \"auto\", got \"big\""],
+    );
     case.refuses(
         GOOD,
         &["--bounces", "33"],

@@ -348,3 +348,108 @@ fn a_floor_mirror_with_skipped_faces_matches_the_ray_traced_reference() {
         assert!(m.rmse < 0.03 && m.ssim > 0.9, "{}: {m:?}", strategy.name());
     }
 }
+
+/// Per pixel, the largest channel difference in sRGB steps.
+fn pixel_differences(a: &LinearImage, b: &LinearImage) -> Vec<u8> {
+    let (a, b) = (a.to_srgb8(), b.to_srgb8());
+    a.pixels()
+        .zip(b.pixels())
+        .map(|(p, q)| (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0))
+        .collect()
+}
+
+#[test]
+fn auto_cube_sizes_follow_each_mirror_on_screen_and_keep_the_picture() {
+    // The gallery: eight flat wall panels (they need the screen's angular
+    // resolution: the largest size) and six spheres at several distances.
+    let o = cubeflect::scene::RenderOverrides {
+        width: Some(320),
+        height: Some(180),
+        cube_size: None,
+        cube_auto: true,
+        ..small()
+    };
+    let auto = load(&repo().join("scenes/gallery.toml"), &o);
+    assert!(auto.render.cube_auto && auto.render.cube_size == cubeflect::scene::AUTO_CUBE_MAX);
+    let fixed = |size: u32| {
+        let mut s = auto.clone();
+        s.render.cube_auto = false;
+        s.render.cube_size = size;
+        s
+    };
+    let device = device();
+    let mut runs = Vec::new();
+    for scene in [auto.clone(), fixed(256), fixed(16)] {
+        let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+        let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        let probes = renderer.plan().probes.len();
+        let levels: Vec<u32> = (0..probes).map(|p| renderer.probe_level(p)).collect();
+        runs.push((levels, frame.image()));
+    }
+    let levels = &runs[0].0;
+    eprintln!("auto levels {levels:?}");
+    // Measured: [0, 0, 0, 0, 0, 0, 0, 0, 4, 4, 4, 3, 2, 0].
+    assert!(levels[..8].iter().all(|&l| l == 0), "flat panels: {levels:?}");
+    assert!(
+        levels[8..].iter().any(|&l| l >= 2),
+        "far spheres get smaller probes: {levels:?}"
+    );
+    assert!(
+        runs[1].0.iter().chain(&runs[2].0).all(|&l| l == 0),
+        "fixed sizes have one level"
+    );
+    // Against the largest size everywhere: measured mean 0.21/255 and 0.42%
+    // of pixels over 16/255; with 16 everywhere many times that. A probe
+    // sampled at a level it was not rendered into would be black.
+    let stats = |d: Vec<u8>| {
+        let n = d.len() as f64;
+        let mean = d.iter().map(|&x| x as f64).sum::<f64>() / n;
+        (mean, d.iter().filter(|&&x| x > 16).count() as f64 / n)
+    };
+    let (mean, over) = stats(pixel_differences(&runs[0].1, &runs[1].1));
+    let (mean16, over16) = stats(pixel_differences(&runs[2].1, &runs[1].1));
+    eprintln!(
+        "auto against 256: mean {mean:.3}, over 16: {over:.4}; 16 against 256: mean {mean16:.3}, over 16: {over16:.4}"
+    );
+    assert!(mean < 0.5 && over < 0.01, "auto against 256: mean {mean}, over {over}");
+    assert!(
+        over * 4.0 < over16,
+        "auto {over} is not much closer to 256 than 16 everywhere ({over16})"
+    );
+}
+
+#[test]
+fn auto_cube_sizes_along_a_camera_path_match_no_skip() {
+    // The gallery's camera walks: probes change size as mirrors come closer,
+    // and a probe whose size changed is rendered again at its new level.
+    let o = cubeflect::scene::RenderOverrides {
+        cube_size: None,
+        cube_auto: true,
+        ..small()
+    };
+    let scene = load(&repo().join("scenes/gallery.toml"), &o);
+    let times = [0.0, 6.0, 12.0];
+    let skip = frames(&scene, &times, false);
+    let all = frames(&scene, &times, true);
+    for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+        let d = max_difference(&a.image(), &b.image());
+        assert!(d <= 1, "t = {}: differs by {d}/255 from --no-skip", times[i]);
+    }
+    // The sizes along the path, as the plan of each frame gives them: some
+    // probe must change level, or this test does not test re-sizing.
+    let levels: Vec<Vec<u32>> = times
+        .iter()
+        .map(|&t| {
+            let mut posed = scene.clone();
+            posed.set_time(t);
+            cubeflect::render::plan::FramePlan::new(&posed)
+                .probes
+                .iter()
+                .map(|p| p.level)
+                .collect()
+        })
+        .collect();
+    eprintln!("levels along the path {levels:?}");
+    assert!(levels.windows(2).any(|w| w[0] != w[1]), "{levels:?}");
+}

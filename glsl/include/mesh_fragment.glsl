@@ -45,17 +45,17 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
     float t_max = frame.scene.y * 2.0;
     float t0 = 0.0;
-    float f0 = sample_probe4(slot, x).a - length(x);
+    float f0 = sample_probe4(slot, d.params.w, x).a - length(x);
     for (int k = 1; k <= STEPS; ++k) {
         float s = float(k) / float(STEPS);
         float t1 = t_max * s * s;
         vec3 q = x + r * t1;
-        float f1 = sample_probe4(slot, q).a - length(q);
+        float f1 = sample_probe4(slot, d.params.w, q).a - length(q);
         if (f1 <= 0.0 && f0 > 0.0) {
             for (int i = 0; i < REFINE; ++i) {
                 float tm = t0 + (t1 - t0) * f0 / (f0 - f1);
                 vec3 qm = x + r * tm;
-                float fm = sample_probe4(slot, qm).a - length(qm);
+                float fm = sample_probe4(slot, d.params.w, qm).a - length(qm);
                 if (fm > 0.0) {
                     t0 = tm;
                     f0 = fm;
@@ -81,7 +81,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
         } else if (d.params.z == LOOKUP_DISTANCE) {
             dir = distance_direction(slot, d, p, r);
         }
-        return sample_probe4(slot, dir).rgb;
+        return sample_probe4(slot, d.params.w, dir).rgb;
     }
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {

@@ -9,7 +9,8 @@ struct Draw {
     mat4 object_to_world;   // to view-origin-relative world space
     mat4 normal_to_world;   // inverse transpose of the upper 3x3
     ivec4 params;           // x: object index (its material), y: probe slot,
-                            // REFLECT_ENVIRONMENT or REFLECT_TRACE, z: LOOKUP_*
+                            // REFLECT_ENVIRONMENT or REFLECT_TRACE, z: LOOKUP_*,
+                            // w: the probe's mip level (cube_size = "auto")
     vec4 probe;             // mirrors: probe centre (view-relative); w: reflections left to trace
     vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative)
     vec4 box_max;
@@ -27,9 +28,9 @@ layout(push_constant) uniform Push {
     uint draw_index;
 } pc;
 
-// Probe i in direction dir.
-vec4 sample_probe4(int i, vec3 dir) {
-    return textureLod(probes, vec4(dir, float(i)), 0.0);
+// Probe i in direction dir, at the mip level it was rendered into.
+vec4 sample_probe4(int i, int level, vec3 dir) {
+    return textureLod(probes, vec4(dir, float(i)), float(level));
 }
 
 #endif

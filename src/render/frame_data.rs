@@ -18,7 +18,7 @@ pub struct GpuDraw {
     pub object_to_world: Mat4,
     pub normal_to_world: Mat4,
     /// x: the object's index (its material), y: probe slot, REFLECT_ENVIRONMENT
-    /// or REFLECT_TRACE, z: LOOKUP_* of the probe.
+    /// or REFLECT_TRACE, z: LOOKUP_* of the probe, w: the probe's mip level.
     pub params: IVec4,
     /// Mirrors: xyz the probe centre relative to the view origin; w the
     /// reflections a traced ray may still make.
@@ -97,14 +97,14 @@ impl FrameData {
             let o = &scene.objects[d.object];
             let relative = DMat4::from_translation(-origin) * o.object_to_world;
             let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
-            let (reflection, probe, proxy, left) = match d.reflection {
+            let (reflection, probe, proxy, left, level) = match d.reflection {
                 Reflection::Probe(p) => {
                     let probe = &plan.probes[p];
                     let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
-                    (p as i32, probe.centre, proxy, 0)
+                    (p as i32, probe.centre, proxy, 0, probe.level as i32)
                 }
-                Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left),
-                Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0),
+                Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left, 0),
+                Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0, 0),
             };
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
@@ -114,7 +114,7 @@ impl FrameData {
             self.draws.push(GpuDraw {
                 object_to_world: relative.as_mat4(),
                 normal_to_world: DMat4::from_mat3(normal).as_mat4(),
-                params: IVec4::new(d.object as i32, reflection, lookup as i32, 0),
+                params: IVec4::new(d.object as i32, reflection, lookup as i32, level),
                 probe: (probe - origin).as_vec3().extend(left as f32),
                 box_min: (proxy.min - origin).as_vec3().extend(0.0),
                 box_max: (proxy.max - origin).as_vec3().extend(0.0),

@@ -69,10 +69,14 @@ fn gib(bytes: u64) -> String {
 pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_in_flight: u32) -> (u64, u64) {
     let r = &scene.render;
     let cube = r.cube_size as u64 * r.cube_size as u64;
+    // Texels of a face over its mip levels (`cube_size = "auto"` has several).
+    let face: u64 = (0..super::sizing::probe_levels(r))
+        .map(|l| (probe::level_size(r.cube_size, l) as u64).pow(2))
+        .sum();
     let probes = if plan.probes.is_empty() {
         0
     } else {
-        plan.probes.len() as u64 * plan.slot_count() as u64 * cube * 6 * texel_bytes(PROBE_FORMAT)
+        plan.probes.len() as u64 * plan.slot_count() as u64 * face * 6 * texel_bytes(PROBE_FORMAT)
             + cube * probe::depth_layers(strategy) as u64 * texel_bytes(DEPTH_FORMAT)
     };
     let pixels = (r.width * r.ssaa) as u64 * (r.height * r.ssaa) as u64;

@@ -10,6 +10,7 @@ pub mod pass;
 pub mod plan;
 pub mod probe;
 mod sets;
+pub mod sizing;
 pub mod timing;
 
 use crate::error::{Error, Result};
@@ -183,7 +184,7 @@ impl FrameSlot {
         let last = self.probe_sets.len() - 1;
         for (slot, set) in self.probe_sets.iter().enumerate() {
             let read = (slot < last).then_some(slot);
-            sets::write_raster_set(device, *set, &self.draws, probes, gpu, read);
+            sets::write_raster_set(device, *set, &self.draws, probes, read);
         }
     }
 }
@@ -216,6 +217,8 @@ pub struct Renderer {
     history: Option<ProbeHistory>,
     /// The slot the last submitted frame's main pass sampled.
     main_read_slot: Option<usize>,
+    /// Per probe, the mip level the last submitted frame renders and samples it at.
+    probe_levels: Vec<u32>,
     /// Frames submitted and frames finished so far; frame i uses slot i % N.
     submitted: u64,
     finished: u64,
@@ -315,7 +318,8 @@ impl Renderer {
             .iter()
             .map(|p| scene.objects[p.reflector].name.clone())
             .collect();
-        let probes = ProbeTargets::new(device, strategy, scene.render.cube_size, &names, plan.slot_count())?;
+        let sizes = (scene.render.cube_size, sizing::probe_levels(&scene.render));
+        let probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count())?;
         let main = MainTarget::new(
             device,
             scene.render.width * scene.render.ssaa,
@@ -366,6 +370,7 @@ impl Renderer {
             slots,
             history: None,
             main_read_slot: None,
+            probe_levels: Vec::new(),
             submitted: 0,
             finished: 0,
         })
@@ -493,22 +498,25 @@ impl Renderer {
         // What the probes hold once this frame has run.
         self.history = Some(plan.history.clone());
         self.main_read_slot = plan.main_read_slot;
+        self.probe_levels = plan.probes.iter().map(|p| p.level).collect();
         self.submitted += 1;
         Ok(())
     }
 
-    /// Multiview: makes the passes and pipelines of every view mask this plan
-    /// narrows a probe to (once per mask for the renderer's life).
+    /// Makes the attachments of every probe level this plan renders into
+    /// and, multiview, the passes and pipelines of every view mask it narrows
+    /// a probe to (each once for the renderer's life).
     fn prepare_narrowed(&mut self, plan: &FramePlan) -> Result<()> {
-        if self.probes.strategy != Strategy::Multiview {
-            return Ok(());
-        }
         for (_, render) in plan.renders() {
             let mask = render.faces;
-            if mask == plan::ALL_FACES || self.passes.narrowed.contains_key(&mask) {
+            self.probes
+                .ensure(&self.device, mask, plan.probes[render.probe].level)?;
+            if self.probes.strategy != Strategy::Multiview
+                || mask == plan::ALL_FACES
+                || self.passes.narrowed.contains_key(&mask)
+            {
                 continue;
             }
-            self.probes.ensure_narrowed(&self.device, mask)?;
             let Some(pass) = self.probes.narrowed_pass(mask) else {
                 continue;
             };
@@ -609,7 +617,7 @@ impl Renderer {
             })?;
             run += 1;
             if run >= 2 {
-                let change = self.round_change(&plan.rounds[run - 1])?;
+                let change = self.round_change(plan, &plan.rounds[run - 1])?;
                 changes.push(change);
                 if change <= eps as f32 {
                     break;
@@ -715,7 +723,7 @@ impl Renderer {
         for (j, render) in r.renders.iter().enumerate() {
             let index = first_render + j;
             let calls = &data.render_calls[index];
-            let target = (r.number, r.write_slot);
+            let target = (r.number, r.write_slot, plan.probes[render.probe].level);
             // A narrowed multiview pass draws with the pipelines of its view mask.
             let narrowed = self
                 .passes
@@ -745,14 +753,15 @@ impl Renderer {
     /// The largest change of any texel channel between what `round` wrote and
     /// what the round before left, over the probes it rendered. Read back to the
     /// CPU: `--converge` is a measurement, not a fast path.
-    fn round_change(&self, round: &Round) -> Result<f32> {
+    fn round_change(&self, plan: &FramePlan, round: &Round) -> Result<f32> {
         let mut worst = 0.0f32;
         let Some(before) = round.read_slot else {
             return Ok(worst);
         };
         for r in &round.renders {
-            let a = self.probes.read_back(&self.device, r.probe, before)?;
-            let b = self.probes.read_back(&self.device, r.probe, round.write_slot)?;
+            let level = plan.probes[r.probe].level;
+            let a = self.probes.read_back(&self.device, r.probe, before, level)?;
+            let b = self.probes.read_back(&self.device, r.probe, round.write_slot, level)?;
             for (fa, fb) in a.iter().zip(&b) {
                 for (x, y) in fa.iter().zip(fb) {
                     let d = (x - y).abs();
@@ -771,8 +780,9 @@ impl Renderer {
         if self.in_flight() > 0 {
             return Err(Error::BadInput("read_probe() with frames in flight".into()));
         }
+        let level = self.probe_level(index);
         self.probes
-            .read_back(&self.device, index, self.main_read_slot.unwrap_or(0))
+            .read_back(&self.device, index, self.main_read_slot.unwrap_or(0), level)
     }
 
     /// Forgets what the probes hold: the next frame renders them whatever
@@ -786,7 +796,14 @@ impl Renderer {
         self.probes.strategy
     }
 
+    /// The face size of mip level 0 (every probe's, unless `cube_size = "auto"`).
     pub fn probe_size(&self) -> u32 {
         self.probes.size
+    }
+
+    /// The mip level probe `index` was last rendered at (0 unless
+    /// `cube_size = "auto"`); its faces are `probe_size() >> level` texels.
+    pub fn probe_level(&self, index: usize) -> u32 {
+        self.probe_levels.get(index).copied().unwrap_or(0)
     }
 }

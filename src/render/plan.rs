@@ -60,6 +60,9 @@ pub struct ProbePlan {
     /// The faces anything samples this frame (0: nobody sees the reflector,
     /// the probe is not updated).
     pub faces: u8,
+    /// The mip level of the probe array it renders into and is sampled at
+    /// (0 unless `cube_size = "auto"`, see `sizing`).
+    pub level: u32,
 }
 
 /// One probe re-rendered in one round: its six faces, in Vulkan's layer order.
@@ -121,6 +124,8 @@ pub struct Work {
     pub probes_rendered: usize,
     pub faces_rendered: usize,
     pub faces_skipped: usize,
+    /// Texels of the faces rendered (each face at its probe's size).
+    pub texels_rendered: u64,
     pub draws_issued: usize,
     pub draws_culled: usize,
 }
@@ -166,6 +171,8 @@ impl PlanOptions {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FramePlan {
     pub bounces: u32,
+    /// The face size of probe level 0.
+    pub cube_size: u32,
     pub probes: Vec<ProbePlan>,
     /// The rounds to render this frame (none when the probes are reused).
     pub rounds: Vec<Round>,
@@ -250,18 +257,21 @@ pub fn faces_meeting(centre: DVec3, bounds: &Aabb) -> u8 {
 /// Per reflector, the faces of its probe that anything samples this frame: the
 /// main camera's view of it, then (bounces >= 2) every probe whose rendered
 /// faces meet it, until nothing grows. `no_skip`: every face of every probe.
-fn needed_faces(scene: &Scene, reflectors: &[usize], no_skip: bool) -> Vec<u8> {
+fn needed_faces(scene: &Scene, reflectors: &[usize], levels: &[u32], no_skip: bool) -> Vec<u8> {
     if no_skip {
         return vec![ALL_FACES; reflectors.len()];
     }
     let lookup = scene.render.lookup;
     // Bilinear fetches reach a texel or two across a face edge.
-    let margin = 4.0 / scene.render.cube_size.max(1) as f64;
+    let margin: Vec<f64> = levels
+        .iter()
+        .map(|&l| 4.0 / super::probe::level_size(scene.render.cube_size, l) as f64)
+        .collect();
     let bounds: Vec<Aabb> = reflectors.iter().map(|&r| scene.objects[r].bounds).collect();
     let centres: Vec<DVec3> = bounds.iter().map(Aabb::center).collect();
     let flat: Vec<Option<FlatMirror>> = reflectors.iter().map(|&r| flat_mirror(scene, r)).collect();
     let seen_from = |p: usize, viewer: DVec3| match &flat[p] {
-        Some(m) => flat_mirror_faces(m, centres[p], viewer, lookup, margin),
+        Some(m) => flat_mirror_faces(m, centres[p], viewer, lookup, margin[p]),
         None => ALL_FACES,
     };
     let mut faces: Vec<u8> = (0..reflectors.len())
@@ -330,7 +340,9 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
         debug_signature(&scene.lights),
     ]);
     let objects: Vec<u64> = scene.objects.iter().map(debug_signature).collect();
-    let everything = signature(&[&[settings, u64::MAX][..], &objects].concat());
+    // Every probe's level too: a mirror in view shows its probe at its level.
+    let levels: Vec<u64> = probes.iter().map(|p| p.level as u64).collect();
+    let everything = signature(&[&[settings, u64::MAX][..], &objects, &levels].concat());
     probes
         .iter()
         .map(|probe| {
@@ -340,6 +352,7 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
                 objects[probe.reflector],
                 probe.depth.near.to_bits(),
                 probe.depth.far.to_bits(),
+                probe.level as u64,
             ];
             let mut parts: [Vec<u64>; 6] = std::array::from_fn(|_| own.to_vec());
             let mut independent = [true; 6];
@@ -464,7 +477,8 @@ impl FramePlan {
         let bounces = scene.render.bounces;
         let reflectors: Vec<usize> = scene.reflectors().collect();
         let probe_of = |object: usize| reflectors.iter().position(|&r| r == object);
-        let faces = needed_faces(scene, &reflectors, options.no_skip);
+        let levels = super::sizing::probe_levels_for(scene, &reflectors);
+        let faces = needed_faces(scene, &reflectors, &levels, options.no_skip);
         // Probe q sees reflector p when p meets a face of q that is rendered.
         let sees: Vec<Vec<usize>> = (0..reflectors.len())
             .map(|q| {
@@ -479,7 +493,8 @@ impl FramePlan {
             .iter()
             .zip(&stable)
             .zip(&faces)
-            .map(|((&r, &stable_after), &faces)| {
+            .zip(&levels)
+            .map(|(((&r, &stable_after), &faces), &level)| {
                 let b = &scene.objects[r].bounds;
                 ProbePlan {
                     reflector: r,
@@ -487,6 +502,7 @@ impl FramePlan {
                     depth: DepthRange::for_probe(b, &bounds),
                     stable_after,
                     faces,
+                    level,
                 }
             })
             .collect();
@@ -614,6 +630,7 @@ impl FramePlan {
         };
         FramePlan {
             bounces,
+            cube_size: scene.render.cube_size,
             probes,
             rounds,
             planned_rounds,
@@ -656,6 +673,12 @@ impl FramePlan {
         let renders = || self.rounds[..rounds_run].iter().flat_map(|r| r.renders.iter());
         let rendered = renders().count();
         let faces: usize = renders().map(|r| r.faces.count_ones() as usize).sum();
+        let texels: u64 = renders()
+            .map(|r| {
+                let side = super::probe::level_size(self.cube_size, self.probes[r.probe].level) as u64;
+                r.faces.count_ones() as u64 * side * side
+            })
+            .sum();
         let mut issued = objects;
         let mut candidates = objects;
         for r in renders() {
@@ -670,6 +693,7 @@ impl FramePlan {
             probes_rendered: rendered,
             faces_rendered: faces,
             faces_skipped: total * 6 - faces,
+            texels_rendered: texels,
             draws_issued: issued,
             draws_culled: candidates - issued,
         }

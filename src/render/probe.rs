@@ -21,7 +21,7 @@ use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::Strategy;
 use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, UNDEFINED};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
-use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Texture};
+use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Sampler, Texture};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::collections::HashMap;
@@ -48,7 +48,11 @@ pub fn array_layers(probes: usize, slots: usize) -> u32 {
 
 pub struct ProbeTargets {
     pub strategy: Strategy,
+    /// The face size of mip level 0; level l is `size >> l`.
     pub size: u32,
+    /// Mip levels of the array: 1, or more with `cube_size = "auto"` (a
+    /// probe renders into and is sampled at the level its plan gives).
+    pub levels: u32,
     pub probes: usize,
     pub slots: usize,
     pub render_pass: RenderPass,
@@ -59,29 +63,45 @@ pub struct ProbeTargets {
     /// A black 1x1 cube array bound by passes that sample no probe (round 1,
     /// a scene without probes): never one whose layers a pass writes.
     placeholder: (Texture, vk::ImageView),
+    /// Bilinear within the level a lookup names (textureLod with an integer
+    /// level), clamped at the edges (cube sampling is seamless anyway).
+    pub sampler: Sampler,
     /// Multiview passes narrowed to the faces a probe needs, by face mask
     /// (made when a frame first needs them: render passes of different view
     /// masks are not compatible, so each has its own framebuffers).
     narrowed: HashMap<u8, NarrowedPass>,
 }
 
-/// A multiview render pass over some faces, and its framebuffer per cube.
+/// A multiview render pass over some faces, and per mip level its
+/// framebuffer per cube.
 pub struct NarrowedPass {
     pub render_pass: RenderPass,
-    framebuffers: Vec<Framebuffer>,
+    framebuffers: HashMap<u32, Vec<Framebuffer>>,
 }
 
 struct ProbeArray {
     image: Image,
-    /// Single-pass strategies: per (slot, probe), the 2D-array view of its six faces.
-    cube_views: Vec<vk::ImageView>,
     depth_view: vk::ImageView,
     /// Per slot, the cube-array view of every probe's cube in it.
     slot_views: Vec<vk::ImageView>,
+    /// The attachments of each mip level a frame has rendered into (level 0
+    /// made with the array, the others when a frame first needs them).
+    levels: HashMap<u32, LevelTargets>,
+    _depth: Image,
+}
+
+/// The attachments of one mip level of the probe array.
+struct LevelTargets {
+    /// Single-pass strategies: per (slot, probe), the 2D-array view of its six faces.
+    cube_views: Vec<vk::ImageView>,
     /// Per (slot, probe): per-face, one framebuffer per face (+X..-Z);
     /// single-pass strategies, one.
     framebuffers: Vec<Vec<Framebuffer>>,
-    _depth: Image,
+}
+
+/// The face size of mip `level` of a `size` cube.
+pub fn level_size(size: u32, level: u32) -> u32 {
+    (size >> level).max(1)
 }
 
 impl ProbeTargets {
@@ -89,7 +109,7 @@ impl ProbeTargets {
     pub fn new(
         device: &Arc<Device>,
         strategy: Strategy,
-        size: u32,
+        (size, levels): (u32, u32),
         names: &[String],
         slots: usize,
     ) -> Result<ProbeTargets> {
@@ -115,11 +135,20 @@ impl ProbeTargets {
         let array = if names.is_empty() {
             None
         } else {
-            Some(ProbeArray::new(device, strategy, &render_pass, size, names, slots)?)
+            Some(ProbeArray::new(
+                device,
+                strategy,
+                &render_pass,
+                (size, levels),
+                names,
+                slots,
+            )?)
         };
         Ok(ProbeTargets {
             strategy,
             size,
+            levels,
+            sampler: Sampler::new(device, "probes", vk::SamplerAddressMode::CLAMP_TO_EDGE, true)?,
             probes: names.len(),
             slots,
             render_pass,
@@ -130,44 +159,60 @@ impl ProbeTargets {
         })
     }
 
-    /// Makes the multiview pass over the faces in `mask` unless it exists.
-    pub fn ensure_narrowed(&mut self, device: &Arc<Device>, mask: u8) -> Result<()> {
-        let Some(array) = &self.array else { return Ok(()) };
-        if self.strategy != Strategy::Multiview || mask == ALL_FACES || self.narrowed.contains_key(&mask) {
+    /// Makes the attachments of mip `level` and, multiview, the pass over the
+    /// faces in `mask` with its framebuffers at that level, unless they exist.
+    pub fn ensure(&mut self, device: &Arc<Device>, mask: u8, level: u32) -> Result<()> {
+        let Some(array) = &mut self.array else { return Ok(()) };
+        let (strategy, size) = (self.strategy, self.size);
+        if !array.levels.contains_key(&level) {
+            let targets = LevelTargets::new(array, device, strategy, &self.render_pass, (size, level), &self.names)?;
+            array.levels.insert(level, targets);
+        }
+        if strategy != Strategy::Multiview || mask == ALL_FACES {
             return Ok(());
         }
-        let render_pass = RenderPass::new(
-            device,
-            &format!("probe pass (multiview {mask:06b})"),
-            PROBE_FORMAT,
-            DEPTH_FORMAT,
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            mask as u32,
-        )?;
-        let extent = vk::Extent2D {
-            width: self.size,
-            height: self.size,
+        let narrowed = match self.narrowed.entry(mask) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(NarrowedPass {
+                render_pass: RenderPass::new(
+                    device,
+                    &format!("probe pass (multiview {mask:06b})"),
+                    PROBE_FORMAT,
+                    DEPTH_FORMAT,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                    mask as u32,
+                )?,
+                framebuffers: HashMap::new(),
+            }),
         };
-        let framebuffers = array
-            .cube_views
-            .iter()
-            .enumerate()
-            .map(|(cube, view)| {
-                let label = format!("probe cube {cube} faces {mask:06b}");
-                Framebuffer::new(device, &label, &render_pass, &[*view, array.depth_view], extent, 1)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        self.narrowed.insert(
-            mask,
-            NarrowedPass {
-                render_pass,
-                framebuffers,
-            },
-        );
+        if !narrowed.framebuffers.contains_key(&level) {
+            let side = level_size(size, level);
+            let extent = vk::Extent2D {
+                width: side,
+                height: side,
+            };
+            let framebuffers = array.levels[&level]
+                .cube_views
+                .iter()
+                .enumerate()
+                .map(|(cube, view)| {
+                    let label = format!("probe cube {cube} faces {mask:06b} level {level}");
+                    Framebuffer::new(
+                        device,
+                        &label,
+                        &narrowed.render_pass,
+                        &[*view, array.depth_view],
+                        extent,
+                        1,
+                    )
+                })
+                .collect::<Result<Vec<_>>>()?;
+            narrowed.framebuffers.insert(level, framebuffers);
+        }
         Ok(())
     }
 
-    /// The multiview pass over the faces in `mask`, once `ensure_narrowed` made it.
+    /// The multiview pass over the faces in `mask`, once `ensure` made it.
     pub fn narrowed_pass(&self, mask: u8) -> Option<&RenderPass> {
         self.narrowed.get(&mask).map(|n| &n.render_pass)
     }
@@ -195,7 +240,7 @@ impl ProbeTargets {
         &self,
         cmd: &Cmd<'_>,
         render: &ProbeRender,
-        (round, write_slot): (u32, usize),
+        (round, write_slot, level): (u32, usize, u32),
         first_view: u32,
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
@@ -203,7 +248,10 @@ impl ProbeTargets {
     ) {
         let Some(array) = &self.array else { return };
         let name = &self.names[render.probe];
-        let fbs = &array.framebuffers[write_slot * self.probes + render.probe];
+        let Some(targets) = array.levels.get(&level) else {
+            panic!("probe level {level} recorded before `ensure` made it");
+        };
+        let fbs = &targets.framebuffers[write_slot * self.probes + render.probe];
         let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: Range<u32>| {
             let target = ViewTarget {
                 name: label,
@@ -240,14 +288,18 @@ impl ProbeTargets {
             Strategy::Multiview => {
                 let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
                 let label = format!("probe {name} round {round} (multiview)");
-                match self.narrowed.get(&render.faces) {
-                    Some(n) if render.faces != ALL_FACES => {
+                let narrowed = self
+                    .narrowed
+                    .get(&render.faces)
+                    .and_then(|n| Some((&n.render_pass, n.framebuffers.get(&level)?)));
+                match narrowed {
+                    Some((render_pass, framebuffers)) if render.faces != ALL_FACES => {
                         let cube = write_slot * self.probes + render.probe;
                         let start = stamper.last();
                         let target = ViewTarget {
                             name: &label,
-                            render_pass: &n.render_pass,
-                            framebuffer: &n.framebuffers[cube],
+                            render_pass,
+                            framebuffer: &framebuffers[cube],
                             flip_y: false,
                         };
                         record_view(cmd, &target, inputs, first_view, &all, 0..1, None);
@@ -274,14 +326,15 @@ impl ProbeTargets {
         }
     }
 
-    /// Reads slot `slot` of probe `index` back: six faces of RGBA f32, rows from
+    /// Reads mip `level` of slot `slot` of probe `index` back: six faces of RGBA f32, rows from
     /// the face image's first row, as `texture(samplerCube, dir)` sees them.
     /// Waits for the GPU: a measurement and test path, not a fast one.
-    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize) -> Result<Vec<Vec<f32>>> {
+    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize, level: u32) -> Result<Vec<Vec<f32>>> {
         let Some(array) = &self.array else {
             return Ok(Vec::new());
         };
-        let texels = (self.size * self.size) as usize;
+        let side = level_size(self.size, level);
+        let texels = (side * side) as usize;
         let bytes = texels as u64 * texel_bytes(PROBE_FORMAT) * 6;
         let buffer = Buffer::new(
             device,
@@ -298,7 +351,7 @@ impl ProbeTargets {
                 ..array.image.all()
             };
             cmd.image_barrier(&array.image, range, SHADER_READ, TRANSFER_SRC);
-            cmd.copy_image_to_buffer(&array.image, first..first + 6, &buffer);
+            cmd.copy_level_to_buffer(&array.image, first..first + 6, level, &buffer);
             cmd.image_barrier(&array.image, range, TRANSFER_SRC, SHADER_READ);
             cmd.host_read_barrier();
             Ok(())
@@ -332,12 +385,13 @@ impl ProbeArray {
         device: &Arc<Device>,
         strategy: Strategy,
         render_pass: &RenderPass,
-        size: u32,
+        (size, levels): (u32, u32),
         names: &[String],
         slots: usize,
     ) -> Result<ProbeArray> {
         let probes = names.len();
         let depth_layers = depth_layers(strategy);
+        // Mip 0's size: every level's framebuffer fits in it.
         let mut depth = Image::new(
             device,
             "probe depth (shared by every probe)",
@@ -356,7 +410,7 @@ impl ProbeArray {
             "probes (cube array)",
             ImageDesc {
                 layers: array_layers(probes, slots),
-                ..ImageDesc::cube(PROBE_FORMAT, size).usage(
+                ..ImageDesc::cube(PROBE_FORMAT, size).mips(levels).usage(
                     vk::ImageUsageFlags::COLOR_ATTACHMENT
                         | vk::ImageUsageFlags::SAMPLED
                         | vk::ImageUsageFlags::TRANSFER_SRC
@@ -375,48 +429,6 @@ impl ProbeArray {
                 )
             })
             .collect::<Result<Vec<_>>>()?;
-        let extent = vk::Extent2D {
-            width: size,
-            height: size,
-        };
-        let mut framebuffers = Vec::with_capacity(slots * probes);
-        let mut cube_views = Vec::new();
-        for cube in 0..slots * probes {
-            let (slot, probe) = (cube / probes, cube % probes);
-            let label = format!("probe {} slot {slot}", names[probe]);
-            let first = (cube * 6) as u32;
-            let mut fbs = Vec::new();
-            match strategy {
-                Strategy::PerFace => {
-                    for face in CubeFace::ALL {
-                        let face_label = format!("{label} face {}", face.label());
-                        let view = image.view(&face_label, vk::ImageViewType::TYPE_2D, first + face.layer(), 1)?;
-                        fbs.push(Framebuffer::new(
-                            device,
-                            &face_label,
-                            render_pass,
-                            &[view, depth_view],
-                            extent,
-                            1,
-                        )?);
-                    }
-                }
-                Strategy::Multiview | Strategy::Layered => {
-                    let view = image.view(&format!("{label} faces"), vk::ImageViewType::TYPE_2D_ARRAY, first, 6)?;
-                    cube_views.push(view);
-                    let layers = if strategy == Strategy::Layered { 6 } else { 1 };
-                    fbs.push(Framebuffer::new(
-                        device,
-                        &label,
-                        render_pass,
-                        &[view, depth_view],
-                        extent,
-                        layers,
-                    )?);
-                }
-            }
-            framebuffers.push(fbs);
-        }
         // Every layer starts black and ready for sampling: a view of a slot is
         // sampled whole, including cubes no round has written yet.
         device.submit_and_wait("clear probes", |cmd| {
@@ -426,13 +438,89 @@ impl ProbeArray {
             cmd.image_barrier(&image, all, TRANSFER_DST, SHADER_READ);
             Ok(())
         })?;
-        Ok(ProbeArray {
+        let mut array = ProbeArray {
             image,
-            cube_views,
             depth_view,
             slot_views,
-            framebuffers,
+            levels: HashMap::new(),
             _depth: depth,
+        };
+        let level0 = LevelTargets::new(&mut array, device, strategy, render_pass, (size, 0), names)?;
+        array.levels.insert(0, level0);
+        Ok(array)
+    }
+}
+
+impl LevelTargets {
+    /// Views and framebuffers of mip `level` for every (slot, probe) cube.
+    fn new(
+        array: &mut ProbeArray,
+        device: &Arc<Device>,
+        strategy: Strategy,
+        render_pass: &RenderPass,
+        (size, level): (u32, u32),
+        names: &[String],
+    ) -> Result<LevelTargets> {
+        let probes = names.len();
+        let cubes = array.image.desc.layers as usize / 6;
+        let side = level_size(size, level);
+        let extent = vk::Extent2D {
+            width: side,
+            height: side,
+        };
+        let levels = level..level + 1;
+        let mut framebuffers = Vec::with_capacity(cubes);
+        let mut cube_views = Vec::new();
+        for cube in 0..cubes {
+            let (slot, probe) = (cube / probes, cube % probes);
+            let label = format!("probe {} slot {slot} level {level}", names[probe]);
+            let first = (cube * 6) as u32;
+            let mut fbs = Vec::new();
+            match strategy {
+                Strategy::PerFace => {
+                    for face in CubeFace::ALL {
+                        let face_label = format!("{label} face {}", face.label());
+                        let layer = first + face.layer();
+                        let view = array.image.view_levels(
+                            &face_label,
+                            vk::ImageViewType::TYPE_2D,
+                            layer..layer + 1,
+                            levels.clone(),
+                        )?;
+                        fbs.push(Framebuffer::new(
+                            device,
+                            &face_label,
+                            render_pass,
+                            &[view, array.depth_view],
+                            extent,
+                            1,
+                        )?);
+                    }
+                }
+                Strategy::Multiview | Strategy::Layered => {
+                    let view = array.image.view_levels(
+                        &format!("{label} faces"),
+                        vk::ImageViewType::TYPE_2D_ARRAY,
+                        first..first + 6,
+                        levels.clone(),
+                    )?;
+                    cube_views.push(view);
+                    let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                    fbs.push(Framebuffer::new(
+                        device,
+                        &label,
+                        render_pass,
+                        &[view, array.depth_view],
+                        extent,
+                        layers,
+                    )?);
+                }
+            }
+            framebuffers.push(fbs);
+        }
+        Ok(LevelTargets {
+            cube_views,
+            framebuffers,
         })
     }
 }

@@ -3,7 +3,6 @@
 
 use super::probe::ProbeTargets;
 use crate::gpu_scene::bindings::{BINDING_DRAWS, BINDING_PROBES};
-use crate::gpu_scene::GpuScene;
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
@@ -26,11 +25,10 @@ pub fn write_raster_set(
     set: vk::DescriptorSet,
     draws: &Buffer,
     probes: &ProbeTargets,
-    gpu: &GpuScene,
     slot: Option<usize>,
 ) {
     SetWriter::new(set)
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
-        .images(BINDING_PROBES, &[(probes.slot_view(slot), &gpu.clamp_sampler)])
+        .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
         .write(device);
 }

@@ -229,12 +229,27 @@ impl Builder<'_> {
             1..=MAX_SSAA as i64,
             &mut origin.ssaa,
         )?;
+        // A number, or "auto" (the flag's number wins over the file's "auto").
+        let (cube_number, file_auto) = match &r.cube_size {
+            None => (None, false),
+            Some(v) => match v.get_ref() {
+                toml::Value::Integer(n) => (Some(S::new(v.span(), *n)), false),
+                toml::Value::String(w) if w == "auto" => (None, true),
+                other => {
+                    return Err(self.loc.at(
+                        v.span(),
+                        format!("cube_size must be an integer or \"auto\", got {other}"),
+                    ))
+                }
+            },
+        };
+        let cube_auto = o.cube_size.is_none() && (o.cube_auto || file_auto);
         let cube_size = self.setting(
-            &r.cube_size,
+            &cube_number.filter(|_| !cube_auto),
             o.cube_size,
             "cube_size",
             "--cube-size",
-            256,
+            if cube_auto { AUTO_CUBE_MAX } else { 256 },
             1..=MAX_IMAGE_SIDE as i64,
             &mut origin.cube_size,
         )?;
@@ -295,6 +310,7 @@ impl Builder<'_> {
             height,
             ssaa,
             cube_size,
+            cube_auto,
             bounces,
             strategy: strategy.unwrap_or(Strategy::Multiview),
             lookup: lookup.unwrap_or(Lookup::Infinite),

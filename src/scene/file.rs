@@ -72,7 +72,8 @@ pub struct RenderFile {
     pub width: Option<S<i64>>,
     pub height: Option<S<i64>>,
     pub ssaa: Option<S<i64>>,
-    pub cube_size: Option<S<i64>>,
+    /// A size, or "auto".
+    pub cube_size: Option<S<toml::Value>>,
     pub bounces: Option<S<i64>>,
     pub strategy: Option<S<String>>,
     pub lookup: Option<S<String>>,

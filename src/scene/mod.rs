@@ -13,7 +13,7 @@ pub use animate::{Animation, Bob, Orbit, Spin};
 pub use env::{Environment, EnvironmentImage, ShIrradiance};
 pub use error::SceneError;
 pub use mesh::{Aabb, Mesh, Vertex};
-pub use settings::{Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy};
+pub use settings::{Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN};
 
 use build::Builder;
 use error::Locator;

@@ -57,6 +57,11 @@ impl Lookup {
     }
 }
 
+/// The smallest probe `cube_size = "auto"` gives.
+pub const AUTO_CUBE_MIN: u32 = 16;
+/// The largest probe `cube_size = "auto"` gives.
+pub const AUTO_CUBE_MAX: u32 = 256;
+
 /// Where a render setting came from, for messages ("scenes/a.toml:7:1" or "--width").
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RenderOrigins {
@@ -73,7 +78,11 @@ pub struct RenderSettings {
     pub width: u32,
     pub height: u32,
     pub ssaa: u32,
+    /// Per-face resolution of every probe; with `cube_auto`, the largest.
     pub cube_size: u32,
+    /// `cube_size = "auto"`: each probe's size follows its reflector's size
+    /// on screen, from `AUTO_CUBE_MIN` to `cube_size` in powers of two below it.
+    pub cube_auto: bool,
     pub bounces: u32,
     pub strategy: Strategy,
     pub lookup: Lookup,
@@ -92,6 +101,8 @@ pub struct RenderOverrides {
     pub height: Option<i64>,
     pub ssaa: Option<i64>,
     pub cube_size: Option<i64>,
+    /// `--cube-size auto` (a number in `cube_size` turns it off).
+    pub cube_auto: bool,
     pub bounces: Option<i64>,
     pub strategy: Option<String>,
     pub lookup: Option<String>,

@@ -110,6 +110,33 @@ fn zero_and_negative_scales_are_refused() {
 }
 
 #[test]
+fn cube_size_auto_from_the_file_or_the_flag_and_a_number_wins_over_it() {
+    let auto = parse(&format!("{CAMERA}[render]\ncube_size = \"auto\"\n")).unwrap();
+    assert!(auto.render.cube_auto);
+    assert_eq!(auto.render.cube_size, AUTO_CUBE_MAX);
+    let o = RenderOverrides {
+        cube_size: Some(32),
+        ..Default::default()
+    };
+    let fixed = Scene::parse(
+        Path::new("t.toml"),
+        &format!("{CAMERA}[render]\ncube_size = \"auto\"\n"),
+        &o,
+    )
+    .unwrap();
+    assert!(!fixed.render.cube_auto);
+    assert_eq!(fixed.render.cube_size, 32);
+    let o = RenderOverrides {
+        cube_auto: true,
+        ..Default::default()
+    };
+    let flag = Scene::parse(Path::new("t.toml"), &format!("{CAMERA}[render]\ncube_size = 64\n"), &o).unwrap();
+    assert!(flag.render.cube_auto);
+    assert_eq!(flag.render.cube_size, AUTO_CUBE_MAX);
+    assert!(!parse(CAMERA).unwrap().render.cube_auto, "fixed by default");
+}
+
+#[test]
 fn render_settings_are_range_checked_where_they_stand() {
     let e = err(&format!("{CAMERA}[render]\nwidth = 0\n"));
     assert!(
@@ -118,6 +145,13 @@ fn render_settings_are_range_checked_where_they_stand() {
     );
     let e = err(&format!("{CAMERA}[render]\ncube_size = 100000\n"));
     assert!(e.contains("cube_size must be between 1 and 65536, got 100000"), "{e}");
+    let e = err(&format!("{CAMERA}[render]\ncube_size = \"big\"\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:5:13: cube_size must be an integer or \"auto\", got \"big\""),
+        "{e}"
+    );
+    let e = err(&format!("{CAMERA}[render]\ncube_size = 1.5\n"));
+    assert!(e.contains("cube_size must be an integer or \"auto\", got 1.5"), "{e}");
     let e = err(&format!("{CAMERA}[render]\nssaa = 9\n"));
     assert!(e.contains("ssaa must be between 1 and 8"), "{e}");
     let e = err(&format!("{CAMERA}[render]\nwidth = 40000\nssaa = 2\n"));

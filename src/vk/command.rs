@@ -224,20 +224,25 @@ impl<'a> Cmd<'a> {
 
     /// Copies `layers` of mip 0 from an image in TRANSFER_SRC_OPTIMAL.
     pub fn copy_image_to_buffer(&self, image: &Image, layers: std::ops::Range<u32>, dst: &Buffer) {
+        self.copy_level_to_buffer(image, layers, 0, dst);
+    }
+
+    /// Copies mip `level` of `layers`, tightly packed, to the start of `dst`.
+    pub fn copy_level_to_buffer(&self, image: &Image, layers: std::ops::Range<u32>, level: u32, dst: &Buffer) {
         let region = vk::BufferImageCopy {
             buffer_offset: 0,
             buffer_row_length: 0,
             buffer_image_height: 0,
             image_subresource: vk::ImageSubresourceLayers {
                 aspect_mask: image.desc.aspect(),
-                mip_level: 0,
+                mip_level: level,
                 base_array_layer: layers.start,
                 layer_count: layers.len() as u32,
             },
             image_offset: vk::Offset3D::default(),
             image_extent: vk::Extent3D {
-                width: image.desc.width,
-                height: image.desc.height,
+                width: (image.desc.width >> level).max(1),
+                height: (image.desc.height >> level).max(1),
                 depth: 1,
             },
         };

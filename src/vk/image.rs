@@ -132,16 +132,28 @@ impl Image {
         base_layer: u32,
         layers: u32,
     ) -> Result<vk::ImageView> {
+        let levels = 0..self.desc.mip_levels;
+        self.view_levels(name, view_type, base_layer..base_layer + layers, levels)
+    }
+
+    /// A view of some layers and mip levels (an attachment takes one level).
+    pub fn view_levels(
+        &mut self,
+        name: &str,
+        view_type: vk::ImageViewType,
+        layers: std::ops::Range<u32>,
+        levels: std::ops::Range<u32>,
+    ) -> Result<vk::ImageView> {
         let info = vk::ImageViewCreateInfo::default()
             .image(self.raw)
             .view_type(view_type)
             .format(self.desc.format)
             .subresource_range(vk::ImageSubresourceRange {
                 aspect_mask: self.desc.aspect(),
-                base_mip_level: 0,
-                level_count: self.desc.mip_levels,
-                base_array_layer: base_layer,
-                layer_count: layers,
+                base_mip_level: levels.start,
+                level_count: levels.len() as u32,
+                base_array_layer: layers.start,
+                layer_count: layers.len() as u32,
             });
         // SAFETY: a view of this live image's own subresources.
         let view = unsafe { self.device.raw.create_image_view(&info, None) }?;
