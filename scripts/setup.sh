@@ -22,7 +22,8 @@ fi
 $SUDO apt-get update -q
 $SUDO apt-get install -y -q --no-install-recommends \
   ca-certificates cmake python3 g++ make git pkg-config \
-  libvulkan1 vulkan-validationlayers vulkan-tools
+  libvulkan1 vulkan-validationlayers vulkan-tools \
+  fonts-dejavu-core
 if ! $SUDO apt-get install -y -q --no-install-recommends -t bookworm-backports \
   "mesa-vulkan-drivers=${MESA_VERSION}"; then
   echo "setup: pinned mesa-vulkan-drivers ${MESA_VERSION} not available; taking bookworm-backports' current one" >&2

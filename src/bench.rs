@@ -1,17 +1,24 @@
-//! `cubeflect bench`: run time against error. For each scene the ray-traced
-//! reference is rendered once; then every setting of the sweep (cube size,
-//! strategy, lookup, bounces) renders warm-up and timed frames, and its median
-//! GPU time (timestamps), median CPU time and error against the reference are
-//! recorded. Non-dominated settings (nothing both faster and more accurate) are
-//! marked, and the trade is drawn as an SVG.
+//! `cubeflect bench`: run time against error, measured so that lookups can
+//! be told apart. For each scene and bounce count the ray-traced reference is
+//! rendered once at the output size with enough samples (default 64 per
+//! pixel) that its noise is below the differences reported; every setting of
+//! the sweep (cube size, strategy, lookup, skipping) renders supersampled
+//! (default 4x) down to the same size. Errors are taken over the whole image
+//! and inside the mirrors (the pixels most of whose reference samples first
+//! hit a mirror). Settings are timed round-robin, one frame each in turn,
+//! with GPU timestamps (the reference too), so a slow stretch of a noisy
+//! machine falls on all of them alike; min / median / max are reported and
+//! rows whose ranges overlap are named. The Pareto front (nothing both faster
+//! and more accurate) uses the in-mirror error.
 
 use crate::error::{Error, Result};
 use crate::metrics::{compare, Metrics};
-use crate::reference::render_reference;
+use crate::reference::{render_reference, Reference};
 use crate::render::limits::strategy_unsupported;
-use crate::render::{Frame, Renderer, FRAMES_IN_FLIGHT};
+use crate::render::Renderer;
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
+use serde_json::json;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -21,9 +28,12 @@ pub struct BenchOptions {
     pub scenes: Vec<PathBuf>,
     pub width: u32,
     pub height: u32,
+    /// Supersampling of every setting (the reference samples within the pixel).
+    pub ssaa: u32,
     pub spp: u32,
-    /// Timed frames per setting, after one warm-up frame.
+    /// Timed frames per setting, after `warmup` untimed ones.
     pub frames: u32,
+    pub warmup: u32,
     pub cube_sizes: Vec<u32>,
     pub strategies: Vec<Strategy>,
     pub lookups: Vec<Lookup>,
@@ -31,6 +41,68 @@ pub struct BenchOptions {
     /// Also time every setting with every skip off (`--no-skip`).
     pub no_skip: bool,
     pub validation: bool,
+}
+
+/// Min, median and max of a measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spread {
+    pub min: f64,
+    pub median: f64,
+    pub max: f64,
+}
+
+impl Spread {
+    /// NaN for no values (never measured).
+    pub fn of(mut v: Vec<f64>) -> Spread {
+        v.sort_by(f64::total_cmp);
+        match (v.first(), v.last()) {
+            (Some(&min), Some(&max)) => Spread {
+                min,
+                median: v[v.len() / 2],
+                max,
+            },
+            _ => Spread {
+                min: f64::NAN,
+                median: f64::NAN,
+                max: f64::NAN,
+            },
+        }
+    }
+
+    pub fn overlaps(&self, other: &Spread) -> bool {
+        self.min <= other.max && other.min <= self.max
+    }
+
+    fn to_json(self) -> serde_json::Value {
+        json!({"min": self.min, "median": self.median, "max": self.max})
+    }
+}
+
+/// A setting's error against the reference, over the image and inside the
+/// mirrors (None: the reference shows no mirror pixel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowError {
+    pub image: Metrics,
+    pub mirror: Option<Metrics>,
+}
+
+impl RowError {
+    /// What the Pareto front and the plot use: the in-mirror RMSE where
+    /// there are mirror pixels, else the whole image's.
+    pub fn ranked(&self) -> f64 {
+        self.mirror.unwrap_or(self.image).rmse
+    }
+
+    fn to_json(self) -> serde_json::Value {
+        let m = |f: fn(&Metrics) -> f64| self.mirror.as_ref().map(f);
+        json!({
+            "rmse": self.image.rmse, "psnr": self.image.psnr, "flip": self.image.flip,
+            "ssim": self.image.ssim,
+            "rmse_mirror": m(|x| x.rmse), "psnr_mirror": m(|x| x.psnr), "flip_mirror": m(|x| x.flip),
+            "ssim_mirror": m(|x| x.ssim),
+            "mirror_pixels": self.mirror.map_or(0, |x| x.pixels),
+        })
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -41,22 +113,40 @@ pub struct BenchRow {
     /// 0 for lookup "trace" (no probes).
     pub cube_size: u32,
     pub bounces: u32,
+    pub ssaa: u32,
     /// Rendered with every skip off.
     pub no_skip: bool,
-    pub gpu_ms: f64,
-    pub cpu_ms: f64,
+    pub gpu_ms: Spread,
+    pub cpu_ms: Spread,
     /// Probe faces per frame and the GPU time of one, on average.
     pub faces: usize,
     pub face_gpu_ms: Option<f64>,
-    pub error: Metrics,
+    pub error: RowError,
     pub pareto: bool,
+    /// Indices (into the report's rows) of the rows of the same scene and
+    /// bounce count whose GPU time ranges overlap this one's.
+    pub overlaps: Vec<usize>,
 }
 
 #[derive(Debug, Clone)]
 pub struct SceneReference {
     pub scene: String,
+    pub bounces: u32,
     pub spp: u32,
-    pub seconds: f64,
+    /// From GPU timestamps around its dispatches (NaN: no timestamps).
+    pub gpu_ms: f64,
+    /// The pixels most of whose samples first hit a mirror.
+    pub mask: image::RgbImage,
+}
+
+impl SceneReference {
+    /// "room" (bounces 2) -> "room.b2", for the mask's file name.
+    pub fn file_key(&self) -> String {
+        let stem = std::path::Path::new(&self.scene)
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+        format!("{stem}.b{}", self.bounces)
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -68,13 +158,34 @@ pub struct BenchReport {
     pub references: Vec<SceneReference>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
+/// One setting of the sweep, with the scene as it renders it.
+struct Setting {
+    scene: Scene,
+    renderer: Renderer,
+    gpu: Vec<f64>,
+    cpu: Vec<f64>,
+    per_face: Vec<f64>,
+    last: Option<crate::render::Frame>,
+}
+
+/// The settings of the sweep for one scene: (strategy, lookup, cube size, no_skip).
+fn sweep(opts: &BenchOptions) -> Vec<(Strategy, Lookup, u32, bool)> {
+    let mut settings = Vec::new();
+    let skips: &[bool] = if opts.no_skip { &[false, true] } else { &[false] };
+    for &no_skip in skips {
+        for &lookup in &opts.lookups {
+            if lookup == Lookup::Trace {
+                settings.push((Strategy::Multiview, lookup, 0, no_skip));
+                continue;
+            }
+            for &strategy in &opts.strategies {
+                for &size in &opts.cube_sizes {
+                    settings.push((strategy, lookup, size, no_skip));
+                }
+            }
+        }
     }
+    settings
 }
 
 pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> {
@@ -97,7 +208,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
         let overrides = RenderOverrides {
             width: Some(opts.width as i64),
             height: Some(opts.height as i64),
-            ssaa: Some(1),
+            ssaa: Some(opts.ssaa as i64),
             ..Default::default()
         };
         let mut scene = Scene::load(path, &overrides)?;
@@ -105,66 +216,24 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
         for &bounces in &opts.bounces {
             // Errors against different references do not compare: the front is
             // per scene and bounce count.
-            let mut scene_rows = Vec::new();
             scene.render.bounces = bounces;
             progress(&format!("{name}: reference, bounces {bounces}, {} spp", opts.spp));
             let reference = render_reference(&device, &scene, opts.spp)?;
-            let reference_png = reference.image.to_srgb8();
-            references.push(SceneReference {
-                scene: format!("{name} (bounces {bounces})"),
-                spp: opts.spp,
-                seconds: reference.seconds,
-            });
-            let mut settings = Vec::new();
-            let skips: &[bool] = if opts.no_skip { &[false, true] } else { &[false] };
-            for &no_skip in skips {
-                for &lookup in &opts.lookups {
-                    if lookup == Lookup::Trace {
-                        settings.push((Strategy::Multiview, lookup, 0, no_skip));
-                        continue;
-                    }
-                    for &strategy in &opts.strategies {
-                        for &size in &opts.cube_sizes {
-                            settings.push((strategy, lookup, size, no_skip));
-                        }
-                    }
-                }
-            }
-            for (strategy, lookup, size, no_skip) in settings {
-                if strategy_unsupported(&device.info, strategy).is_some() {
-                    continue;
-                }
-                scene.render.strategy = strategy;
-                scene.render.origin.strategy_chosen = true;
-                scene.render.lookup = lookup;
-                scene.render.cube_size = size.max(1);
-                scene.render.no_skip = no_skip;
-                progress(&format!(
-                    "{name}: {} {} cube {size} bounces {bounces}{}",
-                    strategy.name(),
-                    lookup.name(),
-                    if no_skip { " (no skip)" } else { "" }
-                ));
-                let (frame, timing) = time_setting(&device, &mut scene, opts.frames)?;
-                let image = frame.image().to_srgb8();
-                let error = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
-                scene_rows.push(BenchRow {
-                    scene: name.clone(),
-                    strategy,
-                    lookup,
-                    cube_size: size,
-                    bounces,
-                    no_skip,
-                    gpu_ms: timing.gpu_ms,
-                    cpu_ms: timing.cpu_ms,
-                    faces: frame.faces_rendered,
-                    face_gpu_ms: timing.face_gpu_ms,
-                    error,
-                    pareto: false,
-                });
+            let mut scene_rows = time_settings(&device, &scene, opts, &reference, &progress)?;
+            for r in &mut scene_rows {
+                r.scene = name.clone();
             }
             mark_pareto(&mut scene_rows);
+            let first = rows.len();
+            mark_overlaps(&mut scene_rows, first);
             rows.extend(scene_rows);
+            references.push(SceneReference {
+                scene: name.clone(),
+                bounces,
+                spp: opts.spp,
+                gpu_ms: reference.gpu_ms.unwrap_or(f64::NAN),
+                mask: reference.mirror_mask(),
+            });
         }
     }
     device.check_validation()?;
@@ -177,57 +246,98 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
     })
 }
 
-/// Medians over the timed frames of one setting.
-struct SettingTiming {
-    gpu_ms: f64,
-    cpu_ms: f64,
-    face_gpu_ms: Option<f64>,
-}
-
-/// One warm-up frame, then `frames` timed ones, two in flight; returns the
-/// last frame and the medians. Every frame renders its probes as a frame of
-/// a moving scene would (nothing is kept from the frame before): a still
-/// scene would otherwise time its main pass alone. Culling and face skipping
-/// stay on unless the scene says `no_skip`.
-fn time_setting(device: &Arc<Device>, scene: &mut Scene, frames: u32) -> Result<(Frame, SettingTiming)> {
-    let mut renderer = Renderer::new(device, scene)?;
-    let (mut gpu, mut cpu, mut per_face) = (Vec::new(), Vec::new(), Vec::new());
-    let mut last = None;
-    renderer.run_frames(
-        frames as usize + 1,
-        FRAMES_IN_FLIGHT,
-        |r, _| {
-            r.forget_probes();
-            r.submit(scene)
-        },
-        |i, frame, _| {
-            // Frame 0 is the warm-up.
-            if i > 0 {
+/// Every setting of the sweep on `scene`: made at once, then frames taken
+/// round-robin (one frame of each setting in turn), each frame re-rendering
+/// its probes as a frame of a moving scene would (nothing is kept from the
+/// frame before, or a still scene would time its main pass alone; culling
+/// and face skipping stay on unless the setting turns them off).
+fn time_settings(
+    device: &Arc<Device>,
+    scene: &Scene,
+    opts: &BenchOptions,
+    reference: &Reference,
+    progress: &impl Fn(&str),
+) -> Result<Vec<BenchRow>> {
+    let mut settings = Vec::new();
+    let mut keys = Vec::new();
+    for (strategy, lookup, size, no_skip) in sweep(opts) {
+        if strategy_unsupported(&device.info, strategy).is_some() {
+            continue;
+        }
+        let mut s = scene.clone();
+        s.render.strategy = strategy;
+        s.render.origin.strategy_chosen = true;
+        s.render.lookup = lookup;
+        s.render.cube_size = size.max(1);
+        s.render.no_skip = no_skip;
+        progress(&format!(
+            "{}: {} {} cube {size} bounces {}{}",
+            scene.path.display(),
+            strategy.name(),
+            lookup.name(),
+            s.render.bounces,
+            if no_skip { " (no skip)" } else { "" }
+        ));
+        let renderer = Renderer::new(device, &s)?;
+        keys.push((strategy, lookup, size, no_skip));
+        settings.push(Setting {
+            scene: s,
+            renderer,
+            gpu: Vec::new(),
+            cpu: Vec::new(),
+            per_face: Vec::new(),
+            last: None,
+        });
+    }
+    for i in 0..opts.warmup + opts.frames {
+        for s in &mut settings {
+            s.renderer.forget_probes();
+            s.renderer.submit(&s.scene)?;
+            let frame = s.renderer.finish()?;
+            if i >= opts.warmup {
                 let t = &frame.timing;
-                gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
-                cpu.push(t.cpu_ms);
+                s.gpu.push(t.gpu_ms.unwrap_or(f64::NAN));
+                s.cpu.push(t.cpu_ms);
                 if frame.faces_rendered > 0 {
-                    per_face.push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
+                    s.per_face
+                        .push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
                 }
             }
-            last = Some(frame);
-            Ok(())
-        },
-    )?;
-    let frame = last.expect("at least one frame rendered");
-    Ok((
-        frame,
-        SettingTiming {
-            gpu_ms: median(gpu),
-            cpu_ms: median(cpu),
-            face_gpu_ms: (!per_face.is_empty()).then(|| median(per_face)),
-        },
-    ))
+            s.last = Some(frame);
+        }
+    }
+    let reference_png = reference.image.to_srgb8();
+    let mask = reference.mirror_mask();
+    let mut rows = Vec::new();
+    for (s, (strategy, lookup, size, no_skip)) in settings.into_iter().zip(keys) {
+        let frame = s.last.expect("at least one frame per setting");
+        let image = frame.image().to_srgb8();
+        let whole = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
+        // "the mask selects no pixel": a scene whose mirrors are out of view.
+        let mirror = compare(&image, &reference_png, Some(&mask)).ok();
+        rows.push(BenchRow {
+            scene: String::new(),
+            strategy,
+            lookup,
+            cube_size: size,
+            bounces: s.scene.render.bounces,
+            ssaa: s.scene.render.ssaa,
+            no_skip,
+            gpu_ms: Spread::of(s.gpu),
+            cpu_ms: Spread::of(s.cpu),
+            faces: frame.faces_rendered,
+            face_gpu_ms: (!s.per_face.is_empty()).then(|| Spread::of(s.per_face).median),
+            error: RowError { image: whole, mirror },
+            pareto: false,
+            overlaps: Vec::new(),
+        });
+    }
+    Ok(rows)
 }
 
-/// Marks the rows no other row beats on both GPU time and RMSE.
+/// Marks the rows no other row beats on both median GPU time and in-mirror error.
 pub fn mark_pareto(rows: &mut [BenchRow]) {
-    let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.gpu_ms, r.error.rmse)).collect();
+    let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.gpu_ms.median, r.error.ranked())).collect();
     for (i, r) in rows.iter_mut().enumerate() {
         let (t, e) = points[i];
         r.pareto = !points
@@ -237,264 +347,326 @@ pub fn mark_pareto(rows: &mut [BenchRow]) {
     }
 }
 
+/// Names, per row, the other rows (numbered from `first`) whose GPU time
+/// ranges overlap its own: their order in time is not measured.
+pub fn mark_overlaps(rows: &mut [BenchRow], first: usize) {
+    let spreads: Vec<Spread> = rows.iter().map(|r| r.gpu_ms).collect();
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.overlaps = (0..spreads.len())
+            .filter(|&j| j != i && spreads[i].overlaps(&spreads[j]))
+            .map(|j| first + j)
+            .collect();
+    }
+}
+
+impl BenchRow {
+    fn label(&self) -> String {
+        if self.lookup == Lookup::Trace {
+            "trace".to_string()
+        } else {
+            format!(
+                "{} {} {}{}",
+                self.lookup.name(),
+                self.strategy.name(),
+                self.cube_size,
+                if self.no_skip { " no-skip" } else { "" }
+            )
+        }
+    }
+}
+
 impl BenchReport {
     pub fn table(&self) -> String {
         let mut s = format!("device: {}\nimage: {}x{}\n", self.device, self.width, self.height);
         for r in &self.references {
-            let _ = writeln!(s, "reference {}: {} spp in {:.3} s", r.scene, r.spp, r.seconds);
+            let _ = writeln!(
+                s,
+                "reference {} (bounces {}): {} spp, GPU {:.3} ms",
+                r.scene, r.bounces, r.spp, r.gpu_ms
+            );
         }
         let _ = writeln!(
             s,
-            "{:<28} {:>9} {:>9} {:>5} {:>3} {:>4} {:>10} {:>9} {:>6} {:>10} {:>8} {:>7} {:>7} {:>7}  pareto",
+            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7}  pareto  overlaps",
+            "#",
             "scene",
             "strategy",
             "lookup",
             "cube",
             "b",
+            "ssaa",
             "skip",
-            "gpu ms",
-            "cpu ms",
+            "gpu ms min / median / max",
             "faces",
             "ms/face",
-            "rmse",
             "psnr",
-            "ssim",
-            "flip"
+            "flip",
+            "psnr_m",
+            "flip_m",
         );
-        for r in &self.rows {
+        for (i, r) in self.rows.iter().enumerate() {
+            let mirror =
+                |f: fn(&Metrics) -> f64| r.error.mirror.as_ref().map_or("-".into(), |m| format!("{:.3}", f(m)));
             let _ = writeln!(
                 s,
-                "{:<28} {:>9} {:>9} {:>5} {:>3} {:>4} {:>10.3} {:>9.3} {:>6} {:>10} {:>8.5} {:>7.2} {:>7.4} {:>7.4}  {}",
+                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7}  {:<6}  {}",
+                i,
                 r.scene,
-                if r.lookup == Lookup::Trace {
-                    "-"
-                } else {
-                    r.strategy.name()
-                },
+                if r.lookup == Lookup::Trace { "-" } else { r.strategy.name() },
                 r.lookup.name(),
-                if r.cube_size == 0 {
-                    "-".to_string()
-                } else {
-                    r.cube_size.to_string()
-                },
+                if r.cube_size == 0 { "-".to_string() } else { r.cube_size.to_string() },
                 r.bounces,
+                r.ssaa,
                 if r.no_skip { "off" } else { "on" },
-                r.gpu_ms,
-                r.cpu_ms,
+                format!("{:.2} / {:.2} / {:.2}", r.gpu_ms.min, r.gpu_ms.median, r.gpu_ms.max),
                 r.faces,
                 r.face_gpu_ms.map_or("-".to_string(), |f| format!("{f:.4}")),
-                r.error.rmse,
-                r.error.psnr,
-                r.error.ssim,
-                r.error.flip,
-                if r.pareto { "*" } else { "" }
+                r.error.image.psnr,
+                r.error.image.flip,
+                mirror(|m| m.psnr),
+                mirror(|m| m.flip),
+                if r.pareto { "*" } else { "" },
+                r.overlaps.iter().map(|j| j.to_string()).collect::<Vec<_>>().join(",")
             );
         }
+        s.push_str(
+            "psnr_m, flip_m: inside the mirrors. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
+        );
         s
     }
 
-    pub fn to_json(&self) -> String {
-        let esc = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"");
-        let num = |x: f64| {
-            if x.is_finite() {
-                format!("{x:.6}")
-            } else {
-                "null".into()
-            }
-        };
-        let mut s = format!(
-            "{{\n  \"device\": \"{}\",\n  \"width\": {},\n  \"height\": {},\n  \"references\": [\n",
-            esc(&self.device),
-            self.width,
-            self.height
-        );
-        for (i, r) in self.references.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "    {{\"scene\": \"{}\", \"spp\": {}, \"seconds\": {}}}{}",
-                esc(&r.scene),
-                r.spp,
-                num(r.seconds),
-                if i + 1 < self.references.len() { "," } else { "" }
-            );
-        }
-        s.push_str("  ],\n  \"rows\": [\n");
-        for (i, r) in self.rows.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "    {{\"scene\": \"{}\", \"strategy\": \"{}\", \"lookup\": \"{}\", \"cube_size\": {}, \"bounces\": {}, \"no_skip\": {}, \"gpu_ms\": {}, \"cpu_ms\": {}, \"faces\": {}, \"face_gpu_ms\": {}, \"error\": {}, \"pareto\": {}}}{}",
-                esc(&r.scene),
-                r.strategy.name(),
-                r.lookup.name(),
-                r.cube_size,
-                r.bounces,
-                r.no_skip,
-                num(r.gpu_ms),
-                num(r.cpu_ms),
-                r.faces,
-                r.face_gpu_ms.map_or("null".into(), num),
-                r.error.to_json(),
-                r.pareto,
-                if i + 1 < self.rows.len() { "," } else { "" }
-            );
-        }
-        s.push_str("  ]\n}\n");
-        s
+    /// The report; each reference's mask is named `{mask_prefix}{scene}.b{bounces}.png`.
+    pub fn to_json(&self, mask_prefix: &str) -> serde_json::Value {
+        json!({
+            "device": self.device,
+            "width": self.width,
+            "height": self.height,
+            "references": self.references.iter().map(|r| json!({
+                "scene": r.scene, "bounces": r.bounces, "spp": r.spp, "gpu_ms": r.gpu_ms,
+                "mask": format!("{mask_prefix}{}.png", r.file_key()),
+            })).collect::<Vec<_>>(),
+            "rows": self.rows.iter().map(|r| json!({
+                "scene": r.scene,
+                "strategy": r.strategy.name(),
+                "lookup": r.lookup.name(),
+                "cube_size": r.cube_size,
+                "bounces": r.bounces,
+                "ssaa": r.ssaa,
+                "no_skip": r.no_skip,
+                "gpu_ms": r.gpu_ms.to_json(),
+                "cpu_ms": r.cpu_ms.to_json(),
+                "faces": r.faces,
+                "face_gpu_ms": r.face_gpu_ms,
+                "error": r.error.to_json(),
+                "pareto": r.pareto,
+                "overlaps": r.overlaps,
+            })).collect::<Vec<_>>(),
+        })
     }
 
-    /// Run time (log scale) against RMSE, a panel per scene; the Pareto front
-    /// is joined and labelled, the reference's time drawn as a dashed line.
-    pub fn svg(&self) -> String {
-        // A panel per scene and bounce count (each has its own reference).
-        let scenes: Vec<(String, u32)> = {
-            let mut v: Vec<(String, u32)> = self.rows.iter().map(|r| (r.scene.clone(), r.bounces)).collect();
-            v.dedup();
-            v
-        };
-        let (pw, ph, ml, mt) = (760.0, 380.0, 70.0, 40.0);
-        let height = scenes.len().max(1) as f64 * (ph + 80.0) + 20.0;
-        let mut s = format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n",
-            pw + ml + 180.0
-        );
+    /// The panels: one per scene and bounce count, in row order.
+    fn panels(&self) -> Vec<(String, u32)> {
+        let mut v: Vec<(String, u32)> = self.rows.iter().map(|r| (r.scene.clone(), r.bounces)).collect();
+        v.dedup();
+        v
+    }
+
+    /// In-mirror error (RMSE, the whole image's where there are no mirror
+    /// pixels) against GPU time on a log axis, a panel per scene and bounce
+    /// count: a colour per lookup, the min-max time range as error bars, the
+    /// Pareto front joined, the reference's time as a dashed line.
+    pub fn draw<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), String> {
+        use plotters::prelude::*;
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let panels = self.panels();
+        let areas = root.split_evenly((panels.len().max(1), 1));
         let colour = |l: Lookup| match l {
-            Lookup::Infinite => "#d62728",
-            Lookup::Box => "#1f77b4",
-            Lookup::Distance => "#2ca02c",
-            Lookup::Trace => "#9467bd",
+            Lookup::Infinite => RGBColor(214, 39, 40),
+            Lookup::Box => RGBColor(31, 119, 180),
+            Lookup::Distance => RGBColor(44, 160, 44),
+            Lookup::Trace => RGBColor(148, 103, 189),
         };
-        for (k, (scene, bounces)) in scenes.iter().enumerate() {
+        for (area, (scene, bounces)) in areas.iter().zip(&panels) {
             let rows: Vec<&BenchRow> = self
                 .rows
                 .iter()
                 .filter(|r| &r.scene == scene && r.bounces == *bounces)
                 .collect();
-            let key = format!("{scene} (bounces {bounces})");
-            let refs: Vec<f64> = self
+            let reference = self
                 .references
                 .iter()
-                .filter(|r| r.scene == key)
-                .map(|r| r.seconds * 1e3)
-                .collect();
-            let top = mt + k as f64 * (ph + 80.0);
+                .find(|r| &r.scene == scene && r.bounces == *bounces)
+                .map(|r| r.gpu_ms)
+                .filter(|t| t.is_finite() && *t > 0.0);
             let times: Vec<f64> = rows
                 .iter()
-                .map(|r| r.gpu_ms)
-                .chain(refs.iter().copied())
-                .filter(|t| *t > 0.0)
+                .flat_map(|r| [r.gpu_ms.min, r.gpu_ms.max])
+                .chain(reference)
+                .filter(|t| t.is_finite() && *t > 0.0)
                 .collect();
-            let (tmin, tmax) = times
+            let tmin = times.iter().copied().fold(f64::MAX, f64::min).min(1e9);
+            let tmax = times.iter().copied().fold(0.0, f64::max).max(tmin * 1.01);
+            let emax = rows
                 .iter()
-                .fold((f64::MAX, f64::MIN), |(a, b), &t| (a.min(t), b.max(t)));
-            let (lx0, lx1) = ((tmin * 0.8).log10(), (tmax * 1.25).log10());
-            let emax = rows.iter().map(|r| r.error.rmse).fold(0.0, f64::max) * 1.1 + 1e-9;
-            let x = |t: f64| ml + (t.max(1e-9).log10() - lx0) / (lx1 - lx0).max(1e-9) * pw;
-            let y = |e: f64| top + ph - e / emax * ph;
-            let _ = writeln!(
-                s,
-                "<text x=\"{ml}\" y=\"{}\" font-size=\"14\">{}, bounces {} — run time against error ({}x{})</text>",
-                top - 12.0,
-                scene,
-                bounces,
-                self.width,
-                self.height
-            );
-            let _ = writeln!(
-                s,
-                "<rect x=\"{ml}\" y=\"{top}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#888\"/>"
-            );
-            let mut decade = lx0.floor() as i32;
-            while (decade as f64) <= lx1 {
-                for m in [1.0, 2.0, 5.0] {
-                    let t = m * 10f64.powi(decade);
-                    if t.log10() >= lx0 && t.log10() <= lx1 {
-                        let _ = writeln!(s, "<line x1=\"{0}\" y1=\"{top}\" x2=\"{0}\" y2=\"{1}\" stroke=\"#eee\"/><text x=\"{0}\" y=\"{2}\" text-anchor=\"middle\">{t}</text>", x(t), top + ph, top + ph + 15.0);
-                    }
-                }
-                decade += 1;
-            }
-            for i in 0..=4 {
-                let e = emax * i as f64 / 4.0;
-                let _ = writeln!(
-                    s,
-                    "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{e:.3}</text>",
-                    ml - 6.0,
-                    y(e) + 4.0
-                );
-            }
-            let _ = writeln!(
-                s,
-                "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">GPU time per frame, ms (log)</text>",
-                ml + pw / 2.0,
-                top + ph + 32.0
-            );
-            let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" transform=\"rotate(-90 {} {})\" text-anchor=\"middle\">RMSE vs reference</text>", ml - 48.0, top + ph / 2.0, ml - 48.0, top + ph / 2.0);
-            for t in &refs {
-                let _ = writeln!(s, "<line x1=\"{0}\" y1=\"{top}\" x2=\"{0}\" y2=\"{1}\" stroke=\"#555\" stroke-dasharray=\"4 3\"/><text x=\"{2}\" y=\"{3}\" text-anchor=\"end\">reference {t:.0} ms</text>", x(*t), top + ph, x(*t) - 4.0, top + 14.0);
+                .map(|r| r.error.ranked())
+                .filter(|x| x.is_finite())
+                .fold(0.0, f64::max);
+            let mirror = rows.iter().any(|r| r.error.mirror.is_some());
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!(
+                        "{scene}, bounces {bounces}: error against run time ({}x{})",
+                        self.width, self.height
+                    ),
+                    ("sans-serif", 18),
+                )
+                .margin(12)
+                .x_label_area_size(44)
+                .y_label_area_size(64)
+                .build_cartesian_2d((tmin / 1.25..tmax * 1.25).log_scale(), 0.0..emax * 1.15 + 1e-6)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("GPU time per frame, ms (log scale; bars: min to max)")
+                .y_desc(if mirror {
+                    "RMSE inside the mirrors"
+                } else {
+                    "RMSE over the image"
+                })
+                .draw()
+                .map_err(e)?;
+            if let Some(t) = reference {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(t, 0.0), (t, emax * 1.15 + 1e-6)],
+                        6,
+                        4,
+                        BLACK.mix(0.6).stroke_width(1),
+                    ))
+                    .map_err(e)?
+                    .label(format!("reference ({t:.0} ms)"))
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.6)));
             }
             let mut front: Vec<&&BenchRow> = rows.iter().filter(|r| r.pareto).collect();
-            front.sort_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
-            let path: Vec<String> = front
-                .iter()
-                .map(|r| format!("{:.1},{:.1}", x(r.gpu_ms), y(r.error.rmse)))
-                .collect();
-            if path.len() > 1 {
-                let _ = writeln!(
-                    s,
-                    "<polyline points=\"{}\" fill=\"none\" stroke=\"#333\" stroke-width=\"1.5\"/>",
-                    path.join(" ")
-                );
-            }
-            for r in &rows {
-                let (cx, cy) = (x(r.gpu_ms), y(r.error.rmse));
-                let _ = writeln!(
-                    s,
-                    "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"{}\" fill=\"{}\" stroke=\"{}\" stroke-width=\"1.5\"/>",
-                    if r.pareto { 5 } else { 3 },
-                    colour(r.lookup),
-                    if r.pareto { "black" } else { "none" }
-                );
-                if r.pareto {
-                    let label = if r.lookup == Lookup::Trace {
-                        "trace".to_string()
-                    } else {
-                        format!("{} {} {}", r.lookup.name(), r.strategy.name(), r.cube_size)
-                    };
-                    let _ = writeln!(
-                        s,
-                        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\">{label}</text>",
-                        cx + 7.0,
-                        cy - 6.0
-                    );
+            front.sort_by(|a, b| a.gpu_ms.median.total_cmp(&b.gpu_ms.median));
+            chart
+                .draw_series(LineSeries::new(
+                    front.iter().map(|r| (r.gpu_ms.median, r.error.ranked())),
+                    BLACK.stroke_width(2),
+                ))
+                .map_err(e)?
+                .label("Pareto front")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+            for lookup in Lookup::ALL {
+                let ours: Vec<&&BenchRow> = rows.iter().filter(|r| r.lookup == lookup).collect();
+                if ours.is_empty() {
+                    continue;
                 }
+                let c = colour(lookup);
+                chart
+                    .draw_series(ours.iter().map(|r| {
+                        let y = r.error.ranked();
+                        PathElement::new(vec![(r.gpu_ms.min, y), (r.gpu_ms.max, y)], c.stroke_width(1))
+                    }))
+                    .map_err(e)?;
+                chart
+                    .draw_series(
+                        ours.iter()
+                            .map(|r| Circle::new((r.gpu_ms.median, r.error.ranked()), 4, c.filled())),
+                    )
+                    .map_err(e)?
+                    .label(lookup.name())
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+                chart
+                    .draw_series(ours.iter().filter(|r| r.pareto).map(|r| {
+                        EmptyElement::at((r.gpu_ms.median, r.error.ranked()))
+                            + Text::new(r.label(), (6, -16), ("sans-serif", 11).into_font())
+                    }))
+                    .map_err(e)?;
             }
-            for (i, l) in Lookup::ALL.iter().enumerate() {
-                let ly = top + 20.0 + i as f64 * 18.0;
-                let _ = writeln!(
-                    s,
-                    "<circle cx=\"{}\" cy=\"{ly}\" r=\"4\" fill=\"{}\"/><text x=\"{}\" y=\"{}\">{}</text>",
-                    ml + pw + 20.0,
-                    colour(*l),
-                    ml + pw + 30.0,
-                    ly + 4.0,
-                    l.name()
-                );
-            }
-            let _ = writeln!(
-                s,
-                "<text x=\"{}\" y=\"{}\">outlined: Pareto front</text>",
-                ml + pw + 14.0,
-                top + 20.0 + 4.0 * 18.0 + 4.0
-            );
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK.mix(0.4))
+                .draw()
+                .map_err(e)?;
         }
-        s.push_str("</svg>\n");
-        s
+        root.present().map_err(e)
     }
+
+    /// The plot as SVG (plotters lays text out with a TrueType font's
+    /// metrics, so this needs the font `png` does).
+    pub fn svg(&self) -> std::result::Result<String, String> {
+        register_font()?;
+        let mut svg = String::new();
+        {
+            let h = 420 * self.panels().len().max(1) as u32;
+            let root = plotters::prelude::IntoDrawingArea::into_drawing_area(
+                plotters::prelude::SVGBackend::with_string(&mut svg, (900, h)),
+            );
+            self.draw(root)?;
+        }
+        Ok(svg)
+    }
+
+    /// The plot as a PNG image; text needs a TrueType font on the system
+    /// (DejaVu Sans, Debian's fonts-dejavu-core).
+    pub fn png(&self) -> std::result::Result<image::RgbImage, String> {
+        register_font()?;
+        let (w, h) = (900u32, 420 * self.panels().len().max(1) as u32);
+        let mut buf = vec![0u8; (w * h * 3) as usize];
+        {
+            let root = plotters::prelude::IntoDrawingArea::into_drawing_area(
+                plotters::prelude::BitMapBackend::with_buffer(&mut buf, (w, h)),
+            );
+            self.draw(root)?;
+        }
+        image::RgbImage::from_raw(w, h, buf).ok_or_else(|| "the plot's buffer has the wrong size".into())
+    }
+}
+
+/// Fonts plotters' bitmap backend may draw text with, most common first.
+const FONTS: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+fn register_font() -> std::result::Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<std::result::Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let bytes = FONTS.iter().find_map(|p| std::fs::read(p).ok()).ok_or_else(|| {
+                format!(
+                    "a PNG plot needs a TrueType font for its text, and none of {} exists (install fonts-dejavu-core, or write the plot as .svg)",
+                    FONTS.join(", ")
+                )
+            })?;
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes)
+                .map_err(|_| "the font for the plot's text is not a TrueType font".to_string())
+        })
+        .clone()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn metrics(rmse: f64) -> Metrics {
+        Metrics {
+            rmse,
+            psnr: -20.0 * rmse.log10(),
+            ssim: 0.9,
+            flip: 0.1,
+            pixels: 10,
+        }
+    }
 
     fn row(gpu: f64, rmse: f64) -> BenchRow {
         BenchRow {
@@ -503,24 +675,27 @@ mod tests {
             lookup: Lookup::Infinite,
             cube_size: 64,
             bounces: 1,
+            ssaa: 4,
             no_skip: false,
-            gpu_ms: gpu,
-            cpu_ms: 0.1,
+            gpu_ms: Spread {
+                min: gpu * 0.9,
+                median: gpu,
+                max: gpu * 1.1,
+            },
+            cpu_ms: Spread::of(vec![0.1]),
             faces: 6,
             face_gpu_ms: Some(gpu / 6.0),
-            error: Metrics {
-                rmse,
-                psnr: 20.0,
-                ssim: 0.9,
-                flip: 0.1,
-                pixels: 10,
+            error: RowError {
+                image: metrics(0.5),
+                mirror: Some(metrics(rmse)),
             },
             pareto: false,
+            overlaps: Vec::new(),
         }
     }
 
     #[test]
-    fn pareto_keeps_only_settings_nothing_beats_on_both() {
+    fn pareto_keeps_only_settings_nothing_beats_on_both_with_the_in_mirror_error() {
         let mut rows = vec![
             row(1.0, 0.5),
             row(2.0, 0.2),
@@ -528,31 +703,36 @@ mod tests {
             row(4.0, 0.1),
             row(2.0, 0.2),
         ];
+        // The whole image's error would rank row 2 best: the front ignores it.
+        rows[2].error.image = metrics(0.01);
         mark_pareto(&mut rows);
         assert_eq!(
             rows.iter().map(|r| r.pareto).collect::<Vec<_>>(),
             vec![true, true, false, true, true]
         );
+        // Without mirror pixels the whole image's error ranks.
+        rows[2].error.mirror = None;
+        mark_pareto(&mut rows);
+        assert!(rows[2].pareto);
     }
 
     #[test]
-    fn each_bounce_count_has_its_own_panel() {
-        let mut two = row(1.0, 0.5);
-        two.bounces = 2;
-        let report = BenchReport {
-            device: "d".into(),
-            width: 8,
-            height: 6,
-            rows: vec![row(1.0, 0.5), two],
-            references: vec![],
-        };
-        let svg = report.svg();
-        assert!(svg.contains("s, bounces 1 —") && svg.contains("s, bounces 2 —"));
+    fn spreads_and_their_overlaps() {
+        let s = Spread::of(vec![3.0, 1.0, 2.0, 10.0, 2.5]);
+        assert_eq!((s.min, s.median, s.max), (1.0, 2.5, 10.0));
+        assert!(Spread::of(Vec::new()).median.is_nan());
+        let mut rows = vec![row(1.0, 0.5), row(1.05, 0.2), row(5.0, 0.1)];
+        mark_overlaps(&mut rows, 10);
+        assert_eq!(rows[0].overlaps, vec![11]);
+        assert_eq!(rows[1].overlaps, vec![10]);
+        assert!(rows[2].overlaps.is_empty());
     }
 
     #[test]
-    fn json_table_and_plot_carry_every_row() {
+    fn json_has_the_documented_shape_and_the_plot_a_panel_per_bounce_count() {
         let mut rows = vec![row(1.0, 0.5), row(2.0, 0.2)];
+        rows[1].bounces = 2;
+        rows[1].error.mirror = None;
         mark_pareto(&mut rows);
         let report = BenchReport {
             device: "dev \"x\"".into(),
@@ -560,19 +740,42 @@ mod tests {
             height: 6,
             rows,
             references: vec![SceneReference {
-                scene: "s (bounces 1)".into(),
-                spp: 4,
-                seconds: 0.5,
+                scene: "s".into(),
+                bounces: 1,
+                spp: 64,
+                gpu_ms: 500.0,
+                mask: image::RgbImage::new(8, 6),
             }],
         };
-        let json = report.to_json();
-        assert!(json.contains("\"device\": \"dev \\\"x\\\"\""), "{json}");
-        assert_eq!(json.matches("\"lookup\": \"infinite\"").count(), 2);
-        assert!(json.contains("\"rmse\": 0.500000"));
-        assert_eq!(report.table().lines().filter(|l| l.starts_with("s ")).count(), 2);
-        let svg = report.svg();
+        let j = report.to_json("");
+        // Through a string and back: what a reader of the file gets.
+        let j: serde_json::Value = serde_json::from_str(&j.to_string()).unwrap();
+        assert_eq!(j["device"], "dev \"x\"");
+        let r = &j["rows"][0];
+        for key in ["scene", "strategy", "lookup", "cube_size", "bounces", "ssaa", "pareto"] {
+            assert!(!r[key].is_null(), "{key} missing: {r}");
+        }
+        assert_eq!(r["gpu_ms"]["median"], 1.0);
+        assert_eq!(r["gpu_ms"]["min"], 0.9);
+        assert_eq!(r["error"]["rmse_mirror"], 0.5);
+        for key in ["rmse", "psnr", "flip", "psnr_mirror", "flip_mirror"] {
+            assert!(r["error"][key].is_number(), "{key}: {r}");
+        }
+        assert!(j["rows"][1]["error"]["rmse_mirror"].is_null(), "no mirror pixels: null");
+        assert_eq!(j["references"][0]["spp"], 64);
+        assert_eq!(j["references"][0]["gpu_ms"], 500.0);
+        assert_eq!(j["references"][0]["mask"], "s.b1.png");
+        let table = report.table();
+        let numbered = |l: &&str| l.split_whitespace().next().is_some_and(|w| w.parse::<usize>().is_ok());
+        assert_eq!(table.lines().filter(numbered).count(), 2, "a line per row: {table}");
+        let svg = report.svg().unwrap();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-        assert_eq!(svg.matches("<circle").count(), 2 + Lookup::ALL.len());
-        assert!(svg.contains("reference 500 ms"));
+        assert!(
+            svg.contains("s, bounces 1:") && svg.contains("s, bounces 2:"),
+            "a panel per bounce count"
+        );
+        assert!(svg.contains("GPU time per frame, ms"), "the time axis has its unit");
+        assert!(svg.contains("reference (500 ms)"), "the reference is in the legend");
+        assert!(svg.contains("RMSE inside the mirrors"));
     }
 }

@@ -202,25 +202,32 @@ struct CompareArgs {
 struct BenchArgs {
     #[arg(required = true)]
     scenes: Vec<PathBuf>,
-    /// Write every row as JSON.
+    /// Write every row as JSON, and next to it each reference's mask of
+    /// mirror pixels (STEM.mask.SCENE.bBOUNCES.png).
     #[arg(long)]
     json: Option<PathBuf>,
-    /// Draw run time against error (Pareto front marked) as SVG.
+    /// Draw in-mirror error against run time, as .svg or .png.
     #[arg(long)]
     plot: Option<PathBuf>,
     #[arg(long, default_value_t = 320)]
     width: u32,
     #[arg(long, default_value_t = 240)]
     height: u32,
+    /// Supersampling of every setting (the reference samples within each pixel).
+    #[arg(long, default_value_t = 4)]
+    ssaa: u32,
     /// The reference's samples per pixel.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 64)]
     spp: u32,
-    /// Timed frames per setting (after one warm-up); the median is reported.
-    #[arg(long, default_value_t = 5)]
+    /// Timed frames per setting, taken round-robin over the settings.
+    #[arg(long, default_value_t = 15)]
     frames: u32,
-    #[arg(long, value_delimiter = ',', default_value = "32,64,128,256,512,1024")]
+    /// Untimed frames per setting before the timed ones.
+    #[arg(long, default_value_t = 2)]
+    warmup: u32,
+    #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
     cube_sizes: Vec<u32>,
-    #[arg(long, value_delimiter = ',', default_value = "per-face,multiview,layered")]
+    #[arg(long, value_delimiter = ',', default_value = "multiview")]
     strategies: Vec<String>,
     #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,trace")]
     lookups: Vec<String>,
@@ -379,12 +386,27 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
             cubeflect::check_output_path(flag, p)?;
         }
     }
+    let plot_png = match a.plot.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
+        None if a.plot.is_none() => false,
+        Some("svg") => false,
+        Some("png") => true,
+        _ => return Err(Error::BadInput("--plot: the file must end in .svg or .png".into())),
+    };
+    if !(1..=cubeflect::scene::MAX_SSAA).contains(&a.ssaa) {
+        return Err(Error::BadInput(format!(
+            "--ssaa must be between 1 and {}, got {}",
+            cubeflect::scene::MAX_SSAA,
+            a.ssaa
+        )));
+    }
     let opts = cubeflect::bench::BenchOptions {
         scenes: a.scenes,
         width: a.width,
         height: a.height,
+        ssaa: a.ssaa,
         spp: a.spp,
         frames: a.frames,
+        warmup: a.warmup,
         cube_sizes: a.cube_sizes,
         strategies: a.strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
         lookups: a.lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
@@ -395,10 +417,24 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
     let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;
     print!("{}", report.table());
     if let Some(p) = &a.json {
-        cubeflect::output::write_text_atomic(&report.to_json(), p)?;
+        let stem = p
+            .file_stem()
+            .map_or("bench".into(), |s| s.to_string_lossy().into_owned());
+        let prefix = format!("{stem}.mask.");
+        let dir = p.parent().unwrap_or(std::path::Path::new(""));
+        for r in &report.references {
+            let mask = dir.join(format!("{prefix}{}.png", r.file_key()));
+            cubeflect::output::write_png_atomic(&r.mask, &mask)?;
+        }
+        cubeflect::output::write_text_atomic(&format!("{:#}\n", report.to_json(&prefix)), p)?;
     }
     if let Some(p) = &a.plot {
-        cubeflect::output::write_text_atomic(&report.svg(), p)?;
+        let what = |e: String| Error::BadInput(format!("--plot {}: {e}", p.display()));
+        if plot_png {
+            cubeflect::output::write_png_atomic(&report.png().map_err(what)?, p)?;
+        } else {
+            cubeflect::output::write_text_atomic(&report.svg().map_err(what)?, p)?;
+        }
     }
     Ok(())
 }

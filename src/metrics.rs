@@ -23,16 +23,11 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    pub fn to_json(&self) -> String {
-        let psnr = if self.psnr.is_finite() {
-            format!("{:.4}", self.psnr)
-        } else {
-            "null".into()
-        };
-        format!(
-            "{{\"rmse\": {:.6}, \"psnr\": {psnr}, \"ssim\": {:.6}, \"flip\": {:.6}, \"pixels\": {}}}",
-            self.rmse, self.ssim, self.flip, self.pixels
-        )
+    /// `{"rmse", "psnr" (null when infinite), "ssim", "flip", "pixels"}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "rmse": self.rmse, "psnr": self.psnr, "ssim": self.ssim, "flip": self.flip, "pixels": self.pixels,
+        })
     }
 }
 
@@ -207,10 +202,9 @@ mod tests {
         let m = compare(&a, &a, None).unwrap();
         assert_eq!((m.rmse, m.psnr, m.pixels), (0.0, f64::INFINITY, 32 * 24));
         assert!((m.ssim - 1.0).abs() < 1e-12);
-        assert_eq!(
-            m.to_json(),
-            "{\"rmse\": 0.000000, \"psnr\": null, \"ssim\": 1.000000, \"flip\": 0.000000, \"pixels\": 768}"
-        );
+        let j = m.to_json();
+        assert!(j["psnr"].is_null(), "an infinite PSNR is null: {j}");
+        assert_eq!((j["rmse"].as_f64(), j["pixels"].as_u64()), (Some(0.0), Some(768)));
     }
 
     #[test]

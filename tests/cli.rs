@@ -536,7 +536,11 @@ fn reference_and_compare_from_the_command_line() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.starts_with("{\"rmse\": ") && out.contains("\"ssim\": "), "{out}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert!(
+        j["rmse"].is_number() && j["ssim"].is_number() && j["flip"].is_number(),
+        "{out}"
+    );
     assert_eq!(image::open(&diff).unwrap().width(), 64);
     // Bad input: a missing image, images of different sizes, a bad spp.
     let o = cubeflect(&["compare", raster.to_str().unwrap(), "nope.png"], case.dir.path());
@@ -594,11 +598,9 @@ fn reference_and_compare_from_the_command_line() {
             &["compare", rq.to_str().unwrap(), traced.to_str().unwrap(), "--json"],
             case.dir.path(),
         );
-        assert!(
-            String::from_utf8_lossy(&o.stdout).starts_with("{\"rmse\": 0.00"),
-            "{}",
-            String::from_utf8_lossy(&o.stdout)
-        );
+        let out = String::from_utf8_lossy(&o.stdout);
+        let j: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+        assert!(j["rmse"].as_f64().is_some_and(|e| e < 0.01), "{out}");
     } else {
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains("has no hardware ray queries"), "{}", stderr(&o));
@@ -663,12 +665,33 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
         "{table}"
     );
     assert!(table.contains('*'), "a Pareto front is marked: {table}");
-    let j = std::fs::read_to_string(&json).unwrap();
-    assert_eq!(j.matches("\"gpu_ms\": ").count(), 5, "{j}");
-    assert!(!j.contains("\"gpu_ms\": null"), "every setting was timed: {j}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 5, "{j}");
+    for r in rows {
+        let t = |k: &str| r["gpu_ms"][k].as_f64().unwrap_or_else(|| panic!("gpu_ms.{k} in {r}"));
+        assert!(
+            t("min") > 0.0 && t("min") <= t("median") && t("median") <= t("max"),
+            "{r}"
+        );
+        assert_eq!(r["ssaa"], 4, "supersampled by default: {r}");
+        // room.toml's mirrors are in view: an in-mirror error exists.
+        assert!(r["error"]["psnr_mirror"].as_f64().is_some(), "{r}");
+    }
+    let reference = &j["references"][0];
+    assert!(reference["gpu_ms"].as_f64().is_some_and(|t| t > 0.0), "{reference}");
+    let mask = image::open(case.path(reference["mask"].as_str().unwrap()))
+        .unwrap()
+        .to_luma8();
+    let white = mask.pixels().filter(|p| p[0] == 255).count();
     assert!(
-        std::fs::read_to_string(&svg).unwrap().contains("stroke=\"black\""),
-        "the front is outlined"
+        white > 0 && white < mask.pixels().len(),
+        "the mask marks some pixels: {white}"
+    );
+    let plot = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        plot.contains("Pareto front") && plot.contains("RMSE inside the mirrors"),
+        "{plot}"
     );
     let o = cubeflect(
         &["bench", scene.to_str().unwrap(), "--lookups", "magic"],
@@ -887,4 +910,54 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
         faces(&rows[0]) < faces(&rows[1]),
         "the gallery's flat panels need fewer faces: {j}"
     );
+}
+
+#[test]
+fn bench_of_a_converging_scene_times_every_row() {
+    // `converge` renders a round per submission; its GPU time is the sum of
+    // its passes, never NaN (null in the JSON).
+    let case = Case::new();
+    let text = std::fs::read_to_string(repo().join("scenes/facing_mirrors.toml")).unwrap();
+    let text = if text.contains("[render]") {
+        text.replace("[render]", "[render]\nconverge = 0.01")
+    } else {
+        format!("{text}\n[render]\nconverge = 0.01\n")
+    };
+    let scene = case.write("converging.toml", &text);
+    let json = case.path("b.json");
+    let o = cubeflect(
+        &[
+            "bench",
+            scene.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--spp",
+            "2",
+            "--frames",
+            "2",
+            "--warmup",
+            "0",
+            "--cube-sizes",
+            "16",
+            "--lookups",
+            "infinite,distance",
+            "--bounces",
+            "4",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{j}");
+    for r in rows {
+        for k in ["min", "median", "max"] {
+            assert!(r["gpu_ms"][k].as_f64().is_some_and(|t| t > 0.0), "{k}: {r}");
+        }
+        assert!(r["error"]["rmse"].as_f64().is_some(), "{r}");
+    }
 }

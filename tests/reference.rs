@@ -62,6 +62,59 @@ fn a_mirror_sphere_in_a_constant_environment_shows_tint_times_environment() {
 }
 
 #[test]
+fn the_mirror_mask_marks_the_pixels_whose_first_hit_is_a_mirror() {
+    // A mirror sphere, partly hidden by an unlit ball in front of it: the
+    // bench's in-mirror error is taken over this mask. Pixels a conservative
+    // margin inside (or outside) each silhouette are checked against the
+    // test's own ray-sphere geometry.
+    let text = r#"
+        [camera]
+        eye = [0.0, 0.0, 4.0]
+        target = [0.0, 0.0, 0.0]
+        [render]
+        width = 48
+        height = 48
+        [[object]]
+        mesh = "sphere"
+        material = { kind = "mirror" }
+        [[object]]
+        mesh = "sphere"
+        translate = [0.6, 0.0, 1.5]
+        scale = 0.4
+        material = { kind = "unlit" }
+    "#;
+    let scene = scene_text("mask.toml", text, &RenderOverrides::default());
+    let device = device();
+    let r = render_reference(&device, &scene, 16).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    let mask = r.mirror_mask();
+    let cam = Pinhole::new(&scene);
+    let blocker = DVec3::new(0.6, 0.0, 1.5);
+    let (mut mirror, mut other) = (0, 0);
+    for y in 0..48 {
+        for x in 0..48 {
+            let d = cam.ray(x, y);
+            let hits_mirror = hit_sphere(cam.eye(), d, DVec3::ZERO, 0.9).is_some();
+            let misses_mirror = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.1).is_none();
+            let hits_blocker = hit_sphere(cam.eye(), d, blocker, 0.36).is_some();
+            let misses_blocker = hit_sphere(cam.eye(), d, blocker, 0.44).is_none();
+            let white = mask.get_pixel(x, y)[0] == 255;
+            if hits_mirror && misses_blocker {
+                assert!(white, "({x}, {y}) shows the mirror");
+                mirror += 1;
+            } else if misses_mirror || hits_blocker {
+                assert!(!white, "({x}, {y}) does not show the mirror");
+                other += 1;
+            }
+        }
+    }
+    assert!(
+        mirror > 200 && other > 200,
+        "{mirror} mirror and {other} other pixels checked"
+    );
+}
+
+#[test]
 fn a_quad_reflects_in_a_mirror_floor_exactly() {
     // A green quad facing down at y = 2 above a mirror floor at y = 0, seen from
     // above (where it shows its culled back) and in the mirror; the test

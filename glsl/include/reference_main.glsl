@@ -41,6 +41,7 @@ void main() {
     uint index = px.y * uint(ref.size.x) + px.x;
     uint seed = pcg(index * 9781u + uint(ref.params.y) * 6271u + 1u);
     vec3 sum = vec3(0.0);
+    float mirror = 0.0;
     int spp = ref.size.z;
     for (int s = 0; s < spp; ++s) {
         // One sample centred when spp is 1, else jittered over the pixel.
@@ -50,6 +51,8 @@ void main() {
                         1.0 - (float(px.y) + jitter.y) / float(ref.size.y) * 2.0);
         vec4 q = views[0].clip_to_world * vec4(ndc, 1.0, 1.0);
         sum += trace_radiance(vec3(0.0), normalize(q.xyz / q.w), ref.size.w);
+        mirror += g_first_hit_mirror ? 1.0 : 0.0;
     }
-    pixels[index] += vec4(sum, float(spp));
+    // Radiance summed over the samples; alpha: how many first hit a mirror.
+    pixels[index] += vec4(sum, mirror);
 }

@@ -15,17 +15,25 @@ vec3 sample_texture_lod(int i, vec2 uv) {
 }
 #endif
 
+// Whether the first hit of the last trace_radiance call was a mirror (the
+// reference's mask of mirror pixels).
+bool g_first_hit_mirror = false;
+
 // Radiance along o + t d with `left` reflections allowed: a mirror hit with
 // none left shows the environment in the reflected direction.
 vec3 trace_radiance(vec3 o, vec3 d, int left) {
     vec3 throughput = vec3(1.0);
-    for (;;) {
+    g_first_hit_mirror = false;
+    for (bool first = true;; first = false) {
         Hit h;
         if (!trace(o, d, 3.0e38, h)) {
             return throughput * env_radiance(d);
         }
         Triangle tr = tris[h.tri];
         Material m = materials[floatBitsToUint(tr.p[0].w)];
+        if (first) {
+            g_first_hit_mirror = m.params.x == MATERIAL_MIRROR;
+        }
         float w = 1.0 - h.u - h.v;
         vec3 n = normalize(tr.n[0].xyz * w + tr.n[1].xyz * h.u + tr.n[2].xyz * h.v);
         vec3 p = o + d * h.t;

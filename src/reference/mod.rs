@@ -15,6 +15,7 @@ use crate::scene::Scene;
 use crate::vk::accel::Accel;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::rt_pipeline::{RtPipeline, RtShaders};
+use crate::vk::timing::Timestamps;
 use crate::vk::{Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, DeviceOptions, SetWriter};
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
@@ -39,9 +40,26 @@ const _: () = assert!(size_of::<GpuReference>() == 32);
 #[derive(Debug, Clone)]
 pub struct Reference {
     pub image: LinearImage,
+    /// Per pixel (row-major), the fraction of samples whose first hit is a
+    /// mirror: the mask of mirror pixels the benchmark's in-mirror error uses.
+    pub mirror_coverage: Vec<f32>,
     pub triangles: usize,
     /// Wall time of the GPU work (all dispatches), in seconds.
     pub seconds: f64,
+    /// GPU time of the dispatches, from timestamps around each (None: the
+    /// queue has no timestamps).
+    pub gpu_ms: Option<f64>,
+}
+
+impl Reference {
+    /// The pixels most of whose samples first hit a mirror, white on black.
+    pub fn mirror_mask(&self) -> image::RgbImage {
+        let (w, h) = (self.image.width, self.image.height);
+        image::RgbImage::from_fn(w, h, |x, y| {
+            let c = self.mirror_coverage[(y * w + x) as usize];
+            image::Rgb(if c >= 0.5 { [255; 3] } else { [0; 3] })
+        })
+    }
 }
 
 /// How the reference finds what a ray hits.
@@ -346,8 +364,14 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
         cmd.fill_buffer(&inputs.output, 0);
         Ok(())
     })?;
+    let timestamps = Timestamps::new(device, "reference timestamps", 2)?;
+    let mut gpu_ns = 0.0;
     for d in 0..inputs.dispatches {
         device.submit_and_wait("reference: trace", |cmd| {
+            if let Some(t) = &timestamps {
+                t.reset(cmd);
+                t.stamp(cmd, 0);
+            }
             // The clear, or the last dispatch's sums, before this one adds to them.
             cmd.memory_barrier(
                 (
@@ -358,6 +382,10 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
             );
             let offset = (inputs.stride * d as u64) as u32;
             tracer.record(cmd, bind_point, &layout, &sets, offset, (w, h));
+            if let Some(t) = &timestamps {
+                t.stamp(cmd, 1);
+                t.copy_results(cmd, 2);
+            }
             // The sums are read by the host after the submission completes.
             cmd.memory_barrier(
                 (stage, vk::AccessFlags::SHADER_WRITE),
@@ -365,23 +393,24 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
             );
             Ok(())
         })?;
+        if let Some(t) = &timestamps {
+            gpu_ns += t.read(2)[1];
+        }
     }
     let seconds = start.elapsed().as_secs_f64();
     let sums: Vec<f32> = bytemuck::pod_collect_to_vec(inputs.output.mapped());
-    let rgb = sums
-        .chunks_exact(4)
-        .map(|p| {
-            let n = p[3].max(1.0);
-            [p[0] / n, p[1] / n, p[2] / n]
-        })
-        .collect();
+    let n = spp as f32;
+    let rgb = sums.chunks_exact(4).map(|p| [p[0] / n, p[1] / n, p[2] / n]).collect();
+    let mirror_coverage = sums.chunks_exact(4).map(|p| p[3] / n).collect();
     Ok(Reference {
         image: LinearImage {
             width: w,
             height: h,
             rgb,
         },
+        mirror_coverage,
         triangles: bvh.triangles.len(),
         seconds,
+        gpu_ms: timestamps.map(|_| gpu_ns / 1e6),
     })
 }

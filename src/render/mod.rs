@@ -65,8 +65,8 @@ impl Frame {
 /// What a frame cost.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FrameTiming {
-    /// GPU time of the whole frame (timestamps), when the device has them and
-    /// the frame was one submission (not with `converge`).
+    /// GPU time of the whole frame (timestamps), when the device has them
+    /// (with `converge`, the sum of its rounds and its main pass).
     pub gpu_ms: Option<f64>,
     /// GPU time of each bounce round (all its probe faces).
     pub round_gpu_ms: Vec<f64>,
@@ -102,6 +102,9 @@ struct Pending {
     /// The timed passes and how many stamps were written (0: not timed).
     passes: Vec<PassStamps>,
     stamps: u32,
+    /// The frame was several submissions (`converge`): its GPU time is the
+    /// sum of its rounds and main pass, not the span from first to last stamp.
+    gpu_sums_passes: bool,
 }
 
 /// What one frame in flight owns.
@@ -351,8 +354,9 @@ impl Renderer {
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
             let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
             // One stamp before the frame, one after each probe face, each
-            // round, the sky and the main pass.
-            let stamps = 1 + plan.planned_rounds as u32 * (1 + 6 * plan.probes.len() as u32) + 2;
+            // round, the sky and the main pass; `converge` adds one before
+            // each of its submissions.
+            let stamps = 1 + plan.planned_rounds as u32 * (2 + 6 * plan.probes.len() as u32) + 3;
             let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
             slot.write_sets(device, &gpu, &probes);
             slots.push(slot);
@@ -592,6 +596,7 @@ impl Renderer {
             plan_ms: 0.0,
             passes: stamper.into_passes(),
             stamps,
+            gpu_sums_passes: false,
         })
     }
 
@@ -610,9 +615,22 @@ impl Renderer {
         let slot = &self.slots[k];
         let mut changes = Vec::new();
         let mut run = 0;
+        // One stamper over every submission; the frame's GPU time is then the
+        // sum of its passes, not the span that holds the read-backs too.
+        let stamper = Stamper::new(slot.timestamps.as_ref());
+        let begin = |cmd: &Cmd<'_>| {
+            if stamper.stamps_written() == 0 {
+                if let Some(t) = &slot.timestamps {
+                    t.reset(cmd);
+                }
+            }
+            stamper.stamp(cmd)
+        };
         while run < planned {
             self.device.submit_and_wait("bounce round", |cmd| {
-                self.record_round(cmd, slot, plan, data, run, &Stamper::new(None));
+                let start = begin(cmd);
+                self.record_round(cmd, slot, plan, data, run, &stamper);
+                stamper.pass(cmd, format!("round {}", run + 1), PassKind::Round, start);
                 Ok(())
             })?;
             run += 1;
@@ -626,9 +644,14 @@ impl Renderer {
         }
         let read = run.checked_sub(1).map(|last| plan.rounds[last].write_slot);
         let ((), serial) = self.device.submit("main pass", |cmd| {
-            self.record_main(cmd, slot, data, read, &Stamper::new(None));
+            begin(cmd);
+            self.record_main(cmd, slot, data, read, &stamper);
+            if let Some(t) = &slot.timestamps {
+                t.copy_results(cmd, stamper.stamps_written());
+            }
             Ok(())
         })?;
+        let stamps = stamper.stamps_written();
         let reason = match changes.last() {
             Some(&c) if run < planned || c <= eps as f32 => format!(
                 "converged after {run} round(s): the last changed no probe texel by more than {c:.3e} <= {eps:e}"
@@ -647,8 +670,9 @@ impl Renderer {
             },
             cpu_ms: cpu_start.elapsed().as_secs_f64() * 1e3,
             plan_ms: 0.0,
-            passes: Vec::new(),
-            stamps: 0,
+            passes: stamper.into_passes(),
+            stamps,
+            gpu_sums_passes: true,
         })
     }
 
@@ -675,11 +699,15 @@ impl Renderer {
         };
         if let (true, Some(t)) = (p.stamps > 0, &slot.timestamps) {
             let ns = t.read(p.stamps);
-            timing.gpu_ms = ns.last().map(|n| n / 1e6);
             timing.passes = pass_timings(&p.passes, &ns);
             let of = |kind: PassKind| timing.passes.iter().filter(move |t| t.kind == kind).map(|t| t.gpu_ms);
             timing.round_gpu_ms = of(PassKind::Round).collect();
             timing.main_gpu_ms = Some(of(PassKind::Sky).chain(of(PassKind::Main)).sum());
+            timing.gpu_ms = if p.gpu_sums_passes {
+                Some(timing.round_gpu_ms.iter().sum::<f64>() + timing.main_gpu_ms.unwrap_or(0.0))
+            } else {
+                ns.last().map(|n| n / 1e6)
+            };
         }
         Ok(Frame {
             width: self.main.width,
