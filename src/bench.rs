@@ -121,6 +121,8 @@ pub struct BenchRow {
     /// Probe faces per frame and the GPU time of one, on average.
     pub faces: usize,
     pub face_gpu_ms: Option<f64>,
+    /// Of the main pass's mirror pixels, the share that traced its ray.
+    pub traced_fraction: Option<f64>,
     pub error: RowError,
     pub pareto: bool,
     /// Indices (into the report's rows) of the rows of the same scene and
@@ -327,6 +329,7 @@ fn time_settings(
             cpu_ms: Spread::of(s.cpu),
             faces: frame.faces_rendered,
             face_gpu_ms: (!s.per_face.is_empty()).then(|| Spread::of(s.per_face).median),
+            traced_fraction: frame.lookups.traced_fraction(),
             error: RowError { image: whole, mirror },
             pareto: false,
             overlaps: Vec::new(),
@@ -387,7 +390,7 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7}  pareto  overlaps",
+            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7}  pareto  overlaps",
             "#",
             "scene",
             "strategy",
@@ -403,13 +406,14 @@ impl BenchReport {
             "flip",
             "psnr_m",
             "flip_m",
+            "traced",
         );
         for (i, r) in self.rows.iter().enumerate() {
             let mirror =
                 |f: fn(&Metrics) -> f64| r.error.mirror.as_ref().map_or("-".into(), |m| format!("{:.3}", f(m)));
             let _ = writeln!(
                 s,
-                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7}  {:<6}  {}",
+                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7}  {:<6}  {}",
                 i,
                 r.scene,
                 if r.lookup == Lookup::Trace { "-" } else { r.strategy.name() },
@@ -425,12 +429,13 @@ impl BenchReport {
                 r.error.image.flip,
                 mirror(|m| m.psnr),
                 mirror(|m| m.flip),
+                r.traced_fraction.map_or("-".into(), |f| format!("{:.2}%", f * 100.0)),
                 if r.pareto { "*" } else { "" },
                 r.overlaps.iter().map(|j| j.to_string()).collect::<Vec<_>>().join(",")
             );
         }
         s.push_str(
-            "psnr_m, flip_m: inside the mirrors. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
+            "psnr_m, flip_m: inside the mirrors. traced: the share of mirror pixels that traced their ray. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
         );
         s
     }
@@ -457,6 +462,7 @@ impl BenchReport {
                 "cpu_ms": r.cpu_ms.to_json(),
                 "faces": r.faces,
                 "face_gpu_ms": r.face_gpu_ms,
+                "traced_fraction": r.traced_fraction,
                 "error": r.error.to_json(),
                 "pareto": r.pareto,
                 "overlaps": r.overlaps,
@@ -489,6 +495,7 @@ impl BenchReport {
             Lookup::Box => RGBColor(31, 119, 180),
             Lookup::Distance => RGBColor(44, 160, 44),
             Lookup::Trace => RGBColor(148, 103, 189),
+            Lookup::Hybrid => RGBColor(255, 127, 14),
         };
         for (area, (scene, bounces)) in areas.iter().zip(&panels) {
             let rows: Vec<&BenchRow> = self
@@ -685,6 +692,7 @@ mod tests {
             cpu_ms: Spread::of(vec![0.1]),
             faces: 6,
             face_gpu_ms: Some(gpu / 6.0),
+            traced_fraction: None,
             error: RowError {
                 image: metrics(0.5),
                 mirror: Some(metrics(rmse)),

@@ -160,6 +160,14 @@ fn log_frame(frame: &render::Frame) {
         w.draws_issued,
         w.draws_culled
     );
+    if let Some(f) = frame.lookups.traced_fraction() {
+        log::info!(
+            "mirror pixels: {} traced of {} ({:.2}%)",
+            frame.lookups.traced_pixels,
+            frame.lookups.mirror_pixels,
+            f * 100.0
+        );
+    }
 }
 
 /// The `cubeflect render` command: scene file in, PNG out.

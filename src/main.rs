@@ -229,7 +229,7 @@ struct BenchArgs {
     cube_sizes: Vec<u32>,
     #[arg(long, value_delimiter = ',', default_value = "multiview")]
     strategies: Vec<String>,
-    #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,trace")]
+    #[arg(long, value_delimiter = ',', default_value = "infinite,box,distance,hybrid,trace")]
     lookups: Vec<String>,
     #[arg(long, value_delimiter = ',', default_value = "1")]
     bounces: Vec<u32>,

@@ -27,6 +27,7 @@ pub struct FrameProfile {
     pub plan_ms: f64,
     pub rounds: usize,
     pub work: Work,
+    pub lookups: crate::render::LookupCounts,
     pub passes: Vec<PassTiming>,
     /// On the profile's clock (ms since it began): when the frame's submit
     /// began and ended, and when the host waited for it and read it back.
@@ -77,6 +78,7 @@ pub fn profile(job: &Job, frames: u32, fps: f64) -> Result<ProfileReport> {
                 plan_ms: frame.timing.plan_ms,
                 rounds: frame.rounds.run,
                 work: frame.work,
+                lookups: frame.lookups,
                 passes: frame.timing.passes,
                 submitted_at_ms: at,
                 submit_ms: dur,
@@ -193,6 +195,8 @@ impl ProfileReport {
                                "skipped": w.probes_total - w.probes_rendered},
                     "faces": {"rendered": w.faces_rendered, "skipped": w.faces_skipped, "texels": w.texels_rendered},
                     "draws": {"issued": w.draws_issued, "culled": w.draws_culled},
+                    "mirror_pixels": {"total": f.lookups.mirror_pixels, "traced": f.lookups.traced_pixels,
+                                      "traced_fraction": f.lookups.traced_fraction()},
                     "passes": f.passes.iter().map(|p| json!({
                         "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,
                         "start_ms": p.start_ms,

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use cubeflect::metrics::{compare, Metrics};
 use cubeflect::reference::render_reference;
-use cubeflect::scene::{RenderOverrides, Scene};
+use cubeflect::scene::{Lookup, RenderOverrides, Scene};
 use glam::DVec3;
 use image::RgbImage;
 
@@ -126,4 +126,211 @@ fn tracing_matches_the_reference_inside_the_mirror() {
     let (inside, _, _, _) = masks(&scene);
     let m = compare(&traced, &reference, Some(&inside)).unwrap();
     assert!(m.rmse < 0.04 && m.ssim > 0.9, "{m:?}");
+}
+
+/// `scene` rendered with `lookup` (validation on): the picture and the share
+/// of mirror pixels that traced their ray.
+fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Option<f64>) {
+    let mut s = scene.clone();
+    s.render.lookup = lookup;
+    let device = device();
+    let mut renderer = cubeflect::render::Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    (frame.image().to_srgb8(), frame.lookups.traced_fraction())
+}
+
+fn supersampled(path: &str) -> Scene {
+    let o = RenderOverrides {
+        width: Some(160),
+        height: Some(120),
+        ssaa: Some(4),
+        cube_size: Some(128),
+        ..Default::default()
+    };
+    load(&repo().join(path), &o)
+}
+
+#[test]
+fn hybrid_comes_within_a_db_of_tracing_inside_the_room_mirror() {
+    // Against the reference at 64 spp, inside the mirror (the reference's own
+    // mask), like with like: 160x120, 4x supersampled.
+    let scene = supersampled("scenes/room.toml");
+    let device = device();
+    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap();
+    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let psnr = |lookup: Lookup| {
+        let (img, traced) = shade(&scene, lookup);
+        (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
+    };
+    let (hybrid, traced) = psnr(Lookup::Hybrid);
+    let (trace, _) = psnr(Lookup::Trace);
+    let (distance, _) = psnr(Lookup::Distance);
+    // Measured: hybrid 37.24 dB with 36.6% of mirror pixels traced, trace
+    // 38.04 dB, distance 25.98 dB.
+    eprintln!("in-mirror PSNR: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2}, distance {distance:.2}");
+    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace} dB");
+    assert!(
+        hybrid >= distance + 6.0,
+        "hybrid {hybrid} dB against distance {distance} dB"
+    );
+    let traced = traced.expect("the room's mirror is in view");
+    assert!(
+        traced > 0.05 && traced < 0.6,
+        "{traced}: the probe answers most rays, not all"
+    );
+}
+
+#[test]
+fn hybrid_matches_tracing_on_the_shipped_scenes_within_a_stated_tolerance() {
+    // Hybrid against trace directly, inside the mirrors (pixels trace shades
+    // as mirrors). The smallest in-mirror PSNR per scene; each measured value
+    // is in the comment, the bound 2 dB below it. The gap is widest where
+    // mirrors show a fine texture at grazing angles (the probe resolves it
+    // at its own resolution, the ray at the texture's).
+    for (path, bound) in [
+        ("scenes/room.toml", 42.0),           // measured 44.38
+        ("scenes/default.toml", 26.5),        // measured 28.89
+        ("scenes/two_mirrors.toml", 26.5),    // measured 28.80
+        ("scenes/facing_mirrors.toml", 38.0), // measured 40.39
+    ] {
+        let scene = supersampled(path);
+        let (traced, all) = shade(&scene, Lookup::Trace);
+        assert_eq!(all, Some(1.0), "{path}: trace traces every mirror pixel");
+        let (hybrid, share) = shade(&scene, Lookup::Hybrid);
+        // The mirror pixels: where trace marks them (the image's alpha is
+        // dropped at output; render the mask from the reference's geometry).
+        let device = device();
+        let mask = render_reference(&device, &scene, 4).unwrap().mirror_mask();
+        let m = compare(&hybrid, &traced, Some(&mask)).unwrap();
+        eprintln!(
+            "{path}: hybrid against trace inside the mirrors {:.2} dB, {share:?} traced",
+            m.psnr
+        );
+        assert!(m.psnr >= bound, "{path}: {:.2} dB < {bound}", m.psnr);
+    }
+}
+
+#[test]
+fn hybrid_traces_only_where_the_probe_cannot_answer() {
+    // A mirror ball alone in a closed room: everything its rays meet, the
+    // probe centre sees too. The probe answers where the walls face it; where
+    // they are seen more slanted than the bilinear distance surface can place
+    // a hit (about 56 degrees, near the room's edges), it traces, and then it
+    // agrees with tracing. A box beside the ball hides part of the room from
+    // the probe centre: the rays that pass behind it trace too.
+    let room = |with_box: bool| {
+        let mut text = String::from(
+            "[camera]\neye = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\ncolor = [0.0, 0.0, 0.0]\n",
+        );
+        for (i, (t, r)) in [
+            ("[0.0, -2.0, 0.0]", "[0.0, 0.0, 0.0]"),
+            ("[0.0, 2.0, 0.0]", "[180.0, 0.0, 0.0]"),
+            ("[-2.0, 0.0, 0.0]", "[0.0, 0.0, -90.0]"),
+            ("[2.0, 0.0, 0.0]", "[0.0, 0.0, 90.0]"),
+            ("[0.0, 0.0, -2.0]", "[90.0, 0.0, 0.0]"),
+            ("[0.0, 0.0, 4.0]", "[-90.0, 0.0, 0.0]"),
+        ]
+        .iter()
+        .enumerate()
+        {
+            text += &format!(
+                "[[object]]\nmesh = \"plane\"\ntranslate = {t}\nrotate = {r}\nscale = [2.0, 1.0, 4.0]\n\
+                 material = {{ kind = \"unlit\", color = [{}, 0.5, {}] }}\n",
+                0.1 + 0.15 * i as f64,
+                0.9 - 0.15 * i as f64
+            );
+        }
+        text += "[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n";
+        if with_box {
+            text += "[[object]]\nmesh = \"cube\"\ntranslate = [1.0, 0.0, 0.6]\nscale = 0.25\n\
+                     material = { kind = \"unlit\", color = [1.0, 1.0, 0.0] }\n";
+        }
+        let o = RenderOverrides {
+            width: Some(96),
+            height: Some(72),
+            ssaa: Some(2),
+            cube_size: Some(128),
+            ..Default::default()
+        };
+        scene_text("closed.toml", &text, &o)
+    };
+    let (hybrid, empty) = shade(&room(false), Lookup::Hybrid);
+    let (traced, _) = shade(&room(false), Lookup::Trace);
+    let (_, boxed) = shade(&room(true), Lookup::Hybrid);
+    let (empty, boxed) = (empty.unwrap(), boxed.unwrap());
+    let device = device();
+    let mask = render_reference(&device, &room(false), 4).unwrap().mirror_mask();
+    let agree = compare(&hybrid, &traced, Some(&mask)).unwrap().psnr;
+    // Measured: 13.6% traced in the empty room, 15.3% with the box; the
+    // empty room's hybrid against trace inside the mirror 50.1 dB.
+    eprintln!("traced: empty room {empty:.4}, with a box {boxed:.4}; empty room against trace {agree:.2} dB");
+    assert!(empty < 0.2, "an empty room: {empty} of the mirror traced");
+    assert!(agree > 40.0, "what the probe answers is what a ray sees: {agree} dB");
+    assert!(
+        boxed > empty + 0.005,
+        "the box hides some of the room: {boxed} against {empty}"
+    );
+}
+
+#[test]
+fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
+    // A probe at the centre of a closed cube of half size s: texel (i, j) of
+    // face +X stores s * sqrt(1 + u^2 + v^2), u and v its centre's face
+    // coordinates; R32F keeps it to a few ulps however large or small s is.
+    for s in [1e-3, 1.0, 1e3, 1e5] {
+        let mut text = format!("[camera]\neye = [0.0, 0.0, {}]\ntarget = [0.0, 0.0, 0.0]\n", 0.5 * s);
+        for (t, r) in [
+            ("[0.0, -1.0, 0.0]", "[0.0, 0.0, 0.0]"),
+            ("[0.0, 1.0, 0.0]", "[180.0, 0.0, 0.0]"),
+            ("[-1.0, 0.0, 0.0]", "[0.0, 0.0, -90.0]"),
+            ("[1.0, 0.0, 0.0]", "[0.0, 0.0, 90.0]"),
+            ("[0.0, 0.0, -1.0]", "[90.0, 0.0, 0.0]"),
+            ("[0.0, 0.0, 1.0]", "[-90.0, 0.0, 0.0]"),
+        ] {
+            text += &format!(
+                "[[object]]\nmesh = \"plane\"\ntranslate = [{}]\nrotate = {r}\nscale = {}\n\
+                 material = {{ kind = \"unlit\" }}\n",
+                t.trim_matches(|c| c == '[' || c == ']')
+                    .split(',')
+                    .map(|v| format!("{}", v.trim().parse::<f64>().unwrap() * s))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                s * 1.01
+            );
+        }
+        text += &format!(
+            "[[object]]\nmesh = \"sphere\"\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n",
+            0.2 * s
+        );
+        let o = RenderOverrides {
+            width: Some(32),
+            height: Some(24),
+            cube_size: Some(32),
+            lookup: Some("hybrid".into()),
+            ..Default::default()
+        };
+        let scene = scene_text("cube_room.toml", &text, &o);
+        let device = device();
+        let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+        renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+        device.check_validation().unwrap();
+        let faces = renderer.read_distances(0).unwrap().expect("hybrid keeps distances");
+        let side = 32usize;
+        let mut worst: f64 = 0.0;
+        for j in 0..side {
+            for i in 0..side {
+                let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                let want = s * (1.0 + u * u + v * v).sqrt();
+                let got = faces[0][j * side + i] as f64;
+                worst = worst.max((got - want).abs() / want);
+            }
+        }
+        // Measured: 1.3e-7 at 1e-3, 5.8e-8 at 1, 9.1e-8 at 1e3, 9.0e-8 at
+        // 1e5 (float's epsilon is 1.2e-7); half floats would give ~5e-4.
+        eprintln!("scale {s:e}: largest relative distance error {worst:.2e}");
+        assert!(worst < 1e-6, "scale {s:e}: relative error {worst:e}");
+    }
 }

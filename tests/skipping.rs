@@ -453,3 +453,21 @@ fn auto_cube_sizes_along_a_camera_path_match_no_skip() {
     eprintln!("levels along the path {levels:?}");
     assert!(levels.windows(2).any(|w| w[0] != w[1]), "{levels:?}");
 }
+
+#[test]
+fn hybrid_skipping_gives_the_no_skip_picture_on_the_gallery() {
+    // Flat wall panels and spheres with lookup "hybrid": its march and the
+    // faces it reads must be among those rendered.
+    let o = cubeflect::scene::RenderOverrides {
+        width: Some(320),
+        height: Some(180),
+        lookup: Some("hybrid".into()),
+        ..small()
+    };
+    let scene = load(&repo().join("scenes/gallery.toml"), &o);
+    let skip = frames(&scene, &[0.0], false);
+    let all = frames(&scene, &[0.0], true);
+    let d = max_difference(&skip[0].image(), &all[0].image());
+    assert!(d <= 1, "hybrid differs by {d}/255 from --no-skip");
+    assert!(skip[0].work.faces_skipped > 0, "{:?}", skip[0].work);
+}

@@ -72,19 +72,212 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
     return r;
 }
 
+// Lookup "hybrid". Vulkan's cube face selection: face f's coordinates are
+// (dot(A, d), dot(B, d)) / dot(M, d), each in [-1, 1].
+const vec3 FACE_A[6] = vec3[6](vec3(0, 0, -1), vec3(0, 0, 1), vec3(1, 0, 0), vec3(1, 0, 0), vec3(1, 0, 0), vec3(-1, 0, 0));
+const vec3 FACE_B[6] = vec3[6](vec3(0, -1, 0), vec3(0, -1, 0), vec3(0, 0, 1), vec3(0, 0, -1), vec3(0, -1, 0), vec3(0, -1, 0));
+const vec3 FACE_M[6] = vec3[6](vec3(1, 0, 0), vec3(-1, 0, 0), vec3(0, 1, 0), vec3(0, -1, 0), vec3(0, 0, 1), vec3(0, 0, -1));
+
+int cube_face(vec3 d) {
+    vec3 a = abs(d);
+    if (a.x >= a.y && a.x >= a.z) {
+        return d.x >= 0.0 ? 0 : 1;
+    }
+    if (a.y >= a.z) {
+        return d.y >= 0.0 ? 2 : 3;
+    }
+    return d.z >= 0.0 ? 4 : 5;
+}
+
+const int MARCH_HIT = 0;     // dir: where the ray meets a stored surface
+const int MARCH_SKY = 1;     // the ray leaves every stored surface behind: dir = r
+const int MARCH_UNKNOWN = 2; // the ray passes behind a stored surface, or ran out of steps
+
+// How far apart (in texel angles times the distance) the four texels of a
+// bilinear lookup may lie and still be one surface (a surface tilted up to
+// about 56 degrees from facing the probe); farther apart they straddle a
+// silhouette, where interpolation spans the gap between near and far, or a
+// surface too slanted to trust. Measured on scenes/room.toml at 160x120,
+// ssaa 4, cube 256 (in-mirror PSNR against the 64 spp reference / share of
+// mirror pixels traced): 8 gave 35.9 dB / 31%, 4 gave 36.1 / 33%, 2 gave
+// 37.0 / 37%, 1 gave 37.6 / 51%; trace 38.0 dB.
+const float SLANT_TEXELS = 1.5;
+
+struct March {
+    int status;
+    vec3 dir;
+};
+
+// The stored distance in direction q at `level`, bilinear over the face's
+// texel centres, and how far apart its four texels are (huge where the sky
+// meets a surface: no interpolation there, the nearest texel's value).
+float stored_distance(int first_layer, vec3 q, int level, out float spread) {
+    int f = cube_face(q);
+    vec2 st = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / dot(FACE_M[f], q) * 0.5 + 0.5;
+    int side = textureSize(distances, level).x;
+    vec2 c = st * float(side) - 0.5;
+    vec2 fl = floor(c);
+    vec2 w = c - fl;
+    ivec2 i0 = clamp(ivec2(fl), ivec2(0), ivec2(side - 1));
+    ivec2 i1 = clamp(ivec2(fl) + 1, ivec2(0), ivec2(side - 1));
+    int layer = first_layer + f;
+    float d00 = texelFetch(distances, ivec3(i0.x, i0.y, layer), level).r;
+    float d10 = texelFetch(distances, ivec3(i1.x, i0.y, layer), level).r;
+    float d01 = texelFetch(distances, ivec3(i0.x, i1.y, layer), level).r;
+    float d11 = texelFetch(distances, ivec3(i1.x, i1.y, layer), level).r;
+    float lo = min(min(d00, d10), min(d01, d11));
+    float hi = max(max(d00, d10), max(d01, d11));
+    if (isinf(hi)) {
+        spread = isinf(lo) ? 0.0 : 3.0e38;
+        ivec2 n = clamp(ivec2(floor(st * float(side))), ivec2(0), ivec2(side - 1));
+        return texelFetch(distances, ivec3(n, layer), level).r;
+    }
+    spread = hi - lo;
+    return mix(mix(d00, d10, w.x), mix(d01, d11, w.x), w.y);
+}
+
+// The first crossing of the ray p + t r (view-relative) with the surface the
+// probe stored: the points whose distance from the centre equals the stored
+// distance in their direction, interpolated bilinearly between texel centres.
+// Coarse levels bound that surface from below (the min of each texel's
+// neighbourhood): where the ray stays nearer than the bound over a texel's
+// whole cone it skips the cone, else it refines. At the finest level it
+// compares ray and surface where it enters and leaves each texel's cone and
+// finds a crossing between by regula falsi, exact to float precision within
+// the interpolated surface. A crossing where the four texels straddle a
+// silhouette is on no real surface: what the ray meets there was hidden from
+// the probe centre, and the march cannot answer.
+March hybrid_march(Draw d, vec3 p, vec3 r) {
+    vec3 x = p - d.probe.xyz;
+    int first_layer = int(d.box_min.w) * 6;
+    int max_layers = textureSize(distances, 0).z / 2;
+    int base = d.params.w;
+    int top = textureQueryLevels(distances) - 1;
+    int level = min(base + 2, top);
+    float beyond = frame.scene.y * 1.01; // nothing is stored farther from the centre
+    float texel_angle = 2.0 / float(textureSize(distances, base).x);
+    float t = 0.0;
+    float spread;
+    for (int i = 0; i < 384; ++i) {
+        vec3 q = x + r * t;
+        float here = length(q);
+        if (here > beyond) {
+            return March(MARCH_SKY, r);
+        }
+        int f = cube_face(q);
+        vec2 st = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / dot(FACE_M[f], q) * 0.5 + 0.5;
+        int side = textureSize(distances, level).x;
+        ivec2 texel = clamp(ivec2(floor(st * float(side))), ivec2(0), ivec2(side - 1));
+        // Where the ray leaves the texel's cone: its four side planes pass
+        // through the centre.
+        vec2 lo = vec2(texel) / float(side) * 2.0 - 1.0;
+        vec2 hi = vec2(texel + 1) / float(side) * 2.0 - 1.0;
+        vec3 planes[4] = vec3[4](FACE_A[f] - lo.x * FACE_M[f], FACE_A[f] - hi.x * FACE_M[f],
+                                 FACE_B[f] - lo.y * FACE_M[f], FACE_B[f] - hi.y * FACE_M[f]);
+        float t_exit = 3.0e38;
+        for (int k = 0; k < 4; ++k) {
+            float den = dot(planes[k], r);
+            if (abs(den) > 1e-30) {
+                float th = -dot(planes[k], x) / den;
+                if (th > t) {
+                    t_exit = min(t_exit, th);
+                }
+            }
+        }
+        // Out of the cone forever: far enough that any stored surface is passed.
+        float t_out = min(t_exit, t + 2.0 * beyond);
+        float next = t_out * (1.0 + 1e-6) + 1e-6 * max(here, 1e-6);
+        if (level > base) {
+            int layer = first_layer + f;
+            float dmin = texelFetch(distances, ivec3(texel, layer), level).r;
+            float dmax = texelFetch(distances, ivec3(texel, layer + max_layers), level).r;
+            // |x + r t| is convex in t: its largest value on the segment is at an end.
+            float there = length(x + r * t_out);
+            if (max(here, there) < dmin) {
+                t = next;
+                level = min(level + 1, top);
+            } else {
+                // The ray may meet (or, past dmax, has passed) a surface here.
+                level = here > dmax ? base : level - 1;
+            }
+            continue;
+        }
+        float f_in = stored_distance(first_layer, q, base, spread) - here;
+        if (f_in <= 0.0) {
+            // Behind the surface where the cone begins: the ray started
+            // behind it, or crossed a face edge where the faces disagree.
+            return March(MARCH_UNKNOWN, q);
+        }
+        vec3 q_out = x + r * t_out;
+        float f_out = stored_distance(first_layer, q_out, base, spread) - length(q_out);
+        if (f_out <= 0.0) {
+            float a = t, fa = f_in, b = t_out, fb = f_out;
+            for (int k = 0; k < 10; ++k) {
+                float m = isinf(fb) || fa - fb <= 0.0 ? 0.5 * (a + b) : a + (b - a) * fa / (fa - fb);
+                vec3 qm = x + r * m;
+                float fm = stored_distance(first_layer, qm, base, spread) - length(qm);
+                if (fm > 0.0) {
+                    a = m;
+                    fa = fm;
+                } else {
+                    b = m;
+                    fb = fm;
+                }
+            }
+            vec3 h = x + r * (a + (b - a) * fa / max(fa - fb, 1e-30));
+            float dh = stored_distance(first_layer, h, base, spread);
+            if (spread > dh * texel_angle * SLANT_TEXELS) {
+                return March(MARCH_UNKNOWN, h);
+            }
+            return March(MARCH_HIT, h);
+        }
+        t = next;
+        level = min(level + 1, top);
+    }
+    return March(MARCH_UNKNOWN, x + r * t);
+}
+
+// What the main pass writes in alpha for a mirror: the probe answered, or the
+// ray was traced (lookup "hybrid" counts these); 0 for every other surface.
+const float LOOKED_UP = 1.0;
+const float TRACED = 2.0;
+float g_lookup = 0.0;
+
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
     int slot = d.params.y;
     if (slot >= 0) {
         vec3 dir = r;
+        g_lookup = LOOKED_UP;
         if (d.params.z == LOOKUP_BOX) {
             dir = box_direction(d, p, r);
         } else if (d.params.z == LOOKUP_DISTANCE) {
             dir = distance_direction(slot, d, p, r);
+        } else if (d.params.z == LOOKUP_HYBRID) {
+            March m = hybrid_march(d, p, r);
+            if (m.status == MARCH_SKY) {
+                // Nothing stored is met: the environment itself, at its own
+                // resolution rather than the probe's.
+                return env_radiance(r);
+            }
+            vec4 seen = sample_probe4(slot, d.params.w, m.dir);
+#if defined(TRACE)
+            // Only where the probe cannot answer (main pass; probe passes keep
+            // the march's guess, see README): the ray passes behind what the
+            // probe saw, or meets a mirror, whose look the probe stored for
+            // rays through its centre only (its faces mark mirrors with a
+            // negative alpha).
+            if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
+                g_lookup = TRACED;
+                return trace_radiance(p + n * frame.scene.x, r, int(d.probe.w));
+            }
+#endif
+            return seen.rgb;
         }
         return sample_probe4(slot, d.params.w, dir).rgb;
     }
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {
+        g_lookup = TRACED;
         return trace_radiance(p + n * frame.scene.x, r, int(d.probe.w));
     }
 #endif
@@ -107,5 +300,10 @@ void main() {
         }
         c = m.params.x == MATERIAL_LAMBERT ? lambert(base, n, v_position, views[v_view]) : base;
     }
-    out_color = vec4(c, length(v_position));
+    // Probe faces keep the distance from their centre in alpha (lookup
+    // "distance"; "hybrid" negates it on mirrors); the main view says how
+    // each mirror pixel was shaded.
+    float away = length(v_position);
+    bool marked = m.params.x == MATERIAL_MIRROR && d.params.z == LOOKUP_HYBRID;
+    out_color = vec4(c, v_view == 0u ? g_lookup : (marked ? -away : away));
 }

@@ -12,7 +12,8 @@ struct Draw {
                             // REFLECT_ENVIRONMENT or REFLECT_TRACE, z: LOOKUP_*,
                             // w: the probe's mip level (cube_size = "auto")
     vec4 probe;             // mirrors: probe centre (view-relative); w: reflections left to trace
-    vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative)
+    vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative);
+                            // w: hybrid, the probe's cube in the distance pyramids
     vec4 box_max;
 };
 
@@ -22,6 +23,12 @@ layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Dra
 
 // Every probe's cube in the slot this pass reads, one cube-array layer each.
 layout(set = SET_TECHNIQUE, binding = BINDING_PROBES) uniform samplerCubeArray probes;
+
+// Lookup "hybrid": per probe face a pyramid of stored distances from the
+// probe centre (+inf: the sky), min over each texel's area in layers
+// cube * 6 + face, max in the second half of the layers; level 0 is mip 0
+// of cube_size, a probe's own base level is params.w.
+layout(set = SET_TECHNIQUE, binding = BINDING_DISTANCES) uniform sampler2DArray distances;
 
 layout(push_constant) uniform Push {
     uint view_index;

@@ -35,6 +35,17 @@ pub const BINDING_TRIANGLES: u32 = 7;
 pub const BINDING_DRAWS: u32 = 0;
 /// Set 1 of the rasterizer, samplerCubeArray: the dynamic cubemaps of one slot.
 pub const BINDING_PROBES: u32 = 1;
+/// Set 1 of the rasterizer, sampler2DArray: the probes' distance pyramids
+/// (lookup "hybrid"; every slot's, min layers then max layers).
+pub const BINDING_DISTANCES: u32 = 2;
+
+/// The distance pyramid compute passes' set: the probe depth image (sampled),
+/// the level read and the level written (storage images).
+pub const BINDING_DEPTH: u32 = 0;
+pub const BINDING_LEVEL_SRC: u32 = 1;
+pub const BINDING_LEVEL_DST: u32 = 2;
+/// Their workgroup is this many texels square.
+pub const DISTANCE_LOCAL_SIZE: u32 = 8;
 
 /// Set 1 of the reference: the output pixels, a dynamic uniform block of its
 /// parameters, and (hardware paths) the top-level acceleration structure.
@@ -66,6 +77,7 @@ pub const REFLECT_TRACE: i32 = -2;
 pub const LOOKUP_INFINITE: u32 = 0;
 pub const LOOKUP_BOX: u32 = 1;
 pub const LOOKUP_DISTANCE: u32 = 2;
+pub const LOOKUP_HYBRID: u32 = 3;
 
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SET_SCENE", SET_SCENE),
@@ -80,6 +92,11 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TRIANGLES", BINDING_TRIANGLES),
     ("BINDING_DRAWS", BINDING_DRAWS),
     ("BINDING_PROBES", BINDING_PROBES),
+    ("BINDING_DISTANCES", BINDING_DISTANCES),
+    ("BINDING_DEPTH", BINDING_DEPTH),
+    ("BINDING_LEVEL_SRC", BINDING_LEVEL_SRC),
+    ("BINDING_LEVEL_DST", BINDING_LEVEL_DST),
+    ("DISTANCE_LOCAL_SIZE", DISTANCE_LOCAL_SIZE),
     ("BINDING_OUTPUT", BINDING_OUTPUT),
     ("BINDING_REFERENCE", BINDING_REFERENCE),
     ("BINDING_TLAS", BINDING_TLAS),
@@ -96,4 +113,5 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("LOOKUP_INFINITE", LOOKUP_INFINITE),
     ("LOOKUP_BOX", LOOKUP_BOX),
     ("LOOKUP_DISTANCE", LOOKUP_DISTANCE),
+    ("LOOKUP_HYBRID", LOOKUP_HYBRID),
 ];

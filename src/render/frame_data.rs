@@ -23,7 +23,8 @@ pub struct GpuDraw {
     /// Mirrors: xyz the probe centre relative to the view origin; w the
     /// reflections a traced ray may still make.
     pub probe: Vec4,
-    /// Mirrors: the proxy box of the box lookup, relative to the view origin.
+    /// Mirrors: the proxy box of the box lookup, relative to the view origin;
+    /// box_min.w: hybrid, the probe's cube in the distance pyramids.
     pub box_min: Vec4,
     pub box_max: Vec4,
 }
@@ -71,25 +72,34 @@ impl FrameData {
             main_calls: Vec::new(),
             render_calls: Vec::new(),
         };
-        data.main_calls = data.push_draws(scene, plan, scene.camera.eye, &plan.main_draws);
-        for (_, render) in plan.renders() {
+        data.main_calls = data.push_draws(scene, plan, scene.camera.eye, &plan.main_draws, plan.main_read_slot);
+        for (round, render) in plan.renders() {
             let probe = &plan.probes[render.probe];
             let proj = face_projection(probe.depth);
             for face in ProbeRender::FACES {
                 data.views
                     .push(GpuView::new(scene, probe.centre, proj * face.world_to_view()));
             }
-            let calls = data.push_draws(scene, plan, probe.centre, &render.draws);
+            let calls = data.push_draws(scene, plan, probe.centre, &render.draws, round.read_slot);
             data.render_calls.push(calls);
         }
         data
     }
 
-    fn push_draws(&mut self, scene: &Scene, plan: &FramePlan, origin: DVec3, draws: &[Draw]) -> Vec<DrawCall> {
+    /// The draws of one view origin, whose mirrors sample the probes in `read_slot`.
+    fn push_draws(
+        &mut self,
+        scene: &Scene,
+        plan: &FramePlan,
+        origin: DVec3,
+        draws: &[Draw],
+        read_slot: Option<usize>,
+    ) -> Vec<DrawCall> {
         let lookup = match scene.render.lookup {
             Lookup::Infinite | Lookup::Trace => LOOKUP_INFINITE,
             Lookup::Box => LOOKUP_BOX,
             Lookup::Distance => LOOKUP_DISTANCE,
+            Lookup::Hybrid => LOOKUP_HYBRID,
         };
         let scene_bounds = scene.bounds();
         let mut calls = Vec::with_capacity(draws.len());
@@ -97,11 +107,15 @@ impl FrameData {
             let o = &scene.objects[d.object];
             let relative = DMat4::from_translation(-origin) * o.object_to_world;
             let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
+            // Hybrid: the probe's cube among every slot's, and the reflections
+            // a ray it cannot answer may still make when traced.
+            let (mut cube, left_after_probe) = (0, scene.render.bounces.saturating_sub(1));
             let (reflection, probe, proxy, left, level) = match d.reflection {
                 Reflection::Probe(p) => {
                     let probe = &plan.probes[p];
                     let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
-                    (p as i32, probe.centre, proxy, 0, probe.level as i32)
+                    cube = read_slot.unwrap_or(0) * plan.probes.len() + p;
+                    (p as i32, probe.centre, proxy, left_after_probe, probe.level as i32)
                 }
                 Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left, 0),
                 Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0, 0),
@@ -116,7 +130,7 @@ impl FrameData {
                 normal_to_world: DMat4::from_mat3(normal).as_mat4(),
                 params: IVec4::new(d.object as i32, reflection, lookup as i32, level),
                 probe: (probe - origin).as_vec3().extend(left as f32),
-                box_min: (proxy.min - origin).as_vec3().extend(0.0),
+                box_min: (proxy.min - origin).as_vec3().extend(cube as f32),
                 box_max: (proxy.max - origin).as_vec3().extend(0.0),
             });
         }

@@ -2,6 +2,7 @@
 //! GPU's per-frame data, records the probe faces and the main pass, and reads
 //! the picture back, with up to `FRAMES_IN_FLIGHT` frames on the GPU at once.
 
+mod distance;
 pub mod faces;
 pub mod frame_data;
 pub mod limits;
@@ -51,6 +52,8 @@ pub struct Frame {
     pub faces_rendered: usize,
     /// What the frame rendered and what it skipped.
     pub work: Work,
+    /// How the main pass shaded its mirror pixels (supersampled pixels).
+    pub lookups: LookupCounts,
     pub rounds: RoundsReport,
     pub timing: FrameTiming,
 }
@@ -59,6 +62,37 @@ impl Frame {
     /// The picture at the output size: each ssaa x ssaa block box-filtered.
     pub fn image(&self) -> LinearImage {
         LinearImage::downsample(self.width, self.height, &self.rgba, self.ssaa)
+    }
+}
+
+/// Mirror pixels of the main pass (at the supersampled size) by how they
+/// were shaded: from a probe, or by tracing the ray (lookup "trace", and
+/// "hybrid" where the probe cannot answer).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LookupCounts {
+    pub mirror_pixels: usize,
+    pub traced_pixels: usize,
+}
+
+impl LookupCounts {
+    /// Counts the flags the mesh shader leaves in the main pass's alpha.
+    pub fn of(rgba: &[f32]) -> LookupCounts {
+        let mut c = LookupCounts::default();
+        for p in rgba.chunks_exact(4) {
+            // 1: looked up, 2: traced (glsl/include/mesh_fragment.glsl).
+            if p[3] == 1.0 || p[3] == 2.0 {
+                c.mirror_pixels += 1;
+            }
+            if p[3] == 2.0 {
+                c.traced_pixels += 1;
+            }
+        }
+        c
+    }
+
+    /// The share of mirror pixels traced (None: no mirror pixel).
+    pub fn traced_fraction(&self) -> Option<f64> {
+        (self.mirror_pixels > 0).then(|| self.traced_pixels as f64 / self.mirror_pixels as f64)
     }
 }
 
@@ -140,7 +174,7 @@ impl FrameSlot {
     ) -> Result<FrameSlot> {
         let name = |what: &str| format!("frame {i} {what}");
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let bvh = if scene.render.lookup == Lookup::Trace {
+        let bvh = if scene.render.lookup.traces() {
             Some(BvhBuffers::new(
                 device,
                 &name("bvh"),
@@ -322,13 +356,14 @@ impl Renderer {
             .map(|p| scene.objects[p.reflector].name.clone())
             .collect();
         let sizes = (scene.render.cube_size, sizing::probe_levels(&scene.render));
-        let probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count())?;
+        let hybrid = scene.render.lookup == Lookup::Hybrid;
+        let probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count(), hybrid)?;
         let main = MainTarget::new(
             device,
             scene.render.width * scene.render.ssaa,
             scene.render.height * scene.render.ssaa,
         )?;
-        let tracing = scene.render.lookup == Lookup::Trace;
+        let tracing = scene.render.lookup.traces();
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         // Set 0 (SET_SCENE) and set 1 (SET_TECHNIQUE), in that order.
         let set_layouts = [
@@ -709,10 +744,12 @@ impl Renderer {
                 ns.last().map(|n| n / 1e6)
             };
         }
+        let rgba = main_pass::pixels(&slot.readback);
         Ok(Frame {
             width: self.main.width,
             height: self.main.height,
-            rgba: main_pass::pixels(&slot.readback),
+            lookups: LookupCounts::of(&rgba),
+            rgba,
             ssaa: p.ssaa,
             faces_rendered: p.work.faces_rendered,
             work: p.work,
@@ -751,7 +788,8 @@ impl Renderer {
         for (j, render) in r.renders.iter().enumerate() {
             let index = first_render + j;
             let calls = &data.render_calls[index];
-            let target = (r.number, r.write_slot, plan.probes[render.probe].level);
+            let probe = &plan.probes[render.probe];
+            let target = (r.number, r.write_slot, probe.level, probe.depth);
             // A narrowed multiview pass draws with the pipelines of its view mask.
             let narrowed = self
                 .passes
@@ -822,6 +860,18 @@ impl Renderer {
     /// The strategy probes are rendered with (after any fallback).
     pub fn strategy(&self) -> Strategy {
         self.probes.strategy
+    }
+
+    /// Lookup "hybrid": probe `index`'s stored distances from its centre, as
+    /// the main pass saw them (six faces of `probe_size() >> probe_level`
+    /// texels, +inf where nothing was rendered); None for other lookups.
+    pub fn read_distances(&self, index: usize) -> Result<Option<Vec<Vec<f32>>>> {
+        if self.in_flight() > 0 {
+            return Err(Error::BadInput("read_distances() with frames in flight".into()));
+        }
+        let slot = self.main_read_slot.unwrap_or(0);
+        self.probes
+            .read_distances(&self.device, index, slot, self.probe_level(index))
     }
 
     /// The face size of mip level 0 (every probe's, unless `cube_size = "auto"`).

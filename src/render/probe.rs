@@ -11,12 +11,13 @@
 //! - layered: one pass over a six-layer framebuffer, every draw instanced over
 //!   the faces it meets, the vertex shader writing gl_Layer = gl_InstanceIndex.
 
+use super::distance::DistancePyramid;
 use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget};
 use super::plan::{ProbeRender, ALL_FACES};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
-use crate::gpu_scene::camera::CubeFace;
+use crate::gpu_scene::camera::{CubeFace, DepthRange};
 use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::Strategy;
 use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, UNDEFINED};
@@ -61,8 +62,9 @@ pub struct ProbeTargets {
     /// None when there is no probe (no bounce, no mirror, or lookup "trace").
     array: Option<ProbeArray>,
     /// A black 1x1 cube array bound by passes that sample no probe (round 1,
-    /// a scene without probes): never one whose layers a pass writes.
-    placeholder: (Texture, vk::ImageView),
+    /// a scene without probes): never one whose layers a pass writes; and a
+    /// view of it as a 2D array, bound where there are no distance pyramids.
+    placeholder: (Texture, vk::ImageView, vk::ImageView),
     /// Bilinear within the level a lookup names (textureLod with an integer
     /// level), clamped at the edges (cube sampling is seamless anyway).
     pub sampler: Sampler,
@@ -82,12 +84,14 @@ pub struct NarrowedPass {
 struct ProbeArray {
     image: Image,
     depth_view: vk::ImageView,
+    /// Lookup "hybrid": every cube's distance pyramids.
+    distances: Option<DistancePyramid>,
     /// Per slot, the cube-array view of every probe's cube in it.
     slot_views: Vec<vk::ImageView>,
     /// The attachments of each mip level a frame has rendered into (level 0
     /// made with the array, the others when a frame first needs them).
     levels: HashMap<u32, LevelTargets>,
-    _depth: Image,
+    depth: Image,
 }
 
 /// The attachments of one mip level of the probe array.
@@ -112,6 +116,7 @@ impl ProbeTargets {
         (size, levels): (u32, u32),
         names: &[String],
         slots: usize,
+        hybrid: bool,
     ) -> Result<ProbeTargets> {
         let view_mask = if strategy == Strategy::Multiview {
             ALL_FACES as u32
@@ -131,17 +136,20 @@ impl ProbeTargets {
             .pop()
             .expect("one texture per upload");
         let view = t.image.view("no probes", vk::ImageViewType::CUBE_ARRAY, 0, 6)?;
-        let placeholder = (t, view);
+        let flat = t.image.view("no distances", vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
+        let placeholder = (t, view, flat);
         let array = if names.is_empty() {
             None
         } else {
+            let sizes = (size, levels);
             Some(ProbeArray::new(
                 device,
                 strategy,
                 &render_pass,
-                (size, levels),
+                sizes,
                 names,
                 slots,
+                hybrid,
             )?)
         };
         Ok(ProbeTargets {
@@ -231,6 +239,15 @@ impl ProbeTargets {
         }
     }
 
+    /// The distance pyramids of every slot (lookup "hybrid") and the layout
+    /// they are in, else the placeholder.
+    pub fn distance_view(&self) -> (vk::ImageView, vk::ImageLayout) {
+        match self.array.as_ref().and_then(|a| a.distances.as_ref()) {
+            Some(d) => (d.sampled, vk::ImageLayout::GENERAL),
+            None => (self.placeholder.2, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+        }
+    }
+
     /// Records the six faces of `render.probe` in `round` into `write_slot`:
     /// views `first_view`..+6 (+X..-Z), each face drawing the calls that meet
     /// it, each pass timed and labelled "probe NAME round K face +X" (or
@@ -240,7 +257,7 @@ impl ProbeTargets {
         &self,
         cmd: &Cmd<'_>,
         render: &ProbeRender,
-        (round, write_slot, level): (u32, usize, u32),
+        (round, write_slot, level, depth): (u32, usize, u32, DepthRange),
         first_view: u32,
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
@@ -252,6 +269,13 @@ impl ProbeTargets {
             panic!("probe level {level} recorded before `ensure` made it");
         };
         let fbs = &targets.framebuffers[write_slot * self.probes + render.probe];
+        let cube = (write_slot * self.probes + render.probe) as u32;
+        // Lookup "hybrid": the faces just rendered into the distance pyramids.
+        let distances = |faces: u8, depth_layer: fn(usize) -> u32| {
+            if let Some(d) = &array.distances {
+                d.convert(cmd, &array.depth, depth_layer, (cube, faces, level), depth);
+            }
+        };
         let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: Range<u32>| {
             let target = ViewTarget {
                 name: label,
@@ -279,6 +303,8 @@ impl ProbeTargets {
                         .collect();
                     let label = format!("probe {name} round {round} face {}", CubeFace::ALL[f].label());
                     view(&label, fb, first_view + f as u32, &face, 0..1);
+                    // The next face's pass reuses the depth image.
+                    distances(1 << f, |_| 0);
                 }
             }
             // The vertex shader adds the face to the view index (gl_ViewIndex,
@@ -307,6 +333,7 @@ impl ProbeTargets {
                     }
                     _ => view(&label, &fbs[0], first_view, &all, 0..1),
                 }
+                distances(render.faces, |f| f as u32);
             }
             // One instance per face an object meets (gl_InstanceIndex is the
             // face): a draw per run of consecutive faces.
@@ -322,8 +349,28 @@ impl ProbeTargets {
                     &runs,
                     0..6,
                 );
+                distances(render.faces, |f| f as u32);
             }
         }
+        if let Some(d) = &array.distances {
+            d.build_pyramid(cmd, cube, level);
+        }
+    }
+
+    /// Lookup "hybrid": the distances of probe `index` in `slot` at mip
+    /// `level` (six faces, rows from the first), None without pyramids.
+    pub fn read_distances(
+        &self,
+        device: &Arc<Device>,
+        index: usize,
+        slot: usize,
+        level: u32,
+    ) -> Result<Option<Vec<Vec<f32>>>> {
+        let Some(d) = self.array.as_ref().and_then(|a| a.distances.as_ref()) else {
+            return Ok(None);
+        };
+        let cube = (slot * self.probes + index) as u32;
+        d.read_back(device, cube, level, false).map(Some)
     }
 
     /// Reads mip `level` of slot `slot` of probe `index` back: six faces of RGBA f32, rows from
@@ -388,16 +435,23 @@ impl ProbeArray {
         (size, levels): (u32, u32),
         names: &[String],
         slots: usize,
+        hybrid: bool,
     ) -> Result<ProbeArray> {
         let probes = names.len();
         let depth_layers = depth_layers(strategy);
-        // Mip 0's size: every level's framebuffer fits in it.
+        // Mip 0's size: every level's framebuffer fits in it. Hybrid reads it
+        // after each pass into the distance pyramids.
+        let sampled = if hybrid {
+            vk::ImageUsageFlags::SAMPLED
+        } else {
+            vk::ImageUsageFlags::empty()
+        };
         let mut depth = Image::new(
             device,
             "probe depth (shared by every probe)",
             ImageDesc {
                 layers: depth_layers,
-                ..ImageDesc::d2(DEPTH_FORMAT, size, size).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT)
+                ..ImageDesc::d2(DEPTH_FORMAT, size, size).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | sampled)
             },
         )?;
         let depth_view = if depth_layers == 1 {
@@ -438,12 +492,24 @@ impl ProbeArray {
             cmd.image_barrier(&image, all, TRANSFER_DST, SHADER_READ);
             Ok(())
         })?;
+        let distances = if hybrid {
+            let read = depth.view(
+                "probe depth (sampled)",
+                vk::ImageViewType::TYPE_2D_ARRAY,
+                0,
+                depth_layers,
+            )?;
+            Some(DistancePyramid::new(device, size, (probes * slots) as u32, read)?)
+        } else {
+            None
+        };
         let mut array = ProbeArray {
             image,
             depth_view,
+            distances,
             slot_views,
             levels: HashMap::new(),
-            _depth: depth,
+            depth,
         };
         let level0 = LevelTargets::new(&mut array, device, strategy, render_pass, (size, 0), names)?;
         array.levels.insert(0, level0);

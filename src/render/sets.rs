@@ -2,7 +2,7 @@
 //! slot a pass samples, as one cube-map array.
 
 use super::probe::ProbeTargets;
-use crate::gpu_scene::bindings::{BINDING_DRAWS, BINDING_PROBES};
+use crate::gpu_scene::bindings::{BINDING_DISTANCES, BINDING_DRAWS, BINDING_PROBES};
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
@@ -12,6 +12,12 @@ pub fn raster_set_bindings() -> Vec<Binding> {
         Binding::new(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, 1, stages),
         Binding::new(
             BINDING_PROBES,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            1,
+            vk::ShaderStageFlags::FRAGMENT,
+        ),
+        Binding::new(
+            BINDING_DISTANCES,
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             1,
             vk::ShaderStageFlags::FRAGMENT,
@@ -27,8 +33,10 @@ pub fn write_raster_set(
     probes: &ProbeTargets,
     slot: Option<usize>,
 ) {
+    let (distances, layout) = probes.distance_view();
     SetWriter::new(set)
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
         .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
+        .image_in(BINDING_DISTANCES, distances, &probes.sampler, layout)
         .write(device);
 }

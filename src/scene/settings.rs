@@ -39,11 +39,15 @@ pub enum Lookup {
     Distance,
     /// No probes: each mirror pixel traces its reflected ray through the BVH.
     Trace,
+    /// The probe's distances in a min/max pyramid, marched exactly to the
+    /// first crossing; where the probe cannot answer (the ray passes behind
+    /// what the probe centre saw) the pixel traces its ray as `Trace` does.
+    Hybrid,
 }
 
 impl Lookup {
-    pub const ALL: [Lookup; 4] = [Self::Infinite, Self::Box, Self::Distance, Self::Trace];
-    pub const NAMES: &'static [&'static str] = &["infinite", "box", "distance", "trace"];
+    pub const ALL: [Lookup; 5] = [Self::Infinite, Self::Box, Self::Distance, Self::Trace, Self::Hybrid];
+    pub const NAMES: &'static [&'static str] = &["infinite", "box", "distance", "trace", "hybrid"];
     pub fn parse(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|x| x.name() == s)
     }
@@ -53,7 +57,13 @@ impl Lookup {
             Self::Box => "box",
             Self::Distance => "distance",
             Self::Trace => "trace",
+            Self::Hybrid => "hybrid",
         }
+    }
+
+    /// Mirrors in the main pass may trace rays through the BVH.
+    pub fn traces(self) -> bool {
+        matches!(self, Self::Trace | Self::Hybrid)
     }
 }
 

@@ -229,6 +229,18 @@ impl<'a> Cmd<'a> {
 
     /// Copies mip `level` of `layers`, tightly packed, to the start of `dst`.
     pub fn copy_level_to_buffer(&self, image: &Image, layers: std::ops::Range<u32>, level: u32, dst: &Buffer) {
+        self.copy_level_to_buffer_in(image, layers, level, dst, vk::ImageLayout::TRANSFER_SRC_OPTIMAL);
+    }
+
+    /// As `copy_level_to_buffer`, the image in `layout` (TRANSFER_SRC_OPTIMAL or GENERAL).
+    pub fn copy_level_to_buffer_in(
+        &self,
+        image: &Image,
+        layers: std::ops::Range<u32>,
+        level: u32,
+        dst: &Buffer,
+        layout: vk::ImageLayout,
+    ) {
         let region = vk::BufferImageCopy {
             buffer_offset: 0,
             buffer_row_length: 0,
@@ -246,30 +258,31 @@ impl<'a> Cmd<'a> {
                 depth: 1,
             },
         };
-        // SAFETY: recording; both are alive; the caller made the layout TRANSFER_SRC_OPTIMAL.
+        // SAFETY: recording; both are alive; the caller made the layout `layout`.
         unsafe {
-            self.d().cmd_copy_image_to_buffer(
-                self.raw,
-                image.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                dst.raw,
-                &[region],
-            )
+            self.d()
+                .cmd_copy_image_to_buffer(self.raw, image.raw, layout, dst.raw, &[region])
         };
     }
 
     /// Clears `range` of a colour image in TRANSFER_DST_OPTIMAL to `color`.
     pub fn clear_color_image(&self, image: &Image, range: vk::ImageSubresourceRange, color: [f32; 4]) {
+        self.clear_color_image_in(image, range, color, vk::ImageLayout::TRANSFER_DST_OPTIMAL);
+    }
+
+    /// As `clear_color_image`, the image in `layout` (TRANSFER_DST_OPTIMAL or GENERAL).
+    pub fn clear_color_image_in(
+        &self,
+        image: &Image,
+        range: vk::ImageSubresourceRange,
+        color: [f32; 4],
+        layout: vk::ImageLayout,
+    ) {
         let value = vk::ClearColorValue { float32: color };
-        // SAFETY: recording outside a render pass; the caller made the layout TRANSFER_DST_OPTIMAL.
+        // SAFETY: recording outside a render pass; the caller made the layout `layout`.
         unsafe {
-            self.d().cmd_clear_color_image(
-                self.raw,
-                image.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &value,
-                &[range],
-            )
+            self.d()
+                .cmd_clear_color_image(self.raw, image.raw, layout, &value, &[range])
         };
     }
 

@@ -203,6 +203,39 @@ impl SetWriter {
         self
     }
 
+    /// One combined image sampler at `binding`, its view in `layout`.
+    pub fn image_in(
+        mut self,
+        binding: u32,
+        view: vk::ImageView,
+        sampler: &Sampler,
+        layout: vk::ImageLayout,
+    ) -> SetWriter {
+        let info = vk::DescriptorImageInfo {
+            sampler: sampler.raw,
+            image_view: view,
+            image_layout: layout,
+        };
+        self.writes.push((
+            binding,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            Info::Images(vec![info]),
+        ));
+        self
+    }
+
+    /// One storage image at `binding`, in GENERAL (the only layout storage allows).
+    pub fn storage_image(mut self, binding: u32, view: vk::ImageView) -> SetWriter {
+        let info = vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: view,
+            image_layout: vk::ImageLayout::GENERAL,
+        };
+        self.writes
+            .push((binding, vk::DescriptorType::STORAGE_IMAGE, Info::Images(vec![info])));
+        self
+    }
+
     pub fn acceleration_structure(mut self, binding: u32, tlas: vk::AccelerationStructureKHR) -> SetWriter {
         self.writes.push((
             binding,

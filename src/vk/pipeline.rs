@@ -38,6 +38,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "reference.rgen",
         "reference.rchit",
         "reference.rmiss",
+        "probe_distance.comp",
+        "distance_pyramid.comp",
     )
 }
 
@@ -237,8 +239,20 @@ impl PipelineLayout {
         sets: &[&DescriptorSetLayout],
         push_constant_bytes: u32,
     ) -> Result<PipelineLayout> {
+        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        Self::with_push_stages(device, name, sets, push_constant_bytes, stages)
+    }
+
+    /// As `new`, with the push constants for `stages`.
+    pub fn with_push_stages(
+        device: &Arc<Device>,
+        name: &str,
+        sets: &[&DescriptorSetLayout],
+        push_constant_bytes: u32,
+        stages: vk::ShaderStageFlags,
+    ) -> Result<PipelineLayout> {
         let ranges = [vk::PushConstantRange::default()
-            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .stage_flags(stages)
             .offset(0)
             .size(push_constant_bytes)];
         let layouts: Vec<vk::DescriptorSetLayout> = sets.iter().map(|s| s.raw).collect();
