@@ -294,6 +294,14 @@ fn absurd_sizes_exit_2_naming_the_limit() {
     case.refuses(GOOD, &["--ssaa", "1000"], &["ssaa must be between 1 and 8"]);
     case.refuses(
         GOOD,
+        &["--cube-size", "100", "--lookup", "hybrid"],
+        &[
+            "--cube-size: lookup \"hybrid\" needs a cube_size that is a power of two",
+            "got 100",
+        ],
+    );
+    case.refuses(
+        GOOD,
         &["--cube-size", "big"],
         &["--cube-size", "expected a size in texels or \"auto\", got \"big\""],
     );

@@ -109,6 +109,12 @@ pub fn check_limits(
             info.max_framebuffer_height
         )));
     }
+    if !plan.probes.is_empty() && r.lookup == crate::scene::Lookup::Hybrid && !r.cube_size.is_power_of_two() {
+        return Err(Error::BadInput(format!(
+            "{}: lookup \"hybrid\" needs a cube_size that is a power of two (its distance pyramids halve exactly), got {}",
+            r.origin.cube_size, r.cube_size
+        )));
+    }
     let limit_2d = info.max_image_dimension_2d.min(framebuffer_side);
     for (side, what, origin) in [
         (r.width, "width", &r.origin.width),
