@@ -150,8 +150,11 @@ fn cube_size_auto_renders_and_logs_the_texels_it_rendered() {
             .unwrap_or_else(|| panic!("no texel count in: {err}"));
         texels.push(n);
     }
-    // The scene's mirror is small on its 64 x 48 image: a smaller probe.
-    assert!(texels[0] < texels[1], "auto rendered {texels:?} texels against 256");
+    // Worked by hand: the sphere (radius 1, bounds [-1, 1]^3) is 3 from the
+    // eye (0, 1, 4) at its nearest; k = 48 / 2 / tan(22.5 deg) = 57.94 pixels
+    // a radian; a face needs 2k / (1 + 2 * 3 / 1) = 16.6 texels, so 32 (level
+    // 3 of 256), six faces: 6144 texels. At 256: 6 * 256^2.
+    assert_eq!(texels, vec![6 * 32 * 32, 6 * 256 * 256], "auto, then 256");
 }
 
 #[test]
@@ -696,6 +699,13 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
         white > 0 && white < mask.pixels().len(),
         "the mask marks some pixels: {white}"
     );
+    for r in rows {
+        assert_eq!(
+            r["error"]["mirror_pixels"].as_u64(),
+            Some(white as u64),
+            "the in-mirror error is taken over the mask's pixels: {r}"
+        );
+    }
     let plot = std::fs::read_to_string(&svg).unwrap();
     assert!(
         plot.contains("Pareto front") && plot.contains("RMSE inside the mirrors"),

@@ -183,32 +183,43 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_room_mirror() {
 }
 
 #[test]
-fn hybrid_matches_tracing_on_the_shipped_scenes_within_a_stated_tolerance() {
+fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // Hybrid against trace directly, inside the mirrors (pixels trace shades
     // as mirrors). The smallest in-mirror PSNR per scene; each measured value
     // is in the comment, the bound 2 dB below it. The gap is widest where
     // mirrors show a fine texture at grazing angles (the probe resolves it
     // at its own resolution, the ray at the texture's).
-    for (path, bound) in [
-        ("scenes/room.toml", 42.0),           // measured 44.38
-        ("scenes/default.toml", 26.5),        // measured 28.89
-        ("scenes/two_mirrors.toml", 26.5),    // measured 28.80
-        ("scenes/facing_mirrors.toml", 38.0), // measured 40.39
+    // Each also against `distance` (against trace too): hybrid must beat it by
+    // the margin given, measured minus 1 dB. On two_mirrors it does not: both
+    // are limited there by the probe's resolution of the reflected floor.
+    for (path, bound, over_distance) in [
+        ("scenes/room.toml", 42.0, 17.0),          // measured 44.38; distance 26.13
+        ("scenes/default.toml", 26.5, 2.1),        // measured 28.89; distance 25.78
+        ("scenes/two_mirrors.toml", 26.5, -1.3),   // measured 28.80; distance 29.08
+        ("scenes/facing_mirrors.toml", 38.0, 7.5), // measured 40.39; distance 31.89
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
         assert_eq!(all, Some(1.0), "{path}: trace traces every mirror pixel");
         let (hybrid, share) = shade(&scene, Lookup::Hybrid);
+        let (distance, _) = shade(&scene, Lookup::Distance);
         // The mirror pixels: where trace marks them (the image's alpha is
         // dropped at output; render the mask from the reference's geometry).
         let device = device();
         let mask = render_reference(&device, &scene, 4).unwrap().mirror_mask();
         let m = compare(&hybrid, &traced, Some(&mask)).unwrap();
+        let d = compare(&distance, &traced, Some(&mask)).unwrap();
         eprintln!(
-            "{path}: hybrid against trace inside the mirrors {:.2} dB, {share:?} traced",
-            m.psnr
+            "{path}: against trace inside the mirrors, hybrid {:.2} dB ({share:?} traced), distance {:.2} dB",
+            m.psnr, d.psnr
         );
         assert!(m.psnr >= bound, "{path}: {:.2} dB < {bound}", m.psnr);
+        assert!(
+            m.psnr >= d.psnr + over_distance,
+            "{path}: hybrid {:.2} dB, distance {:.2} dB",
+            m.psnr,
+            d.psnr
+        );
     }
 }
 
@@ -266,43 +277,61 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // Measured: 13.6% traced in the empty room, 15.3% with the box; the
     // empty room's hybrid against trace inside the mirror 50.1 dB.
     eprintln!("traced: empty room {empty:.4}, with a box {boxed:.4}; empty room against trace {agree:.2} dB");
-    assert!(empty < 0.2, "an empty room: {empty} of the mirror traced");
+    assert!(
+        empty > 0.08 && empty < 0.2,
+        "an empty room: {empty} of the mirror traced"
+    );
     assert!(agree > 40.0, "what the probe answers is what a ray sees: {agree} dB");
     assert!(
-        boxed > empty + 0.005,
+        boxed > empty + 0.01,
         "the box hides some of the room: {boxed} against {empty}"
     );
 }
 
+/// Vulkan's cube faces: the direction of face coordinates (u, v) on face f
+/// is M + u A + v B (the face selection table, FACTS.md).
+const FACE_AXES: [([f64; 3], [f64; 3], [f64; 3]); 6] = [
+    ([1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]),
+    ([-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]),
+    ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+    ([0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
+    ([0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
+];
+
 #[test]
 fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
-    // A probe at the centre of a closed cube of half size s: texel (i, j) of
-    // face +X stores s * sqrt(1 + u^2 + v^2), u and v its centre's face
-    // coordinates; R32F keeps it to a few ulps however large or small s is.
+    // A probe off the centre of a closed cube of half size s: every texel of
+    // every face stores the distance from the probe centre to the wall its
+    // ray meets first, worked out here from the face table; R32F keeps it
+    // to a few ulps however large or small s is. The pyramid's next level
+    // holds the min and max of each texel's four and their neighbours.
     for s in [1e-3, 1.0, 1e3, 1e5] {
-        let mut text = format!("[camera]\neye = [0.0, 0.0, {}]\ntarget = [0.0, 0.0, 0.0]\n", 0.5 * s);
+        let centre = DVec3::new(0.3, 0.2, -0.1) * s;
+        let mut text = format!("[camera]\neye = [0.0, 0.0, {}]\ntarget = [0.0, 0.0, 0.0]\n", 0.7 * s);
         for (t, r) in [
-            ("[0.0, -1.0, 0.0]", "[0.0, 0.0, 0.0]"),
-            ("[0.0, 1.0, 0.0]", "[180.0, 0.0, 0.0]"),
-            ("[-1.0, 0.0, 0.0]", "[0.0, 0.0, -90.0]"),
-            ("[1.0, 0.0, 0.0]", "[0.0, 0.0, 90.0]"),
-            ("[0.0, 0.0, -1.0]", "[90.0, 0.0, 0.0]"),
-            ("[0.0, 0.0, 1.0]", "[-90.0, 0.0, 0.0]"),
+            ([0.0, -1.0, 0.0], "[0.0, 0.0, 0.0]"),
+            ([0.0, 1.0, 0.0], "[180.0, 0.0, 0.0]"),
+            ([-1.0, 0.0, 0.0], "[0.0, 0.0, -90.0]"),
+            ([1.0, 0.0, 0.0], "[0.0, 0.0, 90.0]"),
+            ([0.0, 0.0, -1.0], "[90.0, 0.0, 0.0]"),
+            ([0.0, 0.0, 1.0], "[-90.0, 0.0, 0.0]"),
         ] {
             text += &format!(
-                "[[object]]\nmesh = \"plane\"\ntranslate = [{}]\nrotate = {r}\nscale = {}\n\
+                "[[object]]\nmesh = \"plane\"\ntranslate = [{}, {}, {}]\nrotate = {r}\nscale = {}\n\
                  material = {{ kind = \"unlit\" }}\n",
-                t.trim_matches(|c| c == '[' || c == ']')
-                    .split(',')
-                    .map(|v| format!("{}", v.trim().parse::<f64>().unwrap() * s))
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                t[0] * s,
+                t[1] * s,
+                t[2] * s,
                 s * 1.01
             );
         }
         text += &format!(
-            "[[object]]\nmesh = \"sphere\"\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n",
-            0.2 * s
+            "[[object]]\nmesh = \"sphere\"\ntranslate = [{}, {}, {}]\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n",
+            centre.x,
+            centre.y,
+            centre.z,
+            0.1 * s
         );
         let o = RenderOverrides {
             width: Some(32),
@@ -312,24 +341,61 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
             ..Default::default()
         };
         let scene = scene_text("cube_room.toml", &text, &o);
+        let c = scene.objects[6].bounds.center();
         let device = device();
         let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
         renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
-        device.check_validation().unwrap();
         let faces = renderer.read_distances(0).unwrap().expect("hybrid keeps distances");
+        let (lo, hi) = (
+            renderer.read_distance_pyramid(0, 1, false).unwrap().unwrap(),
+            renderer.read_distance_pyramid(0, 1, true).unwrap().unwrap(),
+        );
+        device.check_validation().unwrap();
         let side = 32usize;
         let mut worst: f64 = 0.0;
-        for j in 0..side {
-            for i in 0..side {
-                let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-                let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-                let want = s * (1.0 + u * u + v * v).sqrt();
-                let got = faces[0][j * side + i] as f64;
-                worst = worst.max((got - want).abs() / want);
+        for (f, (m, a, b)) in FACE_AXES.iter().enumerate() {
+            let (m, a, b) = (DVec3::from(*m), DVec3::from(*a), DVec3::from(*b));
+            for j in 0..side {
+                for i in 0..side {
+                    let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                    let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                    let d = m + a * u + b * v;
+                    // The first wall: the smallest positive crossing of x, y or z = +-s.
+                    let t = (0..3)
+                        .filter(|&k| d[k] != 0.0)
+                        .map(|k| ((if d[k] > 0.0 { s } else { -s }) - c[k]) / d[k])
+                        .fold(f64::INFINITY, f64::min);
+                    let want = t * d.length();
+                    let got = faces[f][j * side + i] as f64;
+                    worst = worst.max((got - want).abs() / want);
+                }
+            }
+            // Level 1 against level 0: min and max over the 4 x 4 block.
+            for j in 0..side / 2 {
+                for i in 0..side / 2 {
+                    let block = (2 * j).saturating_sub(1)..(2 * j + 3).min(side);
+                    let cols = (2 * i).saturating_sub(1)..(2 * i + 3).min(side);
+                    let values: Vec<f32> = block
+                        .flat_map(|y| cols.clone().map(move |x| (x, y)))
+                        .map(|(x, y)| faces[f][y * side + x])
+                        .collect();
+                    let min = values.iter().copied().fold(f32::INFINITY, f32::min);
+                    let max = values.iter().copied().fold(0.0, f32::max);
+                    assert_eq!(
+                        lo[f][j * side / 2 + i],
+                        min,
+                        "scale {s:e}, face {f}, level 1 min at ({i}, {j})"
+                    );
+                    assert_eq!(
+                        hi[f][j * side / 2 + i],
+                        max,
+                        "scale {s:e}, face {f}, level 1 max at ({i}, {j})"
+                    );
+                }
             }
         }
-        // Measured: 1.3e-7 at 1e-3, 5.8e-8 at 1, 9.1e-8 at 1e3, 9.0e-8 at
-        // 1e5 (float's epsilon is 1.2e-7); half floats would give ~5e-4.
+        // Measured: 3.1e-7 at 1e-3, 3.2e-7 at 1, 3.3e-7 at 1e3, 2.3e-7 at
+        // 1e5 (float's epsilon is 1.2e-7; half floats would give ~5e-4).
         eprintln!("scale {s:e}: largest relative distance error {worst:.2e}");
         assert!(worst < 1e-6, "scale {s:e}: relative error {worst:e}");
     }

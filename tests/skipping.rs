@@ -187,7 +187,7 @@ fn a_moving_object_re_renders_only_the_probe_faces_it_meets() {
             // Every probe sees the cube, in two or three of its faces (25 of
             // 54 measured with one bounce). With two, every face showing a
             // mirror as well (in rounds 1 and 2: 50 of 108 measured).
-            let most = if bounces == 1 { first / 2 } else { first * 3 / 4 };
+            let most = if bounces == 1 { first / 2 } else { first * 3 / 5 };
             assert!(
                 f.faces_rendered < most,
                 "bounces {bounces}: {} faces re-rendered of {first}",
@@ -395,6 +395,21 @@ fn auto_cube_sizes_follow_each_mirror_on_screen_and_keep_the_picture() {
         levels[8..].iter().any(|&l| l >= 2),
         "far spheres get smaller probes: {levels:?}"
     );
+    // Among the spheres, a nearer one never gets a smaller probe (a deeper level).
+    let plan = cubeflect::render::plan::FramePlan::new(&auto);
+    let mut spheres: Vec<(f64, u32)> = plan.probes[8..]
+        .iter()
+        .map(|p| {
+            let b = auto.objects[p.reflector].bounds;
+            let eye = auto.camera.eye;
+            ((eye - eye.clamp(b.min, b.max)).length(), p.level)
+        })
+        .collect();
+    spheres.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(
+        spheres.windows(2).all(|w| w[0].1 <= w[1].1),
+        "levels against distance: {spheres:?}"
+    );
     assert!(
         runs[1].0.iter().chain(&runs[2].0).all(|&l| l == 0),
         "fixed sizes have one level"
@@ -455,9 +470,11 @@ fn auto_cube_sizes_along_a_camera_path_match_no_skip() {
 }
 
 #[test]
-fn hybrid_skipping_gives_the_no_skip_picture_on_the_gallery() {
-    // Flat wall panels and spheres with lookup "hybrid": its march and the
-    // faces it reads must be among those rendered.
+fn hybrid_with_skipping_gives_the_no_skip_picture_on_the_gallery() {
+    // Flat wall panels and spheres with lookup "hybrid". Its flat mirrors
+    // render every face (with the cone bound of the other lookups the panels
+    // differed from --no-skip by 26/255: see README); what it still skips
+    // (unseen mirrors, culled draws) must not change the picture.
     let o = cubeflect::scene::RenderOverrides {
         width: Some(320),
         height: Some(180),
@@ -469,5 +486,6 @@ fn hybrid_skipping_gives_the_no_skip_picture_on_the_gallery() {
     let all = frames(&scene, &[0.0], true);
     let d = max_difference(&skip[0].image(), &all[0].image());
     assert!(d <= 1, "hybrid differs by {d}/255 from --no-skip");
-    assert!(skip[0].work.faces_skipped > 0, "{:?}", skip[0].work);
+    let w = skip[0].work;
+    assert!(w.probes_rendered < w.probes_total && w.draws_culled > 0, "{w:?}");
 }

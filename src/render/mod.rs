@@ -866,12 +866,18 @@ impl Renderer {
     /// the main pass saw them (six faces of `probe_size() >> probe_level`
     /// texels, +inf where nothing was rendered); None for other lookups.
     pub fn read_distances(&self, index: usize) -> Result<Option<Vec<Vec<f32>>>> {
+        self.read_distance_pyramid(index, 0, false)
+    }
+
+    /// As `read_distances`, `above` levels up the pyramid (each texel the
+    /// min, or with `max` the max, of its four below and their neighbours).
+    pub fn read_distance_pyramid(&self, index: usize, above: u32, max: bool) -> Result<Option<Vec<Vec<f32>>>> {
         if self.in_flight() > 0 {
             return Err(Error::BadInput("read_distances() with frames in flight".into()));
         }
         let slot = self.main_read_slot.unwrap_or(0);
-        self.probes
-            .read_distances(&self.device, index, slot, self.probe_level(index))
+        let level = self.probe_level(index) + above;
+        self.probes.read_distances(&self.device, (index, slot), level, max)
     }
 
     /// The face size of mip level 0 (every probe's, unless `cube_size = "auto"`).

@@ -358,19 +358,20 @@ impl ProbeTargets {
     }
 
     /// Lookup "hybrid": the distances of probe `index` in `slot` at mip
-    /// `level` (six faces, rows from the first), None without pyramids.
+    /// `level`, minima or (`max`) maxima (six faces, rows from the first),
+    /// None without pyramids.
     pub fn read_distances(
         &self,
         device: &Arc<Device>,
-        index: usize,
-        slot: usize,
+        (index, slot): (usize, usize),
         level: u32,
+        max: bool,
     ) -> Result<Option<Vec<Vec<f32>>>> {
         let Some(d) = self.array.as_ref().and_then(|a| a.distances.as_ref()) else {
             return Ok(None);
         };
         let cube = (slot * self.probes + index) as u32;
-        d.read_back(device, cube, level, false).map(Some)
+        d.read_back(device, cube, level, max).map(Some)
     }
 
     /// Reads mip `level` of slot `slot` of probe `index` back: six faces of RGBA f32, rows from
