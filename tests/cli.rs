@@ -959,6 +959,8 @@ fn bench_of_a_converging_scene_times_every_row() {
             "0",
             "--cube-sizes",
             "16",
+            "--strategies",
+            "per-face",
             "--lookups",
             "infinite,distance",
             "--bounces",

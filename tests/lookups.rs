@@ -274,11 +274,13 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     let device = device();
     let mask = render_reference(&device, &room(false), 4).unwrap().mirror_mask();
     let agree = compare(&hybrid, &traced, Some(&mask)).unwrap().psnr;
-    // Measured: 13.6% traced in the empty room, 15.3% with the box; the
-    // empty room's hybrid against trace inside the mirror 50.1 dB.
+    // Measured on Mesa 25.0.7: 13.6% traced in the empty room, 15.3% with
+    // the box; the empty room's hybrid against trace inside the mirror
+    // 50.1 dB. Mesa 22.3.6 rasterizes the probe a little differently: see
+    // the message.
     eprintln!("traced: empty room {empty:.4}, with a box {boxed:.4}; empty room against trace {agree:.2} dB");
     assert!(
-        empty > 0.08 && empty < 0.2,
+        empty > 0.04 && empty < 0.2,
         "an empty room: {empty} of the mirror traced"
     );
     assert!(agree > 40.0, "what the probe answers is what a ray sees: {agree} dB");

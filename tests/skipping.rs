@@ -161,9 +161,16 @@ fn a_moving_object_re_renders_only_the_probe_faces_it_meets() {
     text += "[[object]]\nname = \"bob\"\nmesh = \"cube\"\ntranslate = [-2.2, 1.0, -1.5]\nscale = 0.1\n\
              material = { kind = \"unlit\", color = [1.0, 1.0, 1.0] }\n[object.animate]\n\
              bob = { amplitude = 0.2, period = 2.0 }\n";
-    for bounces in [1, 2] {
+    // Every strategy: each must leave the faces it does not render as they
+    // were (a layered pass over some faces once cleared the others).
+    let info = device().info.clone();
+    let strategies = cubeflect::scene::Strategy::ALL
+        .into_iter()
+        .filter(|&s| cubeflect::render::limits::strategy_unsupported(&info, s).is_none());
+    for (strategy, bounces) in strategies.flat_map(|s| [(s, 1), (s, 2)]) {
         let o = cubeflect::scene::RenderOverrides {
             bounces: Some(bounces),
+            strategy: Some(strategy.name().into()),
             ..small()
         };
         let scene = scene_text("bob.toml", &text, &o);
@@ -174,7 +181,7 @@ fn a_moving_object_re_renders_only_the_probe_faces_it_meets() {
             let d = max_difference(&a.image(), &b.image());
             assert!(
                 d <= 1,
-                "bounces {bounces}, frame {i}: differs by {d}/255 from --no-skip"
+                "{strategy:?}, bounces {bounces}, frame {i}: differs by {d}/255 from --no-skip"
             );
             assert!(a.faces_rendered > 0, "bounces {bounces}, frame {i}: the cube moved");
         }

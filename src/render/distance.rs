@@ -147,7 +147,8 @@ impl DistancePyramid {
         )?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "probe distance sets", &[(&set_layout, levels)])?;
         let sets = sets.remove(0);
-        let depth_sampler = Sampler::new(device, "probe depth", vk::SamplerAddressMode::CLAMP_TO_EDGE, false)?;
+        // texelFetch only; D32 need not support linear filtering.
+        let depth_sampler = Sampler::nearest(device, "probe depth")?;
         for (k, set) in sets.iter().enumerate() {
             SetWriter::new(*set)
                 .image_in(

@@ -3,7 +3,7 @@
 //! flight, so the host reads one frame while the next renders).
 
 use super::frame_data::FrameData;
-use super::pass::{record_view, ViewInputs, ViewTarget};
+use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use super::probe::DEPTH_FORMAT;
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
@@ -101,7 +101,7 @@ impl MainTarget {
             stamper.pass(cmd, "sky".into(), PassKind::Sky, start);
             sky_end.set(stamper.last());
         };
-        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, 0..1, Some(&after_sky));
+        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE, Some(&after_sky));
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
         // visible to transfers by the pass's outgoing dependency.
         cmd.copy_image_to_buffer(&self.color, 0..1, readback);

@@ -122,6 +122,10 @@ pub struct ViewInputs<'a> {
     pub meshes: &'a GpuMeshes,
 }
 
+/// The sky of a view that is one image (not layered): one instance.
+#[allow(clippy::single_range_in_vec_init)]
+pub const SKY_ONCE: [Range<u32>; 1] = [0..1];
+
 /// Records one render pass: the sky (over `sky_instances`), then every call
 /// over its instance range (layered rendering: the instance is the face, which
 /// the vertex shader writes to gl_Layer; otherwise 0..1).
@@ -131,7 +135,7 @@ pub fn record_view(
     inputs: &ViewInputs<'_>,
     view_index: u32,
     calls: &[(DrawCall, Range<u32>)],
-    sky_instances: Range<u32>,
+    sky_instances: &[Range<u32>],
     after_sky: Option<&dyn Fn()>,
 ) {
     cmd.begin_label(target.name);
@@ -159,7 +163,9 @@ pub fn record_view(
     cmd.bind_sets(graphics, inputs.layout, 0, &inputs.sets, &[]);
     cmd.bind_pipeline(graphics, &inputs.pipelines.sky);
     push(0);
-    cmd.draw(3, sky_instances);
+    for instances in sky_instances {
+        cmd.draw(3, instances.clone());
+    }
     if let Some(f) = after_sky {
         f();
     }

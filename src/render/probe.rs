@@ -13,7 +13,7 @@
 
 use super::distance::DistancePyramid;
 use super::frame_data::DrawCall;
-use super::pass::{record_view, ViewInputs, ViewTarget};
+use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use super::plan::{ProbeRender, ALL_FACES};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
@@ -57,6 +57,8 @@ pub struct ProbeTargets {
     pub probes: usize,
     pub slots: usize,
     pub render_pass: RenderPass,
+    /// Layered: the same pass keeping the colour of faces a render skips.
+    keeping: Option<RenderPass>,
     /// Names of the reflectors, for debug labels.
     names: Vec<String>,
     /// None when there is no probe (no bounce, no mirror, or lookup "trace").
@@ -68,6 +70,9 @@ pub struct ProbeTargets {
     /// Bilinear within the level a lookup names (textureLod with an integer
     /// level), clamped at the edges (cube sampling is seamless anyway).
     pub sampler: Sampler,
+    /// For the distance pyramids, which the shader texelFetches (R32F need
+    /// not support linear filtering).
+    pub nearest: Sampler,
     /// Multiview passes narrowed to the faces a probe needs, by face mask
     /// (made when a frame first needs them: render passes of different view
     /// masks are not compatible, so each has its own framebuffers).
@@ -131,6 +136,16 @@ impl ProbeTargets {
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             view_mask,
         )?;
+        let keeping = if strategy == Strategy::Layered {
+            Some(RenderPass::keeping_color(
+                device,
+                "probe pass (layered, some faces)",
+                (PROBE_FORMAT, DEPTH_FORMAT),
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            )?)
+        } else {
+            None
+        };
         let black = [0u8, 0, 0, 255];
         let mut t = upload_textures(device, &[Upload::solid("no probes (black cube array)", &black, 6)])?
             .pop()
@@ -157,9 +172,11 @@ impl ProbeTargets {
             size,
             levels,
             sampler: Sampler::new(device, "probes", vk::SamplerAddressMode::CLAMP_TO_EDGE, true)?,
+            nearest: Sampler::nearest(device, "probe distances")?,
             probes: names.len(),
             slots,
             render_pass,
+            keeping,
             names: names.to_vec(),
             array,
             placeholder,
@@ -276,10 +293,16 @@ impl ProbeTargets {
                 d.convert(cmd, &array.depth, depth_layer, (cube, faces, level), depth);
             }
         };
-        let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: Range<u32>| {
+        // A layered pass over some faces keeps the others (its sky covers
+        // every texel of the faces it draws, so nothing needs clearing).
+        let pass = match &self.keeping {
+            Some(keeping) if render.faces != ALL_FACES => keeping,
+            _ => &self.render_pass,
+        };
+        let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: &[Range<u32>]| {
             let target = ViewTarget {
                 name: label,
-                render_pass: &self.render_pass,
+                render_pass: pass,
                 framebuffer: fb,
                 flip_y: false,
             };
@@ -302,7 +325,7 @@ impl ProbeTargets {
                         .map(|&c| (c, 0..1))
                         .collect();
                     let label = format!("probe {name} round {round} face {}", CubeFace::ALL[f].label());
-                    view(&label, fb, first_view + f as u32, &face, 0..1);
+                    view(&label, fb, first_view + f as u32, &face, &SKY_ONCE);
                     // The next face's pass reuses the depth image.
                     distances(1 << f, |_| 0);
                 }
@@ -328,10 +351,10 @@ impl ProbeTargets {
                             framebuffer: &framebuffers[cube],
                             flip_y: false,
                         };
-                        record_view(cmd, &target, inputs, first_view, &all, 0..1, None);
+                        record_view(cmd, &target, inputs, first_view, &all, &SKY_ONCE, None);
                         stamper.pass(cmd, label.clone(), PassKind::Probe, start);
                     }
-                    _ => view(&label, &fbs[0], first_view, &all, 0..1),
+                    _ => view(&label, &fbs[0], first_view, &all, &SKY_ONCE),
                 }
                 distances(render.faces, |f| f as u32);
             }
@@ -347,7 +370,7 @@ impl ProbeTargets {
                     &fbs[0],
                     first_view,
                     &runs,
-                    0..6,
+                    &face_runs(render.faces),
                 );
                 distances(render.faces, |f| f as u32);
             }

@@ -37,6 +37,6 @@ pub fn write_raster_set(
     SetWriter::new(set)
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
         .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
-        .image_in(BINDING_DISTANCES, distances, &probes.sampler, layout)
+        .image_in(BINDING_DISTANCES, distances, &probes.nearest, layout)
         .write(device);
 }

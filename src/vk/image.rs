@@ -225,6 +225,21 @@ impl Sampler {
         Self::from_info(device, name, &info)
     }
 
+    /// Nearest texel, level 0: for shaders that texelFetch, on formats that
+    /// may lack linear filtering (depth, R32F).
+    pub fn nearest(device: &Arc<Device>, name: &str) -> Result<Sampler> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .min_lod(0.0)
+            .max_lod(vk::LOD_CLAMP_NONE);
+        Self::from_info(device, name, &info)
+    }
+
     pub fn from_info(device: &Arc<Device>, name: &str, info: &vk::SamplerCreateInfo<'_>) -> Result<Sampler> {
         // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_sampler(info, None) }?;

@@ -92,15 +92,43 @@ impl RenderPass {
         color_final: vk::ImageLayout,
         view_mask: u32,
     ) -> Result<RenderPass> {
+        Self::with_color_load(device, name, (color, depth), color_final, view_mask, None)
+    }
+
+    /// As `new`, but the colour attachment keeps what it holds (`kept_in`: its
+    /// layout before the pass): a layered pass over some of a cube's faces
+    /// must not clear the others. Compatible with `new`'s pass of the same
+    /// formats, so the same pipelines and framebuffers serve both.
+    pub fn keeping_color(
+        device: &Arc<Device>,
+        name: &str,
+        (color, depth): (vk::Format, vk::Format),
+        kept_in: vk::ImageLayout,
+    ) -> Result<RenderPass> {
+        Self::with_color_load(device, name, (color, depth), kept_in, 0, Some(kept_in))
+    }
+
+    fn with_color_load(
+        device: &Arc<Device>,
+        name: &str,
+        (color, depth): (vk::Format, vk::Format),
+        color_final: vk::ImageLayout,
+        view_mask: u32,
+        kept_in: Option<vk::ImageLayout>,
+    ) -> Result<RenderPass> {
         let attachments = [
             vk::AttachmentDescription::default()
                 .format(color)
                 .samples(vk::SampleCountFlags::TYPE_1)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .load_op(if kept_in.is_some() {
+                    vk::AttachmentLoadOp::LOAD
+                } else {
+                    vk::AttachmentLoadOp::CLEAR
+                })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
                 .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-                .initial_layout(vk::ImageLayout::UNDEFINED)
+                .initial_layout(kept_in.unwrap_or(vk::ImageLayout::UNDEFINED))
                 .final_layout(color_final),
             vk::AttachmentDescription::default()
                 .format(depth)
@@ -145,6 +173,7 @@ impl RenderPass {
                 .dst_access_mask(
                     vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
                         | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE
+                        | vk::AccessFlags::COLOR_ATTACHMENT_READ
                         | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
                 ),
             // After: colour writes are visible to the fragment shaders that sample
