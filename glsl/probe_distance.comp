@@ -9,7 +9,7 @@ layout(set = 0, binding = BINDING_LEVEL_DST, r32f) uniform writeonly image2DArra
 
 layout(push_constant) uniform Push {
     ivec4 layers; // x: depth layer, y: min layer, z: layers before the maxima, w: side
-    vec4 range;   // x, y: a, b of the projection (view depth = b / (d + a))
+    vec4 depth;   // x, y: a, b of the projection (view depth = b / (d + a))
 } pc;
 
 void main() {
@@ -23,7 +23,7 @@ void main() {
     if (d > 0.0) {
         // The texel centre's ray in the face's view: (x, y, -1), unflipped.
         vec2 ndc = (vec2(px) + 0.5) / float(side) * 2.0 - 1.0;
-        dist = pc.range.y / (d + pc.range.x) * sqrt(1.0 + dot(ndc, ndc));
+        dist = pc.depth.y / (d + pc.depth.x) * sqrt(1.0 + dot(ndc, ndc));
     }
     imageStore(dst, ivec3(px, pc.layers.y), vec4(dist));
     imageStore(dst, ivec3(px, pc.layers.y + pc.layers.z), vec4(dist));

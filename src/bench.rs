@@ -43,7 +43,8 @@ pub struct BenchOptions {
     pub validation: bool,
 }
 
-/// Min, median and max of a measurement.
+/// Min, median and max of a measurement (the median of an even count is
+/// the upper of the two middle values: always a measured one).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Spread {
     pub min: f64,
@@ -263,7 +264,15 @@ fn time_settings(
     let mut settings = Vec::new();
     let mut keys = Vec::new();
     for (strategy, lookup, size, no_skip) in sweep(opts) {
-        if strategy_unsupported(&device.info, strategy).is_some() {
+        // Trace renders no probe: no strategy to refuse.
+        if lookup != Lookup::Trace && strategy_unsupported(&device.info, strategy).is_some() {
+            continue;
+        }
+        if lookup == Lookup::Hybrid && !size.is_power_of_two() {
+            progress(&format!(
+                "{}: hybrid skips cube {size}: its distance pyramids need a power of two",
+                scene.path.display()
+            ));
             continue;
         }
         let mut s = scene.clone();
@@ -271,6 +280,7 @@ fn time_settings(
         s.render.origin.strategy_chosen = true;
         s.render.lookup = lookup;
         s.render.cube_size = size.max(1);
+        s.render.cube_auto = false;
         s.render.no_skip = no_skip;
         progress(&format!(
             "{}: {} {} cube {size} bounces {}{}",
@@ -315,8 +325,12 @@ fn time_settings(
         let frame = s.last.expect("at least one frame per setting");
         let image = frame.image().to_srgb8();
         let whole = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
-        // "the mask selects no pixel": a scene whose mirrors are out of view.
-        let mirror = compare(&image, &reference_png, Some(&mask)).ok();
+        // No mirror pixel (mirrors out of view): no in-mirror error.
+        let mirror = if mask.pixels().any(|p| p[0] > 127) {
+            Some(compare(&image, &reference_png, Some(&mask)).map_err(Error::BadInput)?)
+        } else {
+            None
+        };
         rows.push(BenchRow {
             scene: String::new(),
             strategy,
@@ -338,15 +352,18 @@ fn time_settings(
     Ok(rows)
 }
 
-/// Marks the rows no other row beats on both median GPU time and in-mirror error.
+/// Marks the rows no other row beats on both median GPU time and in-mirror
+/// error; a row without a finite time or error is never on the front.
 pub fn mark_pareto(rows: &mut [BenchRow]) {
     let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.gpu_ms.median, r.error.ranked())).collect();
     for (i, r) in rows.iter_mut().enumerate() {
         let (t, e) = points[i];
-        r.pareto = !points
-            .iter()
-            .enumerate()
-            .any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e));
+        r.pareto = t.is_finite()
+            && e.is_finite()
+            && !points
+                .iter()
+                .enumerate()
+                .any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e));
     }
 }
 
@@ -722,6 +739,10 @@ mod tests {
         rows[2].error.mirror = None;
         mark_pareto(&mut rows);
         assert!(rows[2].pareto);
+        // A row never timed is never on the front (NaN compares false).
+        rows[2].gpu_ms = Spread::of(Vec::new());
+        mark_pareto(&mut rows);
+        assert!(!rows[2].pareto);
     }
 
     #[test]

@@ -1,7 +1,9 @@
 // Materials: unlit, lambert, and mirror (tint x what the reflected ray sees, no
-// Fresnel). A mirror looks its probe up by `lookup`; with TRACE defined (lookup
-// "trace", main pass) it traces the ray instead. Alpha holds the distance from
-// the view origin, which the distance lookup searches in probes.
+// Fresnel). A mirror looks its probe up by `lookup`; with TRACE defined (the
+// main pass of lookups "trace" and "hybrid") it can trace the ray instead. In
+// probe faces alpha holds the distance from the view origin, which the
+// distance lookup searches (negated on mirrors with "hybrid"); in the main
+// view it says how a mirror pixel was shaded (LOOKED_UP, TRACED).
 #include "raster.glsl"
 #if defined(TRACE)
 #include "trace.glsl"
@@ -100,7 +102,7 @@ const int MARCH_UNKNOWN = 2; // the ray passes behind a stored surface, or ran o
 // surface too slanted to trust. Measured on scenes/room.toml at 160x120,
 // ssaa 4, cube 256 (in-mirror PSNR against the 64 spp reference / share of
 // mirror pixels traced): 8 gave 35.9 dB / 31%, 4 gave 36.1 / 33%, 2 gave
-// 37.0 / 37%, 1 gave 37.6 / 51%; trace 38.0 dB.
+// 37.0 / 37%, 1.5 (the choice) 37.2 / 42%, 1 gave 37.6 / 51%; trace 38.0 dB.
 const float SLANT_TEXELS = 1.5;
 
 struct March {
@@ -213,7 +215,8 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         if (f_out <= 0.0) {
             float a = t, fa = f_in, b = t_out, fb = f_out;
             for (int k = 0; k < 10; ++k) {
-                float m = isinf(fb) || fa - fb <= 0.0 ? 0.5 * (a + b) : a + (b - a) * fa / (fa - fb);
+                // Bisection where an end is the sky (+inf): no secant there.
+                float m = isinf(fa) || isinf(fb) || fa - fb <= 0.0 ? 0.5 * (a + b) : a + (b - a) * fa / (fa - fb);
                 vec3 qm = x + r * m;
                 float fm = stored_distance(first_layer, qm, base, spread) - length(qm);
                 if (fm > 0.0) {
@@ -224,9 +227,10 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
                     fb = fm;
                 }
             }
-            vec3 h = x + r * (a + (b - a) * fa / max(fa - fb, 1e-30));
+            float w = isinf(fa) ? 1.0 : fa / max(fa - fb, 1e-30);
+            vec3 h = x + r * (a + (b - a) * w);
             float dh = stored_distance(first_layer, h, base, spread);
-            if (spread > dh * texel_angle * SLANT_TEXELS) {
+            if (isinf(dh) || spread > dh * texel_angle * SLANT_TEXELS) {
                 return March(MARCH_UNKNOWN, h);
             }
             return March(MARCH_HIT, h);

@@ -25,7 +25,8 @@ layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Dra
 layout(set = SET_TECHNIQUE, binding = BINDING_PROBES) uniform samplerCubeArray probes;
 
 // Lookup "hybrid": per probe face a pyramid of stored distances from the
-// probe centre (+inf: the sky), min over each texel's area in layers
+// probe centre (+inf: the sky), min over each texel's 4x4 neighbourhood of
+// the level below in layers
 // cube * 6 + face, max in the second half of the layers; level 0 is mip 0
 // of cube_size, a probe's own base level is params.w.
 layout(set = SET_TECHNIQUE, binding = BINDING_DISTANCES) uniform sampler2DArray distances;

@@ -13,7 +13,9 @@
 //!
 //! After a probe's faces are rendered, a compute pass turns each face's depth
 //! (reversed Z) into the distance along its texel's ray; another builds the
-//! pyramid, each texel of level k+1 the min (max) of its four texels at k.
+//! pyramid, each texel of level k+1 the min (max) of its four texels at k and
+//! their neighbours (a 4x4 block: the shader interpolates between texel
+//! centres, so the surface in a texel's cone reaches half a texel beyond).
 //! The image stays in GENERAL: compute writes it, the mirror shader reads it
 //! with texelFetch (no filtering: the march needs the stored value).
 
@@ -35,17 +37,25 @@ const DEPTH_READ: ImageState = (
     vk::PipelineStageFlags::COMPUTE_SHADER,
     vk::AccessFlags::SHADER_READ,
 );
-/// The probe depth image as a render pass left it.
+/// The probe depth image as a render pass left it: cleared (early tests)
+/// and written by early or late tests.
 const DEPTH_WRITTEN: ImageState = (
     vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-    vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
+    vk::PipelineStageFlags::from_raw(
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS.as_raw() | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS.as_raw(),
+    ),
     vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
 );
-/// The probe depth image as the next render pass writes it.
+/// The probe depth image as the next render pass clears and tests it.
 const DEPTH_NEXT: ImageState = (
     vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-    vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS,
-    vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
+    vk::PipelineStageFlags::from_raw(
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS.as_raw() | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS.as_raw(),
+    ),
+    vk::AccessFlags::from_raw(
+        vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ.as_raw()
+            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE.as_raw(),
+    ),
 );
 
 #[repr(C)]
@@ -57,6 +67,7 @@ struct Push {
     /// Conversion: the projection's depth constants a, b (view depth = b / (d + a)).
     depth: [f32; 4],
 }
+const _: () = assert!(size_of::<Push>() == 32);
 
 pub struct DistancePyramid {
     pub image: Image,
@@ -198,7 +209,6 @@ impl DistancePyramid {
     /// After a render pass wrote faces `faces` of `cube` at mip `level` into
     /// the probe depth image (`depth` its image, face f in layer
     /// `depth_layer(f)`): their distances into the pyramid's base level.
-    #[allow(clippy::too_many_arguments)]
     pub fn convert(
         &self,
         cmd: &Cmd<'_>,
@@ -207,6 +217,7 @@ impl DistancePyramid {
         (cube, faces, level): (u32, u8, u32),
         range: DepthRange,
     ) {
+        cmd.begin_label("probe depth to distance");
         let depth_range = depth.all();
         cmd.image_barrier(depth, depth_range, DEPTH_WRITTEN, DEPTH_READ);
         // Earlier passes read what this overwrites (the slot a round before sampled).
@@ -240,12 +251,15 @@ impl DistancePyramid {
             let groups = side.div_ceil(DISTANCE_LOCAL_SIZE);
             cmd.dispatch(groups, groups, 1);
         }
+        // The next pass clears and writes the depth image this one read.
         cmd.image_barrier(depth, depth_range, DEPTH_READ, DEPTH_NEXT);
+        cmd.end_label();
     }
 
     /// Builds the levels above `level` for the six faces of `cube`, and makes
     /// them visible to the mirror shaders that follow.
     pub fn build_pyramid(&self, cmd: &Cmd<'_>, cube: u32, level: u32) {
+        cmd.begin_label("probe distance pyramid");
         let bind = vk::PipelineBindPoint::COMPUTE;
         cmd.bind_pipeline(bind, &self.reduce);
         let compute_rw = (
@@ -253,6 +267,7 @@ impl DistancePyramid {
             vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
         );
         for k in level + 1..self.levels {
+            // Level k - 1 written (by the conversion or the last step) before it is read.
             cmd.memory_barrier(compute_rw, compute_rw);
             cmd.bind_sets(bind, &self.layout, 0, &[self.sets[k as usize]], &[]);
             let side = (self.image.desc.width >> k).max(1);
@@ -269,6 +284,8 @@ impl DistancePyramid {
             let groups = side.div_ceil(DISTANCE_LOCAL_SIZE);
             cmd.dispatch(groups, groups, 6);
         }
+        // The pyramid written before any later mirror shader reads it, or a
+        // later conversion writes over it.
         cmd.memory_barrier(
             compute_rw,
             (
@@ -276,6 +293,7 @@ impl DistancePyramid {
                 vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
             ),
         );
+        cmd.end_label();
     }
 }
 

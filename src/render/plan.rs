@@ -322,6 +322,25 @@ fn signature(parts: &[u64]) -> u64 {
     h.finish()
 }
 
+/// The environment's signature: its colour, or its images' bytes hashed
+/// directly (formatting half a million bytes every frame would cost more
+/// than the plan).
+fn environment_signature(env: &crate::scene::Environment) -> u64 {
+    use crate::scene::Environment;
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    match env {
+        Environment::Color(c) => c.to_array().map(f64::to_bits).hash(&mut h),
+        Environment::Equirect(image) => (image.width, image.height, &image.rgba8).hash(&mut h),
+        Environment::Faces(faces) => {
+            for image in faces {
+                (image.width, image.height, &image.rgba8).hash(&mut h);
+            }
+        }
+    }
+    h.finish()
+}
+
 fn debug_signature(value: &impl std::fmt::Debug) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -336,7 +355,7 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
     // hashing them with the settings keeps a changed one from being missed.
     let settings = signature(&[
         debug_signature(&scene.render),
-        debug_signature(&scene.environment),
+        environment_signature(&scene.environment),
         debug_signature(&scene.lights),
     ]);
     let objects: Vec<u64> = scene.objects.iter().map(debug_signature).collect();
