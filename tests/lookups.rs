@@ -190,13 +190,14 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // mirrors show a fine texture at grazing angles (the probe resolves it
     // at its own resolution, the ray at the texture's).
     // Each also against `distance` (against trace too): hybrid must beat it by
-    // the margin given, measured minus 1 dB. On two_mirrors it does not: both
-    // are limited there by the probe's resolution of the reflected floor.
+    // the margin given, about the measured one minus 1 dB. On two_mirrors the
+    // two are level: both are limited by the probe's resolution of the
+    // reflected floor.
     for (path, bound, over_distance) in [
-        ("scenes/room.toml", 42.0, 17.0),          // measured 44.38; distance 26.13
-        ("scenes/default.toml", 26.5, 2.1),        // measured 28.89; distance 25.78
-        ("scenes/two_mirrors.toml", 26.5, -1.3),   // measured 28.80; distance 29.08
-        ("scenes/facing_mirrors.toml", 38.0, 7.5), // measured 40.39; distance 31.89
+        ("scenes/room.toml", 42.0, 17.0),           // measured 44.38; distance 26.13
+        ("scenes/default.toml", 29.5, 5.0),         // measured 31.82; distance 25.78
+        ("scenes/two_mirrors.toml", 27.5, -0.5),    // measured 29.51; distance 29.08
+        ("scenes/facing_mirrors.toml", 42.0, 11.0), // measured 44.05; distance 31.89
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
