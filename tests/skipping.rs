@@ -478,10 +478,11 @@ fn auto_cube_sizes_along_a_camera_path_match_no_skip() {
 
 #[test]
 fn hybrid_with_skipping_gives_the_no_skip_picture_on_the_gallery() {
-    // Flat wall panels and spheres with lookup "hybrid". Its flat mirrors
-    // render every face (with the cone bound of the other lookups the panels
-    // differed from --no-skip by 26/255: see README); what it still skips
-    // (unseen mirrors, culled draws) must not change the picture.
+    // Flat wall panels and spheres with lookup "hybrid": the faces the march
+    // and its colour fetches reach must be among those the flat mirrors'
+    // bound renders (a march returning NaN directions once sampled faces
+    // left black, 26/255 off), and unseen mirrors and culled draws must not
+    // change the picture either.
     let o = cubeflect::scene::RenderOverrides {
         width: Some(320),
         height: Some(180),
@@ -495,4 +496,8 @@ fn hybrid_with_skipping_gives_the_no_skip_picture_on_the_gallery() {
     assert!(d <= 1, "hybrid differs by {d}/255 from --no-skip");
     let w = skip[0].work;
     assert!(w.probes_rendered < w.probes_total && w.draws_culled > 0, "{w:?}");
+    assert!(
+        w.faces_rendered < 6 * w.probes_rendered,
+        "a rendered flat mirror skips faces: {w:?}"
+    );
 }

@@ -12,7 +12,6 @@
 //! the points x + t r in the cone spanned by those and by the vertices seen
 //! from c. A curved mirror may reflect any direction: all six faces.
 
-use super::plan::ALL_FACES;
 use crate::gpu_scene::camera::{camera_world_to_view, view_to_clip, CubeFace};
 use crate::gpu_scene::view::main_depth;
 use crate::scene::{Aabb, Lookup, Scene};
@@ -116,12 +115,6 @@ pub fn flat_mirror_faces(mirror: &FlatMirror, centre: DVec3, viewer: DVec3, look
     let side = (viewer - centre).dot(mirror.normal);
     if side <= 0.0 {
         return 0;
-    }
-    if lookup == Lookup::Hybrid {
-        // The hybrid march reaches faces the cone below leaves out (skipping
-        // them changed the gallery's wall panels against `--no-skip`, which
-        // tests/skipping.rs checks); until that is understood, every face.
-        return ALL_FACES;
     }
     let mirrored = viewer - 2.0 * side * mirror.normal;
     let mut cone: Vec<DVec3> = mirror.points.iter().map(|p| *p - mirrored).collect();
