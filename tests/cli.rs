@@ -633,21 +633,30 @@ fn reference_and_compare_from_the_command_line() {
     assert!(!x.exists());
 }
 
+/// `bench SCENE` at 48x36 against a 2 spp reference, then `flags`.
+fn small_bench(scene: &Path, flags: &[&str], cwd: &Path) -> Output {
+    let mut args = vec![
+        "bench",
+        scene.to_str().unwrap(),
+        "--width",
+        "48",
+        "--height",
+        "36",
+        "--spp",
+        "2",
+    ];
+    args.extend_from_slice(flags);
+    cubeflect(&args, cwd)
+}
+
 #[test]
 fn bench_sweeps_and_writes_json_and_a_plot() {
     let case = Case::new();
     let (json, svg) = (case.path("b.json"), case.path("b.svg"));
     let scene = repo().join("scenes/room.toml");
-    let o = cubeflect(
+    let o = small_bench(
+        &scene,
         &[
-            "bench",
-            scene.to_str().unwrap(),
-            "--width",
-            "48",
-            "--height",
-            "36",
-            "--spp",
-            "2",
             "--frames",
             "1",
             "--cube-sizes",
@@ -888,17 +897,7 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
     let case = Case::new();
     let json = case.path("b.json");
     let scene = repo().join("scenes/gallery.toml");
-    let mut args = vec![
-        "bench",
-        scene.to_str().unwrap(),
-        "--width",
-        "48",
-        "--height",
-        "36",
-        "--spp",
-        "2",
-    ];
-    args.extend([
+    let args = [
         "--frames",
         "1",
         "--cube-sizes",
@@ -907,9 +906,11 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
         "per-face",
         "--lookups",
         "infinite",
-    ]);
-    args.extend(["--no-skip", "--json", json.to_str().unwrap()]);
-    let o = cubeflect(&args, case.dir.path());
+        "--no-skip",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    let o = small_bench(&scene, &args, case.dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = j["rows"].as_array().unwrap();
@@ -943,16 +944,9 @@ fn bench_of_a_converging_scene_times_every_row() {
     };
     let scene = case.write("converging.toml", &text);
     let json = case.path("b.json");
-    let o = cubeflect(
+    let o = small_bench(
+        &scene,
         &[
-            "bench",
-            scene.to_str().unwrap(),
-            "--width",
-            "48",
-            "--height",
-            "36",
-            "--spp",
-            "2",
             "--frames",
             "2",
             "--warmup",

@@ -224,6 +224,25 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     }
 }
 
+/// The six walls of a closed room, as (outward axis, the rotation that turns
+/// the built-in plane, facing +Y, to face the room's inside).
+const INWARD_WALLS: [([f64; 3], &str); 6] = [
+    ([0.0, -1.0, 0.0], "[0.0, 0.0, 0.0]"),
+    ([0.0, 1.0, 0.0], "[180.0, 0.0, 0.0]"),
+    ([-1.0, 0.0, 0.0], "[0.0, 0.0, -90.0]"),
+    ([1.0, 0.0, 0.0], "[0.0, 0.0, 90.0]"),
+    ([0.0, 0.0, -1.0], "[90.0, 0.0, 0.0]"),
+    ([0.0, 0.0, 1.0], "[-90.0, 0.0, 0.0]"),
+];
+
+/// A plane object in the scene format.
+fn wall(translate: [f64; 3], rotate: &str, scale: &str, material: &str) -> String {
+    format!(
+        "[[object]]\nmesh = \"plane\"\ntranslate = [{}, {}, {}]\nrotate = {rotate}\nscale = {scale}\nmaterial = {material}\n",
+        translate[0], translate[1], translate[2]
+    )
+}
+
 #[test]
 fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // A mirror ball alone in a closed room: everything its rays meet, the
@@ -236,22 +255,15 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
         let mut text = String::from(
             "[camera]\neye = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\ncolor = [0.0, 0.0, 0.0]\n",
         );
-        for (i, (t, r)) in [
-            ("[0.0, -2.0, 0.0]", "[0.0, 0.0, 0.0]"),
-            ("[0.0, 2.0, 0.0]", "[180.0, 0.0, 0.0]"),
-            ("[-2.0, 0.0, 0.0]", "[0.0, 0.0, -90.0]"),
-            ("[2.0, 0.0, 0.0]", "[0.0, 0.0, 90.0]"),
-            ("[0.0, 0.0, -2.0]", "[90.0, 0.0, 0.0]"),
-            ("[0.0, 0.0, 4.0]", "[-90.0, 0.0, 0.0]"),
-        ]
-        .iter()
-        .enumerate()
-        {
-            text += &format!(
-                "[[object]]\nmesh = \"plane\"\ntranslate = {t}\nrotate = {r}\nscale = [2.0, 1.0, 4.0]\n\
-                 material = {{ kind = \"unlit\", color = [{}, 0.5, {}] }}\n",
-                0.1 + 0.15 * i as f64,
-                0.9 - 0.15 * i as f64
+        for (i, (axis, rotate)) in INWARD_WALLS.iter().enumerate() {
+            // Walls 2 from the centre, the +Z one 4 (the camera stands there).
+            let t = axis.map(|a| a * if axis[2] > 0.0 { 4.0 } else { 2.0 });
+            let color = format!("[{}, 0.5, {}]", 0.1 + 0.15 * i as f64, 0.9 - 0.15 * i as f64);
+            text += &wall(
+                t,
+                rotate,
+                "[2.0, 1.0, 4.0]",
+                &format!("{{ kind = \"unlit\", color = {color} }}"),
             );
         }
         text += "[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n";
@@ -312,22 +324,9 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
     for s in [1e-3, 1.0, 1e3, 1e5] {
         let centre = DVec3::new(0.3, 0.2, -0.1) * s;
         let mut text = format!("[camera]\neye = [0.0, 0.0, {}]\ntarget = [0.0, 0.0, 0.0]\n", 0.7 * s);
-        for (t, r) in [
-            ([0.0, -1.0, 0.0], "[0.0, 0.0, 0.0]"),
-            ([0.0, 1.0, 0.0], "[180.0, 0.0, 0.0]"),
-            ([-1.0, 0.0, 0.0], "[0.0, 0.0, -90.0]"),
-            ([1.0, 0.0, 0.0], "[0.0, 0.0, 90.0]"),
-            ([0.0, 0.0, -1.0], "[90.0, 0.0, 0.0]"),
-            ([0.0, 0.0, 1.0], "[-90.0, 0.0, 0.0]"),
-        ] {
-            text += &format!(
-                "[[object]]\nmesh = \"plane\"\ntranslate = [{}, {}, {}]\nrotate = {r}\nscale = {}\n\
-                 material = {{ kind = \"unlit\" }}\n",
-                t[0] * s,
-                t[1] * s,
-                t[2] * s,
-                s * 1.01
-            );
+        for (axis, rotate) in INWARD_WALLS {
+            let scale = format!("{}", s * 1.01);
+            text += &wall(axis.map(|a| a * s), rotate, &scale, "{ kind = \"unlit\" }");
         }
         text += &format!(
             "[[object]]\nmesh = \"sphere\"\ntranslate = [{}, {}, {}]\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n",

@@ -300,35 +300,17 @@ impl DistancePyramid {
 impl DistancePyramid {
     /// Reads the six faces of `cube` at mip `level` back, min (`max` false)
     /// or max pyramid, rows from the face image's first. Waits for the GPU.
-    pub fn read_back(&self, device: &Arc<Device>, cube: u32, level: u32, max: bool) -> Result<Vec<Vec<f32>>> {
+    pub fn read_back(&self, cube: u32, level: u32, max: bool) -> Result<Vec<Vec<f32>>> {
         let side = (self.image.desc.width >> level).max(1);
         let texels = (side * side) as usize;
-        let buffer = crate::vk::Buffer::new(
-            device,
-            "probe distances read-back",
-            texels as u64 * 4 * 6,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            gpu_allocator::MemoryLocation::GpuToCpu,
-        )?;
         let first = cube * 6 + if max { self.max_offset } else { 0 };
-        device.submit_and_wait("read probe distances", |cmd| {
-            let general = (
-                vk::ImageLayout::GENERAL,
-                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
-            );
-            let range = vk::ImageSubresourceRange {
-                base_array_layer: first,
-                layer_count: 6,
-                ..self.image.all()
-            };
-            cmd.image_barrier(&self.image, range, general, crate::vk::image::TRANSFER_SRC);
-            cmd.copy_level_to_buffer(&self.image, first..first + 6, level, &buffer);
-            cmd.image_barrier(&self.image, range, crate::vk::image::TRANSFER_SRC, general);
-            cmd.host_read_barrier();
-            Ok(())
-        })?;
-        let all: Vec<f32> = bytemuck::pod_collect_to_vec(buffer.mapped());
+        let general = (
+            vk::ImageLayout::GENERAL,
+            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
+        );
+        let bytes = self.image.read_layers(first..first + 6, level, general)?;
+        let all: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
         Ok(all.chunks_exact(texels).map(<[f32]>::to_vec).collect())
     }
 }

@@ -513,7 +513,7 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
-        self.prepare_narrowed(&plan)?;
+        self.prepare_targets(&plan)?;
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
         self.write_slot(k, scene, &data)?;
@@ -545,7 +545,7 @@ impl Renderer {
     /// Makes the attachments of every probe level this plan renders into
     /// and, multiview, the passes and pipelines of every view mask it narrows
     /// a probe to (each once for the renderer's life).
-    fn prepare_narrowed(&mut self, plan: &FramePlan) -> Result<()> {
+    fn prepare_targets(&mut self, plan: &FramePlan) -> Result<()> {
         for (_, render) in plan.renders() {
             let mask = render.faces;
             self.probes
@@ -826,8 +826,8 @@ impl Renderer {
         };
         for r in &round.renders {
             let level = plan.probes[r.probe].level;
-            let a = self.probes.read_back(&self.device, r.probe, before, level)?;
-            let b = self.probes.read_back(&self.device, r.probe, round.write_slot, level)?;
+            let a = self.probes.read_back(r.probe, before, level)?;
+            let b = self.probes.read_back(r.probe, round.write_slot, level)?;
             for (fa, fb) in a.iter().zip(&b) {
                 for (x, y) in fa.iter().zip(fb) {
                     let d = (x - y).abs();
@@ -847,8 +847,7 @@ impl Renderer {
             return Err(Error::BadInput("read_probe() with frames in flight".into()));
         }
         let level = self.probe_level(index);
-        self.probes
-            .read_back(&self.device, index, self.main_read_slot.unwrap_or(0), level)
+        self.probes.read_back(index, self.main_read_slot.unwrap_or(0), level)
     }
 
     /// Forgets what the probes hold: the next frame renders them whatever
@@ -877,7 +876,7 @@ impl Renderer {
         }
         let slot = self.main_read_slot.unwrap_or(0);
         let level = self.probe_level(index) + above;
-        self.probes.read_distances(&self.device, (index, slot), level, max)
+        self.probes.read_distances((index, slot), level, max)
     }
 
     /// The face size of mip level 0 (every probe's, unless `cube_size = "auto"`).

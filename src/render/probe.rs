@@ -20,11 +20,10 @@ use crate::error::Result;
 use crate::gpu_scene::camera::{CubeFace, DepthRange};
 use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::Strategy;
-use crate::vk::image::{texel_bytes, SHADER_READ, TRANSFER_DST, TRANSFER_SRC, UNDEFINED};
+use crate::vk::image::{SHADER_READ, TRANSFER_DST, UNDEFINED};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
-use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc, Sampler, Texture};
+use crate::vk::{Cmd, Device, Image, ImageDesc, Sampler, Texture};
 use ash::vk;
-use gpu_allocator::MemoryLocation;
 use std::collections::HashMap;
 use std::ops::Range;
 use std::sync::Arc;
@@ -385,7 +384,6 @@ impl ProbeTargets {
     /// None without pyramids.
     pub fn read_distances(
         &self,
-        device: &Arc<Device>,
         (index, slot): (usize, usize),
         level: u32,
         max: bool,
@@ -394,40 +392,21 @@ impl ProbeTargets {
             return Ok(None);
         };
         let cube = (slot * self.probes + index) as u32;
-        d.read_back(device, cube, level, max).map(Some)
+        d.read_back(cube, level, max).map(Some)
     }
 
     /// Reads mip `level` of slot `slot` of probe `index` back: six faces of RGBA f32, rows from
     /// the face image's first row, as `texture(samplerCube, dir)` sees them.
     /// Waits for the GPU: a measurement and test path, not a fast one.
-    pub fn read_back(&self, device: &Arc<Device>, index: usize, slot: usize, level: u32) -> Result<Vec<Vec<f32>>> {
+    pub fn read_back(&self, index: usize, slot: usize, level: u32) -> Result<Vec<Vec<f32>>> {
         let Some(array) = &self.array else {
             return Ok(Vec::new());
         };
         let side = level_size(self.size, level);
         let texels = (side * side) as usize;
-        let bytes = texels as u64 * texel_bytes(PROBE_FORMAT) * 6;
-        let buffer = Buffer::new(
-            device,
-            "probe read-back",
-            bytes,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
         let first = self.first_layer(slot, index);
-        device.submit_and_wait("read probe", |cmd| {
-            let range = vk::ImageSubresourceRange {
-                base_array_layer: first,
-                layer_count: 6,
-                ..array.image.all()
-            };
-            cmd.image_barrier(&array.image, range, SHADER_READ, TRANSFER_SRC);
-            cmd.copy_level_to_buffer(&array.image, first..first + 6, level, &buffer);
-            cmd.image_barrier(&array.image, range, TRANSFER_SRC, SHADER_READ);
-            cmd.host_read_barrier();
-            Ok(())
-        })?;
-        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(buffer.mapped());
+        let bytes = array.image.read_layers(first..first + 6, level, SHADER_READ)?;
+        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(&bytes);
         let floats: Vec<f32> = halves.iter().map(|&h| half_to_f32(h)).collect();
         Ok(floats.chunks_exact(texels * 4).map(<[f32]>::to_vec).collect())
     }

@@ -162,6 +162,36 @@ impl Image {
         Ok(view)
     }
 
+    /// Reads mip `level` of `layers` back, tightly packed in layer order,
+    /// from and back to `state` (the image's layout and last use). Waits for
+    /// the GPU: a test and measurement path, not a fast one.
+    pub fn read_layers(&self, layers: std::ops::Range<u32>, level: u32, state: ImageState) -> Result<Vec<u8>> {
+        let (w, h) = ((self.desc.width >> level).max(1), (self.desc.height >> level).max(1));
+        let bytes = w as u64 * h as u64 * texel_bytes(self.desc.format) * layers.len() as u64;
+        let buffer = super::Buffer::new(
+            &self.device,
+            "image read-back",
+            bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        self.device.submit_and_wait("read image back", |cmd| {
+            let range = vk::ImageSubresourceRange {
+                base_mip_level: level,
+                level_count: 1,
+                base_array_layer: layers.start,
+                layer_count: layers.len() as u32,
+                ..self.all()
+            };
+            cmd.image_barrier(self, range, state, TRANSFER_SRC);
+            cmd.copy_level_to_buffer(self, layers.clone(), level, &buffer);
+            cmd.image_barrier(self, range, TRANSFER_SRC, state);
+            cmd.host_read_barrier();
+            Ok(())
+        })?;
+        Ok(buffer.mapped().to_vec())
+    }
+
     /// The subresource range of every mip and layer.
     pub fn all(&self) -> vk::ImageSubresourceRange {
         vk::ImageSubresourceRange {
@@ -280,7 +310,7 @@ impl Texture {
 /// Bytes per texel of the formats cubeflect uses.
 pub fn texel_bytes(format: vk::Format) -> u64 {
     match format {
-        vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB | vk::Format::D32_SFLOAT => 4,
+        vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB | vk::Format::D32_SFLOAT | vk::Format::R32_SFLOAT => 4,
         vk::Format::R16G16B16A16_SFLOAT => 8,
         vk::Format::R32G32B32A32_SFLOAT => 16,
         // Invariant: every format cubeflect creates is listed above.
