@@ -759,7 +759,7 @@ mod tests {
 
     #[test]
     fn json_has_the_documented_shape_and_the_plot_a_panel_per_bounce_count() {
-        let mut rows = vec![row(1.0, 0.5), row(2.0, 0.2)];
+        let mut rows = vec![row(1.0, 0.3), row(2.0, 0.2)];
         rows[1].bounces = 2;
         rows[1].error.mirror = None;
         mark_pareto(&mut rows);
@@ -786,7 +786,8 @@ mod tests {
         }
         assert_eq!(r["gpu_ms"]["median"], 1.0);
         assert_eq!(r["gpu_ms"]["min"], 0.9);
-        assert_eq!(r["error"]["rmse_mirror"], 0.5);
+        assert_eq!(r["error"]["rmse"], 0.5, "the whole image's");
+        assert_eq!(r["error"]["rmse_mirror"], 0.3, "inside the mirrors");
         for key in ["rmse", "psnr", "flip", "psnr_mirror", "flip_mirror"] {
             assert!(r["error"][key].is_number(), "{key}: {r}");
         }

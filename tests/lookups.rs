@@ -193,11 +193,13 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // the margin given, about the measured one minus 1 dB. On two_mirrors the
     // two are level: both are limited by the probe's resolution of the
     // reflected floor.
-    for (path, bound, over_distance) in [
-        ("scenes/room.toml", 42.0, 17.0),           // measured 44.38; distance 26.13
-        ("scenes/default.toml", 29.5, 5.0),         // measured 31.82; distance 25.78
-        ("scenes/two_mirrors.toml", 27.5, -0.5),    // measured 29.51; distance 29.08
-        ("scenes/facing_mirrors.toml", 42.0, 11.0), // measured 44.05; distance 31.89
+    // The share traced is bounded too (measured plus 0.1): a hybrid that
+    // traced everything would match trace exactly.
+    for (path, bound, over_distance, most_traced) in [
+        ("scenes/room.toml", 42.0, 17.0, 0.47),   // measured 44.38, 36.6%; distance 26.13
+        ("scenes/default.toml", 29.5, 5.0, 0.36), // measured 31.82, 25.5%; distance 25.78
+        ("scenes/two_mirrors.toml", 27.5, -0.5, 0.37), // measured 29.51, 26.6%; distance 29.08
+        ("scenes/facing_mirrors.toml", 42.0, 11.0, 0.17), // measured 44.05, 6.5%; distance 31.89
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
@@ -215,6 +217,8 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
             m.psnr, d.psnr
         );
         assert!(m.psnr >= bound, "{path}: {:.2} dB < {bound}", m.psnr);
+        let share = share.expect("mirrors in view");
+        assert!(share < most_traced, "{path}: {share} of the mirror pixels traced");
         assert!(
             m.psnr >= d.psnr + over_distance,
             "{path}: hybrid {:.2} dB, distance {:.2} dB",
@@ -282,16 +286,26 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     };
     let (hybrid, empty) = shade(&room(false), Lookup::Hybrid);
     let (traced, _) = shade(&room(false), Lookup::Trace);
-    let (_, boxed) = shade(&room(true), Lookup::Hybrid);
+    let (hybrid_boxed, boxed) = shade(&room(true), Lookup::Hybrid);
+    let (traced_boxed, _) = shade(&room(true), Lookup::Trace);
     let (empty, boxed) = (empty.unwrap(), boxed.unwrap());
     let device = device();
     let mask = render_reference(&device, &room(false), 4).unwrap().mirror_mask();
     let agree = compare(&hybrid, &traced, Some(&mask)).unwrap().psnr;
+    // With the box, what the probe cannot see is traced: still what a ray sees.
+    let boxed_mask = render_reference(&device, &room(true), 4).unwrap().mirror_mask();
+    let agree_boxed = compare(&hybrid_boxed, &traced_boxed, Some(&boxed_mask)).unwrap().psnr;
     // Measured on Mesa 25.0.7: 13.6% traced in the empty room, 15.3% with
     // the box; the empty room's hybrid against trace inside the mirror
     // 50.1 dB. Mesa 22.3.6 rasterizes the probe a little differently: see
     // the message.
-    eprintln!("traced: empty room {empty:.4}, with a box {boxed:.4}; empty room against trace {agree:.2} dB");
+    eprintln!(
+        "traced: empty room {empty:.4}, with a box {boxed:.4}; against trace {agree:.2} dB empty, {agree_boxed:.2} dB with the box"
+    );
+    // Measured 32.35 dB: worse than the empty room's 50.1, because not every
+    // ray passing behind the box is caught (some silhouette crossings pass
+    // the spread test); this guards what is reached, the rest is open work.
+    assert!(agree_boxed > 30.0, "with the box: {agree_boxed} dB against trace");
     assert!(
         empty > 0.04 && empty < 0.2,
         "an empty room: {empty} of the mirror traced"

@@ -436,6 +436,10 @@ fn auto_cube_sizes_follow_each_mirror_on_screen_and_keep_the_picture() {
     );
     assert!(mean < 0.5 && over < 0.01, "auto against 256: mean {mean}, over {over}");
     assert!(
+        mean > 0.05,
+        "auto must render some probes smaller than 256: mean {mean}"
+    );
+    assert!(
         over * 4.0 < over16,
         "auto {over} is not much closer to 256 than 16 everywhere ({over16})"
     );

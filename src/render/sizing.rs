@@ -177,6 +177,24 @@ mod tests {
     }
 
     #[test]
+    fn a_stretched_sphere_needs_its_flattest_curvature() {
+        // Scaled [4, 1, 1] the unit sphere is an ellipsoid whose largest radius
+        // of curvature is 4^2 / 1 = 16 (at the ends of its short axes).
+        let text = format!(
+            "{HEAD}[[object]]\nmesh = \"sphere\"\ntranslate = [0.0, 0.0, -40.0]\nscale = [4.0, 1.0, 1.0]\n\
+             material = {{ kind = \"mirror\" }}\n"
+        );
+        let s = scene(&text);
+        let r = s.meshes[s.objects[0].mesh].bounds.max.x;
+        let o = &s.objects[0];
+        let d = (s.camera.eye - s.camera.eye.clamp(o.bounds.min, o.bounds.max)).length();
+        // fov 90, height 400: k = 200.
+        let want = 2.0 * 200.0 / (1.0 + 2.0 * d / (16.0 * r));
+        let got = needed_side(&s, 0, r);
+        assert!((got - want).abs() < 1e-9 * want, "{got} against {want}");
+    }
+
+    #[test]
     fn singular_values_of_known_matrices() {
         let close = |a: [f64; 3], b: [f64; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9);
         let m = DMat3::from_diagonal(DVec3::new(3.0, 0.5, 2.0));
