@@ -62,6 +62,9 @@ struct SceneArgs {
     /// Stop the bounce rounds once a round changes no probe texel by more than EPS.
     #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
     converge: Option<f64>,
+    /// Planar probes' image side relative to the supersampled output (0 to 4, default 1).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    planar_scale: Option<f64>,
     /// The instant to render, in seconds (with --frames: the first frame's).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     time: f64,
@@ -107,6 +110,7 @@ impl SceneArgs {
                 strategy: self.strategy,
                 lookup: self.lookup,
                 converge: self.converge,
+                planar_scale: self.planar_scale,
                 no_skip: self.no_skip,
             },
             validation: validation(self.validate),

@@ -60,6 +60,11 @@ fn facing_mirrors_scene() {
 }
 
 #[test]
+fn floor_mirror_scene() {
+    golden("floor_mirror");
+}
+
+#[test]
 fn room_scene() {
     golden("room");
 }

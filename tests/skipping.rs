@@ -325,6 +325,8 @@ fn a_floor_mirror_with_skipped_faces_matches_the_ray_traced_reference() {
         mesh = "plane"
         scale = 3.0
         material = { kind = "mirror" }
+        # A cube probe on purpose: the faces a flat mirror needs (a planar probe is tests/planar.rs).
+        probe = { kind = "cube" }
         [[object]]
         mesh = "cube"
         translate = [0.0, 4.0, -40.0]

@@ -1,5 +1,6 @@
 // Materials: unlit, lambert, and mirror (tint x what the reflected ray sees, no
-// Fresnel). A mirror looks its probe up by `lookup`; with TRACE defined (the
+// Fresnel). A mirror looks its probe up by `lookup` (a planar probe its own
+// way, planar_reflection); with TRACE defined (the
 // main pass of lookups "trace" and "hybrid") it can trace the ray instead. In
 // probe faces alpha holds the distance from the view origin, which the
 // distance lookup searches (negated on mirrors with "hybrid"); in the main
@@ -241,6 +242,80 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
     return March(MARCH_UNKNOWN, x + r * t);
 }
 
+// Planar probe `layer` whose camera is views[view], at q (relative to that
+// camera's eye): where q projects in its image (rows top to bottom), and
+// whether it lies inside the image in front of the camera.
+vec2 planar_uv(uint view, vec3 q, out bool inside) {
+    vec4 c = views[view].world_to_clip * vec4(q, 1.0);
+    vec2 ndc = c.xy / c.w;
+    inside = c.w > 0.0 && all(lessThanEqual(abs(ndc), vec2(1.0)));
+    return vec2(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+}
+
+// A planar probe's reflection. In the view its camera was mirrored from (the
+// main view, or the planar probe whose image shows this mirror: box_max.w)
+// the mirrored camera sees through each mirror pixel exactly what its
+// reflected ray meets: the pixel's own position in the image. Any other
+// view's reflected ray does not
+// pass through that camera's eye: it is searched in the image against the
+// stored distances (linear steps denser near the mirror, then regula falsi,
+// as the distance lookup searches a cube); a ray leaving the image, or
+// meeting nothing stored, shows the environment.
+const float PLANAR_SILHOUETTE = 0.05;
+
+vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
+    uint view = uint(d.params.w);
+    float layer = float(d.params.y);
+    vec3 x = p - d.probe.xyz;
+    bool inside;
+    if (v_view == uint(d.box_max.w)) {
+        vec2 uv = planar_uv(view, x, inside);
+        return textureLod(planar_probes, vec3(uv, layer), 0.0).rgb;
+    }
+    const int STEPS = 32;
+    const int REFINE = 6;
+    float t_max = frame.scene.y * 2.0;
+    float t0 = 0.0;
+    float f0 = 3.0e38;
+    for (int k = 1; k <= STEPS; ++k) {
+        float s = float(k) / float(STEPS);
+        float t1 = t_max * s * s;
+        vec3 q = x + r * t1;
+        vec2 uv = planar_uv(view, q, inside);
+        if (!inside) {
+            break;
+        }
+        float f1 = textureLod(planar_probes, vec3(uv, layer), 0.0).a - length(q);
+        if (f1 <= 0.0 && f0 > 0.0) {
+            for (int i = 0; i < REFINE; ++i) {
+                float tm = f0 > 1.0e38 ? 0.5 * (t0 + t1) : t0 + (t1 - t0) * f0 / (f0 - f1);
+                vec3 qm = x + r * tm;
+                vec2 um = planar_uv(view, qm, inside);
+                float fm = textureLod(planar_probes, vec3(um, layer), 0.0).a - length(qm);
+                if (fm > 0.0) {
+                    t0 = tm;
+                    f0 = fm;
+                } else {
+                    t1 = tm;
+                    f1 = fm;
+                }
+            }
+            // A crossing of one surface closes the bracket; where the stored
+            // distance still jumps across it, the ray passed behind a
+            // silhouette (what it meets there was hidden from the mirrored
+            // eye): no answer here, search on.
+            if (f0 - f1 <= PLANAR_SILHOUETTE * length(x + r * t1)) {
+                vec2 uv_hit = planar_uv(view, x + r * t1, inside);
+                return textureLod(planar_probes, vec3(uv_hit, layer), 0.0).rgb;
+            }
+            f1 = -1.0;
+        }
+        t0 = t1;
+        f0 = f1;
+    }
+    return env_radiance(r);
+}
+
 // What the main pass writes in alpha for a mirror: the probe answered, or the
 // ray was traced (lookup "hybrid" counts these); 0 for every other surface.
 const float LOOKED_UP = 1.0;
@@ -249,6 +324,10 @@ float g_lookup = 0.0;
 
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
     int slot = d.params.y;
+    if (slot >= 0 && d.params.z == LOOKUP_PLANAR) {
+        g_lookup = LOOKED_UP;
+        return planar_reflection(d, p, r);
+    }
     if (slot >= 0) {
         vec3 dir = r;
         g_lookup = LOOKED_UP;
@@ -308,6 +387,6 @@ void main() {
     // "distance"; "hybrid" negates it on mirrors); the main view says how
     // each mirror pixel was shaded.
     float away = length(v_position);
-    bool marked = m.params.x == MATERIAL_MIRROR && d.params.z == LOOKUP_HYBRID;
+    bool marked = m.params.x == MATERIAL_MIRROR && frame.scene.z > 0.5;
     out_color = vec4(c, v_view == 0u ? g_lookup : (marked ? -away : away));
 }

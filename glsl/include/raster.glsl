@@ -8,10 +8,13 @@
 struct Draw {
     mat4 object_to_world;   // to view-origin-relative world space
     mat4 normal_to_world;   // inverse transpose of the upper 3x3
-    ivec4 params;           // x: object index (its material), y: probe slot,
-                            // REFLECT_ENVIRONMENT or REFLECT_TRACE, z: LOOKUP_*,
-                            // w: the probe's mip level (cube_size = "auto")
-    vec4 probe;             // mirrors: probe centre (view-relative); w: reflections left to trace
+    ivec4 params;           // x: object index (its material), y: probe slot
+                            // (planar: its layer), REFLECT_ENVIRONMENT or
+                            // REFLECT_TRACE, z: LOOKUP_* (LOOKUP_PLANAR for a
+                            // planar probe), w: the probe's mip level
+                            // (cube_size = "auto"; planar: its camera's view)
+    vec4 probe;             // mirrors: probe centre (view-relative; planar: the
+                            // mirrored eye); w: reflections left to trace
     vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative);
                             // w: hybrid, the probe's cube in the distance pyramids
     vec4 box_max;
@@ -30,6 +33,11 @@ layout(set = SET_TECHNIQUE, binding = BINDING_PROBES) uniform samplerCubeArray p
 // cube * 6 + face, max in the second half of the layers; level 0 is mip 0
 // of cube_size, a probe's own base level is params.w.
 layout(set = SET_TECHNIQUE, binding = BINDING_DISTANCES) uniform sampler2DArray distances;
+
+// The planar probes of the slot this pass reads, one layer each: the scene
+// from the main camera mirrored in each one's plane (alpha: the distance
+// from that mirrored eye; the sky 65504), rows top to bottom like the main view.
+layout(set = SET_TECHNIQUE, binding = BINDING_PLANAR) uniform sampler2DArray planar_probes;
 
 layout(push_constant) uniform Push {
     uint view_index;

@@ -10,7 +10,7 @@ import os
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def obj(lines, name, mesh, translate, material, scale=None, rotate=None, animate=None):
+def obj(lines, name, mesh, translate, material, scale=None, rotate=None, animate=None, probe=None):
     lines.append("[[object]]")
     lines.append(f'name = "{name}"')
     lines.append(f'mesh = "{mesh}"')
@@ -23,6 +23,8 @@ def obj(lines, name, mesh, translate, material, scale=None, rotate=None, animate
         else:
             lines.append("scale = %.3f" % scale)
     lines.append(f"material = {material}")
+    if probe:
+        lines.append(f"probe = {probe}")
     if animate:
         lines.append("[object.animate]")
         lines.append(animate)
@@ -66,10 +68,12 @@ def scene(moving):
     obj(out, "floor", "plane", (0.0, 0.0, 0.0), '{ kind = "lambert", texture = "assets/checker.png", color = [0.8, 0.8, 0.8] }', scale=(7.0, 1.0, 22.0))
     for side, x, rot in (("left", -7.0, (0.0, 0.0, -90.0)), ("right", 7.0, (0.0, 0.0, 90.0))):
         obj(out, f"{side} wall", "plane", (x, 3.0, 0.0), '{ kind = "lambert", color = [0.75, 0.7, 0.62] }', scale=(3.0, 1.0, 22.0), rotate=rot)
-    # Flat mirrors on both walls, facing into the hall.
+    # Flat mirrors on both walls, facing into the hall. They keep cube probes
+    # (a flat mirror would get a planar one): this hall shows what the frame
+    # plan skips of cube faces; scenes/floor_mirror.toml shows planar probes.
     for i, z in enumerate((-15.0, -5.0, 5.0, 15.0)):
         for side, x, rot in (("left", -6.95, (0.0, 0.0, -90.0)), ("right", 6.95, (0.0, 0.0, 90.0))):
-            obj(out, f"{side} panel {i}", "plane", (x, 2.2, z), '{ kind = "mirror", tint = [0.92, 0.94, 0.96] }', scale=(1.4, 1.0, 2.0), rotate=rot)
+            obj(out, f"{side} panel {i}", "plane", (x, 2.2, z), '{ kind = "mirror", tint = [0.92, 0.94, 0.96] }', scale=(1.4, 1.0, 2.0), rotate=rot, probe='{ kind = "cube" }')
     # Mirror spheres down the middle.
     for i, z in enumerate((-18.0, -12.0, -6.0, 6.0, 12.0, 18.0)):
         anim = None

@@ -38,6 +38,8 @@ pub const BINDING_PROBES: u32 = 1;
 /// Set 1 of the rasterizer, sampler2DArray: the probes' distance pyramids
 /// (lookup "hybrid"; every slot's, min layers then max layers).
 pub const BINDING_DISTANCES: u32 = 2;
+/// Set 1 of the rasterizer, sampler2DArray: the planar probes of one slot.
+pub const BINDING_PLANAR: u32 = 3;
 
 /// The distance pyramid compute passes' set: the probe depth image (sampled),
 /// the level read and the level written (storage images).
@@ -55,7 +57,8 @@ pub const BINDING_TLAS: u32 = 2;
 /// The reference compute shaders' workgroup is this many pixels square.
 pub const REFERENCE_LOCAL_SIZE: u32 = 8;
 
-/// With the probe array and the two environment samplers: 19 samplers a stage,
+/// With the probe array, distances, planar probes and the two environment
+/// samplers: 21 samplers a stage,
 /// under the 32 that lavapipe before Mesa 25 allows (maxPerStageDescriptorSamplers).
 pub const MAX_TEXTURES: u32 = 16;
 pub const MAX_LIGHTS: u32 = 8;
@@ -78,6 +81,8 @@ pub const LOOKUP_INFINITE: u32 = 0;
 pub const LOOKUP_BOX: u32 = 1;
 pub const LOOKUP_DISTANCE: u32 = 2;
 pub const LOOKUP_HYBRID: u32 = 3;
+/// A mirror with a planar probe (whatever `lookup` says for cubes).
+pub const LOOKUP_PLANAR: u32 = 4;
 
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SET_SCENE", SET_SCENE),
@@ -93,6 +98,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_DRAWS", BINDING_DRAWS),
     ("BINDING_PROBES", BINDING_PROBES),
     ("BINDING_DISTANCES", BINDING_DISTANCES),
+    ("BINDING_PLANAR", BINDING_PLANAR),
     ("BINDING_DEPTH", BINDING_DEPTH),
     ("BINDING_LEVEL_SRC", BINDING_LEVEL_SRC),
     ("BINDING_LEVEL_DST", BINDING_LEVEL_DST),
@@ -114,4 +120,5 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("LOOKUP_BOX", LOOKUP_BOX),
     ("LOOKUP_DISTANCE", LOOKUP_DISTANCE),
     ("LOOKUP_HYBRID", LOOKUP_HYBRID),
+    ("LOOKUP_PLANAR", LOOKUP_PLANAR),
 ];

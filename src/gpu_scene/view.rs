@@ -25,7 +25,8 @@ pub struct FrameUniforms {
     pub env_kind: IVec4,
     pub env_color: Vec4,
     pub sh: [Vec4; 9],
-    /// x: how far a traced ray starts off a surface; y: the scene's diagonal.
+    /// x: how far a traced ray starts off a surface; y: the scene's diagonal;
+    /// z: 1 with lookup "hybrid" (probe faces mark mirrors by a negative distance).
     pub scene: Vec4,
 }
 const _: () = assert!(size_of::<FrameUniforms>() == 192);
@@ -69,7 +70,16 @@ impl FrameUniforms {
             env_kind: IVec4::new(kind as i32, 0, 0, 0),
             env_color: color.as_vec3().extend(1.0),
             sh: scene.ambient.0.map(|c| c.as_vec3().extend(0.0)),
-            scene: Vec4::new((diagonal * 1e-5) as f32, diagonal as f32, 0.0, 0.0),
+            scene: Vec4::new(
+                (diagonal * 1e-5) as f32,
+                diagonal as f32,
+                if scene.render.lookup == crate::scene::Lookup::Hybrid {
+                    1.0
+                } else {
+                    0.0
+                },
+                0.0,
+            ),
         }
     }
 }

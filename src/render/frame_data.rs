@@ -17,14 +17,17 @@ use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
 pub struct GpuDraw {
     pub object_to_world: Mat4,
     pub normal_to_world: Mat4,
-    /// x: the object's index (its material), y: probe slot, REFLECT_ENVIRONMENT
-    /// or REFLECT_TRACE, z: LOOKUP_* of the probe, w: the probe's mip level.
+    /// x: the object's index (its material), y: probe slot (planar: its
+    /// layer), REFLECT_ENVIRONMENT or REFLECT_TRACE, z: LOOKUP_* of the probe
+    /// (LOOKUP_PLANAR for a planar one), w: the probe's mip level (planar:
+    /// its camera's view).
     pub params: IVec4,
     /// Mirrors: xyz the probe centre relative to the view origin; w the
     /// reflections a traced ray may still make.
     pub probe: Vec4,
     /// Mirrors: the proxy box of the box lookup, relative to the view origin;
-    /// box_min.w: hybrid, the probe's cube in the distance pyramids.
+    /// box_min.w: hybrid, the probe's cube in the distance pyramids;
+    /// box_max.w: planar, the view that samples it exactly.
     pub box_min: Vec4,
     pub box_max: Vec4,
 }
@@ -40,8 +43,9 @@ pub struct DrawCall {
 }
 
 /// Everything the rasterizer's shaders read for one frame. View 0 is the main
-/// camera; then six views (+X..-Z) for each probe render, in
-/// `FramePlan::renders` order. Draws are per origin: the main camera's, then
+/// camera; views 1..=P each planar probe's camera (in planar order, read by
+/// the mirrors that sample it); then six views (+X..-Z) for each probe
+/// render, in `FramePlan::renders` order (a planar render uses its first). Draws are per origin: the main camera's, then
 /// one group per probe render, shared by its six faces.
 #[derive(Debug, Clone)]
 pub struct FrameData {
@@ -53,9 +57,24 @@ pub struct FrameData {
     pub render_calls: Vec<Vec<DrawCall>>,
 }
 
-/// The view index of face +X of probe render `render` (the others follow).
-pub fn first_face_view(render: usize) -> u32 {
-    MAIN_VIEW + 1 + 6 * render as u32
+/// The view index of face +X of probe render `render` (the others follow),
+/// after the main view and `planar` planar probes' views.
+pub fn first_face_view(planar: usize, render: usize) -> u32 {
+    MAIN_VIEW + 1 + planar as u32 + 6 * render as u32
+}
+
+/// The view of planar probe `index`'s camera.
+pub fn planar_view(index: usize) -> u32 {
+    MAIN_VIEW + 1 + index as u32
+}
+
+/// A planar probe's camera as a view: relative to its mirrored eye, with the
+/// sky unprojecting through the projection without the oblique near plane.
+fn planar_gpu_view(scene: &Scene, camera: &super::planar::PlanarCamera) -> GpuView {
+    GpuView {
+        clip_to_world: camera.without_oblique.inverse().as_mat4(),
+        ..GpuView::new(scene, camera.eye, camera.world_to_clip)
+    }
 }
 
 /// The 90 degree, square, unflipped projection every cube face uses.
@@ -72,13 +91,21 @@ impl FrameData {
             main_calls: Vec::new(),
             render_calls: Vec::new(),
         };
+        let planar: Vec<_> = plan.probes.iter().filter_map(|p| p.planar).collect();
+        data.views
+            .extend(planar.iter().map(|p| planar_gpu_view(scene, &p.camera)));
         data.main_calls = data.push_draws(scene, plan, scene.camera.eye, &plan.main_draws, plan.main_read_slot);
         for (round, render) in plan.renders() {
             let probe = &plan.probes[render.probe];
-            let proj = face_projection(probe.depth);
-            for face in ProbeRender::FACES {
-                data.views
-                    .push(GpuView::new(scene, probe.centre, proj * face.world_to_view()));
+            match &probe.planar {
+                Some(p) => data.views.extend([planar_gpu_view(scene, &p.camera); 6]),
+                None => {
+                    let proj = face_projection(probe.depth);
+                    for face in ProbeRender::FACES {
+                        data.views
+                            .push(GpuView::new(scene, probe.centre, proj * face.world_to_view()));
+                    }
+                }
             }
             let calls = data.push_draws(scene, plan, probe.centre, &render.draws, round.read_slot);
             data.render_calls.push(calls);
@@ -110,15 +137,36 @@ impl FrameData {
             // Hybrid: the probe's cube among every slot's, and the reflections
             // a ray it cannot answer may still make when traced.
             let (mut cube, left_after_probe) = (0, scene.render.bounces.saturating_sub(1));
+            // Planar: the view that sees the mirror exactly as its probe's
+            // camera was mirrored from (main, or the planar probe it serves).
+            let mut viewer = 0;
             let (reflection, probe, proxy, left, level) = match d.reflection {
                 Reflection::Probe(p) => {
                     let probe = &plan.probes[p];
                     let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
                     cube = read_slot.unwrap_or(0) * plan.probes.len() + p;
-                    (p as i32, probe.centre, proxy, left_after_probe, probe.level as i32)
+                    match probe.planar {
+                        // Its layer in the slot, and its camera's view in .w.
+                        Some(planar) => {
+                            let viewing = planar.viewer.and_then(|q| plan.probes[q].planar);
+                            viewer = viewing.map_or(MAIN_VIEW, |q| planar_view(q.index));
+                            (
+                                planar.index as i32,
+                                probe.centre,
+                                proxy,
+                                left_after_probe,
+                                planar_view(planar.index) as i32,
+                            )
+                        }
+                        None => (p as i32, probe.centre, proxy, left_after_probe, probe.level as i32),
+                    }
                 }
                 Reflection::Trace(left) => (REFLECT_TRACE, DVec3::ZERO, scene_bounds, left, 0),
                 Reflection::Environment | Reflection::None => (REFLECT_ENVIRONMENT, DVec3::ZERO, scene_bounds, 0, 0),
+            };
+            let lookup = match d.reflection {
+                Reflection::Probe(p) if plan.probes[p].planar.is_some() => LOOKUP_PLANAR,
+                _ => lookup,
             };
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
@@ -131,7 +179,7 @@ impl FrameData {
                 params: IVec4::new(d.object as i32, reflection, lookup as i32, level),
                 probe: (probe - origin).as_vec3().extend(left as f32),
                 box_min: (proxy.min - origin).as_vec3().extend(cube as f32),
-                box_max: (proxy.max - origin).as_vec3().extend(0.0),
+                box_max: (proxy.max - origin).as_vec3().extend(viewer as f32),
             });
         }
         calls
@@ -189,7 +237,7 @@ mod tests {
         assert_eq!(data.main_calls.len(), 2);
         assert_eq!(data.render_calls.len(), 1);
         assert_eq!(data.render_calls[0].len(), 1, "the mirror is not in its own probe");
-        assert_eq!(first_face_view(0), 1);
+        assert_eq!(first_face_view(0, 0), 1);
         // The point light relative to each view origin.
         assert_eq!(data.views[0].lights[0].position, Vec4::new(1.0, 2.0, -2.0, 1.0));
         assert_eq!(data.views[1].lights[0].position, Vec4::new(1.0, 1.0, 3.0, 1.0));

@@ -9,6 +9,7 @@ pub mod limits;
 pub mod main_pass;
 pub mod pass;
 pub mod plan;
+pub mod planar;
 pub mod probe;
 mod sets;
 pub mod sizing;
@@ -29,6 +30,7 @@ use frame_data::{first_face_view, FrameData, GpuDraw};
 use main_pass::MainTarget;
 use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
+use planar::PlanarTargets;
 use probe::ProbeTargets;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -211,7 +213,7 @@ impl FrameSlot {
 
     /// Points set 0 at this slot's buffers and each set 1 at its draws and at
     /// the probes of its slot.
-    fn write_sets(&self, device: &Device, gpu: &GpuScene, probes: &ProbeTargets) {
+    fn write_sets(&self, device: &Device, gpu: &GpuScene, targets: (&ProbeTargets, &PlanarTargets)) {
         let inputs = SceneSetInputs {
             frame_uniforms: &self.frame_uniforms,
             views: &self.views,
@@ -221,7 +223,7 @@ impl FrameSlot {
         let last = self.probe_sets.len() - 1;
         for (slot, set) in self.probe_sets.iter().enumerate() {
             let read = (slot < last).then_some(slot);
-            sets::write_raster_set(device, *set, &self.draws, probes, read);
+            sets::write_raster_set(device, *set, &self.draws, targets, read);
         }
     }
 }
@@ -233,6 +235,9 @@ struct Passes {
     probe: ViewPipelines,
     /// Multiview: the probe pipelines of each narrowed view mask, made with it.
     narrowed: HashMap<u8, ViewPipelines>,
+    /// Planar probes (one view), when the scene has one: mirrored once
+    /// (clockwise is front), and mirrored twice (counter-clockwise again).
+    planar: Option<[ViewPipelines; 2]>,
     fragments: (Fragments, Option<Fragments>),
 }
 
@@ -245,6 +250,7 @@ pub struct Renderer {
     _gpu: GpuScene,
     meshes: GpuMeshes,
     probes: ProbeTargets,
+    planar: PlanarTargets,
     main: MainTarget,
     passes: Passes,
     _set_layouts: [DescriptorSetLayout; 2],
@@ -288,7 +294,7 @@ impl Passes {
         strategy: Strategy,
         tracing: bool,
         set_layouts: &[DescriptorSetLayout; 2],
-        probes: &ProbeTargets,
+        (probes, planar): (&ProbeTargets, &PlanarTargets),
         main: &MainTarget,
     ) -> Result<Passes> {
         let layout = PipelineLayout::new(
@@ -325,11 +331,28 @@ impl Passes {
             front_face: vk::FrontFace::CLOCKWISE,
         };
         let probe_pipelines = ViewPipelines::new(device, &probe_kind, &fragments, &layout, &probes.render_pass)?;
+        let planar = if planar.count > 0 {
+            let pipelines = |name: &str, front_face| {
+                let kind = ViewKind {
+                    name,
+                    variant: "",
+                    front_face,
+                };
+                ViewPipelines::new(device, &kind, &fragments, &layout, &planar.render_pass)
+            };
+            Some([
+                pipelines("planar probe", vk::FrontFace::CLOCKWISE)?,
+                pipelines("planar probe (mirrored twice)", vk::FrontFace::COUNTER_CLOCKWISE)?,
+            ])
+        } else {
+            None
+        };
         Ok(Passes {
             layout,
             main: main_pipelines,
             probe: probe_pipelines,
             narrowed: HashMap::new(),
+            planar,
             fragments: (fragments, main_fragments),
         })
     }
@@ -358,6 +381,13 @@ impl Renderer {
         let sizes = (scene.render.cube_size, sizing::probe_levels(&scene.render));
         let hybrid = scene.render.lookup == Lookup::Hybrid;
         let probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count(), hybrid)?;
+        let planar_names: Vec<String> = plan
+            .probes
+            .iter()
+            .filter(|p| p.planar.is_some())
+            .map(|p| scene.objects[p.reflector].name.clone())
+            .collect();
+        let planar = PlanarTargets::new(device, plan.planar_extent, &planar_names, plan.slot_count())?;
         let main = MainTarget::new(
             device,
             scene.render.width * scene.render.ssaa,
@@ -370,7 +400,7 @@ impl Renderer {
             DescriptorSetLayout::new(device, "scene set", &scene_set_bindings(stages, tracing))?,
             DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
         ];
-        let passes = Passes::new(device, strategy, tracing, &set_layouts, &probes, &main)?;
+        let passes = Passes::new(device, strategy, tracing, &set_layouts, (&probes, &planar), &main)?;
         // A set per probe slot and one binding no probe.
         let probe_slots = if plan.probes.is_empty() {
             0
@@ -393,7 +423,7 @@ impl Renderer {
             // each of its submissions.
             let stamps = 1 + plan.planned_rounds as u32 * (2 + 6 * plan.probes.len() as u32) + 3;
             let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
-            slot.write_sets(device, &gpu, &probes);
+            slot.write_sets(device, &gpu, (&probes, &planar));
             slots.push(slot);
         }
         Ok(Renderer {
@@ -402,6 +432,7 @@ impl Renderer {
             _gpu: gpu,
             meshes,
             probes,
+            planar,
             main,
             passes,
             _set_layouts: set_layouts,
@@ -546,7 +577,7 @@ impl Renderer {
     /// and, multiview, the passes and pipelines of every view mask it narrows
     /// a probe to (each once for the renderer's life).
     fn prepare_targets(&mut self, plan: &FramePlan) -> Result<()> {
-        for (_, render) in plan.renders() {
+        for (_, render) in plan.renders().filter(|(_, r)| plan.probes[r.probe].planar.is_none()) {
             let mask = render.faces;
             self.probes
                 .ensure(&self.device, mask, plan.probes[render.probe].level)?;
@@ -789,6 +820,16 @@ impl Renderer {
             let index = first_render + j;
             let calls = &data.render_calls[index];
             let probe = &plan.probes[render.probe];
+            let first_view = first_face_view(self.planar.count, index);
+            if let (Some(p), Some(pipelines)) = (&probe.planar, &self.passes.planar) {
+                let twice = p.camera.view.determinant() > 0.0;
+                let inputs = self.inputs(slot, &pipelines[twice as usize], r.read_slot);
+                let at = (p.index, r.number, r.write_slot);
+                // Its camera's own view, the one its mirrors' viewers name.
+                let view = frame_data::planar_view(p.index);
+                self.planar.record(cmd, at, view, calls, &inputs, stamper);
+                continue;
+            }
             let target = (r.number, r.write_slot, probe.level, probe.depth);
             // A narrowed multiview pass draws with the pipelines of its view mask.
             let narrowed = self
@@ -798,7 +839,7 @@ impl Renderer {
                 .map(|p| self.inputs(slot, p, r.read_slot));
             let inputs = narrowed.as_ref().unwrap_or(&inputs);
             self.probes
-                .record(cmd, render, target, first_face_view(index), calls, inputs, stamper);
+                .record(cmd, render, target, first_view, calls, inputs, stamper);
         }
         cmd.end_label();
     }

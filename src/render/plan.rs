@@ -14,6 +14,7 @@
 //! 1..=s+1: both of its slots then hold its final content.
 
 use super::faces::{flat_mirror, flat_mirror_faces, visible_from_camera, FlatMirror};
+use super::planar::{main_viewer, mirrored_camera, probe_plane, PlanarCamera, Plane};
 use crate::gpu_scene::camera::{CubeFace, DepthRange};
 use crate::scene::{Aabb, Lookup, Scene, UpdateMode};
 use glam::DVec3;
@@ -63,6 +64,44 @@ pub struct ProbePlan {
     /// The mip level of the probe array it renders into and is sampled at
     /// (0 unless `cube_size = "auto"`, see `sizing`).
     pub level: u32,
+    /// A planar probe (src/render/planar.rs): one image from the camera
+    /// mirrored in the plane, whose eye is `centre`, and only face bit 0.
+    pub planar: Option<PlanarPlan>,
+}
+
+/// What a planar probe is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarPlan {
+    /// Its index among the planar probes (its layer in a slot's images).
+    pub index: usize,
+    pub plane: Plane,
+    /// The camera it is rendered for, mirrored: None the main camera (when
+    /// it sees the mirror's front, or nobody does), else the planar probe
+    /// (plan index) whose image shows the mirror's front: two facing
+    /// mirrors, the one behind the camera seen in the other.
+    pub viewer: Option<usize>,
+    pub camera: PlanarCamera,
+}
+
+impl ProbePlan {
+    /// The faces of this probe whose view may show something in `bounds`:
+    /// for a cube the faces whose 90 degree views meet them, for a planar
+    /// probe its one image (bit 0) when they reach in front of the mirror.
+    pub fn meets(&self, bounds: &Aabb) -> u8 {
+        match &self.planar {
+            Some(p) => p.plane.reaches_front(bounds) as u8,
+            None => faces_meeting(self.centre, bounds),
+        }
+    }
+
+    /// Every face it has: six, or the one image of a planar probe.
+    pub fn all_faces(&self) -> u8 {
+        if self.planar.is_some() {
+            1
+        } else {
+            ALL_FACES
+        }
+    }
 }
 
 /// One probe re-rendered in one round: its six faces, in Vulkan's layer order.
@@ -173,6 +212,8 @@ pub struct FramePlan {
     pub bounces: u32,
     /// The face size of probe level 0.
     pub cube_size: u32,
+    /// The image size of every planar probe.
+    pub planar_extent: (u32, u32),
     pub probes: Vec<ProbePlan>,
     /// The rounds to render this frame (none when the probes are reused).
     pub rounds: Vec<Round>,
@@ -257,10 +298,12 @@ pub fn faces_meeting(centre: DVec3, bounds: &Aabb) -> u8 {
 /// Per reflector, the faces of its probe that anything samples this frame: the
 /// main camera's view of it, then (bounces >= 2) every probe whose rendered
 /// faces meet it, until nothing grows. `no_skip`: every face of every probe.
-fn needed_faces(scene: &Scene, reflectors: &[usize], levels: &[u32], no_skip: bool) -> Vec<u8> {
+fn needed_faces(scene: &Scene, probes: &[ProbePlan], no_skip: bool) -> Vec<u8> {
     if no_skip {
-        return vec![ALL_FACES; reflectors.len()];
+        return probes.iter().map(ProbePlan::all_faces).collect();
     }
+    let reflectors: Vec<usize> = probes.iter().map(|p| p.reflector).collect();
+    let levels: Vec<u32> = probes.iter().map(|p| p.level).collect();
     let lookup = scene.render.lookup;
     // Bilinear fetches reach a texel or two across a face edge.
     let margin: Vec<f64> = levels
@@ -268,11 +311,14 @@ fn needed_faces(scene: &Scene, reflectors: &[usize], levels: &[u32], no_skip: bo
         .map(|&l| 4.0 / super::probe::level_size(scene.render.cube_size, l) as f64)
         .collect();
     let bounds: Vec<Aabb> = reflectors.iter().map(|&r| scene.objects[r].bounds).collect();
-    let centres: Vec<DVec3> = bounds.iter().map(Aabb::center).collect();
+    // Where each probe's camera is: a cube's centre, a planar probe's mirrored eye.
+    let centres: Vec<DVec3> = probes.iter().map(|p| p.centre).collect();
     let flat: Vec<Option<FlatMirror>> = reflectors.iter().map(|&r| flat_mirror(scene, r)).collect();
-    let seen_from = |p: usize, viewer: DVec3| match &flat[p] {
-        Some(m) => flat_mirror_faces(m, centres[p], viewer, lookup, margin[p]),
-        None => ALL_FACES,
+    let seen_from = |p: usize, viewer: DVec3| match (&probes[p].planar, &flat[p]) {
+        // A planar probe is needed whenever its mirror's front is seen.
+        (Some(planar), _) => (planar.plane.distance(viewer) > 0.0) as u8,
+        (None, Some(m)) => flat_mirror_faces(m, centres[p], viewer, lookup, margin[p]),
+        (None, None) => ALL_FACES,
     };
     let mut faces: Vec<u8> = (0..reflectors.len())
         .map(|p| {
@@ -288,7 +334,7 @@ fn needed_faces(scene: &Scene, reflectors: &[usize], levels: &[u32], no_skip: bo
             let mut grew = false;
             for q in 0..reflectors.len() {
                 for p in 0..reflectors.len() {
-                    if p != q && faces_meeting(centres[q], &bounds[p]) & faces[q] != 0 {
+                    if p != q && probes[q].meets(&bounds[p]) & faces[q] != 0 {
                         let more = faces[p] | seen_from(p, centres[q]);
                         grew |= more != faces[p];
                         faces[p] = more;
@@ -301,6 +347,57 @@ fn needed_faces(scene: &Scene, reflectors: &[usize], levels: &[u32], no_skip: bo
         }
     }
     faces
+}
+
+/// Per reflector with a plane, the camera its planar probe is rendered for
+/// and that camera mirrored: the main camera when it sees the mirror's
+/// front; else the first planar probe already placed whose camera looks at
+/// the mirror's front from in front of its own plane (facing mirrors: the
+/// one behind the camera is seen in the other); else the main camera.
+#[allow(clippy::type_complexity)]
+fn planar_cameras(
+    scene: &Scene,
+    reflectors: &[usize],
+    planes: &[Option<Plane>],
+) -> Vec<Option<(Option<usize>, PlanarCamera)>> {
+    let main = main_viewer(scene);
+    let bounds = |p: usize| scene.objects[reflectors[p]].bounds;
+    let mut cameras: Vec<Option<(Option<usize>, PlanarCamera)>> = vec![None; planes.len()];
+    for (p, plane) in planes.iter().enumerate() {
+        if let Some(plane) = plane {
+            if plane.distance(scene.camera.eye) > 0.0 && visible_from_camera(scene, &bounds(p)) {
+                cameras[p] = Some((None, mirrored_camera(scene, plane, main)));
+            }
+        }
+    }
+    // Chains of facing mirrors, one link a pass.
+    for _ in 0..planes.len() {
+        let mut grew = false;
+        for p in 0..planes.len() {
+            let (Some(plane), None) = (&planes[p], &cameras[p]) else {
+                continue;
+            };
+            let seen_by = (0..planes.len()).find_map(|q| {
+                let (Some(qp), Some((_, qc))) = (&planes[q], &cameras[q]) else {
+                    return None;
+                };
+                (q != p && qp.reaches_front(&bounds(p)) && plane.distance(qc.eye) > 0.0).then_some((q, *qc))
+            });
+            if let Some((q, qc)) = seen_by {
+                cameras[p] = Some((Some(q), mirrored_camera(scene, plane, (qc.eye, qc.view))));
+                grew = true;
+            }
+        }
+        if !grew {
+            break;
+        }
+    }
+    for (p, plane) in planes.iter().enumerate() {
+        if let (Some(plane), None) = (plane, &cameras[p]) {
+            cameras[p] = Some((None, mirrored_camera(scene, plane, main)));
+        }
+    }
+    cameras
 }
 
 /// What a probe face's content depends on, as a signature to compare across
@@ -361,7 +458,18 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
     let objects: Vec<u64> = scene.objects.iter().map(debug_signature).collect();
     // Every probe's level too: a mirror in view shows its probe at its level.
     let levels: Vec<u64> = probes.iter().map(|p| p.level as u64).collect();
-    let everything = signature(&[&[settings, u64::MAX][..], &objects, &levels].concat());
+    // A planar probe follows the camera, and so does any face showing its mirror.
+    let camera = if probes.iter().any(|p| p.planar.is_some()) {
+        debug_signature(&(
+            scene.camera.eye,
+            scene.camera.target,
+            scene.camera.up,
+            scene.camera.fov_y,
+        ))
+    } else {
+        0
+    };
+    let everything = signature(&[&[settings, u64::MAX, camera][..], &objects, &levels].concat());
     probes
         .iter()
         .map(|probe| {
@@ -372,6 +480,10 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
                 probe.depth.near.to_bits(),
                 probe.depth.far.to_bits(),
                 probe.level as u64,
+                probe.centre.x.to_bits(),
+                probe.centre.y.to_bits(),
+                probe.centre.z.to_bits(),
+                if probe.planar.is_some() { camera } else { 0 },
             ];
             let mut parts: [Vec<u64>; 6] = std::array::from_fn(|_| own.to_vec());
             let mut independent = [true; 6];
@@ -379,7 +491,7 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
                 if i == probe.reflector {
                     continue;
                 }
-                let meets = faces_meeting(probe.centre, &o.bounds);
+                let meets = probe.meets(&o.bounds);
                 for f in 0..6 {
                     if meets & (1 << f) != 0 {
                         parts[f].extend([i as u64, objects[i]]);
@@ -425,13 +537,13 @@ fn faces_this_frame(
     round_count: u32,
 ) -> Vec<Due> {
     if options.no_skip {
-        return vec![
-            Due {
-                every_round: ALL_FACES,
+        return probes
+            .iter()
+            .map(|p| Due {
+                every_round: p.all_faces(),
                 first_rounds: 0,
-            };
-            probes.len()
-        ];
+            })
+            .collect();
     }
     let history = options.history_for(probes.len());
     let last = |p: usize| history.and_then(|h| h.last_rendered[p]);
@@ -497,34 +609,49 @@ impl FramePlan {
         let reflectors: Vec<usize> = scene.reflectors().collect();
         let probe_of = |object: usize| reflectors.iter().position(|&r| r == object);
         let levels = super::sizing::probe_levels_for(scene, &reflectors);
-        let faces = needed_faces(scene, &reflectors, &levels, options.no_skip);
+        let planes: Vec<Option<Plane>> = reflectors.iter().map(|&r| probe_plane(scene, r)).collect();
+        let cameras = planar_cameras(scene, &reflectors, &planes);
+        let mut planar_count = 0;
+        let mut probes: Vec<ProbePlan> = reflectors
+            .iter()
+            .zip(&levels)
+            .zip(planes.iter().zip(&cameras))
+            .map(|((&r, &level), (plane, camera))| {
+                let b = &scene.objects[r].bounds;
+                let planar = plane.zip(*camera).map(|(plane, (viewer, camera))| {
+                    planar_count += 1;
+                    PlanarPlan {
+                        index: planar_count - 1,
+                        plane,
+                        viewer,
+                        camera,
+                    }
+                });
+                ProbePlan {
+                    reflector: r,
+                    centre: planar.map_or(b.center(), |p| p.camera.eye),
+                    depth: DepthRange::for_probe(b, &bounds),
+                    stable_after: None,
+                    faces: 0,
+                    level: if planar.is_some() { 0 } else { level },
+                    planar,
+                }
+            })
+            .collect();
+        let faces = needed_faces(scene, &probes, options.no_skip);
         // Probe q sees reflector p when p meets a face of q that is rendered.
-        let sees: Vec<Vec<usize>> = (0..reflectors.len())
+        let sees: Vec<Vec<usize>> = (0..probes.len())
             .map(|q| {
-                let centre = scene.objects[reflectors[q]].bounds.center();
-                (0..reflectors.len())
-                    .filter(|&p| p != q && faces_meeting(centre, &scene.objects[reflectors[p]].bounds) & faces[q] != 0)
+                (0..probes.len())
+                    .filter(|&p| p != q && probes[q].meets(&scene.objects[probes[p].reflector].bounds) & faces[q] != 0)
                     .collect()
             })
             .collect();
         let stable = stable_after(&sees);
-        let mut probes: Vec<ProbePlan> = reflectors
-            .iter()
-            .zip(&stable)
-            .zip(&faces)
-            .zip(&levels)
-            .map(|(((&r, &stable_after), &faces), &level)| {
-                let b = &scene.objects[r].bounds;
-                ProbePlan {
-                    reflector: r,
-                    centre: b.center(),
-                    depth: DepthRange::for_probe(b, &bounds),
-                    stable_after,
-                    faces,
-                    level,
-                }
-            })
-            .collect();
+        for ((probe, faces), stable_after) in probes.iter_mut().zip(faces).zip(stable) {
+            probe.faces = faces;
+            probe.stable_after = stable_after;
+        }
         let needed = probes
             .iter()
             .filter(|p| p.faces != 0)
@@ -559,7 +686,7 @@ impl FramePlan {
                 .filter_map(|p| {
                     let d = due[p];
                     let rendered = d.every_round | if number <= 2 { d.first_rounds } else { 0 };
-                    let centre = probes[p].centre;
+                    let probe = &probes[p];
                     let draws: Vec<Draw> = scene
                         .objects
                         .iter()
@@ -574,9 +701,9 @@ impl FramePlan {
                                 (true, _) => Reflection::Environment,
                             },
                             faces: if options.no_skip {
-                                ALL_FACES
+                                probe.all_faces()
                             } else {
-                                faces_meeting(centre, &o.bounds) & rendered
+                                probe.meets(&o.bounds) & rendered
                             },
                         })
                         // An object no face sees is not drawn at all.
@@ -650,6 +777,7 @@ impl FramePlan {
         FramePlan {
             bounces,
             cube_size: scene.render.cube_size,
+            planar_extent: scene.render.planar_extent(),
             probes,
             rounds,
             planned_rounds,
@@ -689,19 +817,30 @@ impl FramePlan {
         let objects = self.main_draws.len();
         // A frame that skips nothing renders every probe in every round it needs.
         let total = self.probes.len() * self.planned_rounds;
+        // Faces a frame that skips nothing renders: six a cube, one a planar probe.
+        let total_faces: usize = self
+            .probes
+            .iter()
+            .map(|p| p.all_faces().count_ones() as usize)
+            .sum::<usize>()
+            * self.planned_rounds;
         let renders = || self.rounds[..rounds_run].iter().flat_map(|r| r.renders.iter());
         let rendered = renders().count();
         let faces: usize = renders().map(|r| r.faces.count_ones() as usize).sum();
         let texels: u64 = renders()
             .map(|r| {
-                let side = super::probe::level_size(self.cube_size, self.probes[r.probe].level) as u64;
-                r.faces.count_ones() as u64 * side * side
+                let probe = &self.probes[r.probe];
+                let texels = match probe.planar {
+                    Some(_) => self.planar_extent.0 as u64 * self.planar_extent.1 as u64,
+                    None => (super::probe::level_size(self.cube_size, probe.level) as u64).pow(2),
+                };
+                r.faces.count_ones() as u64 * texels
             })
             .sum();
         let mut issued = objects;
         let mut candidates = objects;
         for r in renders() {
-            candidates += objects.saturating_sub(1) * 6;
+            candidates += objects.saturating_sub(1) * self.probes[r.probe].all_faces().count_ones() as usize;
             issued += match strategy {
                 crate::scene::Strategy::Multiview => r.draws.len() * r.faces.count_ones() as usize,
                 _ => r.face_draws(),
@@ -711,7 +850,7 @@ impl FramePlan {
             probes_total: total,
             probes_rendered: rendered,
             faces_rendered: faces,
-            faces_skipped: total * 6 - faces,
+            faces_skipped: total_faces - faces,
             texels_rendered: texels,
             draws_issued: issued,
             draws_culled: candidates - issued,
@@ -1181,12 +1320,14 @@ mod tests {
             translate = [0.0, 0.0, -5.0]
             rotate = [90.0, 0.0, 0.0]
             material = { kind = "mirror" }
+            probe = { kind = "cube" }
             [[object]]
             name = "behind"
             mesh = "plane"
             translate = [0.0, 0.0, 5.0]
             rotate = [-90.0, 0.0, 0.0]
             material = { kind = "mirror" }
+            probe = { kind = "cube" }
             [[object]]
             mesh = "cube"
             translate = [3.0, 0.0, 0.0]
@@ -1221,5 +1362,103 @@ mod tests {
             },
         );
         assert!(all.probes.iter().all(|p| p.faces == ALL_FACES));
+    }
+
+    /// A floor mirror with a ball on it, a mirror ball beside, and a cube
+    /// below the mirror (behind it: no probe of the mirror may draw it).
+    const FLOOR: &str = r#"
+        [camera]
+        eye = [0.0, 2.0, 6.0]
+        target = [0.0, 0.3, 0.0]
+        [[object]]
+        name = "floor mirror"
+        mesh = "plane"
+        scale = 3.0
+        material = { kind = "mirror" }
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        translate = [0.0, 0.8, 0.0]
+        scale = 0.5
+        material = { kind = "lambert" }
+        [[object]]
+        name = "mirror ball"
+        mesh = "sphere"
+        translate = [1.5, 0.6, 0.5]
+        scale = 0.5
+        material = { kind = "mirror" }
+        [[object]]
+        name = "below"
+        mesh = "cube"
+        translate = [0.0, -1.0, 0.0]
+        scale = 0.5
+        material = { kind = "unlit" }
+    "#;
+
+    #[test]
+    fn a_flat_mirror_gets_a_planar_probe_that_draws_only_what_is_in_front() {
+        let s = scene(FLOOR, 2);
+        let plan = FramePlan::new(&s);
+        assert_eq!(plan.probes.len(), 2);
+        let floor = &plan.probes[0];
+        let planar = floor.planar.expect("the flat floor mirror gets a planar probe");
+        assert_eq!(planar.index, 0);
+        assert_eq!(
+            floor.centre,
+            DVec3::new(0.0, -2.0, 6.0),
+            "the eye mirrored in the floor"
+        );
+        assert_eq!(floor.faces, 1, "one image");
+        assert!(plan.probes[1].planar.is_none(), "the curved mirror keeps its cube");
+        // Rounds 1 and 2: the two mirrors see each other.
+        assert_eq!(plan.rounds.len(), 2);
+        for (round, render) in plan.renders().filter(|(_, r)| r.probe == 0) {
+            assert_eq!(render.faces, 1);
+            let drawn: Vec<&str> = render.draws.iter().map(|d| s.objects[d.object].name.as_str()).collect();
+            assert_eq!(drawn, ["ball", "mirror ball"], "round {}", round.number);
+        }
+        // The cube probe sees the planar mirror below it; the planar probe
+        // counts one face a render in the work.
+        let work = plan.work(crate::scene::Strategy::PerFace, 2);
+        assert_eq!(work.probes_total, 4);
+        let cube_faces: usize = plan
+            .renders()
+            .filter(|(_, r)| r.probe == 1)
+            .map(|(_, r)| r.faces.count_ones() as usize)
+            .sum();
+        assert_eq!(work.faces_rendered, 2 + cube_faces);
+        assert_eq!(work.faces_skipped, 2 * 7 - work.faces_rendered);
+        let (w, h) = s.render.planar_extent();
+        assert!(work.texels_rendered >= 2 * w as u64 * h as u64);
+    }
+
+    #[test]
+    fn a_planar_probe_follows_the_camera_and_is_not_rendered_from_behind() {
+        let s = scene(FLOOR, 1);
+        let first = FramePlan::new(&s);
+        let keep = PlanOptions {
+            no_skip: false,
+            history: Some(first.history.clone()),
+            frame: 1,
+        };
+        assert!(FramePlan::with_options(&s, &keep).reused, "nothing moved");
+        // The camera moves: the planar probe re-renders, and so do the cube
+        // probe's faces that show the planar mirror (what a mirror shows is
+        // followed conservatively, as if a bounce read it), not the others.
+        let mut moved = s.clone();
+        moved.camera.eye += DVec3::new(0.5, 0.0, 0.0);
+        let again = FramePlan::with_options(&moved, &keep);
+        let rendered: Vec<(usize, u8)> = again.renders().map(|(_, r)| (r.probe, r.faces)).collect();
+        let floor = &s.objects[0].bounds;
+        let showing_floor = again.probes[1].faces & faces_meeting(again.probes[1].centre, floor);
+        assert_eq!(rendered, [(0, 1), (1, showing_floor)]);
+        assert_ne!(showing_floor, ALL_FACES, "the face looking up shows no mirror");
+        assert_eq!(again.probes[0].centre, DVec3::new(0.5, -2.0, 6.0));
+        // From below the floor its front is not seen: not rendered.
+        let mut below = s.clone();
+        below.camera.eye = DVec3::new(0.0, -2.0, 6.0);
+        let plan = FramePlan::with_options(&below, &PlanOptions::default());
+        assert_eq!(plan.probes[0].faces, 0);
+        assert!(plan.renders().all(|(_, r)| r.probe != 0));
     }
 }

@@ -1,8 +1,9 @@
 //! The rasterizer's descriptor set 1: the frame's draws and the probes of the
-//! slot a pass samples, as one cube-map array.
+//! slot a pass samples, as one cube-map array and one 2D array of the planar ones.
 
+use super::planar::PlanarTargets;
 use super::probe::ProbeTargets;
-use crate::gpu_scene::bindings::{BINDING_DISTANCES, BINDING_DRAWS, BINDING_PROBES};
+use crate::gpu_scene::bindings::{BINDING_DISTANCES, BINDING_DRAWS, BINDING_PLANAR, BINDING_PROBES};
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
@@ -22,15 +23,22 @@ pub fn raster_set_bindings() -> Vec<Binding> {
             1,
             vk::ShaderStageFlags::FRAGMENT,
         ),
+        Binding::new(
+            BINDING_PLANAR,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            1,
+            vk::ShaderStageFlags::FRAGMENT,
+        ),
     ]
 }
 
-/// Writes set 1: `draws`, and every probe's cube in `slot` (None: the placeholder).
+/// Writes set 1: `draws`, and every probe's cube and planar image in `slot`
+/// (None: the placeholders).
 pub fn write_raster_set(
     device: &Device,
     set: vk::DescriptorSet,
     draws: &Buffer,
-    probes: &ProbeTargets,
+    (probes, planar): (&ProbeTargets, &PlanarTargets),
     slot: Option<usize>,
 ) {
     let (distances, layout) = probes.distance_view();
@@ -38,5 +46,6 @@ pub fn write_raster_set(
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
         .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
         .image_in(BINDING_DISTANCES, distances, &probes.nearest, layout)
+        .images(BINDING_PLANAR, &[(planar.slot_view(slot), &planar.sampler)])
         .write(device);
 }

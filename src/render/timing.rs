@@ -14,6 +14,8 @@ pub enum PassKind {
     Face,
     /// All faces of a probe in one pass (multiview, layered).
     Probe,
+    /// A planar probe: the scene from the camera mirrored in its plane.
+    Planar,
     /// A bounce round: every probe render in it.
     Round,
     /// The environment behind the main view.
@@ -27,6 +29,7 @@ impl PassKind {
         match self {
             PassKind::Face => "face",
             PassKind::Probe => "probe",
+            PassKind::Planar => "planar",
             PassKind::Round => "round",
             PassKind::Sky => "sky",
             PassKind::Main => "main",

@@ -283,6 +283,19 @@ impl Builder<'_> {
             }
             (None, None) => None,
         };
+        let planar_scale = match (o.planar_scale, &r.planar_scale) {
+            (Some(x), _) => Some((x, None)),
+            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
+            (None, None) => None,
+        };
+        let planar_scale = match planar_scale {
+            Some((x, span)) if !(x.is_finite() && x > 0.0 && x <= MAX_PLANAR_SCALE) => {
+                let message = format!("planar_scale must be a number above 0 and at most {MAX_PLANAR_SCALE}, got {x}");
+                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--planar-scale" }, span, message));
+            }
+            Some((x, _)) => x,
+            None => 1.0,
+        };
         for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
             if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
                 return Err(SceneError {
@@ -315,6 +328,7 @@ impl Builder<'_> {
             strategy: strategy.unwrap_or(Strategy::Multiview),
             lookup: lookup.unwrap_or(Lookup::Infinite),
             converge,
+            planar_scale,
             no_skip: o.no_skip,
             origin,
         })
@@ -572,6 +586,7 @@ impl Builder<'_> {
         let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
         let mesh_bounds = self.meshes[mesh].bounds;
         let mut probe_update = ProbeUpdate::default();
+        let mut probe_kind = ProbeKind::Auto;
         let probe_box = match &f.probe {
             None => None,
             Some(p) => {
@@ -580,6 +595,7 @@ impl Builder<'_> {
                 }
                 let pf = p.get_ref();
                 probe_update = self.probe_update(pf)?;
+                probe_kind = self.probe_kind(pf, &self.meshes[mesh])?;
                 match (&pf.box_min, &pf.box_max) {
                     (Some(lo), Some(hi)) => {
                         let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
@@ -607,9 +623,34 @@ impl Builder<'_> {
             mesh_bounds,
             probe_box,
             probe_update,
+            probe_kind,
         };
         object.set_time(0.0);
         Ok(object)
+    }
+
+    /// `kind = "auto" | "cube" | "planar"`; "planar" only for a mesh whose
+    /// vertices lie in one plane (`Mesh::flat_plane`).
+    fn probe_kind(&self, pf: &file::ProbeFile, mesh: &Mesh) -> Result<ProbeKind, SceneError> {
+        let Some(k) = &pf.kind else { return Ok(ProbeKind::Auto) };
+        match k.get_ref().as_str() {
+            "auto" => Ok(ProbeKind::Auto),
+            "cube" => Ok(ProbeKind::Cube),
+            "planar" => match mesh.flat_plane() {
+                Ok(_) => Ok(ProbeKind::Planar),
+                Err(off) => Err(self.loc.at(
+                    k.span(),
+                    format!(
+                        "kind \"planar\" needs a flat mesh, but a vertex of {} lies {off:.3e} of its size off the plane of the others",
+                        mesh.source
+                    ),
+                )),
+            },
+            other => Err(self.loc.at(
+                k.span(),
+                format!("unknown probe kind \"{other}\", expected \"auto\", \"cube\" or \"planar\""),
+            )),
+        }
     }
 
     fn probe_update(&self, pf: &file::ProbeFile) -> Result<ProbeUpdate, SceneError> {

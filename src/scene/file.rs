@@ -78,6 +78,7 @@ pub struct RenderFile {
     pub strategy: Option<S<String>>,
     pub lookup: Option<S<String>>,
     pub converge: Option<S<f64>>,
+    pub planar_scale: Option<S<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -118,6 +119,7 @@ pub struct ProbeFile {
     pub box_max: Option<S<[f64; 3]>>,
     pub update: Option<S<UpdateFile>>,
     pub slice: Option<S<String>>,
+    pub kind: Option<S<String>>,
 }
 
 /// `update = "on-change" | "always" | "once"` or `update = { every = N }`.

@@ -69,7 +69,46 @@ pub struct Mesh {
     pub bounds: Aabb,
 }
 
+/// How far (relative to a mesh's bounding diagonal) a vertex may lie off its
+/// plane for the mesh to count as flat (`Mesh::flat_plane`).
+pub const PLANE_TOLERANCE: f64 = 1e-5;
+
 impl Mesh {
+    /// The plane of a flat mesh in its own space, as (unit normal, a point on
+    /// it): the normal is the area-weighted sum of its triangles' (Newell),
+    /// facing where most triangles face. Err: how far the farthest vertex lies
+    /// off it relative to the mesh's diagonal (infinite with no area at all).
+    pub fn flat_plane(&self) -> Result<(DVec3, DVec3), f64> {
+        let p = |i: u32| Vec3::from_array(self.vertices[i as usize].position).as_dvec3();
+        let mut sum = DVec3::ZERO;
+        for t in self.indices.chunks_exact(3) {
+            sum += (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0]));
+        }
+        let n = sum.normalize_or_zero();
+        if n == DVec3::ZERO || self.vertices.is_empty() {
+            return Err(f64::INFINITY);
+        }
+        // The vertices' mean lies in the plane of a flat mesh (the box's
+        // centre need not).
+        let centre = self
+            .vertices
+            .iter()
+            .map(|v| Vec3::from_array(v.position).as_dvec3())
+            .sum::<DVec3>()
+            / self.vertices.len() as f64;
+        let extent = (self.bounds.max - self.bounds.min).length().max(1e-300);
+        let off = self
+            .vertices
+            .iter()
+            .map(|v| (Vec3::from_array(v.position).as_dvec3() - centre).dot(n).abs() / extent)
+            .fold(0.0, f64::max);
+        if off <= PLANE_TOLERANCE {
+            Ok((n, centre))
+        } else {
+            Err(off)
+        }
+    }
+
     fn new(source: String, vertices: Vec<Vertex>, indices: Vec<u32>) -> Mesh {
         let mut min = DVec3::splat(f64::INFINITY);
         let mut max = DVec3::splat(f64::NEG_INFINITY);

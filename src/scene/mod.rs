@@ -12,8 +12,10 @@ mod settings;
 pub use animate::{Animation, Bob, Orbit, Spin};
 pub use env::{Environment, EnvironmentImage, ShIrradiance};
 pub use error::SceneError;
-pub use mesh::{Aabb, Mesh, Vertex};
-pub use settings::{Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN};
+pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
+pub use settings::{
+    Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN, MAX_PLANAR_SCALE,
+};
 
 use build::Builder;
 use error::Locator;
@@ -115,6 +117,19 @@ pub struct Object {
     pub probe_box: Option<Aabb>,
     /// Mirrors: when the probe is re-rendered.
     pub probe_update: ProbeUpdate,
+    /// Mirrors: a cube probe or a planar one (`[object.probe] kind`).
+    pub probe_kind: ProbeKind,
+}
+
+/// `[object.probe] kind`: what kind of probe a mirror gets.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ProbeKind {
+    /// Planar when the mesh is flat and its normals are the plane's, else a cube.
+    #[default]
+    Auto,
+    Cube,
+    /// The scene rendered once from the camera mirrored in the mesh's plane.
+    Planar,
 }
 
 /// When a mirror's probe is re-rendered (`[object.probe] update`, `slice`).

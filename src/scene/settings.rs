@@ -98,6 +98,9 @@ pub struct RenderSettings {
     pub lookup: Lookup,
     /// Stop the bounce rounds once no probe texel changes by more than this.
     pub converge: Option<f64>,
+    /// The side of a planar probe's image relative to the supersampled
+    /// output's (1: one texel per supersampled pixel).
+    pub planar_scale: f64,
     /// Render everything: no culling, no reuse of earlier probes (`--no-skip`,
     /// the picture every skip is checked against).
     pub no_skip: bool,
@@ -117,5 +120,18 @@ pub struct RenderOverrides {
     pub strategy: Option<String>,
     pub lookup: Option<String>,
     pub converge: Option<f64>,
+    pub planar_scale: Option<f64>,
     pub no_skip: bool,
+}
+
+/// The largest `planar_scale`: a planar probe four times the output's side.
+pub const MAX_PLANAR_SCALE: f64 = 4.0;
+
+impl RenderSettings {
+    /// The planar probes' image size: the supersampled output times
+    /// `planar_scale`, at least one texel.
+    pub fn planar_extent(&self) -> (u32, u32) {
+        let side = |s: u32| ((s as f64 * self.ssaa as f64 * self.planar_scale).round() as u32).max(1);
+        (side(self.width), side(self.height))
+    }
 }

@@ -518,3 +518,70 @@ fn probe_boxes_are_for_mirrors_and_need_both_corners() {
     let s = parse(&with_object("mesh = \"cube\"\nmaterial = { kind = \"mirror\" }\n[object.probe]\nbox_min = [-5.0, 0.0, -5.0]\nbox_max = [5.0, 3.0, 5.0]")).unwrap();
     assert_eq!(s.objects[0].probe_box.unwrap().max, DVec3::new(5.0, 3.0, 5.0));
 }
+
+#[test]
+fn probe_kinds_parse_and_planar_needs_a_flat_mesh() {
+    let obj = |mesh: &str, kind: &str| {
+        parse(&with_object(&format!(
+            "mesh = \"{mesh}\"\nmaterial = {{ kind = \"mirror\" }}\n[object.probe]\nkind = \"{kind}\""
+        )))
+    };
+    assert_eq!(obj("plane", "planar").unwrap().objects[0].probe_kind, ProbeKind::Planar);
+    assert_eq!(obj("plane", "cube").unwrap().objects[0].probe_kind, ProbeKind::Cube);
+    assert_eq!(obj("sphere", "auto").unwrap().objects[0].probe_kind, ProbeKind::Auto);
+    let default = parse(&with_object("mesh = \"plane\"\nmaterial = { kind = \"mirror\" }")).unwrap();
+    assert_eq!(default.objects[0].probe_kind, ProbeKind::Auto);
+    let e = obj("sphere", "planar").unwrap_err().to_string();
+    assert!(
+        e.starts_with("scenes/t.toml:8:8: kind \"planar\" needs a flat mesh, but a vertex of sphere lies"),
+        "{e}"
+    );
+    let e = obj("plane", "flat").unwrap_err().to_string();
+    assert!(
+        e.contains("unknown probe kind \"flat\", expected \"auto\", \"cube\" or \"planar\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_flat_mesh_is_flat_within_its_tolerance_and_a_bent_one_is_not() {
+    let plane = Mesh::plane();
+    let (n, c) = plane.flat_plane().unwrap();
+    assert_eq!(n, DVec3::Y, "counter-clockwise from above: facing +Y");
+    assert_eq!(c, DVec3::ZERO);
+    let mut bent = Mesh::plane();
+    // One corner lifted by 1e-4 of the 2.83 diagonal: off the plane of the
+    // others by more than PLANE_TOLERANCE.
+    bent.vertices[2].position[1] = 2.83e-4;
+    let off = bent.flat_plane().unwrap_err();
+    assert!(off > PLANE_TOLERANCE && off < 1e-4, "{off}");
+    let mut barely = Mesh::plane();
+    barely.vertices[2].position[1] = 1e-6;
+    assert!(barely.flat_plane().is_ok());
+    assert!(Mesh::sphere(16, 8).flat_plane().unwrap_err() > 0.1);
+}
+
+#[test]
+fn planar_scale_sizes_the_planar_images_and_refuses_what_is_absurd() {
+    let s = parse(&format!(
+        "{CAMERA}[render]\nwidth = 100\nheight = 60\nssaa = 2\nplanar_scale = 0.5\n"
+    ))
+    .unwrap();
+    assert_eq!(s.render.planar_extent(), (100, 60));
+    assert_eq!(parse(CAMERA).unwrap().render.planar_scale, 1.0);
+    for bad in ["0.0", "-1.0", "4.5", "nan", "inf"] {
+        let e = err(&format!("{CAMERA}[render]\nplanar_scale = {bad}\n"));
+        assert!(
+            e.starts_with("scenes/t.toml:5:16: planar_scale must be a number above 0 and at most 4"),
+            "{bad}: {e}"
+        );
+    }
+    let o = RenderOverrides {
+        planar_scale: Some(0.0),
+        ..Default::default()
+    };
+    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--planar-scale: planar_scale must be"), "{e}");
+}

@@ -1,0 +1,335 @@
+//! Planar probes on the GPU, validation on: a flat mirror rendered from the
+//! mirrored camera against the ray-traced reference and against `trace`,
+//! nothing behind the mirror leaking in, bounces across planar and cube
+//! probes, and skipping that follows the camera.
+
+mod common;
+use common::*;
+use cubeflect::metrics::compare;
+use cubeflect::output::LinearImage;
+use cubeflect::reference::render_reference;
+use cubeflect::render::{Frame, Renderer};
+use cubeflect::scene::{Lookup, Orbit, ProbeKind, RenderOverrides, Scene};
+use glam::DVec3;
+use image::RgbImage;
+
+fn supersampled() -> RenderOverrides {
+    RenderOverrides {
+        width: Some(160),
+        height: Some(120),
+        ssaa: Some(4),
+        cube_size: Some(128),
+        ..Default::default()
+    }
+}
+
+/// `scene` with `lookup`, one frame (validation on): the picture and the frame.
+fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Frame) {
+    let mut s = scene.clone();
+    s.render.lookup = lookup;
+    let device = device();
+    let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    (frame.image().to_srgb8(), frame)
+}
+
+/// In-mirror PSNR of `lookup` and of `trace` against the 64 spp reference
+/// (its own mirror mask), like with like: the same size, 4x supersampled.
+fn against_reference(scene: &Scene, lookups: &[Lookup]) -> Vec<f64> {
+    let device = device();
+    let reference = render_reference(&device, scene, 64).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap();
+    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    lookups
+        .iter()
+        .map(|&l| compare(&shade(scene, l).0, &image, Some(&mask)).unwrap().psnr)
+        .collect()
+}
+
+#[test]
+fn the_floor_mirrors_planar_probe_comes_within_a_db_of_tracing() {
+    let scene = load(&repo().join("scenes/floor_mirror.toml"), &supersampled());
+    let plan = cubeflect::render::plan::FramePlan::new(&scene);
+    assert!(
+        plan.probes[0].planar.is_some(),
+        "the flat floor mirror gets a planar probe"
+    );
+    let psnr = against_reference(&scene, &[Lookup::Distance, Lookup::Trace]);
+    let (planar, trace) = (psnr[0], psnr[1]);
+    // The same floor as a cube probe, the best cube lookup but hybrid: the
+    // ball a few tenths above the probe centre is what cubes get wrong.
+    let mut cube = scene.clone();
+    cube.objects[1].probe_kind = ProbeKind::Cube;
+    let cube_psnr = against_reference(&cube, &[Lookup::Distance])[0];
+    // Measured: planar 48.83 dB, trace 48.76 dB, the cube with distance
+    // 30.6 dB.
+    eprintln!("in-mirror PSNR: planar {planar:.2} dB, trace {trace:.2} dB, cube (distance) {cube_psnr:.2} dB");
+    assert!(planar >= trace - 1.0, "planar {planar} dB against trace {trace} dB");
+    assert!(
+        planar >= cube_psnr + 10.0,
+        "planar {planar} dB against a cube's {cube_psnr} dB"
+    );
+}
+
+/// A floor mirror with a bright cube half below it: its upper half stands
+/// on the mirror and is reflected; its lower half lies between the mirror
+/// and the mirrored eye, where only the oblique near plane keeps it out of
+/// the planar probe.
+const STRADDLING: &str = r#"
+    [camera]
+    eye = [0.0, 1.5, 5.0]
+    target = [0.0, 0.0, 0.0]
+    [environment]
+    color = [0.3, 0.5, 0.8]
+    [[light]]
+    kind = "directional"
+    direction = [-0.3, -1.0, -0.5]
+    [[object]]
+    name = "floor mirror"
+    mesh = "plane"
+    scale = 3.0
+    material = { kind = "mirror" }
+    [[object]]
+    name = "straddling cube"
+    mesh = "cube"
+    translate = [0.4, -0.4, -0.6]
+    scale = 0.6
+    material = { kind = "unlit", color = [1.0, 0.0, 1.0] }
+    [[object]]
+    name = "ball"
+    mesh = "sphere"
+    translate = [-0.8, 0.5, 0.3]
+    scale = 0.4
+    material = { kind = "lambert", color = [0.9, 0.8, 0.2] }
+"#;
+
+#[test]
+fn nothing_behind_the_mirror_leaks_into_the_planar_probe() {
+    let scene = scene_text("straddling.toml", STRADDLING, &small());
+    let (planar, _) = shade(&scene, Lookup::Infinite);
+    let (traced, frame) = shade(&scene, Lookup::Trace);
+    let mask = render_reference(&device(), &scene, 1).unwrap().mirror_mask();
+    let m = compare(&planar, &traced, Some(&mask)).unwrap();
+    // Measured 50.4 dB; with the plain near plane (the part below the
+    // mirror drawn into the probe) 21.9 dB.
+    eprintln!("planar against trace inside the mirror: {:.2} dB", m.psnr);
+    assert!(m.psnr >= 45.0, "{:.2} dB", m.psnr);
+    assert!(frame.lookups.mirror_pixels > 1000);
+}
+
+/// Two facing planar mirrors (walls) with a ball between them, and a mirror
+/// ball on a planar floor mirror: reflections of reflections across kinds.
+const ACROSS_KINDS: &str = r#"
+    [camera]
+    eye = [0.6, 1.4, 3.2]
+    target = [0.0, 0.6, 0.0]
+    fov_y = 60.0
+    [environment]
+    color = [0.3, 0.5, 0.8]
+    [[light]]
+    kind = "directional"
+    direction = [-0.3, -1.0, -0.5]
+    [[object]]
+    name = "floor mirror"
+    mesh = "plane"
+    scale = 2.0
+    material = { kind = "mirror", tint = [0.8, 0.8, 0.8] }
+    [[object]]
+    name = "left wall mirror"
+    mesh = "plane"
+    translate = [-2.0, 1.0, 0.0]
+    rotate = [0.0, 0.0, -90.0]
+    scale = 1.0
+    material = { kind = "mirror", tint = [0.9, 0.8, 0.8] }
+    [[object]]
+    name = "right wall mirror"
+    mesh = "plane"
+    translate = [2.0, 1.0, 0.0]
+    rotate = [0.0, 0.0, 90.0]
+    scale = 1.0
+    material = { kind = "mirror", tint = [0.8, 0.8, 0.9] }
+    [[object]]
+    name = "mirror ball"
+    mesh = "sphere"
+    translate = [0.5, 0.5, -0.5]
+    scale = 0.45
+    material = { kind = "mirror" }
+    [[object]]
+    name = "red cube"
+    mesh = "cube"
+    translate = [-0.6, 0.35, 0.2]
+    scale = 0.35
+    material = { kind = "lambert", color = [0.9, 0.15, 0.1] }
+"#;
+
+/// `scene` (validation on) with probes (lookup "distance") and traced, at
+/// each bounce count, inside the mirrors (the reference's mask).
+fn probes_and_trace(scene: &mut Scene, bounces: &[u32]) -> (Vec<RgbImage>, Vec<RgbImage>, RgbImage) {
+    let mask = render_reference(&device(), scene, 1).unwrap().mirror_mask();
+    let (mut probes, mut traced) = (Vec::new(), Vec::new());
+    for &b in bounces {
+        scene.render.bounces = b;
+        let (image, frame) = shade(scene, Lookup::Distance);
+        assert_eq!(frame.rounds.run, b as usize, "the mirrors see each other");
+        probes.push(image);
+        traced.push(shade(scene, Lookup::Trace).0);
+    }
+    (probes, traced, mask)
+}
+
+fn psnr(a: &RgbImage, b: &RgbImage, mask: &RgbImage) -> f64 {
+    compare(a, b, Some(mask)).unwrap().psnr
+}
+
+#[test]
+fn bounces_cross_planar_and_cube_probes() {
+    let mut scene = scene_text("across.toml", ACROSS_KINDS, &small());
+    let plan = cubeflect::render::plan::FramePlan::new(&scene);
+    let planar: Vec<bool> = plan.probes.iter().map(|p| p.planar.is_some()).collect();
+    assert_eq!(planar, [true, true, true, false]);
+    let (probes, traced, mask) = probes_and_trace(&mut scene, &[1, 4]);
+    let one = psnr(&probes[0], &traced[0], &mask);
+    let four = psnr(&probes[1], &traced[1], &mask);
+    // Measured: 41.76 dB at one bounce, 28.78 dB at four (trace reflecting
+    // as often). The walls in each other, the ball in the floor and the
+    // floor in the ball come from the other probes' earlier rounds; a view
+    // a planar probe was not mirrored from searches its image, and misses
+    // what its camera does not see.
+    eprintln!("inside the mirrors against trace: 1 bounce {one:.2} dB, 4 bounces {four:.2} dB");
+    assert!(one >= 40.0, "1 bounce: {one:.2} dB");
+    assert!(four >= 27.0, "4 bounces: {four:.2} dB");
+}
+
+/// Two facing planar mirrors with a ball between them; the camera between
+/// them sees one, and the other (behind it) in it.
+const FACING: &str = r#"
+    [camera]
+    eye = [0.8, 1.2, 2.5]
+    target = [0.0, 1.0, -3.0]
+    fov_y = 50.0
+    [environment]
+    color = [0.3, 0.5, 0.8]
+    [[light]]
+    kind = "directional"
+    direction = [-0.3, -1.0, -0.5]
+    [[object]]
+    name = "floor"
+    mesh = "plane"
+    scale = 6.0
+    material = { kind = "lambert", texture = "assets/checker.png", color = [0.7, 0.7, 0.7] }
+    [[object]]
+    name = "back mirror"
+    mesh = "plane"
+    translate = [0.0, 1.2, -3.0]
+    rotate = [90.0, 0.0, 0.0]
+    scale = [2.0, 1.0, 1.1]
+    material = { kind = "mirror", tint = [0.9, 0.9, 0.9] }
+    [[object]]
+    name = "front mirror"
+    mesh = "plane"
+    translate = [0.0, 1.2, 3.0]
+    rotate = [-90.0, 0.0, 0.0]
+    scale = [2.0, 1.0, 1.1]
+    material = { kind = "mirror", tint = [0.9, 0.9, 0.9] }
+    [[object]]
+    name = "ball"
+    mesh = "sphere"
+    translate = [-0.5, 0.8, 0.0]
+    scale = 0.5
+    material = { kind = "lambert", color = [0.9, 0.3, 0.1] }
+"#;
+
+#[test]
+fn facing_planar_mirrors_show_reflections_of_reflections() {
+    let mut scene = scene_text("facing_planar.toml", FACING, &small());
+    let plan = cubeflect::render::plan::FramePlan::new(&scene);
+    let viewers: Vec<Option<usize>> = plan.probes.iter().map(|p| p.planar.unwrap().viewer).collect();
+    assert_eq!(
+        viewers,
+        [None, Some(0)],
+        "the mirror behind the camera is rendered for the other's camera"
+    );
+    let (probes, traced, mask) = probes_and_trace(&mut scene, &[1, 4]);
+    // Where the deeper reflections show: mirror pixels whose traced colour
+    // changes by more than 8/255 from one bounce to four.
+    let mut deeper = RgbImage::new(mask.width(), mask.height());
+    let mut n = 0;
+    for (x, y, m) in mask.enumerate_pixels() {
+        let (a, b) = (traced[0].get_pixel(x, y), traced[1].get_pixel(x, y));
+        if m[0] > 0 && (0..3).any(|c| a[c].abs_diff(b[c]) > 8) {
+            deeper.put_pixel(x, y, image::Rgb([255; 3]));
+            n += 1;
+        }
+    }
+    let four = psnr(&probes[1], &traced[1], &mask);
+    let rounds = psnr(&probes[1], &traced[1], &deeper);
+    let no_rounds = psnr(&probes[0], &traced[1], &deeper);
+    eprintln!(
+        "inside the mirrors against trace at 4 bounces: {four:.2} dB; where deeper reflections show \
+         ({n} pixels): 4 rounds {rounds:.2} dB, 1 round {no_rounds:.2} dB"
+    );
+    // Measured: 21.17 dB over the mirrors (one sample a pixel: the tunnel of
+    // checkers aliases differently in probe and ray); 575 pixels, 17.04 dB
+    // with four rounds against 12.67 dB with one. Before the mirror behind
+    // the camera was rendered for the other's camera, it showed the sky.
+    assert!(n > 500, "{n} pixels show deeper reflections");
+    assert!(four >= 19.5, "{four:.2} dB");
+    assert!(
+        rounds >= no_rounds + 3.0,
+        "the rounds must add what trace's extra reflections show: {rounds:.2} against {no_rounds:.2} dB"
+    );
+}
+
+fn max_difference(a: &LinearImage, b: &LinearImage) -> u8 {
+    let (a, b) = (a.to_srgb8(), b.to_srgb8());
+    a.pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_planar_probe_re_renders_when_the_camera_moves_and_matches_no_skip() {
+    let mut scene = load(&repo().join("scenes/floor_mirror.toml"), &small());
+    scene.camera.orbit = Some(Orbit {
+        center: DVec3::ZERO,
+        axis: DVec3::Y,
+        period: 4.0,
+        phase: 0.0,
+    });
+    scene.camera.base_eye = scene.camera.eye;
+    // Two frames at one pose, then two more poses.
+    let times = [0.0, 0.0, 0.5, 1.0];
+    let run = |no_skip: bool| {
+        let device = device();
+        let mut s = scene.clone();
+        s.render.no_skip = no_skip;
+        let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+        let mut out = Vec::new();
+        renderer
+            .render_sequence(&mut s, &times, 2, |_, f| {
+                out.push(f);
+                Ok(())
+            })
+            .unwrap_or_else(|e| panic!("{e}"));
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        out
+    };
+    let (skip, all) = (run(false), run(true));
+    let rendered: Vec<usize> = skip.iter().map(|f| f.faces_rendered).collect();
+    assert_eq!(
+        rendered,
+        [1, 0, 1, 1],
+        "the planar image follows the camera, and only it"
+    );
+    for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
+        let d = max_difference(&a.image(), &b.image());
+        assert!(d <= 1, "frame {i}: differs by {d}/255 from --no-skip");
+    }
+    assert!(
+        max_difference(&skip[0].image(), &skip[3].image()) > 8,
+        "the camera moved"
+    );
+}
