@@ -975,3 +975,29 @@ fn bench_of_a_converging_scene_times_every_row() {
         assert!(r["error"]["rmse"].as_f64().is_some(), "{r}");
     }
 }
+
+#[test]
+fn profile_reports_a_planar_probes_pass() {
+    let case = Case::new();
+    let scene = repo().join("scenes/floor_mirror.toml");
+    let json = case.path("p.json");
+    let mut args = vec!["profile", scene.to_str().unwrap(), "--frames", "2"];
+    args.extend(["--width", "64", "--height", "48", "--json", json.to_str().unwrap()]);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("probe floor mirror round 1 (planar)"))
+        .unwrap_or_else(|| panic!("no planar pass in\n{table}"));
+    assert_eq!(row.split_whitespace().nth(6), Some("planar"), "the pass's kind: {row}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let passes = j["frames"][0]["passes"].as_array().unwrap();
+    let planar: Vec<_> = passes.iter().filter(|p| p["kind"] == "planar").collect();
+    assert_eq!(planar.len(), 1, "{passes:?}");
+    assert!(planar[0]["gpu_ms"].as_f64().is_some_and(|t| t > 0.0), "{:?}", planar[0]);
+    // One face: the planar image, then kept while nothing moves.
+    let faces: Vec<_> = j["frames"].as_array().unwrap().iter().map(|f| f["faces"].clone()).collect();
+    assert_eq!(faces[0]["rendered"], 1, "{faces:?}");
+    assert_eq!(faces[1]["rendered"], 0, "{faces:?}");
+}
