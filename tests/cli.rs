@@ -997,7 +997,12 @@ fn profile_reports_a_planar_probes_pass() {
     assert_eq!(planar.len(), 1, "{passes:?}");
     assert!(planar[0]["gpu_ms"].as_f64().is_some_and(|t| t > 0.0), "{:?}", planar[0]);
     // One face: the planar image, then kept while nothing moves.
-    let faces: Vec<_> = j["frames"].as_array().unwrap().iter().map(|f| f["faces"].clone()).collect();
+    let faces: Vec<_> = j["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["faces"].clone())
+        .collect();
     assert_eq!(faces[0]["rendered"], 1, "{faces:?}");
     assert_eq!(faces[1]["rendered"], 0, "{faces:?}");
 }
