@@ -152,34 +152,52 @@ fn supersampled(path: &str) -> Scene {
 }
 
 #[test]
-fn hybrid_comes_within_a_db_of_tracing_inside_the_room_mirror() {
-    // Against the reference at 64 spp, inside the mirror (the reference's own
-    // mask), like with like: 160x120, 4x supersampled.
-    let scene = supersampled("scenes/room.toml");
-    let device = device();
-    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
-    let psnr = |lookup: Lookup| {
-        let (img, traced) = shade(&scene, lookup);
-        (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
-    };
-    let (hybrid, traced) = psnr(Lookup::Hybrid);
-    let (trace, _) = psnr(Lookup::Trace);
-    let (distance, _) = psnr(Lookup::Distance);
-    // Measured: hybrid 37.24 dB with 36.6% of mirror pixels traced, trace
-    // 38.04 dB, distance 25.98 dB.
-    eprintln!("in-mirror PSNR: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2}, distance {distance:.2}");
-    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace} dB");
-    assert!(
-        hybrid >= distance + 6.0,
-        "hybrid {hybrid} dB against distance {distance} dB"
-    );
-    let traced = traced.expect("the room's mirror is in view");
-    assert!(
-        traced > 0.05 && traced < 0.6,
-        "{traced}: the probe answers most rays, not all"
-    );
+fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
+    // Against the reference at 64 spp, inside the mirrors (the reference's
+    // own mask), like with like: 160x120, 4x supersampled. The room (objects
+    // near a mirror in a closed room), two mirror spheres with a box between
+    // them on a textured floor, and the floor mirror (its planar probe: the
+    // hybrid lookup is for cubes, a flat mirror samples its plane's image).
+    // Each with how far ahead of distance hybrid must be (measured minus 1).
+    for (path, over_distance) in [
+        // Measured: hybrid 37.18 dB (29.4% traced), trace 38.04, distance 26.00.
+        ("scenes/room.toml", 10.0),
+        // Measured: hybrid 37.66 dB (23.3% traced), trace 37.79, distance 28.93.
+        ("scenes/two_mirrors.toml", 7.5),
+        // Measured: planar 48.83 dB, trace 48.76, and distance the same 48.83
+        // (the floor's probe is planar whatever the lookup).
+        ("scenes/floor_mirror.toml", -0.01),
+    ] {
+        let scene = supersampled(path);
+        let device = device();
+        let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
+        device.check_validation().unwrap();
+        let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+        let psnr = |lookup: Lookup| {
+            let (img, traced) = shade(&scene, lookup);
+            (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
+        };
+        let (hybrid, traced) = psnr(Lookup::Hybrid);
+        let (trace, _) = psnr(Lookup::Trace);
+        let (distance, _) = psnr(Lookup::Distance);
+        eprintln!(
+            "{path}: in-mirror PSNR hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2}, distance {distance:.2}"
+        );
+        assert!(
+            hybrid >= trace - 1.0,
+            "{path}: hybrid {hybrid} dB against trace {trace} dB"
+        );
+        assert!(
+            hybrid >= distance + over_distance,
+            "{path}: hybrid {hybrid} dB against distance {distance} dB"
+        );
+        let traced = traced.expect("mirrors in view");
+        let most = if path.contains("floor") { 0.0 } else { 0.6 };
+        assert!(
+            traced <= most && (most == 0.0 || traced > 0.05),
+            "{path}: {traced} traced: the probe answers most rays, not all"
+        );
+    }
 }
 
 #[test]
@@ -195,11 +213,15 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // reflected floor.
     // The share traced is bounded too (measured plus 0.1): a hybrid that
     // traced everything would match trace exactly.
+    // Before the march's cones were capped at two levels above the base
+    // (glsl/include/mesh_fragment.glsl), default and two_mirrors measured
+    // 31.82 and 29.51 dB here: rays meeting the reflected floor near the
+    // horizon passed as sky.
     for (path, bound, over_distance, most_traced) in [
-        ("scenes/room.toml", 42.0, 17.0, 0.47),   // measured 44.38, 36.6%; distance 26.13
-        ("scenes/default.toml", 29.5, 5.0, 0.36), // measured 31.82, 25.5%; distance 25.78
-        ("scenes/two_mirrors.toml", 27.5, -0.5, 0.37), // measured 29.51, 26.6%; distance 29.08
-        ("scenes/facing_mirrors.toml", 42.0, 11.0, 0.17), // measured 44.05, 6.5%; distance 31.89
+        ("scenes/room.toml", 42.5, 17.0, 0.40),    // measured 44.52, 29.4%; distance 26.13
+        ("scenes/default.toml", 47.5, 22.0, 0.36), // measured 49.58, 25.6%; distance 25.78
+        ("scenes/two_mirrors.toml", 46.0, 18.0, 0.34), // measured 48.10, 23.3%; distance 29.08
+        ("scenes/facing_mirrors.toml", 62.5, 32.0, 0.17), // measured 64.94, 6.9%; distance 31.89
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
@@ -295,24 +317,24 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // With the box, what the probe cannot see is traced: still what a ray sees.
     let boxed_mask = render_reference(&device, &room(true), 4).unwrap().mirror_mask();
     let agree_boxed = compare(&hybrid_boxed, &traced_boxed, Some(&boxed_mask)).unwrap().psnr;
-    // Measured on Mesa 25.0.7: 13.6% traced in the empty room, 15.3% with
+    // Measured on Mesa 25.0.7: 14.4% traced in the empty room, 15.2% with
     // the box; the empty room's hybrid against trace inside the mirror
-    // 50.1 dB. Mesa 22.3.6 rasterizes the probe a little differently: see
+    // 50.0 dB. Mesa 22.3.6 rasterizes the probe a little differently: see
     // the message.
     eprintln!(
         "traced: empty room {empty:.4}, with a box {boxed:.4}; against trace {agree:.2} dB empty, {agree_boxed:.2} dB with the box"
     );
-    // Measured 32.35 dB: worse than the empty room's 50.1, because not every
+    // Measured 36.90 dB: worse than the empty room's 50.0, because not every
     // ray passing behind the box is caught (some silhouette crossings pass
     // the spread test); this guards what is reached, the rest is open work.
-    assert!(agree_boxed > 30.0, "with the box: {agree_boxed} dB against trace");
+    assert!(agree_boxed > 35.0, "with the box: {agree_boxed} dB against trace");
     assert!(
         empty > 0.04 && empty < 0.2,
         "an empty room: {empty} of the mirror traced"
     );
     assert!(agree > 40.0, "what the probe answers is what a ray sees: {agree} dB");
     assert!(
-        boxed > empty + 0.01,
+        boxed > empty + 0.004,
         "the box hides some of the room: {boxed} against {empty}"
     );
 }

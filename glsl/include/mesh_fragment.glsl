@@ -156,7 +156,14 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
     int max_layers = textureSize(distances, 0).z / 2;
     int base = d.params.w;
     int top = textureQueryLevels(distances) - 1;
-    int level = min(base + 2, top);
+    // Cones at most two levels above the base (4x4 texels): with wider ones
+    // the march let rays that meet the reflected floor near the horizon pass
+    // as sky (scenes/two_mirrors.toml, 640x480, cube 128: 1244 such pixels
+    // against 33 at two levels and 2 with none; in-mirror PSNR 29.3 dB
+    // against trace's 37.8, and 37.7 dB capped). The cause is not found;
+    // the bound each level keeps checks out against the level below.
+    top = min(top, base + 2);
+    int level = top;
     float beyond = frame.scene.y * 1.01; // nothing is stored farther from the centre
     float texel_angle = 2.0 / float(textureSize(distances, base).x);
     float t = 0.0;
