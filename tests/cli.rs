@@ -1006,3 +1006,30 @@ fn profile_reports_a_planar_probes_pass() {
     assert_eq!(faces[0]["rendered"], 1, "{faces:?}");
     assert_eq!(faces[1]["rendered"], 0, "{faces:?}");
 }
+
+#[test]
+fn planar_probes_beyond_the_devices_image_side_exit_2() {
+    // 6000 pixels wide is within lavapipe's (and most GPUs') 16384, four
+    // times that is not: refused before anything is allocated.
+    let case = Case::new();
+    let scene = repo().join("scenes/floor_mirror.toml");
+    let out = case.path("o.png");
+    let args = [
+        "render",
+        scene.to_str().unwrap(),
+        "--width",
+        "6000",
+        "--height",
+        "60",
+        "--planar-scale",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = cubeflect(&args, case.dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("floor_mirror.toml: planar probes of 24000x240"), "{e}");
+    assert!(e.contains("above this device's largest image side"), "{e}");
+    assert!(!out.exists());
+}

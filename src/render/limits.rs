@@ -65,7 +65,8 @@ fn gib(bytes: u64) -> String {
     format!("{:.2} GiB", bytes as f64 / (1u64 << 30) as f64)
 }
 
-/// Bytes of the render targets: (probes, main image).
+/// Bytes of the render targets: (probes, their distance pyramids and the
+/// planar probes' images; the main image).
 pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_in_flight: u32) -> (u64, u64) {
     let r = &scene.render;
     let cube = r.cube_size as u64 * r.cube_size as u64;
@@ -73,12 +74,32 @@ pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_
     let face: u64 = (0..super::sizing::probe_levels(r))
         .map(|l| (probe::level_size(r.cube_size, l) as u64).pow(2))
         .sum();
+    let cubes = plan.probes.len() as u64 * plan.slot_count() as u64;
     let probes = if plan.probes.is_empty() {
         0
     } else {
-        plan.probes.len() as u64 * plan.slot_count() as u64 * face * 6 * texel_bytes(PROBE_FORMAT)
+        cubes * face * 6 * texel_bytes(PROBE_FORMAT)
             + cube * probe::depth_layers(strategy) as u64 * texel_bytes(DEPTH_FORMAT)
     };
+    // Lookup "hybrid": R32F min and max pyramids of every face, full mip chains.
+    let pyramids = if r.lookup == crate::scene::Lookup::Hybrid && !plan.probes.is_empty() {
+        let chain: u64 = (0..super::distance::full_levels(r.cube_size))
+            .map(|l| (probe::level_size(r.cube_size, l) as u64).pow(2))
+            .sum();
+        cubes * 6 * 2 * chain * 4
+    } else {
+        0
+    };
+    // Planar probes: an image per planar probe and slot, and one depth image.
+    let planar_count = plan.probes.iter().filter(|p| p.planar.is_some()).count() as u64;
+    let (pw, ph) = plan.planar_extent;
+    let planar = if planar_count > 0 {
+        let texels = pw as u64 * ph as u64;
+        texels * (planar_count * plan.slot_count() as u64 * texel_bytes(PROBE_FORMAT) + texel_bytes(DEPTH_FORMAT))
+    } else {
+        0
+    };
+    let probes = probes + pyramids + planar;
     let pixels = (r.width * r.ssaa) as u64 * (r.height * r.ssaa) as u64;
     // Colour and depth once, a host read-back copy per frame in flight.
     let main = pixels
@@ -145,6 +166,23 @@ pub fn check_limits(
             )));
         }
     }
+    let planar_count = plan.probes.iter().filter(|p| p.planar.is_some()).count();
+    if planar_count > 0 {
+        let (pw, ph) = plan.planar_extent;
+        if pw.max(ph) > limit_2d {
+            return Err(Error::BadInput(format!(
+                "{file}: planar probes of {pw}x{ph} (the output at ssaa {} times planar_scale {}) are above this device's largest image side {limit_2d}",
+                r.ssaa, r.planar_scale
+            )));
+        }
+        let layers = (planar_count * plan.slot_count()) as u32;
+        if layers > info.max_image_array_layers {
+            return Err(Error::BadInput(format!(
+                "{file}: {planar_count} flat mirrors need {layers} planar probe layers; this device allows {} (maxImageArrayLayers)",
+                info.max_image_array_layers
+            )));
+        }
+    }
     let counts = [
         (scene.textures.len(), MAX_TEXTURES, "textures are used"),
         (scene.lights.len(), MAX_LIGHTS, "lights are in the scene"),
@@ -156,7 +194,9 @@ pub fn check_limits(
             )));
         }
     }
-    let samplers = MAX_TEXTURES + 3;
+    // Textures, the two environment samplers, the probes, their distances
+    // and the planar probes.
+    let samplers = MAX_TEXTURES + 5;
     if info.max_per_stage_descriptor_samplers < samplers {
         return Err(Error::NoDevice(format!(
             "{} allows {} samplers per shader stage; cubeflect needs {samplers}",
