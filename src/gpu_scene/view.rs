@@ -111,10 +111,14 @@ impl GpuView {
 
     /// The scene camera, relative to its eye, with near and far from the scene's bounds.
     pub fn main(scene: &Scene) -> GpuView {
+        GpuView::new(scene, scene.camera.eye, GpuView::main_world_to_clip(scene))
+    }
+
+    /// The scene camera's world-to-clip, for positions relative to its eye.
+    pub fn main_world_to_clip(scene: &Scene) -> DMat4 {
         let cam = &scene.camera;
         let aspect = scene.render.width as f64 / scene.render.height as f64;
-        let view_to_clip = view_to_clip(cam.fov_y.to_radians(), aspect, main_depth(scene));
-        GpuView::new(scene, cam.eye, view_to_clip * camera_world_to_view(cam))
+        view_to_clip(cam.fov_y.to_radians(), aspect, main_depth(scene)) * camera_world_to_view(cam)
     }
 }
 

@@ -93,6 +93,7 @@ impl MainTarget {
             render_pass: &self.render_pass,
             framebuffer: &self.framebuffer,
             flip_y: true,
+            area: None,
         };
         let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
         let start = stamper.last();

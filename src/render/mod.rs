@@ -827,7 +827,8 @@ impl Renderer {
                 let at = (p.index, r.number, r.write_slot);
                 // Its camera's own view, the one its mirrors' viewers name.
                 let view = frame_data::planar_view(p.index);
-                self.planar.record(cmd, at, view, calls, &inputs, stamper);
+                self.planar
+                    .record(cmd, at, (view, p.footprint), calls, &inputs, stamper);
                 continue;
             }
             let target = (r.number, r.write_slot, probe.level, probe.depth);

@@ -111,6 +111,8 @@ pub struct ViewTarget<'a> {
     pub framebuffer: &'a Framebuffer,
     /// Negative viewport height: image rows run top to bottom like a photograph.
     pub flip_y: bool,
+    /// Render only this rectangle (None: the whole framebuffer).
+    pub area: Option<vk::Rect2D>,
 }
 
 /// What a view pass draws with: pipelines, the layout, set 0 (the scene) and
@@ -159,7 +161,13 @@ pub fn record_view(
         );
     };
     let graphics = vk::PipelineBindPoint::GRAPHICS;
-    cmd.begin_render_pass(target.render_pass, target.framebuffer, &clear, target.flip_y);
+    cmd.begin_render_pass_in(
+        target.render_pass,
+        target.framebuffer,
+        &clear,
+        target.flip_y,
+        target.area,
+    );
     cmd.bind_sets(graphics, inputs.layout, 0, &inputs.sets, &[]);
     cmd.bind_pipeline(graphics, &inputs.pipelines.sky);
     push(0);

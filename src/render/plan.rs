@@ -81,6 +81,10 @@ pub struct PlanarPlan {
     /// mirrors, the one behind the camera seen in the other.
     pub viewer: Option<usize>,
     pub camera: PlanarCamera,
+    /// The texels to render, `[x0, y0, x1, y1)` in the planar image: the
+    /// mirror's footprint in its viewer's view with a margin, when only that
+    /// view samples it (the others search the whole image). None: all of it.
+    pub footprint: Option<[u32; 4]>,
 }
 
 impl ProbePlan {
@@ -349,6 +353,39 @@ fn needed_faces(scene: &Scene, probes: &[ProbePlan], no_skip: bool) -> Vec<u8> {
     faces
 }
 
+/// The texels of an `extent` image (rows top to bottom) that the mirror
+/// `object` covers in the view (`eye`, `world_to_clip` relative to it), two
+/// texels of margin for the bilinear lookup; None when a vertex lies behind
+/// or near the eye (then the whole image).
+fn footprint(
+    scene: &Scene,
+    object: usize,
+    (eye, world_to_clip): (DVec3, glam::DMat4),
+    extent: (u32, u32),
+) -> Option<[u32; 4]> {
+    let o = &scene.objects[object];
+    let (mut lo, mut hi) = (glam::DVec2::splat(f64::INFINITY), glam::DVec2::splat(f64::NEG_INFINITY));
+    for v in &scene.meshes[o.mesh].vertices {
+        let x = o
+            .object_to_world
+            .transform_point3(DVec3::from_array(v.position.map(f64::from)));
+        let c = world_to_clip * (x - eye).extend(1.0);
+        // Behind or at the eye (or NaN): no footprint.
+        if c.w.is_nan() || c.w <= 1e-9 * (x - eye).length() {
+            return None;
+        }
+        let p = glam::DVec2::new(c.x / c.w * 0.5 + 0.5, 0.5 - c.y / c.w * 0.5);
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let (w, h) = (extent.0 as f64, extent.1 as f64);
+    let x0 = (lo.x * w - 2.0).floor().clamp(0.0, w);
+    let y0 = (lo.y * h - 2.0).floor().clamp(0.0, h);
+    let x1 = (hi.x * w + 2.0).ceil().clamp(0.0, w);
+    let y1 = (hi.y * h + 2.0).ceil().clamp(0.0, h);
+    (x1 > x0 && y1 > y0).then_some([x0 as u32, y0 as u32, x1 as u32, y1 as u32])
+}
+
 /// Per reflector with a plane, the camera its planar probe is rendered for
 /// and that camera mirrored: the main camera when it sees the mirror's
 /// front; else the first planar probe already placed whose camera looks at
@@ -484,6 +521,7 @@ fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
                 probe.centre.y.to_bits(),
                 probe.centre.z.to_bits(),
                 if probe.planar.is_some() { camera } else { 0 },
+                debug_signature(&probe.planar.map(|p| p.footprint)),
             ];
             let mut parts: [Vec<u64>; 6] = std::array::from_fn(|_| own.to_vec());
             let mut independent = [true; 6];
@@ -625,6 +663,7 @@ impl FramePlan {
                         plane,
                         viewer,
                         camera,
+                        footprint: None,
                     }
                 });
                 ProbePlan {
@@ -651,6 +690,34 @@ impl FramePlan {
         for ((probe, faces), stable_after) in probes.iter_mut().zip(faces).zip(stable) {
             probe.faces = faces;
             probe.stable_after = stable_after;
+        }
+        if !options.no_skip {
+            let footprints: Vec<Option<[u32; 4]>> = (0..probes.len())
+                .map(|p| {
+                    let planar = probes[p].planar?;
+                    // Another probe seeing the mirror searches all of its image.
+                    let viewer = planar.viewer;
+                    let bounds = &scene.objects[probes[p].reflector].bounds;
+                    let others = (0..probes.len())
+                        .any(|q| q != p && Some(q) != viewer && probes[q].meets(bounds) & probes[q].faces != 0);
+                    if others {
+                        return None;
+                    }
+                    let view = match viewer.and_then(|q| probes[q].planar) {
+                        Some(q) => (q.camera.eye, q.camera.world_to_clip),
+                        None => (
+                            scene.camera.eye,
+                            crate::gpu_scene::view::GpuView::main_world_to_clip(scene),
+                        ),
+                    };
+                    footprint(scene, probes[p].reflector, view, scene.render.planar_extent())
+                })
+                .collect();
+            for (probe, f) in probes.iter_mut().zip(footprints) {
+                if let Some(planar) = &mut probe.planar {
+                    planar.footprint = f;
+                }
+            }
         }
         let needed = probes
             .iter()
@@ -831,6 +898,10 @@ impl FramePlan {
             .map(|r| {
                 let probe = &self.probes[r.probe];
                 let texels = match probe.planar {
+                    Some(PlanarPlan {
+                        footprint: Some([x0, y0, x1, y1]),
+                        ..
+                    }) => (x1 - x0) as u64 * (y1 - y0) as u64,
                     Some(_) => self.planar_extent.0 as u64 * self.planar_extent.1 as u64,
                     None => (super::probe::level_size(self.cube_size, probe.level) as u64).pow(2),
                 };
@@ -1460,5 +1531,50 @@ mod tests {
         let plan = FramePlan::with_options(&below, &PlanOptions::default());
         assert_eq!(plan.probes[0].faces, 0);
         assert!(plan.renders().all(|(_, r)| r.probe != 0));
+    }
+
+    #[test]
+    fn a_planar_probe_renders_only_its_mirrors_footprint_unless_a_probe_sees_it() {
+        // FLOOR without the mirror ball: only the camera looks at the floor.
+        let alone = FLOOR.replace(
+            "kind = \"mirror\" }\n        [[object]]\n        name = \"below\"",
+            "kind = \"lambert\" }\n        [[object]]\n        name = \"below\"",
+        );
+        let s = scene(&alone, 1);
+        let plan = FramePlan::new(&s);
+        assert_eq!(plan.probes.len(), 1);
+        let planar = plan.probes[0].planar.unwrap();
+        let [x0, y0, x1, y1] = planar.footprint.expect("only the camera sees the floor mirror");
+        let (w, h) = s.render.planar_extent();
+        assert!(x1 <= w && y1 <= h && x0 < x1 && y0 < y1);
+        // The mirror's corners, projected here independently of `footprint`.
+        let view = crate::gpu_scene::view::GpuView::main_world_to_clip(&s);
+        for corner in [[-3.0, 0.0, -3.0], [3.0, 0.0, -3.0], [-3.0, 0.0, 3.0], [3.0, 0.0, 3.0]] {
+            let c = view * (DVec3::from_array(corner) - s.camera.eye).extend(1.0);
+            let (u, v) = ((c.x / c.w * 0.5 + 0.5) * w as f64, (0.5 - c.y / c.w * 0.5) * h as f64);
+            // Off the image, or inside the footprint with a texel to spare.
+            let covered = |a: f64, lo: u32, hi: u32, side: u32| {
+                !(0.0..=side as f64).contains(&a) || (lo as f64 + 1.0..=hi as f64 - 1.0).contains(&a)
+            };
+            assert!(
+                covered(u, x0, x1, w) && covered(v, y0, y1, h),
+                "corner {corner:?} at ({u}, {v}) outside {:?}",
+                planar.footprint
+            );
+        }
+        assert!(
+            ((x1 - x0) * (y1 - y0)) < w * h * 3 / 4,
+            "the floor seen from above covers part of the view: {:?} of {w}x{h}",
+            planar.footprint
+        );
+        let work = plan.work(crate::scene::Strategy::PerFace, 1);
+        assert_eq!(work.texels_rendered, ((x1 - x0) * (y1 - y0)) as u64);
+        // The mirror ball's cube sees the floor and searches all of its image.
+        let both = FramePlan::new(&scene(FLOOR, 1));
+        assert_eq!(both.probes[0].planar.unwrap().footprint, None);
+        // --no-skip renders all of it.
+        let mut all = s.clone();
+        all.render.no_skip = true;
+        assert_eq!(FramePlan::new(&all).probes[0].planar.unwrap().footprint, None);
     }
 }

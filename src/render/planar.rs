@@ -226,13 +226,14 @@ impl PlanarTargets {
     }
 
     /// Records planar probe `index` in `round` into `write_slot`, from view
-    /// `view` with `calls`, timed and labelled "probe NAME round K (planar)".
+    /// `view` with `calls` (only the `footprint` texels when given), timed
+    /// and labelled "probe NAME round K (planar)".
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         cmd: &Cmd<'_>,
         (index, round, write_slot): (usize, u32, usize),
-        view: u32,
+        (view, footprint): (u32, Option<[u32; 4]>),
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
         stamper: &Stamper<'_>,
@@ -245,6 +246,16 @@ impl PlanarTargets {
             framebuffer: &images.framebuffers[write_slot * self.count + index],
             // Rows top to bottom like the main pass: texel (x, y) is pixel (x, y).
             flip_y: true,
+            area: footprint.map(|[x0, y0, x1, y1]| vk::Rect2D {
+                offset: vk::Offset2D {
+                    x: x0 as i32,
+                    y: y0 as i32,
+                },
+                extent: vk::Extent2D {
+                    width: x1 - x0,
+                    height: y1 - y0,
+                },
+            }),
         };
         let calls: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
         let start = stamper.last();

@@ -304,6 +304,7 @@ impl ProbeTargets {
                 render_pass: pass,
                 framebuffer: fb,
                 flip_y: false,
+                area: None,
             };
             let start = stamper.last();
             record_view(cmd, &target, inputs, first, calls, sky, None);
@@ -349,6 +350,7 @@ impl ProbeTargets {
                             render_pass,
                             framebuffer: &framebuffers[cube],
                             flip_y: false,
+                            area: None,
                         };
                         record_view(cmd, &target, inputs, first_view, &all, &SKY_ONCE, None);
                         stamper.pass(cmd, label.clone(), PassKind::Probe, start);

@@ -117,16 +117,31 @@ impl<'a> Cmd<'a> {
         clears: &[vk::ClearValue],
         flip_y: bool,
     ) {
-        let area = vk::Rect2D {
+        self.begin_render_pass_in(pass, framebuffer, clears, flip_y, None);
+    }
+
+    /// As `begin_render_pass`, rendering (and clearing) only `area` when
+    /// given: the viewport still spans the whole framebuffer, the render
+    /// area and the scissor are `area`; what lies outside is left undefined.
+    pub fn begin_render_pass_in(
+        &self,
+        pass: &RenderPass,
+        framebuffer: &Framebuffer,
+        clears: &[vk::ClearValue],
+        flip_y: bool,
+        area: Option<vk::Rect2D>,
+    ) {
+        let full = vk::Rect2D {
             offset: vk::Offset2D::default(),
             extent: framebuffer.extent,
         };
+        let area = area.unwrap_or(full);
         let begin = vk::RenderPassBeginInfo::default()
             .render_pass(pass.raw)
             .framebuffer(framebuffer.raw)
             .render_area(area)
             .clear_values(clears);
-        let (w, h) = (area.extent.width as f32, area.extent.height as f32);
+        let (w, h) = (full.extent.width as f32, full.extent.height as f32);
         let viewport = vk::Viewport {
             x: 0.0,
             y: if flip_y { h } else { 0.0 },
