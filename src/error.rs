@@ -26,6 +26,9 @@ pub enum Error {
     },
     #[error("the validation layer reported {} message(s):\n{}", .0.len(), .0.join("\n"))]
     Validation(Vec<String>),
+    /// A rendered image holds NaN or infinity: a numerical fault, never written out.
+    #[error("{0}")]
+    NotFinite(String),
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
     #[error("cannot encode {}: {message}", path.display())]

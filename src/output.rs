@@ -45,6 +45,12 @@ impl LinearImage {
         self.rgb[(y * self.width + x) as usize]
     }
 
+    /// The first pixel holding NaN or infinity, as an error naming it
+    /// (`what`: the image, e.g. "the main pass of frame 3").
+    pub fn check_finite(&self, what: &str) -> Result<()> {
+        first_not_finite(self.width, self.rgb.iter().map(|p| &p[..]), 3, what)
+    }
+
     pub fn to_srgb8(&self) -> image::RgbImage {
         let bytes = self.rgb.iter().flat_map(|p| p.map(linear_to_srgb8)).collect();
         image::RgbImage::from_raw(self.width, self.height, bytes).expect("buffer size matches the dimensions")
@@ -122,6 +128,29 @@ pub fn resident_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
+/// The first pixel of a `width`-wide image (rows top to bottom, `channels`
+/// a pixel, the colour in the first three) whose colour is NaN or infinite,
+/// as an error naming it and its value.
+pub fn first_not_finite<'a>(
+    width: u32,
+    pixels: impl Iterator<Item = &'a [f32]>,
+    channels: usize,
+    what: &str,
+) -> Result<()> {
+    for (i, p) in pixels.enumerate() {
+        if let Some(c) = p[..channels.min(3)].iter().position(|v| !v.is_finite()) {
+            let (x, y) = (i as u32 % width.max(1), i as u32 / width.max(1));
+            return Err(Error::NotFinite(format!(
+                "{what}: pixel ({x}, {y}) is not finite ({} in channel {}: {:?}); nothing was written",
+                if p[c].is_nan() { "NaN" } else { "infinity" },
+                ["red", "green", "blue"][c],
+                &p[..3]
+            )));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,5 +181,38 @@ mod tests {
             1,
             "no temporary file left behind"
         );
+    }
+
+    #[test]
+    fn the_first_non_finite_pixel_is_named_and_finite_images_pass() {
+        let mut img = LinearImage {
+            width: 3,
+            height: 2,
+            rgb: vec![[0.5; 3]; 6],
+        };
+        img.check_finite("ok").unwrap();
+        img.rgb[4][2] = f32::INFINITY;
+        img.rgb[5][0] = f32::NAN;
+        let e = img.check_finite("the test image").unwrap_err();
+        assert!(matches!(e, Error::NotFinite(_)), "exit 1, not bad input");
+        assert_eq!(
+            e.to_string(),
+            "the test image: pixel (1, 1) is not finite (infinity in channel blue: [0.5, 0.5, inf]); nothing was written"
+        );
+        // Alpha is not colour: the main pass keeps flags there.
+        let rgba = [0.0, 0.0, 0.0, f32::NAN, 0.1, f32::NAN, 0.0, 1.0];
+        let e = first_not_finite(2, rgba.chunks_exact(4), 3, "frame 0")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("frame 0: pixel (1, 0) is not finite (NaN in channel green"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    #[should_panic(expected = "linear_to_srgb8 given NaN")]
+    fn nan_is_never_encoded_as_black() {
+        linear_to_srgb8(f32::NAN);
     }
 }

@@ -1009,8 +1009,8 @@ fn profile_reports_a_planar_probes_pass() {
 
 #[test]
 fn planar_probes_beyond_the_devices_image_side_exit_2() {
-    // 6000 pixels wide is within lavapipe's (and most GPUs') 16384, four
-    // times that is not: refused before anything is allocated.
+    // 9000 pixels wide is within lavapipe's 16384 (and NVIDIA's 32768),
+    // four times that is not: refused before anything is allocated.
     let case = Case::new();
     let scene = repo().join("scenes/floor_mirror.toml");
     let out = case.path("o.png");
@@ -1018,7 +1018,7 @@ fn planar_probes_beyond_the_devices_image_side_exit_2() {
         "render",
         scene.to_str().unwrap(),
         "--width",
-        "6000",
+        "9000",
         "--height",
         "60",
         "--planar-scale",
@@ -1029,7 +1029,7 @@ fn planar_probes_beyond_the_devices_image_side_exit_2() {
     let o = cubeflect(&args, case.dir.path());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("floor_mirror.toml: planar probes of 24000x240"), "{e}");
+    assert!(e.contains("floor_mirror.toml: planar probes of 36000x240"), "{e}");
     assert!(e.contains("above this device's largest image side"), "{e}");
     assert!(!out.exists());
 }

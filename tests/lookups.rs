@@ -156,17 +156,14 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // Against the reference at 64 spp, inside the mirrors (the reference's
     // own mask), like with like: 160x120, 4x supersampled. The room (objects
     // near a mirror in a closed room), two mirror spheres with a box between
-    // them on a textured floor, and the floor mirror (its planar probe: the
-    // hybrid lookup is for cubes, a flat mirror samples its plane's image).
-    // Each with how far ahead of distance hybrid must be (measured minus 1).
+    // them on a textured floor (the floor mirror's planar probe, whatever the
+    // lookup: tests/planar.rs). Each with how far ahead of distance hybrid
+    // must be (measured minus 1).
     for (path, over_distance) in [
         // Measured: hybrid 37.18 dB (29.4% traced), trace 38.04, distance 26.00.
         ("scenes/room.toml", 10.0),
         // Measured: hybrid 37.66 dB (23.3% traced), trace 37.79, distance 28.93.
         ("scenes/two_mirrors.toml", 7.5),
-        // Measured: planar 48.83 dB, trace 48.76, and distance the same 48.83
-        // (the floor's probe is planar whatever the lookup).
-        ("scenes/floor_mirror.toml", -0.01),
     ] {
         let scene = supersampled(path);
         let device = device();
@@ -192,9 +189,9 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
             "{path}: hybrid {hybrid} dB against distance {distance} dB"
         );
         let traced = traced.expect("mirrors in view");
-        let most = if path.contains("floor") { 0.0 } else { 0.6 };
+        // Measured 29.4% and 23.3%.
         assert!(
-            traced <= most && (most == 0.0 || traced > 0.05),
+            traced > 0.05 && traced < 0.4,
             "{path}: {traced} traced: the probe answers most rays, not all"
         );
     }
@@ -208,9 +205,7 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // mirrors show a fine texture at grazing angles (the probe resolves it
     // at its own resolution, the ray at the texture's).
     // Each also against `distance` (against trace too): hybrid must beat it by
-    // the margin given, about the measured one minus 1 dB. On two_mirrors the
-    // two are level: both are limited by the probe's resolution of the
-    // reflected floor.
+    // the margin given, about the measured one minus 1 dB.
     // The share traced is bounded too (measured plus 0.1): a hybrid that
     // traced everything would match trace exactly.
     // Before the march's cones were capped at two levels above the base

@@ -63,7 +63,7 @@ fn the_floor_mirrors_planar_probe_comes_within_a_db_of_tracing() {
     cube.objects[1].probe_kind = ProbeKind::Cube;
     let cube_psnr = against_reference(&cube, &[Lookup::Distance])[0];
     // Measured: planar 48.83 dB, trace 48.76 dB, the cube with distance
-    // 30.6 dB.
+    // 15.19 dB.
     eprintln!("in-mirror PSNR: planar {planar:.2} dB, trace {trace:.2} dB, cube (distance) {cube_psnr:.2} dB");
     assert!(planar >= trace - 1.0, "planar {planar} dB against trace {trace} dB");
     assert!(
@@ -107,12 +107,14 @@ const STRADDLING: &str = r#"
 #[test]
 fn nothing_behind_the_mirror_leaks_into_the_planar_probe() {
     let scene = scene_text("straddling.toml", STRADDLING, &small());
+    let plan = cubeflect::render::plan::FramePlan::new(&scene);
+    assert!(plan.probes[0].planar.is_some(), "the floor mirror gets a planar probe");
     let (planar, _) = shade(&scene, Lookup::Infinite);
     let (traced, frame) = shade(&scene, Lookup::Trace);
     let mask = render_reference(&device(), &scene, 1).unwrap().mirror_mask();
     let m = compare(&planar, &traced, Some(&mask)).unwrap();
-    // Measured 50.4 dB; with the plain near plane (the part below the
-    // mirror drawn into the probe) 21.9 dB.
+    // Measured 78.52 dB; with the plain near plane (the part below the
+    // mirror drawn into the probe) 25.09 dB.
     eprintln!("planar against trace inside the mirror: {:.2} dB", m.psnr);
     assert!(m.psnr >= 45.0, "{:.2} dB", m.psnr);
     assert!(frame.lookups.mirror_pixels > 1000);
@@ -163,14 +165,14 @@ const ACROSS_KINDS: &str = r#"
     material = { kind = "lambert", color = [0.9, 0.15, 0.1] }
 "#;
 
-/// `scene` (validation on) with probes (lookup "distance") and traced, at
-/// each bounce count, inside the mirrors (the reference's mask).
-fn probes_and_trace(scene: &mut Scene, bounces: &[u32]) -> (Vec<RgbImage>, Vec<RgbImage>, RgbImage) {
+/// `scene` (validation on) with probes (`lookup` for the cubes) and traced,
+/// at each bounce count, inside the mirrors (the reference's mask).
+fn probes_and_trace(scene: &mut Scene, lookup: Lookup, bounces: &[u32]) -> (Vec<RgbImage>, Vec<RgbImage>, RgbImage) {
     let mask = render_reference(&device(), scene, 1).unwrap().mirror_mask();
     let (mut probes, mut traced) = (Vec::new(), Vec::new());
     for &b in bounces {
         scene.render.bounces = b;
-        let (image, frame) = shade(scene, Lookup::Distance);
+        let (image, frame) = shade(scene, lookup);
         assert_eq!(frame.rounds.run, b as usize, "the mirrors see each other");
         probes.push(image);
         traced.push(shade(scene, Lookup::Trace).0);
@@ -188,17 +190,52 @@ fn bounces_cross_planar_and_cube_probes() {
     let plan = cubeflect::render::plan::FramePlan::new(&scene);
     let planar: Vec<bool> = plan.probes.iter().map(|p| p.planar.is_some()).collect();
     assert_eq!(planar, [true, true, true, false]);
-    let (probes, traced, mask) = probes_and_trace(&mut scene, &[1, 4]);
-    let one = psnr(&probes[0], &traced[0], &mask);
-    let four = psnr(&probes[1], &traced[1], &mask);
-    // Measured: 41.76 dB at one bounce, 28.78 dB at four (trace reflecting
-    // as often). The walls in each other, the ball in the floor and the
-    // floor in the ball come from the other probes' earlier rounds; a view
-    // a planar probe was not mirrored from searches its image, and misses
-    // what its camera does not see.
-    eprintln!("inside the mirrors against trace: 1 bounce {one:.2} dB, 4 bounces {four:.2} dB");
-    assert!(one >= 40.0, "1 bounce: {one:.2} dB");
-    assert!(four >= 27.0, "4 bounces: {four:.2} dB");
+    // The cubes with distance, and with hybrid (whose probe faces mark
+    // mirrors with a negative distance, in the planar images too).
+    for (lookup, least_one, least_four, least_gain) in [
+        // Measured: 41.76 / 28.78 dB; where deeper reflections show (449
+        // pixels) 14.93 dB with four rounds against 13.30 with one.
+        (Lookup::Distance, 40.0, 27.0, 1.0),
+        // Measured: 52.02 / 29.12 dB; 15.23 against 13.30.
+        (Lookup::Hybrid, 50.0, 27.5, 1.2),
+    ] {
+        let (probes, traced, mask) = probes_and_trace(&mut scene, lookup, &[1, 4]);
+        let one = psnr(&probes[0], &traced[0], &mask);
+        let four = psnr(&probes[1], &traced[1], &mask);
+        let deeper = deeper_mask(&traced, &mask);
+        let rounds = psnr(&probes[1], &traced[1], &deeper.0);
+        let no_rounds = psnr(&probes[0], &traced[1], &deeper.0);
+        // The walls in each other, the ball in the floor and the floor in
+        // the ball come from the other probes' earlier rounds; a view a
+        // planar probe was not mirrored from searches its image, and misses
+        // what its camera does not see.
+        eprintln!(
+            "{lookup:?}: inside the mirrors against trace: 1 bounce {one:.2} dB, 4 bounces {four:.2} dB; \
+             where deeper reflections show ({} pixels): 4 rounds {rounds:.2} dB, 1 round {no_rounds:.2} dB",
+            deeper.1
+        );
+        assert!(one >= least_one, "{lookup:?}, 1 bounce: {one:.2} dB");
+        assert!(four >= least_four, "{lookup:?}, 4 bounces: {four:.2} dB");
+        assert!(
+            rounds >= no_rounds + least_gain,
+            "{lookup:?}: the rounds must add what trace's extra reflections show: {rounds:.2} against {no_rounds:.2} dB"
+        );
+    }
+}
+
+/// Mirror pixels whose traced colour changes by more than 8/255 from the
+/// first bounce count to the second: where deeper reflections show (and how many).
+fn deeper_mask(traced: &[RgbImage], mask: &RgbImage) -> (RgbImage, usize) {
+    let mut deeper = RgbImage::new(mask.width(), mask.height());
+    let mut n = 0;
+    for (x, y, m) in mask.enumerate_pixels() {
+        let (a, b) = (traced[0].get_pixel(x, y), traced[1].get_pixel(x, y));
+        if m[0] > 0 && (0..3).any(|c| a[c].abs_diff(b[c]) > 8) {
+            deeper.put_pixel(x, y, image::Rgb([255; 3]));
+            n += 1;
+        }
+    }
+    (deeper, n)
 }
 
 /// Two facing planar mirrors with a ball between them; the camera between
@@ -250,18 +287,8 @@ fn facing_planar_mirrors_show_reflections_of_reflections() {
         [None, Some(0)],
         "the mirror behind the camera is rendered for the other's camera"
     );
-    let (probes, traced, mask) = probes_and_trace(&mut scene, &[1, 4]);
-    // Where the deeper reflections show: mirror pixels whose traced colour
-    // changes by more than 8/255 from one bounce to four.
-    let mut deeper = RgbImage::new(mask.width(), mask.height());
-    let mut n = 0;
-    for (x, y, m) in mask.enumerate_pixels() {
-        let (a, b) = (traced[0].get_pixel(x, y), traced[1].get_pixel(x, y));
-        if m[0] > 0 && (0..3).any(|c| a[c].abs_diff(b[c]) > 8) {
-            deeper.put_pixel(x, y, image::Rgb([255; 3]));
-            n += 1;
-        }
-    }
+    let (probes, traced, mask) = probes_and_trace(&mut scene, Lookup::Distance, &[1, 4]);
+    let (deeper, n) = deeper_mask(&traced, &mask);
     let four = psnr(&probes[1], &traced[1], &mask);
     let rounds = psnr(&probes[1], &traced[1], &deeper);
     let no_rounds = psnr(&probes[0], &traced[1], &deeper);
@@ -302,7 +329,7 @@ fn a_planar_probe_re_renders_when_the_camera_moves_and_matches_no_skip() {
     scene.camera.base_eye = scene.camera.eye;
     // Two frames at one pose, then two more poses.
     let times = [0.0, 0.0, 0.5, 1.0];
-    let run = |no_skip: bool| {
+    let run = |scene: &Scene, no_skip: bool| {
         let device = device();
         let mut s = scene.clone();
         s.render.no_skip = no_skip;
@@ -317,7 +344,15 @@ fn a_planar_probe_re_renders_when_the_camera_moves_and_matches_no_skip() {
         device.check_validation().unwrap_or_else(|e| panic!("{e}"));
         out
     };
-    let (skip, all) = (run(false), run(true));
+    let (skip, all) = (run(&scene, false), run(&scene, true));
+    // At half the output's resolution the planar image is filtered: the
+    // footprint's margin must still cover the bilinear lookups.
+    scene.render.planar_scale = 0.5;
+    let (half_skip, half_all) = (run(&scene, false), run(&scene, true));
+    for (i, (a, b)) in half_skip.iter().zip(&half_all).enumerate() {
+        let d = max_difference(&a.image(), &b.image());
+        assert!(d <= 1, "planar_scale 0.5, frame {i}: differs by {d}/255 from --no-skip");
+    }
     let rendered: Vec<usize> = skip.iter().map(|f| f.faces_rendered).collect();
     assert_eq!(
         rendered,

@@ -284,6 +284,7 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
     float t_max = frame.scene.y * 2.0;
     float t0 = 0.0;
     float f0 = 3.0e38;
+    // The stored distance is |alpha|: with lookup "hybrid" mirrors store it negated.
     for (int k = 1; k <= STEPS; ++k) {
         float s = float(k) / float(STEPS);
         float t1 = t_max * s * s;
@@ -292,13 +293,13 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
         if (!inside) {
             break;
         }
-        float f1 = textureLod(planar_probes, vec3(uv, layer), 0.0).a - length(q);
+        float f1 = abs(textureLod(planar_probes, vec3(uv, layer), 0.0).a) - length(q);
         if (f1 <= 0.0 && f0 > 0.0) {
             for (int i = 0; i < REFINE; ++i) {
                 float tm = f0 > 1.0e38 ? 0.5 * (t0 + t1) : t0 + (t1 - t0) * f0 / (f0 - f1);
                 vec3 qm = x + r * tm;
                 vec2 um = planar_uv(view, qm, inside);
-                float fm = textureLod(planar_probes, vec3(um, layer), 0.0).a - length(qm);
+                float fm = abs(textureLod(planar_probes, vec3(um, layer), 0.0).a) - length(qm);
                 if (fm > 0.0) {
                     t0 = tm;
                     f0 = fm;

@@ -402,12 +402,14 @@ pub fn render_reference_with(device: &Arc<Device>, scene: &Scene, spp: u32, back
     let n = spp as f32;
     let rgb = sums.chunks_exact(4).map(|p| [p[0] / n, p[1] / n, p[2] / n]).collect();
     let mirror_coverage = sums.chunks_exact(4).map(|p| p[3] / n).collect();
+    let image = LinearImage {
+        width: w,
+        height: h,
+        rgb,
+    };
+    image.check_finite(&format!("the reference ({w}x{h}, {spp} spp)"))?;
     Ok(Reference {
-        image: LinearImage {
-            width: w,
-            height: h,
-            rgb,
-        },
+        image,
         mirror_coverage,
         triangles: bvh.triangles.len(),
         seconds,

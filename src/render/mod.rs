@@ -776,6 +776,14 @@ impl Renderer {
             };
         }
         let rgba = main_pass::pixels(&slot.readback);
+        let what = format!(
+            "frame {} (the main pass at {}x{}, {}x supersampled)",
+            self.finished - 1,
+            self.main.width,
+            self.main.height,
+            p.ssaa
+        );
+        crate::output::first_not_finite(self.main.width, rgba.chunks_exact(4), 3, &what)?;
         Ok(Frame {
             width: self.main.width,
             height: self.main.height,

@@ -695,11 +695,13 @@ impl FramePlan {
             let footprints: Vec<Option<[u32; 4]>> = (0..probes.len())
                 .map(|p| {
                     let planar = probes[p].planar?;
-                    // Another probe seeing the mirror searches all of its image.
+                    // Another probe seeing the mirror searches all of its image
+                    // (from round 2 on: round 1's mirrors show the environment).
                     let viewer = planar.viewer;
                     let bounds = &scene.objects[probes[p].reflector].bounds;
-                    let others = (0..probes.len())
-                        .any(|q| q != p && Some(q) != viewer && probes[q].meets(bounds) & probes[q].faces != 0);
+                    let others = bounces >= 2
+                        && (0..probes.len())
+                            .any(|q| q != p && Some(q) != viewer && probes[q].meets(bounds) & probes[q].faces != 0);
                     if others {
                         return None;
                     }
@@ -1569,12 +1571,59 @@ mod tests {
         );
         let work = plan.work(crate::scene::Strategy::PerFace, 1);
         assert_eq!(work.texels_rendered, ((x1 - x0) * (y1 - y0)) as u64);
-        // The mirror ball's cube sees the floor and searches all of its image.
-        let both = FramePlan::new(&scene(FLOOR, 1));
+        // The mirror ball's cube sees the floor and, from round 2 on,
+        // searches all of its image; in one bounce it shows the environment.
+        let both = FramePlan::new(&scene(FLOOR, 2));
         assert_eq!(both.probes[0].planar.unwrap().footprint, None);
+        let one = FramePlan::new(&scene(FLOOR, 1));
+        assert!(one.probes[0].planar.unwrap().footprint.is_some());
         // --no-skip renders all of it.
         let mut all = s.clone();
         all.render.no_skip = true;
         assert_eq!(FramePlan::new(&all).probes[0].planar.unwrap().footprint, None);
+    }
+
+    #[test]
+    fn of_two_facing_planar_mirrors_the_one_behind_the_camera_is_rendered_for_the_others_camera() {
+        let text = r#"
+            [camera]
+            eye = [0.5, 1.0, 2.0]
+            target = [0.0, 1.0, -3.0]
+            [[object]]
+            name = "back mirror"
+            mesh = "plane"
+            translate = [0.0, 1.0, -3.0]
+            rotate = [90.0, 0.0, 0.0]
+            material = { kind = "mirror" }
+            [[object]]
+            name = "front mirror"
+            mesh = "plane"
+            translate = [0.0, 1.0, 3.0]
+            rotate = [-90.0, 0.0, 0.0]
+            material = { kind = "mirror" }
+        "#;
+        let s = scene(text, 3);
+        let plan = FramePlan::new(&s);
+        let (back, front) = (plan.probes[0].planar.unwrap(), plan.probes[1].planar.unwrap());
+        assert_eq!((back.viewer, front.viewer), (None, Some(0)));
+        // The back mirror's camera: the eye mirrored in z = -3, seeing
+        // through one reflection; the front one's: that mirrored in z = 3.
+        assert!((back.camera.eye - DVec3::new(0.5, 1.0, -8.0)).length() < 1e-9);
+        assert!((front.camera.eye - DVec3::new(0.5, 1.0, 14.0)).length() < 1e-9);
+        assert!(back.camera.view.determinant() < 0.0 && front.camera.view.determinant() > 0.0);
+        // A point on the front mirror projects in its image where the back
+        // mirror's camera sees it.
+        let x = DVec3::new(0.3, 1.2, 3.0);
+        let ndc = |m: glam::DMat4, eye: DVec3| {
+            let c = m * (x - eye).extend(1.0);
+            glam::DVec2::new(c.x / c.w, c.y / c.w)
+        };
+        let seen = ndc(back.camera.world_to_clip, back.camera.eye);
+        let stored = ndc(front.camera.world_to_clip, front.camera.eye);
+        assert!((seen - stored).length() < 1e-9, "{seen} against {stored}");
+        // Both are needed, and each round renders both (they see each other).
+        assert_eq!((plan.probes[0].faces, plan.probes[1].faces), (1, 1));
+        assert_eq!(plan.rounds.len(), 3);
+        assert!(plan.rounds.iter().all(|r| r.renders.len() == 2));
     }
 }

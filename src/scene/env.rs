@@ -58,9 +58,15 @@ pub fn srgb_to_linear(c: u8) -> f64 {
     }
 }
 
-/// Linear to sRGB 8-bit, rounded; clamps to [0, 1] first (NaN becomes 0).
+/// Linear to sRGB 8-bit, rounded; clamps to [0, 1] first.
+/// Images are checked for NaN before they are encoded (`first_not_finite`):
+/// a NaN here is a bug, not a black pixel.
 pub fn linear_to_srgb8(x: f32) -> u8 {
-    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
+    assert!(
+        !x.is_nan(),
+        "linear_to_srgb8 given NaN: images are checked for it first"
+    );
+    let x = x.clamp(0.0, 1.0);
     let s = if x <= 0.003_130_8 {
         x * 12.92
     } else {

@@ -442,7 +442,6 @@ fn srgb_round_trips() {
     for v in 0..=255u8 {
         assert_eq!(env::linear_to_srgb8(env::srgb_to_linear(v) as f32), v);
     }
-    assert_eq!(env::linear_to_srgb8(f32::NAN), 0);
     assert_eq!(env::linear_to_srgb8(f32::INFINITY), 255);
 }
 
