@@ -9,6 +9,7 @@ layout(location = 0) out vec4 out_color;
 void main() {
     // Depth 1 is the near plane in reversed Z: the best-conditioned point on the ray.
     vec4 p = views[v_view].clip_to_world * vec4(v_ndc, 1.0, 1.0);
-    // Alpha: the distance lookup's "infinitely far" (the largest half float).
+    // Alpha: the distance lookup's "infinitely far" (the largest half float,
+    // 65504 scene diagonals).
     out_color = vec4(env_radiance(normalize(p.xyz / p.w)), 65504.0);
 }

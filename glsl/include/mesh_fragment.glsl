@@ -2,7 +2,8 @@
 // Fresnel). A mirror looks its probe up by `lookup` (a planar probe its own
 // way, planar_reflection); with TRACE defined (the
 // main pass of lookups "trace" and "hybrid") it can trace the ray instead. In
-// probe faces alpha holds the distance from the view origin, which the
+// probe faces alpha holds the distance from the view origin (in scene
+// diagonals), which the
 // distance lookup searches (negated on mirrors with "hybrid"); in the main
 // view it says how a mirror pixel was shaded (LOOKED_UP, TRACED).
 #include "raster.glsl"
@@ -48,17 +49,17 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
     float t_max = frame.scene.y * 2.0;
     float t0 = 0.0;
-    float f0 = sample_probe4(slot, d.params.w, x).a - length(x);
+    float f0 = sample_probe4(slot, d.params.w, x).a * frame.scene.y - length(x);
     for (int k = 1; k <= STEPS; ++k) {
         float s = float(k) / float(STEPS);
         float t1 = t_max * s * s;
         vec3 q = x + r * t1;
-        float f1 = sample_probe4(slot, d.params.w, q).a - length(q);
+        float f1 = sample_probe4(slot, d.params.w, q).a * frame.scene.y - length(q);
         if (f1 <= 0.0 && f0 > 0.0) {
             for (int i = 0; i < REFINE; ++i) {
                 float tm = t0 + (t1 - t0) * f0 / (f0 - f1);
                 vec3 qm = x + r * tm;
-                float fm = sample_probe4(slot, d.params.w, qm).a - length(qm);
+                float fm = sample_probe4(slot, d.params.w, qm).a * frame.scene.y - length(qm);
                 if (fm > 0.0) {
                     t0 = tm;
                     f0 = fm;
@@ -293,13 +294,13 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
         if (!inside) {
             break;
         }
-        float f1 = abs(textureLod(planar_probes, vec3(uv, layer), 0.0).a) - length(q);
+        float f1 = abs(textureLod(planar_probes, vec3(uv, layer), 0.0).a) * frame.scene.y - length(q);
         if (f1 <= 0.0 && f0 > 0.0) {
             for (int i = 0; i < REFINE; ++i) {
                 float tm = f0 > 1.0e38 ? 0.5 * (t0 + t1) : t0 + (t1 - t0) * f0 / (f0 - f1);
                 vec3 qm = x + r * tm;
                 vec2 um = planar_uv(view, qm, inside);
-                float fm = abs(textureLod(planar_probes, vec3(um, layer), 0.0).a) - length(qm);
+                float fm = abs(textureLod(planar_probes, vec3(um, layer), 0.0).a) * frame.scene.y - length(qm);
                 if (fm > 0.0) {
                     t0 = tm;
                     f0 = fm;
@@ -394,7 +395,9 @@ void main() {
     // Probe faces keep the distance from their centre in alpha (lookup
     // "distance"; "hybrid" negates it on mirrors); the main view says how
     // each mirror pixel was shaded.
-    float away = length(v_position);
+    // In units of the scene's diagonal: half floats keep their relative
+    // precision at any scene scale (and do not overflow past 65504 units).
+    float away = length(v_position) / frame.scene.y;
     bool marked = m.params.x == MATERIAL_MIRROR && frame.scene.z > 0.5;
     out_color = vec4(c, v_view == 0u ? g_lookup : (marked ? -away : away));
 }

@@ -36,7 +36,8 @@ layout(set = SET_TECHNIQUE, binding = BINDING_DISTANCES) uniform sampler2DArray 
 
 // The planar probes of the slot this pass reads, one layer each: the scene
 // from the main camera mirrored in each one's plane (alpha: the distance
-// from that mirrored eye; the sky 65504), rows top to bottom like the main view.
+// from that mirrored eye in scene diagonals; the sky 65504), rows top to
+// bottom like the main view.
 layout(set = SET_TECHNIQUE, binding = BINDING_PLANAR) uniform sampler2DArray planar_probes;
 
 layout(push_constant) uniform Push {

@@ -1,0 +1,180 @@
+//! Numerical stability on the GPU, validation on: one scene moved far from
+//! the origin and scaled from the very small to the very large renders the
+//! same picture with every lookup; rendering twice gives the same bits.
+
+mod common;
+use common::*;
+use cubeflect::output::LinearImage;
+use cubeflect::render::Renderer;
+use cubeflect::scene::{Lookup, Scene, Strategy};
+
+/// A mirror sphere and a flat floor mirror (a cube probe and a planar one)
+/// among lit objects, a point light among them: every position offset by
+/// `offset` (camera included) and every length scaled by `scale` (the point
+/// light's intensity by scale^2, so that what it lights stays as bright).
+fn scene(offset: f64, scale: f64, lookup: Lookup) -> Scene {
+    let p = |x: f64, y: f64, z: f64| {
+        format!(
+            "[{:?}, {:?}, {:?}]",
+            offset + x * scale,
+            offset + y * scale,
+            offset + z * scale
+        )
+    };
+    let s = |v: f64| format!("{:?}", v * scale);
+    let ground_scale = format!("[{}, 1.0, {}]", s(8.0), s(8.0));
+    let floor_scale = format!("[{}, 1.0, {}]", s(1.5), s(1.5));
+    let text = format!(
+        r#"
+        [camera]
+        eye = {eye}
+        target = {target}
+        fov_y = 45.0
+        [render]
+        width = 96
+        height = 72
+        cube_size = 64
+        bounces = 2
+        [environment]
+        color = [0.3, 0.5, 0.8]
+        [[light]]
+        kind = "directional"
+        direction = [-0.4, -1.0, -0.5]
+        [[light]]
+        kind = "point"
+        position = {light}
+        intensity = {intensity:?}
+        [[object]]
+        name = "ground"
+        mesh = "plane"
+        translate = {ground}
+        scale = {ground_scale}
+        material = {{ kind = "lambert", color = [0.6, 0.6, 0.55] }}
+        [[object]]
+        name = "floor mirror"
+        mesh = "plane"
+        translate = {floor}
+        scale = {floor_scale}
+        material = {{ kind = "mirror", tint = [0.9, 0.9, 0.9] }}
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        translate = {ball}
+        scale = {ball_scale}
+        material = {{ kind = "mirror" }}
+        [[object]]
+        name = "red box"
+        mesh = "cube"
+        translate = {red}
+        rotate = [0.0, 30.0, 0.0]
+        scale = {box_scale}
+        material = {{ kind = "lambert", color = [0.85, 0.12, 0.1] }}
+        [[object]]
+        name = "green box"
+        mesh = "cube"
+        translate = {green}
+        scale = {box_scale}
+        material = {{ kind = "unlit", color = [0.1, 0.7, 0.2] }}
+        "#,
+        eye = p(0.5, 2.0, 6.0),
+        target = p(0.0, 0.6, 0.0),
+        light = p(1.0, 3.0, 2.0),
+        intensity = 4.0 * scale * scale,
+        ground = p(0.0, -0.01, 0.0),
+        ground_scale = ground_scale,
+        floor = p(-1.0, 0.0, 0.5),
+        floor_scale = floor_scale,
+        ball = p(1.0, 1.0, 0.0),
+        ball_scale = s(0.8),
+        red = p(-1.2, 0.5, -1.5),
+        green = p(2.2, 0.4, 1.0),
+        box_scale = s(0.4),
+    );
+    let mut scene = scene_text("stress.toml", &text, &small());
+    scene.render.lookup = lookup;
+    scene
+}
+
+fn render_once(scene: &Scene) -> LinearImage {
+    let device = device();
+    let mut renderer = Renderer::new(&device, scene).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(scene).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    frame.image()
+}
+
+fn psnr(a: &LinearImage, b: &LinearImage) -> f64 {
+    cubeflect::metrics::compare(&a.to_srgb8(), &b.to_srgb8(), None)
+        .unwrap()
+        .psnr
+}
+
+const LOOKUPS: [Lookup; 5] = [
+    Lookup::Infinite,
+    Lookup::Box,
+    Lookup::Distance,
+    Lookup::Hybrid,
+    Lookup::Trace,
+];
+
+#[test]
+fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
+    // Measured: identical pictures (infinite dB) at 1e3, 1e5 and 1e7 with
+    // every lookup; at 1e12 infinite / box / distance / hybrid / trace
+    // 84.9 / 83.7 / 84.3 / 86.2 / 89.7 dB.
+    for lookup in LOOKUPS {
+        let base = render_once(&scene(0.0, 1.0, lookup));
+        for offset in [1e3, 1e5, 1e7, 1e12] {
+            let moved = render_once(&scene(offset, 1.0, lookup));
+            let db = psnr(&moved, &base);
+            eprintln!("{lookup:?} offset {offset:e}: {db:.2} dB");
+            assert!(db >= 50.0, "{lookup:?} at {offset:e} from the origin: {db:.2} dB");
+        }
+    }
+}
+
+#[test]
+fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
+    // Measured: identical pictures (infinite dB) at every scale with every
+    // lookup but box, 95.7 dB at 1e-6, 1e3 and 1e6. Before probes stored
+    // distances in scene diagonals, 1e6 gave 47.7 dB: past 65504 units the
+    // half-float distances overflowed (the floor mirror seen in the ball
+    // showed the sky).
+    for lookup in LOOKUPS {
+        let base = render_once(&scene(0.0, 1.0, lookup));
+        for scale in [1e-6, 1e-3, 1e3, 1e6] {
+            let scaled = render_once(&scene(0.0, scale, lookup));
+            let db = psnr(&scaled, &base);
+            eprintln!("{lookup:?} scale {scale:e}: {db:.2} dB");
+            assert!(db >= 50.0, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
+        }
+    }
+}
+
+#[test]
+fn rendering_twice_gives_the_same_bits_with_every_strategy_and_lookup() {
+    for strategy in [Strategy::PerFace, Strategy::Multiview, Strategy::Layered] {
+        for lookup in LOOKUPS {
+            let mut s = scene(0.0, 1.0, lookup);
+            s.render.strategy = strategy;
+            let device = device();
+            let run = || {
+                let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+                let first = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
+                // And the same renderer again, from its probes' second frame.
+                renderer.forget_probes();
+                let again = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
+                (first.rgba, again.rgba)
+            };
+            let (a, a2) = run();
+            let (b, _) = run();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&a) == bits(&b), "{strategy:?} {lookup:?}: two renderers differ");
+            assert!(
+                bits(&a) == bits(&a2),
+                "{strategy:?} {lookup:?}: a frame rendered again differs"
+            );
+            device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+}
