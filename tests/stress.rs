@@ -178,3 +178,122 @@ fn rendering_twice_gives_the_same_bits_with_every_strategy_and_lookup() {
         }
     }
 }
+
+/// A floor and a few lit objects around whatever `mirrors` adds.
+fn awkward(camera: &str, mirrors: &str, bounces: u32) -> String {
+    format!(
+        "{camera}\n[render]\nwidth = 64\nheight = 48\ncube_size = 32\nbounces = {bounces}\n\
+         [environment]\ncolor = [0.3, 0.5, 0.8]\n\
+         [[light]]\nkind = \"point\"\nposition = [1.0, 3.0, 2.0]\nintensity = 5.0\n\
+         [[object]]\nmesh = \"plane\"\ntranslate = [0.0, -1.5, 0.0]\nscale = 6.0\nmaterial = {{ kind = \"lambert\", color = [0.6, 0.6, 0.5] }}\n\
+         [[object]]\nmesh = \"cube\"\ntranslate = [-2.5, -1.0, -1.0]\nscale = 0.5\nmaterial = {{ kind = \"lambert\", color = [0.8, 0.1, 0.1] }}\n\
+         {mirrors}"
+    )
+}
+
+fn mirror(mesh: &str, at: [f64; 3], scale: f64, extra: &str) -> String {
+    format!("[[object]]\nmesh = \"{mesh}\"\ntranslate = {at:?}\nscale = {scale:?}\nmaterial = {{ kind = \"mirror\" }}\n{extra}\n")
+}
+
+#[test]
+fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
+    let look = |eye: [f64; 3], target: [f64; 3]| format!("[camera]\neye = {eye:?}\ntarget = {target:?}\nfov_y = 50.0");
+    let dir = tempfile::tempdir().unwrap();
+    // Degenerate triangles (repeated and collinear vertices) and zero normals.
+    let obj = dir.path().join("degenerate.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvn 0 0 0\nvn 0 0 1\n\
+         f 1//1 2//1 3//1\nf 1//2 1//2 2//2\nf 1//2 2//2 4//2\nf 1//1 2//2 3//1\n",
+    )
+    .unwrap();
+    let cases = [
+        (
+            "two mirrors nearly touching",
+            awkward(
+                &look([0.0, 1.0, 6.0], [0.0, 0.0, 0.0]),
+                &(mirror("sphere", [-1.0000001, 0.0, 0.0], 1.0, "")
+                    + &mirror("sphere", [1.0000001, 0.0, 0.0], 1.0, "")),
+                3,
+            ),
+        ),
+        // A hair: 1e-4 of the mirror's radius, 1e-5 of the scene (nearer
+        // than far / 1e6 the near plane clips: reversed-Z D32 keeps its
+        // precision over that range, src/gpu_scene/camera.rs).
+        (
+            "the camera a hair outside a mirror",
+            awkward(
+                &look([0.0, 0.0, 1.0001], [0.0, 0.0, -5.0]),
+                &mirror("sphere", [0.0, 0.0, 0.0], 1.0, ""),
+                2,
+            ),
+        ),
+        (
+            "a mirror one pixel wide",
+            awkward(
+                &look([0.0, 0.0, 6.0], [0.0, 0.0, 0.0]),
+                &mirror("sphere", [0.0, 0.0, -20.0], 0.05, ""),
+                2,
+            ),
+        ),
+        (
+            "a mirror filling the view",
+            awkward(
+                &look([0.0, 0.0, 1.2], [0.0, 0.0, 0.0]),
+                &mirror("sphere", [0.0, 0.0, 0.0], 1.0, ""),
+                2,
+            ),
+        ),
+        (
+            "a mirror inside another's bounds",
+            awkward(
+                &look([0.0, 1.0, 6.0], [0.0, 0.0, 0.0]),
+                &(mirror("sphere", [0.0, 0.0, 0.0], 1.5, "") + &mirror("sphere", [1.2, 1.2, 0.0], 0.2, "")),
+                3,
+            ),
+        ),
+        (
+            "a plane mirror with a cube probe on its own surface",
+            awkward(
+                &look([0.0, 2.0, 5.0], [0.0, 0.0, 0.0]),
+                &mirror("plane", [0.0, -1.0, 0.0], 2.0, "probe = { kind = \"cube\" }"),
+                2,
+            ),
+        ),
+        (
+            "an OBJ mirror of degenerate triangles and zero normals",
+            awkward(
+                &look([0.5, 0.5, 4.0], [0.5, 0.5, 0.0]),
+                &mirror(&obj.display().to_string(), [0.0, 0.0, 0.0], 1.0, ""),
+                2,
+            ),
+        ),
+        (
+            "32 bounces between untinted mirrors",
+            awkward(
+                &look([0.0, 0.5, 1.0], [2.0, 0.0, 0.0]),
+                &(mirror("sphere", [-2.0, 0.0, 0.0], 1.0, "") + &mirror("sphere", [2.0, 0.0, 0.0], 1.0, "")),
+                32,
+            ),
+        ),
+    ];
+    for (what, text) in &cases {
+        for lookup in LOOKUPS {
+            let mut scene = scene_text("awkward.toml", text, &Default::default());
+            scene.render.lookup = lookup;
+            let device = device();
+            let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{what}, {lookup:?}: {e}"));
+            // `render` refuses a frame with NaN or infinity, naming the pixel.
+            let frame = renderer
+                .render(&scene)
+                .unwrap_or_else(|e| panic!("{what}, {lookup:?}: {e}"));
+            device
+                .check_validation()
+                .unwrap_or_else(|e| panic!("{what}, {lookup:?}: {e}"));
+            assert!(
+                frame.lookups.mirror_pixels > 0 || what.contains("one pixel"),
+                "{what}: the mirror is in view"
+            );
+        }
+    }
+}

@@ -125,17 +125,14 @@ impl Builder<'_> {
             base_eye: eye,
             orbit,
         };
-        if orbit.is_some() {
-            // The orbiting eye must never reach the target or line up with `up`.
-            for i in 0..64 {
-                let p = orbit.map_or(eye, |o| o.at(o.period * i as f64 / 64.0).transform_point3(eye));
-                let fwd = target - p;
-                if fwd.length() <= 1e-9 || fwd.normalize().cross(up.normalize()).length() < 1e-6 {
-                    return Err(self.loc.at(
-                        c.span(),
-                        "the camera's orbit takes the eye onto the target or along the up vector",
-                    ));
-                }
+        if let Some(o) = &orbit {
+            // The orbiting eye must never reach the target or line up with
+            // `up`, at any angle (checked exactly, not at samples).
+            if !super::animate::orbit_keeps_pose(o, eye, target, up, 1e-6) {
+                return Err(self.loc.at(
+                    c.span(),
+                    "the camera's orbit takes the eye onto the target or along the up vector",
+                ));
             }
         }
         Ok(camera)
