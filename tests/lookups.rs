@@ -216,7 +216,7 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         ("scenes/room.toml", 42.5, 17.0, 0.40),    // measured 44.52, 29.4%; distance 26.13
         ("scenes/default.toml", 47.5, 22.0, 0.36), // measured 49.58, 25.6%; distance 25.78
         ("scenes/two_mirrors.toml", 46.0, 18.0, 0.34), // measured 48.10, 23.3%; distance 29.08
-        ("scenes/facing_mirrors.toml", 62.5, 32.0, 0.17), // measured 64.94, 6.9%; distance 31.89
+        ("scenes/facing_mirrors.toml", 61.0, 30.0, 0.17), // measured 63.06, 6.9%; distance 31.89
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);

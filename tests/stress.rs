@@ -269,6 +269,16 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
             ),
         ),
         (
+            // Its normal matrix holds 1e39, beyond f32 (frame_data scales it;
+            // lavapipe happens to render it finite even unscaled).
+            "a mirror sphere flattened by 1e-39 into a disc",
+            awkward(
+                &look([0.0, 2.0, 3.0], [0.0, 0.0, 0.0]),
+                "[[object]]\nmesh = \"sphere\"\nscale = [1.0, 1e-39, 1.0]\nmaterial = { kind = \"mirror\" }\n",
+                2,
+            ),
+        ),
+        (
             "32 bounces between untinted mirrors",
             awkward(
                 &look([0.0, 0.5, 1.0], [2.0, 0.0, 0.0]),
@@ -295,5 +305,42 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
                 "{what}: the mirror is in view"
             );
         }
+    }
+}
+
+#[test]
+fn a_millimetre_mirror_in_a_kilometre_scene_traces_its_own_reflections() {
+    // Two mirror spheres of 1 mm radius 3 mm apart, seen from 2 cm; with a
+    // far-off plane the scene is a kilometre across. A reflected ray that
+    // started 1e-5 scene diagonals (1 cm) off the surface would pass the
+    // other sphere: its reflection in each would vanish. The picture must
+    // not depend on that far plane (whose back is all anything sees).
+    let text = |far: bool| {
+        let mut t = String::from(
+            "[camera]\neye = [0.0, 0.004, 0.02]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 30.0\n\
+             [render]\nbounces = 2\n[environment]\ncolor = [0.3, 0.5, 0.8]\n\
+             [[object]]\nmesh = \"sphere\"\ntranslate = [-0.0015, 0.0, 0.0]\nscale = 0.001\nmaterial = { kind = \"mirror\" }\n\
+             [[object]]\nmesh = \"sphere\"\ntranslate = [0.0015, 0.0, 0.0]\nscale = 0.001\nmaterial = { kind = \"mirror\", tint = [1.0, 0.6, 0.6] }\n\
+             [[object]]\nmesh = \"cube\"\ntranslate = [0.0, -0.004, 0.0]\nscale = 0.002\nmaterial = { kind = \"unlit\", color = [0.1, 0.8, 0.2] }\n",
+        );
+        if far {
+            // A kilometre below, facing down: its back is all anything sees, and
+            // backs are not drawn or hit.
+            t.push_str("[[object]]\nmesh = \"plane\"\ntranslate = [0.0, -1000.0, 0.0]\nrotate = [180.0, 0.0, 0.0]\nscale = 10.0\nmaterial = { kind = \"unlit\" }\n");
+        }
+        t
+    };
+    let near = scene_text("mm.toml", &text(false), &small());
+    let far = scene_text("mm.toml", &text(true), &small());
+    assert!((far.bounds().max - far.bounds().min).length() > 1000.0);
+    for lookup in [Lookup::Trace, Lookup::Hybrid] {
+        let (mut a, mut b) = (near.clone(), far.clone());
+        a.render.lookup = lookup;
+        b.render.lookup = lookup;
+        let db = psnr(&render_once(&b), &render_once(&a));
+        // Measured: identical (infinite dB) with both; with the offset of
+        // 1e-5 scene diagonals trace gave 33.5 dB.
+        eprintln!("{lookup:?}: {db:.2} dB");
+        assert!(db >= 45.0, "{lookup:?}: the far plane changed the mirrors: {db:.2} dB");
     }
 }

@@ -14,7 +14,7 @@ layout(std140, set = SET_SCENE, binding = BINDING_FRAME) uniform Frame {
     ivec4 env_kind;   // x: ENV_COLOR, ENV_EQUIRECT or ENV_FACES
     vec4 env_color;   // rgb: the constant environment
     vec4 sh[9];       // rgb: SH projection of the environment's radiance
-    vec4 scene;       // x: traced rays start this far off a surface; y: scene diagonal
+    vec4 scene;       // x: 1e-5 scene diagonals; y: scene diagonal; z: 1 with lookup "hybrid"
 } frame;
 
 // One camera. Positions are relative to its origin (the camera's eye, or a

@@ -96,7 +96,8 @@ bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
     // No zero components: 1/0 times a zero distance would be NaN.
     vec3 safe = mix(vec3(1e-30), d, greaterThan(abs(d), vec3(1e-30)));
     vec3 inv_d = 1.0 / safe;
-    uint stack[64];
+    // Deep enough for every tree built (Bvh::check_depth refuses deeper ones).
+    uint stack[BVH_STACK];
     int sp = 0;
     stack[sp++] = 0u;
     while (sp > 0) {
@@ -107,7 +108,7 @@ bool trace(vec3 o, vec3 d, float t_max, out Hit hit) {
         uint first = floatBitsToUint(nd.lo.w);
         uint count = floatBitsToUint(nd.hi.w);
         if (count == 0u) {
-            if (sp < 63) {
+            if (sp < BVH_STACK - 1) {
                 stack[sp++] = first;
                 stack[sp++] = first + 1u;
             }

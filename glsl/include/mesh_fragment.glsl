@@ -360,7 +360,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             // negative alpha).
             if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
                 g_lookup = TRACED;
-                return trace_radiance(p + n * frame.scene.x, r, int(d.probe.w));
+                return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
             }
 #endif
             return seen.rgb;
@@ -370,7 +370,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {
         g_lookup = TRACED;
-        return trace_radiance(p + n * frame.scene.x, r, int(d.probe.w));
+        return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
     }
 #endif
     return env_radiance(r);

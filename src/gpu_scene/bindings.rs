@@ -30,6 +30,9 @@ pub const BINDING_ENV_EQUIRECT: u32 = 5;
 /// buffers of BVH nodes and triangles.
 pub const BINDING_BVH_NODES: u32 = 6;
 pub const BINDING_TRIANGLES: u32 = 7;
+/// Entries of the BVH traversal stack (glsl/include/bvh.glsl); trees deeper
+/// than it holds are refused when built (`Bvh::check_depth`).
+pub const BVH_STACK: u32 = 64;
 
 /// Set 1 of the rasterizer, storage buffer: one `Draw` per object per view origin.
 pub const BINDING_DRAWS: u32 = 0;
@@ -95,6 +98,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_ENV_EQUIRECT", BINDING_ENV_EQUIRECT),
     ("BINDING_BVH_NODES", BINDING_BVH_NODES),
     ("BINDING_TRIANGLES", BINDING_TRIANGLES),
+    ("BVH_STACK", BVH_STACK),
     ("BINDING_DRAWS", BINDING_DRAWS),
     ("BINDING_PROBES", BINDING_PROBES),
     ("BINDING_DISTANCES", BINDING_DISTANCES),

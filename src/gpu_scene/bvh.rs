@@ -3,6 +3,7 @@
 //! CPU in camera-relative f32 (positions are computed in f64 relative to the
 //! eye, like the rasterizer's), flattened for the GPU's traversal.
 
+use super::bindings::BVH_STACK;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::vk::{Buffer, Device};
@@ -39,6 +40,9 @@ const _: () = assert!(size_of::<GpuNode>() == 32);
 pub struct Bvh {
     pub nodes: Vec<GpuNode>,
     pub triangles: Vec<GpuTriangle>,
+    /// Levels below the root (0: the root is a leaf). Median splits keep it
+    /// at ceil(log2(triangles / LEAF_SIZE)).
+    pub depth: u32,
 }
 
 const LEAF_SIZE: usize = 4;
@@ -86,8 +90,9 @@ impl Bvh {
             .map(|t| (t.p[0].truncate() + t.p[1].truncate() + t.p[2].truncate()) / 3.0)
             .collect();
         let mut nodes = vec![GpuNode::zeroed()];
+        let mut depth = 0;
         if !tris.is_empty() {
-            build_node(&tris, &centroids, &mut order, 0, &mut nodes, 0);
+            depth = build_node(&tris, &centroids, &mut order, 0, &mut nodes, 0);
         } else {
             // An empty tree: a leaf with no triangles whose bounds nothing hits.
             nodes[0] = GpuNode {
@@ -96,7 +101,11 @@ impl Bvh {
             };
         }
         let triangles = order.iter().map(|&i| tris[i]).collect();
-        Bvh { nodes, triangles }
+        Bvh {
+            nodes,
+            triangles,
+            depth,
+        }
     }
 }
 
@@ -118,8 +127,26 @@ pub struct BvhBuffers {
     pub triangles: Buffer,
 }
 
+impl Bvh {
+    /// Refuses a tree deeper than the shaders' traversal stack holds
+    /// (`BVH_STACK` entries: a depth-first walk keeps at most depth + 1),
+    /// instead of letting the walk drop children.
+    pub fn check_depth(&self) -> Result<()> {
+        if self.depth + 1 >= BVH_STACK {
+            return Err(Error::BadInput(format!(
+                "the scene's BVH of {} triangles is {} levels deep; ray traversal holds {} (BVH_STACK)",
+                self.triangles.len(),
+                self.depth,
+                BVH_STACK - 1
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl BvhBuffers {
     pub fn new(device: &Arc<Device>, name: &str, bvh: &Bvh) -> Result<BvhBuffers> {
+        bvh.check_depth()?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(BvhBuffers {
             nodes: Buffer::with_data(
@@ -140,6 +167,7 @@ impl BvhBuffers {
     /// Writes a rebuilt BVH of the same scene. The GPU must not be reading
     /// these buffers (the caller's frame-in-flight slot is free).
     pub fn rewrite(&mut self, bvh: &Bvh) -> Result<()> {
+        bvh.check_depth()?;
         let nodes: &[u8] = bytemuck::cast_slice(&bvh.nodes);
         let tris: &[u8] = bytemuck::cast_slice(&bvh.triangles);
         if nodes.len() as u64 > self.nodes.size || tris.len() as u64 > self.triangles.size {
@@ -166,7 +194,8 @@ fn bounds(tris: &[GpuTriangle], ids: &[usize]) -> (Vec3, Vec3) {
 }
 
 /// Fills node `at` with the triangles `ids` (a window of `order` starting at
-/// `first`): a leaf when few, else split at the median centroid of the longest axis.
+/// `first`): a leaf when few, else split at the median centroid of the longest
+/// axis. Returns the levels below it.
 fn build_node(
     tris: &[GpuTriangle],
     centroids: &[Vec3],
@@ -174,14 +203,14 @@ fn build_node(
     first: usize,
     nodes: &mut Vec<GpuNode>,
     at: usize,
-) {
+) -> u32 {
     let (lo, hi) = bounds(tris, order);
     if order.len() <= LEAF_SIZE {
         nodes[at] = GpuNode {
             min: lo.extend(f32::from_bits(first as u32)),
             max: hi.extend(f32::from_bits(order.len() as u32)),
         };
-        return;
+        return 0;
     }
     let (clo, chi) = order.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
@@ -205,8 +234,8 @@ fn build_node(
         max: hi.extend(f32::from_bits(0)),
     };
     let (a, b) = order.split_at_mut(mid);
-    build_node(tris, centroids, a, first, nodes, left);
-    build_node(tris, centroids, b, first + mid, nodes, left + 1);
+    let below = build_node(tris, centroids, a, first, nodes, left);
+    1 + below.max(build_node(tris, centroids, b, first + mid, nodes, left + 1))
 }
 
 #[cfg(test)]
@@ -259,5 +288,28 @@ mod tests {
             .flat_map(|t| t.p.iter().map(|p| p.z))
             .fold(f32::MIN, f32::max);
         assert!((z_max + 4.0).abs() < 1e-5, "{z_max}");
+    }
+
+    #[test]
+    fn median_splits_keep_the_tree_shallow_and_a_deep_one_is_refused() {
+        let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+            [[object]]\nmesh = \"sphere\"\nmaterial = { kind = \"mirror\" }\n";
+        let scene = Scene::parse(Path::new("b.toml"), text, &RenderOverrides::default()).unwrap();
+        let mut bvh = Bvh::build(&scene, scene.camera.eye);
+        let n = bvh.triangles.len();
+        // Halving until a leaf holds at most LEAF_SIZE.
+        let expected = (n as f64 / LEAF_SIZE as f64).log2().ceil() as u32;
+        assert_eq!(bvh.depth, expected, "{n} triangles");
+        bvh.check_depth().unwrap();
+        bvh.depth = BVH_STACK - 1;
+        let e = bvh.check_depth().unwrap_err().to_string();
+        assert!(
+            e.contains(&format!(
+                "is {} levels deep; ray traversal holds {}",
+                BVH_STACK - 1,
+                BVH_STACK - 1
+            )),
+            "{e}"
+        );
     }
 }

@@ -25,7 +25,8 @@ pub struct FrameUniforms {
     pub env_kind: IVec4,
     pub env_color: Vec4,
     pub sh: [Vec4; 9],
-    /// x: how far a traced ray starts off a surface; y: the scene's diagonal;
+    /// x: 1e-5 of the scene's diagonal (the floor of a traced ray's offset,
+    /// 1e-3 of it); y: the scene's diagonal;
     /// z: 1 with lookup "hybrid" (probe faces mark mirrors by a negative distance).
     pub scene: Vec4,
 }

@@ -133,7 +133,16 @@ impl FrameData {
         for d in draws {
             let o = &scene.objects[d.object];
             let relative = DMat4::from_translation(-origin) * o.object_to_world;
+            // Only its direction matters (the shader normalizes): scaled so
+            // that its largest entry is 1, a tiny object's inverse does not
+            // overflow f32.
             let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
+            let largest = normal.to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let normal = if largest.is_finite() && largest > 0.0 {
+                normal * (1.0 / largest)
+            } else {
+                normal
+            };
             // Hybrid: the probe's cube among every slot's, and the reflections
             // a ray it cannot answer may still make when traced.
             let (mut cube, left_after_probe) = (0, scene.render.bounces.saturating_sub(1));
@@ -248,5 +257,19 @@ mod tests {
         let plane = data.draws[data.render_calls[0][0].draw_index as usize];
         assert_eq!(plane.params.x, 1);
         assert_eq!(plane.params.y, REFLECT_ENVIRONMENT);
+    }
+
+    #[test]
+    fn a_flattened_objects_normal_matrix_stays_finite_in_f32() {
+        // Scale 1e-39 along y: the inverse transpose holds 1e39, above f32's
+        // largest 3.4e38; scaled to a largest entry of 1 it keeps the direction.
+        let text = "[camera]\neye = [0.0, 2.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                    [[object]]\nmesh = \"sphere\"\nscale = [1.0, 1e-39, 2.0]\nmaterial = { kind = \"lambert\" }\n";
+        let scene = Scene::parse(Path::new("flat.toml"), text, &RenderOverrides::default()).unwrap();
+        let data = FrameData::build(&scene, &FramePlan::new(&scene));
+        let n = data.draws[0].normal_to_world;
+        assert!(n.to_cols_array().iter().all(|x| x.is_finite()), "{n}");
+        let up = n.transform_vector3(glam::Vec3::new(0.3, 0.5, 0.2)).normalize();
+        assert!((up - glam::Vec3::Y).length() < 1e-6, "a flat disc faces +y: {up}");
     }
 }

@@ -128,7 +128,7 @@ impl Builder<'_> {
         if let Some(o) = &orbit {
             // The orbiting eye must never reach the target or line up with
             // `up`, at any angle (checked exactly, not at samples).
-            if !super::animate::orbit_keeps_pose(o, eye, target, up, 1e-6) {
+            if !animate::orbit_keeps_pose(o, eye, target, up, 1e-6) {
                 return Err(self.loc.at(
                     c.span(),
                     "the camera's orbit takes the eye onto the target or along the up vector",
