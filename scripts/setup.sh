@@ -10,13 +10,82 @@ set -euo pipefail
 # own version, not on this string.
 MESA_VERSION="25.0.7-2~bpo12+1"
 
+# Where apt's configuration lives (tests point this at a scratch folder).
+APT_DIR="${CUBEFLECT_APT_DIR:-/etc/apt}"
+
+# The archive this machine takes Debian 12 from, as "URI<TAB>Signed-By": the
+# first enabled deb source of the suite "bookworm", from deb822 *.sources
+# stanzas or one-line sources.list entries. Empty when there is none.
+bookworm_mirror() {
+  local f
+  for f in "$APT_DIR"/sources.list.d/*.sources; do
+    [ -f "$f" ] || continue
+    awk '
+      function flush() {
+        if (types ~ /(^| )deb( |$)/ && suites ~ /(^| )bookworm( |$)/ && enabled != "no" && uris != "") {
+          split(uris, u, " "); printf "%s\t%s\n", u[1], signed; found = 1; exit
+        }
+        types = ""; suites = ""; uris = ""; signed = ""; enabled = ""
+      }
+      /^[ \t]*#/ { next }
+      /^[ \t]*$/ { flush(); next }
+      {
+        key = tolower($1); sub(/:$/, "", key); $1 = ""; sub(/^ +/, "")
+        if (key == "types") types = $0
+        else if (key == "suites") suites = $0
+        else if (key == "uris") uris = $0
+        else if (key == "signed-by") signed = $0
+        else if (key == "enabled") enabled = tolower($0)
+      }
+      END { if (!found) flush() }
+    ' "$f" | head -n 1
+  done | head -n 1 | grep . && return 0
+  for f in "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/*.list; do
+    [ -f "$f" ] || continue
+    awk '
+      /^[ \t]*#/ { next }
+      $1 == "deb" {
+        i = 2
+        if ($i ~ /^\[/) { while ($i !~ /\]$/) i++; i++ }
+        if ($(i + 1) == "bookworm") { printf "%s\t\n", $i; exit }
+      }
+    ' "$f"
+  done | head -n 1
+}
+
+if [ "${1:-}" = "--print-mirror" ]; then
+  mirror="$(bookworm_mirror)"
+  if [ -z "$mirror" ]; then
+    echo "setup: no Debian 12 (bookworm) apt source in $APT_DIR/sources.list or $APT_DIR/sources.list.d/" >&2
+    exit 1
+  fi
+  printf '%s\n' "$mirror"
+  exit 0
+fi
+
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 export DEBIAN_FRONTEND=noninteractive
 
-if ! grep -rqs "bookworm-backports" /etc/apt/sources.list /etc/apt/sources.list.d/; then
-  echo "deb http://deb.debian.org/debian bookworm-backports main" |
-    $SUDO tee /etc/apt/sources.list.d/cubeflect-backports.list >/dev/null
+# bookworm-backports from the same archive as bookworm itself (a machine
+# behind its own mirror or proxy keeps using it); nothing when it is there.
+if ! grep -rqs "bookworm-backports" "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/; then
+  mirror="$(bookworm_mirror)"
+  if [ -z "$mirror" ]; then
+    echo "setup: no Debian 12 (bookworm) apt source in $APT_DIR/sources.list or $APT_DIR/sources.list.d/;" \
+      "configure one (this is Debian 12?) and run this again" >&2
+    exit 1
+  fi
+  uri="${mirror%%$'\t'*}"
+  signed="${mirror#*$'\t'}"
+  {
+    echo "Types: deb"
+    echo "URIs: $uri"
+    echo "Suites: bookworm-backports"
+    echo "Components: main"
+    if [ -n "$signed" ]; then echo "Signed-By: $signed"; fi
+  } | $SUDO tee "$APT_DIR/sources.list.d/cubeflect-backports.sources" >/dev/null
+  echo "setup: added bookworm-backports from $uri"
 fi
 
 $SUDO apt-get update -q
