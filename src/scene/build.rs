@@ -741,6 +741,11 @@ impl Builder<'_> {
             "plane" => Mesh::plane(),
             path if path.to_ascii_lowercase().ends_with(".obj") => {
                 let full = self.resolve(path);
+                if full.is_dir() {
+                    return Err(self
+                        .loc
+                        .at(m.span(), format!("mesh file is a directory: {}", full.display())));
+                }
                 if !full.is_file() {
                     return Err(self
                         .loc
@@ -764,6 +769,11 @@ impl Builder<'_> {
 
     fn load_image(&self, p: &S<String>, what: &str) -> Result<Texture, SceneError> {
         let full = self.resolve(p.get_ref());
+        if full.is_dir() {
+            return Err(self
+                .loc
+                .at(p.span(), format!("{what} is a directory: {}", full.display())));
+        }
         if !full.is_file() {
             return Err(self.loc.at(p.span(), format!("{what} not found: {}", full.display())));
         }

@@ -269,6 +269,18 @@ impl Mesh {
         if indices.is_empty() {
             return Err("the OBJ file holds no triangles".into());
         }
+        // A mesh of only degenerate triangles draws nothing and has no
+        // surface to reflect or light.
+        let area = |t: &[u32]| {
+            let p = |i: u32| Vec3::from_array(vertices[i as usize].position);
+            (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).length()
+        };
+        if !indices.chunks_exact(3).any(|t| area(t) > 0.0) {
+            return Err(format!(
+                "all {} triangles of the OBJ file are degenerate (no area)",
+                indices.len() / 3
+            ));
+        }
         for v in &mut vertices {
             let n = Vec3::from_array(v.normal);
             v.normal = if n.is_finite() && n.length() > 0.0 {
