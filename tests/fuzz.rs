@@ -1,0 +1,164 @@
+//! Property-based fuzzing of everything that reads user input: the scene
+//! parser, OBJ loading and PNG loading. Whatever the bytes, the answer is a
+//! scene or an error, never a panic. No GPU. A few hundred cases each here
+//! (seconds); run longer with `PROPTEST_CASES=100000 cargo test --test fuzz`.
+
+use cubeflect::scene::{Mesh, RenderOverrides, Scene};
+use proptest::prelude::*;
+use std::path::Path;
+
+/// A valid scene using every table, the seed the structured cases mutate.
+const SEED: &str = r#"[camera]
+eye = [0.0, 1.5, 6.0]
+target = [0.0, 0.5, 0.0]
+fov_y = 45.0
+animate = { orbit = { center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period = 8.0 } }
+[render]
+width = 64
+height = 48
+ssaa = 1
+cube_size = 32
+bounces = 2
+lookup = "distance"
+planar_scale = 1.0
+[environment]
+color = [0.35, 0.55, 0.85]
+[[light]]
+kind = "point"
+position = [0.0, 4.0, 0.0]
+intensity = 10.0
+[[object]]
+name = "ball"
+mesh = "sphere"
+translate = [0.0, 1.0, 0.0]
+scale = [1.0, 2.0, 1.0]
+material = { kind = "mirror", tint = [0.9, 0.9, 0.9] }
+[object.probe]
+box_min = [-5.0, 0.0, -5.0]
+box_max = [5.0, 3.0, 5.0]
+update = { every = 2 }
+kind = "auto"
+[object.animate]
+spin = { axis = [0.0, 1.0, 0.0], period = 4.0 }
+bob = { amplitude = 0.2, period = 2.0 }
+"#;
+
+fn parse(text: &str) {
+    let _ = Scene::parse(Path::new("fuzz.toml"), text, &RenderOverrides::default());
+}
+
+/// Numbers that break naive code, as TOML writes them.
+fn number() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("0".to_string()),
+        Just("-0.0".to_string()),
+        Just("1e308".to_string()),
+        Just("-1e308".to_string()),
+        Just("5e-324".to_string()),
+        Just("9223372036854775807".to_string()),
+        Just("-9223372036854775808".to_string()),
+        any::<i64>().prop_map(|i| i.to_string()),
+        any::<f64>().prop_map(|f| format!("{f:?}")),
+        Just("\"text\"".to_string()),
+        Just("[]".to_string()),
+        Just("[1.0, 2.0]".to_string()),
+        Just("{}".to_string()),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(256),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn any_text_parses_or_is_refused(text in "\\PC{0,400}") {
+        parse(&text);
+    }
+
+    #[test]
+    fn any_bytes_at_any_place_of_a_valid_scene(at in 0usize..SEED.len(), len in 0usize..20, junk in "\\PC{0,12}") {
+        let at = (0..=at).rev().find(|&i| SEED.is_char_boundary(i)).unwrap_or(0);
+        let end = (at + len).min(SEED.len());
+        let end = (end..=SEED.len()).find(|&i| SEED.is_char_boundary(i)).unwrap_or(SEED.len());
+        parse(&format!("{}{}{}", &SEED[..at], junk, &SEED[end..]));
+    }
+
+    #[test]
+    fn any_number_in_any_numeric_place(which in 0usize..64, value in number()) {
+        // The n-th number of the seed replaced (numbers are runs of digits,
+        // signs, dots and exponents).
+        let mut spans = Vec::new();
+        let bytes = SEED.as_bytes();
+        let mut i = 0;
+        while i < bytes.len() {
+            if bytes[i].is_ascii_digit() || (bytes[i] == b'-' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+                let start = i;
+                while i < bytes.len() && (bytes[i].is_ascii_digit() || b"-+.eE".contains(&bytes[i])) {
+                    i += 1;
+                }
+                spans.push(start..i);
+            } else {
+                i += 1;
+            }
+        }
+        let span = spans[which % spans.len()].clone();
+        parse(&format!("{}{}{}", &SEED[..span.start], value, &SEED[span.end..]));
+    }
+
+    #[test]
+    fn any_obj_bytes_load_or_are_refused(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.obj");
+        std::fs::write(&path, bytes).unwrap();
+        let _ = Mesh::load_obj(&path);
+    }
+
+    #[test]
+    fn obj_lines_with_any_indices_load_or_are_refused(
+        vertices in proptest::collection::vec((number(), number(), number()), 0..6),
+        faces in proptest::collection::vec(proptest::collection::vec(-10i64..10, 0..6), 0..6),
+        normals in any::<bool>(),
+    ) {
+        let mut text = String::new();
+        for (x, y, z) in &vertices {
+            text.push_str(&format!("v {x} {y} {z}\n"));
+            if normals {
+                text.push_str(&format!("vn {z} {y} {x}\n"));
+            }
+        }
+        for f in &faces {
+            let idx: Vec<String> = f
+                .iter()
+                .map(|i| if normals { format!("{i}//{i}") } else { i.to_string() })
+                .collect();
+            text.push_str(&format!("f {}\n", idx.join(" ")));
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.obj");
+        std::fs::write(&path, text).unwrap();
+        let _ = Mesh::load_obj(&path);
+    }
+
+    #[test]
+    fn any_texture_bytes_load_or_are_refused(cut in 0usize..2000, flips in proptest::collection::vec((0usize..2000, any::<u8>()), 0..8)) {
+        // The shipped checker PNG, truncated and with bytes changed.
+        let mut png = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png")).unwrap();
+        png.truncate(cut.min(png.len()));
+        for (at, b) in flips {
+            if at < png.len() {
+                png[at] = b;
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("t.png"), &png).unwrap();
+        let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                    [environment]\nequirect = \"t.png\"\n\
+                    [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"lambert\", texture = \"t.png\" }\n";
+        let _ = Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default());
+    }
+}
