@@ -192,15 +192,29 @@ fn a_single_reflector_renders_one_round_whatever_the_bounces() {
             ..small()
         },
     );
-    let (device, renderer, image) = render_with_renderer(&many);
-    device.check_validation().unwrap();
-    assert_eq!(renderer.plan().rounds.len(), 1);
+    let device = device();
+    let mut renderer = cubeflect::render::Renderer::new(&device, &many).unwrap();
+    let frame = renderer.render(&many).unwrap();
+    assert_eq!(frame.rounds.run, 1);
     assert!(
-        renderer.plan().describe().contains("a single reflector"),
+        frame.rounds.reason.contains("a single reflector"),
         "{}",
-        renderer.plan().describe()
+        frame.rounds.reason
     );
-    assert_eq!(image.rgb, render(&one).rgb, "18 bounces of one mirror look like 1");
+    // Against all 18 rounds actually rendered (--no-skip renders every round
+    // bounces asks for).
+    let mut all = many.clone();
+    all.render.no_skip = true;
+    let mut renderer = cubeflect::render::Renderer::new(&device, &all).unwrap();
+    let every = renderer.render(&all).unwrap();
+    device.check_validation().unwrap();
+    assert_eq!(every.rounds.run, 18, "{:?}", every.rounds);
+    assert_eq!(
+        frame.image().rgb,
+        every.image().rgb,
+        "18 rendered rounds of one mirror look like 1"
+    );
+    assert_eq!(frame.image().rgb, render(&one).rgb, "and like bounces = 1");
 }
 
 #[test]

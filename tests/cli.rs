@@ -284,15 +284,29 @@ fn non_finite_and_degenerate_numbers_exit_2() {
 fn absurd_sizes_exit_2_naming_the_limit() {
     let case = Case::new();
     case.refuses(GOOD, &["--width", "0"], &["--width: width must be between 1 and"]);
-    case.refuses(
-        GOOD,
-        &["--cube-size", "20000"],
-        &["cube_size 20000 is above this device's limit"],
+    // Just above this device's own limits (16384 on lavapipe, 32768 on
+    // many GPUs), read from the device the binary will pick.
+    let info = &common::device().info;
+    let framebuffer = info.max_framebuffer_width.min(info.max_framebuffer_height);
+    let cube = info.max_image_dimension_cube.min(framebuffer) + 1;
+    let side = info.max_image_dimension_2d.min(framebuffer);
+    let (cube_arg, width_arg) = (cube.to_string(), (side / 2 + 1).to_string());
+    assert!(
+        cube <= 65536 && side / 2 < 65536,
+        "limits above the scene format's own: {cube}, {side}"
     );
     case.refuses(
         GOOD,
-        &["--width", "9000", "--ssaa", "2"],
-        &["is above this device's largest image side"],
+        &["--cube-size", &cube_arg],
+        &[&format!("cube_size {cube} is above this device's limit {}", cube - 1)],
+    );
+    case.refuses(
+        GOOD,
+        &["--width", &width_arg, "--ssaa", "2"],
+        &[&format!(
+            "= {} is above this device's largest image side {side}",
+            (side / 2 + 1) * 2
+        )],
     );
     case.refuses(GOOD, &["--ssaa", "1000"], &["ssaa must be between 1 and 8"]);
     case.refuses(

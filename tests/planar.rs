@@ -361,7 +361,7 @@ fn a_planar_probe_re_renders_when_the_camera_moves_and_matches_no_skip() {
     );
     // Only the mirror's footprint is rendered; --no-skip renders it all.
     let full = (scene.render.width * scene.render.height) as u64;
-    assert_eq!(all[0].work.texels_rendered, full);
+    assert_eq!(all[0].work.texels_rendered, full * all[0].rounds.run as u64);
     assert!(skip[0].work.texels_rendered < full * 3 / 4, "{:?}", skip[0].work);
     for (i, (a, b)) in skip.iter().zip(&all).enumerate() {
         let d = max_difference(&a.image(), &b.image());

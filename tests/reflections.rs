@@ -276,4 +276,26 @@ fn supersampling_filters_in_linear_space() {
         differing * 10 < a.rgb.len(),
         "{differing} pixels differ: more than the edges"
     );
+    // An edge that covers exactly half of a pixel column: a white unlit wall
+    // on black whose left edge projects to x = 10.5 pixels (42 of the 4x
+    // supersampled ones, midway between subpixel centres). Box-filtered in
+    // linear space that column is 0.5; filtered in sRGB it would be 0.21.
+    let x_edge = (2.0 * 10.5 / 64.0 - 1.0) * (64.0 / 48.0);
+    let text = format!(
+        "[camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nfov_y = 90.0\n\
+         [render]\nwidth = 64\nheight = 48\nssaa = 4\n\
+         [[object]]\nmesh = \"plane\"\ntranslate = [{:?}, 0.0, -1.0]\nrotate = [90.0, 0.0, 0.0]\nscale = 5.0\n\
+         material = {{ kind = \"unlit\", color = [1.0, 1.0, 1.0] }}\n",
+        x_edge + 5.0
+    );
+    let edge = render(&scene_text("edge.toml", &text, &RenderOverrides::default()));
+    for y in 4..44 {
+        assert_eq!(edge.pixel(9, y), [0.0; 3], "row {y}: left of the edge");
+        assert_eq!(edge.pixel(11, y), [1.0; 3], "row {y}: right of the edge");
+        let half = edge.pixel(10, y);
+        assert!(
+            half.iter().all(|c| (c - 0.5).abs() < 1e-6),
+            "row {y}: the half-covered column is {half:?}"
+        );
+    }
 }

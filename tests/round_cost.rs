@@ -34,10 +34,11 @@ fn each_of_thirty_two_rounds_costs_about_the_same() {
         "round GPU ms: min {:.3}, p10 {:.3}, median {median:.3}, p90 {:.3}, max {:.3}",
         rounds[0], rounds[3], rounds[28], rounds[31]
     );
-    // The middle 80% of rounds within a factor of two of the median.
-    let (p10, p90) = (rounds[3], rounds[28]);
+    // Every one of the 32 rounds within a factor of two of the median
+    // (GPU timestamps around each round: the CPU's scheduling noise stays out).
+    let (min, max) = (rounds[0], rounds[31]);
     assert!(
-        p10 > median / 2.0 && p90 < median * 2.0,
+        min > median / 2.0 && max < median * 2.0,
         "round GPU ms, sorted: {rounds:?}"
     );
 }

@@ -727,7 +727,14 @@ impl FramePlan {
             .map(|p| p.stable_after.unwrap_or(u32::MAX))
             .max()
             .unwrap_or(0);
-        let round_count = bounces.min(needed);
+        // --no-skip renders every round `bounces` asks for, even those that
+        // cannot change the picture (the reference the round count is checked
+        // against).
+        let round_count = if options.no_skip && needed > 0 {
+            bounces
+        } else {
+            bounces.min(needed)
+        };
         let traced = scene.render.lookup == Lookup::Trace;
         let stop = match (bounces, reflectors.len()) {
             (0, _) => Stop::NoBounces,
@@ -748,7 +755,9 @@ impl FramePlan {
         let mut planned_renders = 0;
         for number in 1..=round_count {
             let read_slot = (number >= 2).then_some(number as usize % 2);
-            let needs_round = |p: usize| probes[p].faces != 0 && probes[p].stable_after.is_none_or(|s| number <= s + 1);
+            let needs_round = |p: usize| {
+                probes[p].faces != 0 && (options.no_skip || probes[p].stable_after.is_none_or(|s| number <= s + 1))
+            };
             planned_renders += (0..probes.len()).filter(|&p| needs_round(p)).count();
             let renders: Vec<ProbeRender> = (0..probes.len())
                 .filter(|&p| needs_round(p))
