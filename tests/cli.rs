@@ -698,10 +698,42 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
         5,
         "{table}"
     );
-    assert!(table.contains('*'), "a Pareto front is marked: {table}");
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 5, "{j}");
+    // The front, worked out here from the rows' own numbers: a row is on it
+    // when no other is at least as fast and at least as accurate inside the
+    // mirrors, and better at one.
+    let point = |r: &serde_json::Value| {
+        (
+            r["gpu_ms"]["median"].as_f64().unwrap(),
+            r["error"]["rmse_mirror"].as_f64().unwrap(),
+        )
+    };
+    let mut on_front = 0;
+    for (i, r) in rows.iter().enumerate() {
+        let (t, e) = point(r);
+        let dominated = rows
+            .iter()
+            .enumerate()
+            .any(|(k, o)| k != i && point(o).0 <= t && point(o).1 <= e && (point(o).0 < t || point(o).1 < e));
+        assert_eq!(r["pareto"].as_bool(), Some(!dominated), "row {i}: {r}");
+        on_front += !dominated as usize;
+    }
+    assert!(
+        on_front >= 1 && on_front < rows.len(),
+        "{on_front} of {} on the front",
+        rows.len()
+    );
+    // The table marks the same rows.
+    let marked = table
+        .lines()
+        .filter(|l| l.contains("room.toml") && !l.starts_with("reference") && l.contains(" * "))
+        .count();
+    assert_eq!(marked, on_front, "{table}");
+    // Trace is the most accurate here: it is on the front.
+    let trace = rows.iter().find(|r| r["lookup"] == "trace").unwrap();
+    assert_eq!(trace["pareto"], true, "{trace}");
     for r in rows {
         let t = |k: &str| r["gpu_ms"][k].as_f64().unwrap_or_else(|| panic!("gpu_ms.{k} in {r}"));
         assert!(

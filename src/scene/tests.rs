@@ -1,6 +1,7 @@
 //! Every rule of the scene format and the message each broken rule gives.
 
 use super::*;
+use std::f64::consts::PI;
 use std::io::Write;
 
 const CAMERA: &str = "[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n";
@@ -583,4 +584,101 @@ fn planar_scale_sizes_the_planar_images_and_refuses_what_is_absurd() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("--planar-scale: planar_scale must be"), "{e}");
+}
+
+/// A smooth radiance, of SH order 2 at most (so order-2 irradiance is exact).
+fn smooth_radiance(d: DVec3) -> f64 {
+    0.5 + 0.2 * d.y + 0.1 * d.x * d.z + 0.05 * (3.0 * d.y * d.y - 1.0) + 0.08 * d.x
+}
+
+/// Irradiance / pi at `n` under `smooth_radiance`, integrated here on a fine
+/// grid over the sphere: independent of the SH code.
+fn integrated_irradiance(n: DVec3) -> f64 {
+    let (nu, nv) = (720, 360);
+    let mut e = 0.0;
+    for j in 0..nv {
+        let theta = (j as f64 + 0.5) / nv as f64 * PI;
+        let d_omega = (2.0 * PI / nu as f64) * (PI / nv as f64) * theta.sin();
+        for i in 0..nu {
+            let phi = (i as f64 + 0.5) / nu as f64 * 2.0 * PI;
+            let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            e += smooth_radiance(d) * n.dot(d).max(0.0) * d_omega;
+        }
+    }
+    e / PI
+}
+
+fn srgb8(x: f64) -> u8 {
+    env::linear_to_srgb8(x as f32)
+}
+
+#[test]
+fn sh_of_equirect_and_face_environments_matches_a_numerical_integral() {
+    // The lat-long image: v = acos(y) / pi, u = 0.5 + atan2(x, -z) / 2 pi.
+    let (w, h) = (256u32, 128u32);
+    let mut rgba8 = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let theta = (y as f64 + 0.5) / h as f64 * PI;
+            let phi = ((x as f64 + 0.5) / w as f64 - 0.5) * 2.0 * PI;
+            let d = DVec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+            let v = srgb8(smooth_radiance(d));
+            rgba8.extend([v, v, v, 255]);
+        }
+    }
+    let equirect = Environment::Equirect(EnvironmentImage {
+        width: w,
+        height: h,
+        rgba8,
+    });
+    // Six faces: face f's texel (s, t) looks along M + s A + t B (FACTS.md).
+    let axes = [
+        (DVec3::X, DVec3::NEG_Z, DVec3::NEG_Y),
+        (DVec3::NEG_X, DVec3::Z, DVec3::NEG_Y),
+        (DVec3::Y, DVec3::X, DVec3::Z),
+        (DVec3::NEG_Y, DVec3::X, DVec3::NEG_Z),
+        (DVec3::Z, DVec3::X, DVec3::NEG_Y),
+        (DVec3::NEG_Z, DVec3::NEG_X, DVec3::NEG_Y),
+    ];
+    let side = 96u32;
+    let faces = axes
+        .iter()
+        .map(|&(m, a, b)| {
+            let mut rgba8 = Vec::new();
+            for y in 0..side {
+                for x in 0..side {
+                    let s = (x as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                    let t = (y as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+                    let v = srgb8(smooth_radiance((m + a * s + b * t).normalize()));
+                    rgba8.extend([v, v, v, 255]);
+                }
+            }
+            EnvironmentImage {
+                width: side,
+                height: side,
+                rgba8,
+            }
+        })
+        .collect();
+    let faces = Environment::Faces(faces);
+    for (what, env) in [("equirect", equirect), ("faces", faces)] {
+        let sh = env.sh_irradiance();
+        for n in [
+            DVec3::X,
+            DVec3::NEG_X,
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::Z,
+            DVec3::new(1.0, 1.0, -1.0).normalize(),
+            DVec3::new(-0.3, 0.2, 0.9).normalize(),
+        ] {
+            let (got, want) = (sh.eval(n).x, integrated_irradiance(n));
+            // Measured within 6e-5 (8-bit sRGB texels, nearest lookups); a
+            // wrong basis, sign or face would be off by 0.05 or more.
+            assert!(
+                (got - want).abs() < 1e-3,
+                "{what} at {n}: SH {got:.5}, integral {want:.5}"
+            );
+        }
+    }
 }
