@@ -629,6 +629,12 @@ fn reference_and_compare_from_the_command_line() {
     } else {
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains("has no hardware ray queries"), "{}", stderr(&o));
+        // Said in the log (stderr directly: the harness does not capture it).
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED reference --backend ray-query against compute: no hardware ray queries; only the refusal was checked"
+        );
     }
     let x = case.path("x.png");
     let huge = [

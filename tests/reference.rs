@@ -282,12 +282,19 @@ fn hardware_path_matches_the_compute_bvh(backend: cubeflect::reference::Backend,
     drop(plain);
     let options = backend.device_options(true);
     if !has {
-        // Without the hardware the path is refused, saying why.
+        // Without the hardware the path is refused, saying why; the
+        // comparison itself is skipped, and the log says so (written to
+        // stderr directly: the harness does not capture that).
         let e = Device::new(&options)
             .err()
             .expect("a device without it refuses the path")
             .to_string();
         assert!(e.contains(refusal), "{e}");
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED {backend:?} against the compute path: this device {refusal}; only its refusal was checked"
+        );
         return;
     }
     let device = Device::new(&options).unwrap_or_else(|e| panic!("{e}"));
