@@ -420,7 +420,7 @@ fn sphere_is_fine_enough_for_1024_pixels() {
     // A unit sphere filling 1024 pixels has a radius of 512 pixels; the largest gap
     // between the true silhouette and a 128-segment polygon is r (1 - cos(pi / 128)).
     let segments = 128.0f64;
-    assert!(512.0 * (1.0 - (std::f64::consts::PI / segments).cos()) < 0.25);
+    assert!(512.0 * (1.0 - (PI / segments).cos()) < 0.25);
     let m = Mesh::sphere(128, 64);
     assert_eq!(m.vertices.len(), 129 * 65);
 }
