@@ -228,6 +228,13 @@ impl Device {
         lock(&self.allocator).generate_report().allocations.len()
     }
 
+    /// Bytes of device memory the allocator holds: (in live allocations,
+    /// reserved in its memory blocks).
+    pub fn memory_bytes(&self) -> (u64, u64) {
+        let r = lock(&self.allocator).generate_report();
+        (r.total_allocated_bytes, r.total_capacity_bytes)
+    }
+
     /// Objects retired but not yet destroyed (their submissions still run).
     pub fn pending_deletions(&self) -> usize {
         lock(&self.deletions).len()
