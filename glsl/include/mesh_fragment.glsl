@@ -44,6 +44,10 @@ vec3 box_direction(Draw d, vec3 p, vec3 r) {
 // surface the probe stored (distance from its centre in alpha): linear steps,
 // denser near the mirror, then regula falsi on the bracketing step.
 vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
+    // A degenerate direction (a zero normal's reflection) searches nothing.
+    if (!(dot(r, r) > 1e-24)) {
+        return r;
+    }
     const int STEPS = 24;
     const int REFINE = 5;
     vec3 x = p - d.probe.xyz;
@@ -153,6 +157,9 @@ float stored_distance(int first_layer, vec3 q, int level, out float spread) {
 // the probe centre, and the march cannot answer.
 March hybrid_march(Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
+    if (!(dot(r, r) > 1e-24)) {
+        return March(MARCH_UNKNOWN, r);
+    }
     int first_layer = int(d.box_min.w) * 6;
     int max_layers = textureSize(distances, 0).z / 2;
     int base = d.params.w;
@@ -272,6 +279,9 @@ vec2 planar_uv(uint view, vec3 q, out bool inside) {
 const float PLANAR_SILHOUETTE = 0.05;
 
 vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
+    if (!(dot(r, r) > 1e-24) && v_view != uint(d.box_max.w)) {
+        return env_radiance(r);
+    }
     uint view = uint(d.params.w);
     float layer = float(d.params.y);
     vec3 x = p - d.probe.xyz;

@@ -86,16 +86,40 @@ impl Timestamps {
     /// submission that wrote and copied them has completed.
     pub fn read(&self, count: u32) -> Vec<f64> {
         let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(self.results.mapped());
-        let t0 = ticks[0] & self.mask;
-        ticks[..count as usize]
-            .iter()
-            .map(|&t| ((t & self.mask).wrapping_sub(t0) & self.mask) as f64 * self.period_ns)
-            .collect()
+        elapsed_ns(&ticks[..count as usize], self.mask, self.period_ns)
     }
+}
+
+/// Nanoseconds of each stamp after the first, from raw `ticks` of which only
+/// the bits in `mask` are valid (`timestampValidBits`; the rest are
+/// undefined): differences are taken modulo 2^bits, so a counter that wraps
+/// between two stamps still gives the time between them.
+pub fn elapsed_ns(ticks: &[u64], mask: u64, period_ns: f64) -> Vec<f64> {
+    let Some(&first) = ticks.first() else { return Vec::new() };
+    let t0 = first & mask;
+    ticks
+        .iter()
+        .map(|&t| ((t & mask).wrapping_sub(t0) & mask) as f64 * period_ns)
+        .collect()
 }
 
 impl Drop for Timestamps {
     fn drop(&mut self) {
         self.device.retire(Retired::QueryPool(self.pool));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::elapsed_ns;
+
+    #[test]
+    fn stamps_ignore_invalid_bits_and_survive_a_wrap() {
+        let mask = (1u64 << 36) - 1;
+        // Garbage above bit 36, and the counter wrapping between the stamps.
+        let ticks = [0xdead_0000_0000_0000 | (mask - 10), 0xbeef_0000_0000_0000 | 5, mask - 4];
+        assert_eq!(elapsed_ns(&ticks, mask, 2.0), vec![0.0, 32.0, 12.0]);
+        assert_eq!(elapsed_ns(&[7, 9], u64::MAX, 1.5), vec![0.0, 3.0]);
+        assert!(elapsed_ns(&[], mask, 1.0).is_empty());
     }
 }

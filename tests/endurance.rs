@@ -1,0 +1,72 @@
+//! Resources over a long run: 1000 frames of a moving scene keep resident
+//! and device memory flat, and leave nothing behind at exit. Alone in its own
+//! test binary: resident memory is the whole process's, so no other test may
+//! run beside it. Validation on.
+
+mod common;
+use common::*;
+use cubeflect::render::Renderer;
+use cubeflect::scene::Scene;
+use cubeflect::vk::Device;
+use std::sync::Arc;
+
+fn orbit() -> Scene {
+    load(&repo().join("scenes/orbit.toml"), &small())
+}
+
+/// What the validation layer said up to and including the device's
+/// destruction (where it names every object never destroyed).
+fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
+    let sink = device.validation_sink();
+    assert_eq!(Arc::strong_count(&device), 1, "the test holds the last reference");
+    drop(device);
+    let m = sink.lock().unwrap().clone();
+    m
+}
+
+/// Resident memory of this process, from /proc/self/statm (pages x 4 KiB).
+fn rss_bytes() -> u64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap();
+    statm.split_whitespace().nth(1).unwrap().parse::<u64>().unwrap() * 4096
+}
+
+#[test]
+fn a_thousand_frames_of_a_moving_scene_keep_memory_flat_and_leak_nothing() {
+    let device = device();
+    let mut scene = orbit();
+    scene.render.width = 48;
+    scene.render.height = 36;
+    let mut renderer = Renderer::new(&device, &scene).unwrap();
+    let times: Vec<f64> = (0..1000).map(|i| i as f64 / 24.0).collect();
+    let mut at = Vec::new();
+    renderer
+        .render_sequence(&mut scene, &times, 2, |i, f| {
+            assert!(f.faces_rendered > 0, "frame {i}: the scene moves, its probes re-render");
+            if i == 10 || i == 999 {
+                at.push((rss_bytes(), device.memory_bytes(), device.live_allocations()));
+            }
+            Ok(())
+        })
+        .unwrap();
+    let ((rss10, mem10, n10), (rss1000, mem1000, n1000)) = (at[0], at[1]);
+    eprintln!(
+        "frame 10: RSS {:.1} MiB, device memory {mem10:?} in {n10} allocations; \
+         frame 1000: RSS {:.1} MiB, device memory {mem1000:?} in {n1000}",
+        rss10 as f64 / 1048576.0,
+        rss1000 as f64 / 1048576.0
+    );
+    // Measured: RSS 143.2 MiB at frame 10 and 143.0 at frame 1000, device
+    // memory 2.49 MB in 23 allocations (64 MiB of blocks) at both.
+    // Device memory exactly the same; resident memory within 4 MiB (the
+    // allocator and the driver's caches may settle; a leak of a frame's
+    // data, 48x36 RGBA f32 and its views and draws, is 100 KiB a frame).
+    assert_eq!((mem1000, n1000), (mem10, n10), "device memory grew");
+    assert!(
+        rss1000 < rss10 + 4 * 1048576,
+        "resident memory grew from {rss10} to {rss1000} bytes"
+    );
+    device.check_validation().unwrap();
+    drop(renderer);
+    let messages = messages_after_drop(device);
+    assert!(messages.is_empty(), "at exit: {messages:?}");
+}
