@@ -160,7 +160,7 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // lookup: tests/planar.rs). Each with how far ahead of distance hybrid
     // must be (measured minus 1).
     for (path, over_distance) in [
-        // Measured: hybrid 37.18 dB (29.4% traced), trace 38.04, distance 26.00.
+        // Measured: hybrid 37.19 dB (29.4% traced), trace 38.05, distance 26.01.
         ("scenes/room.toml", 10.0),
         // Measured: hybrid 37.66 dB (23.3% traced), trace 37.79, distance 28.93.
         ("scenes/two_mirrors.toml", 7.5),

@@ -62,7 +62,7 @@ fn the_floor_mirrors_planar_probe_comes_within_a_db_of_tracing() {
     let mut cube = scene.clone();
     cube.objects[1].probe_kind = ProbeKind::Cube;
     let cube_psnr = against_reference(&cube, &[Lookup::Distance])[0];
-    // Measured: planar 48.83 dB, trace 48.76 dB, the cube with distance
+    // Measured: planar 48.86 dB, trace 48.88 dB, the cube with distance
     // 15.19 dB.
     eprintln!("in-mirror PSNR: planar {planar:.2} dB, trace {trace:.2} dB, cube (distance) {cube_psnr:.2} dB");
     assert!(planar >= trace - 1.0, "planar {planar} dB against trace {trace} dB");
