@@ -14,43 +14,58 @@ MESA_VERSION="25.0.7-2~bpo12+1"
 APT_DIR="${CUBEFLECT_APT_DIR:-/etc/apt}"
 
 # The archive this machine takes Debian 12 from, as "URI<TAB>Signed-By": the
-# first enabled deb source of the suite "bookworm", from deb822 *.sources
-# stanzas or one-line sources.list entries. Empty when there is none.
+# first enabled deb source of the suite "bookworm" with the component "main"
+# (Debian's own, not a third party's), from deb822 *.sources stanzas, else
+# from one-line sources.list entries. Empty when there is none.
 bookworm_mirror() {
-  local f
-  for f in "$APT_DIR"/sources.list.d/*.sources; do
-    [ -f "$f" ] || continue
-    awk '
+  local sources=() lists=() f
+  for f in "$APT_DIR"/sources.list.d/*.sources; do [ -f "$f" ] && sources+=("$f"); done
+  for f in "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/*.list; do [ -f "$f" ] && lists+=("$f"); done
+  local found=""
+  if [ ${#sources[@]} -gt 0 ]; then
+    found="$(awk '
+      function has(list, word) { return (" " list " ") ~ (" " word " ") }
       function flush() {
-        if (types ~ /(^| )deb( |$)/ && suites ~ /(^| )bookworm( |$)/ && enabled != "no" && uris != "") {
-          split(uris, u, " "); printf "%s\t%s\n", u[1], signed; found = 1; exit
+        if (!done && has(types, "deb") && has(suites, "bookworm") && has(comps, "main") && enabled != "no" && uris != "") {
+          split(uris, u, " "); printf "%s\t%s\n", u[1], signed; done = 1
         }
-        types = ""; suites = ""; uris = ""; signed = ""; enabled = ""
+        types = ""; suites = ""; comps = ""; uris = ""; signed = ""; enabled = ""
       }
+      FNR == 1 { flush() }
       /^[ \t]*#/ { next }
       /^[ \t]*$/ { flush(); next }
       {
         key = tolower($1); sub(/:$/, "", key); $1 = ""; sub(/^ +/, "")
         if (key == "types") types = $0
         else if (key == "suites") suites = $0
+        else if (key == "components") comps = $0
         else if (key == "uris") uris = $0
         else if (key == "signed-by") signed = $0
         else if (key == "enabled") enabled = tolower($0)
       }
-      END { if (!found) flush() }
-    ' "$f" | head -n 1
-  done | head -n 1 | grep . && return 0
-  for f in "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/*.list; do
-    [ -f "$f" ] || continue
-    awk '
+      END { flush() }
+    ' "${sources[@]}")"
+  fi
+  if [ -z "$found" ] && [ ${#lists[@]} -gt 0 ]; then
+    found="$(awk '
       /^[ \t]*#/ { next }
-      $1 == "deb" {
-        i = 2
-        if ($i ~ /^\[/) { while ($i !~ /\]$/) i++; i++ }
-        if ($(i + 1) == "bookworm") { printf "%s\t\n", $i; exit }
+      !done && $1 == "deb" {
+        i = 2; signed = ""
+        if ($i ~ /^\[/) {
+          while (i <= NF) {
+            opt = $i; gsub(/[\[\]]/, "", opt)
+            if (opt ~ /^signed-by=/) { signed = opt; sub(/^signed-by=/, "", signed) }
+            if ($i ~ /\]$/) break
+            i++
+          }
+          i++
+        }
+        if (i + 1 > NF || $(i + 1) != "bookworm") next
+        for (k = i + 2; k <= NF; k++) if ($k == "main") { printf "%s\t%s\n", $i, signed; done = 1; next }
       }
-    ' "$f"
-  done | head -n 1
+    ' "${lists[@]}")"
+  fi
+  printf '%s' "$found"
 }
 
 if [ "${1:-}" = "--print-mirror" ]; then
@@ -69,7 +84,7 @@ export DEBIAN_FRONTEND=noninteractive
 
 # bookworm-backports from the same archive as bookworm itself (a machine
 # behind its own mirror or proxy keeps using it); nothing when it is there.
-if ! grep -rqs "bookworm-backports" "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/; then
+if ! grep -rqsE '^[^#]*bookworm-backports' "$APT_DIR"/sources.list "$APT_DIR"/sources.list.d/; then
   mirror="$(bookworm_mirror)"
   if [ -z "$mirror" ]; then
     echo "setup: no Debian 12 (bookworm) apt source in $APT_DIR/sources.list or $APT_DIR/sources.list.d/;" \

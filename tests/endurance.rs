@@ -42,25 +42,39 @@ fn a_thousand_frames_of_a_moving_scene_keep_memory_flat_and_leak_nothing() {
     renderer
         .render_sequence(&mut scene, &times, 2, |i, f| {
             assert!(f.faces_rendered > 0, "frame {i}: the scene moves, its probes re-render");
-            if i == 10 || i == 999 {
-                at.push((rss_bytes(), device.memory_bytes(), device.live_allocations()));
+            // After one whole turn of the scene's motion (96 frames at 24 fps
+            // of a 4 s orbit), and at the end.
+            if i == 100 || i == 999 {
+                at.push((
+                    rss_bytes(),
+                    device.memory_bytes(),
+                    device.live_allocations(),
+                    device.pending_deletions(),
+                ));
             }
             Ok(())
         })
         .unwrap();
-    let ((rss10, mem10, n10), (rss1000, mem1000, n1000)) = (at[0], at[1]);
+    let ((rss10, mem10, n10, pending10), (rss1000, mem1000, n1000, pending1000)) = (at[0], at[1]);
     eprintln!(
-        "frame 10: RSS {:.1} MiB, device memory {mem10:?} in {n10} allocations; \
-         frame 1000: RSS {:.1} MiB, device memory {mem1000:?} in {n1000}",
+        "frame 100: RSS {:.1} MiB, device memory {mem10:?} in {n10} allocations, {pending10} retired; \
+         frame 1000: RSS {:.1} MiB, device memory {mem1000:?} in {n1000}, {pending1000} retired",
         rss10 as f64 / 1048576.0,
         rss1000 as f64 / 1048576.0
     );
-    // Measured: RSS 143.2 MiB at frame 10 and 143.0 at frame 1000, device
-    // memory 2.49 MB in 23 allocations (64 MiB of blocks) at both.
+    // Measured: RSS 143.4 MiB at frame 100 and 143.2 at frame 1000, device
+    // memory 2.49 MB in 23 allocations (64 MiB of blocks) at both, 1 and 0
+    // retired objects waiting.
     // Device memory exactly the same; resident memory within 4 MiB (the
     // allocator and the driver's caches may settle; a leak of a frame's
     // data, 48x36 RGBA f32 and its views and draws, is 100 KiB a frame).
     assert_eq!((mem1000, n1000), (mem10, n10), "device memory grew");
+    // Objects without memory (framebuffers, pipelines) must not pile up in
+    // the deletion queue either.
+    assert!(
+        pending1000 <= pending10.max(4),
+        "retired objects pile up: {pending10} then {pending1000}"
+    );
     assert!(
         rss1000 < rss10 + 4 * 1048576,
         "resident memory grew from {rss10} to {rss1000} bytes"

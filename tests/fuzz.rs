@@ -43,8 +43,18 @@ spin = { axis = [0.0, 1.0, 0.0], period = 4.0 }
 bob = { amplitude = 0.2, period = 2.0 }
 "#;
 
+/// Parses; a scene that parses must pose finitely at any time (no NaN
+/// camera or matrix slipped through validation).
 fn parse(text: &str) {
-    let _ = Scene::parse(Path::new("fuzz.toml"), text, &RenderOverrides::default());
+    if let Ok(mut scene) = Scene::parse(Path::new("fuzz.toml"), text, &RenderOverrides::default()) {
+        for t in [0.0, 0.37, 1e4] {
+            scene.set_time(t);
+            assert!(scene.camera.eye.is_finite(), "eye at t = {t}: {text}");
+            for o in &scene.objects {
+                assert!(o.object_to_world.is_finite(), "{} at t = {t}: {text}", o.name);
+            }
+        }
+    }
 }
 
 /// Numbers that break naive code, as TOML writes them.

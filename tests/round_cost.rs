@@ -23,10 +23,17 @@ fn each_of_thirty_two_rounds_costs_about_the_same() {
     let device = device();
     let mut renderer = Renderer::new(&device, &scene).unwrap();
     renderer.render(&scene).unwrap(); // warm-up
-    let frame = renderer.render(&scene).unwrap();
+                                      // Each round's least time over five frames: lavapipe's "GPU" is the CPU,
+                                      // and a round that shares it with another process is slowed, not costlier.
+    let mut rounds = vec![f64::INFINITY; 32];
+    for _ in 0..5 {
+        let frame = renderer.render(&scene).unwrap();
+        assert_eq!(frame.timing.round_gpu_ms.len(), 32, "{:?}", frame.rounds);
+        for (least, t) in rounds.iter_mut().zip(&frame.timing.round_gpu_ms) {
+            *least = least.min(*t);
+        }
+    }
     device.check_validation().unwrap();
-    let mut rounds = frame.timing.round_gpu_ms.clone();
-    assert_eq!(rounds.len(), 32, "{:?}", frame.rounds);
     assert!(rounds.iter().all(|t| *t > 0.0 && t.is_finite()), "{rounds:?}");
     rounds.sort_by(f64::total_cmp);
     let median = rounds[16];
@@ -34,8 +41,7 @@ fn each_of_thirty_two_rounds_costs_about_the_same() {
         "round GPU ms: min {:.3}, p10 {:.3}, median {median:.3}, p90 {:.3}, max {:.3}",
         rounds[0], rounds[3], rounds[28], rounds[31]
     );
-    // Every one of the 32 rounds within a factor of two of the median
-    // (GPU timestamps around each round: the CPU's scheduling noise stays out).
+    // Every one of the 32 rounds within a factor of two of the median.
     let (min, max) = (rounds[0], rounds[31]);
     assert!(
         min > median / 2.0 && max < median * 2.0,

@@ -48,7 +48,7 @@ fn the_mirror_comes_from_a_one_line_entry_with_options() {
                 deb [arch=amd64 signed-by=/k.gpg] http://mirror.internal/debian bookworm main contrib\n";
     let (ok, out, err) = mirror(&[("sources.list", list)]);
     assert!(ok, "{err}");
-    assert_eq!(out, "http://mirror.internal/debian\t\n");
+    assert_eq!(out, "http://mirror.internal/debian\t/k.gpg\n");
 }
 
 #[test]
@@ -56,4 +56,29 @@ fn no_debian_12_source_is_a_clear_error() {
     let (ok, out, err) = mirror(&[("sources.list", "deb http://deb.debian.org/debian trixie main\n")]);
     assert!(!ok && out.is_empty());
     assert!(err.contains("setup: no Debian 12 (bookworm) apt source in"), "{err}");
+}
+
+#[test]
+fn third_party_sources_are_passed_over_and_the_first_debian_one_wins() {
+    // Docker's bookworm suite has no "main"; two Debian stanzas in two files.
+    let docker = "Types: deb\nURIs: https://download.docker.com/linux/debian\nSuites: bookworm\nComponents: stable\n";
+    let first = "Types: deb\nURIs: http://first.example/debian\nSuites: bookworm\nComponents: main contrib\n";
+    let second = "Types: deb\nURIs: http://second.example/debian\nSuites: bookworm\nComponents: main\n";
+    let (ok, out, err) = mirror(&[
+        ("sources.list.d/a-docker.sources", docker),
+        ("sources.list.d/b-debian.sources", first),
+        ("sources.list.d/c-debian.sources", second),
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        out, "http://first.example/debian\t\n",
+        "one line, the first Debian source"
+    );
+    // One-line: a third party's bookworm entry, and an unclosed option bracket.
+    let list = "deb [arch=amd64 http://broken.example/debian bookworm main\n\
+                deb https://download.docker.com/linux/debian bookworm stable\n\
+                deb http://plain.example/debian bookworm main\n";
+    let (ok, out, err) = mirror(&[("sources.list", list)]);
+    assert!(ok, "{err}");
+    assert_eq!(out, "http://plain.example/debian\t\n");
 }

@@ -128,7 +128,8 @@ fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
             let moved = render_once(&scene(offset, 1.0, lookup));
             let db = psnr(&moved, &base);
             eprintln!("{lookup:?} offset {offset:e}: {db:.2} dB");
-            assert!(db >= 50.0, "{lookup:?} at {offset:e} from the origin: {db:.2} dB");
+            // The issue asks 50 dB; measured 83.7 and above, the bar is 70.
+            assert!(db >= 70.0, "{lookup:?} at {offset:e} from the origin: {db:.2} dB");
         }
     }
 }
@@ -146,7 +147,7 @@ fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
             let scaled = render_once(&scene(0.0, scale, lookup));
             let db = psnr(&scaled, &base);
             eprintln!("{lookup:?} scale {scale:e}: {db:.2} dB");
-            assert!(db >= 50.0, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
+            assert!(db >= 70.0, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
         }
     }
 }

@@ -7,6 +7,9 @@ use super::*;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
+/// The shortest animation period accepted, in seconds.
+const MIN_PERIOD: f64 = 1e-6;
+
 pub(super) struct Builder<'a> {
     pub(super) loc: Locator<'a>,
     pub(super) dir: PathBuf,
@@ -94,7 +97,11 @@ impl Builder<'_> {
                 .at(f.target.span(), "camera target must differ from camera eye"));
         }
         let up_span = f.up.as_ref().map_or(c.span(), S::span);
-        if up.length() == 0.0 || forward.normalize().cross(up.normalize()).length() < 1e-6 {
+        let parallel = match (forward.try_normalize(), up.try_normalize()) {
+            (Some(f), Some(u)) => f.cross(u).length().is_nan() || f.cross(u).length() < 1e-6,
+            _ => true,
+        };
+        if parallel {
             return Err(self.loc.at(
                 up_span,
                 "camera up must be non-zero and not parallel to the view direction",
@@ -138,12 +145,19 @@ impl Builder<'_> {
         Ok(camera)
     }
 
+    /// A period in seconds: positive, finite and at least `MIN_PERIOD` (a
+    /// subnormal one would turn every angle infinite).
     fn positive(&self, v: &S<f64>, what: &str) -> Result<f64, SceneError> {
         let x = *v.get_ref();
         if !(x.is_finite() && x > 0.0) {
             return Err(self
                 .loc
                 .at(v.span(), format!("{what} must be a positive finite number, got {x}")));
+        }
+        if x < MIN_PERIOD {
+            return Err(self
+                .loc
+                .at(v.span(), format!("{what} must be at least {MIN_PERIOD} s, got {x}")));
         }
         Ok(x)
     }
@@ -158,10 +172,13 @@ impl Builder<'_> {
 
     fn axis(&self, v: &S<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
         let a = self.vec3(v, what)?;
-        if a.length() == 0.0 {
-            return Err(self.loc.at(v.span(), format!("{what} must not be zero")));
-        }
-        Ok(a.normalize())
+        // None for zero, and for lengths that under- or overflow.
+        a.try_normalize().ok_or_else(|| {
+            self.loc.at(
+                v.span(),
+                format!("{what} must not be zero (or too small or large to normalize)"),
+            )
+        })
     }
 
     fn orbit(&self, o: &S<file::OrbitFile>) -> Result<Orbit, SceneError> {

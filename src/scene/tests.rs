@@ -674,11 +674,35 @@ fn sh_of_equirect_and_face_environments_matches_a_numerical_integral() {
         ] {
             let (got, want) = (sh.eval(n).x, integrated_irradiance(n));
             // Measured within 6e-5 (8-bit sRGB texels, nearest lookups); a
-            // wrong basis, sign or face would be off by 0.05 or more.
+            // wrong sign of a band-1 or band-2 term is off by 0.017 or more
+            // at the diagonal normals, the others at the axes.
             assert!(
                 (got - want).abs() < 1e-3,
                 "{what} at {n}: SH {got:.5}, integral {want:.5}"
             );
         }
     }
+}
+
+#[test]
+fn vectors_and_periods_too_small_or_large_to_use_are_refused() {
+    let anim = |a: &str| {
+        err(&format!(
+            "{CAMERA}[[object]]\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n[object.animate]\n{a}\n"
+        ))
+    };
+    assert!(anim("spin = { axis = [1e-320, 0.0, 0.0], period = 1.0 }").contains("spin axis must not be zero"));
+    assert!(anim("spin = { axis = [1e200, 1e200, 0.0], period = 1.0 }").contains("spin axis must not be zero"));
+    assert!(
+        anim("spin = { axis = [0.0, 1.0, 0.0], period = 5e-324 }").contains("spin period must be at least 0.000001 s")
+    );
+    let e = err("[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1e-320, 0.0]\n");
+    assert!(e.contains("camera up must be non-zero and not parallel"), "{e}");
+    // Small but usable: kept.
+    let s = parse(&format!(
+        "{CAMERA}[[object]]\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n[object.animate]\n\
+         spin = {{ axis = [1e-100, 0.0, 0.0], period = 1e-6 }}\n"
+    ))
+    .unwrap();
+    assert!(s.objects[0].object_to_world.is_finite());
 }

@@ -90,7 +90,7 @@ impl Device {
     pub fn new(options: &DeviceOptions) -> Result<Arc<Device>> {
         let instance = Instance::new(options.validation)?;
         let (physical, queue_family) = pick_physical_device(&instance.raw)?;
-        let info = query_info(&instance.raw, physical, options.validation);
+        let info = query_info(&instance.raw, physical, queue_family, options.validation);
         let raw = create_logical_device(&instance, physical, queue_family, &info, options)?;
         let accelerated = options.ray_query || options.ray_tracing_pipeline;
         let allocator = Allocator::new(&AllocatorCreateDesc {

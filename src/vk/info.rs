@@ -258,7 +258,14 @@ pub(super) fn pick_physical_device(instance: &ash::Instance) -> Result<(vk::Phys
     })
 }
 
-pub(super) fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, validation: bool) -> DeviceInfo {
+/// What the device offers; `queue_family` is the family it will run on (its
+/// timestamps' valid bits are that family's).
+pub(super) fn query_info(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    queue_family: u32,
+    validation: bool,
+) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut multiview = vk::PhysicalDeviceMultiviewProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default()
@@ -304,7 +311,9 @@ pub(super) fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, valid
         max_per_stage_descriptor_samplers: props.limits.max_per_stage_descriptor_samplers,
         max_multiview_view_count: multiview.max_multiview_view_count,
         timestamp_period_ns: props.limits.timestamp_period,
-        timestamp_valid_bits: families.first().map_or(0, |f| f.timestamp_valid_bits),
+        timestamp_valid_bits: families
+            .get(queue_family as usize)
+            .map_or(0, |f| f.timestamp_valid_bits),
         multiview: f11.multiview == vk::TRUE,
         shader_output_layer: f12.shader_output_layer == vk::TRUE,
         dynamic_indexing,
