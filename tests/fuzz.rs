@@ -158,12 +158,15 @@ proptest! {
     fn any_texture_bytes_load_or_are_refused(cut in 0usize..2000, flips in proptest::collection::vec((0usize..2000, any::<u8>()), 0..8)) {
         // The shipped checker PNG, truncated and with bytes changed.
         let mut png = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png")).unwrap();
-        png.truncate(cut.min(png.len()));
         for (at, b) in flips {
             if at < png.len() {
                 png[at] = b;
             }
         }
+        // Chunks whose bytes changed get their CRC fixed, so that the
+        // decoder reaches the changed data instead of stopping at the CRC.
+        fix_crcs(&mut png);
+        png.truncate(cut.min(png.len()));
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("t.png"), &png).unwrap();
         let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
@@ -171,4 +174,42 @@ proptest! {
                     [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"lambert\", texture = \"t.png\" }\n";
         let _ = Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default());
     }
+}
+
+/// CRC-32 (ISO 3309, PNG's), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+/// Rewrites each whole chunk's CRC after the 8-byte signature, following the
+/// (possibly changed) lengths while they stay inside the file.
+fn fix_crcs(png: &mut [u8]) {
+    let mut at = 8;
+    while at + 12 <= png.len() {
+        let len = u32::from_be_bytes(png[at..at + 4].try_into().unwrap()) as usize;
+        let end = at + 8 + len;
+        if end + 4 > png.len() {
+            break;
+        }
+        let crc = crc32(&png[at + 4..end]);
+        png[end..end + 4].copy_from_slice(&crc.to_be_bytes());
+        at = end + 4;
+    }
+}
+
+#[test]
+fn the_crc_is_pngs() {
+    // The IEND chunk's CRC, from the PNG specification.
+    assert_eq!(crc32(b"IEND"), 0xae42_6082);
+    let png = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png")).unwrap();
+    let mut again = png.clone();
+    fix_crcs(&mut again);
+    assert_eq!(again, png, "the shipped PNG's CRCs are already right");
 }
