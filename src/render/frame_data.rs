@@ -98,7 +98,12 @@ impl FrameData {
         for (round, render) in plan.renders() {
             let probe = &plan.probes[render.probe];
             match &probe.planar {
-                Some(p) => data.views.extend([planar_gpu_view(scene, &p.camera); 6]),
+                // Its render draws with its own view (`planar_view`); the six
+                // slots keep every render's faces at 6 * render.
+                Some(p) => {
+                    let own = data.views[planar_view(p.index) as usize];
+                    data.views.extend([own; 6]);
+                }
                 None => {
                     let proj = face_projection(probe.depth);
                     for face in ProbeRender::FACES {

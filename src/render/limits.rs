@@ -91,7 +91,7 @@ pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_
         0
     };
     // Planar probes: an image per planar probe and slot, and one depth image.
-    let planar_count = plan.probes.iter().filter(|p| p.planar.is_some()).count() as u64;
+    let planar_count = plan.planar_count() as u64;
     let (pw, ph) = plan.planar_extent;
     let planar = if planar_count > 0 {
         let texels = pw as u64 * ph as u64;
@@ -166,7 +166,7 @@ pub fn check_limits(
             )));
         }
     }
-    let planar_count = plan.probes.iter().filter(|p| p.planar.is_some()).count();
+    let planar_count = plan.planar_count();
     if planar_count > 0 {
         let (pw, ph) = plan.planar_extent;
         if pw.max(ph) > limit_2d {

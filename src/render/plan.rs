@@ -867,6 +867,11 @@ impl FramePlan {
         }
     }
 
+    /// Probes that are planar (each a layer of the planar images per slot).
+    pub fn planar_count(&self) -> usize {
+        self.probes.iter().filter(|p| p.planar.is_some()).count()
+    }
+
     /// Cube images each probe needs: two once a second round runs.
     pub fn slot_count(&self) -> usize {
         if self.planned_rounds >= 2 {

@@ -12,13 +12,12 @@
 
 use super::frame_data::DrawCall;
 use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
-use super::probe::{half_to_f32, DEPTH_FORMAT, PROBE_FORMAT};
+use super::probe::{clear_for_sampling, DEPTH_FORMAT, PROBE_FORMAT};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
 use crate::gpu_scene::camera::{camera_world_to_view, view_to_clip, DepthRange};
 use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::scene::{Aabb, ProbeKind, Scene};
-use crate::vk::image::{SHADER_READ, TRANSFER_DST, UNDEFINED};
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Cmd, Device, Image, ImageDesc, Sampler, Texture};
 use ash::vk;
@@ -171,7 +170,8 @@ pub struct PlanarTargets {
 }
 
 struct PlanarImages {
-    color: Image,
+    /// Kept alive for the views and framebuffers made of it.
+    _color: Image,
     _depth: Image,
     /// Per slot, the 2D-array view of every planar probe's image in it.
     slot_views: Vec<vk::ImageView>,
@@ -262,16 +262,6 @@ impl PlanarTargets {
         record_view(cmd, &target, inputs, view, &calls, &SKY_ONCE, None);
         stamper.pass(cmd, label, PassKind::Planar, start);
     }
-
-    /// Planar probe `index`'s image in `slot`, RGBA f32, rows top to bottom
-    /// (alpha: the distance from the mirrored eye). Waits for the GPU.
-    pub fn read_back(&self, index: usize, slot: usize) -> Result<Option<Vec<f32>>> {
-        let Some(images) = &self.images else { return Ok(None) };
-        let layer = (slot * self.count + index) as u32;
-        let bytes = images.color.read_layers(layer..layer + 1, 0, SHADER_READ)?;
-        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(&bytes);
-        Ok(Some(halves.iter().map(|&h| half_to_f32(h)).collect()))
-    }
 }
 
 impl PlanarImages {
@@ -326,15 +316,9 @@ impl PlanarImages {
             )?);
         }
         // Every layer starts black and ready for sampling, like the cubes.
-        device.submit_and_wait("clear planar probes", |cmd| {
-            let all = color.all();
-            cmd.image_barrier(&color, all, UNDEFINED, TRANSFER_DST);
-            cmd.clear_color_image(&color, all, [0.0, 0.0, 0.0, 0.0]);
-            cmd.image_barrier(&color, all, TRANSFER_DST, SHADER_READ);
-            Ok(())
-        })?;
+        clear_for_sampling(device, &color, "clear planar probes")?;
         Ok(PlanarImages {
-            color,
+            _color: color,
             _depth: depth,
             slot_views,
             framebuffers,

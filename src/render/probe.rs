@@ -414,6 +414,18 @@ impl ProbeTargets {
     }
 }
 
+/// Clears every layer and level of `image` to transparent black and leaves it
+/// ready for sampling (waits for the GPU: a creation step).
+pub fn clear_for_sampling(device: &Device, image: &Image, label: &str) -> Result<()> {
+    device.submit_and_wait(label, |cmd| {
+        let all = image.all();
+        cmd.image_barrier(image, all, UNDEFINED, TRANSFER_DST);
+        cmd.clear_color_image(image, all, [0.0, 0.0, 0.0, 0.0]);
+        cmd.image_barrier(image, all, TRANSFER_DST, SHADER_READ);
+        Ok(())
+    })
+}
+
 /// The runs of consecutive set bits of a face mask, as instance ranges.
 pub fn face_runs(mask: u8) -> Vec<Range<u32>> {
     let mut runs = Vec::new();
@@ -490,13 +502,7 @@ impl ProbeArray {
             .collect::<Result<Vec<_>>>()?;
         // Every layer starts black and ready for sampling: a view of a slot is
         // sampled whole, including cubes no round has written yet.
-        device.submit_and_wait("clear probes", |cmd| {
-            let all = image.all();
-            cmd.image_barrier(&image, all, UNDEFINED, TRANSFER_DST);
-            cmd.clear_color_image(&image, all, [0.0, 0.0, 0.0, 0.0]);
-            cmd.image_barrier(&image, all, TRANSFER_DST, SHADER_READ);
-            Ok(())
-        })?;
+        clear_for_sampling(device, &image, "clear probes")?;
         let distances = if hybrid {
             let read = depth.view(
                 "probe depth (sampled)",
