@@ -6,23 +6,6 @@
 mod common;
 use common::*;
 use cubeflect::render::Renderer;
-use cubeflect::scene::Scene;
-use cubeflect::vk::Device;
-use std::sync::Arc;
-
-fn orbit() -> Scene {
-    load(&repo().join("scenes/orbit.toml"), &small())
-}
-
-/// What the validation layer said up to and including the device's
-/// destruction (where it names every object never destroyed).
-fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
-    let sink = device.validation_sink();
-    assert_eq!(Arc::strong_count(&device), 1, "the test holds the last reference");
-    drop(device);
-    let m = sink.lock().unwrap().clone();
-    m
-}
 
 /// Resident memory of this process, from /proc/self/statm (pages x 4 KiB).
 fn rss_bytes() -> u64 {

@@ -5,7 +5,7 @@
 
 mod common;
 use ash::vk;
-use common::{device, load, repo, small};
+use common::{device, load, messages_after_drop, orbit, repo, small};
 use cubeflect::reference::{render_reference_with, Backend};
 use cubeflect::render::{Renderer, FRAMES_IN_FLIGHT};
 use cubeflect::scene::Scene;
@@ -13,16 +13,6 @@ use cubeflect::vk::{Buffer, Device};
 use cubeflect::Error;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
-
-/// What the validation layer said up to and including the device's
-/// destruction (where it names every object never destroyed).
-fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
-    let sink = device.validation_sink();
-    assert_eq!(Arc::strong_count(&device), 1, "the test holds the last reference");
-    drop(device);
-    let m = sink.lock().unwrap().clone();
-    m
-}
 
 #[test]
 fn the_leak_check_sees_a_handle_never_destroyed() {
@@ -144,10 +134,6 @@ fn a_reference_that_fails_half_way_leaks_nothing() {
         // Compute: the scene's textures, uniforms, views, BVH, output, parameters.
         assert!(made >= 9, "{backend:?}: only {made} allocations");
     }
-}
-
-fn orbit() -> Scene {
-    load(&repo().join("scenes/orbit.toml"), &small())
 }
 
 fn sequence(scene: &mut Scene, renderer: &mut Renderer, times: &[f64], in_flight: usize) -> Vec<Vec<f32>> {

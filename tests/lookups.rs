@@ -131,12 +131,7 @@ fn tracing_matches_the_reference_inside_the_mirror() {
 /// `scene` rendered with `lookup` (validation on): the picture and the share
 /// of mirror pixels that traced their ray.
 fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Option<f64>) {
-    let mut s = scene.clone();
-    s.render.lookup = lookup;
-    let device = device();
-    let mut renderer = cubeflect::render::Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
-    let frame = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    let frame = frame_with(scene, lookup);
     (frame.image().to_srgb8(), frame.lookups.traced_fraction())
 }
 

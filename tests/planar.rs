@@ -6,7 +6,6 @@
 mod common;
 use common::*;
 use cubeflect::metrics::compare;
-use cubeflect::output::LinearImage;
 use cubeflect::reference::render_reference;
 use cubeflect::render::{Frame, Renderer};
 use cubeflect::scene::{Lookup, Orbit, ProbeKind, RenderOverrides, Scene};
@@ -25,12 +24,7 @@ fn supersampled() -> RenderOverrides {
 
 /// `scene` with `lookup`, one frame (validation on): the picture and the frame.
 fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Frame) {
-    let mut s = scene.clone();
-    s.render.lookup = lookup;
-    let device = device();
-    let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
-    let frame = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    let frame = frame_with(scene, lookup);
     (frame.image().to_srgb8(), frame)
 }
 
@@ -306,15 +300,6 @@ fn facing_planar_mirrors_show_reflections_of_reflections() {
         rounds >= no_rounds + 3.0,
         "the rounds must add what trace's extra reflections show: {rounds:.2} against {no_rounds:.2} dB"
     );
-}
-
-fn max_difference(a: &LinearImage, b: &LinearImage) -> u8 {
-    let (a, b) = (a.to_srgb8(), b.to_srgb8());
-    a.pixels()
-        .zip(b.pixels())
-        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
-        .max()
-        .unwrap_or(0)
 }
 
 #[test]

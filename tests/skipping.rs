@@ -3,20 +3,11 @@
 //! work; still probes are rendered once; many reflectors render.
 
 mod common;
-use common::{device, load, repo, scene_text, small};
+use common::{device, load, max_difference, repo, scene_text, small};
 use cubeflect::output::LinearImage;
 use cubeflect::render::{Frame, Renderer};
 use cubeflect::scene::{Orbit, Scene};
 use glam::DVec3;
-
-fn max_difference(a: &LinearImage, b: &LinearImage) -> u8 {
-    let (a, b) = (a.to_srgb8(), b.to_srgb8());
-    a.pixels()
-        .zip(b.pixels())
-        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
-        .max()
-        .unwrap_or(0)
-}
 
 /// Frames of `scene` at `times`, skipping (or not) as `no_skip` says.
 fn frames(scene: &Scene, times: &[f64], no_skip: bool) -> Vec<Frame> {

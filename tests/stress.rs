@@ -95,14 +95,6 @@ fn scene(offset: f64, scale: f64, lookup: Lookup) -> Scene {
     scene
 }
 
-fn render_once(scene: &Scene) -> LinearImage {
-    let device = device();
-    let mut renderer = Renderer::new(&device, scene).unwrap_or_else(|e| panic!("{e}"));
-    let frame = renderer.render(scene).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    frame.image()
-}
-
 fn psnr(a: &LinearImage, b: &LinearImage) -> f64 {
     cubeflect::metrics::compare(&a.to_srgb8(), &b.to_srgb8(), None)
         .unwrap()
@@ -123,9 +115,9 @@ fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
     // every lookup; at 1e12 infinite / box / distance / hybrid / trace
     // 84.9 / 83.7 / 84.3 / 86.2 / 89.7 dB.
     for lookup in LOOKUPS {
-        let base = render_once(&scene(0.0, 1.0, lookup));
+        let base = render(&scene(0.0, 1.0, lookup));
         for offset in [1e3, 1e5, 1e7, 1e12] {
-            let moved = render_once(&scene(offset, 1.0, lookup));
+            let moved = render(&scene(offset, 1.0, lookup));
             let db = psnr(&moved, &base);
             eprintln!("{lookup:?} offset {offset:e}: {db:.2} dB");
             // The issue asks 50 dB; measured 83.7 and above, the bar is 70.
@@ -142,9 +134,9 @@ fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
     // half-float distances overflowed (the floor mirror seen in the ball
     // showed the sky).
     for lookup in LOOKUPS {
-        let base = render_once(&scene(0.0, 1.0, lookup));
+        let base = render(&scene(0.0, 1.0, lookup));
         for scale in [1e-6, 1e-3, 1e3, 1e6] {
-            let scaled = render_once(&scene(0.0, scale, lookup));
+            let scaled = render(&scene(0.0, scale, lookup));
             let db = psnr(&scaled, &base);
             eprintln!("{lookup:?} scale {scale:e}: {db:.2} dB");
             assert!(db >= 70.0, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
@@ -338,7 +330,7 @@ fn a_millimetre_mirror_in_a_kilometre_scene_traces_its_own_reflections() {
         let (mut a, mut b) = (near.clone(), far.clone());
         a.render.lookup = lookup;
         b.render.lookup = lookup;
-        let db = psnr(&render_once(&b), &render_once(&a));
+        let db = psnr(&render(&b), &render(&a));
         // Measured: identical (infinite dB) with both; with the offset of
         // 1e-5 scene diagonals trace gave 33.5 dB.
         eprintln!("{lookup:?}: {db:.2} dB");

@@ -4,8 +4,9 @@
 #![allow(dead_code)]
 
 use cubeflect::output::LinearImage;
+use cubeflect::render::Frame;
 use cubeflect::render::Renderer;
-use cubeflect::scene::{RenderOverrides, Scene};
+use cubeflect::scene::{Lookup, RenderOverrides, Scene};
 use cubeflect::vk::{Device, DeviceOptions};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
@@ -166,4 +167,40 @@ pub fn assert_golden(name: &str, image: &LinearImage, threshold: u8, allowed: f6
             dir.display()
         );
     }
+}
+
+/// The largest difference of any channel between two pictures, in sRGB 8-bit.
+pub fn max_difference(a: &LinearImage, b: &LinearImage) -> u8 {
+    let (a, b) = (a.to_srgb8(), b.to_srgb8());
+    a.pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .max()
+        .unwrap_or(0)
+}
+
+/// One frame of `scene` with `lookup`, by a new renderer, validation on.
+pub fn frame_with(scene: &Scene, lookup: Lookup) -> Frame {
+    let mut s = scene.clone();
+    s.render.lookup = lookup;
+    let device = device();
+    let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&s).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    frame
+}
+
+/// scenes/orbit.toml (mirrors and objects that move) at the small size.
+pub fn orbit() -> Scene {
+    load(&repo().join("scenes/orbit.toml"), &small())
+}
+
+/// What the validation layer said up to and including the device's
+/// destruction (where it names every object never destroyed).
+pub fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
+    let sink = device.validation_sink();
+    assert_eq!(Arc::strong_count(&device), 1, "the test holds the last reference");
+    drop(device);
+    let m = sink.lock().unwrap().clone();
+    m
 }
