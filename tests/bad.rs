@@ -12,7 +12,7 @@ fn bad_dir() -> PathBuf {
 }
 
 /// Scene file, where the message points ("" when it names no place), and
-/// what it must say.
+/// what it must say (a file may have several rows).
 const CORPUS: &[(&str, &str, &str)] = &[
     ("empty.toml", ":1:1", "missing field `camera`"),
     (
@@ -128,6 +128,7 @@ const CORPUS: &[(&str, &str, &str)] = &[
         "bob period must be a positive finite number, got 0",
     ),
     ("missing_png.toml", ":6:42", "texture not found: "),
+    ("missing_png.toml", ":6:42", "assets/missing.png"),
     (
         "corrupt_png.toml",
         ":6:42",
@@ -139,7 +140,9 @@ const CORPUS: &[(&str, &str, &str)] = &[
         "assets/truncated.png: cannot decode texture: unexpected end of file",
     ),
     ("unreadable_png.toml", ":6:42", "texture is a directory: "),
+    ("unreadable_png.toml", ":6:42", "tests/bad/assets"),
     ("missing_obj.toml", ":5:8", "mesh file not found: "),
+    ("missing_obj.toml", ":5:8", "assets/missing.obj"),
     (
         "corrupt_obj.toml",
         ":5:8",
@@ -217,6 +220,8 @@ fn the_corpus_table_and_the_folder_agree() {
     files.sort();
     let mut listed: Vec<String> = CORPUS.iter().map(|c| c.0.to_string()).collect();
     listed.sort();
+    // A file may have several rows (each a fragment its message must hold).
+    listed.dedup();
     assert_eq!(files, listed);
 }
 

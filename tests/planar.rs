@@ -208,6 +208,7 @@ fn bounces_cross_planar_and_cube_probes() {
              where deeper reflections show ({} pixels): 4 rounds {rounds:.2} dB, 1 round {no_rounds:.2} dB",
             deeper.1
         );
+        assert!(deeper.1 > 300, "{} pixels show deeper reflections", deeper.1);
         assert!(one >= least_one, "{lookup:?}, 1 bounce: {one:.2} dB");
         assert!(four >= least_four, "{lookup:?}, 4 bounces: {four:.2} dB");
         assert!(
@@ -334,6 +335,14 @@ fn a_planar_probe_re_renders_when_the_camera_moves_and_matches_no_skip() {
     // footprint's margin must still cover the bilinear lookups.
     scene.render.planar_scale = 0.5;
     let (half_skip, half_all) = (run(&scene, false), run(&scene, true));
+    let rendered: Vec<usize> = half_skip.iter().map(|f| f.faces_rendered).collect();
+    assert_eq!(rendered, [1, 0, 1, 1]);
+    let half = (scene.render.planar_extent().0 * scene.render.planar_extent().1) as u64;
+    assert!(
+        half_skip[0].work.texels_rendered < half * 3 / 4,
+        "{:?}",
+        half_skip[0].work
+    );
     for (i, (a, b)) in half_skip.iter().zip(&half_all).enumerate() {
         let d = max_difference(&a.image(), &b.image());
         assert!(d <= 1, "planar_scale 0.5, frame {i}: differs by {d}/255 from --no-skip");

@@ -150,6 +150,8 @@ fn rendering_twice_gives_the_same_bits_with_every_strategy_and_lookup() {
         for lookup in LOOKUPS {
             let mut s = scene(0.0, 1.0, lookup);
             s.render.strategy = strategy;
+            // Asked for: refused, not swapped, where the device lacks it.
+            s.render.origin.strategy_chosen = true;
             let device = device();
             let run = || {
                 let mut renderer = Renderer::new(&device, &s).unwrap_or_else(|e| panic!("{e}"));
@@ -324,6 +326,35 @@ fn a_millimetre_mirror_in_a_kilometre_scene_traces_its_own_reflections() {
         t
     };
     let near = scene_text("mm.toml", &text(false), &small());
+    // The spheres' reflections of each other are in the picture: moving the
+    // second one away changes it (else losing them would go unnoticed).
+    let apart = scene_text(
+        "mm.toml",
+        &text(false).replace("translate = [0.0015, 0.0, 0.0]", "translate = [0.0015, 0.0, -0.5]"),
+        &small(),
+    );
+    let mut traced = near.clone();
+    traced.render.lookup = Lookup::Trace;
+    let mut traced_apart = apart.clone();
+    traced_apart.render.lookup = Lookup::Trace;
+    // Over the left sphere only (its disc from the test's own ray-sphere
+    // geometry), not the right one that moved.
+    let (a, b) = (render(&traced).to_srgb8(), render(&traced_apart).to_srgb8());
+    let cam = Pinhole::new(&near);
+    let centre = glam::DVec3::new(-0.0015, 0.0, 0.0);
+    let left = image::RgbImage::from_fn(a.width(), a.height(), |x, y| {
+        image::Rgb(
+            [if hit_sphere(cam.eye(), cam.ray(x, y), centre, 0.00095).is_some() {
+                255
+            } else {
+                0
+            }; 3],
+        )
+    });
+    let moved = cubeflect::metrics::compare(&a, &b, Some(&left)).unwrap().psnr;
+    // Measured 28.3 dB.
+    eprintln!("the second sphere moved away, over the left sphere: {moved:.2} dB");
+    assert!(moved < 40.0, "the spheres barely show in each other: {moved:.2} dB");
     let far = scene_text("mm.toml", &text(true), &small());
     assert!((far.bounds().max - far.bounds().min).length() > 1000.0);
     for lookup in [Lookup::Trace, Lookup::Hybrid] {

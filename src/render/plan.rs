@@ -1515,8 +1515,14 @@ mod tests {
             .sum();
         assert_eq!(work.faces_rendered, 2 + cube_faces);
         assert_eq!(work.faces_skipped, 2 * 7 - work.faces_rendered);
+        // Exactly: two planar images (no footprint: the cube sees the floor
+        // from round 2) and the cube's faces at cube_size texels a side.
         let (w, h) = s.render.planar_extent();
-        assert!(work.texels_rendered >= 2 * w as u64 * h as u64);
+        let side = s.render.cube_size as u64;
+        assert_eq!(
+            work.texels_rendered,
+            2 * w as u64 * h as u64 + cube_faces as u64 * side * side
+        );
     }
 
     #[test]
@@ -1565,8 +1571,14 @@ mod tests {
         assert!(x1 <= w && y1 <= h && x0 < x1 && y0 < y1);
         // The mirror's corners, projected here independently of `footprint`.
         let view = crate::gpu_scene::view::GpuView::main_world_to_clip(&s);
-        for corner in [[-3.0, 0.0, -3.0], [3.0, 0.0, -3.0], [-3.0, 0.0, 3.0], [3.0, 0.0, 3.0]] {
-            let c = view * (DVec3::from_array(corner) - s.camera.eye).extend(1.0);
+        // Through the main camera and through the planar probe's own camera
+        // (a corner lies on the mirror: both put it in the same place).
+        let cameras = [(s.camera.eye, view), (planar.camera.eye, planar.camera.world_to_clip)];
+        for ((eye, m), corner) in cameras
+            .into_iter()
+            .flat_map(|c| [[-3.0, 0.0, -3.0], [3.0, 0.0, -3.0], [-3.0, 0.0, 3.0], [3.0, 0.0, 3.0]].map(|k| (c, k)))
+        {
+            let c = m * (DVec3::from_array(corner) - eye).extend(1.0);
             let (u, v) = ((c.x / c.w * 0.5 + 0.5) * w as f64, (0.5 - c.y / c.w * 0.5) * h as f64);
             // Off the image, or inside the footprint with a texel to spare.
             let covered = |a: f64, lo: u32, hi: u32, side: u32| {
