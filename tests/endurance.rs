@@ -20,14 +20,17 @@ fn a_thousand_frames_of_a_moving_scene_keep_memory_flat_and_leak_nothing() {
     scene.render.width = 48;
     scene.render.height = 36;
     let mut renderer = Renderer::new(&device, &scene).unwrap();
-    let times: Vec<f64> = (0..1000).map(|i| i as f64 / 24.0).collect();
+    // The same 1000 frames twice: the first pass makes whatever the renderer
+    // builds lazily for this motion (the multiview passes and pipelines of
+    // each face mask the mirrors need, the driver's compiled shaders), so
+    // growth over the second pass is a leak, not warm-up.
+    let times: Vec<f64> = (0..2000).map(|i| (i % 1000) as f64 / 24.0).collect();
     let mut at = Vec::new();
     renderer
         .render_sequence(&mut scene, &times, 2, |i, f| {
             assert!(f.faces_rendered > 0, "frame {i}: the scene moves, its probes re-render");
-            // After one whole turn of the scene's motion (96 frames at 24 fps
-            // of a 4 s orbit), and at the end.
-            if i == 100 || i == 999 {
+            // Frames 100 and 1000 of the second pass.
+            if i == 1100 || i == 1999 {
                 at.push((
                     rss_bytes(),
                     device.memory_bytes(),
@@ -40,14 +43,15 @@ fn a_thousand_frames_of_a_moving_scene_keep_memory_flat_and_leak_nothing() {
         .unwrap();
     let ((rss10, mem10, n10, pending10), (rss1000, mem1000, n1000, pending1000)) = (at[0], at[1]);
     eprintln!(
-        "frame 100: RSS {:.1} MiB, device memory {mem10:?} in {n10} allocations, {pending10} retired; \
+        "second pass, frame 100: RSS {:.1} MiB, device memory {mem10:?} in {n10} allocations, {pending10} retired; \
          frame 1000: RSS {:.1} MiB, device memory {mem1000:?} in {n1000}, {pending1000} retired",
         rss10 as f64 / 1048576.0,
         rss1000 as f64 / 1048576.0
     );
-    // Measured: RSS 143.4 MiB at frame 100 and 143.2 at frame 1000, device
-    // memory 2.49 MB in 23 allocations (64 MiB of blocks) at both, 1 and 0
-    // retired objects waiting.
+    // Measured: RSS 145.5 MiB at frame 100 of the second pass and 143.1 at
+    // its frame 1000, device memory 2.49 MB in 23 allocations (64 MiB of
+    // blocks) at both, 1 and 0 retired objects waiting. (Measured over one
+    // pass from its frame 100, CI once saw 139.0 to 143.4 MiB: warm-up.)
     // Device memory exactly the same; resident memory within 4 MiB (the
     // allocator and the driver's caches may settle; a leak of a frame's
     // data, 48x36 RGBA f32 and its views and draws, is 100 KiB a frame).
