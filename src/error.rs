@@ -14,6 +14,9 @@ pub enum Error {
     /// an output path that cannot be written, a feature the build does not have).
     #[error("{0}")]
     BadInput(String),
+    /// No window can be opened: no display, or the window system refused.
+    #[error("{0}")]
+    NoDisplay(String),
     /// No Vulkan loader, driver or suitable device, or a missing layer.
     #[error("{0}")]
     NoDevice(String),

@@ -18,6 +18,7 @@ pub mod profile;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod view;
 pub mod vk;
 
 pub use error::{Error, Result};
@@ -116,7 +117,7 @@ pub fn check_output_path(flag: &str, out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn check_time(t: f64) -> Result<()> {
+pub(crate) fn check_time(t: f64) -> Result<()> {
     if !t.is_finite() {
         return Err(Error::BadInput(format!(
             "--time must be a finite number of seconds, got {t}"

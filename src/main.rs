@@ -32,6 +32,9 @@ enum Command {
     Profile(ProfileArgs),
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info(InfoArgs),
+    /// Fly around the scene in a window and switch techniques live, with the
+    /// costs on screen (keys: README, or the overlay).
+    View(ViewArgs),
 }
 
 /// The scene and the flags that override its `[render]` keys (render, profile).
@@ -245,6 +248,41 @@ struct BenchArgs {
 }
 
 #[derive(Args)]
+struct ViewArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// The window's inner size, and the picture's (default: the scene's
+    /// width x height, after --width/--height).
+    #[arg(long, value_name = "WxH", value_parser = size_arg)]
+    size: Option<(u32, u32)>,
+    /// Present as fast as frames come (MAILBOX or IMMEDIATE) instead of FIFO.
+    #[arg(long)]
+    no_vsync: bool,
+    /// Quit after N frames.
+    #[arg(long, value_name = "N")]
+    frames: Option<u64>,
+    /// Write the last presented image (read back from the swapchain) as PNG.
+    #[arg(long, value_name = "FILE")]
+    screenshot: Option<PathBuf>,
+    /// Replay input events at given frames (see src/view/script.rs).
+    #[arg(long, value_name = "FILE")]
+    script: Option<PathBuf>,
+    /// Start with the overlay hidden (F1 shows it).
+    #[arg(long)]
+    no_overlay: bool,
+    /// Advance the animation 1/FPS s per frame (frame i shows --time + i/FPS)
+    /// instead of following the clock: deterministic sessions.
+    #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
+    fps: Option<f64>,
+}
+
+fn size_arg(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected WxH in pixels (e.g. 640x480), got {s:?}");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    Ok((w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?))
+}
+
+#[derive(Args)]
 struct InfoArgs {
     #[arg(long)]
     validate: bool,
@@ -262,7 +300,36 @@ fn run(command: Command) -> Result<(), Error> {
         Command::Bench(a) => bench(a),
         Command::Profile(a) => profile(a),
         Command::Info(a) => info(a),
+        Command::View(a) => view(a),
     }
+}
+
+fn view(a: ViewArgs) -> Result<(), Error> {
+    let script = a
+        .script
+        .as_deref()
+        .map(cubeflect::view::script::Script::load)
+        .transpose()?;
+    let options = cubeflect::view::ViewOptions {
+        size: a.size,
+        vsync: !a.no_vsync,
+        frames: a.frames,
+        screenshot: a.screenshot,
+        script,
+        overlay: !a.no_overlay,
+        fps: a.fps,
+    };
+    let report = cubeflect::view::run(&a.scene.job(), &options)?;
+    log::info!(
+        "presented {} frame(s) in {:.2} s: median {:.2} ms a frame ({:.1} fps), mean {:.2} ms",
+        report.frames,
+        report.seconds,
+        report.median_frame_ms,
+        1e3 / report.median_frame_ms.max(1e-9),
+        report.mean_frame_ms
+    );
+    println!("{}", report.title);
+    Ok(())
 }
 
 fn render(a: RenderArgs) -> Result<(), Error> {

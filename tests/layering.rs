@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// Top-level modules and the crate modules each may name. The commands (`lib`,
-/// `main`, `bench`, `profile`) may name everything.
+/// `main`, `bench`, `profile`, `view`) may name everything.
 const RULES: &[(&str, &[&str])] = &[
     ("error", &["scene"]),
     ("vk", &["error"]),
@@ -18,7 +18,7 @@ const RULES: &[(&str, &[&str])] = &[
     ("render", &["error", "scene", "vk", "gpu_scene", "output"]),
     ("reference", &["error", "scene", "vk", "gpu_scene", "output"]),
 ];
-const COMMANDS: &[&str] = &["lib", "main", "bench", "profile"];
+const COMMANDS: &[&str] = &["lib", "main", "bench", "profile", "view"];
 
 /// The source without comments (line comments, doc comments, block comments)
 /// and without string literals, so that prose never counts as a dependency.

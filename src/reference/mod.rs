@@ -94,6 +94,7 @@ impl Backend {
             validation,
             ray_query: self == Backend::RayQuery,
             ray_tracing_pipeline: self == Backend::RtPipeline,
+            ..Default::default()
         }
     }
 

@@ -21,26 +21,29 @@ pub struct MainTarget {
     pub width: u32,
     pub height: u32,
     pub render_pass: RenderPass,
+    /// The colour is sampled by a later pass (the viewer's present pass) in
+    /// SHADER_READ_ONLY_OPTIMAL instead of copied to the host.
+    pub sampled: bool,
+    /// The colour image's view, for a pass that samples it.
+    pub color_view: vk::ImageView,
     color: Image,
     _depth: Image,
     framebuffer: Framebuffer,
 }
 
 impl MainTarget {
-    pub fn new(device: &Arc<Device>, width: u32, height: u32) -> Result<MainTarget> {
-        let render_pass = RenderPass::new(
-            device,
-            "main pass",
-            MAIN_FORMAT,
-            DEPTH_FORMAT,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            0,
-        )?;
+    /// `sampled`: see the field; otherwise the colour is read back each frame.
+    pub fn new(device: &Arc<Device>, width: u32, height: u32, sampled: bool) -> Result<MainTarget> {
+        let (final_layout, usage) = if sampled {
+            (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, vk::ImageUsageFlags::SAMPLED)
+        } else {
+            (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, vk::ImageUsageFlags::TRANSFER_SRC)
+        };
+        let render_pass = RenderPass::new(device, "main pass", MAIN_FORMAT, DEPTH_FORMAT, final_layout, 0)?;
         let mut color = Image::new(
             device,
             "main colour",
-            ImageDesc::d2(MAIN_FORMAT, width, height)
-                .usage(vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC),
+            ImageDesc::d2(MAIN_FORMAT, width, height).usage(vk::ImageUsageFlags::COLOR_ATTACHMENT | usage),
         )?;
         let mut depth = Image::new(
             device,
@@ -61,18 +64,26 @@ impl MainTarget {
             width,
             height,
             render_pass,
+            sampled,
+            color_view: cv,
             color,
             _depth: depth,
             framebuffer,
         })
     }
 
-    /// A host buffer the colour image is copied into.
+    /// A host buffer the colour image is copied into (a token one when the
+    /// colour is sampled instead).
     pub fn readback(&self, device: &Arc<Device>, name: &str) -> Result<Buffer> {
+        let texels = if self.sampled {
+            1
+        } else {
+            self.width as u64 * self.height as u64
+        };
         Buffer::new(
             device,
             name,
-            self.width as u64 * self.height as u64 * texel_bytes(MAIN_FORMAT),
+            texels * texel_bytes(MAIN_FORMAT),
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )
@@ -103,10 +114,13 @@ impl MainTarget {
             sky_end.set(stamper.last());
         };
         record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE, Some(&after_sky));
-        // The render pass left the colour in TRANSFER_SRC_OPTIMAL, its writes made
-        // visible to transfers by the pass's outgoing dependency.
-        cmd.copy_image_to_buffer(&self.color, 0..1, readback);
-        cmd.host_read_barrier();
+        // The render pass left the colour in TRANSFER_SRC_OPTIMAL (or, sampled,
+        // SHADER_READ_ONLY_OPTIMAL), its writes made visible to transfers and
+        // fragment shaders by the pass's outgoing dependency.
+        if !self.sampled {
+            cmd.copy_image_to_buffer(&self.color, 0..1, readback);
+            cmd.host_read_barrier();
+        }
         stamper.pass(cmd, "main".into(), PassKind::Main, sky_end.get());
     }
 }

@@ -358,10 +358,25 @@ impl Passes {
     }
 }
 
+/// How a renderer hands its pictures on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Output {
+    /// Each frame is copied back and checked: `Frame::rgba` holds it.
+    ReadBack,
+    /// Each frame stays on the GPU for a later pass to sample (the viewer):
+    /// `Frame::rgba` is empty and `main_color` names the image.
+    Sampled,
+}
+
 impl Renderer {
     /// Uploads the scene and creates every target, pipeline and per-frame
-    /// resource its frames need.
+    /// resource its frames need; frames are read back.
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<Renderer> {
+        Self::with_output(device, scene, Output::ReadBack)
+    }
+
+    /// As `new`, handing frames on as `output` says.
+    pub fn with_output(device: &Arc<Device>, scene: &Scene, output: Output) -> Result<Renderer> {
         // Sized for the most any frame renders: every face of every probe.
         let everything = PlanOptions {
             no_skip: true,
@@ -392,6 +407,7 @@ impl Renderer {
             device,
             scene.render.width * scene.render.ssaa,
             scene.render.height * scene.render.ssaa,
+            output == Output::Sampled,
         )?;
         let tracing = scene.render.lookup.traces();
         let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
@@ -775,7 +791,11 @@ impl Renderer {
                 ns.last().map(|n| n / 1e6)
             };
         }
-        let rgba = main_pass::pixels(&slot.readback);
+        let rgba = if self.main.sampled {
+            Vec::new()
+        } else {
+            main_pass::pixels(&slot.readback)
+        };
         let what = format!(
             "frame {} (the main pass at {}x{}, {}x supersampled)",
             self.finished - 1,
@@ -927,6 +947,15 @@ impl Renderer {
         let slot = self.main_read_slot.unwrap_or(0);
         let level = self.probe_level(index) + above;
         self.probes.read_distances((index, slot), level, max)
+    }
+
+    /// `Output::Sampled`: the main pass's colour (RGBA32F at the supersampled
+    /// size, rows top to bottom), in SHADER_READ_ONLY_OPTIMAL once the last
+    /// submitted frame's main pass is done; a pass submitted after that frame
+    /// may sample it. The next frame's main pass waits for such reads (its
+    /// render pass's incoming dependency covers fragment shaders).
+    pub fn main_color(&self) -> (vk::ImageView, u32, u32) {
+        (self.main.color_view, self.main.width, self.main.height)
     }
 
     /// The face size of mip level 0 (every probe's, unless `cube_size = "auto"`).

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
 use gpu_allocator::MemoryLocation;
-use std::ffi::CString;
+use std::ffi::{CStr, CString};
 use std::mem::ManuallyDrop;
 use std::ops::Deref;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -29,6 +29,17 @@ pub struct DeviceOptions {
     /// Turn on the ray-tracing pipeline (VK_KHR_ray_tracing_pipeline, with
     /// acceleration structures).
     pub ray_tracing_pipeline: bool,
+    /// The instance extensions a window's surface needs (`ash_window`'s list);
+    /// non-empty also turns on VK_KHR_swapchain.
+    pub window_extensions: Vec<&'static CStr>,
+}
+
+/// Binary semaphores a submission waits on (with the stage that waits) and
+/// signals, beside the timeline: a swapchain's acquire and present.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SubmitSync<'a> {
+    pub wait: &'a [(vk::Semaphore, vk::PipelineStageFlags)],
+    pub signal: &'a [vk::Semaphore],
 }
 
 /// The `ash::Device`, destroyed when dropped. `Device` declares it after
@@ -88,7 +99,7 @@ pub struct Device {
 
 impl Device {
     pub fn new(options: &DeviceOptions) -> Result<Arc<Device>> {
-        let instance = Instance::new(options.validation)?;
+        let instance = Instance::new(options.validation, &options.window_extensions)?;
         let (physical, queue_family) = pick_physical_device(&instance.raw)?;
         let info = query_info(&instance.raw, physical, queue_family, options.validation);
         let raw = create_logical_device(&instance, physical, queue_family, &info, options)?;
@@ -316,6 +327,16 @@ impl Device {
     /// commands use must stay alive until then (wrappers guarantee it: dropping
     /// one retires its handle behind this submission).
     pub fn submit<T>(&self, name: &str, record: impl FnOnce(&Cmd<'_>) -> Result<T>) -> Result<(T, Serial)> {
+        self.submit_synced(name, SubmitSync::default(), record)
+    }
+
+    /// As `submit`, also waiting on and signalling the binary semaphores of `sync`.
+    pub fn submit_synced<T>(
+        &self,
+        name: &str,
+        sync: SubmitSync<'_>,
+        record: impl FnOnce(&Cmd<'_>) -> Result<T>,
+    ) -> Result<(T, Serial)> {
         let cmd = {
             let pool = lock(&self.command_pool);
             let alloc = vk::CommandBufferAllocateInfo::default()
@@ -351,12 +372,21 @@ impl Device {
         let serial = {
             let mut submitted = lock(&self.submitted);
             let serial = *submitted + 1;
-            let values = [serial];
-            let semaphores = [self.timeline];
+            // Binary semaphores' values are ignored, but each needs one.
+            let mut semaphores = vec![self.timeline];
+            semaphores.extend_from_slice(sync.signal);
+            let mut values = vec![0; semaphores.len()];
+            values[0] = serial;
+            let (waits, stages): (Vec<_>, Vec<_>) = sync.wait.iter().copied().unzip();
+            let wait_values = vec![0; waits.len()];
             let cmds = [cmd];
-            let mut timeline = vk::TimelineSemaphoreSubmitInfo::default().signal_semaphore_values(&values);
+            let mut timeline = vk::TimelineSemaphoreSubmitInfo::default()
+                .signal_semaphore_values(&values)
+                .wait_semaphore_values(&wait_values);
             let submit = vk::SubmitInfo::default()
                 .command_buffers(&cmds)
+                .wait_semaphores(&waits)
+                .wait_dst_stage_mask(&stages)
                 .signal_semaphores(&semaphores)
                 .push_next(&mut timeline);
             // SAFETY: the queue is guarded by `submitted`'s lock; the command
@@ -377,6 +407,18 @@ impl Device {
         self.collect()?;
         self.check_validation()?;
         Ok((value, serial))
+    }
+
+    /// Runs `f` with the queue, which Vulkan wants externally synchronised
+    /// (a present goes through here), holding the submission lock.
+    pub fn with_queue<R>(&self, f: impl FnOnce(vk::Queue) -> R) -> R {
+        let _submitted = lock(&self.submitted);
+        f(self.queue)
+    }
+
+    /// The serial of the last submission.
+    pub fn last_submitted(&self) -> Serial {
+        *lock(&self.submitted)
     }
 
     /// Waits until the GPU has finished submission `serial` (and every earlier
@@ -509,6 +551,20 @@ fn create_logical_device(
     }
     if rt_pipeline {
         extensions.push(ash::khr::ray_tracing_pipeline::NAME.as_ptr());
+    }
+    if !options.window_extensions.is_empty() {
+        // SAFETY: a plain query of the picked physical device.
+        let available = unsafe { instance.raw.enumerate_device_extension_properties(physical) }?;
+        if !available
+            .iter()
+            .any(|e| e.extension_name_as_c_str().ok() == Some(ash::khr::swapchain::NAME))
+        {
+            return Err(Error::NoDevice(format!(
+                "{} cannot present to a window (no VK_KHR_swapchain); use `cubeflect render`",
+                info.name
+            )));
+        }
+        extensions.push(ash::khr::swapchain::NAME.as_ptr());
     }
     let mut accel_features = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
     let mut rq_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);

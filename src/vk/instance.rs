@@ -62,8 +62,9 @@ fn messenger_info<'a>(user: *mut c_void) -> vk::DebugUtilsMessengerCreateInfoEXT
 }
 
 impl Instance {
-    /// A Vulkan 1.3 instance, with the validation layer when `validation`.
-    pub fn new(validation: bool) -> Result<Instance> {
+    /// A Vulkan 1.3 instance, with the validation layer when `validation` and
+    /// the instance extensions in `window` (a window system's surface ones).
+    pub fn new(validation: bool, window: &[&CStr]) -> Result<Instance> {
         // SAFETY: loading libvulkan runs its initialisers; nothing else is in flight.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| {
             Error::NoDevice(format!(
@@ -92,11 +93,21 @@ impl Instance {
         } else {
             Vec::new()
         };
-        let ext_names: Vec<*const i8> = if debug_utils {
+        let mut ext_names: Vec<*const i8> = if debug_utils {
             vec![ash::ext::debug_utils::NAME.as_ptr()]
         } else {
             Vec::new()
         };
+        if let Some(missing) = window
+            .iter()
+            .find(|w| !extensions.iter().any(|e| e.extension_name_as_c_str().ok() == Some(**w)))
+        {
+            return Err(Error::NoDevice(format!(
+                "the Vulkan loader has no {} (needed to show a window); on Debian install mesa-vulkan-drivers (scripts/setup.sh does)",
+                missing.to_string_lossy()
+            )));
+        }
+        ext_names.extend(window.iter().map(|w| w.as_ptr()));
         let app_name = CString::new("cubeflect").expect("no NUL in a literal");
         let app = vk::ApplicationInfo::default()
             .application_name(&app_name)

@@ -12,12 +12,13 @@ pub mod info;
 pub mod instance;
 pub mod pipeline;
 pub mod rt_pipeline;
+pub mod swapchain;
 pub mod timing;
 pub mod upload;
 
 pub use buffer::Buffer;
 pub use command::Cmd;
 pub use descriptor::{Binding, DescriptorPool, DescriptorSetLayout, SetWriter};
-pub use device::{Device, DeviceOptions, Serial};
+pub use device::{Device, DeviceOptions, Serial, SubmitSync};
 pub use image::{Image, ImageDesc, Sampler, Texture};
 pub use info::{DeviceInfo, Quirks};

@@ -40,6 +40,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "reference.rmiss",
         "probe_distance.comp",
         "distance_pyramid.comp",
+        "present.vert",
+        "present.frag",
     )
 }
 
@@ -106,6 +108,47 @@ impl RenderPass {
         kept_in: vk::ImageLayout,
     ) -> Result<RenderPass> {
         Self::with_color_load(device, name, (color, depth), kept_in, 0, Some(kept_in))
+    }
+
+    /// One subpass drawing every pixel of a swapchain image (nothing loaded),
+    /// left in PRESENT_SRC_KHR; no depth.
+    pub fn present(device: &Arc<Device>, name: &str, format: vk::Format) -> Result<RenderPass> {
+        let attachments = [vk::AttachmentDescription::default()
+            .format(format)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::PRESENT_SRC_KHR)];
+        let color_ref = [vk::AttachmentReference::default()
+            .attachment(0)
+            .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)];
+        let subpass = [vk::SubpassDescription::default()
+            .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+            .color_attachments(&color_ref)];
+        // The image is acquired by a semaphore the submission waits on at
+        // COLOR_ATTACHMENT_OUTPUT: the layout change and the writes come after
+        // that wait. The present's semaphore orders what follows.
+        let dependencies = [vk::SubpassDependency::default()
+            .src_subpass(vk::SUBPASS_EXTERNAL)
+            .dst_subpass(0)
+            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+            .src_access_mask(vk::AccessFlags::empty())
+            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+            .dst_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)];
+        let info = vk::RenderPassCreateInfo::default()
+            .attachments(&attachments)
+            .subpasses(&subpass)
+            .dependencies(&dependencies);
+        // SAFETY: every array the create info points to outlives the call.
+        let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
+        device.set_name(raw, name);
+        Ok(RenderPass {
+            raw,
+            device: device.clone(),
+        })
     }
 
     fn with_color_load(

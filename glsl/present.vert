@@ -1,0 +1,7 @@
+#version 460
+// The viewer's present pass: one triangle that covers the window.
+
+void main() {
+    vec2 uv = vec2((gl_VertexIndex << 1) & 2, gl_VertexIndex & 2);
+    gl_Position = vec4(uv * 2.0 - 1.0, 0.0, 1.0);
+}

@@ -1,0 +1,560 @@
+//! `cubeflect view` in a real window: each test starts its own Xvfb server
+//! (scripts/setup.sh installs it) and runs the viewer on lavapipe with
+//! validation on, then checks what it presented against `cubeflect render`
+//! of the same scene, size, time and settings: two independent paths to the
+//! PNG (the present shader's average and sRGB encoding against the CPU's).
+
+use std::io::{BufRead, BufReader, Write as _};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Largest channel difference the viewer may show against `render` (of 255).
+const TOLERANCE: u8 = 2;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// An X server of our own, killed when dropped.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Xvfb {
+        let mut child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| {
+                panic!("cannot start Xvfb ({e}): the viewer's tests need it; scripts/setup.sh installs it (package xvfb)")
+            });
+        let mut line = String::new();
+        let stdout = child.stdout.take().expect("piped");
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("Xvfb writes its display number");
+        let n: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb gave {line:?} as its display"));
+        Xvfb {
+            child,
+            display: format!(":{n}"),
+        }
+    }
+
+    fn command(&self, program: &str) -> Command {
+        let mut c = Command::new(program);
+        c.env("DISPLAY", &self.display).env_remove("WAYLAND_DISPLAY");
+        c
+    }
+
+    /// Runs the viewer with validation on and waits for it.
+    fn view(&self, args: &[&str], cwd: &Path) -> Output {
+        let o = self
+            .command(env!("CARGO_BIN_EXE_cubeflect"))
+            .arg("view")
+            .args(args)
+            .args(["--validate", "--no-vsync"])
+            .current_dir(cwd)
+            .output()
+            .expect("the binary runs");
+        assert!(
+            o.status.success(),
+            "view {args:?} failed ({}):\n{}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// `cubeflect render` of `scene` into `out`, validation on.
+fn render(scene: &Path, out: &Path, args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .arg("render")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .arg("--validate")
+        .output()
+        .expect("the binary runs");
+    assert!(
+        o.status.success(),
+        "render {} {args:?} failed:\n{}",
+        scene.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn png(path: &Path) -> image::RgbImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8()
+}
+
+/// The largest channel difference, and how many pixels differ at all.
+fn difference(a: &image::RgbImage, b: &image::RgbImage) -> (u8, usize) {
+    assert_eq!(a.dimensions(), b.dimensions(), "the images differ in size");
+    let mut worst = 0;
+    let mut count = 0;
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
+        worst = worst.max(d);
+        count += usize::from(d > 0);
+    }
+    (worst, count)
+}
+
+/// Seconds of frame `i` at `fps`, written as the viewer computes it (f64
+/// division) so `render --time` gets the same instant.
+fn time_of(i: u64, fps: f64) -> String {
+    format!("{}", i as f64 / fps)
+}
+
+fn assert_matches(view: &Path, reference: &Path, what: &str) {
+    let (worst, count) = difference(&png(view), &png(reference));
+    assert!(
+        worst <= TOLERANCE,
+        "{what}: the viewer's picture differs from render's by up to {worst}/255 in {count} pixels"
+    );
+}
+
+#[test]
+fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo().join("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    scenes.sort();
+    assert!(scenes.len() >= 10, "the shipped scenes are found");
+    for scene in &scenes {
+        let stem = scene.file_stem().unwrap().to_string_lossy().into_owned();
+        let (shot, reference) = (dir.path().join(format!("{stem}.view.png")), dir.path().join(format!("{stem}.png")));
+        // 30 frames at 24 fps: the last shows t = 29/24 s (animated scenes move).
+        x.view(
+            &[
+                scene.to_str().unwrap(),
+                "--size",
+                "128x96",
+                "--frames",
+                "30",
+                "--fps",
+                "24",
+                "--no-overlay",
+                "--screenshot",
+                shot.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        render(scene, &reference, &["--width", "128", "--height", "96", "--time", &time_of(29, 24.0)]);
+        assert_eq!(png(&shot).dimensions(), (128, 96), "{stem}: the screenshot has the window's size");
+        assert_matches(&shot, &reference, &stem);
+    }
+}
+
+/// `two_mirrors.toml` with its camera's eye at `eye`, in `dir` (its assets
+/// linked beside it).
+fn two_mirrors_from(eye: [f64; 3], dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("scenes/two_mirrors.toml")).unwrap();
+    let mut doc: toml::Table = toml::from_str(&text).unwrap();
+    let camera = doc.get_mut("camera").and_then(|c| c.as_table_mut()).unwrap();
+    camera.insert("eye".into(), toml::Value::Array(eye.iter().map(|&v| toml::Value::Float(v)).collect()));
+    let link = dir.join("assets");
+    if !link.exists() {
+        std::os::unix::fs::symlink(repo().join("scenes/assets"), &link).unwrap();
+    }
+    let path = dir.join("two_mirrors_orbited.toml");
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+/// Rodrigues' rotation of `v` about unit axis `k` by `degrees`.
+fn rotate(v: [f64; 3], k: [f64; 3], degrees: f64) -> [f64; 3] {
+    let (s, c) = degrees.to_radians().sin_cos();
+    let dot = v[0] * k[0] + v[1] * k[1] + v[2] * k[2];
+    let cross = [k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]];
+    std::array::from_fn(|i| v[i] * c + cross[i] * s + k[i] * dot * (1.0 - c))
+}
+
+#[test]
+fn a_scripted_session_gives_at_each_step_the_picture_render_gives_for_those_settings() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = |name: &str| dir.path().join(name);
+    let script = dir.path().join("session.txt");
+    // Dragging right by 120 px orbits the eye 30 degrees to the left
+    // (0.25 degrees a pixel, README); then L, M and Down step the lookup, the
+    // strategy and the bounces (1 to 0: environment mapping, no objects in
+    // the mirrors), each one picture later.
+    let mut f = std::fs::File::create(&script).unwrap();
+    writeln!(
+        f,
+        "2 screenshot {}\n3 drag left 120 0\n5 screenshot {}\n6 key l\n8 screenshot {}\n9 key m\n11 screenshot {}\n12 key down\n14 screenshot {}\n15 quit",
+        shot("start.png").display(),
+        shot("orbited.png").display(),
+        shot("box.png").display(),
+        shot("layered.png").display(),
+        shot("bounces0.png").display()
+    )
+    .unwrap();
+    drop(f);
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let o = x.view(
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--lookup",
+            "infinite",
+            "--strategy",
+            "multiview",
+            "--bounces",
+            "1",
+            "--no-overlay",
+            "--script",
+            script.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let title = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        title.contains("strategy layered") && title.contains("lookup box") && title.contains("bounces 0"),
+        "the title shows the settings the keys chose: {title}"
+    );
+    // The eye as the test works it out: eye - target turned -30 degrees about +Y.
+    let (eye, target) = ([0.0, 1.2, 7.0], [0.0, 0.9, 0.0]);
+    let offset = rotate([eye[0] - target[0], eye[1] - target[1], eye[2] - target[2]], [0.0, 1.0, 0.0], -30.0);
+    assert!(offset[0] < 0.0, "dragging right swings the eye to the left (-x)");
+    let orbited = two_mirrors_from(std::array::from_fn(|i| target[i] + offset[i]), dir.path());
+    let size = ["--width", "160", "--height", "120"];
+    let steps: [(&str, &Path, [&str; 6]); 5] = [
+        ("start.png", &scene, ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"]),
+        ("orbited.png", &orbited, ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"]),
+        ("box.png", &orbited, ["--lookup", "box", "--strategy", "multiview", "--bounces", "1"]),
+        ("layered.png", &orbited, ["--lookup", "box", "--strategy", "layered", "--bounces", "1"]),
+        ("bounces0.png", &orbited, ["--lookup", "box", "--strategy", "layered", "--bounces", "0"]),
+    ];
+    let mut previous: Option<image::RgbImage> = None;
+    for (name, scene, settings) in steps {
+        let reference = shot(&format!("expected_{name}"));
+        let args: Vec<&str> = size.iter().chain(settings.iter()).copied().collect();
+        render(scene, &reference, &args);
+        assert_matches(&shot(name), &reference, name);
+        // Each step changes the picture, so matching it is not matching the last.
+        let now = png(&shot(name));
+        if let Some(p) = previous.replace(now.clone()) {
+            if name != "layered.png" {
+                assert!(difference(&p, &now).1 > 20, "{name} differs from the step before");
+            }
+        }
+    }
+}
+
+/// Runs `xdotool` with `args` on this server, returning its stdout.
+fn xdotool(x: &Xvfb, args: &[&str]) -> String {
+    let o = x
+        .command("timeout")
+        .arg("60")
+        .arg("xdotool")
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run xdotool ({e}): scripts/setup.sh installs it"));
+    assert!(o.status.success(), "xdotool {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).trim().to_string()
+}
+
+/// Kills the viewer if the test fails before it quits.
+struct Running(Option<Child>);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+#[test]
+fn a_real_key_press_through_the_x_server_switches_the_lookup() {
+    let x = Xvfb::start();
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let child = x
+        .command(env!("CARGO_BIN_EXE_cubeflect"))
+        .arg("view")
+        .arg(&scene)
+        .args(["--size", "160x120", "--lookup", "infinite", "--validate", "--no-vsync"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let mut running = Running(Some(child));
+    let window = xdotool(&x, &["search", "--sync", "--name", "^cubeflect view"]);
+    let window = window.lines().next().unwrap().to_string();
+    let title = |x: &Xvfb| xdotool(x, &["getwindowname", &window]);
+    let wait_for = |x: &Xvfb, what: &str| {
+        let start = Instant::now();
+        loop {
+            let t = title(x);
+            if t.contains(what) {
+                return t;
+            }
+            assert!(start.elapsed() < Duration::from_secs(120), "the title never showed {what:?}: {t}");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    };
+    wait_for(&x, "lookup infinite");
+    // A real key event from the X server (XTEST), to the focused window.
+    xdotool(&x, &["windowfocus", "--sync", &window]);
+    xdotool(&x, &["key", "l"]);
+    let t = wait_for(&x, "lookup box");
+    assert!(!t.contains("lookup infinite"), "{t}");
+    xdotool(&x, &["key", "Escape"]);
+    let child = running.0.take().unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "Esc quits cleanly, validation clean: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("lookup box"));
+}
+
+#[test]
+fn resizing_the_window_keeps_rendering_at_the_new_size_validation_clean() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("resize.txt");
+    let (wide, small) = (dir.path().join("wide.png"), dir.path().join("small.png"));
+    std::fs::write(
+        &script,
+        format!(
+            "0 key space\n3 resize 200 150\n12 screenshot {}\n13 resize 96 64\n22 screenshot {}\n23 quit\n",
+            wide.display(),
+            small.display()
+        ),
+    )
+    .unwrap();
+    let scene = repo().join("scenes/default.toml");
+    let o = x.view(
+        &[scene.to_str().unwrap(), "--size", "160x120", "--no-overlay", "--script", script.to_str().unwrap()],
+        dir.path(),
+    );
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert!(log.contains("window resized to 200x150") && log.contains("window resized to 96x64"), "{log}");
+    for (shot, (w, h)) in [(&wide, (200, 150)), (&small, (96, 64))] {
+        assert_eq!(png(shot).dimensions(), (w, h));
+        let reference = dir.path().join(format!("expected_{w}.png"));
+        render(&scene, &reference, &["--width", &w.to_string(), "--height", &h.to_string()]);
+        assert_matches(shot, &reference, &format!("{w}x{h}"));
+    }
+}
+
+#[test]
+fn space_pauses_the_animation_and_fps_sets_its_clock() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("scenes/orbit.toml");
+    let run = |script: &str, out: &str| {
+        let path = dir.path().join(format!("{out}.txt"));
+        std::fs::write(&path, script).unwrap();
+        let shot = dir.path().join(out);
+        x.view(
+            &[
+                scene.to_str().unwrap(),
+                "--size",
+                "128x96",
+                "--fps",
+                "12",
+                "--frames",
+                "13",
+                "--no-overlay",
+                "--screenshot",
+                shot.to_str().unwrap(),
+                "--script",
+                path.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        shot
+    };
+    // Paused from frame 4: frames 4..=12 all show frame 4's instant.
+    let paused = run("4 key space\n", "paused.png");
+    let playing = run("", "playing.png");
+    let at = |i: u64| {
+        let p = dir.path().join(format!("t{i}.png"));
+        render(&scene, &p, &["--width", "128", "--height", "96", "--time", &time_of(i, 12.0)]);
+        p
+    };
+    let (t4, t12) = (at(4), at(12));
+    assert_matches(&paused, &t4, "paused at frame 4");
+    assert_matches(&playing, &t12, "playing to frame 12");
+    assert!(difference(&png(&t4), &png(&t12)).1 > 50, "the scene moves between the two instants");
+}
+
+#[test]
+fn the_overlay_draws_in_its_corner_only_and_f1_toggles_it() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let (off, on, again) = (dir.path().join("off.png"), dir.path().join("on.png"), dir.path().join("again.png"));
+    let script = dir.path().join("f1.txt");
+    std::fs::write(
+        &script,
+        format!(
+            "0 key space\n3 screenshot {}\n4 key f1\n6 screenshot {}\n7 key f1\n9 screenshot {}\n10 quit\n",
+            off.display(),
+            on.display(),
+            again.display()
+        ),
+    )
+    .unwrap();
+    let scene = repo().join("scenes/default.toml");
+    x.view(
+        &[scene.to_str().unwrap(), "--size", "320x240", "--no-overlay", "--script", script.to_str().unwrap()],
+        dir.path(),
+    );
+    let (a, b) = (png(&off), png(&on));
+    // Six lines of 8 px and a 3 px margin: the overlay stays above row 54.
+    let mut changed = 0;
+    for (x, y, p) in b.enumerate_pixels() {
+        if p != a.get_pixel(x, y) {
+            assert!(y < 6 * 8 + 6, "the overlay changed ({x}, {y}), outside its box");
+            changed += 1;
+        }
+    }
+    assert!(changed > 320 * 20, "F1 showed the overlay ({changed} pixels changed)");
+    assert_eq!(difference(&a, &png(&again)), (0, 0), "F1 again hides it");
+}
+
+#[test]
+fn keys_for_cube_size_skipping_and_update_mode_change_what_is_rendered() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("cube.png");
+    let script = dir.path().join("keys.txt");
+    // Right doubles the cube size (64 -> 128); Left twice halves it to 32;
+    // K turns skipping off; U steps the update mode from on-change to always.
+    std::fs::write(
+        &script,
+        format!(
+            "1 key right\n2 key left\n3 key left\n4 key k\n5 key u\n8 screenshot {}\n9 quit\n",
+            shot.display()
+        ),
+    )
+    .unwrap();
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let o = x.view(
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--cube-size",
+            "64",
+            "--no-overlay",
+            "--script",
+            script.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let title = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        title.contains("cube 32") && title.contains("skipping off") && title.contains("update always"),
+        "{title}"
+    );
+    // With skipping off every face is rendered every frame.
+    assert!(title.contains("faces 12 rendered, 0 skipped"), "{title}");
+    let reference = dir.path().join("expected.png");
+    render(&scene, &reference, &["--width", "160", "--height", "120", "--cube-size", "32"]);
+    assert_matches(&shot, &reference, "cube 32");
+    let other = dir.path().join("cube64.png");
+    render(&scene, &other, &["--width", "160", "--height", "120", "--cube-size", "64"]);
+    assert!(difference(&png(&shot), &png(&other)).0 > TOLERANCE, "the cube size shows in the picture");
+}
+
+#[test]
+fn p_writes_a_screenshot_named_after_the_scene_and_frame() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("p.txt");
+    std::fs::write(&script, "5 key p\n7 quit\n").unwrap();
+    let scene = repo().join("scenes/default.toml");
+    x.view(
+        &[scene.to_str().unwrap(), "--size", "96x64", "--script", script.to_str().unwrap()],
+        dir.path(),
+    );
+    let written: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".png"))
+        .collect();
+    assert_eq!(written, ["default_view_00005.png"]);
+    assert_eq!(png(&dir.path().join(&written[0])).dimensions(), (96, 64));
+}
+
+#[test]
+fn with_no_display_view_says_so_exits_1_and_points_to_render() {
+    let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .args(["view", repo().join("scenes/default.toml").to_str().unwrap(), "--frames", "1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("needs a display") && err.contains("cubeflect render"), "{err}");
+}
+
+#[test]
+fn bad_input_to_view_is_reported_as_render_reports_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[camera]\neye = [0.0, 1.0]\n").unwrap();
+    let run = |cmd: &str| {
+        Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+            .arg(cmd)
+            .arg(&bad)
+            .env_remove("DISPLAY")
+            .output()
+            .unwrap()
+    };
+    let (v, r) = (run("view"), run("render"));
+    assert_eq!(v.status.code(), Some(2));
+    assert_eq!(r.status.code(), Some(2));
+    let (ve, re) = (String::from_utf8_lossy(&v.stderr), String::from_utf8_lossy(&r.stderr));
+    assert!(ve.contains("bad.toml:2:"), "{ve}");
+    assert_eq!(ve, re, "the same message as render");
+    // A broken script names its file and line, before any window opens.
+    let script = dir.path().join("s.txt");
+    std::fs::write(&script, "1 key l\n2 fly\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .args(["view", repo().join("scenes/default.toml").to_str().unwrap(), "--script"])
+        .arg(&script)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("s.txt:2: unknown event \"fly\""), "{err}");
+    for args in [["--size", "0x10"], ["--fps", "0"]] {
+        let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+            .args(["view", repo().join("scenes/default.toml").to_str().unwrap()])
+            .args(args)
+            .env_remove("DISPLAY")
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
