@@ -108,7 +108,7 @@ $SUDO apt-get install -y -q --no-install-recommends \
   ca-certificates cmake python3 g++ make git pkg-config \
   libvulkan1 vulkan-validationlayers vulkan-tools \
   fonts-dejavu-core \
-  xvfb xauth xdotool libx11-6 libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon-x11-0
+  xvfb xauth xdotool openbox libx11-6 libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon-x11-0
 if ! $SUDO apt-get install -y -q --no-install-recommends -t bookworm-backports \
   "mesa-vulkan-drivers=${MESA_VERSION}"; then
   echo "setup: pinned mesa-vulkan-drivers ${MESA_VERSION} not available; taking bookworm-backports' current one" >&2

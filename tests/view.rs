@@ -334,6 +334,88 @@ fn a_real_key_press_through_the_x_server_switches_the_lookup() {
 }
 
 #[test]
+fn minimising_stops_rendering_and_restoring_remakes_the_swapchain() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    // A window manager that minimises the EWMH way (_NET_WM_STATE_HIDDEN).
+    let ready = dir.path().join("wm-ready");
+    let wm = x
+        .command("openbox")
+        .arg("--startup")
+        .arg(format!("touch {}", ready.display()))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start openbox ({e}): scripts/setup.sh installs it"));
+    let _wm = Running(Some(wm));
+    let start = Instant::now();
+    while !ready.exists() {
+        assert!(start.elapsed() < Duration::from_secs(30), "openbox never started");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let child = x
+        .command(env!("CARGO_BIN_EXE_cubeflect"))
+        .arg("view")
+        .arg(&scene)
+        .args(["--size", "160x120", "--no-overlay", "--validate", "--no-vsync"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let mut running = Running(Some(child));
+    let window = xdotool(&x, &["search", "--sync", "--name", "^cubeflect view"]);
+    let window = window.lines().next().unwrap().to_string();
+    let title = |x: &Xvfb| xdotool(x, &["getwindowname", &window]);
+    let changes = |x: &Xvfb, from: &str| {
+        let start = Instant::now();
+        loop {
+            let t = title(x);
+            if t != from {
+                return t;
+            }
+            assert!(start.elapsed() < Duration::from_secs(60), "the title stayed {t:?}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    let first = changes(&x, &title(&x));
+    changes(&x, &first);
+    xdotool(&x, &["windowminimize", "--sync", &window]);
+    std::thread::sleep(Duration::from_millis(500));
+    let hidden = title(&x);
+    // The title is rewritten with every frame presented (its frame time
+    // changes each time): one second without change is one without frames.
+    std::thread::sleep(Duration::from_secs(1));
+    assert_eq!(title(&x), hidden, "no frames while minimised");
+    xdotool(&x, &["windowactivate", "--sync", &window]);
+    changes(&x, &hidden);
+    xdotool(&x, &["key", "p"]);
+    let start = Instant::now();
+    let shot = loop {
+        let found = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|e| e == "png"));
+        if let Some(p) = found {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "P wrote no screenshot");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    xdotool(&x, &["key", "Escape"]);
+    let o = running.0.take().unwrap().wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{log}");
+    for line in ["window hidden: not rendering", "window shown again", "swapchain remade at 160x120"] {
+        assert!(log.contains(line), "{line:?} in:\n{log}");
+    }
+    let reference = dir.path().join("expected.out.png");
+    render(&scene, &reference, &["--width", "160", "--height", "120"]);
+    assert_matches(&shot, &reference, "after restoring");
+}
+
+#[test]
 fn resizing_the_window_keeps_rendering_at_the_new_size_validation_clean() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
@@ -354,7 +436,7 @@ fn resizing_the_window_keeps_rendering_at_the_new_size_validation_clean() {
         dir.path(),
     );
     let log = String::from_utf8_lossy(&o.stderr);
-    assert!(log.contains("window resized to 200x150") && log.contains("window resized to 96x64"), "{log}");
+    assert!(log.contains("swapchain remade at 200x150") && log.contains("swapchain remade at 96x64"), "{log}");
     for (shot, (w, h)) in [(&wide, (200, 150)), (&small, (96, 64))] {
         assert_eq!(png(shot).dimensions(), (w, h));
         let reference = dir.path().join(format!("expected_{w}.png"));

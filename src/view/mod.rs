@@ -118,6 +118,8 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
         last_screenshot: false,
         shot_request: None,
         swapchain_dirty: false,
+        occluded: false,
+        hidden: false,
         rebuild: false,
         in_flight: VecDeque::new(),
         last_present: None,
@@ -219,6 +221,10 @@ struct App<'a> {
     last_screenshot: bool,
     shot_request: Option<PathBuf>,
     swapchain_dirty: bool,
+    /// The window system says the window is fully covered.
+    occluded: bool,
+    /// Not rendering: minimised or covered.
+    hidden: bool,
     rebuild: bool,
     in_flight: VecDeque<InFlight>,
     last_present: Option<Instant>,
@@ -251,6 +257,10 @@ impl ApplicationHandler for App<'_> {
             }
             WindowEvent::Resized(_) => {
                 self.swapchain_dirty = true;
+                None
+            }
+            WindowEvent::Occluded(covered) => {
+                self.occluded = covered;
                 None
             }
             WindowEvent::KeyboardInput { event, .. } => {
@@ -587,29 +597,40 @@ impl App<'_> {
             self.drain()?;
             return Ok(false);
         }
+        let Some(live) = &self.live else { return Ok(false) };
+        let size = live.window.inner_size();
+        let extent = live.surface.extent(vk::Extent2D {
+            width: size.width,
+            height: size.height,
+        })?;
+        // Minimised (0 x 0 on some window systems, _NET_WM_STATE_HIDDEN on
+        // X11) or fully covered: nothing would be seen, so nothing is
+        // rendered, and the swapchain is remade when the window shows again.
+        let hidden =
+            self.occluded || live.window.is_minimized() == Some(true) || extent.width == 0 || extent.height == 0;
+        if hidden != self.hidden {
+            self.hidden = hidden;
+            self.swapchain_dirty |= !hidden;
+            log::info!("window {}", if hidden { "hidden: not rendering" } else { "shown again" });
+        }
+        if hidden {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            return Ok(true);
+        }
         self.run_script();
         if self.swapchain_dirty {
-            let Some(live) = &self.live else { return Ok(false) };
-            let size = live.window.inner_size();
-            let extent = live.surface.extent(vk::Extent2D {
-                width: size.width,
-                height: size.height,
-            })?;
-            if extent.width == 0 || extent.height == 0 {
-                // Minimised: nothing to draw into until the window comes back.
-                std::thread::sleep(std::time::Duration::from_millis(20));
-                return Ok(true);
-            }
             self.drain()?;
             let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
-            self.scene.render.width = extent.width;
-            self.scene.render.height = extent.height;
             let desc = SwapchainDesc {
                 extent,
                 vsync: self.options.vsync,
             };
             let new = Swapchain::new(&live.device, &live.surface, &desc, Some(&live.swapchain))?;
             live.swapchain = new;
+            // The surface has the last word on the size.
+            let extent = live.swapchain.extent;
+            self.scene.render.width = extent.width;
+            self.scene.render.height = extent.height;
             if live.swapchain.format != live.present.format {
                 live.present = PresentPass::new(&live.device, live.swapchain.format)?;
                 live.present.set_source(live.renderer.main_color().0);
@@ -619,7 +640,7 @@ impl App<'_> {
             let k = self.scene.render.ssaa;
             self.rebuild |= (w, h) != (extent.width * k, extent.height * k);
             self.swapchain_dirty = false;
-            log::info!("window resized to {}x{}", extent.width, extent.height);
+            log::info!("swapchain remade at {}x{}", extent.width, extent.height);
         }
         if self.rebuild {
             self.drain()?;
@@ -779,7 +800,8 @@ impl App<'_> {
         let gpu = match t.gpu_ms {
             Some(g) => format!(
                 "gpu {g:.2} ms: probes {:.2} ms (rounds {}), main {:.2} ms",
-                t.round_gpu_ms.iter().sum::<f64>(),
+                // An empty sum of f64 is -0.0.
+                t.round_gpu_ms.iter().sum::<f64>() + 0.0,
                 if rounds.is_empty() { "none".into() } else { rounds.join(" ") },
                 t.main_gpu_ms.unwrap_or(0.0)
             ),
