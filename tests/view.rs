@@ -165,20 +165,51 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
     }
 }
 
-/// `two_mirrors.toml` with its camera's eye at `eye`, in `dir` (its assets
-/// linked beside it).
-fn two_mirrors_from(eye: [f64; 3], dir: &Path) -> PathBuf {
+/// `two_mirrors.toml` with its camera at `eye` looking at `target`, as
+/// `name` in `dir` (its assets linked beside it).
+fn two_mirrors_from(eye: [f64; 3], target: [f64; 3], dir: &Path, name: &str) -> PathBuf {
     let text = std::fs::read_to_string(repo().join("scenes/two_mirrors.toml")).unwrap();
     let mut doc: toml::Table = toml::from_str(&text).unwrap();
     let camera = doc.get_mut("camera").and_then(|c| c.as_table_mut()).unwrap();
-    camera.insert("eye".into(), toml::Value::Array(eye.iter().map(|&v| toml::Value::Float(v)).collect()));
+    let array = |v: [f64; 3]| toml::Value::Array(v.iter().map(|&x| toml::Value::Float(x)).collect());
+    camera.insert("eye".into(), array(eye));
+    camera.insert("target".into(), array(target));
     let link = dir.join("assets");
     if !link.exists() {
         std::os::unix::fs::symlink(repo().join("scenes/assets"), &link).unwrap();
     }
-    let path = dir.join("two_mirrors_orbited.toml");
+    let path = dir.join(name);
     std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
     path
+}
+
+/// two_mirrors.toml's camera (no `up`: +Y).
+const EYE: [f64; 3] = [0.0, 1.2, 7.0];
+const TARGET: [f64; 3] = [0.0, 0.9, 0.0];
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
+fn scale(a: [f64; 3], k: f64) -> [f64; 3] {
+    a.map(|x| x * k)
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    scale(a, 1.0 / (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt())
+}
+
+/// The eye of two_mirrors.toml orbited `degrees` about +Y through the target.
+fn orbited_eye(degrees: f64) -> [f64; 3] {
+    add(TARGET, rotate(sub(EYE, TARGET), [0.0, 1.0, 0.0], degrees))
 }
 
 /// Rodrigues' rotation of `v` about unit axis `k` by `degrees`.
@@ -235,10 +266,9 @@ fn a_scripted_session_gives_at_each_step_the_picture_render_gives_for_those_sett
         "the title shows the settings the keys chose: {title}"
     );
     // The eye as the test works it out: eye - target turned -30 degrees about +Y.
-    let (eye, target) = ([0.0, 1.2, 7.0], [0.0, 0.9, 0.0]);
-    let offset = rotate([eye[0] - target[0], eye[1] - target[1], eye[2] - target[2]], [0.0, 1.0, 0.0], -30.0);
-    assert!(offset[0] < 0.0, "dragging right swings the eye to the left (-x)");
-    let orbited = two_mirrors_from(std::array::from_fn(|i| target[i] + offset[i]), dir.path());
+    let eye = orbited_eye(-30.0);
+    assert!(eye[0] < 0.0, "dragging right swings the eye to the left (-x)");
+    let orbited = two_mirrors_from(eye, TARGET, dir.path(), "orbited.toml");
     let size = ["--width", "160", "--height", "120"];
     let steps: [(&str, &Path, [&str; 6]); 5] = [
         ("start.png", &scene, ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"]),
@@ -289,14 +319,16 @@ impl Drop for Running {
 }
 
 #[test]
-fn a_real_key_press_through_the_x_server_switches_the_lookup() {
+fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_orbit() {
     let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
     let scene = repo().join("scenes/two_mirrors.toml");
     let child = x
         .command(env!("CARGO_BIN_EXE_cubeflect"))
         .arg("view")
         .arg(&scene)
-        .args(["--size", "160x120", "--lookup", "infinite", "--validate", "--no-vsync"])
+        .args(["--size", "160x120", "--lookup", "infinite", "--no-overlay", "--validate", "--no-vsync"])
+        .current_dir(dir.path())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -322,6 +354,26 @@ fn a_real_key_press_through_the_x_server_switches_the_lookup() {
     xdotool(&x, &["key", "l"]);
     let t = wait_for(&x, "lookup box");
     assert!(!t.contains("lookup infinite"), "{t}");
+    // A real left-button drag of 100 px to the right orbits the eye 25
+    // degrees to the left; P then writes the picture.
+    xdotool(&x, &["mousemove", "--window", &window, "30", "60"]);
+    std::thread::sleep(Duration::from_millis(300));
+    xdotool(&x, &["mousedown", "1"]);
+    xdotool(&x, &["mousemove", "--window", &window, "130", "60"]);
+    xdotool(&x, &["mouseup", "1"]);
+    xdotool(&x, &["key", "p"]);
+    let start = Instant::now();
+    let shot = loop {
+        let found = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|e| e == "png"));
+        if let Some(p) = found {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "P wrote no screenshot");
+        std::thread::sleep(Duration::from_millis(50));
+    };
     xdotool(&x, &["key", "Escape"]);
     let child = running.0.take().unwrap();
     let o = child.wait_with_output().unwrap();
@@ -331,6 +383,11 @@ fn a_real_key_press_through_the_x_server_switches_the_lookup() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("lookup box"));
+    let orbited = two_mirrors_from(orbited_eye(-25.0), TARGET, dir.path(), "orbited.toml");
+    let reference = dir.path().join("expected.out.png");
+    render(&orbited, &reference, &["--width", "160", "--height", "120", "--lookup", "box"]);
+    let (worst, count) = difference(&png(&shot), &png(&reference));
+    assert!(worst <= TOLERANCE, "after the real drag: up to {worst}/255 in {count} pixels");
 }
 
 #[test]
@@ -459,6 +516,8 @@ fn space_pauses_the_animation_and_fps_sets_its_clock() {
                 scene.to_str().unwrap(),
                 "--size",
                 "128x96",
+                "--time",
+                "1",
                 "--fps",
                 "12",
                 "--frames",
@@ -473,12 +532,14 @@ fn space_pauses_the_animation_and_fps_sets_its_clock() {
         );
         shot
     };
-    // Paused from frame 4: frames 4..=12 all show frame 4's instant.
+    // From --time 1, frame i shows 1 + i/12 s; paused from frame 4, frames
+    // 4..=12 all show frame 4's instant.
     let paused = run("4 key space\n", "paused.png");
     let playing = run("", "playing.png");
     let at = |i: u64| {
         let p = dir.path().join(format!("t{i}.png"));
-        render(&scene, &p, &["--width", "128", "--height", "96", "--time", &time_of(i, 12.0)]);
+        let t = format!("{}", 1.0 + i as f64 / 12.0);
+        render(&scene, &p, &["--width", "128", "--height", "96", "--time", &t]);
         p
     };
     let (t4, t12) = (at(4), at(12));
@@ -519,51 +580,136 @@ fn the_overlay_draws_in_its_corner_only_and_f1_toggles_it() {
     }
     assert!(changed > 320 * 20, "F1 showed the overlay ({changed} pixels changed)");
     assert_eq!(difference(&a, &png(&again)), (0, 0), "F1 again hides it");
+    // The first line starts with the scene's file name, drawn by the shader
+    // in font8x8's glyphs: white where the font has ink, darkened elsewhere.
+    assert_glyphs(&b, "default.toml", 1);
+    // Windows 1000 px wide or more draw it twice as large.
+    let wide = dir.path().join("wide.png");
+    x.view(
+        &[scene.to_str().unwrap(), "--size", "1000x40", "--frames", "2", "--screenshot", wide.to_str().unwrap()],
+        dir.path(),
+    );
+    assert_glyphs(&png(&wide), "default.toml", 2);
+}
+
+/// Checks that `text` is drawn at the start of the overlay's first line at
+/// `scale` (a 3-pixel margin per unit of scale, 8x8 cells).
+fn assert_glyphs(img: &image::RgbImage, text: &str, scale: u32) {
+    let margin = 3 * scale;
+    for (i, c) in text.chars().enumerate() {
+        let glyph = font8x8::legacy::BASIC_LEGACY[c as usize];
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                let ink = bits >> col & 1 != 0;
+                for (sx, sy) in [(0, 0), (scale - 1, scale - 1)] {
+                    let x = margin + (i as u32 * 8 + col) * scale + sx;
+                    let y = margin + row as u32 * scale + sy;
+                    let white = img.get_pixel(x, y).0 == [255, 255, 255];
+                    assert_eq!(white, ink, "{c:?} at scale {scale}: pixel ({x}, {y}) of row {row}, column {col}");
+                }
+            }
+        }
+    }
+}
+
+/// Runs a script on two_mirrors.toml at 160x120 (overlay off) and returns
+/// the final window title.
+fn two_mirrors_session(x: &Xvfb, dir: &Path, script: &str, extra: &[&str]) -> String {
+    let path = dir.join("keys.txt");
+    std::fs::write(&path, script).unwrap();
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let mut args = vec![scene.to_str().unwrap(), "--size", "160x120", "--no-overlay", "--script"];
+    args.push(path.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let o = x.view(&args, dir);
+    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 #[test]
-fn keys_for_cube_size_skipping_and_update_mode_change_what_is_rendered() {
+fn the_arrow_keys_change_the_cube_size_and_m_remakes_the_renderer_with_the_next_strategy() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("cube.png");
-    let script = dir.path().join("keys.txt");
-    // Right doubles the cube size (64 -> 128); Left twice halves it to 32;
-    // K turns skipping off; U steps the update mode from on-change to always.
-    std::fs::write(
-        &script,
-        format!(
-            "1 key right\n2 key left\n3 key left\n4 key k\n5 key u\n8 screenshot {}\n9 quit\n",
-            shot.display()
-        ),
-    )
-    .unwrap();
-    let scene = repo().join("scenes/two_mirrors.toml");
-    let o = x.view(
-        &[
-            scene.to_str().unwrap(),
-            "--size",
-            "160x120",
-            "--cube-size",
-            "64",
-            "--no-overlay",
-            "--script",
-            script.to_str().unwrap(),
-        ],
+    // Right doubles the cube size (64 -> 128); Left twice halves it to 32.
+    let title = two_mirrors_session(
+        &x,
         dir.path(),
+        &format!("1 key right\n2 key left\n3 key left\n6 screenshot {}\n7 quit\n", shot.display()),
+        &["--cube-size", "64"],
     );
-    let title = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        title.contains("cube 32") && title.contains("skipping off") && title.contains("update always"),
-        "{title}"
-    );
-    // With skipping off every face is rendered every frame.
-    assert!(title.contains("faces 12 rendered, 0 skipped"), "{title}");
+    assert!(title.contains("cube 32"), "{title}");
+    let scene = repo().join("scenes/two_mirrors.toml");
     let reference = dir.path().join("expected.png");
     render(&scene, &reference, &["--width", "160", "--height", "120", "--cube-size", "32"]);
     assert_matches(&shot, &reference, "cube 32");
     let other = dir.path().join("cube64.png");
     render(&scene, &other, &["--width", "160", "--height", "120", "--cube-size", "64"]);
     assert!(difference(&png(&shot), &png(&other)).0 > TOLERANCE, "the cube size shows in the picture");
+    // The title names the renderer's strategy, so it changes only when the
+    // renderer was remade with the next one: per-face -> multiview -> layered.
+    let title = two_mirrors_session(&x, dir.path(), "1 key m\n4 quit\n", &["--strategy", "per-face"]);
+    assert!(title.contains("strategy multiview"), "{title}");
+    let title = two_mirrors_session(&x, dir.path(), "1 key m\n2 key m\n3 key m\n6 quit\n", &["--strategy", "per-face"]);
+    assert!(title.contains("strategy per-face"), "three presses go round: {title}");
+}
+
+#[test]
+fn k_turns_skipping_off_and_u_makes_probes_update_always() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    // A still scene: once its two probes are rendered, every later frame
+    // skips all 12 faces, unless skipping is off or the probes update always.
+    let still = two_mirrors_session(&x, dir.path(), "5 quit\n", &[]);
+    assert!(
+        still.contains("faces 0 rendered, 12 skipped") && still.contains("skipping on") && still.contains("update on-change"),
+        "{still}"
+    );
+    let k = two_mirrors_session(&x, dir.path(), "1 key k\n5 quit\n", &[]);
+    assert!(k.contains("skipping off") && k.contains("faces 12 rendered, 0 skipped"), "{k}");
+    let u = two_mirrors_session(&x, dir.path(), "1 key u\n5 quit\n", &[]);
+    assert!(u.contains("skipping on") && u.contains("update always") && u.contains("faces 12 rendered, 0 skipped"), "{u}");
+    // Then every 4 frames: the probes render 4 frames after they last did
+    // (at frame 5), and the title at frame 8 shows frame 6, which skips.
+    let every = two_mirrors_session(&x, dir.path(), "1 key u\n2 key u\n8 quit\n", &[]);
+    assert!(every.contains("update every 4") && every.contains("faces 0 rendered, 12 skipped"), "{every}");
+}
+
+#[test]
+fn pan_dolly_and_r_move_the_camera_as_the_readme_says() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = |n: &str| dir.path().join(n);
+    // Right-drag 100 px right and 50 down pans; R gives the scene's camera
+    // back; two wheel lines dolly in; WASD flies (unit-tested in controls.rs).
+    let title = two_mirrors_session(
+        &x,
+        dir.path(),
+        &format!(
+            "1 drag right 100 50\n3 screenshot {}\n4 key r\n6 screenshot {}\n7 wheel 2\n9 screenshot {}\n10 quit\n",
+            shot("pan.png").display(),
+            shot("reset.png").display(),
+            shot("dolly.png").display()
+        ),
+        &[],
+    );
+    assert!(title.contains("cubeflect view two_mirrors.toml"), "{title}");
+    // Pan: eye and target slide by (-right * dx + up * dy) * 0.002 * distance.
+    let f = unit(sub(TARGET, EYE));
+    let right = unit(cross(f, [0.0, 1.0, 0.0]));
+    let up = cross(right, f);
+    let d = 0.002 * (sub(EYE, TARGET).iter().map(|v| v * v).sum::<f64>()).sqrt();
+    let step = add(scale(right, -100.0 * d), scale(up, 50.0 * d));
+    let panned = two_mirrors_from(add(EYE, step), add(TARGET, step), dir.path(), "panned.toml");
+    // Dolly: each line toward the target brings the eye to 0.85 of its distance.
+    let dollied = two_mirrors_from(add(TARGET, scale(sub(EYE, TARGET), 0.85 * 0.85)), TARGET, dir.path(), "dolly.toml");
+    let scene = repo().join("scenes/two_mirrors.toml");
+    for (name, expected) in [("pan.png", &panned), ("reset.png", &scene), ("dolly.png", &dollied)] {
+        let reference = shot(&format!("expected_{name}"));
+        render(expected, &reference, &["--width", "160", "--height", "120"]);
+        assert_matches(&shot(name), &reference, name);
+    }
+    assert!(difference(&png(&shot("pan.png")), &png(&shot("reset.png"))).1 > 1000, "the pan moved the view");
+    assert!(difference(&png(&shot("dolly.png")), &png(&shot("reset.png"))).1 > 1000, "the dolly moved the view");
 }
 
 #[test]

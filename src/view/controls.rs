@@ -226,10 +226,12 @@ pub fn orbit(p: Pose, dx: f64, dy: f64) -> Pose {
     let offset = p.eye - p.target;
     let yaw = glam::DQuat::from_axis_angle(up, (-dx * ORBIT_DEGREES_PER_PIXEL).to_radians());
     let offset = yaw * offset;
-    let right = offset.cross(up).normalize_or(DVec3::X);
+    // Turning about offset x up by a positive angle moves the eye toward up;
+    // the polar angle (from up) becomes polar - tilt, kept off the poles.
+    let axis = offset.cross(up).normalize_or(DVec3::X);
     let polar = offset.angle_between(up).to_degrees();
-    let tilt = (dy * ORBIT_DEGREES_PER_PIXEL).clamp(POLE_DEGREES - polar, 180.0 - POLE_DEGREES - polar);
-    let offset = glam::DQuat::from_axis_angle(right, (-tilt).to_radians()) * offset;
+    let tilt = (dy * ORBIT_DEGREES_PER_PIXEL).clamp(polar - 180.0 + POLE_DEGREES, polar - POLE_DEGREES);
+    let offset = glam::DQuat::from_axis_angle(axis, tilt.to_radians()) * offset;
     Pose {
         eye: p.target + offset,
         ..p
@@ -288,12 +290,18 @@ mod tests {
 
     #[test]
     fn orbiting_over_the_top_stops_short_of_the_pole() {
-        let p = orbit(pose(), 0.0, 10_000.0);
-        let polar = (p.eye - p.target).angle_between(DVec3::Y).to_degrees();
-        assert!((polar - POLE_DEGREES).abs() < 1e-9 || (polar - (180.0 - POLE_DEGREES)).abs() < 1e-9, "{polar}");
-        assert!(((p.eye - p.target).length() - 5.0).abs() < 1e-9, "the distance is kept");
-        // Dragging down raises the eye (the scene tilts with the pointer).
-        assert!(orbit(pose(), 0.0, 40.0).eye.y > pose().eye.y);
+        // Dragging down raises the eye over the top, stopping 1 degree short.
+        let polar = |p: Pose| (p.eye - p.target).angle_between(DVec3::Y).to_degrees();
+        let top = orbit(pose(), 0.0, 10_000.0);
+        assert!((polar(top) - POLE_DEGREES).abs() < 1e-9, "{}", polar(top));
+        assert!(top.eye.z > 0.0, "still on the eye's side");
+        let bottom = orbit(pose(), 0.0, -10_000.0);
+        assert!((polar(bottom) - (180.0 - POLE_DEGREES)).abs() < 1e-9, "{}", polar(bottom));
+        assert!(((top.eye - top.target).length() - 5.0).abs() < 1e-9, "the distance is kept");
+        // 40 px down: 10 degrees up, in the plane of the eye and up.
+        let up10 = orbit(pose(), 0.0, 40.0);
+        let (s, c) = 10f64.to_radians().sin_cos();
+        assert!(close(up10.eye, DVec3::new(0.0, 1.0 + 5.0 * s, 5.0 * c)), "{:?}", up10.eye);
     }
 
     #[test]

@@ -104,6 +104,7 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
     let mut app = App {
         job,
         options,
+        scene_camera: scene.camera.clone(),
         scene,
         live: None,
         error: None,
@@ -204,6 +205,8 @@ struct App<'a> {
     options: &'a ViewOptions,
     /// The scene with the current settings, posed for the last frame.
     scene: Scene,
+    /// The scene file's camera (its eye moves with `set_time` if it orbits).
+    scene_camera: crate::scene::Camera,
     live: Option<Live>,
     error: Option<Error>,
     controls: Controls,
@@ -649,6 +652,14 @@ impl App<'_> {
         while self.in_flight.len() >= FRAMES_IN_FLIGHT {
             self.retire_oldest()?;
         }
+        // First the image: a frame that finds the swapchain out of date is
+        // tried again (after remaking it) with nothing else changed.
+        let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
+        let live = self.live.as_ref().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+        let Some(image) = live.swapchain.acquire(live.acquired[slot])? else {
+            self.swapchain_dirty = true;
+            return Ok(true);
+        };
         // The animation: frame i of an unpaused session at time + i / fps.
         let now = Instant::now();
         let wall_dt = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64());
@@ -657,6 +668,9 @@ impl App<'_> {
             Some(f) => self.job.time + self.anim_steps as f64 / f,
             None => self.job.time + self.anim_seconds,
         };
+        // The scene's own camera each frame (the user's, if any, goes on top),
+        // so R gives back its target and up as well as its eye.
+        self.scene.camera = self.scene_camera.clone();
         self.scene.set_time(time);
         let diagonal = {
             let b = self.scene.bounds();
@@ -677,11 +691,6 @@ impl App<'_> {
         };
         let overlay_text = self.overlay.then(|| self.overlay_text(time));
         let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
-        let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
-        let Some(image) = live.swapchain.acquire(live.acquired[slot])? else {
-            self.swapchain_dirty = true;
-            return Ok(true);
-        };
         live.renderer.submit(&self.scene)?;
         let waits = [(live.acquired[slot], vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)];
         let signals = [live.swapchain.rendered[image as usize]];

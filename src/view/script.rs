@@ -177,7 +177,7 @@ mod tests {
     fn errors_name_the_file_and_line() {
         for (text, wanted) in [
             ("x key l", "s.txt:1: expected a frame number"),
-            ("1\n2 key", "s.txt:2: key needs a key name"),
+            ("1 quit\n2 key", "s.txt:2: key needs a key name"),
             ("1 key ll", "s.txt:1: unknown key \"ll\""),
             ("1 jump", "s.txt:1: unknown event \"jump\""),
             ("1 drag middle 1 2", "s.txt:1: drag needs left or right"),
