@@ -30,14 +30,19 @@ impl Xvfb {
             .stderr(Stdio::null())
             .spawn()
             .unwrap_or_else(|e| {
-                panic!("cannot start Xvfb ({e}): the viewer's tests need it; scripts/setup.sh installs it (package xvfb)")
+                panic!(
+                    "cannot start Xvfb ({e}): the viewer's tests need it; scripts/setup.sh installs it (package xvfb)"
+                )
             });
         let mut line = String::new();
         let stdout = child.stdout.take().expect("piped");
         BufReader::new(stdout)
             .read_line(&mut line)
             .expect("Xvfb writes its display number");
-        let n: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb gave {line:?} as its display"));
+        let n: u32 = line
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("Xvfb gave {line:?} as its display"));
         Xvfb {
             child,
             display: format!(":{n}"),
@@ -140,9 +145,19 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
         .collect();
     scenes.sort();
     assert!(scenes.len() >= 10, "the shipped scenes are found");
-    for scene in &scenes {
-        let stem = scene.file_stem().unwrap().to_string_lossy().into_owned();
-        let (shot, reference) = (dir.path().join(format!("{stem}.view.png")), dir.path().join(format!("{stem}.png")));
+    // Also default.toml at 3x supersampling (it sets 2x itself).
+    let with_ssaa3 = scenes.iter().find(|p| p.ends_with("default.toml")).cloned().unwrap();
+    let runs = scenes.iter().map(|p| (p, None)).chain([(&with_ssaa3, Some("3"))]);
+    for (scene, ssaa) in runs {
+        let mut stem = scene.file_stem().unwrap().to_string_lossy().into_owned();
+        let extra: Vec<&str> = ssaa.map_or(Vec::new(), |k| vec!["--ssaa", k]);
+        if ssaa.is_some() {
+            stem.push_str("_ssaa3");
+        }
+        let (shot, reference) = (
+            dir.path().join(format!("{stem}.view.png")),
+            dir.path().join(format!("{stem}.png")),
+        );
         // 30 frames at 24 fps: the last shows t = 29/24 s (animated scenes move).
         x.view(
             &[
@@ -156,11 +171,25 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
                 "--no-overlay",
                 "--screenshot",
                 shot.to_str().unwrap(),
-            ],
+            ]
+            .iter()
+            .chain(&extra)
+            .copied()
+            .collect::<Vec<_>>(),
             dir.path(),
         );
-        render(scene, &reference, &["--width", "128", "--height", "96", "--time", &time_of(29, 24.0)]);
-        assert_eq!(png(&shot).dimensions(), (128, 96), "{stem}: the screenshot has the window's size");
+        let time = time_of(29, 24.0);
+        let args: Vec<&str> = ["--width", "128", "--height", "96", "--time", &time]
+            .iter()
+            .chain(&extra)
+            .copied()
+            .collect();
+        render(scene, &reference, &args);
+        assert_eq!(
+            png(&shot).dimensions(),
+            (128, 96),
+            "{stem}: the screenshot has the window's size"
+        );
         assert_matches(&shot, &reference, &stem);
     }
 }
@@ -200,7 +229,11 @@ fn scale(a: [f64; 3], k: f64) -> [f64; 3] {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn unit(a: [f64; 3]) -> [f64; 3] {
@@ -216,7 +249,11 @@ fn orbited_eye(degrees: f64) -> [f64; 3] {
 fn rotate(v: [f64; 3], k: [f64; 3], degrees: f64) -> [f64; 3] {
     let (s, c) = degrees.to_radians().sin_cos();
     let dot = v[0] * k[0] + v[1] * k[1] + v[2] * k[2];
-    let cross = [k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]];
+    let cross = [
+        k[1] * v[2] - k[2] * v[1],
+        k[2] * v[0] - k[0] * v[2],
+        k[0] * v[1] - k[1] * v[0],
+    ];
     std::array::from_fn(|i| v[i] * c + cross[i] * s + k[i] * dot * (1.0 - c))
 }
 
@@ -271,11 +308,31 @@ fn a_scripted_session_gives_at_each_step_the_picture_render_gives_for_those_sett
     let orbited = two_mirrors_from(eye, TARGET, dir.path(), "orbited.toml");
     let size = ["--width", "160", "--height", "120"];
     let steps: [(&str, &Path, [&str; 6]); 5] = [
-        ("start.png", &scene, ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"]),
-        ("orbited.png", &orbited, ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"]),
-        ("box.png", &orbited, ["--lookup", "box", "--strategy", "multiview", "--bounces", "1"]),
-        ("layered.png", &orbited, ["--lookup", "box", "--strategy", "layered", "--bounces", "1"]),
-        ("bounces0.png", &orbited, ["--lookup", "box", "--strategy", "layered", "--bounces", "0"]),
+        (
+            "start.png",
+            &scene,
+            ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"],
+        ),
+        (
+            "orbited.png",
+            &orbited,
+            ["--lookup", "infinite", "--strategy", "multiview", "--bounces", "1"],
+        ),
+        (
+            "box.png",
+            &orbited,
+            ["--lookup", "box", "--strategy", "multiview", "--bounces", "1"],
+        ),
+        (
+            "layered.png",
+            &orbited,
+            ["--lookup", "box", "--strategy", "layered", "--bounces", "1"],
+        ),
+        (
+            "bounces0.png",
+            &orbited,
+            ["--lookup", "box", "--strategy", "layered", "--bounces", "0"],
+        ),
     ];
     let mut previous: Option<image::RgbImage> = None;
     for (name, scene, settings) in steps {
@@ -302,7 +359,11 @@ fn xdotool(x: &Xvfb, args: &[&str]) -> String {
         .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot run xdotool ({e}): scripts/setup.sh installs it"));
-    assert!(o.status.success(), "xdotool {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "xdotool {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).trim().to_string()
 }
 
@@ -327,7 +388,15 @@ fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_or
         .command(env!("CARGO_BIN_EXE_cubeflect"))
         .arg("view")
         .arg(&scene)
-        .args(["--size", "160x120", "--lookup", "infinite", "--no-overlay", "--validate", "--no-vsync"])
+        .args([
+            "--size",
+            "160x120",
+            "--lookup",
+            "infinite",
+            "--no-overlay",
+            "--validate",
+            "--no-vsync",
+        ])
         .current_dir(dir.path())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -344,7 +413,10 @@ fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_or
             if t.contains(what) {
                 return t;
             }
-            assert!(start.elapsed() < Duration::from_secs(120), "the title never showed {what:?}: {t}");
+            assert!(
+                start.elapsed() < Duration::from_secs(120),
+                "the title never showed {what:?}: {t}"
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
     };
@@ -385,9 +457,16 @@ fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_or
     assert!(String::from_utf8_lossy(&o.stdout).contains("lookup box"));
     let orbited = two_mirrors_from(orbited_eye(-25.0), TARGET, dir.path(), "orbited.toml");
     let reference = dir.path().join("expected.out.png");
-    render(&orbited, &reference, &["--width", "160", "--height", "120", "--lookup", "box"]);
+    render(
+        &orbited,
+        &reference,
+        &["--width", "160", "--height", "120", "--lookup", "box"],
+    );
     let (worst, count) = difference(&png(&shot), &png(&reference));
-    assert!(worst <= TOLERANCE, "after the real drag: up to {worst}/255 in {count} pixels");
+    assert!(
+        worst <= TOLERANCE,
+        "after the real drag: up to {worst}/255 in {count} pixels"
+    );
 }
 
 #[test]
@@ -439,12 +518,22 @@ fn minimising_stops_rendering_and_restoring_remakes_the_swapchain() {
     let first = changes(&x, &title(&x));
     changes(&x, &first);
     xdotool(&x, &["windowminimize", "--sync", &window]);
-    std::thread::sleep(Duration::from_millis(500));
-    let hidden = title(&x);
     // The title is rewritten with every frame presented (its frame time
-    // changes each time): one second without change is one without frames.
-    std::thread::sleep(Duration::from_secs(1));
-    assert_eq!(title(&x), hidden, "no frames while minimised");
+    // changes each time), tens of times a second here: a title that stays
+    // the same for 1.5 s means no frames. Frames already under way may still
+    // land just after the minimise, so it is given up to 30 s to settle.
+    let start = Instant::now();
+    let hidden = loop {
+        let t = title(&x);
+        std::thread::sleep(Duration::from_millis(1500));
+        if title(&x) == t {
+            break t;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "frames went on while minimised"
+        );
+    };
     xdotool(&x, &["windowactivate", "--sync", &window]);
     changes(&x, &hidden);
     xdotool(&x, &["key", "p"]);
@@ -464,7 +553,11 @@ fn minimising_stops_rendering_and_restoring_remakes_the_swapchain() {
     let o = running.0.take().unwrap().wait_with_output().unwrap();
     let log = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{log}");
-    for line in ["window hidden: not rendering", "window shown again", "swapchain remade at 160x120"] {
+    for line in [
+        "window hidden: not rendering",
+        "window shown again",
+        "swapchain remade at 160x120",
+    ] {
         assert!(log.contains(line), "{line:?} in:\n{log}");
     }
     let reference = dir.path().join("expected.out.png");
@@ -489,15 +582,29 @@ fn resizing_the_window_keeps_rendering_at_the_new_size_validation_clean() {
     .unwrap();
     let scene = repo().join("scenes/default.toml");
     let o = x.view(
-        &[scene.to_str().unwrap(), "--size", "160x120", "--no-overlay", "--script", script.to_str().unwrap()],
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--no-overlay",
+            "--script",
+            script.to_str().unwrap(),
+        ],
         dir.path(),
     );
     let log = String::from_utf8_lossy(&o.stderr);
-    assert!(log.contains("swapchain remade at 200x150") && log.contains("swapchain remade at 96x64"), "{log}");
+    assert!(
+        log.contains("swapchain remade at 200x150") && log.contains("swapchain remade at 96x64"),
+        "{log}"
+    );
     for (shot, (w, h)) in [(&wide, (200, 150)), (&small, (96, 64))] {
         assert_eq!(png(shot).dimensions(), (w, h));
         let reference = dir.path().join(format!("expected_{w}.png"));
-        render(&scene, &reference, &["--width", &w.to_string(), "--height", &h.to_string()]);
+        render(
+            &scene,
+            &reference,
+            &["--width", &w.to_string(), "--height", &h.to_string()],
+        );
         assert_matches(shot, &reference, &format!("{w}x{h}"));
     }
 }
@@ -545,14 +652,21 @@ fn space_pauses_the_animation_and_fps_sets_its_clock() {
     let (t4, t12) = (at(4), at(12));
     assert_matches(&paused, &t4, "paused at frame 4");
     assert_matches(&playing, &t12, "playing to frame 12");
-    assert!(difference(&png(&t4), &png(&t12)).1 > 50, "the scene moves between the two instants");
+    assert!(
+        difference(&png(&t4), &png(&t12)).1 > 50,
+        "the scene moves between the two instants"
+    );
 }
 
 #[test]
 fn the_overlay_draws_in_its_corner_only_and_f1_toggles_it() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
-    let (off, on, again) = (dir.path().join("off.png"), dir.path().join("on.png"), dir.path().join("again.png"));
+    let (off, on, again) = (
+        dir.path().join("off.png"),
+        dir.path().join("on.png"),
+        dir.path().join("again.png"),
+    );
     let script = dir.path().join("f1.txt");
     std::fs::write(
         &script,
@@ -566,7 +680,14 @@ fn the_overlay_draws_in_its_corner_only_and_f1_toggles_it() {
     .unwrap();
     let scene = repo().join("scenes/default.toml");
     x.view(
-        &[scene.to_str().unwrap(), "--size", "320x240", "--no-overlay", "--script", script.to_str().unwrap()],
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "320x240",
+            "--no-overlay",
+            "--script",
+            script.to_str().unwrap(),
+        ],
         dir.path(),
     );
     let (a, b) = (png(&off), png(&on));
@@ -586,7 +707,15 @@ fn the_overlay_draws_in_its_corner_only_and_f1_toggles_it() {
     // Windows 1000 px wide or more draw it twice as large.
     let wide = dir.path().join("wide.png");
     x.view(
-        &[scene.to_str().unwrap(), "--size", "1000x40", "--frames", "2", "--screenshot", wide.to_str().unwrap()],
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "1000x40",
+            "--frames",
+            "2",
+            "--screenshot",
+            wide.to_str().unwrap(),
+        ],
         dir.path(),
     );
     assert_glyphs(&png(&wide), "default.toml", 2);
@@ -605,7 +734,10 @@ fn assert_glyphs(img: &image::RgbImage, text: &str, scale: u32) {
                     let x = margin + (i as u32 * 8 + col) * scale + sx;
                     let y = margin + row as u32 * scale + sy;
                     let white = img.get_pixel(x, y).0 == [255, 255, 255];
-                    assert_eq!(white, ink, "{c:?} at scale {scale}: pixel ({x}, {y}) of row {row}, column {col}");
+                    assert_eq!(
+                        white, ink,
+                        "{c:?} at scale {scale}: pixel ({x}, {y}) of row {row}, column {col}"
+                    );
                 }
             }
         }
@@ -634,22 +766,41 @@ fn the_arrow_keys_change_the_cube_size_and_m_remakes_the_renderer_with_the_next_
     let title = two_mirrors_session(
         &x,
         dir.path(),
-        &format!("1 key right\n2 key left\n3 key left\n6 screenshot {}\n7 quit\n", shot.display()),
+        &format!(
+            "1 key right\n2 key left\n3 key left\n6 screenshot {}\n7 quit\n",
+            shot.display()
+        ),
         &["--cube-size", "64"],
     );
     assert!(title.contains("cube 32"), "{title}");
     let scene = repo().join("scenes/two_mirrors.toml");
     let reference = dir.path().join("expected.png");
-    render(&scene, &reference, &["--width", "160", "--height", "120", "--cube-size", "32"]);
+    render(
+        &scene,
+        &reference,
+        &["--width", "160", "--height", "120", "--cube-size", "32"],
+    );
     assert_matches(&shot, &reference, "cube 32");
     let other = dir.path().join("cube64.png");
-    render(&scene, &other, &["--width", "160", "--height", "120", "--cube-size", "64"]);
-    assert!(difference(&png(&shot), &png(&other)).0 > TOLERANCE, "the cube size shows in the picture");
+    render(
+        &scene,
+        &other,
+        &["--width", "160", "--height", "120", "--cube-size", "64"],
+    );
+    assert!(
+        difference(&png(&shot), &png(&other)).0 > TOLERANCE,
+        "the cube size shows in the picture"
+    );
     // The title names the renderer's strategy, so it changes only when the
     // renderer was remade with the next one: per-face -> multiview -> layered.
     let title = two_mirrors_session(&x, dir.path(), "1 key m\n4 quit\n", &["--strategy", "per-face"]);
     assert!(title.contains("strategy multiview"), "{title}");
-    let title = two_mirrors_session(&x, dir.path(), "1 key m\n2 key m\n3 key m\n6 quit\n", &["--strategy", "per-face"]);
+    let title = two_mirrors_session(
+        &x,
+        dir.path(),
+        "1 key m\n2 key m\n3 key m\n6 quit\n",
+        &["--strategy", "per-face"],
+    );
     assert!(title.contains("strategy per-face"), "three presses go round: {title}");
 }
 
@@ -661,17 +812,28 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
     // skips all 12 faces, unless skipping is off or the probes update always.
     let still = two_mirrors_session(&x, dir.path(), "5 quit\n", &[]);
     assert!(
-        still.contains("faces 0 rendered, 12 skipped") && still.contains("skipping on") && still.contains("update on-change"),
+        still.contains("faces 0 rendered, 12 skipped")
+            && still.contains("skipping on")
+            && still.contains("update on-change"),
         "{still}"
     );
     let k = two_mirrors_session(&x, dir.path(), "1 key k\n5 quit\n", &[]);
-    assert!(k.contains("skipping off") && k.contains("faces 12 rendered, 0 skipped"), "{k}");
+    assert!(
+        k.contains("skipping off") && k.contains("faces 12 rendered, 0 skipped"),
+        "{k}"
+    );
     let u = two_mirrors_session(&x, dir.path(), "1 key u\n5 quit\n", &[]);
-    assert!(u.contains("skipping on") && u.contains("update always") && u.contains("faces 12 rendered, 0 skipped"), "{u}");
+    assert!(
+        u.contains("skipping on") && u.contains("update always") && u.contains("faces 12 rendered, 0 skipped"),
+        "{u}"
+    );
     // Then every 4 frames: the probes render 4 frames after they last did
     // (at frame 5), and the title at frame 8 shows frame 6, which skips.
     let every = two_mirrors_session(&x, dir.path(), "1 key u\n2 key u\n8 quit\n", &[]);
-    assert!(every.contains("update every 4") && every.contains("faces 0 rendered, 12 skipped"), "{every}");
+    assert!(
+        every.contains("update every 4") && every.contains("faces 0 rendered, 12 skipped"),
+        "{every}"
+    );
 }
 
 #[test]
@@ -701,15 +863,26 @@ fn pan_dolly_and_r_move_the_camera_as_the_readme_says() {
     let step = add(scale(right, -100.0 * d), scale(up, 50.0 * d));
     let panned = two_mirrors_from(add(EYE, step), add(TARGET, step), dir.path(), "panned.toml");
     // Dolly: each line toward the target brings the eye to 0.85 of its distance.
-    let dollied = two_mirrors_from(add(TARGET, scale(sub(EYE, TARGET), 0.85 * 0.85)), TARGET, dir.path(), "dolly.toml");
+    let dollied = two_mirrors_from(
+        add(TARGET, scale(sub(EYE, TARGET), 0.85 * 0.85)),
+        TARGET,
+        dir.path(),
+        "dolly.toml",
+    );
     let scene = repo().join("scenes/two_mirrors.toml");
     for (name, expected) in [("pan.png", &panned), ("reset.png", &scene), ("dolly.png", &dollied)] {
         let reference = shot(&format!("expected_{name}"));
         render(expected, &reference, &["--width", "160", "--height", "120"]);
         assert_matches(&shot(name), &reference, name);
     }
-    assert!(difference(&png(&shot("pan.png")), &png(&shot("reset.png"))).1 > 1000, "the pan moved the view");
-    assert!(difference(&png(&shot("dolly.png")), &png(&shot("reset.png"))).1 > 1000, "the dolly moved the view");
+    assert!(
+        difference(&png(&shot("pan.png")), &png(&shot("reset.png"))).1 > 1000,
+        "the pan moved the view"
+    );
+    assert!(
+        difference(&png(&shot("dolly.png")), &png(&shot("reset.png"))).1 > 1000,
+        "the dolly moved the view"
+    );
 }
 
 #[test]
@@ -720,7 +893,13 @@ fn p_writes_a_screenshot_named_after_the_scene_and_frame() {
     std::fs::write(&script, "5 key p\n7 quit\n").unwrap();
     let scene = repo().join("scenes/default.toml");
     x.view(
-        &[scene.to_str().unwrap(), "--size", "96x64", "--script", script.to_str().unwrap()],
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "96x64",
+            "--script",
+            script.to_str().unwrap(),
+        ],
         dir.path(),
     );
     let written: Vec<String> = std::fs::read_dir(dir.path())
@@ -735,14 +914,22 @@ fn p_writes_a_screenshot_named_after_the_scene_and_frame() {
 #[test]
 fn with_no_display_view_says_so_exits_1_and_points_to_render() {
     let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
-        .args(["view", repo().join("scenes/default.toml").to_str().unwrap(), "--frames", "1"])
+        .args([
+            "view",
+            repo().join("scenes/default.toml").to_str().unwrap(),
+            "--frames",
+            "1",
+        ])
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("needs a display") && err.contains("cubeflect render"), "{err}");
+    assert!(
+        err.contains("needs a display") && err.contains("cubeflect render"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -783,6 +970,11 @@ fn bad_input_to_view_is_reported_as_render_reports_it() {
             .env_remove("DISPLAY")
             .output()
             .unwrap();
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 }

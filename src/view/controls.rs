@@ -69,7 +69,10 @@ pub enum Input {
     ButtonDown(Button),
     ButtonUp(Button),
     /// The pointer moved by this many pixels (right, down).
-    Motion { dx: f64, dy: f64 },
+    Motion {
+        dx: f64,
+        dy: f64,
+    },
     /// Wheel lines, positive away from the user.
     Wheel(f64),
 }
@@ -194,7 +197,8 @@ impl Controls {
     /// left, back, right; E up, Q down), at a speed set by the scene's size.
     pub fn fly(&mut self, dt: f64, scene: Pose, diagonal: f64) {
         let axis = |plus: char, minus: char| {
-            f64::from(self.held.contains(&Key::Char(plus)) as u8) - f64::from(self.held.contains(&Key::Char(minus)) as u8)
+            f64::from(self.held.contains(&Key::Char(plus)) as u8)
+                - f64::from(self.held.contains(&Key::Char(minus)) as u8)
         };
         let (forward, right, up) = (axis('w', 's'), axis('d', 'a'), axis('e', 'q'));
         if forward == 0.0 && right == 0.0 && up == 0.0 {
@@ -296,12 +300,23 @@ mod tests {
         assert!((polar(top) - POLE_DEGREES).abs() < 1e-9, "{}", polar(top));
         assert!(top.eye.z > 0.0, "still on the eye's side");
         let bottom = orbit(pose(), 0.0, -10_000.0);
-        assert!((polar(bottom) - (180.0 - POLE_DEGREES)).abs() < 1e-9, "{}", polar(bottom));
-        assert!(((top.eye - top.target).length() - 5.0).abs() < 1e-9, "the distance is kept");
+        assert!(
+            (polar(bottom) - (180.0 - POLE_DEGREES)).abs() < 1e-9,
+            "{}",
+            polar(bottom)
+        );
+        assert!(
+            ((top.eye - top.target).length() - 5.0).abs() < 1e-9,
+            "the distance is kept"
+        );
         // 40 px down: 10 degrees up, in the plane of the eye and up.
         let up10 = orbit(pose(), 0.0, 40.0);
         let (s, c) = 10f64.to_radians().sin_cos();
-        assert!(close(up10.eye, DVec3::new(0.0, 1.0 + 5.0 * s, 5.0 * c)), "{:?}", up10.eye);
+        assert!(
+            close(up10.eye, DVec3::new(0.0, 1.0 + 5.0 * s, 5.0 * c)),
+            "{:?}",
+            up10.eye
+        );
     }
 
     #[test]
@@ -317,10 +332,16 @@ mod tests {
     #[test]
     fn keys_act_once_per_press_and_r_gives_the_scene_camera_back() {
         let mut c = Controls::default();
-        assert_eq!(c.input(Input::KeyDown(Key::Char('l')), pose()), Some(Action::NextLookup));
+        assert_eq!(
+            c.input(Input::KeyDown(Key::Char('l')), pose()),
+            Some(Action::NextLookup)
+        );
         assert_eq!(c.input(Input::KeyDown(Key::Char('l')), pose()), None, "a repeat");
         c.input(Input::KeyUp(Key::Char('l')), pose());
-        assert_eq!(c.input(Input::KeyDown(Key::Char('l')), pose()), Some(Action::NextLookup));
+        assert_eq!(
+            c.input(Input::KeyDown(Key::Char('l')), pose()),
+            Some(Action::NextLookup)
+        );
         c.input(Input::ButtonDown(Button::Left), pose());
         c.input(Input::Motion { dx: 10.0, dy: 0.0 }, pose());
         assert!(c.camera.is_some());
@@ -328,7 +349,10 @@ mod tests {
         let moved = c.camera;
         c.input(Input::Motion { dx: 10.0, dy: 0.0 }, pose());
         assert_eq!(c.camera, moved, "motion without a button moves nothing");
-        assert_eq!(c.input(Input::KeyDown(Key::Char('r')), pose()), Some(Action::ResetCamera));
+        assert_eq!(
+            c.input(Input::KeyDown(Key::Char('r')), pose()),
+            Some(Action::ResetCamera)
+        );
         assert_eq!(c.camera, None);
     }
 
@@ -340,7 +364,11 @@ mod tests {
             c.fly(0.1, pose(), 10.0);
         }
         let p = c.camera.expect("flying moves the camera");
-        assert!(close(p.eye, DVec3::new(0.0, 1.0, 5.0 - FLY_DIAGONALS_PER_SECOND * 10.0)), "{:?}", p.eye);
+        assert!(
+            close(p.eye, DVec3::new(0.0, 1.0, 5.0 - FLY_DIAGONALS_PER_SECOND * 10.0)),
+            "{:?}",
+            p.eye
+        );
         assert!(close(p.eye - p.target, pose().eye - pose().target));
         c.input(Input::KeyUp(Key::Char('w')), pose());
         c.fly(1.0, pose(), 10.0);

@@ -104,7 +104,7 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
     let mut app = App {
         job,
         options,
-        scene_camera: scene.camera.clone(),
+        scene_camera: scene.camera,
         scene,
         live: None,
         error: None,
@@ -139,7 +139,9 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
         return Err(e);
     }
     let Some(live) = app.live.take() else {
-        return Err(Error::NoDisplay("the window system never gave the viewer a window".into()));
+        return Err(Error::NoDisplay(
+            "the window system never gave the viewer a window".into(),
+        ));
     };
     let device = live.device.clone();
     drop(live);
@@ -506,7 +508,11 @@ impl App<'_> {
                 r.bounces = b;
             }
             Action::CubeSize(d) => {
-                let now = if r.cube_auto { crate::scene::AUTO_CUBE_MAX } else { r.cube_size };
+                let now = if r.cube_auto {
+                    crate::scene::AUTO_CUBE_MAX
+                } else {
+                    r.cube_size
+                };
                 let c = if d > 0 { now.saturating_mul(2) } else { now / 2 }.clamp(CUBE_MIN, CUBE_MAX);
                 self.rebuild |= c != r.cube_size || r.cube_auto;
                 r.cube_size = c;
@@ -520,7 +526,12 @@ impl App<'_> {
                     .next()
                     .map_or(UpdateMode::OnChange, |i| self.scene.objects[i].probe_update.mode);
                 let next = next_in(
-                    &[UpdateMode::OnChange, UpdateMode::Always, UpdateMode::Every(4), UpdateMode::Once],
+                    &[
+                        UpdateMode::OnChange,
+                        UpdateMode::Always,
+                        UpdateMode::Every(4),
+                        UpdateMode::Once,
+                    ],
                     now,
                 );
                 let mirrors: Vec<usize> = self.scene.reflectors().collect();
@@ -614,7 +625,10 @@ impl App<'_> {
         if hidden != self.hidden {
             self.hidden = hidden;
             self.swapchain_dirty |= !hidden;
-            log::info!("window {}", if hidden { "hidden: not rendering" } else { "shown again" });
+            log::info!(
+                "window {}",
+                if hidden { "hidden: not rendering" } else { "shown again" }
+            );
         }
         if hidden {
             std::thread::sleep(std::time::Duration::from_millis(20));
@@ -670,7 +684,7 @@ impl App<'_> {
         };
         // The scene's own camera each frame (the user's, if any, goes on top),
         // so R gives back its target and up as well as its eye.
-        self.scene.camera = self.scene_camera.clone();
+        self.scene.camera = self.scene_camera;
         self.scene.set_time(time);
         let diagonal = {
             let b = self.scene.bounds();
@@ -700,13 +714,17 @@ impl App<'_> {
         };
         let shoot = screenshot.is_some() && live.swapchain.readable;
         if screenshot.is_some() && !shoot {
-            return Err(Error::NoDevice("this window's images cannot be copied back for a screenshot".into()));
+            return Err(Error::NoDevice(
+                "this window's images cannot be copied back for a screenshot".into(),
+            ));
         }
         let ssaa = self.scene.render.ssaa;
-        let ((), serial) = live.device.submit_synced(&format!("present frame {}", self.frame), sync, |cmd| {
-            live.present
-                .record(cmd, slot, &live.swapchain, image, ssaa, overlay_text.as_ref(), shoot)
-        })?;
+        let ((), serial) = live
+            .device
+            .submit_synced(&format!("present frame {}", self.frame), sync, |cmd| {
+                live.present
+                    .record(cmd, slot, &live.swapchain, image, ssaa, overlay_text.as_ref(), shoot)
+            })?;
         if !live.swapchain.present(image)? {
             self.swapchain_dirty = true;
         }
@@ -811,7 +829,11 @@ impl App<'_> {
                 "gpu {g:.2} ms: probes {:.2} ms (rounds {}), main {:.2} ms",
                 // An empty sum of f64 is -0.0.
                 t.round_gpu_ms.iter().sum::<f64>() + 0.0,
-                if rounds.is_empty() { "none".into() } else { rounds.join(" ") },
+                if rounds.is_empty() {
+                    "none".into()
+                } else {
+                    rounds.join(" ")
+                },
                 t.main_gpu_ms.unwrap_or(0.0)
             ),
             None => "gpu not timed".into(),
@@ -825,7 +847,11 @@ impl App<'_> {
     }
 
     fn title_text(&self) -> String {
-        let name = self.job.scene.file_name().map_or("".into(), |n| n.to_string_lossy().into_owned());
+        let name = self
+            .job
+            .scene
+            .file_name()
+            .map_or("".into(), |n| n.to_string_lossy().into_owned());
         let (fps, gpu, faces) = self.cost_text();
         format!(
             "cubeflect view {name}: {fps}; {gpu}; {faces}; {}{}",
@@ -836,13 +862,23 @@ impl App<'_> {
 
     fn overlay_text(&self, time: f64) -> OverlayText {
         let r = &self.scene.render;
-        let name = self.job.scene.file_name().map_or("".into(), |n| n.to_string_lossy().into_owned());
+        let name = self
+            .job
+            .scene
+            .file_name()
+            .map_or("".into(), |n| n.to_string_lossy().into_owned());
         let (fps, gpu, faces) = self.cost_text();
         let s = self.settings_text();
         let width = self.live.as_ref().map_or(r.width, |l| l.swapchain.extent.width);
         OverlayText {
             lines: vec![
-                format!("{name} {}x{} ssaa {}  t {time:.2} s{}", r.width, r.height, r.ssaa, if self.paused { " (paused)" } else { "" }),
+                format!(
+                    "{name} {}x{} ssaa {}  t {time:.2} s{}",
+                    r.width,
+                    r.height,
+                    r.ssaa,
+                    if self.paused { " (paused)" } else { "" }
+                ),
                 fps,
                 gpu,
                 faces,

@@ -104,7 +104,11 @@ impl Script {
                     let side = |v: f64| (v.fract() == 0.0 && (1.0..=MAX_SIDE as f64).contains(&v)).then_some(v as u32);
                     match (side(w), side(h)) {
                         (Some(w), Some(h)) => (Step::Resize(w, h), 3),
-                        _ => return Err(at(format!("resize needs whole sides from 1 to {MAX_SIDE}, got {w} x {h}"))),
+                        _ => {
+                            return Err(at(format!(
+                                "resize needs whole sides from 1 to {MAX_SIDE}, got {w} x {h}"
+                            )))
+                        }
                     }
                 }
                 "screenshot" => {
@@ -185,7 +189,10 @@ mod tests {
             ("1 resize 0 10", "s.txt:1: resize needs whole sides"),
             ("1 resize 10.5 10", "s.txt:1: resize needs whole sides"),
             ("1 quit now", "s.txt:1: unexpected \"now\" after the quit event"),
-            ("1 screenshot /no/such/dir/a.png", "s.txt:1: screenshot /no/such/dir/a.png: folder"),
+            (
+                "1 screenshot /no/such/dir/a.png",
+                "s.txt:1: screenshot /no/such/dir/a.png: folder",
+            ),
             ("-1 quit", "s.txt:1: expected a frame number"),
         ] {
             let e = parse(text).unwrap_err().to_string();

@@ -60,7 +60,11 @@ impl OverlayText {
         for line in &self.lines {
             let mut n = 0;
             for c in line.chars() {
-                words.push(if c.is_ascii() && !c.is_ascii_control() { c as u32 } else { '?' as u32 });
+                words.push(if c.is_ascii() && !c.is_ascii_control() {
+                    c as u32
+                } else {
+                    '?' as u32
+                });
                 n += 1;
             }
             words.extend(std::iter::repeat_n(' ' as u32, cols as usize - n));
@@ -77,9 +81,12 @@ impl OverlayText {
 /// The 128 glyphs, two words each: word 0 holds rows 0-3, word 1 rows 4-7,
 /// a byte per row from the low end; bit 0 of a row is its leftmost pixel.
 fn font_words() -> impl Iterator<Item = u32> {
-    font8x8::legacy::BASIC_LEGACY
-        .iter()
-        .flat_map(|g| [u32::from_le_bytes([g[0], g[1], g[2], g[3]]), u32::from_le_bytes([g[4], g[5], g[6], g[7]])])
+    font8x8::legacy::BASIC_LEGACY.iter().flat_map(|g| {
+        [
+            u32::from_le_bytes([g[0], g[1], g[2], g[3]]),
+            u32::from_le_bytes([g[4], g[5], g[6], g[7]]),
+        ]
+    })
 }
 
 #[cfg(test)]

@@ -58,7 +58,9 @@ impl Surface {
         let caps = self.capabilities()?;
         Ok(if caps.current_extent.width == u32::MAX {
             vk::Extent2D {
-                width: wanted.width.clamp(caps.min_image_extent.width, caps.max_image_extent.width),
+                width: wanted
+                    .width
+                    .clamp(caps.min_image_extent.width, caps.max_image_extent.width),
                 height: wanted
                     .height
                     .clamp(caps.min_image_extent.height, caps.max_image_extent.height),
@@ -140,7 +142,9 @@ impl Swapchain {
         let (formats, modes) = unsafe {
             (
                 surface.loader.get_physical_device_surface_formats(pd, surface.raw)?,
-                surface.loader.get_physical_device_surface_present_modes(pd, surface.raw)?,
+                surface
+                    .loader
+                    .get_physical_device_surface_present_modes(pd, surface.raw)?,
             )
         };
         let (format, encode_srgb) = FORMATS
@@ -150,13 +154,15 @@ impl Swapchain {
                     .iter()
                     .any(|s| s.format == *f && s.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR)
             })
-            .ok_or_else(|| {
-                Error::NoDevice(format!("the window offers none of the 8-bit RGBA formats: {formats:?}"))
-            })?;
+            .ok_or_else(|| Error::NoDevice(format!("the window offers none of the 8-bit RGBA formats: {formats:?}")))?;
         let wanted = if desc.vsync {
             &[vk::PresentModeKHR::FIFO][..]
         } else {
-            &[vk::PresentModeKHR::MAILBOX, vk::PresentModeKHR::IMMEDIATE, vk::PresentModeKHR::FIFO][..]
+            &[
+                vk::PresentModeKHR::MAILBOX,
+                vk::PresentModeKHR::IMMEDIATE,
+                vk::PresentModeKHR::FIFO,
+            ][..]
         };
         // FIFO is always supported (the spec requires it).
         let present_mode = wanted
@@ -169,8 +175,8 @@ impl Swapchain {
             count = count.min(caps.max_image_count);
         }
         // Screenshots copy the presented image back.
-        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
-            | (caps.supported_usage_flags & vk::ImageUsageFlags::TRANSFER_SRC);
+        let usage =
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | (caps.supported_usage_flags & vk::ImageUsageFlags::TRANSFER_SRC);
         let info = vk::SwapchainCreateInfoKHR::default()
             .surface(surface.raw)
             .min_image_count(count)
@@ -272,7 +278,17 @@ impl Swapchain {
                 .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
                 .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED);
             // SAFETY: recording outside a render pass; the image is alive.
-            unsafe { d.cmd_pipeline_barrier(cmd.raw, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &[b]) };
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd.raw,
+                    src_stage,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &[b],
+                )
+            };
         };
         // The pass's colour writes before the copy reads them.
         barrier(
@@ -301,7 +317,15 @@ impl Swapchain {
             },
         };
         // SAFETY: recording; the image is in TRANSFER_SRC_OPTIMAL (above).
-        unsafe { d.cmd_copy_image_to_buffer(cmd.raw, image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, dst.raw, &[region]) };
+        unsafe {
+            d.cmd_copy_image_to_buffer(
+                cmd.raw,
+                image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                &[region],
+            )
+        };
         // Back for presenting (the semaphore the present waits on orders the
         // rest); the host reads the buffer after waiting for this submission.
         barrier(
