@@ -379,53 +379,87 @@ impl Drop for Running {
     }
 }
 
+/// The viewer started in the background (validation on, no vsync, overlay
+/// hidden) in `cwd`, and its window's id once the window exists.
+fn spawn_view(x: &Xvfb, args: &[&str], cwd: &Path) -> (Running, String) {
+    let child = x
+        .command(env!("CARGO_BIN_EXE_cubeflect"))
+        .arg("view")
+        .args(args)
+        .args(["--no-overlay", "--validate", "--no-vsync"])
+        .current_dir(cwd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let running = Running(Some(child));
+    let found = xdotool(x, &["search", "--sync", "--name", "^cubeflect view"]);
+    let window = found.lines().next().expect("a window").to_string();
+    (running, window)
+}
+
+fn title(x: &Xvfb, window: &str) -> String {
+    xdotool(x, &["getwindowname", window])
+}
+
+/// Waits up to `seconds` for the window's title to pass `test`.
+fn wait_for_title(x: &Xvfb, window: &str, seconds: u64, what: &str, test: impl Fn(&str) -> bool) -> String {
+    let start = Instant::now();
+    loop {
+        let t = title(x, window);
+        if test(&t) {
+            return t;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(seconds),
+            "the title never {what}: {t}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Waits up to a minute for a PNG to appear in `dir` (P's screenshot).
+fn first_png(dir: &Path) -> PathBuf {
+    let start = Instant::now();
+    loop {
+        let found = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|e| e == "png"));
+        if let Some(p) = found {
+            return p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "P wrote no screenshot");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Sends Esc and waits for the viewer to exit cleanly (validation clean).
+fn quit(x: &Xvfb, mut running: Running) -> Output {
+    xdotool(x, &["key", "Escape"]);
+    let o = running.0.take().unwrap().wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "Esc quits cleanly: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
 #[test]
 fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_orbit() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let scene = repo().join("scenes/two_mirrors.toml");
-    let child = x
-        .command(env!("CARGO_BIN_EXE_cubeflect"))
-        .arg("view")
-        .arg(&scene)
-        .args([
-            "--size",
-            "160x120",
-            "--lookup",
-            "infinite",
-            "--no-overlay",
-            "--validate",
-            "--no-vsync",
-        ])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the binary runs");
-    let mut running = Running(Some(child));
-    let window = xdotool(&x, &["search", "--sync", "--name", "^cubeflect view"]);
-    let window = window.lines().next().unwrap().to_string();
-    let title = |x: &Xvfb| xdotool(x, &["getwindowname", &window]);
-    let wait_for = |x: &Xvfb, what: &str| {
-        let start = Instant::now();
-        loop {
-            let t = title(x);
-            if t.contains(what) {
-                return t;
-            }
-            assert!(
-                start.elapsed() < Duration::from_secs(120),
-                "the title never showed {what:?}: {t}"
-            );
-            std::thread::sleep(Duration::from_millis(100));
-        }
-    };
-    wait_for(&x, "lookup infinite");
+    let args = [scene.to_str().unwrap(), "--size", "160x120", "--lookup", "infinite"];
+    let (running, window) = spawn_view(&x, &args, dir.path());
+    wait_for_title(&x, &window, 120, "showed lookup infinite", |t| {
+        t.contains("lookup infinite")
+    });
     // A real key event from the X server (XTEST), to the focused window.
     xdotool(&x, &["windowfocus", "--sync", &window]);
     xdotool(&x, &["key", "l"]);
-    let t = wait_for(&x, "lookup box");
-    assert!(!t.contains("lookup infinite"), "{t}");
+    wait_for_title(&x, &window, 120, "showed lookup box", |t| t.contains("lookup box"));
     // A real left-button drag of 100 px to the right orbits the eye 25
     // degrees to the left; P then writes the picture.
     xdotool(&x, &["mousemove", "--window", &window, "30", "60"]);
@@ -434,26 +468,8 @@ fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_or
     xdotool(&x, &["mousemove", "--window", &window, "130", "60"]);
     xdotool(&x, &["mouseup", "1"]);
     xdotool(&x, &["key", "p"]);
-    let start = Instant::now();
-    let shot = loop {
-        let found = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .find(|p| p.extension().is_some_and(|e| e == "png"));
-        if let Some(p) = found {
-            break p;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "P wrote no screenshot");
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    xdotool(&x, &["key", "Escape"]);
-    let child = running.0.take().unwrap();
-    let o = child.wait_with_output().unwrap();
-    assert!(
-        o.status.success(),
-        "Esc quits cleanly, validation clean: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let shot = first_png(dir.path());
+    let o = quit(&x, running);
     assert!(String::from_utf8_lossy(&o.stdout).contains("lookup box"));
     let orbited = two_mirrors_from(orbited_eye(-25.0), TARGET, dir.path(), "orbited.toml");
     let reference = dir.path().join("expected.out.png");
@@ -462,11 +478,7 @@ fn a_real_key_press_and_mouse_drag_through_the_x_server_switch_the_lookup_and_or
         &reference,
         &["--width", "160", "--height", "120", "--lookup", "box"],
     );
-    let (worst, count) = difference(&png(&shot), &png(&reference));
-    assert!(
-        worst <= TOLERANCE,
-        "after the real drag: up to {worst}/255 in {count} pixels"
-    );
+    assert_matches(&shot, &reference, "after the real drag");
 }
 
 #[test]
@@ -490,43 +502,19 @@ fn minimising_stops_rendering_and_restoring_remakes_the_swapchain() {
         std::thread::sleep(Duration::from_millis(50));
     }
     let scene = repo().join("scenes/two_mirrors.toml");
-    let child = x
-        .command(env!("CARGO_BIN_EXE_cubeflect"))
-        .arg("view")
-        .arg(&scene)
-        .args(["--size", "160x120", "--no-overlay", "--validate", "--no-vsync"])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the binary runs");
-    let mut running = Running(Some(child));
-    let window = xdotool(&x, &["search", "--sync", "--name", "^cubeflect view"]);
-    let window = window.lines().next().unwrap().to_string();
-    let title = |x: &Xvfb| xdotool(x, &["getwindowname", &window]);
-    let changes = |x: &Xvfb, from: &str| {
-        let start = Instant::now();
-        loop {
-            let t = title(x);
-            if t != from {
-                return t;
-            }
-            assert!(start.elapsed() < Duration::from_secs(60), "the title stayed {t:?}");
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    };
-    let first = changes(&x, &title(&x));
-    changes(&x, &first);
-    xdotool(&x, &["windowminimize", "--sync", &window]);
+    let (running, window) = spawn_view(&x, &[scene.to_str().unwrap(), "--size", "160x120"], dir.path());
     // The title is rewritten with every frame presented (its frame time
-    // changes each time), tens of times a second here: a title that stays
-    // the same for 1.5 s means no frames. Frames already under way may still
-    // land just after the minimise, so it is given up to 30 s to settle.
+    // changes each time), tens of times a second here.
+    let first = wait_for_title(&x, &window, 60, "changed", |t| t.contains("fps"));
+    wait_for_title(&x, &window, 60, "changed", |t| t != first);
+    xdotool(&x, &["windowminimize", "--sync", &window]);
+    // A title that stays the same for 1.5 s means no frames. Frames already
+    // under way may land just after the minimise: it has 30 s to settle.
     let start = Instant::now();
     let hidden = loop {
-        let t = title(&x);
+        let t = title(&x, &window);
         std::thread::sleep(Duration::from_millis(1500));
-        if title(&x) == t {
+        if title(&x, &window) == t {
             break t;
         }
         assert!(
@@ -535,24 +523,11 @@ fn minimising_stops_rendering_and_restoring_remakes_the_swapchain() {
         );
     };
     xdotool(&x, &["windowactivate", "--sync", &window]);
-    changes(&x, &hidden);
+    wait_for_title(&x, &window, 60, "changed after restoring", |t| t != hidden);
     xdotool(&x, &["key", "p"]);
-    let start = Instant::now();
-    let shot = loop {
-        let found = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .find(|p| p.extension().is_some_and(|e| e == "png"));
-        if let Some(p) = found {
-            break p;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "P wrote no screenshot");
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    xdotool(&x, &["key", "Escape"]);
-    let o = running.0.take().unwrap().wait_with_output().unwrap();
+    let shot = first_png(dir.path());
+    let o = quit(&x, running);
     let log = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{log}");
     for line in [
         "window hidden: not rendering",
         "window shown again",

@@ -151,8 +151,7 @@ pub struct Controls {
 
 impl Controls {
     /// Applies one input. `scene` is the scene camera's pose now (where the
-    /// user's camera starts), `size` the scene's diagonal. Returns the action
-    /// a key press asks for.
+    /// user's camera starts). Returns the action a key press asks for.
     pub fn input(&mut self, input: Input, scene: Pose) -> Option<Action> {
         match input {
             Input::KeyDown(k) => {
@@ -357,22 +356,38 @@ mod tests {
     }
 
     #[test]
-    fn flying_forward_for_a_second_covers_the_stated_speed() {
+    fn each_fly_key_moves_along_its_own_axis_at_the_stated_speed() {
+        // Looking down -Z with +Y up: forward -Z, right +X.
+        let d = FLY_DIAGONALS_PER_SECOND * 10.0;
+        for (key, dir) in [
+            ('w', DVec3::NEG_Z),
+            ('s', DVec3::Z),
+            ('d', DVec3::X),
+            ('a', DVec3::NEG_X),
+            ('e', DVec3::Y),
+            ('q', DVec3::NEG_Y),
+        ] {
+            let mut c = Controls::default();
+            c.input(Input::KeyDown(Key::Char(key)), pose());
+            for _ in 0..10 {
+                c.fly(0.1, pose(), 10.0);
+            }
+            let p = c.camera.expect("flying moves the camera");
+            assert!(close(p.eye, pose().eye + dir * d), "{key}: {:?}", p.eye);
+            assert!(
+                close(p.eye - p.target, pose().eye - pose().target),
+                "{key}: the view direction is kept"
+            );
+            c.input(Input::KeyUp(Key::Char(key)), pose());
+            c.fly(1.0, pose(), 10.0);
+            assert_eq!(c.camera, Some(p), "{key} released: no motion");
+        }
+        // W and S together cancel.
         let mut c = Controls::default();
         c.input(Input::KeyDown(Key::Char('w')), pose());
-        for _ in 0..10 {
-            c.fly(0.1, pose(), 10.0);
-        }
-        let p = c.camera.expect("flying moves the camera");
-        assert!(
-            close(p.eye, DVec3::new(0.0, 1.0, 5.0 - FLY_DIAGONALS_PER_SECOND * 10.0)),
-            "{:?}",
-            p.eye
-        );
-        assert!(close(p.eye - p.target, pose().eye - pose().target));
-        c.input(Input::KeyUp(Key::Char('w')), pose());
+        c.input(Input::KeyDown(Key::Char('s')), pose());
         c.fly(1.0, pose(), 10.0);
-        assert_eq!(c.camera, Some(p), "released: no motion");
+        assert_eq!(c.camera, None);
     }
 
     #[test]

@@ -846,12 +846,16 @@ impl App<'_> {
         (fps, gpu, faces)
     }
 
-    fn title_text(&self) -> String {
-        let name = self
-            .job
+    /// The scene's file name, as the title and overlay show it.
+    fn scene_name(&self) -> String {
+        self.job
             .scene
             .file_name()
-            .map_or("".into(), |n| n.to_string_lossy().into_owned());
+            .map_or("".into(), |n| n.to_string_lossy().into_owned())
+    }
+
+    fn title_text(&self) -> String {
+        let name = self.scene_name();
         let (fps, gpu, faces) = self.cost_text();
         format!(
             "cubeflect view {name}: {fps}; {gpu}; {faces}; {}{}",
@@ -862,11 +866,7 @@ impl App<'_> {
 
     fn overlay_text(&self, time: f64) -> OverlayText {
         let r = &self.scene.render;
-        let name = self
-            .job
-            .scene
-            .file_name()
-            .map_or("".into(), |n| n.to_string_lossy().into_owned());
+        let name = self.scene_name();
         let (fps, gpu, faces) = self.cost_text();
         let s = self.settings_text();
         let width = self.live.as_ref().map_or(r.width, |l| l.swapchain.extent.width);

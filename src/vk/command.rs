@@ -81,11 +81,22 @@ impl<'a> Cmd<'a> {
         &self,
         image: &Image,
         range: vk::ImageSubresourceRange,
+        before: ImageState,
+        after: ImageState,
+    ) {
+        self.image_barrier_raw(image.raw, range, before, after);
+    }
+
+    /// As `image_barrier`, for an image not made by `Image` (a swapchain's).
+    pub fn image_barrier_raw(
+        &self,
+        image: vk::Image,
+        range: vk::ImageSubresourceRange,
         (old_layout, src_stage, src_access): ImageState,
         (new_layout, dst_stage, dst_access): ImageState,
     ) {
         let b = vk::ImageMemoryBarrier::default()
-            .image(image.raw)
+            .image(image)
             .subresource_range(range)
             .old_layout(old_layout)
             .new_layout(new_layout)

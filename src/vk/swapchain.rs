@@ -267,37 +267,19 @@ impl Swapchain {
     pub fn record_readback(&self, cmd: &Cmd<'_>, index: u32, dst: &Buffer) {
         let image = self.images[index as usize];
         let d = &self.device.raw;
-        let barrier = |old, new, src_stage, src_access, dst_stage, dst_access| {
-            let b = vk::ImageMemoryBarrier::default()
-                .image(image)
-                .subresource_range(color_range())
-                .old_layout(old)
-                .new_layout(new)
-                .src_access_mask(src_access)
-                .dst_access_mask(dst_access)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED);
-            // SAFETY: recording outside a render pass; the image is alive.
-            unsafe {
-                d.cmd_pipeline_barrier(
-                    cmd.raw,
-                    src_stage,
-                    dst_stage,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &[b],
-                )
-            };
-        };
+        let barrier = |before, after| cmd.image_barrier_raw(image, color_range(), before, after);
         // The pass's colour writes before the copy reads them.
         barrier(
-            vk::ImageLayout::PRESENT_SRC_KHR,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_READ,
+            (
+                vk::ImageLayout::PRESENT_SRC_KHR,
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+            ),
+            (
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_READ,
+            ),
         );
         let region = vk::BufferImageCopy {
             buffer_offset: 0,
@@ -329,12 +311,16 @@ impl Swapchain {
         // Back for presenting (the semaphore the present waits on orders the
         // rest); the host reads the buffer after waiting for this submission.
         barrier(
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            vk::ImageLayout::PRESENT_SRC_KHR,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::empty(),
-            vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-            vk::AccessFlags::empty(),
+            (
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::empty(),
+            ),
+            (
+                vk::ImageLayout::PRESENT_SRC_KHR,
+                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                vk::AccessFlags::empty(),
+            ),
         );
         cmd.host_read_barrier();
     }
