@@ -321,12 +321,13 @@ fn view(a: ViewArgs) -> Result<(), Error> {
     };
     let report = cubeflect::view::run(&a.scene.job(), &options)?;
     log::info!(
-        "presented {} frame(s) in {:.2} s: median {:.2} ms a frame ({:.1} fps), mean {:.2} ms",
+        "presented {} frame(s) in {:.2} s: median {:.2} ms a frame ({:.1} fps), mean {:.2} ms; up to {} frame(s) in flight",
         report.frames,
         report.seconds,
         report.median_frame_ms,
         1e3 / report.median_frame_ms.max(1e-9),
-        report.mean_frame_ms
+        report.mean_frame_ms,
+        report.max_in_flight
     );
     println!("{}", report.title);
     Ok(())

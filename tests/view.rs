@@ -572,6 +572,8 @@ fn resizing_the_window_keeps_rendering_at_the_new_size_validation_clean() {
         log.contains("swapchain remade at 200x150") && log.contains("swapchain remade at 96x64"),
         "{log}"
     );
+    // Two frames in flight, the and the renderer's number.
+    assert!(log.contains("up to 2 frame(s) in flight"), "{log}");
     for (shot, (w, h)) in [(&wide, (200, 150)), (&small, (96, 64))] {
         assert_eq!(png(shot).dimensions(), (w, h));
         let reference = dir.path().join(format!("expected_{w}.png"));
@@ -797,6 +799,7 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
         k.contains("skipping off") && k.contains("faces 12 rendered, 0 skipped"),
         "{k}"
     );
+    check_figures(&k);
     let u = two_mirrors_session(&x, dir.path(), "1 key u\n5 quit\n", &[]);
     assert!(
         u.contains("skipping on") && u.contains("update always") && u.contains("faces 12 rendered, 0 skipped"),
@@ -809,6 +812,31 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
         every.contains("update every 4") && every.contains("faces 0 rendered, 12 skipped"),
         "{every}"
     );
+}
+
+/// The figures of a title whose last frame rendered probes hang together:
+/// the probes' and the main pass's GPU times are positive and add up to the
+/// frame's (within 20%: the frame also holds its barriers), and the FPS is
+/// 1000 over the frame time.
+fn check_figures(title: &str) {
+    let number_after = |key: &str| -> f64 {
+        let at = title.find(key).unwrap_or_else(|| panic!("{key:?} in {title}")) + key.len();
+        let digits: String = title[at..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect();
+        digits
+            .parse()
+            .unwrap_or_else(|_| panic!("a number after {key:?} in {title}"))
+    };
+    let (gpu, probes, main) = (number_after("gpu "), number_after("probes "), number_after("main "));
+    assert!(probes > 0.0 && main > 0.0, "{title}");
+    assert!(
+        (probes + main - gpu).abs() <= 0.2 * gpu,
+        "probes + main = frame: {title}"
+    );
+    let (fps, frame) = (number_after("view two_mirrors.toml: "), number_after("fps, frame "));
+    assert!((fps * frame / 1e3 - 1.0).abs() < 0.02, "fps = 1000 / frame ms: {title}");
 }
 
 #[test]

@@ -64,6 +64,8 @@ pub struct ViewReport {
     pub median_frame_ms: f64,
     pub mean_frame_ms: f64,
     pub screenshots: Vec<PathBuf>,
+    /// The most frames that were on the GPU at once.
+    pub max_in_flight: usize,
     /// The window title when the session ended.
     pub title: String,
 }
@@ -123,6 +125,7 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
         hidden: false,
         rebuild: false,
         in_flight: VecDeque::new(),
+        max_in_flight: 0,
         last_present: None,
         frame_times: VecDeque::new(),
         all_frame_ms: Vec::new(),
@@ -154,6 +157,7 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
         median_frame_ms: sorted.get(sorted.len() / 2).copied().unwrap_or(0.0),
         mean_frame_ms: sorted.iter().sum::<f64>() / sorted.len().max(1) as f64,
         screenshots: app.screenshots,
+        max_in_flight: app.max_in_flight,
         title: app.title,
     })
 }
@@ -232,6 +236,7 @@ struct App<'a> {
     hidden: bool,
     rebuild: bool,
     in_flight: VecDeque<InFlight>,
+    max_in_flight: usize,
     last_present: Option<Instant>,
     frame_times: VecDeque<f64>,
     all_frame_ms: Vec<f64>,
@@ -733,6 +738,7 @@ impl App<'_> {
             present: serial,
             screenshot,
         });
+        self.max_in_flight = self.max_in_flight.max(self.in_flight.len());
         self.shot_request = None;
         if let Some(t) = self.last_present {
             let ms = (now - t).as_secs_f64() * 1e3;
