@@ -47,6 +47,31 @@ const CORPUS: &[(&str, &str, &str)] = &[
         "mirror tint must be finite, got [1.0, NaN, 1.0]",
     ),
     (
+        "roughness_above_1.toml",
+        ":6:43",
+        "roughness must be between 0 and 1, got 1.5",
+    ),
+    (
+        "roughness_negative.toml",
+        ":6:43",
+        "roughness must be between 0 and 1, got -0.25",
+    ),
+    (
+        "roughness_nan.toml",
+        ":6:43",
+        "roughness must be between 0 and 1, got NaN",
+    ),
+    (
+        "roughness_on_lambert.toml",
+        ":6:44",
+        "roughness is for mirror materials",
+    ),
+    (
+        "fresnel_not_bool.toml",
+        ":6:41",
+        "invalid type: string \"yes\", expected a boolean",
+    ),
+    (
         "inf_intensity.toml",
         ":7:13",
         "light intensity must be finite and not negative, got inf",

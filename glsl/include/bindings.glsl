@@ -33,7 +33,7 @@ layout(std430, set = SET_SCENE, binding = BINDING_VIEWS) readonly buffer Views {
 // One per scene object, in object order: a BVH triangle's object index names it.
 struct Material {
     vec4 color;       // unlit colour, lambert albedo or mirror tint
-    ivec4 params;     // x: MATERIAL_*, y: texture slot or -1
+    ivec4 params;     // x: MATERIAL_*, y: texture slot or -1; mirrors: z: Fresnel, w: roughness bits
 };
 
 layout(std430, set = SET_SCENE, binding = BINDING_MATERIALS) readonly buffer Materials {

@@ -394,7 +394,7 @@ void main() {
     if (m.params.x == MATERIAL_MIRROR) {
         // The view origin is the eye, so the view vector is the position itself.
         vec3 r = reflect(normalize(v_position), n);
-        c = m.color.rgb * reflection(d, v_position, n, r);
+        c = mirror_reflectance(m, dot(-normalize(v_position), n)) * reflection(d, v_position, n, r);
     } else {
         vec3 base = m.color.rgb;
         if (m.params.y >= 0) {

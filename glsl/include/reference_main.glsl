@@ -3,6 +3,7 @@
 // The ray-traced reference: exact mirror reflections through the BVH, the same
 // shading as the rasterizer (shading.glsl), jittered samples box-filtered per pixel.
 #define NO_IMPLICIT_LOD
+#define GGX_SAMPLING
 #include "trace.glsl"
 
 #if !defined(RT_PIPELINE)
@@ -17,17 +18,6 @@ layout(std140, set = SET_TECHNIQUE, binding = BINDING_REFERENCE) uniform Referen
 layout(std430, set = SET_TECHNIQUE, binding = BINDING_OUTPUT) buffer Output {
     vec4 pixels[];
 };
-
-uint pcg(uint v) {
-    uint state = v * 747796405u + 2891336453u;
-    uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-    return (word >> 22u) ^ word;
-}
-
-float rand(inout uint seed) {
-    seed = pcg(seed);
-    return float(seed >> 8) / 16777216.0;
-}
 
 void main() {
 #if defined(RT_PIPELINE)
@@ -46,6 +36,9 @@ void main() {
     for (int s = 0; s < spp; ++s) {
         // One sample centred when spp is 1, else jittered over the pixel.
         vec2 jitter = spp == 1 ? vec2(0.5) : vec2(rand(seed), rand(seed));
+        // Rough mirrors draw their lobe samples from a stream of their own,
+        // so the jitter (and every perfect-mirror picture) stays as it was.
+        g_seed = pcg(seed ^ 0x9e3779b9u);
         // Row 0 is the top of the image: NDC y = +1 (the main pass's flipped viewport).
         vec2 ndc = vec2((float(px.x) + jitter.x) / float(ref.size.x) * 2.0 - 1.0,
                         1.0 - (float(px.y) + jitter.y) / float(ref.size.y) * 2.0);

@@ -49,4 +49,15 @@ vec3 lambert(vec3 albedo, vec3 n, vec3 p, View view) {
     return albedo * sum;
 }
 
+// A mirror's reflectance where the view meets its (micro)surface at an
+// angle of cosine `cos_theta`: its tint, or with `fresnel = true` Schlick's
+// F0 + (1 - F0)(1 - cos)^5 with F0 = tint.
+vec3 mirror_reflectance(Material m, float cos_theta) {
+    if (m.params.z == 0) {
+        return m.color.rgb;
+    }
+    float k = pow(1.0 - clamp(cos_theta, 0.0, 1.0), 5.0);
+    return m.color.rgb + (vec3(1.0) - m.color.rgb) * k;
+}
+
 #endif

@@ -6,6 +6,9 @@
 
 #include "shading.glsl"
 #include "bvh.glsl"
+#if defined(GGX_SAMPLING)
+#include "ggx.glsl"
+#endif
 
 #if defined(STATIC_INDEXING)
 #include "static_index.glsl"
@@ -47,7 +50,26 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
         vec3 p = o + d * h.t;
         if (m.params.x == MATERIAL_MIRROR) {
             vec3 r = reflect(d, n);
-            throughput *= m.color.rgb;
+#if defined(GGX_SAMPLING)
+            float roughness = intBitsToFloat(m.params.w);
+            if (roughness > 0.0 && dot(-d, n) > 0.0) {
+                // One sample of the GGX lobe: a visible microfacet normal h,
+                // reflected about; weight F(wo.h) G1(wi) (ggx.glsl).
+                float u1 = rand(g_seed);
+                float u2 = rand(g_seed);
+                vec3 h = sample_ggx_vndf(-d, n, roughness * roughness, u1, u2);
+                r = reflect(d, h);
+                float cos_i = dot(r, n);
+                if (cos_i <= 0.0) {
+                    return vec3(0.0);
+                }
+                throughput *= mirror_reflectance(m, dot(-d, h)) * smith_g1(cos_i, roughness * roughness);
+            } else {
+                throughput *= mirror_reflectance(m, dot(-d, n));
+            }
+#else
+            throughput *= mirror_reflectance(m, dot(-d, n));
+#endif
             if (left <= 0) {
                 return throughput * env_radiance(r);
             }

@@ -50,7 +50,8 @@ const _: () = assert!(size_of::<GpuView>() == 144 + 32 * MAX_LIGHTS as usize);
 pub struct GpuMaterial {
     /// Unlit colour, lambert albedo or mirror tint (w = 1).
     pub color: Vec4,
-    /// x: MATERIAL_*, y: texture slot or -1.
+    /// x: MATERIAL_*, y: texture slot or -1; mirrors: z: 1 with Fresnel,
+    /// w: the roughness's f32 bits.
     pub params: IVec4,
 }
 const _: () = assert!(size_of::<GpuMaterial>() == 32);
@@ -141,9 +142,15 @@ pub fn materials(scene: &Scene) -> Vec<GpuMaterial> {
                 MaterialKind::Lambert => (MATERIAL_LAMBERT, o.material.color),
                 MaterialKind::Mirror => (MATERIAL_MIRROR, o.material.tint),
             };
+            let m = &o.material;
             GpuMaterial {
                 color: color.as_vec3().extend(1.0),
-                params: IVec4::new(kind as i32, o.material.texture.map_or(-1, |t| t as i32), 0, 0),
+                params: IVec4::new(
+                    kind as i32,
+                    m.texture.map_or(-1, |t| t as i32),
+                    m.fresnel as i32,
+                    (m.roughness as f32).to_bits() as i32,
+                ),
             }
         })
         .collect()

@@ -377,6 +377,14 @@ impl Renderer {
 
     /// As `new`, handing frames on as `output` says.
     pub fn with_output(device: &Arc<Device>, scene: &Scene, output: Output) -> Result<Renderer> {
+        if let Some(o) = scene.objects.iter().find(|o| o.material.roughness > 0.0) {
+            return Err(Error::BadInput(format!(
+                "{}: object \"{}\" has roughness {}: rough mirrors are drawn by `cubeflect reference` only so far (the rasterizer's prefiltered probes are not built yet)",
+                scene.path.display(),
+                o.name,
+                o.material.roughness
+            )));
+        }
         // Sized for the most any frame renders: every face of every probe.
         let everything = PlanOptions {
             no_skip: true,

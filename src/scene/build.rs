@@ -730,7 +730,23 @@ impl Builder<'_> {
             }
         } else if let Some(t) = &f.tint {
             return Err(self.loc.at(t.span(), "tint is for mirror materials; use color"));
+        } else if let Some(r) = &f.roughness {
+            return Err(self.loc.at(r.span(), "roughness is for mirror materials"));
+        } else if let Some(r) = &f.fresnel {
+            return Err(self.loc.at(r.span(), "fresnel is for mirror materials"));
         }
+        let roughness = match &f.roughness {
+            None => 0.0,
+            Some(r) => {
+                let v = *r.get_ref();
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(self
+                        .loc
+                        .at(r.span(), format!("roughness must be between 0 and 1, got {v}")));
+                }
+                v
+            }
+        };
         let texture = match &f.texture {
             None => None,
             Some(p) => Some(self.texture(p)?),
@@ -740,6 +756,8 @@ impl Builder<'_> {
             color: self.color(&f.color, "material color")?,
             texture,
             tint: self.color(&f.tint, "mirror tint")?,
+            roughness,
+            fresnel: f.fresnel.as_ref().is_some_and(|b| *b.get_ref()),
         })
     }
 

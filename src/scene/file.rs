@@ -150,4 +150,8 @@ pub struct MaterialFile {
     pub color: Option<S<[f64; 3]>>,
     pub texture: Option<S<String>>,
     pub tint: Option<S<[f64; 3]>>,
+    /// Mirrors: GGX roughness, 0..=1 (alpha = roughness squared).
+    pub roughness: Option<S<f64>>,
+    /// Mirrors: Schlick's Fresnel with F0 = tint.
+    pub fresnel: Option<S<bool>>,
 }

@@ -92,8 +92,23 @@ pub struct Material {
     pub color: DVec3,
     /// Index into `Scene::textures`.
     pub texture: Option<usize>,
-    /// Mirror: reflected light is multiplied by this.
+    /// Mirror: reflected light is multiplied by this (with `fresnel`: the
+    /// reflectance at normal incidence, F0).
     pub tint: DVec3,
+    /// Mirror: GGX microfacet roughness, 0 (a perfect mirror) to 1; the
+    /// distribution's alpha is its square.
+    pub roughness: f64,
+    /// Mirror: Schlick's approximation F0 + (1 - F0)(1 - cos)^5, F0 = tint;
+    /// false: the reflectance is `tint` at every angle.
+    pub fresnel: bool,
+}
+
+impl Material {
+    /// A perfect mirror with no Fresnel: the reflection is `tint` times
+    /// exactly what the reflected ray sees.
+    pub fn is_perfect_mirror(&self) -> bool {
+        self.roughness == 0.0 && !self.fresnel
+    }
 }
 
 #[derive(Debug, Clone)]

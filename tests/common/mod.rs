@@ -98,8 +98,13 @@ impl Pinhole {
 
     /// The ray through the centre of pixel (x, y), row 0 at the top.
     pub fn ray(&self, x: u32, y: u32) -> DVec3 {
-        let sx = (2.0 * (x as f64 + 0.5) / self.width as f64 - 1.0) * self.tan_half * self.aspect;
-        let sy = (1.0 - 2.0 * (y as f64 + 0.5) / self.height as f64) * self.tan_half;
+        self.ray_through(x as f64 + 0.5, y as f64 + 0.5)
+    }
+
+    /// The ray through image point (px, py) in pixels from the top-left corner.
+    pub fn ray_through(&self, px: f64, py: f64) -> DVec3 {
+        let sx = (2.0 * px / self.width as f64 - 1.0) * self.tan_half * self.aspect;
+        let sy = (1.0 - 2.0 * py / self.height as f64) * self.tan_half;
         (self.forward + self.right * sx + self.up * sy).normalize()
     }
 }

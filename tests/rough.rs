@@ -1,0 +1,305 @@
+//! Rough mirrors and Fresnel (issue 12, first part): the scene keys, the
+//! reference's GGX sampling against a numerical integral the test does
+//! itself, Schlick's Fresnel on perfect mirrors in the rasterizer and the
+//! reference against the formula, and roughness 0 leaving every picture as
+//! it was. On the Vulkan device with validation on.
+
+mod common;
+use common::*;
+use cubeflect::output::LinearImage;
+use cubeflect::reference::render_reference;
+use cubeflect::scene::{RenderOverrides, Scene};
+use glam::DVec3;
+use std::f64::consts::PI;
+
+fn trace(scene: &Scene, spp: u32) -> LinearImage {
+    let device = device();
+    let r = render_reference(&device, scene, spp).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    r.image
+}
+
+/// A unit mirror sphere seen from 4 units away in a white environment.
+fn sphere_scene(size: u32, material: &str) -> Scene {
+    let text = format!(
+        r#"
+        [camera]
+        eye = [0.0, 0.0, 4.0]
+        target = [0.0, 0.0, 0.0]
+        fov_y = 34.0
+        [render]
+        width = {size}
+        height = {size}
+        bounces = 1
+        [environment]
+        color = [1.0, 1.0, 1.0]
+        [[object]]
+        mesh = "sphere"
+        material = {{ kind = "mirror", {material} }}
+    "#
+    );
+    scene_text("sphere.toml", &text, &RenderOverrides::default())
+}
+
+fn schlick(f0: f64, cos: f64) -> f64 {
+    f0 + (1.0 - f0) * (1.0 - cos.clamp(0.0, 1.0)).powi(5)
+}
+
+/// GGX's distribution of normals at cosine `c` from the normal.
+fn ggx_d(c: f64, alpha: f64) -> f64 {
+    let a2 = alpha * alpha;
+    let k = c * c * (a2 - 1.0) + 1.0;
+    a2 / (PI * k * k)
+}
+
+/// Separable Smith masking for GGX at cosine `c`.
+fn smith_g1(c: f64, alpha: f64) -> f64 {
+    let tan2 = (1.0 - c * c).max(0.0) / (c * c);
+    2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+}
+
+/// The directional albedo of a GGX conductor seen at cosine `mu`: the
+/// integral over the hemisphere of F D G1(wo) G1(wi) / (4 mu), by the
+/// midpoint rule on a 300 x 600 grid of (theta, phi).
+fn albedo(mu: f64, alpha: f64, f0: f64, fresnel: bool) -> f64 {
+    let wo = DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+    let (nt, np) = (300, 600);
+    let (dt, dp) = (0.5 * PI / nt as f64, 2.0 * PI / np as f64);
+    let g_o = smith_g1(mu, alpha);
+    let mut sum = 0.0;
+    for i in 0..nt {
+        let t = (i as f64 + 0.5) * dt;
+        let (st, ct) = t.sin_cos();
+        for j in 0..np {
+            let (sp, cp) = ((j as f64 + 0.5) * dp).sin_cos();
+            let wi = DVec3::new(st * cp, st * sp, ct);
+            let h = (wo + wi).normalize();
+            let f = if fresnel { schlick(f0, wo.dot(h)) } else { f0 };
+            sum += f * ggx_d(h.z, alpha) * g_o * smith_g1(ct, alpha) / (4.0 * mu) * st;
+        }
+    }
+    sum * dt * dp
+}
+
+/// `albedo` tabulated over mu in [0.25, 1] and interpolated linearly.
+struct AlbedoTable {
+    values: Vec<f64>,
+}
+
+const MU_MIN: f64 = 0.25;
+const TABLE: usize = 48;
+
+impl AlbedoTable {
+    fn new(alpha: f64, f0: f64, fresnel: bool) -> AlbedoTable {
+        let values = (0..=TABLE)
+            .map(|i| albedo(MU_MIN + (1.0 - MU_MIN) * i as f64 / TABLE as f64, alpha, f0, fresnel))
+            .collect();
+        AlbedoTable { values }
+    }
+
+    fn at(&self, mu: f64) -> f64 {
+        let x = (mu - MU_MIN) / (1.0 - MU_MIN) * TABLE as f64;
+        let i = (x.floor() as usize).min(TABLE - 1);
+        let f = x - i as f64;
+        self.values[i] * (1.0 - f) + self.values[i + 1] * f
+    }
+}
+
+#[test]
+fn the_albedo_integral_is_right_where_it_is_known() {
+    // A sanity check of the test's own integral: with roughness near 0 the
+    // lobe is a delta, so the albedo is F at the view angle (G1 -> 1).
+    for mu in [0.4, 0.7, 1.0] {
+        let e = albedo(mu, 0.02, 0.3, true);
+        assert!((e - schlick(0.3, mu)).abs() < 5e-3, "mu {mu}: {e}");
+    }
+    // Over the hemisphere of microfacet normals, D(h) cos(h) integrates to 1,
+    // and so does the visible-normal density G1(wo) max(wo.h, 0) D(h) / mu:
+    // the identity that defines Smith's G1, checking this file's D and G1.
+    let (nt, np) = (400, 400);
+    let (dt, dp) = (0.5 * PI / nt as f64, 2.0 * PI / np as f64);
+    for alpha in [0.09, 0.36, 1.0] {
+        for mu in [0.3f64, 0.7, 1.0] {
+            let wo = DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+            let (mut projected, mut visible) = (0.0, 0.0);
+            for i in 0..nt {
+                let (st, ct) = ((i as f64 + 0.5) * dt).sin_cos();
+                for j in 0..np {
+                    let (sp, cp) = ((j as f64 + 0.5) * dp).sin_cos();
+                    let h = DVec3::new(st * cp, st * sp, ct);
+                    let d = ggx_d(ct, alpha) * st * dt * dp;
+                    projected += d * ct;
+                    visible += smith_g1(mu, alpha) * wo.dot(h).max(0.0) * d / mu;
+                }
+            }
+            assert!(
+                (projected - 1.0).abs() < 2e-3,
+                "alpha {alpha}: D cos integrates to {projected}"
+            );
+            assert!(
+                (visible - 1.0).abs() < 2e-3,
+                "alpha {alpha}, mu {mu}: visible normals integrate to {visible}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_reference_matches_the_albedo_integral_of_a_rough_sphere_in_a_constant_environment() {
+    let size = 32;
+    let tint = [0.9, 0.6, 0.3];
+    for roughness in [0.3, 0.6, 1.0] {
+        for fresnel in [false, true] {
+            let material = format!("tint = [0.9, 0.6, 0.3], roughness = {roughness}, fresnel = {fresnel}");
+            let scene = sphere_scene(size, &material);
+            let image = trace(&scene, 1024);
+            let alpha = roughness * roughness;
+            let tables: Vec<AlbedoTable> = tint.iter().map(|&f0| AlbedoTable::new(alpha, f0, fresnel)).collect();
+            let cam = Pinhole::new(&scene);
+            let (mut got, mut want, mut pixels) = ([0.0; 3], [0.0; 3], 0);
+            for y in 0..size {
+                for x in 0..size {
+                    // The pixel's average over a 4 x 4 grid of points in it,
+                    // where every point sees the sphere at mu >= MU_MIN.
+                    let mut expected = [0.0; 3];
+                    let mut ok = true;
+                    for k in 0..16 {
+                        let (px, py) = (
+                            x as f64 + (k % 4) as f64 / 4.0 + 0.125,
+                            y as f64 + (k / 4) as f64 / 4.0 + 0.125,
+                        );
+                        let d = cam.ray_through(px, py);
+                        let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0) else {
+                            ok = false;
+                            break;
+                        };
+                        let n = (cam.eye() + d * t).normalize();
+                        let mu = -d.dot(n);
+                        if mu < MU_MIN {
+                            ok = false;
+                            break;
+                        }
+                        for c in 0..3 {
+                            expected[c] += tables[c].at(mu) / 16.0;
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    let p = image.pixel(x, y);
+                    for c in 0..3 {
+                        // One pixel's 1024 samples: a few percent of noise at most.
+                        assert!(
+                            (p[c] as f64 - expected[c]).abs() < 0.06,
+                            "roughness {roughness}, fresnel {fresnel}, ({x}, {y}) channel {c}: {} against {}",
+                            p[c],
+                            expected[c]
+                        );
+                        got[c] += p[c] as f64;
+                        want[c] += expected[c];
+                    }
+                    pixels += 1;
+                }
+            }
+            assert!(pixels > 250, "{pixels} pixels inside the sphere");
+            // Over all those pixels the noise averages out: 0.5% of the answer.
+            for c in 0..3 {
+                let rel = (got[c] - want[c]).abs() / want[c];
+                assert!(
+                    rel < 5e-3,
+                    "roughness {roughness}, fresnel {fresnel}, channel {c}: mean {} against the integral's {} ({:.2}% off)",
+                    got[c] / pixels as f64,
+                    want[c] / pixels as f64,
+                    rel * 100.0
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fresnel_on_a_perfect_mirror_follows_schlick_in_the_rasterizer_and_the_reference() {
+    let size = 48;
+    let scene = sphere_scene(size, "tint = [0.9, 0.6, 0.3], fresnel = true");
+    let raster = render(&scene);
+    let reference = trace(&scene, 1);
+    let cam = Pinhole::new(&scene);
+    let mut checked = 0;
+    for y in 0..size {
+        for x in 0..size {
+            let d = cam.ray(x, y);
+            let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0) else {
+                continue;
+            };
+            let mu = -d.dot((cam.eye() + d * t).normalize());
+            if mu < 0.3 {
+                continue;
+            }
+            for (name, image) in [("rasterizer", &raster), ("reference", &reference)] {
+                let p = image.pixel(x, y);
+                for (c, f0) in [0.9, 0.6, 0.3].into_iter().enumerate() {
+                    let want = schlick(f0, mu);
+                    assert!(
+                        (p[c] as f64 - want).abs() < 3e-3,
+                        "{name} ({x}, {y}) channel {c}: {} against Schlick's {want} at mu {mu}",
+                        p[c]
+                    );
+                }
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "{checked}");
+    // Grazing pixels reflect more than head-on ones: Fresnel is on.
+    let centre = raster.pixel(size / 2, size / 2)[2];
+    assert!(centre < 0.32, "{centre}");
+}
+
+#[test]
+fn roughness_0_without_fresnel_written_out_gives_todays_pictures_bit_for_bit() {
+    let text = |extra: &str| {
+        format!(
+            r#"
+            [camera]
+            eye = [0.0, 1.2, 7.0]
+            target = [0.0, 0.9, 0.0]
+            [render]
+            width = 64
+            height = 48
+            bounces = 2
+            [environment]
+            color = [0.35, 0.55, 0.85]
+            [[light]]
+            kind = "directional"
+            direction = [-0.3, -1.0, -0.4]
+            [[object]]
+            mesh = "plane"
+            scale = [8.0, 1.0, 8.0]
+            material = {{ kind = "lambert", color = [0.7, 0.7, 0.7] }}
+            [[object]]
+            mesh = "sphere"
+            translate = [-2.0, 1.0, 0.0]
+            material = {{ kind = "mirror"{extra} }}
+            [[object]]
+            mesh = "sphere"
+            translate = [2.0, 1.0, 0.0]
+            material = {{ kind = "mirror", tint = [0.9, 0.8, 0.7]{extra} }}
+        "#
+        )
+    };
+    let o = RenderOverrides::default();
+    let plain = scene_text("plain.toml", &text(""), &o);
+    let explicit = scene_text("explicit.toml", &text(", roughness = 0.0, fresnel = false"), &o);
+    let bits = |i: &LinearImage| i.rgb.iter().flat_map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&render(&plain)), bits(&render(&explicit)), "the rasterizer");
+    assert_eq!(bits(&trace(&plain, 8)), bits(&trace(&explicit, 8)), "the reference");
+    // And the keys are read: a rough mirror is refused by the rasterizer
+    // (until its prefiltered probes exist) and changes the reference.
+    let rough = scene_text("rough.toml", &text(", roughness = 0.5"), &o);
+    let device = device();
+    let e = cubeflect::render::Renderer::new(&device, &rough)
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("roughness 0.5") && e.is_bad_input(), "{e}");
+    assert_ne!(bits(&trace(&plain, 8)), bits(&trace(&rough, 8)));
+}
