@@ -293,13 +293,202 @@ fn roughness_0_without_fresnel_written_out_gives_todays_pictures_bit_for_bit() {
     let bits = |i: &LinearImage| i.rgb.iter().flat_map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
     assert_eq!(bits(&render(&plain)), bits(&render(&explicit)), "the rasterizer");
     assert_eq!(bits(&trace(&plain, 8)), bits(&trace(&explicit, 8)), "the reference");
-    // And the keys are read: a rough mirror is refused by the rasterizer
-    // (until its prefiltered probes exist) and changes the reference.
+    // And the keys are read: a rough mirror changes both pictures.
     let rough = scene_text("rough.toml", &text(", roughness = 0.5"), &o);
-    let device = device();
-    let e = cubeflect::render::Renderer::new(&device, &rough)
-        .err()
-        .expect("refused");
-    assert!(e.to_string().contains("roughness 0.5") && e.is_bad_input(), "{e}");
+    assert_ne!(bits(&render(&plain)), bits(&render(&rough)));
     assert_ne!(bits(&trace(&plain, 8)), bits(&trace(&rough, 8)));
+}
+
+#[test]
+fn what_rough_mirrors_cannot_do_yet_is_refused_with_the_reason() {
+    let device = device();
+    for (render, why) in [
+        ("bounces = 0", "bounces = 0"),
+        ("cube_size = \"auto\"", "cube_size = \"auto\""),
+        ("lookup = \"trace\"", "lookup \"trace\""),
+    ] {
+        let text = format!(
+            "[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\n{render}\n[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\", roughness = 0.4 }}\n"
+        );
+        let scene = scene_text("refused.toml", &text, &RenderOverrides::default());
+        let e = cubeflect::render::Renderer::new(&device, &scene)
+            .err()
+            .expect("refused");
+        let m = e.to_string();
+        assert!(
+            e.is_bad_input() && m.contains("\"ball\" has roughness 0.4") && m.contains(why),
+            "{render}: {m}"
+        );
+    }
+}
+
+/// The test's albedo at `mu` for each channel of `tint`.
+fn albedo_rgb(tables: &[AlbedoTable], mu: f64) -> [f64; 3] {
+    [tables[0].at(mu), tables[1].at(mu), tables[2].at(mu)]
+}
+
+#[test]
+fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
+    // A constant environment prefilters to itself, so what is left is the
+    // DFG table against the test's own integral (the table's 1024 stratified
+    // samples and its bilinear interpolation: within 2% on average).
+    let size = 48;
+    for lookup in ["infinite", "box", "distance", "hybrid"] {
+        for (roughness, fresnel) in [(0.3, false), (0.6, true), (1.0, false), (1.0, true)] {
+            let material = format!("tint = [0.9, 0.6, 0.3], roughness = {roughness}, fresnel = {fresnel}");
+            let mut scene = sphere_scene(size, &material);
+            scene.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
+            let image = render(&scene);
+            let alpha = roughness * roughness;
+            let tables: Vec<AlbedoTable> = [0.9, 0.6, 0.3]
+                .iter()
+                .map(|&f0| AlbedoTable::new(alpha, f0, fresnel))
+                .collect();
+            let cam = Pinhole::new(&scene);
+            let (mut got, mut want, mut n) = ([0.0; 3], [0.0; 3], 0);
+            for y in 0..size {
+                for x in 0..size {
+                    let d = cam.ray(x, y);
+                    let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0) else {
+                        continue;
+                    };
+                    let mu = -d.dot((cam.eye() + d * t).normalize());
+                    if mu < MU_MIN + 0.05 {
+                        continue;
+                    }
+                    let e = albedo_rgb(&tables, mu);
+                    let p = image.pixel(x, y);
+                    for c in 0..3 {
+                        assert!(
+                            (p[c] as f64 - e[c]).abs() < 0.05 * e[c] + 2e-3,
+                            "{lookup}, roughness {roughness}, fresnel {fresnel} ({x}, {y}) channel {c}: {} against {}",
+                            p[c],
+                            e[c]
+                        );
+                        got[c] += p[c] as f64;
+                        want[c] += e[c];
+                    }
+                    n += 1;
+                }
+            }
+            assert!(n > 600, "{n}");
+            for c in 0..3 {
+                let rel = (got[c] - want[c]).abs() / want[c];
+                assert!(
+                    rel < 0.02,
+                    "{lookup}, roughness {roughness}, fresnel {fresnel}, channel {c}: {:.2}% off",
+                    rel * 100.0
+                );
+            }
+        }
+    }
+}
+
+/// A rough sphere alone under the shipped sky: every probe texel is the
+/// environment, infinitely far (the lookup's parallax has nothing to fix).
+fn sky_sphere(roughness: f64) -> Scene {
+    let text = format!(
+        r#"
+        [camera]
+        eye = [0.0, 0.3, 4.0]
+        target = [0.0, 0.0, 0.0]
+        fov_y = 34.0
+        [render]
+        width = 64
+        height = 64
+        ssaa = 2
+        cube_size = 128
+        bounces = 1
+        [environment]
+        equirect = "assets/sky.png"
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        material = {{ kind = "mirror", tint = [0.95, 0.95, 0.95], roughness = {roughness} }}
+    "#
+    );
+    let path = repo().join("scenes/sky_sphere.toml");
+    Scene::parse(&path, &text, &RenderOverrides::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// PSNR (dB, peak 1) between two linear images over the pixels where `mask` holds.
+fn psnr_where(a: &LinearImage, b: &LinearImage, mask: impl Fn(u32, u32) -> bool) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for y in 0..a.height {
+        for x in 0..a.width {
+            if !mask(x, y) {
+                continue;
+            }
+            let (p, q) = (a.pixel(x, y), b.pixel(x, y));
+            for c in 0..3 {
+                let d = (p[c].clamp(0.0, 1.0) - q[c].clamp(0.0, 1.0)) as f64;
+                sum += d * d;
+            }
+            n += 3;
+        }
+    }
+    -10.0 * (sum / n as f64).log10()
+}
+
+#[test]
+fn far_away_the_prefiltered_lookup_converges_to_the_reference() {
+    // The infinite-distance case: only the filtering approximation is left
+    // (the split sum's N = V = R lobe, the banded levels, 32 samples a
+    // texel), against 1024 spp of the exact GGX integral. Measured on
+    // lavapipe: 35.8 dB inside the mirror at roughness 0.3 and 0.6; the bar
+    // is 33 dB.
+    for roughness in [0.3, 0.6] {
+        let scene = sky_sphere(roughness);
+        let raster = render(&scene);
+        let reference = trace(&scene, 1024);
+        let cam = Pinhole::new(&scene);
+        let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
+        let db = psnr_where(&raster, &reference, inside);
+        eprintln!("roughness {roughness}: {db:.2} dB inside the mirror");
+        assert!(db > 33.0, "roughness {roughness}: {db:.2} dB");
+        // And the blur is what makes it: the same sphere as a perfect mirror
+        // against this reference is much further off.
+        let sharp = render(&sky_sphere(0.0));
+        let sharp_db = psnr_where(&sharp, &reference, inside);
+        assert!(
+            sharp_db + 3.0 < db,
+            "roughness {roughness}: sharp {sharp_db:.2} dB, rough {db:.2} dB"
+        );
+    }
+}
+
+#[test]
+fn a_probe_that_is_not_rendered_is_not_filtered_again() {
+    // A still scene: frame 0 renders and filters the probe; frame 1 skips
+    // both, and shows the same picture.
+    let scene = sky_sphere(0.5);
+    let device = device();
+    let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    let first = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let second = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let prefilters = |f: &cubeflect::render::Frame| {
+        f.timing
+            .passes
+            .iter()
+            .filter(|p| p.kind == cubeflect::render::timing::PassKind::Prefilter)
+            .count()
+    };
+    if first.timing.passes.is_empty() {
+        // No timestamps on this queue: the passes are not listed.
+        writeln_skip("the device has no timestamps: the passes are not listed");
+        return;
+    }
+    assert_eq!(prefilters(&first), 1, "frame 0 filters the probe it renders");
+    assert_eq!(
+        (second.work.faces_rendered, prefilters(&second)),
+        (0, 0),
+        "frame 1 renders and filters nothing"
+    );
+    assert_eq!(first.rgba, second.rgba, "and shows the same picture");
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+}
+
+fn writeln_skip(why: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
 }

@@ -341,6 +341,12 @@ const float LOOKED_UP = 1.0;
 const float TRACED = 2.0;
 float g_lookup = 0.0;
 
+// The roughness of the mirror being shaded: the probe is read through its
+// prefiltered levels at the lobe's centre direction (what each lookup's
+// parallax correction finds for the mirror direction), and a rough mirror
+// is never traced.
+float g_roughness = 0.0;
+
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
     int slot = d.params.y;
     if (slot >= 0 && d.params.z == LOOKUP_PLANAR) {
@@ -358,10 +364,13 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             March m = hybrid_march(d, p, r);
             if (m.status == MARCH_SKY) {
                 // Nothing stored is met: the environment itself, at its own
-                // resolution rather than the probe's.
-                return env_radiance(r);
+                // resolution rather than the probe's (rough: the probe's blur).
+                return g_roughness > 0.0 ? sample_rough(slot, d.params.w, r, g_roughness) : env_radiance(r);
             }
             vec4 seen = sample_probe4(slot, d.params.w, m.dir);
+            if (g_roughness > 0.0) {
+                return sample_rough(slot, d.params.w, m.dir, g_roughness);
+            }
 #if defined(TRACE)
             // Only where the probe cannot answer (main pass; probe passes keep
             // the march's guess, see README): the ray passes behind what the
@@ -375,7 +384,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
 #endif
             return seen.rgb;
         }
-        return sample_probe4(slot, d.params.w, dir).rgb;
+        return sample_rough(slot, d.params.w, dir, g_roughness);
     }
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {
@@ -394,7 +403,17 @@ void main() {
     if (m.params.x == MATERIAL_MIRROR) {
         // The view origin is the eye, so the view vector is the position itself.
         vec3 r = reflect(normalize(v_position), n);
-        c = mirror_reflectance(m, dot(-normalize(v_position), n)) * reflection(d, v_position, n, r);
+        float cos_v = dot(-normalize(v_position), n);
+        g_roughness = intBitsToFloat(m.params.w);
+        if (g_roughness > 0.0) {
+            // Split sum: the prefiltered radiance times the directional
+            // albedo, F0 A + B with Fresnel, tint (A + B) without.
+            vec2 ab = dfg_lookup(cos_v, g_roughness);
+            vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
+            c = albedo * reflection(d, v_position, n, r);
+        } else {
+            c = mirror_reflectance(m, cos_v) * reflection(d, v_position, n, r);
+        }
     } else {
         vec3 base = m.color.rgb;
         if (m.params.y >= 0) {

@@ -40,6 +40,16 @@ layout(set = SET_TECHNIQUE, binding = BINDING_DISTANCES) uniform sampler2DArray 
 // bottom like the main view.
 layout(set = SET_TECHNIQUE, binding = BINDING_PLANAR) uniform sampler2DArray planar_probes;
 
+// Rough mirrors: the slot's probe cubes prefiltered for roughness (mip l
+// holds roughness l / (levels - 1)), and the split-sum's DFG table: per
+// roughness row and view-cosine column, (A, B) with the directional albedo
+// F0 A + B under Schlick's Fresnel (src/render/prefilter.rs).
+layout(set = SET_TECHNIQUE, binding = BINDING_FILTERED) uniform samplerCubeArray filtered;
+
+layout(std430, set = SET_TECHNIQUE, binding = BINDING_DFG) readonly buffer Dfg {
+    vec2 dfg[];
+};
+
 layout(push_constant) uniform Push {
     uint view_index;
     uint draw_index;
@@ -48,6 +58,27 @@ layout(push_constant) uniform Push {
 // Probe i in direction dir, at the mip level it was rendered into.
 vec4 sample_probe4(int i, int level, vec3 dir) {
     return textureLod(probes, vec4(dir, float(i)), float(level));
+}
+
+// Probe i's radiance blurred for `roughness` around dir (0: the probe itself).
+vec3 sample_rough(int i, int level, vec3 dir, float roughness) {
+    if (roughness <= 0.0) {
+        return sample_probe4(i, level, dir).rgb;
+    }
+    float top = float(textureQueryLevels(filtered) - 1);
+    return textureLod(filtered, vec4(dir, float(i)), roughness * top).rgb;
+}
+
+// The table bilinearly, clamped to its texel centres.
+vec2 dfg_lookup(float cos_v, float roughness) {
+    float x = clamp(cos_v * float(DFG_SIZE) - 0.5, 0.0, float(DFG_SIZE - 1));
+    float y = clamp(roughness * float(DFG_SIZE - 1), 0.0, float(DFG_SIZE - 1));
+    ivec2 i = min(ivec2(x, y), ivec2(DFG_SIZE - 2));
+    vec2 f = vec2(x, y) - vec2(i);
+    int w = int(DFG_SIZE);
+    vec2 a = mix(dfg[i.y * w + i.x], dfg[i.y * w + i.x + 1], f.x);
+    vec2 b = mix(dfg[(i.y + 1) * w + i.x], dfg[(i.y + 1) * w + i.x + 1], f.x);
+    return mix(a, b, f.y);
 }
 
 #endif

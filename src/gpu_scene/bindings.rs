@@ -43,6 +43,15 @@ pub const BINDING_PROBES: u32 = 1;
 pub const BINDING_DISTANCES: u32 = 2;
 /// Set 1 of the rasterizer, sampler2DArray: the planar probes of one slot.
 pub const BINDING_PLANAR: u32 = 3;
+/// Rough mirrors: every probe cube of the slot, prefiltered for roughness
+/// (mip l for roughness l / (levels - 1)), and the split-sum DFG table.
+pub const BINDING_FILTERED: u32 = 4;
+pub const BINDING_DFG: u32 = 5;
+/// The prefilter's source (every probe cube) and destination (one level).
+pub const BINDING_FILTER_SRC: u32 = 0;
+pub const BINDING_FILTER_DST: u32 = 1;
+/// Side of the DFG table (cos theta_v by roughness).
+pub const DFG_SIZE: u32 = 32;
 
 /// The distance pyramid compute passes' set: the probe depth image (sampled),
 /// the level read and the level written (storage images).
@@ -103,6 +112,11 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_PROBES", BINDING_PROBES),
     ("BINDING_DISTANCES", BINDING_DISTANCES),
     ("BINDING_PLANAR", BINDING_PLANAR),
+    ("BINDING_FILTERED", BINDING_FILTERED),
+    ("BINDING_DFG", BINDING_DFG),
+    ("BINDING_FILTER_SRC", BINDING_FILTER_SRC),
+    ("BINDING_FILTER_DST", BINDING_FILTER_DST),
+    ("DFG_SIZE", DFG_SIZE),
     ("BINDING_DEPTH", BINDING_DEPTH),
     ("BINDING_LEVEL_SRC", BINDING_LEVEL_SRC),
     ("BINDING_LEVEL_DST", BINDING_LEVEL_DST),

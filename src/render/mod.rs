@@ -10,6 +10,7 @@ pub mod main_pass;
 pub mod pass;
 pub mod plan;
 pub mod planar;
+pub mod prefilter;
 pub mod probe;
 mod sets;
 pub mod sizing;
@@ -31,6 +32,7 @@ use main_pass::MainTarget;
 use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
 use planar::PlanarTargets;
+use prefilter::Prefilter;
 use probe::ProbeTargets;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -213,7 +215,13 @@ impl FrameSlot {
 
     /// Points set 0 at this slot's buffers and each set 1 at its draws and at
     /// the probes of its slot.
-    fn write_sets(&self, device: &Device, gpu: &GpuScene, targets: (&ProbeTargets, &PlanarTargets)) {
+    fn write_sets(
+        &self,
+        device: &Device,
+        gpu: &GpuScene,
+        targets: (&ProbeTargets, &PlanarTargets),
+        rough: (Option<&Prefilter>, &Buffer),
+    ) {
         let inputs = SceneSetInputs {
             frame_uniforms: &self.frame_uniforms,
             views: &self.views,
@@ -223,7 +231,7 @@ impl FrameSlot {
         let last = self.probe_sets.len() - 1;
         for (slot, set) in self.probe_sets.iter().enumerate() {
             let read = (slot < last).then_some(slot);
-            sets::write_raster_set(device, *set, &self.draws, targets, read);
+            sets::write_raster_set(device, *set, &self.draws, targets, rough, read);
         }
     }
 }
@@ -251,6 +259,14 @@ pub struct Renderer {
     meshes: GpuMeshes,
     probes: ProbeTargets,
     planar: PlanarTargets,
+    /// Rough mirrors' prefiltered probes (None: no rough mirror with a probe).
+    prefilter: Option<Prefilter>,
+    /// The split-sum DFG table (a placeholder without rough mirrors).
+    _dfg: Buffer,
+    /// Per object: a rough mirror (its probe is prefiltered when rendered).
+    rough: Vec<bool>,
+    /// Per probe, its reflector's name (profile labels).
+    names: Vec<String>,
     main: MainTarget,
     passes: Passes,
     _set_layouts: [DescriptorSetLayout; 2],
@@ -358,6 +374,31 @@ impl Passes {
     }
 }
 
+/// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
+/// size are prefiltered, and lookup "trace" traces perfect mirrors.
+fn check_rough(scene: &Scene) -> Result<()> {
+    let Some(o) = scene.objects.iter().find(|o| o.material.roughness > 0.0) else {
+        return Ok(());
+    };
+    let why = if scene.render.bounces == 0 {
+        "bounces = 0 (environment mapping) has no probe to prefilter yet; use 1 or more"
+    } else if scene.render.cube_auto {
+        "cube_size = \"auto\" is not prefiltered yet; give the probes a size"
+    } else if scene.render.lookup == Lookup::Trace {
+        "lookup \"trace\" traces perfect mirrors only; use infinite, box, distance or hybrid (or `cubeflect reference`)"
+    } else if o.probe_kind == crate::scene::ProbeKind::Planar {
+        "planar probes are not prefiltered; use [object.probe] kind = \"cube\""
+    } else {
+        return Ok(());
+    };
+    Err(Error::BadInput(format!(
+        "{}: object \"{}\" has roughness {}: {why}",
+        scene.path.display(),
+        o.name,
+        o.material.roughness
+    )))
+}
+
 /// How a renderer hands its pictures on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Output {
@@ -377,14 +418,7 @@ impl Renderer {
 
     /// As `new`, handing frames on as `output` says.
     pub fn with_output(device: &Arc<Device>, scene: &Scene, output: Output) -> Result<Renderer> {
-        if let Some(o) = scene.objects.iter().find(|o| o.material.roughness > 0.0) {
-            return Err(Error::BadInput(format!(
-                "{}: object \"{}\" has roughness {}: rough mirrors are drawn by `cubeflect reference` only so far (the rasterizer's prefiltered probes are not built yet)",
-                scene.path.display(),
-                o.name,
-                o.material.roughness
-            )));
-        }
+        check_rough(scene)?;
         // Sized for the most any frame renders: every face of every probe.
         let everything = PlanOptions {
             no_skip: true,
@@ -403,7 +437,25 @@ impl Renderer {
             .collect();
         let sizes = (scene.render.cube_size, sizing::probe_levels(&scene.render));
         let hybrid = scene.render.lookup == Lookup::Hybrid;
-        let probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count(), hybrid)?;
+        let mut probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count(), hybrid)?;
+        let rough = plan
+            .probes
+            .iter()
+            .any(|p| scene.objects[p.reflector].material.roughness > 0.0);
+        let prefilter = match (rough, probes.all_cubes_view()?) {
+            (true, Some(view)) => Some(Prefilter::new(
+                device,
+                (scene.render.cube_size, names.len(), plan.slot_count()),
+                view,
+                &probes.sampler,
+            )?),
+            _ => None,
+        };
+        let dfg = if rough {
+            prefilter::dfg_buffer(device)?
+        } else {
+            Buffer::with_data(device, "no DFG table", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?
+        };
         let planar_names: Vec<String> = plan
             .probes
             .iter()
@@ -447,7 +499,7 @@ impl Renderer {
             // each of its submissions.
             let stamps = 1 + plan.planned_rounds as u32 * (2 + 6 * plan.probes.len() as u32) + 3;
             let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
-            slot.write_sets(device, &gpu, (&probes, &planar));
+            slot.write_sets(device, &gpu, (&probes, &planar), (prefilter.as_ref(), &dfg));
             slots.push(slot);
         }
         Ok(Renderer {
@@ -457,6 +509,10 @@ impl Renderer {
             meshes,
             probes,
             planar,
+            prefilter,
+            _dfg: dfg,
+            rough: scene.objects.iter().map(|o| o.material.roughness > 0.0).collect(),
+            names,
             main,
             passes,
             _set_layouts: set_layouts,
@@ -877,6 +933,11 @@ impl Renderer {
             let inputs = narrowed.as_ref().unwrap_or(&inputs);
             self.probes
                 .record(cmd, render, target, first_view, calls, inputs, stamper);
+            let reflector = &self.plan.probes[render.probe].reflector;
+            if let (Some(p), true) = (&self.prefilter, self.rough[*reflector]) {
+                let name = format!("{} round {}", self.names[render.probe], r.number);
+                p.record(cmd, (r.write_slot, render.probe), &name, stamper);
+            }
         }
         cmd.end_label();
     }

@@ -64,11 +64,14 @@ impl Plane {
 /// Object `object`'s probe plane when it gets a planar probe: `kind =
 /// "planar"` (a flat mesh, checked when the scene was read; the plane faces
 /// where its triangles' winding says), or `"auto"` on a flat mirror whose
-/// normals are its plane's (`faces::flat_mirror`). None: a cube probe.
+/// normals are its plane's (`faces::flat_mirror`) and that is not rough.
+/// None: a cube probe.
 pub fn probe_plane(scene: &Scene, object: usize) -> Option<Plane> {
     let o = &scene.objects[object];
     match o.probe_kind {
         ProbeKind::Cube => None,
+        // A rough flat mirror takes a cube probe: only cubes are prefiltered.
+        ProbeKind::Auto if o.material.roughness > 0.0 => None,
         ProbeKind::Auto => super::faces::flat_mirror(scene, object).map(|m| Plane {
             normal: m.normal,
             point: m.points[0],

@@ -255,6 +255,21 @@ impl ProbeTargets {
         }
     }
 
+    /// A cube-array view of every probe's cube in every slot (cube
+    /// `slot * probes + probe`), for the roughness prefilter; None without probes.
+    pub fn all_cubes_view(&mut self) -> Result<Option<vk::ImageView>> {
+        let layers = array_layers(self.probes, self.slots);
+        match &mut self.array {
+            None => Ok(None),
+            Some(a) => Ok(Some(a.image.view(
+                "every probe cube",
+                vk::ImageViewType::CUBE_ARRAY,
+                0,
+                layers,
+            )?)),
+        }
+    }
+
     /// The distance pyramids of every slot (lookup "hybrid") and the layout
     /// they are in, else the placeholder.
     pub fn distance_view(&self) -> (vk::ImageView, vk::ImageLayout) {

@@ -2,8 +2,11 @@
 //! slot a pass samples, as one cube-map array and one 2D array of the planar ones.
 
 use super::planar::PlanarTargets;
+use super::prefilter::Prefilter;
 use super::probe::ProbeTargets;
-use crate::gpu_scene::bindings::{BINDING_DISTANCES, BINDING_DRAWS, BINDING_PLANAR, BINDING_PROBES};
+use crate::gpu_scene::bindings::{
+    BINDING_DFG, BINDING_DISTANCES, BINDING_DRAWS, BINDING_FILTERED, BINDING_PLANAR, BINDING_PROBES,
+};
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
@@ -29,6 +32,18 @@ pub fn raster_set_bindings() -> Vec<Binding> {
             1,
             vk::ShaderStageFlags::FRAGMENT,
         ),
+        Binding::new(
+            BINDING_FILTERED,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            1,
+            vk::ShaderStageFlags::FRAGMENT,
+        ),
+        Binding::new(
+            BINDING_DFG,
+            vk::DescriptorType::STORAGE_BUFFER,
+            1,
+            vk::ShaderStageFlags::FRAGMENT,
+        ),
     ]
 }
 
@@ -39,13 +54,21 @@ pub fn write_raster_set(
     set: vk::DescriptorSet,
     draws: &Buffer,
     (probes, planar): (&ProbeTargets, &PlanarTargets),
+    (prefilter, dfg): (Option<&Prefilter>, &Buffer),
     slot: Option<usize>,
 ) {
     let (distances, layout) = probes.distance_view();
-    SetWriter::new(set)
+    let writer = SetWriter::new(set)
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
         .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
         .image_in(BINDING_DISTANCES, distances, &probes.nearest, layout)
         .images(BINDING_PLANAR, &[(planar.slot_view(slot), &planar.sampler)])
-        .write(device);
+        .buffer(BINDING_DFG, vk::DescriptorType::STORAGE_BUFFER, dfg);
+    // Rough mirrors sample the slot's prefiltered cubes (in GENERAL); the
+    // other sets, which no rough mirror reads, the placeholder.
+    match (prefilter, slot) {
+        (Some(p), Some(s)) => writer.image_in(BINDING_FILTERED, p.slot_view(s), &p.sampler, vk::ImageLayout::GENERAL),
+        _ => writer.images(BINDING_FILTERED, &[(probes.slot_view(None), &probes.sampler)]),
+    }
+    .write(device);
 }

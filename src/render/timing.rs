@@ -22,6 +22,8 @@ pub enum PassKind {
     Sky,
     /// The main view's meshes (and its read-back copy).
     Main,
+    /// A rough mirror's probe filtered into its roughness bands.
+    Prefilter,
 }
 
 impl PassKind {
@@ -33,6 +35,7 @@ impl PassKind {
             PassKind::Round => "round",
             PassKind::Sky => "sky",
             PassKind::Main => "main",
+            PassKind::Prefilter => "prefilter",
         }
     }
 }

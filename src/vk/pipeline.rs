@@ -40,6 +40,7 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "reference.rmiss",
         "probe_distance.comp",
         "distance_pyramid.comp",
+        "probe_filter.comp",
         "present.vert",
         "present.frag",
     )

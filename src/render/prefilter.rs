@@ -1,0 +1,357 @@
+//! Rough mirrors: each probe's cube prefiltered for GGX roughness, and the
+//! split-sum DFG table (Karis 2013, "Real Shading in Unreal Engine 4").
+//!
+//! The filtered image mirrors the probe array (cube `slot * probes + probe`)
+//! with `levels` mips: level l holds roughness l / (levels - 1), level 0 the
+//! probe itself. A mirror of roughness r samples it at lod r * (levels - 1),
+//! blending the two bands around r. Each level is filtered from the one
+//! before with the part of the lobe that is left (alpha^2 minus the previous
+//! alpha^2: variances of the lobes add), so a wide lobe is gathered from an
+//! already blurred, smaller level and 32 samples a texel suffice. The image
+//! stays in GENERAL: compute writes it, the mirror shaders sample it.
+//!
+//! The filter runs after a round renders a probe whose mirror is rough, and
+//! only then: a probe the plan skips keeps its filtered levels too.
+
+use super::probe::{level_size, PROBE_FORMAT};
+use super::timing::{PassKind, Stamper};
+use crate::error::Result;
+use crate::gpu_scene::bindings::{BINDING_FILTER_DST, BINDING_FILTER_SRC, DFG_SIZE};
+use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
+use crate::vk::{
+    Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, Image, ImageDesc, Sampler, SetWriter,
+};
+use ash::vk;
+use bytemuck::{Pod, Zeroable};
+use std::sync::Arc;
+
+/// Most roughness bands (mip levels) a probe is filtered into; fewer when
+/// the cube is small (the last level keeps 8 texels a side).
+pub const MAX_LEVELS: u32 = 6;
+/// Samples a texel of each level past the first.
+const SAMPLES: i32 = 32;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct Push {
+    /// Cube, side written, samples, unused.
+    p: [i32; 4],
+    /// The lobe's alpha (0: a copy), the source level.
+    f: [f32; 4],
+}
+const _: () = assert!(size_of::<Push>() == 32);
+
+/// Mip levels of the filtered cubes for probes of `size`.
+pub fn levels_for(size: u32) -> u32 {
+    let down_to_8 = (32 - size.max(1).leading_zeros()).saturating_sub(3).max(1);
+    down_to_8.min(MAX_LEVELS)
+}
+
+pub struct Prefilter {
+    pub image: Image,
+    /// Per slot, the cube-array view of its cubes, every level.
+    slot_views: Vec<vk::ImageView>,
+    pub levels: u32,
+    size: u32,
+    probes: usize,
+    layout: PipelineLayout,
+    pipeline: Pipeline,
+    /// Per level: its source (level 0: the probes; else the level before) and itself.
+    sets: Vec<vk::DescriptorSet>,
+    _pool: DescriptorPool,
+    _set_layout: DescriptorSetLayout,
+    pub sampler: Sampler,
+}
+
+impl Prefilter {
+    /// For `probes` probes of `size` in `slots` slots, reading the probes
+    /// through `probe_cubes` (every cube of the probe array, in
+    /// SHADER_READ_ONLY_OPTIMAL).
+    pub fn new(
+        device: &Arc<Device>,
+        (size, probes, slots): (u32, usize, usize),
+        probe_cubes: vk::ImageView,
+        probe_sampler: &Sampler,
+    ) -> Result<Prefilter> {
+        let levels = levels_for(size);
+        let layers = (probes * slots * 6) as u32;
+        let mut image = Image::new(
+            device,
+            "prefiltered probes",
+            ImageDesc {
+                layers,
+                cube: true,
+                ..ImageDesc::d2(PROBE_FORMAT, size, size).mips(levels).usage(
+                    vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+                )
+            },
+        )?;
+        let per_slot = (probes * 6) as u32;
+        let slot_views = (0..slots as u32)
+            .map(|s| {
+                image.view_levels(
+                    &format!("prefiltered probes slot {s}"),
+                    vk::ImageViewType::CUBE_ARRAY,
+                    s * per_slot..(s + 1) * per_slot,
+                    0..levels,
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let storage: Vec<vk::ImageView> = (0..levels)
+            .map(|l| {
+                image.view_levels(
+                    &format!("prefiltered level {l}"),
+                    vk::ImageViewType::TYPE_2D_ARRAY,
+                    0..layers,
+                    l..l + 1,
+                )
+            })
+            .collect::<Result<_>>()?;
+        let sources: Vec<vk::ImageView> = (0..levels.saturating_sub(1))
+            .map(|l| {
+                image.view_levels(
+                    &format!("prefiltered level {l} as a source"),
+                    vk::ImageViewType::CUBE_ARRAY,
+                    0..layers,
+                    l..l + 1,
+                )
+            })
+            .collect::<Result<_>>()?;
+        let compute = vk::ShaderStageFlags::COMPUTE;
+        let set_layout = DescriptorSetLayout::new(
+            device,
+            "prefilter set",
+            &[
+                Binding::new(
+                    BINDING_FILTER_SRC,
+                    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                    1,
+                    compute,
+                ),
+                Binding::new(BINDING_FILTER_DST, vk::DescriptorType::STORAGE_IMAGE, 1, compute),
+            ],
+        )?;
+        let layout = PipelineLayout::with_push_stages(
+            device,
+            "prefilter layout",
+            &[&set_layout],
+            size_of::<Push>() as u32,
+            compute,
+        )?;
+        let pipeline = Pipeline::compute(
+            device,
+            "prefilter probes",
+            &ShaderModule::new(device, "probe_filter.comp")?,
+            &layout,
+        )?;
+        let (pool, mut sets) = DescriptorPool::with_sets(device, "prefilter sets", &[(&set_layout, levels)])?;
+        let sets = sets.remove(0);
+        let sampler = Sampler::new(
+            device,
+            "prefiltered probes",
+            vk::SamplerAddressMode::CLAMP_TO_EDGE,
+            true,
+        )?;
+        for (l, set) in sets.iter().enumerate() {
+            let (view, layout, sampler) = if l == 0 {
+                (probe_cubes, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, probe_sampler)
+            } else {
+                (sources[l - 1], vk::ImageLayout::GENERAL, &sampler)
+            };
+            SetWriter::new(*set)
+                .image_in(BINDING_FILTER_SRC, view, sampler, layout)
+                .storage_image(BINDING_FILTER_DST, storage[l])
+                .write(device);
+        }
+        // Black until a probe is first filtered, in GENERAL for good.
+        device.submit_and_wait("clear prefiltered probes", |cmd| {
+            let all = image.all();
+            let general = (
+                vk::ImageLayout::GENERAL,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            );
+            cmd.image_barrier(&image, all, crate::vk::image::UNDEFINED, general);
+            cmd.clear_color_image_in(&image, all, [0.0; 4], vk::ImageLayout::GENERAL);
+            cmd.memory_barrier(
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                ),
+            );
+            Ok(())
+        })?;
+        Ok(Prefilter {
+            image,
+            slot_views,
+            levels,
+            size,
+            probes,
+            layout,
+            pipeline,
+            sets,
+            _pool: pool,
+            _set_layout: set_layout,
+            sampler,
+        })
+    }
+
+    /// The cube-array view of `slot`'s filtered cubes.
+    pub fn slot_view(&self, slot: usize) -> vk::ImageView {
+        self.slot_views[slot]
+    }
+
+    /// Records the filtering of probe `probe`'s cube in `slot`, just rendered
+    /// (named `name` in the profile), every level, as one timed pass.
+    pub fn record(&self, cmd: &Cmd<'_>, (slot, probe): (usize, usize), name: &str, stamper: &Stamper<'_>) {
+        let cube = (slot * self.probes + probe) as i32;
+        let start = stamper.last();
+        cmd.begin_label(&format!("prefilter {name}"));
+        // The probe's colour writes (its render pass), and earlier frames'
+        // and rounds' reads of these filtered levels, before the writes here.
+        cmd.memory_barrier(
+            (
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+            ),
+            (
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        );
+        cmd.bind_pipeline(vk::PipelineBindPoint::COMPUTE, &self.pipeline);
+        for l in 0..self.levels {
+            let band = |k: u32| k as f32 / (self.levels - 1).max(1) as f32;
+            // alpha = roughness^2; the lobe left after the previous level's.
+            let (a, before) = (band(l).powi(2), if l == 0 { 0.0 } else { band(l - 1).powi(2) });
+            let alpha = (a * a - before * before).max(0.0).sqrt();
+            let side = level_size(self.size, l);
+            let push = Push {
+                p: [cube, side as i32, if l == 0 { 1 } else { SAMPLES }, 0],
+                f: [alpha, 0.0, 0.0, 0.0],
+            };
+            cmd.bind_sets(
+                vk::PipelineBindPoint::COMPUTE,
+                &self.layout,
+                0,
+                &[self.sets[l as usize]],
+                &[],
+            );
+            cmd.push_constants(&self.layout, vk::ShaderStageFlags::COMPUTE, bytemuck::bytes_of(&push));
+            cmd.dispatch(side.div_ceil(8), side.div_ceil(8), 6);
+            // Level l is the next level's source.
+            cmd.memory_barrier(
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
+            );
+        }
+        // The mirror shaders of later rounds and the main pass sample them.
+        cmd.memory_barrier(
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+            (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ),
+        );
+        cmd.end_label();
+        stamper.pass(cmd, format!("prefilter {name}"), PassKind::Prefilter, start);
+    }
+}
+
+/// The split-sum's second factor: for view cosine `cos_v` and roughness,
+/// (A, B) with the directional albedo = F0 * A + B under Schlick's Fresnel
+/// (and F0 * (A + B) without it), integrated with the reference's GGX and
+/// separable Smith masking by 1024 samples of the visible normals
+/// (stratified, so the table is deterministic).
+pub fn dfg(cos_v: f64, roughness: f64) -> (f64, f64) {
+    let alpha = (roughness * roughness).max(1e-4);
+    let mu = cos_v.clamp(1e-4, 1.0);
+    let wo = glam::DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+    let g1 = |c: f64| {
+        let tan2 = (1.0 - c * c).max(0.0) / (c * c).max(1e-12);
+        2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+    };
+    let (mut a, mut b) = (0.0, 0.0);
+    let n = 32;
+    for i in 0..n {
+        for j in 0..n {
+            let (u1, u2) = ((i as f64 + 0.5) / n as f64, (j as f64 + 0.5) / n as f64);
+            let h = sample_vndf(wo, alpha, u1, u2);
+            let wi = h * (2.0 * wo.dot(h)) - wo;
+            if wi.z <= 0.0 {
+                continue;
+            }
+            // One sample's weight F G1(wi), split by Schlick's two terms.
+            let k = (1.0 - wo.dot(h).clamp(0.0, 1.0)).powi(5);
+            let g = g1(wi.z);
+            a += (1.0 - k) * g;
+            b += k * g;
+        }
+    }
+    let count = (n * n) as f64;
+    (a / count, b / count)
+}
+
+/// Heitz 2018's visible-normal sample for `wo` in the tangent frame (z up).
+fn sample_vndf(wo: glam::DVec3, alpha: f64, u1: f64, u2: f64) -> glam::DVec3 {
+    use glam::DVec3;
+    let vh = DVec3::new(alpha * wo.x, alpha * wo.y, wo.z).normalize();
+    let lensq = vh.x * vh.x + vh.y * vh.y;
+    let t1 = if lensq > 0.0 {
+        DVec3::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
+    } else {
+        DVec3::X
+    };
+    let t2 = vh.cross(t1);
+    let r = u1.sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u2;
+    let p1 = r * phi.cos();
+    let s = 0.5 * (1.0 + vh.z);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+    let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+    DVec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(0.0)).normalize()
+}
+
+/// The DFG table, `DFG_SIZE` x `DFG_SIZE` (A, B) pairs, row r for roughness
+/// r / (size - 1), column c for cos_v (c + 0.5) / size, as a storage buffer.
+pub fn dfg_buffer(device: &Arc<Device>) -> Result<Buffer> {
+    let n = DFG_SIZE as usize;
+    let mut table = Vec::with_capacity(n * n * 2);
+    for r in 0..n {
+        for c in 0..n {
+            let (a, b) = dfg((c as f64 + 0.5) / n as f64, r as f64 / (n - 1) as f64);
+            table.extend([a as f32, b as f32]);
+        }
+    }
+    Buffer::with_data(
+        device,
+        "DFG table",
+        bytemuck::cast_slice(&table),
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_dfg_of_a_smooth_mirror_is_schlicks_two_terms() {
+        // Roughness 0: h = n, so A + B = 1 and B = (1 - cos)^5.
+        for mu in [0.2, 0.5, 1.0] {
+            let (a, b) = dfg(mu, 0.0);
+            let k = (1.0f64 - mu).powi(5);
+            assert!((a - (1.0 - k)).abs() < 1e-3 && (b - k).abs() < 1e-3, "mu {mu}: {a} {b}");
+        }
+        // Rough: masking loses energy.
+        let (a, b) = dfg(0.5, 1.0);
+        assert!(a + b < 0.6 && a + b > 0.3, "{}", a + b);
+    }
+
+    #[test]
+    fn levels_stop_at_eight_texels_and_at_six() {
+        assert_eq!(levels_for(256), 6);
+        assert_eq!(levels_for(64), 4);
+        assert_eq!(levels_for(16), 2);
+        assert_eq!(levels_for(8), 1);
+        assert_eq!(levels_for(4), 1);
+    }
+}
