@@ -38,6 +38,10 @@ pub struct BenchOptions {
     pub strategies: Vec<Strategy>,
     pub lookups: Vec<Lookup>,
     pub bounces: Vec<u32>,
+    /// Every mirror's roughness, one sweep each (empty: the scenes' own).
+    /// Lookup "trace" is left out where it is above 0 (it traces perfect
+    /// mirrors only).
+    pub roughness: Vec<f64>,
     /// Also time every setting with every skip off (`--no-skip`).
     pub no_skip: bool,
     pub validation: bool,
@@ -134,6 +138,8 @@ pub struct BenchRow {
 #[derive(Debug, Clone)]
 pub struct SceneReference {
     pub scene: String,
+    /// The roughness every mirror was given (None: the scene's own).
+    pub roughness: Option<f64>,
     pub bounces: u32,
     pub spp: u32,
     /// From GPU timestamps around its dispatches (NaN: no timestamps).
@@ -145,10 +151,14 @@ pub struct SceneReference {
 impl SceneReference {
     /// "room" (bounces 2) -> "room.b2", for the mask's file name.
     pub fn file_key(&self) -> String {
-        let stem = std::path::Path::new(&self.scene)
+        let path = self.scene.split(" roughness ").next().unwrap_or(&self.scene);
+        let stem = std::path::Path::new(path)
             .file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-        format!("{stem}.b{}", self.bounces)
+        match self.roughness {
+            None => format!("{stem}.b{}", self.bounces),
+            Some(r) => format!("{stem}.r{r}.b{}", self.bounces),
+        }
     }
 }
 
@@ -214,9 +224,21 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
             ssaa: Some(opts.ssaa as i64),
             ..Default::default()
         };
-        let mut scene = Scene::load(path, &overrides)?;
-        let name = path.display().to_string();
-        for &bounces in &opts.bounces {
+        let loaded = Scene::load(path, &overrides)?;
+        let roughness: Vec<Option<f64>> = if opts.roughness.is_empty() {
+            vec![None]
+        } else {
+            opts.roughness.iter().copied().map(Some).collect()
+        };
+        for (rough, &bounces) in roughness.iter().flat_map(|r| opts.bounces.iter().map(move |b| (*r, b))) {
+            let mut scene = loaded.clone();
+            let mut name = path.display().to_string();
+            if let Some(r) = rough {
+                for o in scene.objects.iter_mut().filter(|o| o.is_reflector()) {
+                    o.material.roughness = r;
+                }
+                name = format!("{name} roughness {r}");
+            }
             // Errors against different references do not compare: the front is
             // per scene and bounce count.
             scene.render.bounces = bounces;
@@ -232,6 +254,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
             rows.extend(scene_rows);
             references.push(SceneReference {
                 scene: name.clone(),
+                roughness: rough,
                 bounces,
                 spp: opts.spp,
                 gpu_ms: reference.gpu_ms.unwrap_or(f64::NAN),
@@ -266,6 +289,9 @@ fn time_settings(
     for (strategy, lookup, size, no_skip) in sweep(opts) {
         // Trace renders no probe: no strategy to refuse.
         if lookup != Lookup::Trace && strategy_unsupported(&device.info, strategy).is_some() {
+            continue;
+        }
+        if lookup == Lookup::Trace && scene.objects.iter().any(|o| o.material.roughness > 0.0) {
             continue;
         }
         if lookup == Lookup::Hybrid && !size.is_power_of_two() {
@@ -457,14 +483,15 @@ impl BenchReport {
         s
     }
 
-    /// The report; each reference's mask is named `{mask_prefix}{scene}.b{bounces}.png`.
+    /// The report; each reference's mask is named `{mask_prefix}{scene}.b{bounces}.png`
+    /// (`{scene}.r{roughness}.b{bounces}` with `--roughness`).
     pub fn to_json(&self, mask_prefix: &str) -> serde_json::Value {
         json!({
             "device": self.device,
             "width": self.width,
             "height": self.height,
             "references": self.references.iter().map(|r| json!({
-                "scene": r.scene, "bounces": r.bounces, "spp": r.spp, "gpu_ms": r.gpu_ms,
+                "scene": r.scene, "roughness": r.roughness, "bounces": r.bounces, "spp": r.spp, "gpu_ms": r.gpu_ms,
                 "mask": format!("{mask_prefix}{}.png", r.file_key()),
             })).collect::<Vec<_>>(),
             "rows": self.rows.iter().map(|r| json!({
@@ -770,6 +797,7 @@ mod tests {
             rows,
             references: vec![SceneReference {
                 scene: "s".into(),
+                roughness: None,
                 bounces: 1,
                 spp: 64,
                 gpu_ms: 500.0,

@@ -240,6 +240,10 @@ struct BenchArgs {
     lookups: Vec<String>,
     #[arg(long, value_delimiter = ',', default_value = "1")]
     bounces: Vec<u32>,
+    /// Give every mirror each of these roughnesses in turn (0 to 1; default:
+    /// the scenes' own). Lookup "trace" sits out where it is above 0.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    roughness: Vec<f64>,
     /// Also time every setting with every skip off: what skipping buys.
     #[arg(long)]
     no_skip: bool,
@@ -450,6 +454,9 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
     if let Some(&b) = a.cube_sizes.iter().find(|&&c| c == 0 || c > 16384) {
         return Err(Error::BadInput(format!("--cube-sizes: {b} is not between 1 and 16384")));
     }
+    if let Some(&r) = a.roughness.iter().find(|&&r| !(0.0..=1.0).contains(&r)) {
+        return Err(Error::BadInput(format!("--roughness: {r} is not between 0 and 1")));
+    }
     if let Some(&b) = a.bounces.iter().find(|&&b| b > 32) {
         return Err(Error::BadInput(format!("--bounces: {b} is above 32")));
     }
@@ -483,6 +490,7 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         strategies: a.strategies.iter().filter_map(|s| Strategy::parse(s)).collect(),
         lookups: a.lookups.iter().filter_map(|s| Lookup::parse(s)).collect(),
         bounces: a.bounces,
+        roughness: a.roughness,
         no_skip: a.no_skip,
         validation: validation(a.validate),
     };

@@ -1085,3 +1085,68 @@ fn planar_probes_beyond_the_devices_image_side_exit_2() {
     assert!(e.contains("above this device's largest image side"), "{e}");
     assert!(!out.exists());
 }
+
+#[test]
+fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
+    let case = Case::new();
+    let json = case.path("r.json");
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let o = small_bench(
+        &scene,
+        &[
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--cube-sizes",
+            "16",
+            "--lookups",
+            "infinite,trace",
+            "--roughness",
+            "0,0.5",
+            "--json",
+            json.to_str().unwrap(),
+            "--validate",
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    let of = |r: &str| -> Vec<serde_json::Value> {
+        rows.iter()
+            .filter(|x| x["scene"].as_str().unwrap().ends_with(r))
+            .cloned()
+            .collect()
+    };
+    // Roughness 0: infinite and trace; 0.5: infinite only (trace is perfect mirrors').
+    let lookups = |r: &str| -> Vec<String> {
+        of(r)
+            .iter()
+            .map(|x| x["lookup"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(lookups("roughness 0"), ["infinite", "trace"], "{j}");
+    assert_eq!(lookups("roughness 0.5"), ["infinite"], "{j}");
+    // A reference per roughness, each with its own mask.
+    let refs = j["references"].as_array().unwrap();
+    let masks: Vec<&str> = refs.iter().map(|r| r["mask"].as_str().unwrap()).collect();
+    assert_eq!(
+        masks,
+        ["r.mask.two_mirrors.r0.b1.png", "r.mask.two_mirrors.r0.5.b1.png"],
+        "{j}"
+    );
+    for m in masks {
+        assert!(case.path(m).exists(), "{m}");
+    }
+    // Each row has an in-mirror error, against its own roughness's reference.
+    let err = |r: &str| of(r)[0]["error"]["psnr_mirror"].as_f64().unwrap();
+    assert!(err("roughness 0.5").is_finite() && err("roughness 0").is_finite());
+    let bad = small_bench(&scene, &["--roughness", "1.5"], case.dir.path());
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        stderr(&bad).contains("--roughness: 1.5 is not between 0 and 1"),
+        "{}",
+        stderr(&bad)
+    );
+}

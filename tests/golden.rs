@@ -80,6 +80,11 @@ fn gallery_moving_scene() {
 }
 
 #[test]
+fn rough_metals_scene() {
+    golden("rough_metals");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()
