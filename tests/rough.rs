@@ -306,6 +306,7 @@ fn what_rough_mirrors_cannot_do_yet_is_refused_with_the_reason() {
         ("bounces = 0", "bounces = 0"),
         ("cube_size = \"auto\"", "cube_size = \"auto\""),
         ("lookup = \"trace\"", "lookup \"trace\""),
+        ("cube_size = 8", "cube_size below 16"),
     ] {
         let text = format!(
             "[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\n{render}\n[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\", roughness = 0.4 }}\n"
@@ -491,4 +492,90 @@ fn a_probe_that_is_not_rendered_is_not_filtered_again() {
 fn writeln_skip(why: &str) {
     use std::io::Write;
     let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+}
+
+#[test]
+fn several_rough_per_face_probes_are_each_filtered_every_round_and_timed() {
+    // rough_metals: five probes, three of them rough; per-face, two bounces:
+    // three prefilter passes a round, each with its own timestamp.
+    let o = RenderOverrides {
+        strategy: Some("per-face".into()),
+        bounces: Some(2),
+        width: Some(80),
+        height: Some(45),
+        ..Default::default()
+    };
+    let scene = load(&repo().join("scenes/rough_metals.toml"), &o);
+    let device = device();
+    let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    if frame.timing.passes.is_empty() {
+        writeln_skip("the device has no timestamps: the passes are not listed");
+        return;
+    }
+    let names: Vec<&str> = frame
+        .timing
+        .passes
+        .iter()
+        .filter(|p| p.kind == cubeflect::render::timing::PassKind::Prefilter)
+        .map(|p| p.name.as_str())
+        .collect();
+    for round in [1, 2] {
+        for r in ["0.2", "0.4", "0.6"] {
+            let want = format!("prefilter gold, roughness {r} round {round}");
+            assert!(names.contains(&want.as_str()), "{want} in {names:?}");
+        }
+    }
+    assert_eq!(names.len(), 6, "{names:?}");
+    // The other strategies draw the same picture.
+    let multiview = RenderOverrides {
+        strategy: Some("multiview".into()),
+        ..o
+    };
+    let a = frame.image().to_srgb8();
+    let b = render(&load(&repo().join("scenes/rough_metals.toml"), &multiview)).to_srgb8();
+    let worst = a
+        .pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .max();
+    assert!(worst.unwrap_or(0) <= 1, "per-face against multiview: {worst:?}");
+}
+
+#[test]
+fn every_rough_mirror_is_checked_not_only_the_first() {
+    let text = r#"
+        [camera]
+        eye = [0.0, 2.0, 4.0]
+        target = [0.0, 0.0, 0.0]
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        translate = [0.0, 1.0, 0.0]
+        material = { kind = "mirror", roughness = 0.3 }
+        [[object]]
+        name = "floor"
+        mesh = "plane"
+        scale = 4.0
+        material = { kind = "mirror", roughness = 0.2 }
+        probe = { kind = "planar" }
+    "#;
+    let scene = scene_text("two_rough.toml", text, &RenderOverrides::default());
+    let e = cubeflect::render::Renderer::new(&device(), &scene)
+        .err()
+        .expect("refused");
+    let m = e.to_string();
+    assert!(
+        m.contains("\"floor\" has roughness 0.2") && m.contains("planar probes"),
+        "{m}"
+    );
+    // With kind = "auto" the rough floor takes a cube probe instead.
+    let auto = scene_text(
+        "auto.toml",
+        &text.replace("kind = \"planar\"", "kind = \"auto\""),
+        &RenderOverrides::default(),
+    );
+    let frame = common::render(&auto);
+    assert!(frame.width > 0);
 }

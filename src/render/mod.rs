@@ -377,11 +377,17 @@ impl Passes {
 /// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
 /// size are prefiltered, and lookup "trace" traces perfect mirrors.
 fn check_rough(scene: &Scene) -> Result<()> {
-    let Some(o) = scene.objects.iter().find(|o| o.material.roughness > 0.0) else {
-        return Ok(());
-    };
+    for o in scene.objects.iter().filter(|o| o.material.roughness > 0.0) {
+        check_rough_mirror(scene, o)?;
+    }
+    Ok(())
+}
+
+fn check_rough_mirror(scene: &Scene, o: &crate::scene::Object) -> Result<()> {
     let why = if scene.render.bounces == 0 {
         "bounces = 0 (environment mapping) has no probe to prefilter yet; use 1 or more"
+    } else if !scene.render.cube_auto && prefilter::levels_for(scene.render.cube_size) < 2 {
+        "cube_size below 16 leaves no roughness band to prefilter; use 16 or more"
     } else if scene.render.cube_auto {
         "cube_size = \"auto\" is not prefiltered yet; give the probes a size"
     } else if scene.render.lookup == Lookup::Trace {
@@ -496,8 +502,9 @@ impl Renderer {
             let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
             // One stamp before the frame, one after each probe face, each
             // round, the sky and the main pass; `converge` adds one before
-            // each of its submissions.
-            let stamps = 1 + plan.planned_rounds as u32 * (2 + 6 * plan.probes.len() as u32) + 3;
+            // each of its submissions; each round may prefilter every probe
+            // (rough mirrors), one stamp each.
+            let stamps = 1 + plan.planned_rounds as u32 * (2 + 7 * plan.probes.len() as u32) + 3;
             let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
             slot.write_sets(device, &gpu, (&probes, &planar), (prefilter.as_ref(), &dfg));
             slots.push(slot);
