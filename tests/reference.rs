@@ -3,17 +3,9 @@
 
 mod common;
 use common::*;
-use cubeflect::output::LinearImage;
 use cubeflect::reference::render_reference;
-use cubeflect::scene::{RenderOverrides, Scene};
+use cubeflect::scene::RenderOverrides;
 use glam::DVec3;
-
-fn trace(scene: &Scene, spp: u32) -> LinearImage {
-    let device = device();
-    let r = render_reference(&device, scene, spp).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    r.image
-}
 
 #[test]
 fn a_mirror_sphere_in_a_constant_environment_shows_tint_times_environment() {

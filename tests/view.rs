@@ -4,6 +4,8 @@
 //! of the same scene, size, time and settings: two independent paths to the
 //! PNG (the present shader's average and sRGB encoding against the CPU's).
 
+mod common;
+use common::{cubeflect, repo};
 use std::io::{BufRead, BufReader, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -11,10 +13,6 @@ use std::time::{Duration, Instant};
 
 /// Largest channel difference the viewer may show against `render` (of 255).
 const TOLERANCE: u8 = 2;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// An X server of our own, killed when dropped.
 struct Xvfb {
@@ -84,15 +82,9 @@ impl Drop for Xvfb {
 
 /// `cubeflect render` of `scene` into `out`, validation on.
 fn render(scene: &Path, out: &Path, args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_cubeflect"))
-        .arg("render")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(args)
-        .arg("--validate")
-        .output()
-        .expect("the binary runs");
+    let mut all = vec!["render", scene.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let o = cubeflect(&all, &repo());
     assert!(
         o.status.success(),
         "render {} {args:?} failed:\n{}",

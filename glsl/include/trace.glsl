@@ -50,6 +50,7 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
         vec3 p = o + d * h.t;
         if (m.params.x == MATERIAL_MIRROR) {
             vec3 r = reflect(d, n);
+            vec3 weight = mirror_reflectance(m, dot(-d, n));
 #if defined(GGX_SAMPLING)
             float roughness = intBitsToFloat(m.params.w);
             if (roughness > 0.0 && dot(-d, n) > 0.0) {
@@ -63,13 +64,10 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
                 if (cos_i <= 0.0) {
                     return vec3(0.0);
                 }
-                throughput *= mirror_reflectance(m, dot(-d, h)) * smith_g1(cos_i, roughness * roughness);
-            } else {
-                throughput *= mirror_reflectance(m, dot(-d, n));
+                weight = mirror_reflectance(m, dot(-d, h)) * smith_g1(cos_i, roughness * roughness);
             }
-#else
-            throughput *= mirror_reflectance(m, dot(-d, n));
 #endif
+            throughput *= weight;
             if (left <= 0) {
                 return throughput * env_radiance(r);
             }

@@ -172,25 +172,8 @@ impl DistancePyramid {
                 .storage_image(BINDING_LEVEL_DST, level_views[k])
                 .write(device);
         }
-        // Everything starts as sky, in GENERAL for good.
-        device.submit_and_wait("clear probe distances", |cmd| {
-            let all = image.all();
-            let general = (
-                vk::ImageLayout::GENERAL,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_WRITE,
-            );
-            cmd.image_barrier(&image, all, crate::vk::image::UNDEFINED, general);
-            cmd.clear_color_image_in(&image, all, [f32::INFINITY; 4], vk::ImageLayout::GENERAL);
-            cmd.memory_barrier(
-                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                ),
-            );
-            Ok(())
-        })?;
+        // Everything starts as sky.
+        super::probe::clear_to_general(device, &image, "clear probe distances", [f32::INFINITY; 4])?;
         Ok(DistancePyramid {
             image,
             sampled,

@@ -13,7 +13,7 @@
 //! The filter runs after a round renders a probe whose mirror is rough, and
 //! only then: a probe the plan skips keeps its filtered levels too.
 
-use super::probe::{level_size, PROBE_FORMAT};
+use super::probe::{clear_to_general, level_size, PROBE_FORMAT};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
 use crate::gpu_scene::bindings::{BINDING_FILTER_DST, BINDING_FILTER_SRC, DFG_SIZE};
@@ -60,7 +60,6 @@ pub struct Prefilter {
     sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
     _set_layout: DescriptorSetLayout,
-    pub sampler: Sampler,
 }
 
 impl Prefilter {
@@ -146,42 +145,19 @@ impl Prefilter {
         )?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "prefilter sets", &[(&set_layout, levels)])?;
         let sets = sets.remove(0);
-        let sampler = Sampler::new(
-            device,
-            "prefiltered probes",
-            vk::SamplerAddressMode::CLAMP_TO_EDGE,
-            true,
-        )?;
         for (l, set) in sets.iter().enumerate() {
-            let (view, layout, sampler) = if l == 0 {
-                (probe_cubes, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, probe_sampler)
+            let (view, layout) = if l == 0 {
+                (probe_cubes, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
             } else {
-                (sources[l - 1], vk::ImageLayout::GENERAL, &sampler)
+                (sources[l - 1], vk::ImageLayout::GENERAL)
             };
             SetWriter::new(*set)
-                .image_in(BINDING_FILTER_SRC, view, sampler, layout)
+                .image_in(BINDING_FILTER_SRC, view, probe_sampler, layout)
                 .storage_image(BINDING_FILTER_DST, storage[l])
                 .write(device);
         }
-        // Black until a probe is first filtered, in GENERAL for good.
-        device.submit_and_wait("clear prefiltered probes", |cmd| {
-            let all = image.all();
-            let general = (
-                vk::ImageLayout::GENERAL,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_WRITE,
-            );
-            cmd.image_barrier(&image, all, crate::vk::image::UNDEFINED, general);
-            cmd.clear_color_image_in(&image, all, [0.0; 4], vk::ImageLayout::GENERAL);
-            cmd.memory_barrier(
-                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                ),
-            );
-            Ok(())
-        })?;
+        // Black until a probe is first filtered.
+        clear_to_general(device, &image, "clear prefiltered probes", [0.0; 4])?;
         Ok(Prefilter {
             image,
             slot_views,
@@ -193,7 +169,6 @@ impl Prefilter {
             sets,
             _pool: pool,
             _set_layout: set_layout,
-            sampler,
         })
     }
 
@@ -312,19 +287,25 @@ fn sample_vndf(wo: glam::DVec3, alpha: f64, u1: f64, u2: f64) -> glam::DVec3 {
 
 /// The DFG table, `DFG_SIZE` x `DFG_SIZE` (A, B) pairs, row r for roughness
 /// r / (size - 1), column c for cos_v (c + 0.5) / size, as a storage buffer.
+/// The table is the same for every renderer: it is computed once a process
+/// (the viewer makes a renderer at every change of technique).
 pub fn dfg_buffer(device: &Arc<Device>) -> Result<Buffer> {
-    let n = DFG_SIZE as usize;
-    let mut table = Vec::with_capacity(n * n * 2);
-    for r in 0..n {
-        for c in 0..n {
-            let (a, b) = dfg((c as f64 + 0.5) / n as f64, r as f64 / (n - 1) as f64);
-            table.extend([a as f32, b as f32]);
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        let n = DFG_SIZE as usize;
+        let mut table = Vec::with_capacity(n * n * 2);
+        for r in 0..n {
+            for c in 0..n {
+                let (a, b) = dfg((c as f64 + 0.5) / n as f64, r as f64 / (n - 1) as f64);
+                table.extend([a as f32, b as f32]);
+            }
         }
-    }
+        table
+    });
     Buffer::with_data(
         device,
         "DFG table",
-        bytemuck::cast_slice(&table),
+        bytemuck::cast_slice(table),
         vk::BufferUsageFlags::STORAGE_BUFFER,
     )
 }

@@ -441,6 +441,30 @@ pub fn clear_for_sampling(device: &Device, image: &Image, label: &str) -> Result
     })
 }
 
+/// Clears every layer and level of `image` to `color` and leaves it in
+/// GENERAL for good, for compute shaders to write and fragment and compute
+/// shaders to read (waits for the GPU: a creation step).
+pub fn clear_to_general(device: &Device, image: &Image, label: &str, color: [f32; 4]) -> Result<()> {
+    device.submit_and_wait(label, |cmd| {
+        let all = image.all();
+        let general = (
+            vk::ImageLayout::GENERAL,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+        );
+        cmd.image_barrier(image, all, UNDEFINED, general);
+        cmd.clear_color_image_in(image, all, color, vk::ImageLayout::GENERAL);
+        cmd.memory_barrier(
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+            (
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        );
+        Ok(())
+    })
+}
+
 /// The runs of consecutive set bits of a face mask, as instance ranges.
 pub fn face_runs(mask: u8) -> Vec<Range<u32>> {
     let mut runs = Vec::new();

@@ -67,7 +67,12 @@ pub fn write_raster_set(
     // Rough mirrors sample the slot's prefiltered cubes (in GENERAL); the
     // other sets, which no rough mirror reads, the placeholder.
     match (prefilter, slot) {
-        (Some(p), Some(s)) => writer.image_in(BINDING_FILTERED, p.slot_view(s), &p.sampler, vk::ImageLayout::GENERAL),
+        (Some(p), Some(s)) => writer.image_in(
+            BINDING_FILTERED,
+            p.slot_view(s),
+            &probes.sampler,
+            vk::ImageLayout::GENERAL,
+        ),
         _ => writer.images(BINDING_FILTERED, &[(probes.slot_view(None), &probes.sampler)]),
     }
     .write(device);

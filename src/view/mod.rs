@@ -331,6 +331,12 @@ impl ApplicationHandler for App<'_> {
     }
 }
 
+/// The window's objects, which exist from `resumed` on (frames are drawn
+/// only then).
+fn opened(live: &mut Option<Live>) -> Result<&mut Live> {
+    live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))
+}
+
 fn key_of(code: KeyCode) -> Option<Key> {
     use KeyCode as K;
     let letters = [
@@ -587,7 +593,7 @@ impl App<'_> {
         let Some(f) = self.in_flight.pop_front() else {
             return Ok(());
         };
-        let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+        let live = opened(&mut self.live)?;
         let frame = live.renderer.finish()?;
         live.device.wait(f.present)?;
         if let Some(path) = f.screenshot {
@@ -642,7 +648,7 @@ impl App<'_> {
         self.run_script();
         if self.swapchain_dirty {
             self.drain()?;
-            let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+            let live = opened(&mut self.live)?;
             let desc = SwapchainDesc {
                 extent,
                 vsync: self.options.vsync,
@@ -674,7 +680,7 @@ impl App<'_> {
         // First the image: a frame that finds the swapchain out of date is
         // tried again (after remaking it) with nothing else changed.
         let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
-        let live = self.live.as_ref().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+        let live = opened(&mut self.live)?;
         let Some(image) = live.swapchain.acquire(live.acquired[slot])? else {
             self.swapchain_dirty = true;
             return Ok(true);
@@ -709,7 +715,7 @@ impl App<'_> {
             _ => None,
         };
         let overlay_text = self.overlay.then(|| self.overlay_text(time));
-        let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+        let live = opened(&mut self.live)?;
         live.renderer.submit(&self.scene)?;
         let waits = [(live.acquired[slot], vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)];
         let signals = [live.swapchain.rendered[image as usize]];
@@ -773,7 +779,7 @@ impl App<'_> {
     /// strategy the device cannot do) the old settings come back.
     fn rebuild_renderer(&mut self) -> Result<()> {
         self.rebuild = false;
-        let live = self.live.as_mut().ok_or_else(|| Error::NoDisplay("no window".into()))?;
+        let live = opened(&mut self.live)?;
         match Renderer::with_output(&live.device, &self.scene, Output::Sampled) {
             Ok(r) => live.renderer = r,
             Err(e @ (Error::BadInput(_) | Error::Scene(_))) => {

@@ -16,6 +16,25 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Runs the `cubeflect` binary with `args` in `cwd`, validation on
+/// (CUBEFLECT_VALIDATE=1: any message fails the command).
+pub fn cubeflect(args: &[&str], cwd: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_cubeflect"))
+        .args(args)
+        .current_dir(cwd)
+        .env("CUBEFLECT_VALIDATE", "1")
+        .output()
+        .expect("run cubeflect")
+}
+
+/// The reference of `scene` at `spp`, validation checked.
+pub fn trace(scene: &Scene, spp: u32) -> LinearImage {
+    let device = device();
+    let r = cubeflect::reference::render_reference(&device, scene, spp).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    r.image
+}
+
 pub fn device() -> Arc<Device> {
     match Device::new(&DeviceOptions {
         validation: true,
