@@ -4,8 +4,9 @@
 //! the line and column where there is one) and the problem, never panic, and
 //! leave no output file. Validation on.
 
+mod common;
+use common::cubeflect;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn bad_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad")
@@ -66,6 +67,7 @@ const CORPUS: &[(&str, &str, &str)] = &[
         ":6:44",
         "roughness is for mirror materials",
     ),
+    ("fresnel_on_unlit.toml", ":6:40", "fresnel is for mirror materials"),
     (
         "fresnel_not_bool.toml",
         ":6:41",
@@ -190,21 +192,12 @@ const CORPUS: &[(&str, &str, &str)] = &[
     ),
 ];
 
-fn run(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cubeflect"))
-        .args(args)
-        .current_dir(cwd)
-        .env("CUBEFLECT_VALIDATE", "1")
-        .output()
-        .expect("run cubeflect")
-}
-
 /// `command` on `scene` refused as bad input: exit 2, `expected` (the file
 /// and then the place, and the problem) in the message, no panic, no output.
 fn refused(command: &str, scene: &Path, place: &str, problem: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.png");
-    let o = run(
+    let o = cubeflect(
         &[command, scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
         dir.path(),
     );
@@ -281,7 +274,7 @@ fn an_unwritable_output_path_is_refused_and_leaves_nothing() {
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("out.png");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
-    let o = run(
+    let o = cubeflect(
         &[
             "render",
             scene.to_str().unwrap(),

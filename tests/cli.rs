@@ -2,18 +2,9 @@
 //! input exits 2 with a message naming the problem and leaves no output file.
 
 mod common;
-use common::repo;
+use common::{cubeflect, repo};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn cubeflect(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cubeflect"))
-        .args(args)
-        .current_dir(cwd)
-        .env("CUBEFLECT_VALIDATE", "1")
-        .output()
-        .expect("run cubeflect")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -1142,11 +1133,10 @@ fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
     // Each row has an in-mirror error, against its own roughness's reference.
     let err = |r: &str| of(r)[0]["error"]["psnr_mirror"].as_f64().unwrap();
     assert!(err("roughness 0.5").is_finite() && err("roughness 0").is_finite());
-    let bad = small_bench(&scene, &["--roughness", "1.5"], case.dir.path());
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(
-        stderr(&bad).contains("--roughness: 1.5 is not between 0 and 1"),
-        "{}",
-        stderr(&bad)
-    );
+    for (value, shown) in [("1.5", "1.5"), ("nan", "NaN"), ("-0.1", "-0.1")] {
+        let bad = small_bench(&scene, &["--roughness", value], case.dir.path());
+        assert_eq!(bad.status.code(), Some(2));
+        let want = format!("--roughness: {shown} is not between 0 and 1");
+        assert!(stderr(&bad).contains(&want), "{}", stderr(&bad));
+    }
 }

@@ -7,17 +7,9 @@
 mod common;
 use common::*;
 use cubeflect::output::LinearImage;
-use cubeflect::reference::render_reference;
 use cubeflect::scene::{RenderOverrides, Scene};
 use glam::DVec3;
 use std::f64::consts::PI;
-
-fn trace(scene: &Scene, spp: u32) -> LinearImage {
-    let device = device();
-    let r = render_reference(&device, scene, spp).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    r.image
-}
 
 /// A unit mirror sphere seen from 4 units away in a white environment.
 fn sphere_scene(size: u32, material: &str) -> Scene {
@@ -105,6 +97,48 @@ impl AlbedoTable {
     }
 }
 
+/// Checks `image` against the test's integral: every pixel `expected`
+/// judges (None: not judged) within `per_pixel(expected)` in each channel,
+/// and their sum within `mean` of the expected sum (relative). Returns how
+/// many pixels were judged.
+fn compare_to_integral(
+    image: &LinearImage,
+    expected: impl Fn(u32, u32) -> Option<[f64; 3]>,
+    per_pixel: impl Fn(f64) -> f64,
+    mean: f64,
+    what: &str,
+) -> usize {
+    let (mut got, mut want, mut pixels) = ([0.0; 3], [0.0; 3], 0);
+    for y in 0..image.height {
+        for x in 0..image.width {
+            let Some(e) = expected(x, y) else { continue };
+            let p = image.pixel(x, y);
+            for c in 0..3 {
+                assert!(
+                    (p[c] as f64 - e[c]).abs() < per_pixel(e[c]),
+                    "{what} ({x}, {y}) channel {c}: {} against {}",
+                    p[c],
+                    e[c]
+                );
+                got[c] += p[c] as f64;
+                want[c] += e[c];
+            }
+            pixels += 1;
+        }
+    }
+    for c in 0..3 {
+        let rel = (got[c] - want[c]).abs() / want[c];
+        assert!(
+            rel < mean,
+            "{what}, channel {c}: mean {} against the integral's {} ({:.2}% off)",
+            got[c] / pixels as f64,
+            want[c] / pixels as f64,
+            rel * 100.0
+        );
+    }
+    pixels
+}
+
 #[test]
 fn the_albedo_integral_is_right_where_it_is_known() {
     // A sanity check of the test's own integral: with roughness near 0 the
@@ -156,63 +190,32 @@ fn the_reference_matches_the_albedo_integral_of_a_rough_sphere_in_a_constant_env
             let alpha = roughness * roughness;
             let tables: Vec<AlbedoTable> = tint.iter().map(|&f0| AlbedoTable::new(alpha, f0, fresnel)).collect();
             let cam = Pinhole::new(&scene);
-            let (mut got, mut want, mut pixels) = ([0.0; 3], [0.0; 3], 0);
-            for y in 0..size {
-                for x in 0..size {
-                    // The pixel's average over a 4 x 4 grid of points in it,
-                    // where every point sees the sphere at mu >= MU_MIN.
-                    let mut expected = [0.0; 3];
-                    let mut ok = true;
-                    for k in 0..16 {
-                        let (px, py) = (
-                            x as f64 + (k % 4) as f64 / 4.0 + 0.125,
-                            y as f64 + (k / 4) as f64 / 4.0 + 0.125,
-                        );
-                        let d = cam.ray_through(px, py);
-                        let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0) else {
-                            ok = false;
-                            break;
-                        };
-                        let n = (cam.eye() + d * t).normalize();
-                        let mu = -d.dot(n);
-                        if mu < MU_MIN {
-                            ok = false;
-                            break;
-                        }
-                        for c in 0..3 {
-                            expected[c] += tables[c].at(mu) / 16.0;
-                        }
+            // Each pixel's average over a 4 x 4 grid of points in it, where
+            // every point sees the sphere at mu >= MU_MIN; one pixel's 1024
+            // samples: a few percent of noise at most, and over all of them
+            // the noise averages out to 0.5% of the answer.
+            let expected = |x: u32, y: u32| {
+                let mut e = [0.0; 3];
+                for k in 0..16 {
+                    let (px, py) = (
+                        x as f64 + (k % 4) as f64 / 4.0 + 0.125,
+                        y as f64 + (k / 4) as f64 / 4.0 + 0.125,
+                    );
+                    let d = cam.ray_through(px, py);
+                    let t = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0)?;
+                    let mu = -d.dot((cam.eye() + d * t).normalize());
+                    if mu < MU_MIN {
+                        return None;
                     }
-                    if !ok {
-                        continue;
-                    }
-                    let p = image.pixel(x, y);
                     for c in 0..3 {
-                        // One pixel's 1024 samples: a few percent of noise at most.
-                        assert!(
-                            (p[c] as f64 - expected[c]).abs() < 0.06,
-                            "roughness {roughness}, fresnel {fresnel}, ({x}, {y}) channel {c}: {} against {}",
-                            p[c],
-                            expected[c]
-                        );
-                        got[c] += p[c] as f64;
-                        want[c] += expected[c];
+                        e[c] += tables[c].at(mu) / 16.0;
                     }
-                    pixels += 1;
                 }
-            }
+                Some(e)
+            };
+            let what = format!("roughness {roughness}, fresnel {fresnel}");
+            let pixels = compare_to_integral(&image, expected, |_| 0.06, 5e-3, &what);
             assert!(pixels > 250, "{pixels} pixels inside the sphere");
-            // Over all those pixels the noise averages out: 0.5% of the answer.
-            for c in 0..3 {
-                let rel = (got[c] - want[c]).abs() / want[c];
-                assert!(
-                    rel < 5e-3,
-                    "roughness {roughness}, fresnel {fresnel}, channel {c}: mean {} against the integral's {} ({:.2}% off)",
-                    got[c] / pixels as f64,
-                    want[c] / pixels as f64,
-                    rel * 100.0
-                );
-            }
         }
     }
 }
@@ -346,41 +349,15 @@ fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
                 .map(|&f0| AlbedoTable::new(alpha, f0, fresnel))
                 .collect();
             let cam = Pinhole::new(&scene);
-            let (mut got, mut want, mut n) = ([0.0; 3], [0.0; 3], 0);
-            for y in 0..size {
-                for x in 0..size {
-                    let d = cam.ray(x, y);
-                    let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0) else {
-                        continue;
-                    };
-                    let mu = -d.dot((cam.eye() + d * t).normalize());
-                    if mu < MU_MIN + 0.05 {
-                        continue;
-                    }
-                    let e = albedo_rgb(&tables, mu);
-                    let p = image.pixel(x, y);
-                    for c in 0..3 {
-                        assert!(
-                            (p[c] as f64 - e[c]).abs() < 0.05 * e[c] + 2e-3,
-                            "{lookup}, roughness {roughness}, fresnel {fresnel} ({x}, {y}) channel {c}: {} against {}",
-                            p[c],
-                            e[c]
-                        );
-                        got[c] += p[c] as f64;
-                        want[c] += e[c];
-                    }
-                    n += 1;
-                }
-            }
+            let expected = |x: u32, y: u32| {
+                let d = cam.ray(x, y);
+                let t = hit_sphere(cam.eye(), d, DVec3::ZERO, 1.0)?;
+                let mu = -d.dot((cam.eye() + d * t).normalize());
+                (mu >= MU_MIN + 0.05).then(|| albedo_rgb(&tables, mu))
+            };
+            let what = format!("{lookup}, roughness {roughness}, fresnel {fresnel}");
+            let n = compare_to_integral(&image, expected, |e| 0.05 * e + 2e-3, 0.02, &what);
             assert!(n > 600, "{n}");
-            for c in 0..3 {
-                let rel = (got[c] - want[c]).abs() / want[c];
-                assert!(
-                    rel < 0.02,
-                    "{lookup}, roughness {roughness}, fresnel {fresnel}, channel {c}: {:.2}% off",
-                    rel * 100.0
-                );
-            }
         }
     }
 }
@@ -474,19 +451,17 @@ fn a_probe_that_is_not_rendered_is_not_filtered_again() {
             .filter(|p| p.kind == cubeflect::render::timing::PassKind::Prefilter)
             .count()
     };
-    if first.timing.passes.is_empty() {
-        // No timestamps on this queue: the passes are not listed.
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(second.work.faces_rendered, 0, "frame 1 renders nothing");
+    assert_eq!(first.rgba, second.rgba, "and shows the same picture");
+    // The passes are listed from timestamps: whether the device has them
+    // decides, not whether the list came back empty.
+    if device.info.timestamp_valid_bits == 0 {
         writeln_skip("the device has no timestamps: the passes are not listed");
         return;
     }
     assert_eq!(prefilters(&first), 1, "frame 0 filters the probe it renders");
-    assert_eq!(
-        (second.work.faces_rendered, prefilters(&second)),
-        (0, 0),
-        "frame 1 renders and filters nothing"
-    );
-    assert_eq!(first.rgba, second.rgba, "and shows the same picture");
-    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(prefilters(&second), 0, "frame 1 filters nothing");
 }
 
 fn writeln_skip(why: &str) {
@@ -510,7 +485,20 @@ fn several_rough_per_face_probes_are_each_filtered_every_round_and_timed() {
     let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
     let frame = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
     device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    if frame.timing.passes.is_empty() {
+    // The other strategies draw the same picture.
+    let multiview = RenderOverrides {
+        strategy: Some("multiview".into()),
+        ..o
+    };
+    let a = frame.image().to_srgb8();
+    let b = render(&load(&repo().join("scenes/rough_metals.toml"), &multiview)).to_srgb8();
+    let worst = a
+        .pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .max();
+    assert!(worst.unwrap_or(0) <= 1, "per-face against multiview: {worst:?}");
+    if device.info.timestamp_valid_bits == 0 {
         writeln_skip("the device has no timestamps: the passes are not listed");
         return;
     }
@@ -528,19 +516,6 @@ fn several_rough_per_face_probes_are_each_filtered_every_round_and_timed() {
         }
     }
     assert_eq!(names.len(), 6, "{names:?}");
-    // The other strategies draw the same picture.
-    let multiview = RenderOverrides {
-        strategy: Some("multiview".into()),
-        ..o
-    };
-    let a = frame.image().to_srgb8();
-    let b = render(&load(&repo().join("scenes/rough_metals.toml"), &multiview)).to_srgb8();
-    let worst = a
-        .pixels()
-        .zip(b.pixels())
-        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
-        .max();
-    assert!(worst.unwrap_or(0) <= 1, "per-face against multiview: {worst:?}");
 }
 
 #[test]
@@ -576,6 +551,21 @@ fn every_rough_mirror_is_checked_not_only_the_first() {
         &text.replace("kind = \"planar\"", "kind = \"auto\""),
         &RenderOverrides::default(),
     );
-    let frame = common::render(&auto);
-    assert!(frame.width > 0);
+    let renderer = cubeflect::render::Renderer::new(&device(), &auto).unwrap_or_else(|e| panic!("{e}"));
+    let probes = &renderer.plan().probes;
+    assert_eq!(probes.len(), 2);
+    assert!(
+        probes.iter().all(|p| p.planar.is_none()),
+        "both rough mirrors have cube probes"
+    );
+    // A sharp flat floor would have got a planar one.
+    let sharp = scene_text(
+        "sharp.toml",
+        &text
+            .replace("kind = \"planar\"", "kind = \"auto\"")
+            .replace("roughness = 0.2", "roughness = 0.0"),
+        &RenderOverrides::default(),
+    );
+    let renderer = cubeflect::render::Renderer::new(&device(), &sharp).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(renderer.plan().probes.iter().filter(|p| p.planar.is_some()).count(), 1);
 }
