@@ -60,7 +60,8 @@ fn main() {
                 if artifact.get_num_warnings() > 0 {
                     println!("cargo:warning={}", artifact.get_warning_messages().replace('\n', " | "));
                 }
-                std::fs::write(out.join(format!("{name}.spv")), artifact.as_binary_u8()).expect("write SPIR-V");
+                let words = without_workgroup_size_builtin(artifact.as_binary());
+                std::fs::write(out.join(format!("{name}.spv")), spirv_bytes(&words)).expect("write SPIR-V");
             }
             Err(e) => failures.push(format!("{name}:\n{e}")),
         }
@@ -69,6 +70,40 @@ fn main() {
         eprintln!("shader compilation failed:\n{}", failures.join("\n"));
         std::process::exit(1);
     }
+}
+
+/// glslang gives every compute shader a constant decorated with the
+/// WorkgroupSize built-in beside its LocalSize execution mode, and the
+/// validation layer's best practices warn about the built-in (deprecated by
+/// SPIR-V 1.6). The decoration says nothing LocalSize does not (the constant
+/// holds the same size, and the shaders never read gl_WorkGroupSize), so it is
+/// dropped; the constant stays. Every other instruction is copied as it is.
+fn without_workgroup_size_builtin(words: &[u32]) -> Vec<u32> {
+    const OP_DECORATE: u32 = 71;
+    const DECORATION_BUILT_IN: u32 = 11;
+    const BUILT_IN_WORKGROUP_SIZE: u32 = 25;
+    // The header is five words; then each instruction starts with its word
+    // count (high half) and opcode (low half).
+    let mut kept = words[..5].to_vec();
+    let mut i = 5;
+    while i < words.len() {
+        let count = (words[i] >> 16) as usize;
+        assert!(count > 0 && i + count <= words.len(), "malformed SPIR-V from shaderc");
+        let instruction = &words[i..i + count];
+        let workgroup_size = instruction[0] & 0xffff == OP_DECORATE
+            && count == 4
+            && instruction[2] == DECORATION_BUILT_IN
+            && instruction[3] == BUILT_IN_WORKGROUP_SIZE;
+        if !workgroup_size {
+            kept.extend_from_slice(instruction);
+        }
+        i += count;
+    }
+    kept
+}
+
+fn spirv_bytes(words: &[u32]) -> Vec<u8> {
+    words.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
 
 fn list(dir: &Path) -> Vec<PathBuf> {

@@ -262,9 +262,10 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
             });
         }
     }
-    device.check_validation()?;
+    let device_name = format!("{} ({})", device.info.name, device.info.driver_info);
+    Device::close(device)?;
     Ok(BenchReport {
-        device: format!("{} ({})", device.info.name, device.info.driver_info),
+        device: device_name,
         width: opts.width,
         height: opts.height,
         rows,

@@ -179,14 +179,18 @@ pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
     let frame = renderer.render(&scene)?;
     log_frame(&frame);
     let image = frame.image();
+    let probes = renderer.plan().probes.len();
+    // Everything checked, the device's destruction included, before the
+    // output exists: a failed run leaves no file behind.
+    drop(renderer);
+    Device::close(device)?;
     output::write_png_atomic(&image.to_srgb8(), out)?;
-    device.check_validation()?;
     Ok(RenderReport {
         written: vec![out.to_path_buf()],
         width: image.width,
         height: image.height,
         frames: 1,
-        probes: renderer.plan().probes.len(),
+        probes,
         faces: frame.faces_rendered,
         rounds: frame.rounds.reason,
         seconds: start.elapsed().as_secs_f64(),
@@ -303,17 +307,21 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         Ok(())
     })?;
     bar.finish_and_clear();
+    let probes = renderer.plan().probes.len();
+    // Checked before the GIF exists (the numbered frames are written as
+    // they finish, so a message at the device's destruction comes after them).
+    drop(renderer);
+    Device::close(device)?;
     if let Some(gif) = &seq.gif {
         output::write_gif_atomic(&gif_frames, seq.fps, gif)?;
         written.push(gif.clone());
     }
-    device.check_validation()?;
     Ok(RenderReport {
         written,
         width: scene.render.width,
         height: scene.render.height,
         frames: seq.frames as usize,
-        probes: renderer.plan().probes.len(),
+        probes,
         faces,
         rounds: last.unwrap_or_default(),
         seconds: start.elapsed().as_secs_f64(),
@@ -326,8 +334,8 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backe
     check_output_path("--out", out)?;
     let (scene, device) = load_posed(job, backend.device_options(job.validation))?;
     let r = reference::render_reference_with(&device, &scene, spp, backend)?;
+    Device::close(device)?;
     output::write_png_atomic(&r.image.to_srgb8(), out)?;
-    device.check_validation()?;
     Ok(RenderReport {
         written: vec![out.to_path_buf()],
         width: r.image.width,

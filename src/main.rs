@@ -28,7 +28,7 @@ enum Command {
     /// time each on the GPU and measure it against the ray-traced reference.
     Bench(BenchArgs),
     /// What each frame costs, pass by pass: GPU time of every probe face (or
-    /// probe pass), round, the sky and the main pass; CPU time; work skipped.
+    /// probe pass), round and the main pass (its sky included); CPU time; work skipped.
     Profile(ProfileArgs),
     /// Show the Vulkan device in use, its driver and the limits that matter here.
     Info(InfoArgs),
@@ -544,7 +544,7 @@ fn info(a: InfoArgs) -> Result<(), Error> {
     for (k, v) in d.info.report() {
         println!("{k:>30}: {v}");
     }
-    d.check_validation()
+    Device::close(d)
 }
 
 fn main() -> ExitCode {

@@ -1,6 +1,6 @@
 //! `cubeflect profile`: what each frame of a scene costs, pass by pass. GPU
 //! timestamps around every probe face (per-face rendering) or probe pass
-//! (multiview, layered), every bounce round, the sky and the main pass; CPU
+//! (multiview, layered), every bounce round and the main pass as a whole; CPU
 //! time to plan and record; the work each frame did and skipped. Reported as a
 //! table (median, min, max over the frames), JSON, and a Chrome trace-event
 //! file that Perfetto and chrome://tracing open.
@@ -88,13 +88,15 @@ pub fn profile(job: &Job, frames: u32, fps: f64) -> Result<ProfileReport> {
             Ok(())
         },
     )?;
-    device.check_validation()?;
-    Ok(ProfileReport {
+    let report = ProfileReport {
         device: format!("{} ({})", device.info.name, device.info.driver_info),
         scene: job.scene.display().to_string(),
         strategy: renderer.strategy(),
         frames: out,
-    })
+    };
+    drop(renderer);
+    crate::vk::Device::close(device)?;
+    Ok(report)
 }
 
 /// (median, min, max); NaN for no values.

@@ -297,3 +297,92 @@ fn an_unwritable_output_path_is_refused_and_leaves_nothing() {
         .collect();
     assert_eq!(left, ["file"], "nothing but the blocker");
 }
+
+/// Runs `args` (an output path in a fresh folder is appended as `--out`)
+/// and checks the failure: `code`, `problem` in the message, no panic, and
+/// the folder left empty. Returns the message.
+fn fails_leaving_nothing(args: &[&str], out_name: &str, code: i32, problem: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join(out_name);
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(["--out", out.to_str().unwrap()]);
+    let o = cubeflect(&all, dir.path());
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    assert!(err.contains(problem), "{args:?}: {problem:?} in {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "{args:?}: left behind {left:?}");
+    err
+}
+
+#[test]
+fn sizes_only_the_device_can_refuse_fail_after_it_started_and_leave_nothing() {
+    // Within the scene format's limits (65536), above every device's
+    // (lavapipe's 16384, NVIDIA's 32768): refused once the device's limits
+    // are known, with the flag that set them.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
+    let scene = scene.to_str().unwrap();
+    let err = fails_leaving_nothing(
+        &["render", scene, "--width", "65536", "--height", "8", "--ssaa", "1"],
+        "out.png",
+        2,
+        "width 65536 x ssaa 1 = 65536 is above this device's largest image side",
+    );
+    assert!(err.contains("--width"), "names the flag: {err}");
+    fails_leaving_nothing(
+        &[
+            "render",
+            scene,
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--cube-size",
+            "65536",
+        ],
+        "out.png",
+        2,
+        "cube_size 65536 is above this device's limit",
+    );
+    // The reference's image is one storage buffer: 32768 x 32768 RGBA f32
+    // is 16 GiB, above any device's maxStorageBufferRange (at most 4 GiB).
+    fails_leaving_nothing(
+        &[
+            "reference",
+            scene,
+            "--width",
+            "32768",
+            "--height",
+            "32768",
+            "--spp",
+            "1",
+        ],
+        "out.png",
+        2,
+        "take 17179869184 bytes of storage buffer",
+    );
+}
+
+#[test]
+fn an_output_that_fails_to_be_written_after_rendering_leaves_nothing() {
+    // A file name of 250 bytes passes the checks made before rendering (its
+    // folder exists, it is no folder) but not the write: the temporary file
+    // beside it would have a name over NAME_MAX (255). The picture is
+    // rendered first, so this fails after the device has done its work.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
+    let scene = scene.to_str().unwrap();
+    let long = format!("{}.png", "o".repeat(246));
+    for command in ["render", "reference"] {
+        let err = fails_leaving_nothing(
+            &[command, scene, "--width", "32", "--height", "24"],
+            &long,
+            1,
+            "File name too long",
+        );
+        assert!(err.contains(&long), "{command}: names the output: {err}");
+    }
+}

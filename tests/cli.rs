@@ -795,7 +795,7 @@ fn settings_for_probes_cost_nothing_without_probes() {
 }
 
 #[test]
-fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
+fn profile_times_every_face_round_and_the_main_pass_whole_and_writes_json_and_a_trace() {
     let case = Case::new();
     let scene = repo().join("scenes/two_mirrors.toml");
     let (json, trace) = (case.path("p.json"), case.path("p.trace.json"));
@@ -833,7 +833,10 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
     let passes = f0["passes"].as_array().unwrap();
     let kinds = |k: &str| passes.iter().filter(|p| p["kind"] == k).count();
     assert_eq!(kinds("face"), 24, "every face of both probes in both rounds");
-    assert_eq!((kinds("round"), kinds("sky"), kinds("main")), (2, 1, 1));
+    // The main pass is one figure, its sky included: a stamp inside a render
+    // pass cannot split it on a binning rasterizer (a "sky" pass here was the
+    // mutation this catches).
+    assert_eq!((kinds("round"), kinds("sky"), kinds("main")), (2, 0, 1));
     assert!(passes
         .iter()
         .all(|p| p["gpu_ms"].as_f64().is_some_and(|t| t >= 0.0 && t.is_finite())));
@@ -851,8 +854,8 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
         "round 1 {round1} ms < its faces {sum_faces} ms"
     );
     // The passes chain: each face starts where the one before ended, a round
-    // spans its faces, the sky starts where the last round ended, the main
-    // pass where the sky did, and it ends the frame.
+    // spans its faces, the main pass starts where the last round ended, and
+    // it ends the frame.
     let (start, dur) = (
         |p: &serde_json::Value| p["start_ms"].as_f64().unwrap(),
         |p: &serde_json::Value| p["gpu_ms"].as_f64().unwrap(),
@@ -873,14 +876,14 @@ fn profile_times_every_face_round_sky_and_main_and_writes_json_and_a_trace() {
         }
     }
     let find = |n: &str| passes.iter().find(|p| p["name"] == n).unwrap();
-    let (r1, r2, sky, main) = (find("round 1"), find("round 2"), find("sky"), find("main"));
+    let (r1, r2, main) = (find("round 1"), find("round 2"), find("main"));
     assert!(close(start(r1), 0.0) && close(start(r1) + dur(r1), start(r2)));
     let last_face = faces.last().unwrap();
     assert!(
         start(last_face) + dur(last_face) <= start(r2) + dur(r2) + 1e-6,
         "round 2 ends after its last face (its own stamp follows the face's)"
     );
-    assert!(close(start(sky), start(r2) + dur(r2)) && close(start(main), start(sky) + dur(sky)));
+    assert!(close(start(main), start(r2) + dur(r2)));
     assert!(
         close(start(main) + dur(main), f0["gpu_ms"].as_f64().unwrap()),
         "main ends the frame"
@@ -1130,9 +1133,43 @@ fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
     for m in masks {
         assert!(case.path(m).exists(), "{m}");
     }
-    // Each row has an in-mirror error, against its own roughness's reference.
-    let err = |r: &str| of(r)[0]["error"]["psnr_mirror"].as_f64().unwrap();
-    assert!(err("roughness 0.5").is_finite() && err("roughness 0").is_finite());
+    // Each row has an in-mirror error, against its own roughness's reference:
+    // the same sweep in the other order gives every row the same error. A
+    // row scored against the first (or last) reference of the sweep would
+    // change with the order.
+    let err = |j: &serde_json::Value, r: &str| -> f64 {
+        let row = j["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["scene"].as_str().unwrap().ends_with(r) && x["lookup"] == "infinite")
+            .unwrap_or_else(|| panic!("an infinite row at {r}: {j}"));
+        row["error"]["psnr_mirror"].as_f64().unwrap()
+    };
+    let (e0, e5) = (err(&j, "roughness 0"), err(&j, "roughness 0.5"));
+    assert!(e0.is_finite() && e5.is_finite() && (e0 - e5).abs() > 0.1, "{e0} {e5}");
+    let reversed = case.path("reversed.json");
+    let o = small_bench(
+        &scene,
+        &[
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--cube-sizes",
+            "16",
+            "--lookups",
+            "infinite",
+            "--roughness",
+            "0.5,0",
+            "--json",
+            reversed.to_str().unwrap(),
+        ],
+        case.dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let k: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&reversed).unwrap()).unwrap();
+    assert_eq!((err(&k, "roughness 0"), err(&k, "roughness 0.5")), (e0, e5), "{k}");
     for (value, shown) in [("1.5", "1.5"), ("nan", "NaN"), ("-0.1", "-0.1")] {
         let bad = small_bench(&scene, &["--roughness", value], case.dir.path());
         assert_eq!(bad.status.code(), Some(2));

@@ -5,7 +5,7 @@
 
 mod common;
 use ash::vk;
-use common::{device, load, messages_after_drop, orbit, repo, small};
+use common::{device, load, messages_after_drop, orbit, repo, skipped, small};
 use cubeflect::reference::{render_reference_with, Backend};
 use cubeflect::render::{Renderer, FRAMES_IN_FLIGHT};
 use cubeflect::scene::Scene;
@@ -31,6 +31,29 @@ fn the_leak_check_sees_a_handle_never_destroyed() {
             .any(|m| m.contains("VkBuffer") && m.contains("not been destroyed")),
         "no leak reported: {messages:?}"
     );
+}
+
+#[test]
+fn closing_a_device_fails_with_what_the_layer_said_at_its_destruction() {
+    // What every command ends with: a handle left alive is named when the
+    // device is destroyed, and that fails the command like any message.
+    let device = device();
+    let info = vk::SemaphoreCreateInfo::default();
+    // SAFETY: a valid semaphore on a live device, deliberately never destroyed.
+    let _leaked = unsafe { device.raw.create_semaphore(&info, None) }.unwrap();
+    device
+        .check_validation()
+        .unwrap_or_else(|e| panic!("clean before closing: {e}"));
+    match Device::close(device) {
+        Err(Error::Validation(m)) => assert!(
+            m.iter()
+                .any(|m| m.contains("VkSemaphore") && m.contains("not been destroyed")),
+            "{m:?}"
+        ),
+        other => panic!("expected the leak to fail the close, got {other:?}"),
+    }
+    // And a clean device closes cleanly.
+    Device::close(common::device()).unwrap_or_else(|e| panic!("{e}"));
 }
 
 #[test]
@@ -123,9 +146,19 @@ fn a_reference_that_fails_half_way_leaks_nothing() {
     let mut backends = vec![Backend::Compute];
     if info.acceleration_structure && info.ray_query {
         backends.push(Backend::RayQuery);
+    } else {
+        skipped(&format!(
+            "{}: no hardware ray queries, the ray-query backend's allocations are not failed",
+            info.name
+        ));
     }
     if info.acceleration_structure && info.ray_tracing_pipeline {
         backends.push(Backend::RtPipeline);
+    } else {
+        skipped(&format!(
+            "{}: no ray-tracing pipeline, its backend's allocations are not failed",
+            info.name
+        ));
     }
     for backend in backends {
         let device = Device::new(&backend.device_options(true)).unwrap();

@@ -296,11 +296,34 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
         };
         scene_text("closed.toml", &text, &o)
     };
-    let (hybrid, empty) = shade(&room(false), Lookup::Hybrid);
+    let (empty_frame, boxed_frame) = (
+        frame_with(&room(false), Lookup::Hybrid),
+        frame_with(&room(true), Lookup::Hybrid),
+    );
+    let (hybrid, empty) = (empty_frame.image().to_srgb8(), empty_frame.lookups.traced_fraction());
     let (traced, _) = shade(&room(false), Lookup::Trace);
-    let (hybrid_boxed, boxed) = shade(&room(true), Lookup::Hybrid);
+    let (hybrid_boxed, boxed) = (boxed_frame.image().to_srgb8(), boxed_frame.lookups.traced_fraction());
     let (traced_boxed, _) = shade(&room(true), Lookup::Trace);
     let (empty, boxed) = (empty.unwrap(), boxed.unwrap());
+    // Where the traced pixels are, by the test's own geometry: a mirror pixel
+    // whose reflected ray meets a wall at a point the probe centre sees
+    // behind the box cannot be answered by the probe. Catches a hybrid that
+    // traces as many pixels as it should but the wrong ones.
+    let places = hidden_by_the_box(&room(true), &empty_frame, &boxed_frame);
+    // Measured: 9 of 9 surely hidden pixels traced (the box hides little of
+    // the room), and 57 of the 58 pixels the box made traced near it.
+    eprintln!("{places:?}");
+    let (hidden_traced, hidden) = places.hidden;
+    assert!(hidden >= 8, "rays behind the box: {hidden}");
+    assert!(
+        hidden_traced as f64 >= 0.7 * hidden as f64,
+        "of {hidden} mirror pixels whose rays pass behind the box, only {hidden_traced} traced"
+    );
+    let (new_near_box, new) = places.newly_traced;
+    assert!(
+        new > 0 && new_near_box as f64 >= 0.9 * new as f64,
+        "of {new} pixels the box made traced, only {new_near_box} reflect a ray that passes behind or near it"
+    );
     let device = device();
     let mask = render_reference(&device, &room(false), 4).unwrap().mirror_mask();
     let agree = compare(&hybrid, &traced, Some(&mask)).unwrap().psnr;
@@ -327,6 +350,74 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
         boxed > empty + 0.004,
         "the box hides some of the room: {boxed} against {empty}"
     );
+}
+
+/// Where hybrid traced in the closed room with the box, by the test's
+/// geometry (the ball of radius 0.6 at the origin, the box [0.75, 1.25] x
+/// [-0.25, 0.25] x [0.35, 0.85], the walls at x, y = +-2, z = -2 and 4).
+#[derive(Debug)]
+struct TracedPlaces {
+    /// (traced, all) mirror pixels whose reflected ray meets a wall at a
+    /// point the probe centre sees behind the box (shrunk by 0.03: surely).
+    hidden: (usize, usize),
+    /// (near the box, all) pixels traced with the box and not without it:
+    /// near means the reflected ray, or the probe centre's line to where it
+    /// meets a wall, passes within 0.1 of the box.
+    newly_traced: (usize, usize),
+}
+
+fn hidden_by_the_box(
+    scene: &Scene,
+    empty: &cubeflect::render::Frame,
+    boxed: &cubeflect::render::Frame,
+) -> TracedPlaces {
+    let cam = Pinhole::new(scene);
+    let ssaa = scene.render.ssaa as f64;
+    let (centre, half) = (DVec3::new(1.0, 0.0, 0.6), 0.25);
+    let near_box = |o: DVec3, d: DVec3, margin: f64| {
+        let (lo, hi) = (centre - (half + margin), centre + (half + margin));
+        let (a, b) = ((lo - o) / d, (hi - o) / d);
+        let near = a.min(b).max_element().max(0.0);
+        let far = a.max(b).min_element().min(1.0);
+        near <= far
+    };
+    let (room_lo, room_hi) = (DVec3::new(-2.0, -2.0, -2.0), DVec3::new(2.0, 2.0, 4.0));
+    let traced = |f: &cubeflect::render::Frame, i: usize| f.rgba[i * 4 + 3] == 2.0;
+    let mut places = TracedPlaces {
+        hidden: (0, 0),
+        newly_traced: (0, 0),
+    };
+    for sy in 0..boxed.height {
+        for sx in 0..boxed.width {
+            let i = (sy * boxed.width + sx) as usize;
+            let d = cam.ray_through((sx as f64 + 0.5) / ssaa, (sy as f64 + 0.5) / ssaa);
+            // Inside the ball's silhouette (the mesh is a tessellated sphere)
+            // and not behind the box as the camera sees it.
+            let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 0.58) else {
+                continue;
+            };
+            if near_box(cam.eye(), d * t, 0.03) {
+                continue;
+            }
+            let p = cam.eye() + d * t;
+            let r = reflect(d, p.normalize());
+            // Where the reflected ray leaves the room (the box aside).
+            let exit = ((room_hi - p) / r).max((room_lo - p) / r).min_element();
+            let wall = p + r * exit;
+            let direct = near_box(p, r * exit, 0.1);
+            let hidden_surely = !near_box(p, r * exit, 0.03) && near_box(DVec3::ZERO, wall, -0.03);
+            let hidden_maybe = near_box(DVec3::ZERO, wall, 0.1);
+            if hidden_surely {
+                places.hidden.1 += 1;
+                places.hidden.0 += traced(boxed, i) as usize;
+            }
+            if traced(boxed, i) && !traced(empty, i) {
+                places.newly_traced.1 += 1;
+                places.newly_traced.0 += (direct || hidden_maybe) as usize;
+            }
+        }
+    }
+    places
 }
 
 /// Vulkan's cube faces: the direction of face coordinates (u, v) on face f

@@ -294,7 +294,14 @@ fn roughness_0_without_fresnel_written_out_gives_todays_pictures_bit_for_bit() {
     let plain = scene_text("plain.toml", &text(""), &o);
     let explicit = scene_text("explicit.toml", &text(", roughness = 0.0, fresnel = false"), &o);
     let bits = |i: &LinearImage| i.rgb.iter().flat_map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
-    assert_eq!(bits(&render(&plain)), bits(&render(&explicit)), "the rasterizer");
+    // The two pictures are the program's own, so both could be wrong alike:
+    // the perfect mirrors are also pinned by a golden image, at the golden
+    // tests' tolerance (6/255 in at most 0.5% of the pixels). Routing them
+    // through the split sum (the shader's `roughness > 0` as `>= 0`) makes
+    // 454 of the 3072 pixels differ by 203/255 or more: it fails here.
+    let perfect = render(&plain);
+    assert_golden("perfect_mirrors", &perfect, 6, 0.005);
+    assert_eq!(bits(&perfect), bits(&render(&explicit)), "the rasterizer");
     assert_eq!(bits(&trace(&plain, 8)), bits(&trace(&explicit, 8)), "the reference");
     // And the keys are read: a rough mirror changes both pictures.
     let rough = scene_text("rough.toml", &text(", roughness = 0.5"), &o);
@@ -335,14 +342,27 @@ fn albedo_rgb(tables: &[AlbedoTable], mu: f64) -> [f64; 3] {
 fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
     // A constant environment prefilters to itself, so what is left is the
     // DFG table against the test's own integral (the table's 1024 stratified
-    // samples and its bilinear interpolation: within 2% on average).
+    // samples and its bilinear interpolation: within 2% on average). A
+    // constant environment cannot tell the lookups apart: that is
+    // `far_away_...` below, for every lookup. Catches a DFG table indexed by
+    // the wrong angle or roughness, or hybrid tracing where the probe answers.
     let size = 48;
     for lookup in ["infinite", "box", "distance", "hybrid"] {
         for (roughness, fresnel) in [(0.3, false), (0.6, true), (1.0, false), (1.0, true)] {
             let material = format!("tint = [0.9, 0.6, 0.3], roughness = {roughness}, fresnel = {fresnel}");
-            let mut scene = sphere_scene(size, &material);
-            scene.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
-            let image = render(&scene);
+            let scene = sphere_scene(size, &material);
+            let frame = frame_with(&scene, cubeflect::scene::Lookup::parse(lookup).unwrap());
+            let image = frame.image();
+            // Nothing but the sky around the sphere: every probe texel is
+            // infinitely far, so hybrid answers every pixel from the probe (a
+            // hybrid that traced here would hide its lookup behind the trace).
+            if lookup == "hybrid" {
+                assert!(
+                    frame.lookups.mirror_pixels > 0 && frame.lookups.traced_pixels == 0,
+                    "{lookup}, roughness {roughness}: {:?}",
+                    frame.lookups
+                );
+            }
             let alpha = roughness * roughness;
             let tables: Vec<AlbedoTable> = [0.9, 0.6, 0.3]
                 .iter()
@@ -363,7 +383,8 @@ fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
 }
 
 /// A rough sphere alone under the shipped sky: every probe texel is the
-/// environment, infinitely far (the lookup's parallax has nothing to fix).
+/// environment, infinitely far (the lookup's parallax has nothing to fix;
+/// lookup "box" is given a proxy box as far away, 10^4 radii).
 fn sky_sphere(roughness: f64) -> Scene {
     let text = format!(
         r#"
@@ -383,6 +404,7 @@ fn sky_sphere(roughness: f64) -> Scene {
         name = "ball"
         mesh = "sphere"
         material = {{ kind = "mirror", tint = [0.95, 0.95, 0.95], roughness = {roughness} }}
+        probe = {{ box_min = [-1e4, -1e4, -1e4], box_max = [1e4, 1e4, 1e4] }}
     "#
     );
     let path = repo().join("scenes/sky_sphere.toml");
@@ -412,21 +434,38 @@ fn psnr_where(a: &LinearImage, b: &LinearImage, mask: impl Fn(u32, u32) -> bool)
 fn far_away_the_prefiltered_lookup_converges_to_the_reference() {
     // The infinite-distance case: only the filtering approximation is left
     // (the split sum's N = V = R lobe, the banded levels, 32 samples a
-    // texel), against 1024 spp of the exact GGX integral. Measured on
-    // lavapipe: 35.8 dB inside the mirror at roughness 0.3 and 0.6; the bar
-    // is 33 dB.
+    // texel), against 1024 spp of the exact GGX integral, with every lookup
+    // (under the sky they all see the same probe). Measured on lavapipe:
+    // 35.8 dB inside the mirror at roughness 0.3 and 0.6; the bar is 33 dB.
+    // And a bracket: the render at roughness r is closer to the reference at
+    // r than to the references at r - 0.15 and r + 0.15. Catches a band
+    // mapping that lands between sharp and right (which passes the 3 dB
+    // margin over the sharp mirror) or blurs too much.
+    let cam = Pinhole::new(&sky_sphere(0.3));
+    let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
     for roughness in [0.3, 0.6] {
-        let scene = sky_sphere(roughness);
-        let raster = render(&scene);
-        let reference = trace(&scene, 1024);
-        let cam = Pinhole::new(&scene);
-        let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
-        let db = psnr_where(&raster, &reference, inside);
-        eprintln!("roughness {roughness}: {db:.2} dB inside the mirror");
-        assert!(db > 33.0, "roughness {roughness}: {db:.2} dB");
+        let reference = trace(&sky_sphere(roughness), 1024);
+        let lower = trace(&sky_sphere(roughness - 0.15), 1024);
+        let upper = trace(&sky_sphere(roughness + 0.15), 1024);
+        for lookup in ["infinite", "box", "distance", "hybrid"] {
+            let mut scene = sky_sphere(roughness);
+            scene.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
+            let raster = render(&scene);
+            let db = psnr_where(&raster, &reference, inside);
+            let (lo, hi) = (psnr_where(&raster, &lower, inside), psnr_where(&raster, &upper, inside));
+            eprintln!(
+                "{lookup}, roughness {roughness}: {db:.2} dB inside the mirror; against r - 0.15 {lo:.2}, r + 0.15 {hi:.2}"
+            );
+            assert!(db > 33.0, "{lookup}, roughness {roughness}: {db:.2} dB");
+            assert!(
+                db > lo && db > hi,
+                "{lookup}, roughness {roughness}: {db:.2} dB, but {lo:.2} against r - 0.15 and {hi:.2} against r + 0.15"
+            );
+        }
         // And the blur is what makes it: the same sphere as a perfect mirror
         // against this reference is much further off.
         let sharp = render(&sky_sphere(0.0));
+        let db = psnr_where(&render(&sky_sphere(roughness)), &reference, inside);
         let sharp_db = psnr_where(&sharp, &reference, inside);
         assert!(
             sharp_db + 3.0 < db,
@@ -457,16 +496,11 @@ fn a_probe_that_is_not_rendered_is_not_filtered_again() {
     // The passes are listed from timestamps: whether the device has them
     // decides, not whether the list came back empty.
     if device.info.timestamp_valid_bits == 0 {
-        writeln_skip("the device has no timestamps: the passes are not listed");
+        skipped("the device has no timestamps: the passes are not listed");
         return;
     }
     assert_eq!(prefilters(&first), 1, "frame 0 filters the probe it renders");
     assert_eq!(prefilters(&second), 0, "frame 1 filters nothing");
-}
-
-fn writeln_skip(why: &str) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
 }
 
 #[test]
@@ -498,8 +532,55 @@ fn several_rough_per_face_probes_are_each_filtered_every_round_and_timed() {
         .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
         .max();
     assert!(worst.unwrap_or(0) <= 1, "per-face against multiview: {worst:?}");
+    // Both strategies could be wrong alike (round 2 filtering into the slot
+    // round 1 left, so that the rough mirrors sample a black probe): each
+    // rough sphere's mean colour against the reference at two bounces.
+    let image = frame.image();
+    let reference = trace(&scene, 64);
+    let cam = Pinhole::new(&scene);
+    // What stands between the camera and the spheres: nothing is judged behind it.
+    let occluders = [
+        (DVec3::new(2.0, 0.5, 2.2), 0.5),
+        (DVec3::new(0.0, 0.35, 2.6), 0.35),
+        (DVec3::new(-2.0, 0.5, 2.2), 0.5 * 3f64.sqrt()),
+    ];
+    for (x0, r) in [(-1.0, "0.2"), (1.0, "0.4"), (3.0, "0.6")] {
+        let centre = DVec3::new(x0, 0.8, 0.0);
+        let (mut got, mut want, mut n) = (0.0, 0.0, 0);
+        for y in 0..image.height {
+            for x in 0..image.width {
+                let d = cam.ray(x, y);
+                let Some(t) = hit_sphere(cam.eye(), d, centre, 0.8 * 0.9) else {
+                    continue;
+                };
+                if occluders
+                    .iter()
+                    .any(|&(c, rad)| hit_sphere(cam.eye(), d, c, rad).is_some_and(|u| u < t))
+                {
+                    continue;
+                }
+                let (p, q) = (image.pixel(x, y), reference.pixel(x, y));
+                got += (p[0] + p[1] + p[2]) as f64;
+                want += (q[0] + q[1] + q[2]) as f64;
+                n += 1;
+            }
+        }
+        let off = (got - want).abs() / want;
+        eprintln!(
+            "roughness {r}: mean {:.4} against the reference's {:.4} over {n} pixels",
+            got / n as f64,
+            want / n as f64
+        );
+        assert!(n > 30, "roughness {r}: {n} pixels");
+        assert!(
+            off < 0.1,
+            "roughness {r}: mean {:.4} against the reference's {:.4}",
+            got / n as f64,
+            want / n as f64
+        );
+    }
     if device.info.timestamp_valid_bits == 0 {
-        writeln_skip("the device has no timestamps: the passes are not listed");
+        skipped("the device has no timestamps: the passes are not listed");
         return;
     }
     let names: Vec<&str> = frame

@@ -3,7 +3,7 @@
 //! work; still probes are rendered once; many reflectors render.
 
 mod common;
-use common::{device, load, max_difference, repo, scene_text, small};
+use common::{device, load, max_difference, repo, scene_text, skipped, small};
 use cubeflect::output::LinearImage;
 use cubeflect::render::{Frame, Renderer};
 use cubeflect::scene::{Orbit, Scene};
@@ -155,9 +155,13 @@ fn a_moving_object_re_renders_only_the_probe_faces_it_meets() {
     // Every strategy: each must leave the faces it does not render as they
     // were (a layered pass over some faces once cleared the others).
     let info = device().info.clone();
-    let strategies = cubeflect::scene::Strategy::ALL
-        .into_iter()
-        .filter(|&s| cubeflect::render::limits::strategy_unsupported(&info, s).is_none());
+    let strategies = cubeflect::scene::Strategy::ALL.into_iter().filter(|&s| {
+        let refusal = cubeflect::render::limits::strategy_unsupported(&info, s);
+        if let Some(why) = &refusal {
+            skipped(&format!("{s:?}: {why}"));
+        }
+        refusal.is_none()
+    });
     for (strategy, bounces) in strategies.flat_map(|s| [(s, 1), (s, 2)]) {
         let o = cubeflect::scene::RenderOverrides {
             bounces: Some(bounces),

@@ -202,6 +202,22 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
          f 1//1 2//1 3//1\nf 1//2 1//2 2//2\nf 1//2 2//2 4//2\nf 1//1 2//2 3//1\n",
     )
     .unwrap();
+    // A mirror covering one pixel: centred on the ray through pixel (32, 24),
+    // 26 units out, with a radius of 0.6 of a pixel there (the next pixel
+    // centres are a whole pixel away).
+    let one_pixel = {
+        let camera = look([0.0, 0.0, 6.0], [0.0, 0.0, 0.0]);
+        let plain = scene_text("awkward.toml", &awkward(&camera, "", 2), &Default::default());
+        let cam = Pinhole::new(&plain);
+        let (d, distance) = (cam.ray(32, 24), 26.0);
+        let pixel = cam.ray(33, 24).angle_between(d);
+        let centre = cam.eye() + d * distance;
+        awkward(
+            &camera,
+            &mirror("sphere", centre.to_array(), 0.6 * pixel * distance, ""),
+            2,
+        )
+    };
     let cases = [
         (
             "two mirrors nearly touching",
@@ -223,14 +239,7 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
                 2,
             ),
         ),
-        (
-            "a mirror one pixel wide",
-            awkward(
-                &look([0.0, 0.0, 6.0], [0.0, 0.0, 0.0]),
-                &mirror("sphere", [0.0, 0.0, -20.0], 0.05, ""),
-                2,
-            ),
-        ),
+        ("a mirror one pixel wide", one_pixel),
         (
             "a mirror filling the view",
             awkward(
@@ -295,10 +304,28 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
             device
                 .check_validation()
                 .unwrap_or_else(|e| panic!("{what}, {lookup:?}: {e}"));
+            // Checked here too, not only by `render`: every value of the
+            // frame (colour, and the lookup flags in alpha) is finite.
+            if let Some(i) = frame.rgba.iter().position(|v| !v.is_finite()) {
+                panic!(
+                    "{what}, {lookup:?}: value {} of pixel {} is {}",
+                    i % 4,
+                    i / 4,
+                    frame.rgba[i]
+                );
+            }
             assert!(
-                frame.lookups.mirror_pixels > 0 || what.contains("one pixel"),
-                "{what}: the mirror is in view"
+                frame.lookups.mirror_pixels > 0,
+                "{what}, {lookup:?}: the mirror is in view"
             );
+            if what.contains("one pixel") {
+                let ssaa = scene.render.ssaa as usize;
+                assert!(
+                    frame.lookups.mirror_pixels <= 4 * ssaa * ssaa,
+                    "{what}: {} mirror pixels",
+                    frame.lookups.mirror_pixels
+                );
+            }
         }
     }
 }

@@ -797,12 +797,79 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
         u.contains("skipping on") && u.contains("update always") && u.contains("faces 12 rendered, 0 skipped"),
         "{u}"
     );
-    // Then every 4 frames: the probes render 4 frames after they last did
-    // (at frame 5), and the title at frame 8 shows frame 6, which skips.
-    let every = two_mirrors_session(&x, dir.path(), "1 key u\n2 key u\n8 quit\n", &[]);
+    // Then every 4 frames: the probes render on frames 5 and 9 and skip
+    // between. The title when quitting at frame q shows frame q - 2 (two in
+    // flight), so quitting at 7, 9 and 11 shows frames 5, 7 and 9. Catches a
+    // mode that never renders again, or renders every frame.
+    for (quit, faces) in [
+        (7, "faces 12 rendered, 0 skipped"),
+        (9, "faces 0 rendered, 12 skipped"),
+        (11, "faces 12 rendered, 0 skipped"),
+    ] {
+        let script = format!("1 key u\n2 key u\n{quit} quit\n");
+        let every = two_mirrors_session(&x, dir.path(), &script, &[]);
+        assert!(
+            every.contains("update every 4") && every.contains(faces),
+            "quitting at frame {quit}: {faces} expected in {every}"
+        );
+    }
+}
+
+/// The number in `title` right after `key`.
+fn number_after(title: &str, key: &str) -> f64 {
+    let at = title.find(key).unwrap_or_else(|| panic!("{key:?} in {title}")) + key.len();
+    let digits: String = title[at..]
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.')
+        .collect();
+    digits
+        .parse()
+        .unwrap_or_else(|_| panic!("a number after {key:?} in {title}"))
+}
+
+#[test]
+fn the_fps_in_the_title_follows_the_test_s_wall_clock() {
+    // Sessions that differ only in their frame count: the difference of their
+    // wall times over the difference of their frames is what a frame takes by
+    // the test's own clock (start-up and shut-down cancel out; the least of
+    // two runs each keeps out a stall of the machine). The title's FPS (its
+    // last 30 frames) must agree within 12%. Measured: 17.57 ms by the wall
+    // clock, 17.61 by the title, whose GPU time was 14.91 ms: catches an FPS
+    // taken from the GPU time (18% off) or the CPU time instead of from the
+    // presents.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("scenes/two_mirrors.toml");
+    let timed = |frames: u32| {
+        let n = frames.to_string();
+        let args = [
+            scene.to_str().unwrap(),
+            "--size",
+            "160x120",
+            "--no-overlay",
+            "--frames",
+            &n,
+        ];
+        let runs: Vec<(f64, String)> = (0..2)
+            .map(|_| {
+                let start = Instant::now();
+                let o = x.view(&args, dir.path());
+                (
+                    start.elapsed().as_secs_f64(),
+                    String::from_utf8_lossy(&o.stdout).into_owned(),
+                )
+            })
+            .collect();
+        runs.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
+    };
+    let (short, _) = timed(10);
+    let (long, title) = timed(130);
+    let wall_ms = (long - short) * 1e3 / 120.0;
+    let shown_ms = 1e3 / number_after(&title, "view two_mirrors.toml: ");
+    eprintln!("a frame by the wall clock {wall_ms:.2} ms, by the title {shown_ms:.2} ms: {title}");
     assert!(
-        every.contains("update every 4") && every.contains("faces 0 rendered, 12 skipped"),
-        "{every}"
+        shown_ms < 1.12 * wall_ms && wall_ms < 1.12 * shown_ms,
+        "the title says {shown_ms:.2} ms a frame, the wall clock {wall_ms:.2} ms: {title}"
     );
 }
 
@@ -811,16 +878,7 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
 /// frame's (within 20%: the frame also holds its barriers), and the FPS is
 /// 1000 over the frame time.
 fn check_figures(title: &str) {
-    let number_after = |key: &str| -> f64 {
-        let at = title.find(key).unwrap_or_else(|| panic!("{key:?} in {title}")) + key.len();
-        let digits: String = title[at..]
-            .chars()
-            .take_while(|c| c.is_ascii_digit() || *c == '.')
-            .collect();
-        digits
-            .parse()
-            .unwrap_or_else(|_| panic!("a number after {key:?} in {title}"))
-    };
+    let number_after = |key: &str| number_after(title, key);
     let (gpu, probes, main) = (number_after("gpu "), number_after("probes "), number_after("main "));
     assert!(probes > 0.0 && main > 0.0, "{title}");
     assert!(

@@ -239,6 +239,17 @@ impl DistancePyramid {
         cmd.end_label();
     }
 
+    /// Per-face probes: after a face's conversion, before the next face's
+    /// pass. Its mirrors sample the distances (the round before's slot) through
+    /// a view of every layer, so their reads must follow this compute write
+    /// even where the texels differ. Fragment reads only: not a full flush.
+    pub fn before_next_face(&self, cmd: &Cmd<'_>) {
+        cmd.memory_barrier(
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+            (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ),
+        );
+    }
+
     /// Builds the levels above `level` for the six faces of `cube`, and makes
     /// them visible to the mirror shaders that follow.
     pub fn build_pyramid(&self, cmd: &Cmd<'_>, cube: u32, level: u32) {

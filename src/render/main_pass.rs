@@ -90,7 +90,7 @@ impl MainTarget {
     }
 
     /// Records the main view and the copy of its colour into `readback`,
-    /// timing the sky and the rest as two passes.
+    /// timed as one pass (sky, meshes and the copy).
     pub fn record(
         &self,
         cmd: &Cmd<'_>,
@@ -107,13 +107,11 @@ impl MainTarget {
             area: None,
         };
         let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
+        // One figure for the whole pass, its sky included: a timestamp
+        // inside a render pass cannot split it on a binning rasterizer such
+        // as lavapipe, which draws everything when the pass ends.
         let start = stamper.last();
-        let sky_end = std::cell::Cell::new(start);
-        let after_sky = || {
-            stamper.pass(cmd, "sky".into(), PassKind::Sky, start);
-            sky_end.set(stamper.last());
-        };
-        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE, Some(&after_sky));
+        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE);
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL (or, sampled,
         // SHADER_READ_ONLY_OPTIMAL), its writes made visible to transfers and
         // fragment shaders by the pass's outgoing dependency.
@@ -121,7 +119,7 @@ impl MainTarget {
             cmd.copy_image_to_buffer(&self.color, 0..1, readback);
             cmd.host_read_barrier();
         }
-        stamper.pass(cmd, "main".into(), PassKind::Main, sky_end.get());
+        stamper.pass(cmd, "main".into(), PassKind::Main, start);
     }
 }
 

@@ -111,7 +111,7 @@ pub struct FrameTiming {
     /// GPU time of the main pass (its sky included).
     pub main_gpu_ms: Option<f64>,
     /// Every timed pass in recording order: probe faces (or probe passes),
-    /// rounds, the sky and the main pass.
+    /// rounds and the main pass (one figure, its sky included).
     pub passes: Vec<PassTiming>,
     /// CPU time to plan the frame and record its commands.
     pub cpu_ms: f64,
@@ -501,7 +501,7 @@ impl Renderer {
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
             let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
             // One stamp before the frame, one after each probe face, each
-            // round, the sky and the main pass; `converge` adds one before
+            // round and the main pass, and one to spare; `converge` adds one before
             // each of its submissions; each round may prefilter every probe
             // (rough mirrors), one stamp each.
             let stamps = 1 + plan.planned_rounds as u32 * (2 + 7 * plan.probes.len() as u32) + 3;
@@ -855,7 +855,7 @@ impl Renderer {
             timing.passes = pass_timings(&p.passes, &ns);
             let of = |kind: PassKind| timing.passes.iter().filter(move |t| t.kind == kind).map(|t| t.gpu_ms);
             timing.round_gpu_ms = of(PassKind::Round).collect();
-            timing.main_gpu_ms = Some(of(PassKind::Sky).chain(of(PassKind::Main)).sum());
+            timing.main_gpu_ms = Some(of(PassKind::Main).sum());
             timing.gpu_ms = if p.gpu_sums_passes {
                 Some(timing.round_gpu_ms.iter().sum::<f64>() + timing.main_gpu_ms.unwrap_or(0.0))
             } else {
@@ -1000,6 +1000,14 @@ impl Renderer {
     /// moved (the benchmark times frames of a moving scene this way).
     pub fn forget_probes(&mut self) {
         self.history = None;
+    }
+
+    /// Test only: leaves out one barrier (between a per-face probe's distance
+    /// conversion and its next face's pass, lookup "hybrid"), so that a test can
+    /// show that synchronization validation reports the hazard.
+    #[doc(hidden)]
+    pub fn drop_barrier_for_test(&mut self) {
+        self.probes.drop_distance_barrier = true;
     }
 
     /// The strategy probes are rendered with (after any fallback).

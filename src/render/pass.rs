@@ -138,7 +138,6 @@ pub fn record_view(
     view_index: u32,
     calls: &[(DrawCall, Range<u32>)],
     sky_instances: &[Range<u32>],
-    after_sky: Option<&dyn Fn()>,
 ) {
     cmd.begin_label(target.name);
     let clear = [
@@ -174,11 +173,13 @@ pub fn record_view(
     for instances in sky_instances {
         cmd.draw(3, instances.clone());
     }
-    if let Some(f) = after_sky {
-        f();
+    // Nothing to draw (a probe that sees only the sky): bind nothing either.
+    // Vertex buffers bound and never used warn under best practices at the
+    // next draw without them (the next pass's sky).
+    if !calls.is_empty() {
+        cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
+        cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
     }
-    cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
-    cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
     for (call, instances) in calls {
         let m = inputs.meshes.ranges[call.mesh];
         push(call.draw_index);

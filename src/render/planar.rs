@@ -262,7 +262,7 @@ impl PlanarTargets {
         };
         let calls: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
         let start = stamper.last();
-        record_view(cmd, &target, inputs, view, &calls, &SKY_ONCE, None);
+        record_view(cmd, &target, inputs, view, &calls, &SKY_ONCE);
         stamper.pass(cmd, label, PassKind::Planar, start);
     }
 }

@@ -76,6 +76,9 @@ pub struct ProbeTargets {
     /// (made when a frame first needs them: render passes of different view
     /// masks are not compatible, so each has its own framebuffers).
     narrowed: HashMap<u8, NarrowedPass>,
+    /// Test only: leave out the barrier between a per-face conversion and the
+    /// next face's pass, so that a test can show hazard tracking catches it.
+    pub drop_distance_barrier: bool,
 }
 
 /// A multiview render pass over some faces, and per mip level its
@@ -180,6 +183,7 @@ impl ProbeTargets {
             array,
             placeholder,
             narrowed: HashMap::new(),
+            drop_distance_barrier: false,
         })
     }
 
@@ -322,7 +326,7 @@ impl ProbeTargets {
                 area: None,
             };
             let start = stamper.last();
-            record_view(cmd, &target, inputs, first, calls, sky, None);
+            record_view(cmd, &target, inputs, first, calls, sky);
             let kind = if self.strategy == Strategy::PerFace {
                 PassKind::Face
             } else {
@@ -343,6 +347,9 @@ impl ProbeTargets {
                     view(&label, fb, first_view + f as u32, &face, &SKY_ONCE);
                     // The next face's pass reuses the depth image.
                     distances(1 << f, |_| 0);
+                    if let (Some(d), false) = (&array.distances, self.drop_distance_barrier) {
+                        d.before_next_face(cmd);
+                    }
                 }
             }
             // The vertex shader adds the face to the view index (gl_ViewIndex,
@@ -367,7 +374,7 @@ impl ProbeTargets {
                             flip_y: false,
                             area: None,
                         };
-                        record_view(cmd, &target, inputs, first_view, &all, &SKY_ONCE, None);
+                        record_view(cmd, &target, inputs, first_view, &all, &SKY_ONCE);
                         stamper.pass(cmd, label.clone(), PassKind::Probe, start);
                     }
                     _ => view(&label, &fbs[0], first_view, &all, &SKY_ONCE),

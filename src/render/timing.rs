@@ -1,6 +1,6 @@
 //! Naming GPU time: the frame records a timestamp after every pass it wants
 //! timed (each probe face with per-face rendering, each probe pass otherwise,
-//! each bounce round, the main pass's sky and the main pass), and each named
+//! each bounce round, the main pass as a whole), and each named
 //! pass is the time between two of them.
 
 use crate::vk::timing::Timestamps;
@@ -18,9 +18,9 @@ pub enum PassKind {
     Planar,
     /// A bounce round: every probe render in it.
     Round,
-    /// The environment behind the main view.
-    Sky,
-    /// The main view's meshes (and its read-back copy).
+    /// The main view: its sky, its meshes and its read-back copy, as one
+    /// figure (a timestamp inside a render pass cannot split it on a binning
+    /// rasterizer).
     Main,
     /// A rough mirror's probe filtered into its roughness bands.
     Prefilter,
@@ -33,7 +33,6 @@ impl PassKind {
             PassKind::Probe => "probe",
             PassKind::Planar => "planar",
             PassKind::Round => "round",
-            PassKind::Sky => "sky",
             PassKind::Main => "main",
             PassKind::Prefilter => "prefilter",
         }

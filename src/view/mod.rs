@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::render::{Frame, Output, Renderer, FRAMES_IN_FLIGHT};
 use crate::scene::{Lookup, RenderSettings, Scene, Strategy, UpdateMode, MAX_BOUNCES};
 use crate::vk::swapchain::{Surface, Swapchain, SwapchainDesc};
-use crate::vk::{Device, DeviceOptions, Serial, SubmitSync};
+use crate::vk::{Device, DeviceOptions, HandleKind, Serial, SubmitSync};
 use crate::Job;
 use ash::vk;
 use controls::{Action, Button, Controls, Input, Key, Pose};
@@ -148,7 +148,7 @@ pub fn run(job: &Job, options: &ViewOptions) -> Result<ViewReport> {
     };
     let device = live.device.clone();
     drop(live);
-    device.check_validation()?;
+    Device::close(device)?;
     let mut sorted = app.all_frame_ms.clone();
     sorted.sort_by(f64::total_cmp);
     Ok(ViewReport {
@@ -196,6 +196,7 @@ impl Drop for Live {
             // SAFETY: the GPU is idle; no submission waits on it any more.
             unsafe { self.device.raw.destroy_semaphore(s, None) };
         }
+        self.device.census.destroyed(HandleKind::Semaphore, self.acquired.len());
     }
 }
 
@@ -445,6 +446,7 @@ impl App<'_> {
             .map(|i| {
                 // SAFETY: a plain create on a live device; destroyed in Live::drop.
                 let s = unsafe { device.raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
+                device.census.created(HandleKind::Semaphore, 1);
                 device.set_name(s, &format!("frame slot {i} image acquired"));
                 Ok(s)
             })

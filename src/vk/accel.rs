@@ -2,6 +2,7 @@
 //! non-indexed triangles (primitive i is corners 3i..3i+2, so the index a ray
 //! reports is the caller's triangle index) under a one-instance top level.
 
+use super::census::HandleKind;
 use super::command::Cmd;
 use super::deletion::Retired;
 use super::{Buffer, Device};
@@ -153,6 +154,7 @@ fn build_one(
         .ty(ty);
     // SAFETY: the store buffer is alive and large enough.
     let raw = unsafe { ext.create_acceleration_structure(&create, None) }?;
+    device.census.created(HandleKind::AccelerationStructure, 1);
     device.set_name(raw, name);
     // Owned at once: a failure below retires it.
     let accel = AccelerationStructure {

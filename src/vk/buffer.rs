@@ -1,6 +1,7 @@
 //! Buffers with their memory. Dropping one retires it to the deletion queue,
 //! so it may be dropped while a submission that reads it still runs.
 
+use super::census::HandleKind;
 use super::deletion::Retired;
 use super::Device;
 use crate::error::Result;
@@ -31,6 +32,7 @@ impl Buffer {
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_buffer(&info, None) }?;
+        device.census.created(HandleKind::Buffer, 1);
         // Owned at once: an error below retires the handle through Drop.
         let mut buffer = Buffer {
             raw,

@@ -4,6 +4,7 @@
 //! kajiya's scheme). Frames can therefore overlap without anyone waiting for
 //! the GPU before dropping a resource.
 
+use super::census::HandleKind;
 use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 
@@ -27,6 +28,28 @@ pub enum Retired {
     CommandBuffer(vk::CommandBuffer),
 }
 
+impl Retired {
+    /// The handles destroying it destroys, by kind (for the census).
+    pub fn kinds(&self) -> Vec<(HandleKind, usize)> {
+        let one = |k| vec![(k, 1)];
+        match self {
+            Retired::Buffer(..) => one(HandleKind::Buffer),
+            Retired::Image(_, views, _) => vec![(HandleKind::Image, 1), (HandleKind::ImageView, views.len())],
+            Retired::Sampler(_) => one(HandleKind::Sampler),
+            Retired::ShaderModule(_) => one(HandleKind::ShaderModule),
+            Retired::RenderPass(_) => one(HandleKind::RenderPass),
+            Retired::Framebuffer(_) => one(HandleKind::Framebuffer),
+            Retired::Pipeline(_) => one(HandleKind::Pipeline),
+            Retired::PipelineLayout(_) => one(HandleKind::PipelineLayout),
+            Retired::DescriptorSetLayout(_) => one(HandleKind::DescriptorSetLayout),
+            Retired::DescriptorPool(_) => one(HandleKind::DescriptorPool),
+            Retired::QueryPool(_) => one(HandleKind::QueryPool),
+            Retired::AccelerationStructure(_) => one(HandleKind::AccelerationStructure),
+            Retired::CommandBuffer(_) => one(HandleKind::CommandBuffer),
+        }
+    }
+}
+
 /// Retired objects in the order they were retired, each with the serial of the
 /// last submission made before it was retired.
 #[derive(Default)]
@@ -46,6 +69,22 @@ impl DeletionQueue {
             .partition(|(serial, _)| *serial <= completed);
         self.entries = waiting;
         done.into_iter().map(|(_, r)| r).collect()
+    }
+
+    /// The handles waiting, by kind.
+    pub fn handles(&self) -> Vec<(HandleKind, i64)> {
+        HandleKind::ALL
+            .iter()
+            .map(|&k| {
+                let n = self
+                    .entries
+                    .iter()
+                    .flat_map(|(_, r)| r.kinds())
+                    .filter(|&(q, _)| q == k)
+                    .map(|(_, n)| n as i64);
+                (k, n.sum())
+            })
+            .collect()
     }
 
     pub fn len(&self) -> usize {

@@ -2,6 +2,7 @@
 //! writer for sets. Binding numbers and shapes are the callers'; this module
 //! only turns them into Vulkan objects.
 
+use super::census::HandleKind;
 use super::deletion::Retired;
 use super::image::Sampler;
 use super::{Buffer, Device};
@@ -55,6 +56,7 @@ impl DescriptorSetLayout {
                 None,
             )
         }?;
+        device.census.created(HandleKind::DescriptorSetLayout, 1);
         device.set_name(raw, name);
         Ok(DescriptorSetLayout {
             raw,
@@ -118,6 +120,7 @@ impl DescriptorPool {
                 None,
             )
         }?;
+        device.census.created(HandleKind::DescriptorPool, 1);
         device.set_name(raw, name);
         // Owned at once: a failed allocation below retires the pool.
         let pool = DescriptorPool {

@@ -3,6 +3,7 @@
 //! resource, so it is dropped last: it waits for idle, destroys what was
 //! retired, drops the allocator, then the device, then the instance.
 
+use super::census::{Census, HandleKind};
 use super::command::Cmd;
 use super::deletion::{DeletionQueue, Retired};
 use super::info::{pick_physical_device, query_info, DeviceInfo};
@@ -92,6 +93,8 @@ pub struct Device {
     deletions: Mutex<DeletionQueue>,
     /// Allocations left before one is made to fail (tests; u64::MAX: never).
     allocation_budget: AtomicU64,
+    /// Live handles by kind (the wrappers count what they create).
+    pub(crate) census: Census,
     // Declared last: dropped after Device::drop has destroyed every child.
     pub raw: LogicalDevice,
     pub instance: Instance,
@@ -141,6 +144,7 @@ impl Device {
             submitted: Mutex::new(0),
             deletions: Mutex::new(DeletionQueue::default()),
             allocation_budget: AtomicU64::new(u64::MAX),
+            census: Census::default(),
             raw,
             instance,
         };
@@ -157,6 +161,7 @@ impl Device {
                 .raw
                 .create_semaphore(&vk::SemaphoreCreateInfo::default().push_next(&mut timeline_type), None)
         }?;
+        device.census.created(HandleKind::Semaphore, 1);
         device.set_name(device.timeline, "submission timeline");
         device.check_validation()?;
         Ok(Arc::new(device))
@@ -169,6 +174,29 @@ impl Device {
             Ok(())
         } else {
             Err(Error::Validation(std::mem::take(&mut *m)))
+        }
+    }
+
+    /// Destroys the device, which must be the last reference (every resource
+    /// made from it dropped before), and fails with whatever validation said up
+    /// to and including its destruction: there the layer names every object
+    /// left alive. A command's last step before it writes its output.
+    pub fn close(device: Arc<Device>) -> Result<()> {
+        let sink = device.validation_sink();
+        let others = Arc::strong_count(&device) - 1;
+        drop(device);
+        let mut messages = std::mem::take(&mut *lock(&sink));
+        if others > 0 {
+            // An invariant of the callers, not a user's error; reported like a
+            // leak, since the device's own leak check cannot run yet.
+            messages.push(format!(
+                "the device was closed while {others} other reference(s) to it were alive"
+            ));
+        }
+        if messages.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Validation(messages))
         }
     }
 
@@ -234,6 +262,18 @@ impl Device {
         self.allocation_budget.store(n, Ordering::Relaxed);
     }
 
+    /// Live Vulkan handles by kind, as the wrappers counted them (created
+    /// minus destroyed; retired objects count until they are destroyed).
+    pub fn live_handles(&self) -> Vec<(HandleKind, i64)> {
+        self.census.snapshot()
+    }
+
+    /// Handles retired and waiting in the deletion queue, by kind (counted
+    /// in `live_handles` until the GPU is done with them).
+    pub fn retired_handles(&self) -> Vec<(HandleKind, i64)> {
+        lock(&self.deletions).handles()
+    }
+
     /// How many allocations are live (for leak checks).
     pub fn live_allocations(&self) -> usize {
         lock(&self.allocator).generate_report().allocations.len()
@@ -279,6 +319,9 @@ impl Device {
     }
 
     fn destroy(&self, object: Retired) {
+        for (kind, n) in object.kinds() {
+            self.census.destroyed(kind, n);
+        }
         let d = &self.raw;
         // SAFETY: the object's owner is gone and the GPU has finished every
         // submission that could use it (the deletion queue's contract).
@@ -344,7 +387,9 @@ impl Device {
                 .level(vk::CommandBufferLevel::PRIMARY)
                 .command_buffer_count(1);
             // SAFETY: the pool is locked; one primary buffer from it.
-            unsafe { self.raw.allocate_command_buffers(&alloc) }?[0]
+            let cmd = unsafe { self.raw.allocate_command_buffers(&alloc) }?[0];
+            self.census.created(HandleKind::CommandBuffer, 1);
+            cmd
         };
         self.set_name(cmd, name);
         let recorded: Result<T> = (|| {
@@ -366,6 +411,7 @@ impl Device {
                 // Never submitted: nothing on the GPU uses it.
                 // SAFETY: the buffer is not pending; the pool is locked.
                 unsafe { self.raw.free_command_buffers(*lock(&self.command_pool), &[cmd]) };
+                self.census.destroyed(HandleKind::CommandBuffer, 1);
                 return Err(e);
             }
         };
@@ -380,15 +426,17 @@ impl Device {
             let (waits, stages): (Vec<_>, Vec<_>) = sync.wait.iter().copied().unzip();
             let wait_values = vec![0; waits.len()];
             let cmds = [cmd];
-            let mut timeline = vk::TimelineSemaphoreSubmitInfo::default()
-                .signal_semaphore_values(&values)
-                .wait_semaphore_values(&wait_values);
-            let submit = vk::SubmitInfo::default()
+            let mut timeline = vk::TimelineSemaphoreSubmitInfo::default().signal_semaphore_values(&values);
+            let mut submit = vk::SubmitInfo::default()
                 .command_buffers(&cmds)
-                .wait_semaphores(&waits)
-                .wait_dst_stage_mask(&stages)
-                .signal_semaphores(&semaphores)
-                .push_next(&mut timeline);
+                .signal_semaphores(&semaphores);
+            // Set only when there are waits: best practices flags a wait
+            // pointer beside a count of 0 (what an empty slice gives).
+            if !waits.is_empty() {
+                timeline = timeline.wait_semaphore_values(&wait_values);
+                submit = submit.wait_semaphores(&waits).wait_dst_stage_mask(&stages);
+            }
+            let submit = submit.push_next(&mut timeline);
             // SAFETY: the queue is guarded by `submitted`'s lock; the command
             // buffer is fully recorded.
             if let Err(e) = unsafe { self.raw.queue_submit(self.queue, &[submit], vk::Fence::null()) } {
@@ -398,6 +446,7 @@ impl Device {
                 let _ = unsafe { self.raw.device_wait_idle() };
                 // SAFETY: the buffer is not pending after idle.
                 unsafe { self.raw.free_command_buffers(*lock(&self.command_pool), &[cmd]) };
+                self.census.destroyed(HandleKind::CommandBuffer, 1);
                 return Err(e.into());
             }
             *submitted = serial;

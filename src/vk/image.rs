@@ -1,6 +1,7 @@
 //! Images (2D, cube, layered) with their memory and views, sampled textures,
 //! and samplers. Dropping one retires it to the deletion queue.
 
+use super::census::HandleKind;
 use super::deletion::Retired;
 use super::Device;
 use crate::error::Result;
@@ -99,6 +100,7 @@ impl Image {
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_image(&info, None) }?;
+        device.census.created(HandleKind::Image, 1);
         // Owned at once: an error below retires the handle through Drop.
         let mut image = Image {
             raw,
@@ -157,6 +159,7 @@ impl Image {
             });
         // SAFETY: a view of this live image's own subresources.
         let view = unsafe { self.device.raw.create_image_view(&info, None) }?;
+        self.device.census.created(HandleKind::ImageView, 1);
         self.device.set_name(view, name);
         self.views.push(view);
         Ok(view)
@@ -273,6 +276,7 @@ impl Sampler {
     pub fn from_info(device: &Arc<Device>, name: &str, info: &vk::SamplerCreateInfo<'_>) -> Result<Sampler> {
         // SAFETY: a valid create info on a live device.
         let raw = unsafe { device.raw.create_sampler(info, None) }?;
+        device.census.created(HandleKind::Sampler, 1);
         device.set_name(raw, name);
         Ok(Sampler {
             raw,

@@ -1,6 +1,7 @@
 //! The Vulkan loader, instance and validation messenger, owned together so that
 //! a failure anywhere after `vkCreateInstance` still destroys what was made.
 
+use super::validation;
 use crate::error::{Error, Result};
 use ash::vk;
 use std::ffi::{c_void, CStr, CString};
@@ -31,14 +32,21 @@ unsafe extern "system" fn on_validation_message(
 ) -> vk::Bool32 {
     // SAFETY: the layer passes valid callback data; `user` is the sink that
     // `Instance` keeps alive until after the messenger is destroyed.
-    let text = unsafe {
+    let (id, text) = unsafe {
         let d = &*data;
-        if d.p_message.is_null() {
-            String::from("(no message)")
-        } else {
-            CStr::from_ptr(d.p_message).to_string_lossy().into_owned()
-        }
+        let read = |p: *const std::ffi::c_char| {
+            if p.is_null() {
+                String::new()
+            } else {
+                CStr::from_ptr(p).to_string_lossy().into_owned()
+            }
+        };
+        (read(d.p_message_id_name), read(d.p_message))
     };
+    if let Some(a) = validation::allowed(&id, &text) {
+        log::debug!("validation (allowed: {}): {text}", a.reason);
+        return vk::FALSE;
+    }
     let line = format!("[{severity:?} {types:?}] {text}");
     log::warn!("validation: {line}");
     // SAFETY: as above, `user` points at the Mutex inside the sink's Arc.
@@ -108,6 +116,21 @@ impl Instance {
             )));
         }
         ext_names.extend(window.iter().map(|w| w.as_ptr()));
+        // Hazard tracking and best practices are asked for through
+        // VK_EXT_validation_features, which the layer itself provides.
+        if validation {
+            // SAFETY: a plain query of the layer, which is installed (checked above).
+            let layer_extensions = unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }?;
+            if !layer_extensions
+                .iter()
+                .any(|e| e.extension_name_as_c_str().ok() == Some(ash::ext::validation_features::NAME))
+            {
+                return Err(Error::NoDevice(
+                    "the validation layer has no VK_EXT_validation_features, so it cannot track hazards; install vulkan-validationlayers 1.3.239 or later".into(),
+                ));
+            }
+            ext_names.push(ash::ext::validation_features::NAME.as_ptr());
+        }
         let app_name = CString::new("cubeflect").expect("no NUL in a literal");
         let app = vk::ApplicationInfo::default()
             .application_name(&app_name)
@@ -115,13 +138,15 @@ impl Instance {
             .api_version(vk::API_VERSION_1_3);
         let user = Arc::as_ptr(&messages).cast_mut().cast::<c_void>();
         let mut during_create = messenger_info(user);
+        let mut features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&validation::ENABLED_FEATURES);
         let mut instance_info = vk::InstanceCreateInfo::default()
             .application_info(&app)
             .enabled_layer_names(&layer_names)
             .enabled_extension_names(&ext_names);
         if validation {
             // Also catches what the layer says while the instance is created and destroyed.
-            instance_info = instance_info.push_next(&mut during_create);
+            instance_info = instance_info.push_next(&mut during_create).push_next(&mut features);
         }
         // SAFETY: every pointer in the create info outlives the call.
         let raw = unsafe { entry.create_instance(&instance_info, None) }.map_err(|e| {

@@ -3,6 +3,7 @@
 
 pub mod accel;
 pub mod buffer;
+pub mod census;
 pub mod command;
 pub mod deletion;
 pub mod descriptor;
@@ -15,8 +16,10 @@ pub mod rt_pipeline;
 pub mod swapchain;
 pub mod timing;
 pub mod upload;
+pub mod validation;
 
 pub use buffer::Buffer;
+pub use census::HandleKind;
 pub use command::Cmd;
 pub use descriptor::{Binding, DescriptorPool, DescriptorSetLayout, SetWriter};
 pub use device::{Device, DeviceOptions, Serial, SubmitSync};

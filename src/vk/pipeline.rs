@@ -1,6 +1,7 @@
 //! Shader modules, render passes, framebuffers, pipeline layouts and
 //! pipelines, each retired to the deletion queue on drop.
 
+use super::census::HandleKind;
 use super::deletion::Retired;
 use super::descriptor::DescriptorSetLayout;
 use super::Device;
@@ -64,6 +65,7 @@ impl ShaderModule {
                 .raw
                 .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
         }?;
+        device.census.created(HandleKind::ShaderModule, 1);
         device.set_name(raw, name);
         Ok(ShaderModule {
             raw,
@@ -131,20 +133,33 @@ impl RenderPass {
             .color_attachments(&color_ref)];
         // The image is acquired by a semaphore the submission waits on at
         // COLOR_ATTACHMENT_OUTPUT: the layout change and the writes come after
-        // that wait. The present's semaphore orders what follows.
-        let dependencies = [vk::SubpassDependency::default()
-            .src_subpass(vk::SUBPASS_EXTERNAL)
-            .dst_subpass(0)
-            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
-            .src_access_mask(vk::AccessFlags::empty())
-            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
-            .dst_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)];
+        // that wait. The present's semaphore orders what follows; a
+        // screenshot's copy (Swapchain::record_readback) follows the second
+        // dependency, which makes the writes visible to transfers (a barrier
+        // out of PRESENT_SRC_KHR should name no access of its own).
+        let dependencies = [
+            vk::SubpassDependency::default()
+                .src_subpass(vk::SUBPASS_EXTERNAL)
+                .dst_subpass(0)
+                .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags::empty())
+                .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .dst_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE),
+            vk::SubpassDependency::default()
+                .src_subpass(0)
+                .dst_subpass(vk::SUBPASS_EXTERNAL)
+                .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags::TRANSFER)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
+        ];
         let info = vk::RenderPassCreateInfo::default()
             .attachments(&attachments)
             .subpasses(&subpass)
             .dependencies(&dependencies);
         // SAFETY: every array the create info points to outlives the call.
         let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
+        device.census.created(HandleKind::RenderPass, 1);
         device.set_name(raw, name);
         Ok(RenderPass {
             raw,
@@ -244,6 +259,7 @@ impl RenderPass {
         }
         // SAFETY: every array the create info points to outlives the call.
         let raw = unsafe { device.raw.create_render_pass(&info, None) }?;
+        device.census.created(HandleKind::RenderPass, 1);
         device.set_name(raw, name);
         Ok(RenderPass {
             raw,
@@ -283,6 +299,7 @@ impl Framebuffer {
             .layers(layers);
         // SAFETY: the pass and views are alive and match in count and format.
         let raw = unsafe { device.raw.create_framebuffer(&info, None) }?;
+        device.census.created(HandleKind::Framebuffer, 1);
         device.set_name(raw, name);
         Ok(Framebuffer {
             raw,
@@ -340,6 +357,7 @@ impl PipelineLayout {
         // SAFETY: the set layouts are alive for the call (a pipeline layout does
         // not need them afterwards).
         let raw = unsafe { device.raw.create_pipeline_layout(&info, None) }?;
+        device.census.created(HandleKind::PipelineLayout, 1);
         device.set_name(raw, name);
         Ok(PipelineLayout {
             raw,
@@ -376,6 +394,7 @@ pub struct Pipeline {
 impl Pipeline {
     /// Takes ownership of a pipeline made elsewhere in `vk` (the ray-tracing one).
     pub(super) fn from_raw(device: &Arc<Device>, raw: vk::Pipeline, name: &str) -> Pipeline {
+        device.census.created(HandleKind::Pipeline, 1);
         device.set_name(raw, name);
         Pipeline {
             raw,
@@ -467,6 +486,7 @@ impl Pipeline {
                 .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
         }
         .map_err(|(_, e)| e)?[0];
+        device.census.created(HandleKind::Pipeline, 1);
         device.set_name(raw, desc.name);
         Ok(Pipeline {
             raw,
@@ -494,6 +514,7 @@ impl Pipeline {
                 .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
         }
         .map_err(|(_, e)| e)?[0];
+        device.census.created(HandleKind::Pipeline, 1);
         device.set_name(raw, name);
         Ok(Pipeline {
             raw,

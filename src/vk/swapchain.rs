@@ -2,6 +2,7 @@
 //! on resize (handing the old one over), acquire, present, and the copy of a
 //! presented image back to the host.
 
+use super::census::HandleKind;
 use super::{Buffer, Cmd, Device};
 use crate::error::{Error, Result};
 use ash::vk;
@@ -194,6 +195,7 @@ impl Swapchain {
         let loader = ash::khr::swapchain::Device::new(&device.instance.raw, &device.raw);
         // SAFETY: every pointer in the create info outlives the call.
         let raw = unsafe { loader.create_swapchain(&info, None) }?;
+        device.census.created(HandleKind::Swapchain, 1);
         let mut swapchain = Swapchain {
             raw,
             loader,
@@ -217,10 +219,12 @@ impl Swapchain {
                 .subresource_range(color_range());
             // SAFETY: a view of a live swapchain image; destroyed in Drop.
             let view = unsafe { device.raw.create_image_view(&view_info, None) }?;
+            device.census.created(HandleKind::ImageView, 1);
             device.set_name(view, &format!("swapchain image {i}"));
             swapchain.views.push(view);
             // SAFETY: as above.
             let semaphore = unsafe { device.raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
+            device.census.created(HandleKind::Semaphore, 1);
             device.set_name(semaphore, &format!("swapchain image {i} rendered"));
             swapchain.rendered.push(semaphore);
         }
@@ -268,12 +272,14 @@ impl Swapchain {
         let image = self.images[index as usize];
         let d = &self.device.raw;
         let barrier = |before, after| cmd.image_barrier_raw(image, color_range(), before, after);
-        // The pass's colour writes before the copy reads them.
+        // The pass's colour writes were made visible to transfers by its
+        // outgoing dependency (RenderPass::present), whose transfer stage
+        // this barrier chains to.
         barrier(
             (
                 vk::ImageLayout::PRESENT_SRC_KHR,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::empty(),
             ),
             (
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
@@ -362,5 +368,9 @@ impl Drop for Swapchain {
             }
             self.loader.destroy_swapchain(self.raw, None);
         }
+        let census = &self.device.census;
+        census.destroyed(HandleKind::Semaphore, self.rendered.len());
+        census.destroyed(HandleKind::ImageView, self.views.len());
+        census.destroyed(HandleKind::Swapchain, 1);
     }
 }

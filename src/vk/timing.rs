@@ -12,6 +12,7 @@
 //! has finished (WAIT or not), which would serialise a frame in flight behind
 //! the read of the frame before it.
 
+use super::census::HandleKind;
 use super::command::Cmd;
 use super::deletion::Retired;
 use super::{Buffer, Device};
@@ -52,6 +53,7 @@ impl Timestamps {
         )?;
         // SAFETY: a valid create info on a live device.
         let pool = unsafe { device.raw.create_query_pool(&info, None) }?;
+        device.census.created(HandleKind::QueryPool, 1);
         device.set_name(pool, name);
         Ok(Some(Timestamps {
             results,

@@ -228,3 +228,10 @@ pub fn messages_after_drop(device: Arc<Device>) -> Vec<String> {
     let m = sink.lock().unwrap().clone();
     m
 }
+
+/// Says in the test log that part of a test did not run here, and why
+/// (past libtest's capture, so a passing run shows it too).
+pub fn skipped(why: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+}

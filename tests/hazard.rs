@@ -1,0 +1,54 @@
+//! Synchronization validation is on in every validated run: a frame with one
+//! barrier left out on purpose fails with the layer's hazard, and the same
+//! frame with the barrier passes. Without hazard tracking (the layer's default)
+//! the first half fails.
+
+mod common;
+
+use cubeflect::render::Renderer;
+use cubeflect::scene::RenderOverrides;
+use cubeflect::Error;
+
+fn per_face_hybrid() -> cubeflect::scene::Scene {
+    let overrides = RenderOverrides {
+        strategy: Some("per-face".into()),
+        lookup: Some("hybrid".into()),
+        ..common::small()
+    };
+    common::load(&common::repo().join("scenes/default.toml"), &overrides)
+}
+
+/// Renders one frame, dropping the per-face distance barrier when `drop_it`;
+/// every validation message the frame and the device's destruction raised.
+fn messages(drop_it: bool) -> Vec<String> {
+    let scene = per_face_hybrid();
+    let device = common::device();
+    let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    if drop_it {
+        renderer.drop_barrier_for_test();
+    }
+    let mut said = match renderer.render(&scene) {
+        Ok(_) => Vec::new(),
+        Err(Error::Validation(m)) => m,
+        Err(e) => panic!("the frame failed for another reason: {e}"),
+    };
+    drop(renderer);
+    said.extend(common::messages_after_drop(device));
+    said
+}
+
+#[test]
+fn a_dropped_barrier_is_reported_as_a_read_after_write_hazard() {
+    let said = messages(true);
+    assert!(
+        said.iter()
+            .any(|m| m.contains("SYNC-HAZARD-READ-AFTER-WRITE") && m.contains("probe distances")),
+        "no hazard on the distances with their barrier left out: {said:#?}"
+    );
+}
+
+#[test]
+fn with_the_barrier_the_same_frame_is_clean() {
+    let said = messages(false);
+    assert!(said.is_empty(), "{said:#?}");
+}
