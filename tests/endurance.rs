@@ -1,12 +1,17 @@
 //! Resources over a long run: 1000 frames of a moving scene keep the heap,
 //! device memory and the live Vulkan handles of every kind flat, and leave
 //! nothing behind at exit. Alone in its own test binary: the heap count is
-//! the whole process's, so no other test may run beside it. Validation on.
+//! the whole process's, so no other test may run beside it. Validation on,
+//! with its core checks only: over these 2000 frames layer 1.3.239's queue
+//! threads (one per state tracker: hazard tracking and best practices each
+//! add one) race and corrupt the heap, seen in 2 of 9 runs with a backtrace
+//! in the layer's own thread. Every other GPU test has both on, the 60-frame
+//! run of tests/lifetimes.rs among them.
 
 mod common;
 use common::*;
 use cubeflect::render::Renderer;
-use cubeflect::vk::HandleKind;
+use cubeflect::vk::{Device, DeviceOptions, HandleKind};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicI64, Ordering};
 
@@ -51,7 +56,12 @@ fn heap_bytes() -> i64 {
 
 #[test]
 fn a_thousand_frames_of_a_moving_scene_keep_memory_flat_and_leak_nothing() {
-    let device = device();
+    let device = Device::new(&DeviceOptions {
+        validation: true,
+        core_checks_only: true,
+        ..Default::default()
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
     let mut scene = orbit();
     scene.render.width = 48;
     scene.render.height = 36;

@@ -277,3 +277,35 @@ fn the_checker_catches_each_kind_of_wrong_arrow() {
     assert_eq!(module_depth(Path::new("render/mod.rs")), 1);
     assert_eq!(module_depth(Path::new("render/plan.rs")), 2);
 }
+
+/// Whether `code` (comments and strings removed) holds the keyword `unsafe`.
+fn has_unsafe(code: &str) -> bool {
+    code.match_indices("unsafe").any(|(at, _)| {
+        let before = code[..at].chars().last();
+        let after = code[at + "unsafe".len()..].chars().next();
+        let word = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_');
+        !word(before) && !word(after)
+    })
+}
+
+#[test]
+fn unsafe_code_lives_in_src_vk_only() {
+    // The raw Vulkan calls are the `vk` layer's: everything above it uses
+    // its RAII wrappers (the viewer's semaphores once were raw).
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut paths = Vec::new();
+    rust_files(&src, &mut paths);
+    let outside: Vec<String> = paths
+        .iter()
+        .filter(|p| !p.starts_with(src.join("vk")))
+        .filter(|p| has_unsafe(&code_only(&std::fs::read_to_string(p).unwrap())))
+        .map(|p| p.strip_prefix(&src).unwrap().display().to_string())
+        .collect();
+    assert!(outside.is_empty(), "unsafe outside src/vk: {outside:?}");
+    // The checker itself: a block counts, the word in a comment, a string
+    // or a longer name does not.
+    assert!(has_unsafe(&code_only("fn f() { unsafe { g() } }")));
+    assert!(!has_unsafe(&code_only(
+        "// unsafe\nlet s = \"unsafe\"; let not_unsafe_at_all = 1;"
+    )));
+}

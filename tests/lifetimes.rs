@@ -242,3 +242,28 @@ fn a_long_sequence_holds_no_more_memory_than_a_short_one() {
     }
     device.check_validation().unwrap();
 }
+
+#[test]
+fn stamps_past_the_pool_are_not_written() {
+    // Lavapipe writes a timestamp past its pool's end outside the pool's
+    // memory (a crash, or a corrupted heap): the stamper stops at the pool.
+    let device = device();
+    let Some(pool) = cubeflect::vk::timing::Timestamps::new(&device, "two stamps", 2).unwrap() else {
+        common::skipped("the device has no timestamps");
+        return;
+    };
+    let written = device
+        .submit_and_wait("five stamps", |cmd| {
+            pool.reset(cmd);
+            let stamper = cubeflect::render::timing::Stamper::new(Some(&pool));
+            let last: Vec<u32> = (0..5).map(|_| stamper.stamp(cmd)).collect();
+            pool.copy_results(cmd, stamper.stamps_written());
+            Ok((last, stamper.stamps_written()))
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(written, (vec![0, 1, 1, 1, 1], 2));
+    assert_eq!(pool.read(2).len(), 2);
+    drop(pool);
+    let m = messages_after_drop(device);
+    assert!(m.is_empty(), "{m:?}");
+}

@@ -306,6 +306,9 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
                 .unwrap_or_else(|e| panic!("{what}, {lookup:?}: {e}"));
             // Checked here too, not only by `render`: every value of the
             // frame (colour, and the lookup flags in alpha) is finite.
+            // Catches a `render` whose own NaN and infinity check was lost,
+            // and (below) a one-pixel mirror that no longer reaches a pixel,
+            // which the old test exempted.
             if let Some(i) = frame.rgba.iter().position(|v| !v.is_finite()) {
                 panic!(
                     "{what}, {lookup:?}: value {} of pixel {} is {}",

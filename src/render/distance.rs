@@ -19,6 +19,7 @@
 //! The image stays in GENERAL: compute writes it, the mirror shader reads it
 //! with texelFetch (no filtering: the march needs the stored value).
 
+use super::layout::first_layer;
 use crate::error::Result;
 use crate::gpu_scene::bindings::{BINDING_DEPTH, BINDING_LEVEL_DST, BINDING_LEVEL_SRC, DISTANCE_LOCAL_SIZE};
 use crate::gpu_scene::camera::DepthRange;
@@ -224,7 +225,7 @@ impl DistancePyramid {
             let push = Push {
                 layers: [
                     depth_layer(face) as i32,
-                    (cube * 6) as i32 + face as i32,
+                    (first_layer(cube as usize) + face as u32) as i32,
                     self.max_offset as i32,
                     side as i32,
                 ],
@@ -267,7 +268,7 @@ impl DistancePyramid {
             let side = (self.image.desc.width >> k).max(1);
             let push = Push {
                 layers: [
-                    (cube * 6) as i32,
+                    first_layer(cube as usize) as i32,
                     self.max_offset as i32,
                     side as i32,
                     (side * 2) as i32,
@@ -297,7 +298,7 @@ impl DistancePyramid {
     pub fn read_back(&self, cube: u32, level: u32, max: bool) -> Result<Vec<Vec<f32>>> {
         let side = (self.image.desc.width >> level).max(1);
         let texels = (side * side) as usize;
-        let first = cube * 6 + if max { self.max_offset } else { 0 };
+        let first = first_layer(cube as usize) + if max { self.max_offset } else { 0 };
         let general = (
             vk::ImageLayout::GENERAL,
             vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,

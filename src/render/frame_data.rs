@@ -3,6 +3,7 @@
 //! probe render) and the draws, each relative to its view's origin, computed in
 //! f64 and only then rounded to f32.
 
+use super::layout::ProbeLayout;
 use super::plan::{Draw, FramePlan, ProbeRender, Reflection};
 use crate::gpu_scene::bindings::*;
 use crate::gpu_scene::camera::{view_to_clip, DepthRange};
@@ -158,7 +159,7 @@ impl FrameData {
                 Reflection::Probe(p) => {
                     let probe = &plan.probes[p];
                     let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
-                    cube = read_slot.unwrap_or(0) * plan.probes.len() + p;
+                    cube = ProbeLayout::new(plan.probes.len(), plan.slot_count()).index(read_slot.unwrap_or(0), p);
                     match probe.planar {
                         // Its layer in the slot, and its camera's view in .w.
                         Some(planar) => {

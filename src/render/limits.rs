@@ -2,6 +2,7 @@
 //! the probe strategy (with a fallback for a defaulted one) and the sizes,
 //! counts and memory the scene asks for.
 
+use super::layout::ProbeLayout;
 use super::main_pass::MAIN_FORMAT;
 use super::plan::FramePlan;
 use super::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
@@ -156,7 +157,7 @@ pub fn check_limits(
                 info.name
             )));
         }
-        let layers = probe::array_layers(plan.probes.len(), plan.slot_count());
+        let layers = ProbeLayout::new(plan.probes.len(), plan.slot_count()).cube_layers();
         if layers > info.max_image_array_layers {
             return Err(Error::BadInput(format!(
                 "{file}: {} mirrors need {layers} probe layers ({} slot(s) of 6 faces each); this device allows {} (maxImageArrayLayers)",
@@ -175,7 +176,7 @@ pub fn check_limits(
                 r.ssaa, r.planar_scale
             )));
         }
-        let layers = (planar_count * plan.slot_count()) as u32;
+        let layers = ProbeLayout::new(planar_count, plan.slot_count()).count() as u32;
         if layers > info.max_image_array_layers {
             return Err(Error::BadInput(format!(
                 "{file}: {planar_count} flat mirrors need {layers} planar probe layers; this device allows {} (maxImageArrayLayers)",

@@ -11,6 +11,7 @@
 //! each slot one view, one shared depth image.
 
 use super::frame_data::DrawCall;
+use super::layout::ProbeLayout;
 use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use super::probe::{clear_for_sampling, DEPTH_FORMAT, PROBE_FORMAT};
 use super::timing::{PassKind, Stamper};
@@ -246,7 +247,7 @@ impl PlanarTargets {
         let target = ViewTarget {
             name: &label,
             render_pass: &self.render_pass,
-            framebuffer: &images.framebuffers[write_slot * self.count + index],
+            framebuffer: &images.framebuffers[ProbeLayout::new(self.count, self.slots).index(write_slot, index)],
             // Rows top to bottom like the main pass: texel (x, y) is pixel (x, y).
             flip_y: true,
             area: footprint.map(|[x0, y0, x1, y1]| vk::Rect2D {
@@ -275,12 +276,12 @@ impl PlanarImages {
         names: &[String],
         slots: usize,
     ) -> Result<PlanarImages> {
-        let count = names.len();
+        let layout = ProbeLayout::new(names.len(), slots);
         let mut color = Image::new(
             device,
             "planar probes (2D array)",
             ImageDesc {
-                layers: (count * slots) as u32,
+                layers: layout.count() as u32,
                 ..ImageDesc::d2(PROBE_FORMAT, width, height).usage(
                     vk::ImageUsageFlags::COLOR_ATTACHMENT
                         | vk::ImageUsageFlags::SAMPLED
@@ -297,17 +298,19 @@ impl PlanarImages {
         let depth_view = depth.view("planar probe depth", vk::ImageViewType::TYPE_2D, 0, 1)?;
         let slot_views = (0..slots)
             .map(|s| {
+                let layers = layout.slot_indices(s);
                 color.view(
                     &format!("planar probes slot {s}"),
                     vk::ImageViewType::TYPE_2D_ARRAY,
-                    (s * count) as u32,
-                    count as u32,
+                    layers.start as u32,
+                    layers.len() as u32,
                 )
             })
             .collect::<Result<Vec<_>>>()?;
-        let mut framebuffers = Vec::with_capacity(count * slots);
-        for layer in 0..count * slots {
-            let label = format!("planar probe {} slot {}", names[layer % count], layer / count);
+        let mut framebuffers = Vec::with_capacity(layout.count());
+        for layer in 0..layout.count() {
+            let (slot, probe) = layout.slot_and_probe(layer);
+            let label = format!("planar probe {} slot {slot}", names[probe]);
             let view = color.view(&label, vk::ImageViewType::TYPE_2D, layer as u32, 1)?;
             framebuffers.push(Framebuffer::new(
                 device,

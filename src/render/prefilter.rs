@@ -1,7 +1,7 @@
 //! Rough mirrors: each probe's cube prefiltered for GGX roughness, and the
 //! split-sum DFG table (Karis 2013, "Real Shading in Unreal Engine 4").
 //!
-//! The filtered image mirrors the probe array (cube `slot * probes + probe`)
+//! The filtered image mirrors the probe array (the cubes of its `ProbeLayout`)
 //! with `levels` mips: level l holds roughness l / (levels - 1), level 0 the
 //! probe itself. A mirror of roughness r samples it at lod r * (levels - 1),
 //! blending the two bands around r. Each level is filtered from the one
@@ -13,6 +13,7 @@
 //! The filter runs after a round renders a probe whose mirror is rough, and
 //! only then: a probe the plan skips keeps its filtered levels too.
 
+use super::layout::ProbeLayout;
 use super::probe::{clear_to_general, level_size, PROBE_FORMAT};
 use super::timing::{PassKind, Stamper};
 use crate::error::Result;
@@ -53,7 +54,8 @@ pub struct Prefilter {
     slot_views: Vec<vk::ImageView>,
     pub levels: u32,
     size: u32,
-    probes: usize,
+    /// The probe array's layout, which the filtered image mirrors.
+    cubes: ProbeLayout,
     layout: PipelineLayout,
     pipeline: Pipeline,
     /// Per level: its source (level 0: the probes; else the level before) and itself.
@@ -63,17 +65,17 @@ pub struct Prefilter {
 }
 
 impl Prefilter {
-    /// For `probes` probes of `size` in `slots` slots, reading the probes
+    /// For probes of `size` laid out as `cubes` says, reading the probes
     /// through `probe_cubes` (every cube of the probe array, in
     /// SHADER_READ_ONLY_OPTIMAL).
     pub fn new(
         device: &Arc<Device>,
-        (size, probes, slots): (u32, usize, usize),
+        (size, cubes): (u32, ProbeLayout),
         probe_cubes: vk::ImageView,
         probe_sampler: &Sampler,
     ) -> Result<Prefilter> {
         let levels = levels_for(size);
-        let layers = (probes * slots * 6) as u32;
+        let layers = cubes.cube_layers();
         let mut image = Image::new(
             device,
             "prefiltered probes",
@@ -85,13 +87,12 @@ impl Prefilter {
                 )
             },
         )?;
-        let per_slot = (probes * 6) as u32;
-        let slot_views = (0..slots as u32)
+        let slot_views = (0..cubes.slots)
             .map(|s| {
                 image.view_levels(
                     &format!("prefiltered probes slot {s}"),
                     vk::ImageViewType::CUBE_ARRAY,
-                    s * per_slot..(s + 1) * per_slot,
+                    cubes.slot_cube_layers(s),
                     0..levels,
                 )
             })
@@ -163,7 +164,7 @@ impl Prefilter {
             slot_views,
             levels,
             size,
-            probes,
+            cubes,
             layout,
             pipeline,
             sets,
@@ -180,7 +181,7 @@ impl Prefilter {
     /// Records the filtering of probe `probe`'s cube in `slot`, just rendered
     /// (named `name` in the profile), every level, as one timed pass.
     pub fn record(&self, cmd: &Cmd<'_>, (slot, probe): (usize, usize), name: &str, stamper: &Stamper<'_>) {
-        let cube = (slot * self.probes + probe) as i32;
+        let cube = self.cubes.index(slot, probe) as i32;
         let start = stamper.last();
         cmd.begin_label(&format!("prefilter {name}"));
         // The probe's colour writes (its render pass), and earlier frames'

@@ -13,6 +13,7 @@
 
 use super::distance::DistancePyramid;
 use super::frame_data::DrawCall;
+use super::layout::{first_layer, ProbeLayout};
 use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use super::plan::{ProbeRender, ALL_FACES};
 use super::timing::{PassKind, Stamper};
@@ -41,11 +42,6 @@ pub fn depth_layers(strategy: Strategy) -> u32 {
     }
 }
 
-/// Layers of the probe array: six per probe and slot.
-pub fn array_layers(probes: usize, slots: usize) -> u32 {
-    (probes * slots * 6) as u32
-}
-
 pub struct ProbeTargets {
     pub strategy: Strategy,
     /// The face size of mip level 0; level l is `size >> l`.
@@ -53,8 +49,8 @@ pub struct ProbeTargets {
     /// Mip levels of the array: 1, or more with `cube_size = "auto"` (a
     /// probe renders into and is sampled at the level its plan gives).
     pub levels: u32,
-    pub probes: usize,
-    pub slots: usize,
+    /// Where each (slot, probe) cube lives in the array.
+    pub layout: ProbeLayout,
     pub render_pass: RenderPass,
     /// Layered: the same pass keeping the colour of faces a render skips.
     keeping: Option<RenderPass>,
@@ -89,6 +85,7 @@ pub struct NarrowedPass {
 }
 
 struct ProbeArray {
+    layout: ProbeLayout,
     image: Image,
     depth_view: vk::ImageView,
     /// Lookup "hybrid": every cube's distance pyramids.
@@ -175,8 +172,7 @@ impl ProbeTargets {
             levels,
             sampler: Sampler::new(device, "probes", vk::SamplerAddressMode::CLAMP_TO_EDGE, true)?,
             nearest: Sampler::nearest(device, "probe distances")?,
-            probes: names.len(),
-            slots,
+            layout: ProbeLayout::new(names.len(), slots),
             render_pass,
             keeping,
             names: names.to_vec(),
@@ -247,7 +243,7 @@ impl ProbeTargets {
 
     /// The first layer of probe `probe`'s cube in `slot`.
     fn first_layer(&self, slot: usize, probe: usize) -> u32 {
-        ((slot * self.probes + probe) * 6) as u32
+        first_layer(self.layout.index(slot, probe))
     }
 
     /// The cube-array view of `slot` (every probe's cube, in probe order);
@@ -262,7 +258,7 @@ impl ProbeTargets {
     /// A cube-array view of every probe's cube in every slot (cube
     /// `slot * probes + probe`), for the roughness prefilter; None without probes.
     pub fn all_cubes_view(&mut self) -> Result<Option<vk::ImageView>> {
-        let layers = array_layers(self.probes, self.slots);
+        let layers = self.layout.cube_layers();
         match &mut self.array {
             None => Ok(None),
             Some(a) => Ok(Some(a.image.view(
@@ -303,12 +299,12 @@ impl ProbeTargets {
         let Some(targets) = array.levels.get(&level) else {
             panic!("probe level {level} recorded before `ensure` made it");
         };
-        let fbs = &targets.framebuffers[write_slot * self.probes + render.probe];
-        let cube = (write_slot * self.probes + render.probe) as u32;
+        let cube = self.layout.index(write_slot, render.probe);
+        let fbs = &targets.framebuffers[cube];
         // Lookup "hybrid": the faces just rendered into the distance pyramids.
         let distances = |faces: u8, depth_layer: fn(usize) -> u32| {
             if let Some(d) = &array.distances {
-                d.convert(cmd, &array.depth, depth_layer, (cube, faces, level), depth);
+                d.convert(cmd, &array.depth, depth_layer, (cube as u32, faces, level), depth);
             }
         };
         // A layered pass over some faces keeps the others (its sky covers
@@ -365,7 +361,6 @@ impl ProbeTargets {
                     .and_then(|n| Some((&n.render_pass, n.framebuffers.get(&level)?)));
                 match narrowed {
                     Some((render_pass, framebuffers)) if render.faces != ALL_FACES => {
-                        let cube = write_slot * self.probes + render.probe;
                         let start = stamper.last();
                         let target = ViewTarget {
                             name: &label,
@@ -399,7 +394,7 @@ impl ProbeTargets {
             }
         }
         if let Some(d) = &array.distances {
-            d.build_pyramid(cmd, cube, level);
+            d.build_pyramid(cmd, cube as u32, level);
         }
     }
 
@@ -415,7 +410,7 @@ impl ProbeTargets {
         let Some(d) = self.array.as_ref().and_then(|a| a.distances.as_ref()) else {
             return Ok(None);
         };
-        let cube = (slot * self.probes + index) as u32;
+        let cube = self.layout.index(slot, index) as u32;
         d.read_back(cube, level, max).map(Some)
     }
 
@@ -500,7 +495,7 @@ impl ProbeArray {
         slots: usize,
         hybrid: bool,
     ) -> Result<ProbeArray> {
-        let probes = names.len();
+        let layout = ProbeLayout::new(names.len(), slots);
         let depth_layers = depth_layers(strategy);
         // Mip 0's size: every level's framebuffer fits in it. Hybrid reads it
         // after each pass into the distance pyramids.
@@ -526,7 +521,7 @@ impl ProbeArray {
             device,
             "probes (cube array)",
             ImageDesc {
-                layers: array_layers(probes, slots),
+                layers: layout.cube_layers(),
                 ..ImageDesc::cube(PROBE_FORMAT, size).mips(levels).usage(
                     vk::ImageUsageFlags::COLOR_ATTACHMENT
                         | vk::ImageUsageFlags::SAMPLED
@@ -535,14 +530,14 @@ impl ProbeArray {
                 )
             },
         )?;
-        let per_slot = (probes * 6) as u32;
-        let slot_views = (0..slots)
+        let slot_views = (0..layout.slots)
             .map(|s| {
+                let layers = layout.slot_cube_layers(s);
                 image.view(
                     &format!("probes slot {s} (cube array)"),
                     vk::ImageViewType::CUBE_ARRAY,
-                    s as u32 * per_slot,
-                    per_slot,
+                    layers.start,
+                    layers.len() as u32,
                 )
             })
             .collect::<Result<Vec<_>>>()?;
@@ -556,11 +551,12 @@ impl ProbeArray {
                 0,
                 depth_layers,
             )?;
-            Some(DistancePyramid::new(device, size, (probes * slots) as u32, read)?)
+            Some(DistancePyramid::new(device, size, layout.count() as u32, read)?)
         } else {
             None
         };
         let mut array = ProbeArray {
+            layout,
             image,
             depth_view,
             distances,
@@ -584,20 +580,19 @@ impl LevelTargets {
         (size, level): (u32, u32),
         names: &[String],
     ) -> Result<LevelTargets> {
-        let probes = names.len();
-        let cubes = array.image.desc.layers as usize / 6;
+        let layout = array.layout;
         let side = level_size(size, level);
         let extent = vk::Extent2D {
             width: side,
             height: side,
         };
         let levels = level..level + 1;
-        let mut framebuffers = Vec::with_capacity(cubes);
+        let mut framebuffers = Vec::with_capacity(layout.count());
         let mut cube_views = Vec::new();
-        for cube in 0..cubes {
-            let (slot, probe) = (cube / probes, cube % probes);
+        for cube in 0..layout.count() {
+            let (slot, probe) = layout.slot_and_probe(cube);
             let label = format!("probe {} slot {slot} level {level}", names[probe]);
-            let first = (cube * 6) as u32;
+            let first = first_layer(cube);
             let mut fbs = Vec::new();
             match strategy {
                 Strategy::PerFace => {

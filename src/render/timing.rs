@@ -64,6 +64,8 @@ pub struct Stamper<'a> {
     timestamps: Option<&'a Timestamps>,
     next: Cell<u32>,
     passes: RefCell<Vec<PassStamps>>,
+    /// Set once a stamp did not fit the pool.
+    overflowed: Cell<bool>,
 }
 
 impl<'a> Stamper<'a> {
@@ -72,6 +74,7 @@ impl<'a> Stamper<'a> {
             timestamps,
             next: Cell::new(0),
             passes: RefCell::new(Vec::new()),
+            overflowed: Cell::new(false),
         }
     }
 
@@ -80,10 +83,18 @@ impl<'a> Stamper<'a> {
     pub fn stamp(&self, cmd: &Cmd<'_>) -> u32 {
         let i = self.next.get();
         if let Some(t) = self.timestamps {
-            t.stamp(cmd, i);
-            self.next.set(i + 1);
+            if t.stamp(cmd, i) {
+                self.next.set(i + 1);
+            } else if !self.overflowed.replace(true) {
+                // The frame's stamp count undercounted what it records: the
+                // later passes show no time instead of writing past the pool.
+                log::error!(
+                    "a frame wants more than the {} timestamps it was given; later passes are not timed",
+                    t.capacity()
+                );
+            }
         }
-        i
+        self.last()
     }
 
     /// The stamp last written (where the next pass starts).

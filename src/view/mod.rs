@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::render::{Frame, Output, Renderer, FRAMES_IN_FLIGHT};
 use crate::scene::{Lookup, RenderSettings, Scene, Strategy, UpdateMode, MAX_BOUNCES};
 use crate::vk::swapchain::{Surface, Swapchain, SwapchainDesc};
-use crate::vk::{Device, DeviceOptions, HandleKind, Serial, SubmitSync};
+use crate::vk::{Device, DeviceOptions, Semaphore, Serial, SubmitSync};
 use crate::Job;
 use ash::vk;
 use controls::{Action, Button, Controls, Input, Key, Pose};
@@ -180,7 +180,7 @@ struct Live {
     swapchain: Swapchain,
     surface: Surface,
     /// Per frame slot: signalled when its swapchain image is acquired.
-    acquired: Vec<vk::Semaphore>,
+    acquired: Vec<Semaphore>,
     /// The settings the renderer was made with (restored when a switch fails).
     built: RenderSettings,
     window: Window,
@@ -192,11 +192,6 @@ impl Drop for Live {
         if let Err(e) = self.device.wait_idle() {
             log::error!("waiting for the GPU before closing the window: {e}");
         }
-        for &s in &self.acquired {
-            // SAFETY: the GPU is idle; no submission waits on it any more.
-            unsafe { self.device.raw.destroy_semaphore(s, None) };
-        }
-        self.device.census.destroyed(HandleKind::Semaphore, self.acquired.len());
     }
 }
 
@@ -443,13 +438,7 @@ impl App<'_> {
         let renderer = Renderer::with_output(&device, &self.scene, Output::Sampled)?;
         present.set_source(renderer.main_color().0);
         let acquired = (0..FRAMES_IN_FLIGHT)
-            .map(|i| {
-                // SAFETY: a plain create on a live device; destroyed in Live::drop.
-                let s = unsafe { device.raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
-                device.census.created(HandleKind::Semaphore, 1);
-                device.set_name(s, &format!("frame slot {i} image acquired"));
-                Ok(s)
-            })
+            .map(|i| Semaphore::new(&device, &format!("frame slot {i} image acquired")))
             .collect::<Result<Vec<_>>>()?;
         log::info!(
             "window {}x{}, {:?} ({:?}), {} swapchain images",
@@ -683,7 +672,7 @@ impl App<'_> {
         // tried again (after remaking it) with nothing else changed.
         let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
         let live = opened(&mut self.live)?;
-        let Some(image) = live.swapchain.acquire(live.acquired[slot])? else {
+        let Some(image) = live.swapchain.acquire(live.acquired[slot].raw)? else {
             self.swapchain_dirty = true;
             return Ok(true);
         };
@@ -719,8 +708,8 @@ impl App<'_> {
         let overlay_text = self.overlay.then(|| self.overlay_text(time));
         let live = opened(&mut self.live)?;
         live.renderer.submit(&self.scene)?;
-        let waits = [(live.acquired[slot], vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)];
-        let signals = [live.swapchain.rendered[image as usize]];
+        let waits = [(live.acquired[slot].raw, vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)];
+        let signals = [live.swapchain.rendered[image as usize].raw];
         let sync = SubmitSync {
             wait: &waits,
             signal: &signals,

@@ -26,6 +26,7 @@ pub enum Retired {
     AccelerationStructure(vk::AccelerationStructureKHR),
     /// A submitted command buffer, freed back to the device's pool.
     CommandBuffer(vk::CommandBuffer),
+    Semaphore(vk::Semaphore),
 }
 
 impl Retired {
@@ -46,6 +47,7 @@ impl Retired {
             Retired::QueryPool(_) => one(HandleKind::QueryPool),
             Retired::AccelerationStructure(_) => one(HandleKind::AccelerationStructure),
             Retired::CommandBuffer(_) => one(HandleKind::CommandBuffer),
+            Retired::Semaphore(_) => one(HandleKind::Semaphore),
         }
     }
 }

@@ -23,6 +23,12 @@ pub struct DeviceOptions {
     /// Turn on VK_LAYER_KHRONOS_validation; any warning or error it reports
     /// fails the next submission, `wait` or `check_validation`.
     pub validation: bool,
+    /// With `validation`: the layer's core checks only, without hazard
+    /// tracking and best practices. Only for the 2000-frame endurance test:
+    /// layer 1.3.239 runs a queue thread per state tracker (each feature adds
+    /// one), and over such a run they race and corrupt the heap (seen in 2 of
+    /// 9 runs, in the layer's own thread). Every other run has them on.
+    pub core_checks_only: bool,
     /// Turn on hardware ray queries (VK_KHR_ray_query with acceleration
     /// structures and buffer device addresses). Refused with a reason when the
     /// device has none.
@@ -102,7 +108,7 @@ pub struct Device {
 
 impl Device {
     pub fn new(options: &DeviceOptions) -> Result<Arc<Device>> {
-        let instance = Instance::new(options.validation, &options.window_extensions)?;
+        let instance = Instance::new(options.validation, options.core_checks_only, &options.window_extensions)?;
         let (physical, queue_family) = pick_physical_device(&instance.raw)?;
         let info = query_info(&instance.raw, physical, queue_family, options.validation);
         let raw = create_logical_device(&instance, physical, queue_family, &info, options)?;
@@ -353,6 +359,7 @@ impl Device {
                     }
                 }
                 Retired::CommandBuffer(c) => d.free_command_buffers(*lock(&self.command_pool), &[c]),
+                Retired::Semaphore(s) => d.destroy_semaphore(s, None),
             }
         }
     }

@@ -70,9 +70,11 @@ fn messenger_info<'a>(user: *mut c_void) -> vk::DebugUtilsMessengerCreateInfoEXT
 }
 
 impl Instance {
-    /// A Vulkan 1.3 instance, with the validation layer when `validation` and
+    /// A Vulkan 1.3 instance, with the validation layer when `validation`
+    /// (hazard tracking and best practices too, unless `core_checks_only`) and
     /// the instance extensions in `window` (a window system's surface ones).
-    pub fn new(validation: bool, window: &[&CStr]) -> Result<Instance> {
+    pub fn new(validation: bool, core_checks_only: bool, window: &[&CStr]) -> Result<Instance> {
+        let features = validation && !core_checks_only;
         // SAFETY: loading libvulkan runs its initialisers; nothing else is in flight.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| {
             Error::NoDevice(format!(
@@ -118,7 +120,7 @@ impl Instance {
         ext_names.extend(window.iter().map(|w| w.as_ptr()));
         // Hazard tracking and best practices are asked for through
         // VK_EXT_validation_features, which the layer itself provides.
-        if validation {
+        if features {
             // SAFETY: a plain query of the layer, which is installed (checked above).
             let layer_extensions = unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }?;
             if !layer_extensions
@@ -138,7 +140,7 @@ impl Instance {
             .api_version(vk::API_VERSION_1_3);
         let user = Arc::as_ptr(&messages).cast_mut().cast::<c_void>();
         let mut during_create = messenger_info(user);
-        let mut features =
+        let mut enabled =
             vk::ValidationFeaturesEXT::default().enabled_validation_features(&validation::ENABLED_FEATURES);
         let mut instance_info = vk::InstanceCreateInfo::default()
             .application_info(&app)
@@ -146,7 +148,10 @@ impl Instance {
             .enabled_extension_names(&ext_names);
         if validation {
             // Also catches what the layer says while the instance is created and destroyed.
-            instance_info = instance_info.push_next(&mut during_create).push_next(&mut features);
+            instance_info = instance_info.push_next(&mut during_create);
+        }
+        if features {
+            instance_info = instance_info.push_next(&mut enabled);
         }
         // SAFETY: every pointer in the create info outlives the call.
         let raw = unsafe { entry.create_instance(&instance_info, None) }.map_err(|e| {

@@ -3,7 +3,7 @@
 //! presented image back to the host.
 
 use super::census::HandleKind;
-use super::{Buffer, Cmd, Device};
+use super::{Buffer, Cmd, Device, Semaphore};
 use crate::error::{Error, Result};
 use ash::vk;
 use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
@@ -112,7 +112,7 @@ pub struct Swapchain {
     /// Per image: signalled by the submission that draws it, waited on by its
     /// present. One per image, not per frame: a present may still hold the
     /// semaphore when the next frame's submission would signal it again.
-    pub rendered: Vec<vk::Semaphore>,
+    pub rendered: Vec<Semaphore>,
     device: Arc<Device>,
 }
 
@@ -222,11 +222,9 @@ impl Swapchain {
             device.census.created(HandleKind::ImageView, 1);
             device.set_name(view, &format!("swapchain image {i}"));
             swapchain.views.push(view);
-            // SAFETY: as above.
-            let semaphore = unsafe { device.raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
-            device.census.created(HandleKind::Semaphore, 1);
-            device.set_name(semaphore, &format!("swapchain image {i} rendered"));
-            swapchain.rendered.push(semaphore);
+            swapchain
+                .rendered
+                .push(Semaphore::new(device, &format!("swapchain image {i} rendered"))?);
         }
         Ok(swapchain)
     }
@@ -248,7 +246,7 @@ impl Swapchain {
     /// Presents image `index` once its `rendered` semaphore is signalled.
     /// False when the swapchain should be remade (out of date or suboptimal).
     pub fn present(&self, index: u32) -> Result<bool> {
-        let waits = [self.rendered[index as usize]];
+        let waits = [self.rendered[index as usize].raw];
         let swapchains = [self.raw];
         let indices = [index];
         let info = vk::PresentInfoKHR::default()
@@ -360,16 +358,12 @@ impl Drop for Swapchain {
         }
         // SAFETY: the GPU is idle; nothing uses these any more.
         unsafe {
-            for &s in &self.rendered {
-                self.device.raw.destroy_semaphore(s, None);
-            }
             for &v in &self.views {
                 self.device.raw.destroy_image_view(v, None);
             }
             self.loader.destroy_swapchain(self.raw, None);
         }
         let census = &self.device.census;
-        census.destroyed(HandleKind::Semaphore, self.rendered.len());
         census.destroyed(HandleKind::ImageView, self.views.len());
         census.destroyed(HandleKind::Swapchain, 1);
     }

@@ -70,9 +70,21 @@ impl Timestamps {
         cmd.reset_queries(self.pool, 0, self.stamps * SLOTS_PER_STAMP);
     }
 
-    /// Writes stamp `i` once all earlier commands have finished.
-    pub fn stamp(&self, cmd: &Cmd<'_>, i: u32) {
+    /// How many stamps the pool holds.
+    pub fn capacity(&self) -> u32 {
+        self.stamps
+    }
+
+    /// Writes stamp `i` once all earlier commands have finished. False (and
+    /// nothing written) past the pool's end: lavapipe writes such a query
+    /// outside the pool's memory, which crashes the process or corrupts its
+    /// heap before validation can say anything.
+    pub fn stamp(&self, cmd: &Cmd<'_>, i: u32) -> bool {
+        if i >= self.stamps {
+            return false;
+        }
         cmd.write_timestamp(self.pool, i * SLOTS_PER_STAMP);
+        true
     }
 
     /// Copies stamps 0..count into the host buffer; record after the last of
