@@ -5,80 +5,15 @@
 //! PNG (the present shader's average and sRGB encoding against the CPU's).
 
 mod common;
+use common::xvfb::{number_after, Xvfb};
 use common::{cubeflect, repo};
-use std::io::{BufRead, BufReader, Write as _};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// Largest channel difference the viewer may show against `render` (of 255).
 const TOLERANCE: u8 = 2;
-
-/// An X server of our own, killed when dropped.
-struct Xvfb {
-    child: Child,
-    display: String,
-}
-
-impl Xvfb {
-    fn start() -> Xvfb {
-        let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap_or_else(|e| {
-                panic!(
-                    "cannot start Xvfb ({e}): the viewer's tests need it; scripts/setup.sh installs it (package xvfb)"
-                )
-            });
-        let mut line = String::new();
-        let stdout = child.stdout.take().expect("piped");
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("Xvfb writes its display number");
-        let n: u32 = line
-            .trim()
-            .parse()
-            .unwrap_or_else(|_| panic!("Xvfb gave {line:?} as its display"));
-        Xvfb {
-            child,
-            display: format!(":{n}"),
-        }
-    }
-
-    fn command(&self, program: &str) -> Command {
-        let mut c = Command::new(program);
-        c.env("DISPLAY", &self.display).env_remove("WAYLAND_DISPLAY");
-        c
-    }
-
-    /// Runs the viewer with validation on and waits for it.
-    fn view(&self, args: &[&str], cwd: &Path) -> Output {
-        let o = self
-            .command(env!("CARGO_BIN_EXE_cubeflect"))
-            .arg("view")
-            .args(args)
-            .args(["--validate", "--no-vsync"])
-            .current_dir(cwd)
-            .output()
-            .expect("the binary runs");
-        assert!(
-            o.status.success(),
-            "view {args:?} failed ({}):\n{}",
-            o.status,
-            String::from_utf8_lossy(&o.stderr)
-        );
-        o
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 /// `cubeflect render` of `scene` into `out`, validation on.
 fn render(scene: &Path, out: &Path, args: &[&str]) {
@@ -813,64 +748,6 @@ fn k_turns_skipping_off_and_u_makes_probes_update_always() {
             "quitting at frame {quit}: {faces} expected in {every}"
         );
     }
-}
-
-/// The number in `title` right after `key`.
-fn number_after(title: &str, key: &str) -> f64 {
-    let at = title.find(key).unwrap_or_else(|| panic!("{key:?} in {title}")) + key.len();
-    let digits: String = title[at..]
-        .chars()
-        .take_while(|c| c.is_ascii_digit() || *c == '.')
-        .collect();
-    digits
-        .parse()
-        .unwrap_or_else(|_| panic!("a number after {key:?} in {title}"))
-}
-
-#[test]
-fn the_fps_in_the_title_follows_the_test_s_wall_clock() {
-    // Sessions that differ only in their frame count: the difference of their
-    // wall times over the difference of their frames is what a frame takes by
-    // the test's own clock (start-up and shut-down cancel out; the least of
-    // two runs each keeps out a stall of the machine). The title's FPS (its
-    // last 30 frames) must agree within 12%. Measured: 17.57 ms by the wall
-    // clock, 17.61 by the title, whose GPU time was 14.91 ms: catches an FPS
-    // taken from the GPU time (18% off) or the CPU time instead of from the
-    // presents.
-    let x = Xvfb::start();
-    let dir = tempfile::tempdir().unwrap();
-    let scene = repo().join("scenes/two_mirrors.toml");
-    let timed = |frames: u32| {
-        let n = frames.to_string();
-        let args = [
-            scene.to_str().unwrap(),
-            "--size",
-            "160x120",
-            "--no-overlay",
-            "--frames",
-            &n,
-        ];
-        let runs: Vec<(f64, String)> = (0..2)
-            .map(|_| {
-                let start = Instant::now();
-                let o = x.view(&args, dir.path());
-                (
-                    start.elapsed().as_secs_f64(),
-                    String::from_utf8_lossy(&o.stdout).into_owned(),
-                )
-            })
-            .collect();
-        runs.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
-    };
-    let (short, _) = timed(10);
-    let (long, title) = timed(130);
-    let wall_ms = (long - short) * 1e3 / 120.0;
-    let shown_ms = 1e3 / number_after(&title, "view two_mirrors.toml: ");
-    eprintln!("a frame by the wall clock {wall_ms:.2} ms, by the title {shown_ms:.2} ms: {title}");
-    assert!(
-        shown_ms < 1.12 * wall_ms && wall_ms < 1.12 * shown_ms,
-        "the title says {shown_ms:.2} ms a frame, the wall clock {wall_ms:.2} ms: {title}"
-    );
 }
 
 /// The figures of a title whose last frame rendered probes hang together:

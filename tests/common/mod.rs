@@ -3,6 +3,8 @@
 //! fails on any message; with no Vulkan device it fails, saying why.
 #![allow(dead_code)]
 
+pub mod xvfb;
+
 use cubeflect::output::LinearImage;
 use cubeflect::render::Frame;
 use cubeflect::render::Renderer;
