@@ -300,8 +300,8 @@ fn an_unwritable_output_path_is_refused_and_leaves_nothing() {
 
 /// Runs `args` (an output path in a fresh folder is appended as `--out`)
 /// and checks the failure: `code`, `problem` in the message, no panic, and
-/// the folder left empty (catches an output, or its temporary file, written
-/// before a failure that comes late). Returns the message.
+/// the folder left empty (catches an output written before a failure that
+/// comes late). Returns the message.
 fn fails_leaving_nothing(args: &[&str], out_name: &str, code: i32, problem: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(out_name);

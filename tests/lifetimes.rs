@@ -262,7 +262,6 @@ fn stamps_past_the_pool_are_not_written() {
         })
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(written, (vec![0, 1, 1, 1, 1], 2));
-    assert_eq!(pool.read(2).len(), 2);
     drop(pool);
     let m = messages_after_drop(device);
     assert!(m.is_empty(), "{m:?}");

@@ -345,7 +345,8 @@ fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
     // samples and its bilinear interpolation: within 2% on average). A
     // constant environment cannot tell the lookups apart: that is
     // `far_away_...` below, for every lookup. Catches a DFG table indexed by
-    // the wrong angle or roughness, or hybrid tracing where the probe answers.
+    // the wrong angle or roughness, and (the perfect mirror at the end) a
+    // hybrid that traces where the probe answers.
     let size = 48;
     for lookup in ["infinite", "box", "distance", "hybrid"] {
         for (roughness, fresnel) in [(0.3, false), (0.6, true), (1.0, false), (1.0, true)] {
@@ -356,6 +357,9 @@ fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
             // Nothing but the sky around the sphere: every probe texel is
             // infinitely far, so hybrid answers every pixel from the probe (a
             // hybrid that traced here would hide its lookup behind the trace).
+            // The shader never traces a rough mirror, so this holds by
+            // construction; the perfect mirror below, which may trace, is
+            // what catches a hybrid that traces where the probe answers.
             if lookup == "hybrid" {
                 assert!(
                     frame.lookups.mirror_pixels > 0 && frame.lookups.traced_pixels == 0,
@@ -380,6 +384,17 @@ fn the_split_sum_in_a_constant_environment_gives_the_albedo_integral() {
             assert!(n > 600, "{n}");
         }
     }
+    // A perfect mirror in the same place may trace under hybrid; with nothing
+    // but the sky to meet, every ray's march ends in the sky and none does.
+    let perfect = frame_with(
+        &sphere_scene(size, "tint = [0.9, 0.6, 0.3]"),
+        cubeflect::scene::Lookup::Hybrid,
+    );
+    assert!(
+        perfect.lookups.mirror_pixels > 600 && perfect.lookups.traced_pixels == 0,
+        "a perfect mirror under hybrid: {:?}",
+        perfect.lookups
+    );
 }
 
 /// A rough sphere alone under the shipped sky: every probe texel is the

@@ -322,12 +322,10 @@ fn awkward_geometry_renders_finite_pictures_with_every_lookup() {
                 "{what}, {lookup:?}: the mirror is in view"
             );
             if what.contains("one pixel") {
-                let ssaa = scene.render.ssaa as usize;
-                assert!(
-                    frame.lookups.mirror_pixels <= 4 * ssaa * ssaa,
-                    "{what}: {} mirror pixels",
-                    frame.lookups.mirror_pixels
-                );
+                // One sample a pixel: the mirror covers its pixel's centre
+                // and no other (the next centres are a pixel away).
+                assert_eq!(scene.render.ssaa, 1);
+                assert_eq!(frame.lookups.mirror_pixels, 1, "{what}, {lookup:?}");
             }
         }
     }

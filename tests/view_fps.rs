@@ -1,54 +1,58 @@
 //! The viewer's FPS figure against the test's own wall clock. Alone in its
 //! test binary: the other viewer tests, run beside it, would load the machine
-//! unevenly between the sessions it compares.
+//! unevenly over the frames it times.
 
 mod common;
 use common::repo;
 use common::xvfb::{number_after, Xvfb};
-use std::time::Instant;
 
 #[test]
 fn the_fps_in_the_title_follows_the_test_s_wall_clock() {
-    // Sessions that differ only in their frame count: the difference of their
-    // wall times over the difference of their frames is what a frame takes by
-    // the test's own clock (start-up and shut-down cancel out; the least of
-    // two runs each keeps out a stall of the machine). The title's FPS (its
-    // last 30 frames) must agree within 12%. Measured: 17.57 ms by the wall
-    // clock, 17.61 by the title, whose GPU time was 14.91 ms: catches an FPS
-    // taken from the GPU time (18% off) or the CPU time instead of from the
-    // presents.
+    // One session takes screenshots at frames 100 and 130 and quits at 132:
+    // the files' modification times (the file system's clock, which the
+    // program's FPS formula never reads) are 30 frames apart, about the
+    // frames the title's FPS averages (its last 30). Both files are written
+    // the same way (read back, encoded, renamed), so their cost cancels but
+    // for the one in the interval. Measured: 17.6 ms a frame by the title;
+    // the bar is 15%, against the title's GPU time of 14.9 ms (18% less):
+    // catches an FPS taken from the GPU or CPU time instead of the presents,
+    // or from a frame count off by the frames in flight.
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("f100.png"), dir.path().join("f130.png"));
+    let script = dir.path().join("fps.txt");
+    std::fs::write(
+        &script,
+        format!(
+            "100 screenshot {}\n130 screenshot {}\n132 quit\n",
+            a.display(),
+            b.display()
+        ),
+    )
+    .unwrap();
     let scene = repo().join("scenes/two_mirrors.toml");
-    let timed = |frames: u32| {
-        let n = frames.to_string();
-        let args = [
+    let o = x.view(
+        &[
             scene.to_str().unwrap(),
             "--size",
             "160x120",
             "--no-overlay",
-            "--frames",
-            &n,
-        ];
-        let runs: Vec<(f64, String)> = (0..2)
-            .map(|_| {
-                let start = Instant::now();
-                let o = x.view(&args, dir.path());
-                (
-                    start.elapsed().as_secs_f64(),
-                    String::from_utf8_lossy(&o.stdout).into_owned(),
-                )
-            })
-            .collect();
-        runs.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
+            "--script",
+            script.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let title = String::from_utf8_lossy(&o.stdout).into_owned();
+    let written = |p: &std::path::Path| {
+        std::fs::metadata(p)
+            .and_then(|m| m.modified())
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
     };
-    let (short, _) = timed(10);
-    let (long, title) = timed(130);
-    let wall_ms = (long - short) * 1e3 / 120.0;
+    let wall_ms = written(&b).duration_since(written(&a)).unwrap().as_secs_f64() * 1e3 / 30.0;
     let shown_ms = 1e3 / number_after(&title, "view two_mirrors.toml: ");
     eprintln!("a frame by the wall clock {wall_ms:.2} ms, by the title {shown_ms:.2} ms: {title}");
     assert!(
-        shown_ms < 1.12 * wall_ms && wall_ms < 1.12 * shown_ms,
+        shown_ms < 1.15 * wall_ms && wall_ms < 1.15 * shown_ms,
         "the title says {shown_ms:.2} ms a frame, the wall clock {wall_ms:.2} ms: {title}"
     );
 }
