@@ -1083,29 +1083,34 @@ fn planar_probes_beyond_the_devices_image_side_exit_2() {
 #[test]
 fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
     let case = Case::new();
-    let json = case.path("r.json");
     let scene = repo().join("scenes/two_mirrors.toml");
-    let o = small_bench(
-        &scene,
-        &[
-            "--frames",
-            "1",
-            "--warmup",
-            "0",
-            "--cube-sizes",
-            "16",
-            "--lookups",
-            "infinite,trace",
-            "--roughness",
-            "0,0.5",
-            "--json",
-            json.to_str().unwrap(),
-            "--validate",
-        ],
-        case.dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    // One frame of a sweep over `lookups` at each of `roughness`, its JSON
+    // written to `name` and read back.
+    let sweep = |lookups: &str, roughness: &str, name: &str| -> serde_json::Value {
+        let json = case.path(name);
+        let o = small_bench(
+            &scene,
+            &[
+                "--frames",
+                "1",
+                "--warmup",
+                "0",
+                "--cube-sizes",
+                "16",
+                "--lookups",
+                lookups,
+                "--roughness",
+                roughness,
+                "--json",
+                json.to_str().unwrap(),
+                "--validate",
+            ],
+            case.dir.path(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    let j = sweep("infinite,trace", "0,0.5", "r.json");
     let rows = j["rows"].as_array().unwrap();
     let of = |r: &str| -> Vec<serde_json::Value> {
         rows.iter()
@@ -1148,27 +1153,7 @@ fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
     };
     let (e0, e5) = (err(&j, "roughness 0"), err(&j, "roughness 0.5"));
     assert!(e0.is_finite() && e5.is_finite() && (e0 - e5).abs() > 0.1, "{e0} {e5}");
-    let reversed = case.path("reversed.json");
-    let o = small_bench(
-        &scene,
-        &[
-            "--frames",
-            "1",
-            "--warmup",
-            "0",
-            "--cube-sizes",
-            "16",
-            "--lookups",
-            "infinite",
-            "--roughness",
-            "0.5,0",
-            "--json",
-            reversed.to_str().unwrap(),
-        ],
-        case.dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let k: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&reversed).unwrap()).unwrap();
+    let k = sweep("infinite", "0.5,0", "reversed.json");
     assert_eq!((err(&k, "roughness 0"), err(&k, "roughness 0.5")), (e0, e5), "{k}");
     for (value, shown) in [("1.5", "1.5"), ("nan", "NaN"), ("-0.1", "-0.1")] {
         let bad = small_bench(&scene, &["--roughness", value], case.dir.path());

@@ -5,7 +5,7 @@
 //! PNG (the present shader's average and sRGB encoding against the CPU's).
 
 mod common;
-use common::xvfb::{number_after, Xvfb};
+use common::xvfb::{number_after, two_mirrors_session, Xvfb};
 use common::{cubeflect, repo};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -646,19 +646,6 @@ fn assert_glyphs(img: &image::RgbImage, text: &str, scale: u32) {
             }
         }
     }
-}
-
-/// Runs a script on two_mirrors.toml at 160x120 (overlay off) and returns
-/// the final window title.
-fn two_mirrors_session(x: &Xvfb, dir: &Path, script: &str, extra: &[&str]) -> String {
-    let path = dir.join("keys.txt");
-    std::fs::write(&path, script).unwrap();
-    let scene = repo().join("scenes/two_mirrors.toml");
-    let mut args = vec![scene.to_str().unwrap(), "--size", "160x120", "--no-overlay", "--script"];
-    args.push(path.to_str().unwrap());
-    args.extend_from_slice(extra);
-    let o = x.view(&args, dir);
-    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 #[test]

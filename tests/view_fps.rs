@@ -3,8 +3,7 @@
 //! unevenly over the frames it times.
 
 mod common;
-use common::repo;
-use common::xvfb::{number_after, Xvfb};
+use common::xvfb::{number_after, two_mirrors_session, Xvfb};
 
 #[test]
 fn the_fps_in_the_title_follows_the_test_s_wall_clock() {
@@ -20,29 +19,12 @@ fn the_fps_in_the_title_follows_the_test_s_wall_clock() {
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("f100.png"), dir.path().join("f130.png"));
-    let script = dir.path().join("fps.txt");
-    std::fs::write(
-        &script,
-        format!(
-            "100 screenshot {}\n130 screenshot {}\n132 quit\n",
-            a.display(),
-            b.display()
-        ),
-    )
-    .unwrap();
-    let scene = repo().join("scenes/two_mirrors.toml");
-    let o = x.view(
-        &[
-            scene.to_str().unwrap(),
-            "--size",
-            "160x120",
-            "--no-overlay",
-            "--script",
-            script.to_str().unwrap(),
-        ],
-        dir.path(),
+    let script = format!(
+        "100 screenshot {}\n130 screenshot {}\n132 quit\n",
+        a.display(),
+        b.display()
     );
-    let title = String::from_utf8_lossy(&o.stdout).into_owned();
+    let title = two_mirrors_session(&x, dir.path(), &script, &[]);
     let written = |p: &std::path::Path| {
         std::fs::metadata(p)
             .and_then(|m| m.modified())

@@ -29,7 +29,6 @@ use crate::vk::timing::Timestamps;
 use crate::vk::{Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, Serial};
 use ash::vk;
 use frame_data::{first_face_view, FrameData, GpuDraw};
-use layout::ProbeLayout;
 use main_pass::MainTarget;
 use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
@@ -453,7 +452,7 @@ impl Renderer {
         let prefilter = match (rough, probes.all_cubes_view()?) {
             (true, Some(view)) => Some(Prefilter::new(
                 device,
-                (scene.render.cube_size, ProbeLayout::new(names.len(), plan.slot_count())),
+                (scene.render.cube_size, probes.layout),
                 view,
                 &probes.sampler,
             )?),

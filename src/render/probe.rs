@@ -152,6 +152,7 @@ impl ProbeTargets {
         let view = t.image.view("no probes", vk::ImageViewType::CUBE_ARRAY, 0, 6)?;
         let flat = t.image.view("no distances", vk::ImageViewType::TYPE_2D_ARRAY, 0, 6)?;
         let placeholder = (t, view, flat);
+        let layout = ProbeLayout::new(names.len(), slots);
         let array = if names.is_empty() {
             None
         } else {
@@ -162,7 +163,7 @@ impl ProbeTargets {
                 &render_pass,
                 sizes,
                 names,
-                slots,
+                layout,
                 hybrid,
             )?)
         };
@@ -172,7 +173,7 @@ impl ProbeTargets {
             levels,
             sampler: Sampler::new(device, "probes", vk::SamplerAddressMode::CLAMP_TO_EDGE, true)?,
             nearest: Sampler::nearest(device, "probe distances")?,
-            layout: ProbeLayout::new(names.len(), slots),
+            layout,
             render_pass,
             keeping,
             names: names.to_vec(),
@@ -492,10 +493,9 @@ impl ProbeArray {
         render_pass: &RenderPass,
         (size, levels): (u32, u32),
         names: &[String],
-        slots: usize,
+        layout: ProbeLayout,
         hybrid: bool,
     ) -> Result<ProbeArray> {
-        let layout = ProbeLayout::new(names.len(), slots);
         let depth_layers = depth_layers(strategy);
         // Mip 0's size: every level's framebuffer fits in it. Hybrid reads it
         // after each pass into the distance pyramids.

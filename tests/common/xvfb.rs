@@ -83,3 +83,16 @@ pub fn number_after(title: &str, key: &str) -> f64 {
         .parse()
         .unwrap_or_else(|_| panic!("a number after {key:?} in {title}"))
 }
+
+/// Runs a script on two_mirrors.toml at 160x120 (overlay off) and returns
+/// the final window title.
+pub fn two_mirrors_session(x: &Xvfb, dir: &Path, script: &str, extra: &[&str]) -> String {
+    let path = dir.join("keys.txt");
+    std::fs::write(&path, script).unwrap();
+    let scene = super::repo().join("scenes/two_mirrors.toml");
+    let mut args = vec![scene.to_str().unwrap(), "--size", "160x120", "--no-overlay", "--script"];
+    args.push(path.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let o = x.view(&args, dir);
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
