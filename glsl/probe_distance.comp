@@ -1,7 +1,7 @@
 #version 460
 // Lookup "hybrid": one probe face's depth (reversed Z) to the distance from
 // the probe centre along each texel's ray, into the base level of both the
-// min and the max pyramid (src/render/distance.rs). Nothing rendered: +inf.
+// min and the max pyramid (src/render/gpu/distance.rs). Nothing rendered: +inf.
 layout(local_size_x = DISTANCE_LOCAL_SIZE, local_size_y = DISTANCE_LOCAL_SIZE) in;
 
 layout(set = 0, binding = BINDING_DEPTH) uniform sampler2DArray depth;

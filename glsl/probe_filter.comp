@@ -1,6 +1,6 @@
 #version 460
 // Rough mirrors: one level of a probe's cube prefiltered for GGX roughness
-// (src/render/prefilter.rs). Level l holds roughness l / (levels - 1) and is
+// (src/render/gpu/prefilter.rs). Level l holds roughness l / (levels - 1) and is
 // filtered from level l - 1 (already blurred for the roughness before it)
 // with the lobe that is left, alpha^2 = alpha_l^2 - alpha_(l-1)^2; level 0 is
 // the probe itself. The split-sum's prefiltered radiance: N = V = R, the

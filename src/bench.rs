@@ -535,6 +535,51 @@ impl BenchReport {
         root.fill(&WHITE).map_err(e)?;
         let panels = self.panels();
         let areas = root.split_evenly((panels.len().max(1), 1));
+        for (area, (scene, bounces)) in areas.iter().zip(&panels) {
+            self.draw_panel(area, scene, *bounces)?;
+        }
+        root.present().map_err(e)
+    }
+
+    /// Panel (`scene`, `bounces`)'s rows, the reference's GPU time, and its
+    /// axes: the shortest and longest time and the largest error.
+    fn panel_data(&self, scene: &str, bounces: u32) -> (Vec<&BenchRow>, Option<f64>, (f64, f64, f64)) {
+        let rows: Vec<&BenchRow> = self
+            .rows
+            .iter()
+            .filter(|r| r.scene == scene && r.bounces == bounces)
+            .collect();
+        let reference = self
+            .references
+            .iter()
+            .find(|r| r.scene == scene && r.bounces == bounces)
+            .map(|r| r.gpu_ms)
+            .filter(|t| t.is_finite() && *t > 0.0);
+        let times: Vec<f64> = rows
+            .iter()
+            .flat_map(|r| [r.gpu_ms.min, r.gpu_ms.max])
+            .chain(reference)
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .collect();
+        let tmin = times.iter().copied().fold(f64::MAX, f64::min).min(1e9);
+        let tmax = times.iter().copied().fold(0.0, f64::max).max(tmin * 1.01);
+        let emax = rows
+            .iter()
+            .map(|r| r.error.ranked())
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        (rows, reference, (tmin, tmax, emax))
+    }
+
+    /// One panel: scene `scene` at `bounces`, error against GPU time.
+    fn draw_panel<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+        scene: &str,
+        bounces: u32,
+    ) -> std::result::Result<(), String> {
+        use plotters::prelude::*;
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         let colour = |l: Lookup| match l {
             Lookup::Infinite => RGBColor(214, 39, 40),
             Lookup::Box => RGBColor(31, 119, 180),
@@ -542,113 +587,88 @@ impl BenchReport {
             Lookup::Trace => RGBColor(148, 103, 189),
             Lookup::Hybrid => RGBColor(255, 127, 14),
         };
-        for (area, (scene, bounces)) in areas.iter().zip(&panels) {
-            let rows: Vec<&BenchRow> = self
-                .rows
-                .iter()
-                .filter(|r| &r.scene == scene && r.bounces == *bounces)
-                .collect();
-            let reference = self
-                .references
-                .iter()
-                .find(|r| &r.scene == scene && r.bounces == *bounces)
-                .map(|r| r.gpu_ms)
-                .filter(|t| t.is_finite() && *t > 0.0);
-            let times: Vec<f64> = rows
-                .iter()
-                .flat_map(|r| [r.gpu_ms.min, r.gpu_ms.max])
-                .chain(reference)
-                .filter(|t| t.is_finite() && *t > 0.0)
-                .collect();
-            let tmin = times.iter().copied().fold(f64::MAX, f64::min).min(1e9);
-            let tmax = times.iter().copied().fold(0.0, f64::max).max(tmin * 1.01);
-            let emax = rows
-                .iter()
-                .map(|r| r.error.ranked())
-                .filter(|x| x.is_finite())
-                .fold(0.0, f64::max);
-            let mirror = rows.iter().any(|r| r.error.mirror.is_some());
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!(
-                        "{scene}, bounces {bounces}: error against run time ({}x{})",
-                        self.width, self.height
-                    ),
-                    ("sans-serif", 18),
-                )
-                .margin(12)
-                .x_label_area_size(44)
-                .y_label_area_size(64)
-                .build_cartesian_2d((tmin / 1.25..tmax * 1.25).log_scale(), 0.0..emax * 1.15 + 1e-6)
-                .map_err(e)?;
+        let (rows, reference, (tmin, tmax, emax)) = self.panel_data(scene, bounces);
+        let mirror = rows.iter().any(|r| r.error.mirror.is_some());
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "{scene}, bounces {bounces}: error against run time ({}x{})",
+                    self.width, self.height
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d((tmin / 1.25..tmax * 1.25).log_scale(), 0.0..emax * 1.15 + 1e-6)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("GPU time per frame, ms (log scale; bars: min to max)")
+            .y_desc(if mirror {
+                "RMSE inside the mirrors"
+            } else {
+                "RMSE over the image"
+            })
+            .draw()
+            .map_err(e)?;
+        if let Some(t) = reference {
             chart
-                .configure_mesh()
-                .x_desc("GPU time per frame, ms (log scale; bars: min to max)")
-                .y_desc(if mirror {
-                    "RMSE inside the mirrors"
-                } else {
-                    "RMSE over the image"
-                })
-                .draw()
-                .map_err(e)?;
-            if let Some(t) = reference {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        vec![(t, 0.0), (t, emax * 1.15 + 1e-6)],
-                        6,
-                        4,
-                        BLACK.mix(0.6).stroke_width(1),
-                    ))
-                    .map_err(e)?
-                    .label(format!("reference ({t:.0} ms)"))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.6)));
-            }
-            let mut front: Vec<&&BenchRow> = rows.iter().filter(|r| r.pareto).collect();
-            front.sort_by(|a, b| a.gpu_ms.median.total_cmp(&b.gpu_ms.median));
-            chart
-                .draw_series(LineSeries::new(
-                    front.iter().map(|r| (r.gpu_ms.median, r.error.ranked())),
-                    BLACK.stroke_width(2),
+                .draw_series(DashedLineSeries::new(
+                    vec![(t, 0.0), (t, emax * 1.15 + 1e-6)],
+                    6,
+                    4,
+                    BLACK.mix(0.6).stroke_width(1),
                 ))
                 .map_err(e)?
-                .label("Pareto front")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
-            for lookup in Lookup::ALL {
-                let ours: Vec<&&BenchRow> = rows.iter().filter(|r| r.lookup == lookup).collect();
-                if ours.is_empty() {
-                    continue;
-                }
-                let c = colour(lookup);
-                chart
-                    .draw_series(ours.iter().map(|r| {
-                        let y = r.error.ranked();
-                        PathElement::new(vec![(r.gpu_ms.min, y), (r.gpu_ms.max, y)], c.stroke_width(1))
-                    }))
-                    .map_err(e)?;
-                chart
-                    .draw_series(
-                        ours.iter()
-                            .map(|r| Circle::new((r.gpu_ms.median, r.error.ranked()), 4, c.filled())),
-                    )
-                    .map_err(e)?
-                    .label(lookup.name())
-                    .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
-                chart
-                    .draw_series(ours.iter().filter(|r| r.pareto).map(|r| {
-                        EmptyElement::at((r.gpu_ms.median, r.error.ranked()))
-                            + Text::new(r.label(), (6, -16), ("sans-serif", 11).into_font())
-                    }))
-                    .map_err(e)?;
+                .label(format!("reference ({t:.0} ms)"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.mix(0.6)));
+        }
+        let mut front: Vec<&&BenchRow> = rows.iter().filter(|r| r.pareto).collect();
+        front.sort_by(|a, b| a.gpu_ms.median.total_cmp(&b.gpu_ms.median));
+        chart
+            .draw_series(LineSeries::new(
+                front.iter().map(|r| (r.gpu_ms.median, r.error.ranked())),
+                BLACK.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+        for lookup in Lookup::ALL {
+            let ours: Vec<&&BenchRow> = rows.iter().filter(|r| r.lookup == lookup).collect();
+            if ours.is_empty() {
+                continue;
             }
+            let c = colour(lookup);
             chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .draw()
+                .draw_series(ours.iter().map(|r| {
+                    let y = r.error.ranked();
+                    PathElement::new(vec![(r.gpu_ms.min, y), (r.gpu_ms.max, y)], c.stroke_width(1))
+                }))
+                .map_err(e)?;
+            chart
+                .draw_series(
+                    ours.iter()
+                        .map(|r| Circle::new((r.gpu_ms.median, r.error.ranked()), 4, c.filled())),
+                )
+                .map_err(e)?
+                .label(lookup.name())
+                .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+            chart
+                .draw_series(ours.iter().filter(|r| r.pareto).map(|r| {
+                    EmptyElement::at((r.gpu_ms.median, r.error.ranked()))
+                        + Text::new(r.label(), (6, -16), ("sans-serif", 11).into_font())
+                }))
                 .map_err(e)?;
         }
-        root.present().map_err(e)
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()
+            .map_err(e)?;
+        Ok(())
     }
 
     /// The plot as SVG (plotters lays text out with a TrueType font's

@@ -6,8 +6,9 @@
 //! file that Perfetto and chrome://tracing open.
 
 use crate::error::Result;
+use crate::render::frame::passes::PassKind;
+use crate::render::gpu::timing::PassTiming;
 use crate::render::plan::Work;
-use crate::render::timing::{PassKind, PassTiming};
 use crate::render::FRAMES_IN_FLIGHT;
 use crate::scene::Strategy;
 use crate::{prepare, Job};

@@ -309,3 +309,397 @@ fn unsafe_code_lives_in_src_vk_only() {
         "// unsafe\nlet s = \"unsafe\"; let not_unsafe_at_all = 1;"
     )));
 }
+
+/// A module path from the crate root (`["render", "frame", "passes"]`).
+type ModPath = Vec<String>;
+
+/// One file under src/: its module path, its code (no comments or strings)
+/// and its child modules declared `mod x;`.
+struct SourceFile {
+    rel: String,
+    module: ModPath,
+    code: String,
+    children: BTreeSet<String>,
+}
+
+impl SourceFile {
+    fn new(rel: &str, text: &str) -> SourceFile {
+        let mut module: ModPath = rel.trim_end_matches(".rs").split('/').map(str::to_string).collect();
+        if matches!(module.last().map(String::as_str), Some("mod" | "lib" | "main")) {
+            module.pop();
+        }
+        let code = code_only(text);
+        // `mod x;` anywhere (inline `mod x { .. }` blocks are not files).
+        let children = code
+            .match_indices("mod ")
+            .filter(|(at, _)| !code[..*at].ends_with(|c: char| c.is_alphanumeric() || c == '_'))
+            .filter_map(|(at, _)| {
+                let rest = &code[at + 4..];
+                let name = first_ident(rest);
+                rest[name.len()..].trim_start().starts_with(';').then_some(name)
+            })
+            .filter(|n| !n.is_empty())
+            .collect();
+        SourceFile {
+            rel: rel.to_string(),
+            module,
+            code,
+            children,
+        }
+    }
+}
+
+/// The path that starts at byte `at` of `code` (idents joined by `::`,
+/// ending in a `{group}` or `*`), every group expanded.
+fn paths_at(code: &str, at: usize) -> Vec<ModPath> {
+    let mut out = Vec::new();
+    let mut prefix: ModPath = Vec::new();
+    let mut rest = &code[at..];
+    loop {
+        let ident = first_ident(rest);
+        if ident.is_empty() {
+            if let Some(group) = rest.strip_prefix('{') {
+                let end = matching_brace(group);
+                for item in split_top_level(&group[..end]) {
+                    let item = item.trim();
+                    if item.is_empty() {
+                        continue;
+                    }
+                    for tail in paths_at(item, 0) {
+                        out.push(prefix.iter().cloned().chain(tail).collect());
+                    }
+                }
+                return out;
+            }
+            break;
+        }
+        rest = &rest[ident.len()..];
+        prefix.push(ident);
+        match rest.strip_prefix("::") {
+            Some(r) => rest = r,
+            None => break,
+        }
+    }
+    out.push(prefix);
+    out
+}
+
+/// Every path `file` names, from the crate root: `crate::..`, `super::..`
+/// (counted from where it stands, inline modules included), `self::..` and
+/// paths that start with one of its own child modules.
+fn named_paths(file: &SourceFile) -> Vec<ModPath> {
+    let code = &file.code;
+    let inline = inline_modules(code);
+    let mut found = Vec::new();
+    let mut i = 0;
+    while i < code.len() {
+        let before = code[..i].chars().last();
+        let word_start = !before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':');
+        let ident = if word_start {
+            first_ident(&code[i..])
+        } else {
+            String::new()
+        };
+        if ident.is_empty() || !code[i + ident.len()..].starts_with("::") {
+            i += code[i..].chars().next().map_or(1, char::len_utf8);
+            continue;
+        }
+        let inner = inline.iter().filter(|r| r.contains(&i)).count();
+        let (base, from): (ModPath, usize) = match ident.as_str() {
+            "crate" => (Vec::new(), i + 7),
+            "self" if inner == 0 => (file.module.clone(), i + 6),
+            "super" => {
+                let mut j = i;
+                let mut k: usize = 0;
+                while code[j..].starts_with("super::") {
+                    k += 1;
+                    j += 7;
+                }
+                let up = k.saturating_sub(inner);
+                if k <= inner || up > file.module.len() {
+                    i = j;
+                    continue;
+                }
+                (file.module[..file.module.len() - up].to_vec(), j)
+            }
+            name if inner == 0 && file.children.contains(name) => (file.module.clone(), i),
+            _ => {
+                i += ident.len();
+                continue;
+            }
+        };
+        for tail in paths_at(code, from) {
+            found.push(base.iter().cloned().chain(tail).collect());
+        }
+        i = from.max(i + ident.len());
+    }
+    found
+}
+
+/// Names each file re-exports (`pub use a::b::X;`): name -> the path it stands for.
+fn reexports(file: &SourceFile) -> BTreeMap<String, ModPath> {
+    let mut map = BTreeMap::new();
+    let code = &file.code;
+    for (at, _) in code.match_indices("pub use ") {
+        let statement = &code[at + 8..code[at..].find(';').map_or(code.len(), |e| at + e)];
+        let probe = SourceFile {
+            rel: file.rel.clone(),
+            module: file.module.clone(),
+            code: statement.to_string(),
+            children: file.children.clone(),
+        };
+        for path in named_paths(&probe) {
+            if let Some(last) = path.last().filter(|l| *l != "*") {
+                map.insert(last.clone(), path);
+            }
+        }
+    }
+    map
+}
+
+/// The file that defines what `path` names: the deepest module file on the
+/// path, followed through its re-exports.
+fn defining_file(
+    path: &[String],
+    files: &[SourceFile],
+    exports: &[BTreeMap<String, ModPath>],
+    hops: usize,
+) -> Option<usize> {
+    let (depth, index) = (0..=path.len())
+        .rev()
+        .find_map(|n| files.iter().position(|f| f.module == path[..n]).map(|i| (n, i)))?;
+    match (path.get(depth), hops) {
+        (Some(name), 0..8) => match exports[index].get(name) {
+            Some(target) if target.as_slice() != path => {
+                let mut next = target.clone();
+                next.extend(path[depth + 1..].iter().cloned());
+                defining_file(&next, files, exports, hops + 1).or(Some(index))
+            }
+            _ => Some(index),
+        },
+        _ => Some(index),
+    }
+}
+
+/// The import circles among `files`: every group of two or more files each
+/// of which reaches the others through the paths they name (Tarjan's
+/// strongly connected components), as sorted lists of their names.
+fn import_circles(files: &[SourceFile]) -> Vec<Vec<String>> {
+    let exports: Vec<_> = files.iter().map(reexports).collect();
+    let edges: Vec<BTreeSet<usize>> = files
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            named_paths(f)
+                .iter()
+                .filter_map(|p| defining_file(p, files, &exports, 0))
+                .filter(|&j| j != i)
+                .collect()
+        })
+        .collect();
+    struct Tarjan<'a> {
+        edges: &'a [BTreeSet<usize>],
+        index: Vec<Option<usize>>,
+        low: Vec<usize>,
+        stack: Vec<usize>,
+        on_stack: Vec<bool>,
+        next: usize,
+        groups: Vec<Vec<usize>>,
+    }
+    impl Tarjan<'_> {
+        fn visit(&mut self, v: usize) {
+            self.index[v] = Some(self.next);
+            self.low[v] = self.next;
+            self.next += 1;
+            self.stack.push(v);
+            self.on_stack[v] = true;
+            for &w in self.edges[v].iter() {
+                match self.index[w] {
+                    None => {
+                        self.visit(w);
+                        self.low[v] = self.low[v].min(self.low[w]);
+                    }
+                    Some(iw) if self.on_stack[w] => self.low[v] = self.low[v].min(iw),
+                    Some(_) => {}
+                }
+            }
+            if Some(self.low[v]) == self.index[v] {
+                let mut group = Vec::new();
+                while let Some(w) = self.stack.pop() {
+                    self.on_stack[w] = false;
+                    group.push(w);
+                    if w == v {
+                        break;
+                    }
+                }
+                self.groups.push(group);
+            }
+        }
+    }
+    let n = files.len();
+    let mut t = Tarjan {
+        edges: &edges,
+        index: vec![None; n],
+        low: vec![0; n],
+        stack: Vec::new(),
+        on_stack: vec![false; n],
+        next: 0,
+        groups: Vec::new(),
+    };
+    for v in 0..n {
+        if t.index[v].is_none() {
+            t.visit(v);
+        }
+    }
+    let mut circles: Vec<Vec<String>> = t
+        .groups
+        .into_iter()
+        .filter(|g| g.len() > 1)
+        .map(|g| {
+            let mut names: Vec<String> = g.into_iter().map(|i| files[i].rel.clone()).collect();
+            names.sort();
+            names
+        })
+        .collect();
+    circles.sort();
+    circles
+}
+
+fn source_files() -> Vec<SourceFile> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut paths = Vec::new();
+    rust_files(&src, &mut paths);
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            let rel = p.strip_prefix(&src).unwrap().to_string_lossy().replace('\\', "/");
+            SourceFile::new(&rel, &std::fs::read_to_string(p).unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn no_two_files_import_each_other_even_through_others() {
+    let files = source_files();
+    assert!(files.len() > 40, "read {} files: the wrong tree?", files.len());
+    let circles = import_circles(&files);
+    assert!(circles.is_empty(), "import circles among files: {circles:#?}");
+}
+
+/// Paths as their segments (`&["scene", "Strategy"]`).
+type Paths = &'static [&'static [&'static str]];
+
+/// Inside the technique: `plan` and `frame` are pure CPU (no Vulkan, no
+/// GPU code); `gpu` records what the pass list says and knows no plan and
+/// no scene, but for the one setting that decides how its render passes
+/// are made (`scene::Strategy`: per-face, multiview or layered). Each row:
+/// the directory, the paths its files must not name, the exceptions.
+const INSIDE_RENDER: &[(&str, Paths, Paths)] = &[
+    ("render/plan/", &[&["vk"], &["render", "gpu"]], &[]),
+    ("render/frame/", &[&["vk"], &["render", "gpu"]], &[]),
+    (
+        "render/gpu/",
+        &[&["render", "plan"], &["scene"]],
+        &[&["scene", "Strategy"]],
+    ),
+];
+
+/// The files breaking `INSIDE_RENDER`, with the path each names.
+fn render_violations(files: &[SourceFile]) -> Vec<(String, String)> {
+    let mut bad = Vec::new();
+    for f in files {
+        let Some((_, banned, allowed)) = INSIDE_RENDER.iter().find(|(dir, ..)| f.rel.starts_with(dir)) else {
+            continue;
+        };
+        let starts = |p: &[String], with: &[&str]| p.len() >= with.len() && p.iter().zip(with).all(|(a, b)| a == b);
+        for p in named_paths(f) {
+            if banned.iter().any(|b| starts(&p, b)) && !allowed.iter().any(|a| starts(&p, a)) {
+                bad.push((f.rel.clone(), p.join("::")));
+            }
+        }
+        // Raw Vulkan through the `ash` crate counts as the `vk` layer.
+        let pure = banned.iter().any(|b| b == &["vk"]);
+        if pure
+            && f.code
+                .match_indices("ash::")
+                .any(|(at, _)| !f.code[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_'))
+        {
+            bad.push((f.rel.clone(), "ash".into()));
+        }
+    }
+    bad
+}
+
+#[test]
+fn plan_and_frame_are_pure_and_gpu_knows_no_plan() {
+    let files = source_files();
+    for dir in ["render/plan/", "render/frame/", "render/gpu/"] {
+        assert!(files.iter().any(|f| f.rel.starts_with(dir)), "no file in src/{dir}");
+    }
+    let bad = render_violations(&files);
+    assert!(bad.is_empty(), "arrows against the layers inside render: {bad:#?}");
+}
+
+#[test]
+fn the_file_checks_catch_circles_re_exports_and_wrong_arrows() {
+    let f = SourceFile::new;
+    // a -> b -> c -> a through crate::, super:: and a child module's path.
+    let circle = vec![
+        f("m/mod.rs", "mod a; mod b; pub use b::Thing;"),
+        f("m/a.rs", "use crate::m::Thing;"),
+        f("m/b.rs", "use super::c::helper;"),
+        f("m/c.rs", "fn f() { super::a::g() }"),
+        f("lone.rs", "use crate::m::{a::g, b::Thing};"),
+    ];
+    assert_eq!(
+        import_circles(&circle),
+        vec![vec!["m/a.rs".to_string(), "m/b.rs".into(), "m/c.rs".into()]],
+        "the re-export leads to b.rs, not to the mod.rs that names it"
+    );
+    // Not a circle: mod.rs re-exports a child that uses only a sibling.
+    let tree = vec![
+        f("m/mod.rs", "mod a; mod b; pub use a::A; pub use b::B;"),
+        f(
+            "m/a.rs",
+            "use super::b::B; // super::a in a comment\nlet s = \"crate::m::A\";",
+        ),
+        f("m/b.rs", "mod tests { use super::super::a::A; }"),
+    ];
+    let circles = import_circles(&tree);
+    assert_eq!(circles.len(), 1, "the test module's arrow counts: {circles:?}");
+    let tree = vec![
+        f("m/mod.rs", "mod a; mod b; pub use a::A; pub use b::B;"),
+        f("m/a.rs", "use super::b::B;"),
+        f("m/b.rs", "pub struct B; mod tests { use super::*; }"),
+    ];
+    assert!(import_circles(&tree).is_empty());
+    // Inside render.
+    let render = vec![
+        f("render/plan/x.rs", "use crate::vk::Device;"),
+        f(
+            "render/frame/y.rs",
+            "use crate::render::gpu::record::Recorder; fn f(_: ash::vk::Image) {}",
+        ),
+        f(
+            "render/gpu/z.rs",
+            "use crate::scene::{Scene, Strategy}; use crate::render::plan::FramePlan;",
+        ),
+        f(
+            "render/gpu/ok.rs",
+            "use crate::render::frame::passes::Pass; use crate::gpu_scene::camera::CubeFace;",
+        ),
+    ];
+    let bad = render_violations(&render);
+    let named: Vec<&str> = bad.iter().map(|(_, p)| p.as_str()).collect();
+    assert_eq!(
+        named,
+        [
+            "vk::Device",
+            "render::gpu::record::Recorder",
+            "ash",
+            "scene::Scene",
+            "render::plan::FramePlan"
+        ]
+    );
+}

@@ -255,7 +255,7 @@ fn stamps_past_the_pool_are_not_written() {
     let written = device
         .submit_and_wait("five stamps", |cmd| {
             pool.reset(cmd);
-            let stamper = cubeflect::render::timing::Stamper::new(Some(&pool));
+            let stamper = cubeflect::render::gpu::timing::Stamper::new(Some(&pool));
             let last: Vec<u32> = (0..5).map(|_| stamper.stamp(cmd)).collect();
             pool.copy_results(cmd, stamper.stamps_written());
             Ok((last, stamper.stamps_written()))

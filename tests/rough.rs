@@ -502,7 +502,7 @@ fn a_probe_that_is_not_rendered_is_not_filtered_again() {
         f.timing
             .passes
             .iter()
-            .filter(|p| p.kind == cubeflect::render::timing::PassKind::Prefilter)
+            .filter(|p| p.kind == cubeflect::render::frame::passes::PassKind::Prefilter)
             .count()
     };
     device.check_validation().unwrap_or_else(|e| panic!("{e}"));
@@ -602,7 +602,7 @@ fn several_rough_per_face_probes_are_each_filtered_every_round_and_timed() {
         .timing
         .passes
         .iter()
-        .filter(|p| p.kind == cubeflect::render::timing::PassKind::Prefilter)
+        .filter(|p| p.kind == cubeflect::render::frame::passes::PassKind::Prefilter)
         .map(|p| p.name.as_str())
         .collect();
     for round in [1, 2] {

@@ -43,7 +43,7 @@ layout(set = SET_TECHNIQUE, binding = BINDING_PLANAR) uniform sampler2DArray pla
 // Rough mirrors: the slot's probe cubes prefiltered for roughness (mip l
 // holds roughness l / (levels - 1)), and the split-sum's DFG table: per
 // roughness row and view-cosine column, (A, B) with the directional albedo
-// F0 A + B under Schlick's Fresnel (src/render/prefilter.rs).
+// F0 A + B under Schlick's Fresnel (src/render/brdf.rs).
 layout(set = SET_TECHNIQUE, binding = BINDING_FILTERED) uniform samplerCubeArray filtered;
 
 layout(std430, set = SET_TECHNIQUE, binding = BINDING_DFG) readonly buffer Dfg {

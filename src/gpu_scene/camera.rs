@@ -15,11 +15,24 @@ pub enum CubeFace {
     NegZ,
 }
 
+/// Every cube face, as a mask (bit f: face f in Vulkan's order).
+pub const ALL_FACES: u8 = 0b11_1111;
+
+/// The face size of mip `level` of a `size` cube.
+pub fn level_size(size: u32, level: u32) -> u32 {
+    (size >> level).max(1)
+}
+
 impl CubeFace {
     pub const ALL: [CubeFace; 6] = [Self::PosX, Self::NegX, Self::PosY, Self::NegY, Self::PosZ, Self::NegZ];
 
     pub fn layer(self) -> u32 {
         self as u32
+    }
+
+    /// Its bit in a face mask.
+    pub fn bit(self) -> u8 {
+        1 << self as u8
     }
 
     pub fn label(self) -> &'static str {

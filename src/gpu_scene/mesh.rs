@@ -24,6 +24,9 @@ pub struct GpuMeshes {
     pub ranges: Vec<MeshRange>,
 }
 
+/// The bytes of one vertex in the vertex buffer.
+pub const VERTEX_STRIDE: u32 = size_of::<Vertex>() as u32;
+
 /// The vertex attributes as (location, format, byte offset), matching
 /// glsl/include/mesh_vertex.glsl.
 pub fn vertex_attributes() -> [(u32, vk::Format, u32); 3] {

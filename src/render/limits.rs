@@ -2,13 +2,14 @@
 //! the probe strategy (with a fallback for a defaulted one) and the sizes,
 //! counts and memory the scene asks for.
 
-use super::layout::ProbeLayout;
-use super::main_pass::MAIN_FORMAT;
+use super::frame::layout::ProbeLayout;
+use super::gpu::main_pass::MAIN_FORMAT;
+use super::gpu::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
 use super::plan::FramePlan;
-use super::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
 use crate::error::{Error, Result};
 use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_TEXTURES};
-use crate::scene::{RenderSettings, Scene, Strategy};
+use crate::gpu_scene::camera::level_size;
+use crate::scene::{Lookup, RenderSettings, Scene, Strategy};
 use crate::vk::image::texel_bytes;
 use crate::vk::DeviceInfo;
 
@@ -72,8 +73,8 @@ pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_
     let r = &scene.render;
     let cube = r.cube_size as u64 * r.cube_size as u64;
     // Texels of a face over its mip levels (`cube_size = "auto"` has several).
-    let face: u64 = (0..super::sizing::probe_levels(r))
-        .map(|l| (probe::level_size(r.cube_size, l) as u64).pow(2))
+    let face: u64 = (0..super::plan::sizing::probe_levels(r))
+        .map(|l| (level_size(r.cube_size, l) as u64).pow(2))
         .sum();
     let cubes = plan.probes.len() as u64 * plan.slot_count() as u64;
     let probes = if plan.probes.is_empty() {
@@ -83,9 +84,9 @@ pub fn target_bytes(scene: &Scene, plan: &FramePlan, strategy: Strategy, frames_
             + cube * probe::depth_layers(strategy) as u64 * texel_bytes(DEPTH_FORMAT)
     };
     // Lookup "hybrid": R32F min and max pyramids of every face, full mip chains.
-    let pyramids = if r.lookup == crate::scene::Lookup::Hybrid && !plan.probes.is_empty() {
-        let chain: u64 = (0..super::distance::full_levels(r.cube_size))
-            .map(|l| (probe::level_size(r.cube_size, l) as u64).pow(2))
+    let pyramids = if r.lookup == Lookup::Hybrid && !plan.probes.is_empty() {
+        let chain: u64 = (0..super::gpu::distance::full_levels(r.cube_size))
+            .map(|l| (level_size(r.cube_size, l) as u64).pow(2))
             .sum();
         cubes * 6 * 2 * chain * 4
     } else {
@@ -116,8 +117,24 @@ pub fn check_limits(
     strategy: Strategy,
     frames_in_flight: u32,
 ) -> Result<()> {
+    check_sizes(info, scene, plan)?;
+    check_layers(info, scene, plan)?;
+    check_counts(info, scene)?;
+    if let Some(why) = strategy_unsupported(info, strategy).filter(|_| !plan.rounds.is_empty()) {
+        return Err(Error::BadInput(format!("strategy \"{}\": {why}", strategy.name())));
+    }
+    check_memory(info, scene, plan, strategy, frames_in_flight)
+}
+
+/// The largest image side the device can render into.
+fn largest_side(info: &DeviceInfo) -> u32 {
+    info.max_image_dimension_2d
+        .min(info.max_framebuffer_width.min(info.max_framebuffer_height))
+}
+
+/// The probes' and the output's sides.
+fn check_sizes(info: &DeviceInfo, scene: &Scene, plan: &FramePlan) -> Result<()> {
     let r = &scene.render;
-    let file = scene.path.display();
     let framebuffer_side = info.max_framebuffer_width.min(info.max_framebuffer_height);
     // The cube size only matters when a probe is rendered.
     if !plan.probes.is_empty() && (r.cube_size > info.max_image_dimension_cube || r.cube_size > framebuffer_side) {
@@ -131,13 +148,13 @@ pub fn check_limits(
             info.max_framebuffer_height
         )));
     }
-    if !plan.probes.is_empty() && r.lookup == crate::scene::Lookup::Hybrid && !r.cube_size.is_power_of_two() {
+    if !plan.probes.is_empty() && r.lookup == Lookup::Hybrid && !r.cube_size.is_power_of_two() {
         return Err(Error::BadInput(format!(
             "{}: lookup \"hybrid\" needs a cube_size that is a power of two (its distance pyramids halve exactly), got {}",
             r.origin.cube_size, r.cube_size
         )));
     }
-    let limit_2d = info.max_image_dimension_2d.min(framebuffer_side);
+    let limit_2d = largest_side(info);
     for (side, what, origin) in [
         (r.width, "width", &r.origin.width),
         (r.height, "height", &r.origin.height),
@@ -150,6 +167,13 @@ pub fn check_limits(
             )));
         }
     }
+    Ok(())
+}
+
+/// The probes' and planar probes' array layers, and the planar images' side.
+fn check_layers(info: &DeviceInfo, scene: &Scene, plan: &FramePlan) -> Result<()> {
+    let (r, file) = (&scene.render, scene.path.display());
+    let limit_2d = largest_side(info);
     if !plan.probes.is_empty() {
         if !info.image_cube_array {
             return Err(Error::NoDevice(format!(
@@ -184,6 +208,12 @@ pub fn check_limits(
             )));
         }
     }
+    Ok(())
+}
+
+/// Textures, lights and the samplers a shader stage binds.
+fn check_counts(info: &DeviceInfo, scene: &Scene) -> Result<()> {
+    let file = scene.path.display();
     let counts = [
         (scene.textures.len(), MAX_TEXTURES, "textures are used"),
         (scene.lights.len(), MAX_LIGHTS, "lights are in the scene"),
@@ -204,11 +234,19 @@ pub fn check_limits(
             info.name, info.max_per_stage_descriptor_samplers
         )));
     }
-    if let Some(why) = strategy_unsupported(info, strategy).filter(|_| !plan.rounds.is_empty()) {
-        return Err(Error::BadInput(format!("strategy \"{}\": {why}", strategy.name())));
-    }
-    // Memory the render targets need, against the largest device-local heap:
-    // half of it, to leave room for everything else the device holds.
+    Ok(())
+}
+
+/// Memory the render targets need, against the largest device-local heap:
+/// half of it, to leave room for everything else the device holds.
+fn check_memory(
+    info: &DeviceInfo,
+    scene: &Scene,
+    plan: &FramePlan,
+    strategy: Strategy,
+    frames_in_flight: u32,
+) -> Result<()> {
+    let (r, file) = (&scene.render, scene.path.display());
     let (probes, main) = target_bytes(scene, plan, strategy, frames_in_flight);
     let heap = info.device_local_heap_bytes;
     if probes + main > heap / 2 {
@@ -226,6 +264,37 @@ pub fn check_limits(
         )));
     }
     Ok(())
+}
+
+/// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
+/// size are prefiltered, and lookup "trace" traces perfect mirrors.
+pub fn check_rough(scene: &Scene) -> Result<()> {
+    for o in scene.objects.iter().filter(|o| o.material.roughness > 0.0) {
+        check_rough_mirror(scene, o)?;
+    }
+    Ok(())
+}
+
+fn check_rough_mirror(scene: &Scene, o: &crate::scene::Object) -> Result<()> {
+    let why = if scene.render.bounces == 0 {
+        "bounces = 0 (environment mapping) has no probe to prefilter yet; use 1 or more"
+    } else if !scene.render.cube_auto && super::gpu::prefilter::levels_for(scene.render.cube_size) < 2 {
+        "cube_size below 16 leaves no roughness band to prefilter; use 16 or more"
+    } else if scene.render.cube_auto {
+        "cube_size = \"auto\" is not prefiltered yet; give the probes a size"
+    } else if scene.render.lookup == Lookup::Trace {
+        "lookup \"trace\" traces perfect mirrors only; use infinite, box, distance or hybrid (or `cubeflect reference`)"
+    } else if o.probe_kind == crate::scene::ProbeKind::Planar {
+        "planar probes are not prefiltered; use [object.probe] kind = \"cube\""
+    } else {
+        return Ok(());
+    };
+    Err(Error::BadInput(format!(
+        "{}: object \"{}\" has roughness {}: {why}",
+        scene.path.display(),
+        o.name,
+        o.material.roughness
+    )))
 }
 
 #[cfg(test)]

@@ -2,253 +2,45 @@
 //! GPU's per-frame data, records the probe faces and the main pass, and reads
 //! the picture back, with up to `FRAMES_IN_FLIGHT` frames on the GPU at once.
 
-mod distance;
-pub mod faces;
-pub mod frame_data;
-pub mod layout;
+pub mod brdf;
+pub mod frame;
+pub mod gpu;
 pub mod limits;
-pub mod main_pass;
-pub mod pass;
 pub mod plan;
-pub mod planar;
-pub mod prefilter;
-pub mod probe;
-mod sets;
-pub mod sizing;
-pub mod timing;
+mod report;
+mod slot;
+
+use slot::{rewrite, FrameSlot, Pending};
+
+pub use report::{Frame, FrameTiming, LookupCounts, RoundsReport};
 
 use crate::error::{Error, Result};
-use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
+use crate::gpu_scene::bvh::Bvh;
 use crate::gpu_scene::mesh::GpuMeshes;
-use crate::gpu_scene::view::GpuView;
-use crate::gpu_scene::{scene_set_bindings, write_scene_set, GpuScene, SceneSetInputs};
-use crate::output::LinearImage;
+use crate::gpu_scene::{scene_set_bindings, GpuScene};
 use crate::scene::{Lookup, Scene, Strategy};
-use crate::vk::pipeline::PipelineLayout;
 use crate::vk::timing::Timestamps;
-use crate::vk::{Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, Serial};
+use crate::vk::{Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device};
 use ash::vk;
-use frame_data::{first_face_view, FrameData, GpuDraw};
-use main_pass::MainTarget;
-use pass::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
-use plan::{FramePlan, PlanOptions, ProbeHistory, Round, Work};
-use planar::PlanarTargets;
-use prefilter::Prefilter;
-use probe::ProbeTargets;
-use std::collections::HashMap;
+use frame::data::FrameData;
+use frame::passes::{Op, PassKind, PassList, PassOptions};
+use gpu::main_pass::MainTarget;
+use gpu::planar::PlanarTargets;
+use gpu::prefilter::Prefilter;
+use gpu::probe::ProbeTargets;
+use gpu::record::{Pipelines, Recorder};
+use gpu::sets;
+use gpu::timing::{pass_timings, Stamper};
+use gpu::view::{ViewKind, ViewPipelines};
+
+use plan::{FramePlan, PlanOptions, ProbeHistory, Round};
 use std::sync::Arc;
-use timing::{pass_timings, PassKind, PassStamps, PassTiming, Stamper};
 
 /// Frames that may be on the GPU at once: frame N + 1 is planned and recorded
 /// while frame N renders. Each has its own buffers, descriptor sets, read-back
 /// buffer and timestamps; the probes and render targets are shared (the render
 /// passes' dependencies order one frame's use before the next one's).
 pub const FRAMES_IN_FLIGHT: usize = 2;
-
-/// A rendered frame: linear RGBA f32 at the supersampled size, rows top to bottom.
-#[derive(Debug, Clone)]
-pub struct Frame {
-    pub width: u32,
-    pub height: u32,
-    pub rgba: Vec<f32>,
-    /// The supersampling factor the frame was rendered at.
-    pub ssaa: u32,
-    /// Probe faces rendered for this frame.
-    pub faces_rendered: usize,
-    /// What the frame rendered and what it skipped.
-    pub work: Work,
-    /// How the main pass shaded its mirror pixels (supersampled pixels).
-    pub lookups: LookupCounts,
-    pub rounds: RoundsReport,
-    pub timing: FrameTiming,
-}
-
-impl Frame {
-    /// The picture at the output size: each ssaa x ssaa block box-filtered.
-    pub fn image(&self) -> LinearImage {
-        LinearImage::downsample(self.width, self.height, &self.rgba, self.ssaa)
-    }
-}
-
-/// Mirror pixels of the main pass (at the supersampled size) by how they
-/// were shaded: from a probe, or by tracing the ray (lookup "trace", and
-/// "hybrid" where the probe cannot answer).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct LookupCounts {
-    pub mirror_pixels: usize,
-    pub traced_pixels: usize,
-}
-
-impl LookupCounts {
-    /// Counts the flags the mesh shader leaves in the main pass's alpha.
-    pub fn of(rgba: &[f32]) -> LookupCounts {
-        let mut c = LookupCounts::default();
-        for p in rgba.chunks_exact(4) {
-            // 1: looked up, 2: traced (glsl/include/mesh_fragment.glsl).
-            if p[3] == 1.0 || p[3] == 2.0 {
-                c.mirror_pixels += 1;
-            }
-            if p[3] == 2.0 {
-                c.traced_pixels += 1;
-            }
-        }
-        c
-    }
-
-    /// The share of mirror pixels traced (None: no mirror pixel).
-    pub fn traced_fraction(&self) -> Option<f64> {
-        (self.mirror_pixels > 0).then(|| self.traced_pixels as f64 / self.mirror_pixels as f64)
-    }
-}
-
-/// What a frame cost.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct FrameTiming {
-    /// GPU time of the whole frame (timestamps), when the device has them
-    /// (with `converge`, the sum of its rounds and its main pass).
-    pub gpu_ms: Option<f64>,
-    /// GPU time of each bounce round (all its probe faces).
-    pub round_gpu_ms: Vec<f64>,
-    /// GPU time of the main pass (its sky included).
-    pub main_gpu_ms: Option<f64>,
-    /// Every timed pass in recording order: probe faces (or probe passes),
-    /// rounds and the main pass (one figure, its sky included).
-    pub passes: Vec<PassTiming>,
-    /// CPU time to plan the frame and record its commands.
-    pub cpu_ms: f64,
-    /// Of `cpu_ms`, the time to plan and fill the frame's data.
-    pub plan_ms: f64,
-}
-
-/// How many bounce rounds ran and why they stopped there.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RoundsReport {
-    pub run: usize,
-    pub planned: usize,
-    /// With `converge`: the largest texel change of each round from the second on.
-    pub changes: Vec<f32>,
-    pub reason: String,
-}
-
-/// A frame submitted and not yet finished.
-struct Pending {
-    serial: Serial,
-    ssaa: u32,
-    work: Work,
-    rounds: RoundsReport,
-    cpu_ms: f64,
-    plan_ms: f64,
-    /// The timed passes and how many stamps were written (0: not timed).
-    passes: Vec<PassStamps>,
-    stamps: u32,
-    /// The frame was several submissions (`converge`): its GPU time is the
-    /// sum of its rounds and main pass, not the span from first to last stamp.
-    gpu_sums_passes: bool,
-}
-
-/// What one frame in flight owns.
-struct FrameSlot {
-    frame_uniforms: Buffer,
-    views: Buffer,
-    draws: Buffer,
-    /// Lookup "trace": the BVH's nodes and triangles.
-    bvh: Option<BvhBuffers>,
-    /// The scene time the BVH was built for (None: a still scene, built once).
-    bvh_time: Option<f64>,
-    scene_set: vk::DescriptorSet,
-    /// `probe_sets[s]` binds the draws and every probe's cube in slot s; the
-    /// last binds the placeholder (passes that sample no probe). A round binds
-    /// the slot it reads, never the one it writes.
-    probe_sets: Vec<vk::DescriptorSet>,
-    readback: Buffer,
-    /// One stamp before the frame, one after each round, one after the main pass.
-    timestamps: Option<Timestamps>,
-    pending: Option<Pending>,
-}
-
-impl FrameSlot {
-    /// Frame slot `i`'s buffers, made for `data`'s sizes, with its sets.
-    fn new(
-        device: &Arc<Device>,
-        i: usize,
-        scene: &Scene,
-        data: &FrameData,
-        (scene_set, probe_sets): (vk::DescriptorSet, Vec<vk::DescriptorSet>),
-        main: &MainTarget,
-        stamps: u32,
-    ) -> Result<FrameSlot> {
-        let name = |what: &str| format!("frame {i} {what}");
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let bvh = if scene.render.lookup.traces() {
-            Some(BvhBuffers::new(
-                device,
-                &name("bvh"),
-                &Bvh::build(scene, scene.camera.eye),
-            )?)
-        } else {
-            None
-        };
-        device.set_name(scene_set, &name("scene set"));
-        for (s, set) in probe_sets.iter().enumerate() {
-            device.set_name(*set, &name(&format!("draws, probes of slot {s}")));
-        }
-        if let Some(last) = probe_sets.last() {
-            device.set_name(*last, &name("draws, no probes"));
-        }
-        Ok(FrameSlot {
-            frame_uniforms: buffer_for(
-                device,
-                &name("uniforms"),
-                &[data.frame],
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-            )?,
-            views: buffer_for::<GpuView>(device, &name("views"), &data.views, storage)?,
-            draws: buffer_for::<GpuDraw>(device, &name("draws"), &data.draws, storage)?,
-            bvh,
-            bvh_time: Some(scene.time).filter(|_| scene.is_animated()),
-            scene_set,
-            timestamps: Timestamps::new(device, &name("timestamps"), stamps)?,
-            probe_sets,
-            readback: main.readback(device, &name("read-back"))?,
-            pending: None,
-        })
-    }
-
-    /// Points set 0 at this slot's buffers and each set 1 at its draws and at
-    /// the probes of its slot.
-    fn write_sets(
-        &self,
-        device: &Device,
-        gpu: &GpuScene,
-        targets: (&ProbeTargets, &PlanarTargets),
-        rough: (Option<&Prefilter>, &Buffer),
-    ) {
-        let inputs = SceneSetInputs {
-            frame_uniforms: &self.frame_uniforms,
-            views: &self.views,
-            bvh: self.bvh.as_ref(),
-        };
-        write_scene_set(device, self.scene_set, gpu, &inputs);
-        let last = self.probe_sets.len() - 1;
-        for (slot, set) in self.probe_sets.iter().enumerate() {
-            let read = (slot < last).then_some(slot);
-            sets::write_raster_set(device, *set, &self.draws, targets, rough, read);
-        }
-    }
-}
-
-/// The GPU objects every frame records with.
-struct Passes {
-    layout: PipelineLayout,
-    main: ViewPipelines,
-    probe: ViewPipelines,
-    /// Multiview: the probe pipelines of each narrowed view mask, made with it.
-    narrowed: HashMap<u8, ViewPipelines>,
-    /// Planar probes (one view), when the scene has one: mirrored once
-    /// (clockwise is front), and mirrored twice (counter-clockwise again).
-    planar: Option<[ViewPipelines; 2]>,
-    fragments: (Fragments, Option<Fragments>),
-}
 
 pub struct Renderer {
     device: Arc<Device>,
@@ -269,7 +61,9 @@ pub struct Renderer {
     /// Per probe, its reflector's name (profile labels).
     names: Vec<String>,
     main: MainTarget,
-    passes: Passes,
+    pipelines: Pipelines,
+    /// Test only: leave out one derived barrier (`drop_barrier_for_test`).
+    drop_distance_barrier: bool,
     _set_layouts: [DescriptorSetLayout; 2],
     _pool: DescriptorPool,
     slots: Vec<FrameSlot>,
@@ -284,126 +78,33 @@ pub struct Renderer {
     finished: u64,
 }
 
-fn buffer_for<T: bytemuck::Pod>(
+/// Rough mirrors' prefilter (when a probe's reflector is rough) and the DFG
+/// table (a placeholder without rough mirrors).
+fn rough_targets(
     device: &Arc<Device>,
-    name: &str,
-    items: &[T],
-    usage: vk::BufferUsageFlags,
-) -> Result<Buffer> {
-    Buffer::with_data(device, name, bytemuck::cast_slice(items), usage)
-}
-
-/// Writes `items` into a buffer made for this plan's shape.
-fn rewrite<T: bytemuck::Pod>(buffer: &mut Buffer, items: &[T]) -> Result<()> {
-    let bytes: &[u8] = bytemuck::cast_slice(items);
-    if bytes.len() as u64 > buffer.size {
-        return Err(Error::BadInput(
-            "the frame needs more views or draws than the renderer was made for".into(),
-        ));
-    }
-    buffer.write(0, bytes);
-    Ok(())
-}
-
-impl Passes {
-    fn new(
-        device: &Arc<Device>,
-        strategy: Strategy,
-        tracing: bool,
-        set_layouts: &[DescriptorSetLayout; 2],
-        (probes, planar): (&ProbeTargets, &PlanarTargets),
-        main: &MainTarget,
-    ) -> Result<Passes> {
-        let layout = PipelineLayout::new(
+    scene: &Scene,
+    plan: &FramePlan,
+    probes: &mut ProbeTargets,
+) -> Result<(Option<Prefilter>, Buffer)> {
+    let rough = plan
+        .probes
+        .iter()
+        .any(|p| scene.objects[p.reflector].material.roughness > 0.0);
+    let prefilter = match (rough, probes.all_cubes_view()?) {
+        (true, Some(view)) => Some(Prefilter::new(
             device,
-            "raster layout",
-            &[&set_layouts[0], &set_layouts[1]],
-            PUSH_CONSTANT_BYTES,
-        )?;
-        let fragments = Fragments::new(device, false)?;
-        let main_fragments = if tracing {
-            Some(Fragments::new(device, true)?)
-        } else {
-            None
-        };
-        let main_kind = ViewKind {
-            name: "main",
-            variant: "",
-            front_face: vk::FrontFace::COUNTER_CLOCKWISE,
-        };
-        let main_pipelines = ViewPipelines::new(
-            device,
-            &main_kind,
-            main_fragments.as_ref().unwrap_or(&fragments),
-            &layout,
-            &main.render_pass,
-        )?;
-        let probe_kind = ViewKind {
-            name: &format!("probe {}", strategy.name()),
-            variant: match strategy {
-                Strategy::PerFace => "",
-                Strategy::Multiview => "_multiview",
-                Strategy::Layered => "_layered",
-            },
-            front_face: vk::FrontFace::CLOCKWISE,
-        };
-        let probe_pipelines = ViewPipelines::new(device, &probe_kind, &fragments, &layout, &probes.render_pass)?;
-        let planar = if planar.count > 0 {
-            let pipelines = |name: &str, front_face| {
-                let kind = ViewKind {
-                    name,
-                    variant: "",
-                    front_face,
-                };
-                ViewPipelines::new(device, &kind, &fragments, &layout, &planar.render_pass)
-            };
-            Some([
-                pipelines("planar probe", vk::FrontFace::CLOCKWISE)?,
-                pipelines("planar probe (mirrored twice)", vk::FrontFace::COUNTER_CLOCKWISE)?,
-            ])
-        } else {
-            None
-        };
-        Ok(Passes {
-            layout,
-            main: main_pipelines,
-            probe: probe_pipelines,
-            narrowed: HashMap::new(),
-            planar,
-            fragments: (fragments, main_fragments),
-        })
-    }
-}
-
-/// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
-/// size are prefiltered, and lookup "trace" traces perfect mirrors.
-fn check_rough(scene: &Scene) -> Result<()> {
-    for o in scene.objects.iter().filter(|o| o.material.roughness > 0.0) {
-        check_rough_mirror(scene, o)?;
-    }
-    Ok(())
-}
-
-fn check_rough_mirror(scene: &Scene, o: &crate::scene::Object) -> Result<()> {
-    let why = if scene.render.bounces == 0 {
-        "bounces = 0 (environment mapping) has no probe to prefilter yet; use 1 or more"
-    } else if !scene.render.cube_auto && prefilter::levels_for(scene.render.cube_size) < 2 {
-        "cube_size below 16 leaves no roughness band to prefilter; use 16 or more"
-    } else if scene.render.cube_auto {
-        "cube_size = \"auto\" is not prefiltered yet; give the probes a size"
-    } else if scene.render.lookup == Lookup::Trace {
-        "lookup \"trace\" traces perfect mirrors only; use infinite, box, distance or hybrid (or `cubeflect reference`)"
-    } else if o.probe_kind == crate::scene::ProbeKind::Planar {
-        "planar probes are not prefiltered; use [object.probe] kind = \"cube\""
-    } else {
-        return Ok(());
+            (scene.render.cube_size, probes.layout),
+            view,
+            &probes.sampler,
+        )?),
+        _ => None,
     };
-    Err(Error::BadInput(format!(
-        "{}: object \"{}\" has roughness {}: {why}",
-        scene.path.display(),
-        o.name,
-        o.material.roughness
-    )))
+    let dfg = if rough {
+        gpu::prefilter::dfg_buffer(device)?
+    } else {
+        Buffer::with_data(device, "no DFG table", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?
+    };
+    Ok((prefilter, dfg))
 }
 
 /// How a renderer hands its pictures on.
@@ -425,7 +126,7 @@ impl Renderer {
 
     /// As `new`, handing frames on as `output` says.
     pub fn with_output(device: &Arc<Device>, scene: &Scene, output: Output) -> Result<Renderer> {
-        check_rough(scene)?;
+        limits::check_rough(scene)?;
         // Sized for the most any frame renders: every face of every probe.
         let everything = PlanOptions {
             no_skip: true,
@@ -442,27 +143,10 @@ impl Renderer {
             .iter()
             .map(|p| scene.objects[p.reflector].name.clone())
             .collect();
-        let sizes = (scene.render.cube_size, sizing::probe_levels(&scene.render));
+        let sizes = (scene.render.cube_size, plan::sizing::probe_levels(&scene.render));
         let hybrid = scene.render.lookup == Lookup::Hybrid;
         let mut probes = ProbeTargets::new(device, strategy, sizes, &names, plan.slot_count(), hybrid)?;
-        let rough = plan
-            .probes
-            .iter()
-            .any(|p| scene.objects[p.reflector].material.roughness > 0.0);
-        let prefilter = match (rough, probes.all_cubes_view()?) {
-            (true, Some(view)) => Some(Prefilter::new(
-                device,
-                (scene.render.cube_size, probes.layout),
-                view,
-                &probes.sampler,
-            )?),
-            _ => None,
-        };
-        let dfg = if rough {
-            prefilter::dfg_buffer(device)?
-        } else {
-            Buffer::with_data(device, "no DFG table", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?
-        };
+        let (prefilter, dfg) = rough_targets(device, scene, &plan, &mut probes)?;
         let planar_names: Vec<String> = plan
             .probes
             .iter()
@@ -483,33 +167,21 @@ impl Renderer {
             DescriptorSetLayout::new(device, "scene set", &scene_set_bindings(stages, tracing))?,
             DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
         ];
-        let passes = Passes::new(device, strategy, tracing, &set_layouts, (&probes, &planar), &main)?;
-        // A set per probe slot and one binding no probe.
-        let probe_slots = if plan.probes.is_empty() {
-            0
-        } else {
-            plan.slot_count() as u32
-        } + 1;
-        let n = FRAMES_IN_FLIGHT as u32;
-        let (pool, mut allocated) = DescriptorPool::with_sets(
+        let pipelines = Pipelines::new(device, strategy, tracing, &set_layouts, (&probes, &planar), &main)?;
+        let rough: Vec<bool> = scene.objects.iter().map(|o| o.material.roughness > 0.0).collect();
+        // The most stamps a frame writes: every pass of the plan that skips
+        // nothing, in one submission per round and one for the main pass.
+        let list = PassList::build(&plan, &probes.layout, &pass_options(strategy, scene, &rough, &names));
+        let stamps = list.stamp_count(plan.rounds.len() + 1);
+        let (pool, slots) = FrameSlot::all(
             device,
-            "renderer sets",
-            &[(&set_layouts[0], n), (&set_layouts[1], n * probe_slots)],
+            (scene, &plan, &gpu),
+            &set_layouts,
+            (&probes, &planar, &main),
+            (prefilter.as_ref(), &dfg),
+            stamps,
+            FRAMES_IN_FLIGHT,
         )?;
-        let (scene_sets, mut probe_sets) = (allocated.remove(0), allocated.remove(0));
-        let data = FrameData::build(scene, &plan);
-        let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
-        for (i, scene_set) in scene_sets.into_iter().enumerate() {
-            let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
-            // One stamp before the frame, one after each probe face, each
-            // round and the main pass, and one to spare; `converge` adds one before
-            // each of its submissions; each round may prefilter every probe
-            // (rough mirrors), one stamp each.
-            let stamps = 1 + plan.planned_rounds as u32 * (2 + 7 * plan.probes.len() as u32) + 3;
-            let slot = FrameSlot::new(device, i, scene, &data, sets, &main, stamps)?;
-            slot.write_sets(device, &gpu, (&probes, &planar), (prefilter.as_ref(), &dfg));
-            slots.push(slot);
-        }
         Ok(Renderer {
             device: device.clone(),
             plan,
@@ -519,10 +191,11 @@ impl Renderer {
             planar,
             prefilter,
             _dfg: dfg,
-            rough: scene.objects.iter().map(|o| o.material.roughness > 0.0).collect(),
+            rough,
             names,
             main,
-            passes,
+            pipelines,
+            drop_distance_barrier: false,
             _set_layouts: set_layouts,
             _pool: pool,
             slots,
@@ -632,15 +305,24 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
-        self.prepare_targets(&plan)?;
+        let (rough, names) = (self.rough.clone(), self.names.clone());
+        let options = pass_options(self.probes.strategy, scene, &rough, &names);
+        let list = PassList::build(&plan, &self.probes.layout, &options);
+        self.prepare_targets(&list)?;
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
         self.write_slot(k, scene, &data)?;
+        let submissions = if scene.render.converge.is_some() {
+            list.rounds.len() + 1
+        } else {
+            1
+        };
+        self.ensure_stamps(k, list.stamp_count(submissions))?;
         // Host writes to the slot's buffers are visible to the submissions below
         // (vkQueueSubmit is a host-to-device memory dependency).
         let pending = match scene.render.converge {
-            None => self.submit_whole(k, &plan, &data, cpu_start)?,
-            Some(eps) => self.submit_converging(k, &plan, &data, eps, cpu_start)?,
+            None => self.submit_whole(k, (&plan, &list), &data, cpu_start)?,
+            Some(eps) => self.submit_converging(k, (&plan, &list, &options), &data, eps, cpu_start)?,
         };
         log::debug!(
             "frame {}: planned and recorded in {:.1} ms, submitted after {:.1} ms",
@@ -661,31 +343,40 @@ impl Renderer {
         Ok(())
     }
 
-    /// Makes the attachments of every probe level this plan renders into
+    /// Makes the attachments of every probe level the list renders into
     /// and, multiview, the passes and pipelines of every view mask it narrows
     /// a probe to (each once for the renderer's life).
-    fn prepare_targets(&mut self, plan: &FramePlan) -> Result<()> {
-        for (_, render) in plan.renders().filter(|(_, r)| plan.probes[r.probe].planar.is_none()) {
-            let mask = render.faces;
-            self.probes
-                .ensure(&self.device, mask, plan.probes[render.probe].level)?;
-            if self.probes.strategy != Strategy::Multiview
-                || mask == plan::ALL_FACES
-                || self.passes.narrowed.contains_key(&mask)
-            {
+    fn prepare_targets(&mut self, list: &PassList) -> Result<()> {
+        for pass in &list.passes {
+            let Op::Probe { faces, level, .. } = pass.op else {
+                continue;
+            };
+            self.probes.ensure(&self.device, faces, level)?;
+            if self.pipelines.narrowed.contains_key(&faces) {
                 continue;
             }
-            let Some(pass) = self.probes.narrowed_pass(mask) else {
+            let Some(pass) = self.probes.narrowed_pass(faces) else {
                 continue;
             };
             let kind = ViewKind {
-                name: &format!("probe multiview {mask:06b}"),
+                name: &format!("probe multiview {faces:06b}"),
                 variant: "_multiview",
                 front_face: vk::FrontFace::CLOCKWISE,
             };
-            let pipelines =
-                ViewPipelines::new(&self.device, &kind, &self.passes.fragments.0, &self.passes.layout, pass)?;
-            self.passes.narrowed.insert(mask, pipelines);
+            let p = &self.pipelines;
+            let pipelines = ViewPipelines::new(&self.device, &kind, &p.fragments.0, &p.layout, pass)?;
+            self.pipelines.narrowed.insert(faces, pipelines);
+        }
+        Ok(())
+    }
+
+    /// Slot `k`'s timestamps hold at least `stamps` (its last frame has
+    /// finished): the count comes from the pass list, so a frame never
+    /// writes past its pool.
+    fn ensure_stamps(&mut self, k: usize, stamps: u32) -> Result<()> {
+        let slot = &mut self.slots[k];
+        if slot.timestamps.as_ref().is_some_and(|t| t.capacity() < stamps) {
+            slot.timestamps = Timestamps::new(&self.device, &format!("frame {k} timestamps"), stamps)?;
         }
         Ok(())
     }
@@ -706,11 +397,45 @@ impl Renderer {
         rewrite(&mut slot.draws, &data.draws)
     }
 
+    /// What slot `k`'s frame records with.
+    fn recorder<'a>(&'a self, k: usize, data: &'a FrameData) -> Recorder<'a> {
+        let slot = &self.slots[k];
+        Recorder {
+            pipelines: &self.pipelines,
+            meshes: &self.meshes,
+            probes: &self.probes,
+            planar: &self.planar,
+            prefilter: self.prefilter.as_ref(),
+            main: &self.main,
+            data,
+            scene_set: slot.scene_set,
+            probe_sets: &slot.probe_sets,
+            readback: &slot.readback,
+            drop_distance_barrier: self.drop_distance_barrier,
+        }
+    }
+
+    /// Records round `k` (0-based) of `list`, labelled and timed as a whole.
+    fn record_round(
+        &self,
+        cmd: &Cmd<'_>,
+        (recorder, stamper): (&Recorder<'_>, &Stamper<'_>),
+        list: &PassList,
+        k: usize,
+    ) {
+        let name = format!("round {}", list.rounds[k].number);
+        let start = stamper.last();
+        cmd.begin_label(&name);
+        recorder.record(cmd, list.round(k), stamper);
+        cmd.end_label();
+        stamper.pass(cmd, name, PassKind::Round, start);
+    }
+
     /// Every round and the main pass in one submission, timed by timestamps.
     fn submit_whole(
         &self,
         k: usize,
-        plan: &FramePlan,
+        (plan, list): (&FramePlan, &PassList),
         data: &FrameData,
         cpu_start: std::time::Instant,
     ) -> Result<Pending> {
@@ -718,17 +443,16 @@ impl Renderer {
         let slot = &self.slots[k];
         let mut cpu_ms = 0.0;
         let stamper = Stamper::new(slot.timestamps.as_ref());
+        let recorder = self.recorder(k, data);
         let ((), serial) = self.device.submit(&format!("frame {}", self.submitted), |cmd| {
             if let Some(t) = &slot.timestamps {
                 t.reset(cmd);
             }
             stamper.stamp(cmd);
             for round in 0..planned {
-                let start = stamper.last();
-                self.record_round(cmd, slot, plan, data, round, &stamper);
-                stamper.pass(cmd, format!("round {}", round + 1), PassKind::Round, start);
+                self.record_round(cmd, (&recorder, &stamper), list, round);
             }
-            self.record_main(cmd, slot, data, plan.main_read_slot, &stamper);
+            recorder.record(cmd, std::slice::from_ref(list.main()), &stamper);
             if let Some(t) = &slot.timestamps {
                 t.copy_results(cmd, stamper.stamps_written());
             }
@@ -760,7 +484,7 @@ impl Renderer {
     fn submit_converging(
         &self,
         k: usize,
-        plan: &FramePlan,
+        (plan, list, options): (&FramePlan, &PassList, &PassOptions<'_>),
         data: &FrameData,
         eps: f64,
         cpu_start: std::time::Instant,
@@ -772,6 +496,7 @@ impl Renderer {
         // One stamper over every submission; the frame's GPU time is then the
         // sum of its passes, not the span that holds the read-backs too.
         let stamper = Stamper::new(slot.timestamps.as_ref());
+        let recorder = self.recorder(k, data);
         let begin = |cmd: &Cmd<'_>| {
             if stamper.stamps_written() == 0 {
                 if let Some(t) = &slot.timestamps {
@@ -782,9 +507,8 @@ impl Renderer {
         };
         while run < planned {
             self.device.submit_and_wait("bounce round", |cmd| {
-                let start = begin(cmd);
-                self.record_round(cmd, slot, plan, data, run, &stamper);
-                stamper.pass(cmd, format!("round {}", run + 1), PassKind::Round, start);
+                begin(cmd);
+                self.record_round(cmd, (&recorder, &stamper), list, run);
                 Ok(())
             })?;
             run += 1;
@@ -796,10 +520,18 @@ impl Renderer {
                 }
             }
         }
-        let read = run.checked_sub(1).map(|last| plan.rounds[last].write_slot);
+        // The main pass reads the last round that ran: the list of the
+        // rounds that ran gives its dependencies.
+        let ran = (run < planned).then(|| {
+            let mut ran = plan.clone();
+            ran.rounds.truncate(run);
+            ran.main_read_slot = ran.rounds.last().map(|r| r.write_slot);
+            PassList::build(&ran, &self.probes.layout, options)
+        });
+        let main = ran.as_ref().unwrap_or(list).main();
         let ((), serial) = self.device.submit("main pass", |cmd| {
             begin(cmd);
-            self.record_main(cmd, slot, data, read, &stamper);
+            recorder.record(cmd, std::slice::from_ref(main), &stamper);
             if let Some(t) = &slot.timestamps {
                 t.copy_results(cmd, stamper.stamps_written());
             }
@@ -866,7 +598,7 @@ impl Renderer {
         let rgba = if self.main.sampled {
             Vec::new()
         } else {
-            main_pass::pixels(&slot.readback)
+            gpu::main_pass::pixels(&slot.readback)
         };
         let what = format!(
             "frame {} (the main pass at {}x{}, {}x supersampled)",
@@ -887,80 +619,6 @@ impl Renderer {
             rounds: p.rounds,
             timing,
         })
-    }
-
-    /// What a pass binds: the frame's scene set and the set of the probe slot
-    /// it samples (any, when it samples none).
-    fn inputs<'a>(&'a self, slot: &FrameSlot, pipelines: &'a ViewPipelines, read: Option<usize>) -> ViewInputs<'a> {
-        let probes = slot.probe_sets[read.unwrap_or(slot.probe_sets.len() - 1)];
-        ViewInputs {
-            pipelines,
-            layout: &self.passes.layout,
-            sets: [slot.scene_set, probes],
-            meshes: &self.meshes,
-        }
-    }
-
-    /// Records round `round` (0-based) of the plan: every probe render it
-    /// holds, reading the probes as round - 1 left them.
-    fn record_round(
-        &self,
-        cmd: &Cmd<'_>,
-        slot: &FrameSlot,
-        plan: &FramePlan,
-        data: &FrameData,
-        round: usize,
-        stamper: &Stamper<'_>,
-    ) {
-        let r = &plan.rounds[round];
-        let inputs = self.inputs(slot, &self.passes.probe, r.read_slot);
-        let first_render: usize = plan.rounds[..round].iter().map(|r| r.renders.len()).sum();
-        cmd.begin_label(&format!("round {}", round + 1));
-        for (j, render) in r.renders.iter().enumerate() {
-            let index = first_render + j;
-            let calls = &data.render_calls[index];
-            let probe = &plan.probes[render.probe];
-            let first_view = first_face_view(self.planar.count, index);
-            if let (Some(p), Some(pipelines)) = (&probe.planar, &self.passes.planar) {
-                let twice = p.camera.view.determinant() > 0.0;
-                let inputs = self.inputs(slot, &pipelines[twice as usize], r.read_slot);
-                let at = (p.index, r.number, r.write_slot);
-                // Its camera's own view, the one its mirrors' viewers name.
-                let view = frame_data::planar_view(p.index);
-                self.planar
-                    .record(cmd, at, (view, p.footprint), calls, &inputs, stamper);
-                continue;
-            }
-            let target = (r.number, r.write_slot, probe.level, probe.depth);
-            // A narrowed multiview pass draws with the pipelines of its view mask.
-            let narrowed = self
-                .passes
-                .narrowed
-                .get(&render.faces)
-                .map(|p| self.inputs(slot, p, r.read_slot));
-            let inputs = narrowed.as_ref().unwrap_or(&inputs);
-            self.probes
-                .record(cmd, render, target, first_view, calls, inputs, stamper);
-            let reflector = &self.plan.probes[render.probe].reflector;
-            if let (Some(p), true) = (&self.prefilter, self.rough[*reflector]) {
-                let name = format!("{} round {}", self.names[render.probe], r.number);
-                p.record(cmd, (r.write_slot, render.probe), &name, stamper);
-            }
-        }
-        cmd.end_label();
-    }
-
-    /// The main pass, sampling the probes of slot `read`.
-    fn record_main(
-        &self,
-        cmd: &Cmd<'_>,
-        slot: &FrameSlot,
-        data: &FrameData,
-        read: Option<usize>,
-        stamper: &Stamper<'_>,
-    ) {
-        let inputs = self.inputs(slot, &self.passes.main, read);
-        self.main.record(cmd, data, &inputs, &slot.readback, stamper);
     }
 
     /// The largest change of any texel channel between what `round` wrote and
@@ -1008,7 +666,7 @@ impl Renderer {
     /// show that synchronization validation reports the hazard.
     #[doc(hidden)]
     pub fn drop_barrier_for_test(&mut self) {
-        self.probes.drop_distance_barrier = true;
+        self.drop_distance_barrier = true;
     }
 
     /// The strategy probes are rendered with (after any fallback).
@@ -1052,5 +710,15 @@ impl Renderer {
     /// `cube_size = "auto"`); its faces are `probe_size() >> level` texels.
     pub fn probe_level(&self, index: usize) -> u32 {
         self.probe_levels.get(index).copied().unwrap_or(0)
+    }
+}
+
+/// What the pass list of a frame of `scene` needs besides its plan.
+fn pass_options<'a>(strategy: Strategy, scene: &Scene, rough: &'a [bool], names: &'a [String]) -> PassOptions<'a> {
+    PassOptions {
+        strategy,
+        hybrid: scene.render.lookup == Lookup::Hybrid,
+        rough,
+        names,
     }
 }

@@ -5,7 +5,7 @@ use super::error::Locator;
 use super::file::{self, ScaleFile, SceneFile, S};
 use super::*;
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The shortest animation period accepted, in seconds.
 const MIN_PERIOD: f64 = 1e-6;
@@ -17,6 +17,40 @@ pub(super) struct Builder<'a> {
     pub(super) mesh_index: HashMap<String, usize>,
     pub(super) textures: Vec<Texture>,
     pub(super) texture_index: HashMap<PathBuf, usize>,
+}
+
+impl Scene {
+    /// Reads, checks and loads a scene file and its assets.
+    pub fn load(path: &Path, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+            path: path.to_path_buf(),
+            position: None,
+            message: format!("cannot read scene file: {e}"),
+        })?;
+        Self::parse(path, &text, overrides)
+    }
+
+    /// Checks and loads a scene from its text; `path` names it in messages and
+    /// anchors relative asset paths.
+    pub fn parse(path: &Path, text: &str, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
+        let loc = Locator { path, text };
+        let file: SceneFile = toml::from_str(text).map_err(|e| {
+            let message = e.message().trim().replace('\n', ": ");
+            match e.span() {
+                Some(span) => loc.at(span, message),
+                None => loc.whole(message),
+            }
+        })?;
+        Builder {
+            loc,
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            meshes: Vec::new(),
+            mesh_index: HashMap::new(),
+            textures: Vec::new(),
+            texture_index: HashMap::new(),
+        }
+        .build(file, overrides)
+    }
 }
 
 impl Builder<'_> {
@@ -243,30 +277,7 @@ impl Builder<'_> {
             1..=MAX_SSAA as i64,
             &mut origin.ssaa,
         )?;
-        // A number, or "auto" (the flag's number wins over the file's "auto").
-        let (cube_number, file_auto) = match &r.cube_size {
-            None => (None, false),
-            Some(v) => match v.get_ref() {
-                toml::Value::Integer(n) => (Some(S::new(v.span(), *n)), false),
-                toml::Value::String(w) if w == "auto" => (None, true),
-                other => {
-                    return Err(self.loc.at(
-                        v.span(),
-                        format!("cube_size must be an integer or \"auto\", got {other}"),
-                    ))
-                }
-            },
-        };
-        let cube_auto = o.cube_size.is_none() && (o.cube_auto || file_auto);
-        let cube_size = self.setting(
-            &cube_number.filter(|_| !cube_auto),
-            o.cube_size,
-            "cube_size",
-            "--cube-size",
-            if cube_auto { AUTO_CUBE_MAX } else { 256 },
-            1..=MAX_IMAGE_SIDE as i64,
-            &mut origin.cube_size,
-        )?;
+        let (cube_size, cube_auto) = self.cube_size(r, o, &mut origin.cube_size)?;
         let mut bounces_origin = String::new();
         let bounces = self.setting(
             &r.bounces,
@@ -277,39 +288,8 @@ impl Builder<'_> {
             0..=MAX_BOUNCES as i64,
             &mut bounces_origin,
         )?;
-        let converge = match (o.converge, &r.converge) {
-            (Some(x), _) if !(x.is_finite() && x >= 0.0) => {
-                return Err(self.flag_or_file(
-                    "--converge",
-                    None,
-                    format!("converge must be a finite number >= 0, got {x}"),
-                ))
-            }
-            (Some(x), _) => Some(x),
-            (None, Some(v)) => {
-                let x = *v.get_ref();
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(self
-                        .loc
-                        .at(v.span(), format!("converge must be a finite number >= 0, got {x}")));
-                }
-                Some(x)
-            }
-            (None, None) => None,
-        };
-        let planar_scale = match (o.planar_scale, &r.planar_scale) {
-            (Some(x), _) => Some((x, None)),
-            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
-            (None, None) => None,
-        };
-        let planar_scale = match planar_scale {
-            Some((x, span)) if !(x.is_finite() && x > 0.0 && x <= MAX_PLANAR_SCALE) => {
-                let message = format!("planar_scale must be a number above 0 and at most {MAX_PLANAR_SCALE}, got {x}");
-                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--planar-scale" }, span, message));
-            }
-            Some((x, _)) => x,
-            None => 1.0,
-        };
+        let converge = self.converge(r, o)?;
+        let planar_scale = self.planar_scale(r, o)?;
         for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
             if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
                 return Err(SceneError {
@@ -345,6 +325,81 @@ impl Builder<'_> {
             planar_scale,
             no_skip: o.no_skip,
             origin,
+        })
+    }
+
+    /// `cube_size`: a number, or "auto" (the flag's number wins over the
+    /// file's "auto"). Returns the size and whether it is "auto".
+    fn cube_size(
+        &self,
+        r: &file::RenderFile,
+        o: &RenderOverrides,
+        origin: &mut String,
+    ) -> Result<(u32, bool), SceneError> {
+        let (cube_number, file_auto) = match &r.cube_size {
+            None => (None, false),
+            Some(v) => match v.get_ref() {
+                toml::Value::Integer(n) => (Some(S::new(v.span(), *n)), false),
+                toml::Value::String(w) if w == "auto" => (None, true),
+                other => {
+                    return Err(self.loc.at(
+                        v.span(),
+                        format!("cube_size must be an integer or \"auto\", got {other}"),
+                    ))
+                }
+            },
+        };
+        let cube_auto = o.cube_size.is_none() && (o.cube_auto || file_auto);
+        let cube_size = self.setting(
+            &cube_number.filter(|_| !cube_auto),
+            o.cube_size,
+            "cube_size",
+            "--cube-size",
+            if cube_auto { AUTO_CUBE_MAX } else { 256 },
+            1..=MAX_IMAGE_SIDE as i64,
+            origin,
+        )?;
+        Ok((cube_size, cube_auto))
+    }
+
+    /// `converge`: a finite number >= 0, the flag's over the file's.
+    fn converge(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<Option<f64>, SceneError> {
+        Ok(match (o.converge, &r.converge) {
+            (Some(x), _) if !(x.is_finite() && x >= 0.0) => {
+                return Err(self.flag_or_file(
+                    "--converge",
+                    None,
+                    format!("converge must be a finite number >= 0, got {x}"),
+                ))
+            }
+            (Some(x), _) => Some(x),
+            (None, Some(v)) => {
+                let x = *v.get_ref();
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(self
+                        .loc
+                        .at(v.span(), format!("converge must be a finite number >= 0, got {x}")));
+                }
+                Some(x)
+            }
+            (None, None) => None,
+        })
+    }
+
+    /// `planar_scale`: above 0 and at most `MAX_PLANAR_SCALE` (default 1).
+    fn planar_scale(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
+        let planar_scale = match (o.planar_scale, &r.planar_scale) {
+            (Some(x), _) => Some((x, None)),
+            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
+            (None, None) => None,
+        };
+        Ok(match planar_scale {
+            Some((x, span)) if !(x.is_finite() && x > 0.0 && x <= MAX_PLANAR_SCALE) => {
+                let message = format!("planar_scale must be a number above 0 and at most {MAX_PLANAR_SCALE}, got {x}");
+                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--planar-scale" }, span, message));
+            }
+            Some((x, _)) => x,
+            None => 1.0,
         })
     }
 

@@ -1,7 +1,7 @@
 //! The environment seen at infinity (a constant, a lat-long image or six cube
 //! faces) and its diffuse irradiance as order-2 spherical harmonics.
 
-use super::Texture;
+use super::texture::Texture;
 use glam::DVec3;
 use std::f64::consts::PI;
 

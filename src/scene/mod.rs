@@ -8,6 +8,7 @@ mod error;
 mod file;
 mod mesh;
 mod settings;
+mod texture;
 
 pub use animate::{Animation, Bob, Orbit, Spin};
 pub use env::{Environment, EnvironmentImage, ShIrradiance};
@@ -16,13 +17,10 @@ pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
 pub use settings::{
     Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN, MAX_PLANAR_SCALE,
 };
+pub use texture::Texture;
 
-use build::Builder;
-use error::Locator;
-use file::SceneFile;
 use glam::{DMat4, DQuat, DVec3, EulerRot};
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Largest image side a scene or the command line may ask for at all. Beyond any
 /// device's limits on purpose: the device's own limit is checked (and named in
@@ -179,48 +177,7 @@ impl Object {
     }
 }
 
-/// An sRGB-encoded RGBA8 image, as decoded from its file.
-#[derive(Debug, Clone)]
-pub struct Texture {
-    pub path: PathBuf,
-    pub width: u32,
-    pub height: u32,
-    pub rgba8: Vec<u8>,
-}
-
 impl Scene {
-    /// Reads, checks and loads a scene file and its assets.
-    pub fn load(path: &Path, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-            path: path.to_path_buf(),
-            position: None,
-            message: format!("cannot read scene file: {e}"),
-        })?;
-        Self::parse(path, &text, overrides)
-    }
-
-    /// Checks and loads a scene from its text; `path` names it in messages and
-    /// anchors relative asset paths.
-    pub fn parse(path: &Path, text: &str, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
-        let loc = Locator { path, text };
-        let file: SceneFile = toml::from_str(text).map_err(|e| {
-            let message = e.message().trim().replace('\n', ": ");
-            match e.span() {
-                Some(span) => loc.at(span, message),
-                None => loc.whole(message),
-            }
-        })?;
-        Builder {
-            loc,
-            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            meshes: Vec::new(),
-            mesh_index: HashMap::new(),
-            textures: Vec::new(),
-            texture_index: HashMap::new(),
-        }
-        .build(file, overrides)
-    }
-
     /// Union of every object's world bounds (empty scenes: a unit box at the origin).
     pub fn bounds(&self) -> Aabb {
         self.objects

@@ -3,6 +3,7 @@
 use super::*;
 use std::f64::consts::PI;
 use std::io::Write;
+use std::path::Path;
 
 const CAMERA: &str = "[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n";
 

@@ -613,7 +613,56 @@ impl App<'_> {
             self.drain()?;
             return Ok(false);
         }
-        let Some(live) = &self.live else { return Ok(false) };
+        if self.live.is_none() {
+            return Ok(false);
+        }
+        let Some(extent) = self.shown_extent()? else {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            return Ok(true);
+        };
+        self.run_script();
+        if self.swapchain_dirty {
+            self.remake_swapchain(extent)?;
+        }
+        if self.rebuild {
+            self.drain()?;
+            self.rebuild_renderer()?;
+        }
+        while self.in_flight.len() >= FRAMES_IN_FLIGHT {
+            self.retire_oldest()?;
+        }
+        // First the image: a frame that finds the swapchain out of date is
+        // tried again (after remaking it) with nothing else changed.
+        let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
+        let live = opened(&mut self.live)?;
+        let Some(image) = live.swapchain.acquire(live.acquired[slot].raw)? else {
+            self.swapchain_dirty = true;
+            return Ok(true);
+        };
+        let now = Instant::now();
+        let (time, wall_dt) = self.pose_scene(now);
+        let last = self.last_screenshot || self.options.frames.is_some_and(|n| self.frame + 1 >= n);
+        let screenshot = match (&self.shot_request, last) {
+            (Some(p), _) => Some(p.clone()),
+            (None, true) => self.options.screenshot.clone(),
+            _ => None,
+        };
+        self.render_and_present((slot, image), time, screenshot)?;
+        self.count_frame(now, wall_dt);
+        if last {
+            self.last_screenshot = false;
+            self.quit = true;
+        }
+        if self.quit {
+            self.drain()?;
+            return Ok(false);
+        }
+        Ok(true)
+    }
+
+    /// The surface's size, or None while nothing of the window can be seen.
+    fn shown_extent(&mut self) -> Result<Option<vk::Extent2D>> {
+        let live = opened(&mut self.live)?;
         let size = live.window.inner_size();
         let extent = live.surface.extent(vk::Extent2D {
             width: size.width,
@@ -632,52 +681,41 @@ impl App<'_> {
                 if hidden { "hidden: not rendering" } else { "shown again" }
             );
         }
-        if hidden {
-            std::thread::sleep(std::time::Duration::from_millis(20));
-            return Ok(true);
-        }
-        self.run_script();
-        if self.swapchain_dirty {
-            self.drain()?;
-            let live = opened(&mut self.live)?;
-            let desc = SwapchainDesc {
-                extent,
-                vsync: self.options.vsync,
-            };
-            let new = Swapchain::new(&live.device, &live.surface, &desc, Some(&live.swapchain))?;
-            live.swapchain = new;
-            // The surface has the last word on the size.
-            let extent = live.swapchain.extent;
-            self.scene.render.width = extent.width;
-            self.scene.render.height = extent.height;
-            if live.swapchain.format != live.present.format {
-                live.present = PresentPass::new(&live.device, live.swapchain.format)?;
-                live.present.set_source(live.renderer.main_color().0);
-            }
-            live.present.set_swapchain(&live.swapchain)?;
-            let (_, w, h) = live.renderer.main_color();
-            let k = self.scene.render.ssaa;
-            self.rebuild |= (w, h) != (extent.width * k, extent.height * k);
-            self.swapchain_dirty = false;
-            log::info!("swapchain remade at {}x{}", extent.width, extent.height);
-        }
-        if self.rebuild {
-            self.drain()?;
-            self.rebuild_renderer()?;
-        }
-        while self.in_flight.len() >= FRAMES_IN_FLIGHT {
-            self.retire_oldest()?;
-        }
-        // First the image: a frame that finds the swapchain out of date is
-        // tried again (after remaking it) with nothing else changed.
-        let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
+        Ok((!hidden).then_some(extent))
+    }
+
+    /// A new swapchain at `extent` (or what the surface allows), and the
+    /// renderer rebuilt at its size when that changed.
+    fn remake_swapchain(&mut self, extent: vk::Extent2D) -> Result<()> {
+        self.drain()?;
         let live = opened(&mut self.live)?;
-        let Some(image) = live.swapchain.acquire(live.acquired[slot].raw)? else {
-            self.swapchain_dirty = true;
-            return Ok(true);
+        let desc = SwapchainDesc {
+            extent,
+            vsync: self.options.vsync,
         };
-        // The animation: frame i of an unpaused session at time + i / fps.
-        let now = Instant::now();
+        let new = Swapchain::new(&live.device, &live.surface, &desc, Some(&live.swapchain))?;
+        live.swapchain = new;
+        // The surface has the last word on the size.
+        let extent = live.swapchain.extent;
+        self.scene.render.width = extent.width;
+        self.scene.render.height = extent.height;
+        if live.swapchain.format != live.present.format {
+            live.present = PresentPass::new(&live.device, live.swapchain.format)?;
+            live.present.set_source(live.renderer.main_color().0);
+        }
+        live.present.set_swapchain(&live.swapchain)?;
+        let (_, w, h) = live.renderer.main_color();
+        let k = self.scene.render.ssaa;
+        self.rebuild |= (w, h) != (extent.width * k, extent.height * k);
+        self.swapchain_dirty = false;
+        log::info!("swapchain remade at {}x{}", extent.width, extent.height);
+        Ok(())
+    }
+
+    /// Poses the scene for this frame: the animation at its time (frame i of
+    /// an unpaused session at time + i / fps) and the user's camera on top.
+    /// Returns the time and the wall-clock seconds since the last present.
+    fn pose_scene(&mut self, now: Instant) -> (f64, f64) {
         let wall_dt = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64());
         let dt = self.options.fps.map_or(wall_dt, |f| 1.0 / f);
         let time = match self.options.fps {
@@ -699,12 +737,17 @@ impl App<'_> {
             self.scene.camera.target = p.target;
             self.scene.camera.up = p.up;
         }
-        let last = self.last_screenshot || self.options.frames.is_some_and(|n| self.frame + 1 >= n);
-        let screenshot = match (&self.shot_request, last) {
-            (Some(p), _) => Some(p.clone()),
-            (None, true) => self.options.screenshot.clone(),
-            _ => None,
-        };
+        (time, wall_dt)
+    }
+
+    /// Submits the renderer's frame and the present pass into swapchain
+    /// image `image` (frame slot `slot`), with its screenshot if asked.
+    fn render_and_present(
+        &mut self,
+        (slot, image): (usize, u32),
+        time: f64,
+        screenshot: Option<PathBuf>,
+    ) -> Result<()> {
         let overlay_text = self.overlay.then(|| self.overlay_text(time));
         let live = opened(&mut self.live)?;
         live.renderer.submit(&self.scene)?;
@@ -737,6 +780,11 @@ impl App<'_> {
         });
         self.max_in_flight = self.max_in_flight.max(self.in_flight.len());
         self.shot_request = None;
+        Ok(())
+    }
+
+    /// Frame times, the animation clock and the title, after a present.
+    fn count_frame(&mut self, now: Instant, wall_dt: f64) {
         if let Some(t) = self.last_present {
             let ms = (now - t).as_secs_f64() * 1e3;
             self.frame_times.push_back(ms);
@@ -755,15 +803,6 @@ impl App<'_> {
         if let Some(live) = &self.live {
             live.window.set_title(&self.title);
         }
-        if last {
-            self.last_screenshot = false;
-            self.quit = true;
-        }
-        if self.quit {
-            self.drain()?;
-            return Ok(false);
-        }
-        Ok(true)
     }
 
     /// A new renderer for the current settings; on a refusal (a size or

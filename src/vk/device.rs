@@ -4,7 +4,6 @@
 //! retired, drops the allocator, then the device, then the instance.
 
 use super::census::{Census, HandleKind};
-use super::command::Cmd;
 use super::deletion::{DeletionQueue, Retired};
 use super::info::{pick_physical_device, query_info, DeviceInfo};
 use super::instance::{Instance, MessageSink};
@@ -41,14 +40,6 @@ pub struct DeviceOptions {
     pub window_extensions: Vec<&'static CStr>,
 }
 
-/// Binary semaphores a submission waits on (with the stage that waits) and
-/// signals, beside the timeline: a swapchain's acquire and present.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct SubmitSync<'a> {
-    pub wait: &'a [(vk::Semaphore, vk::PipelineStageFlags)],
-    pub signal: &'a [vk::Semaphore],
-}
-
 /// The `ash::Device`, destroyed when dropped. `Device` declares it after
 /// everything made from it, so it goes after them and before the instance.
 pub struct LogicalDevice(ash::Device);
@@ -74,7 +65,7 @@ pub type Serial = u64;
 
 /// Locks a mutex even if a panic poisoned it: the data (handles, counters) stays
 /// consistent because no critical section here can panic half-way.
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
@@ -82,7 +73,7 @@ pub struct Device {
     pub info: DeviceInfo,
     pub physical: vk::PhysicalDevice,
     pub queue_family: u32,
-    queue: vk::Queue,
+    pub(super) queue: vk::Queue,
     debug_device: Option<ash::ext::debug_utils::Device>,
     /// VK_KHR_acceleration_structure, when the device was made for ray tracing.
     pub accel: Option<ash::khr::acceleration_structure::Device>,
@@ -90,12 +81,12 @@ pub struct Device {
     pub rt: Option<ash::khr::ray_tracing_pipeline::Device>,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     /// Command buffers of every submission; freed through the deletion queue.
-    command_pool: Mutex<vk::CommandPool>,
+    pub(super) command_pool: Mutex<vk::CommandPool>,
     /// Signalled to a submission's serial when it completes.
-    timeline: vk::Semaphore,
+    pub(super) timeline: vk::Semaphore,
     /// The serial of the last submission. Its lock also guards the queue,
     /// which Vulkan wants externally synchronised.
-    submitted: Mutex<Serial>,
+    pub(super) submitted: Mutex<Serial>,
     deletions: Mutex<DeletionQueue>,
     /// Allocations left before one is made to fail (tests; u64::MAX: never).
     allocation_budget: AtomicU64,
@@ -372,99 +363,6 @@ impl Device {
         }
     }
 
-    /// Records commands with `record` and submits them without waiting. The
-    /// returned serial tells `wait` when the GPU is done; everything the
-    /// commands use must stay alive until then (wrappers guarantee it: dropping
-    /// one retires its handle behind this submission).
-    pub fn submit<T>(&self, name: &str, record: impl FnOnce(&Cmd<'_>) -> Result<T>) -> Result<(T, Serial)> {
-        self.submit_synced(name, SubmitSync::default(), record)
-    }
-
-    /// As `submit`, also waiting on and signalling the binary semaphores of `sync`.
-    pub fn submit_synced<T>(
-        &self,
-        name: &str,
-        sync: SubmitSync<'_>,
-        record: impl FnOnce(&Cmd<'_>) -> Result<T>,
-    ) -> Result<(T, Serial)> {
-        let cmd = {
-            let pool = lock(&self.command_pool);
-            let alloc = vk::CommandBufferAllocateInfo::default()
-                .command_pool(*pool)
-                .level(vk::CommandBufferLevel::PRIMARY)
-                .command_buffer_count(1);
-            // SAFETY: the pool is locked; one primary buffer from it.
-            let cmd = unsafe { self.raw.allocate_command_buffers(&alloc) }?[0];
-            self.census.created(HandleKind::CommandBuffer, 1);
-            cmd
-        };
-        self.set_name(cmd, name);
-        let recorded: Result<T> = (|| {
-            // SAFETY: a new command buffer, recorded once.
-            unsafe {
-                self.raw.begin_command_buffer(
-                    cmd,
-                    &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                )
-            }?;
-            let value = record(&Cmd::new(self, cmd))?;
-            // SAFETY: recording began above.
-            unsafe { self.raw.end_command_buffer(cmd) }?;
-            Ok(value)
-        })();
-        let value = match recorded {
-            Ok(v) => v,
-            Err(e) => {
-                // Never submitted: nothing on the GPU uses it.
-                // SAFETY: the buffer is not pending; the pool is locked.
-                unsafe { self.raw.free_command_buffers(*lock(&self.command_pool), &[cmd]) };
-                self.census.destroyed(HandleKind::CommandBuffer, 1);
-                return Err(e);
-            }
-        };
-        let serial = {
-            let mut submitted = lock(&self.submitted);
-            let serial = *submitted + 1;
-            // Binary semaphores' values are ignored, but each needs one.
-            let mut semaphores = vec![self.timeline];
-            semaphores.extend_from_slice(sync.signal);
-            let mut values = vec![0; semaphores.len()];
-            values[0] = serial;
-            let (waits, stages): (Vec<_>, Vec<_>) = sync.wait.iter().copied().unzip();
-            let wait_values = vec![0; waits.len()];
-            let cmds = [cmd];
-            let mut timeline = vk::TimelineSemaphoreSubmitInfo::default().signal_semaphore_values(&values);
-            let mut submit = vk::SubmitInfo::default()
-                .command_buffers(&cmds)
-                .signal_semaphores(&semaphores);
-            // Set only when there are waits: best practices flags a wait
-            // pointer beside a count of 0 (what an empty slice gives).
-            if !waits.is_empty() {
-                timeline = timeline.wait_semaphore_values(&wait_values);
-                submit = submit.wait_semaphores(&waits).wait_dst_stage_mask(&stages);
-            }
-            let submit = submit.push_next(&mut timeline);
-            // SAFETY: the queue is guarded by `submitted`'s lock; the command
-            // buffer is fully recorded.
-            if let Err(e) = unsafe { self.raw.queue_submit(self.queue, &[submit], vk::Fence::null()) } {
-                drop(submitted);
-                // The submission may not have run; make sure nothing uses the buffer.
-                // SAFETY: waiting for idle is always allowed.
-                let _ = unsafe { self.raw.device_wait_idle() };
-                // SAFETY: the buffer is not pending after idle.
-                unsafe { self.raw.free_command_buffers(*lock(&self.command_pool), &[cmd]) };
-                self.census.destroyed(HandleKind::CommandBuffer, 1);
-                return Err(e.into());
-            }
-            *submitted = serial;
-            serial
-        };
-        self.retire(Retired::CommandBuffer(cmd));
-        self.collect()?;
-        self.check_validation()?;
-        Ok((value, serial))
-    }
-
     /// Runs `f` with the queue, which Vulkan wants externally synchronised
     /// (a present goes through here), holding the submission lock.
     pub fn with_queue<R>(&self, f: impl FnOnce(vk::Queue) -> R) -> R {
@@ -487,13 +385,6 @@ impl Device {
         unsafe { self.raw.wait_semaphores(&info, u64::MAX) }?;
         self.destroy_done(serial.max(self.completed()?));
         self.check_validation()
-    }
-
-    /// Records, submits and waits: for one-off work (uploads, read-backs).
-    pub fn submit_and_wait<T>(&self, name: &str, record: impl FnOnce(&Cmd<'_>) -> Result<T>) -> Result<T> {
-        let (value, serial) = self.submit(name, record)?;
-        self.wait(serial)?;
-        Ok(value)
     }
 
     /// Waits until the GPU is idle and destroys everything retired.

@@ -87,17 +87,17 @@ pub struct RenderPass {
 
 impl RenderPass {
     /// One subpass: a cleared colour attachment left in `color_final` and a
-    /// cleared depth attachment whose contents are not kept. `view_mask` non-zero
-    /// makes it a multiview pass broadcasting to those layers.
+    /// cleared depth attachment, stored when `keep_depth` (a later pass reads
+    /// it), else its contents are not kept. `view_mask` non-zero makes it a
+    /// multiview pass broadcasting to those layers.
     pub fn new(
         device: &Arc<Device>,
         name: &str,
-        color: vk::Format,
-        depth: vk::Format,
-        color_final: vk::ImageLayout,
+        (color, depth): (vk::Format, vk::Format),
+        (color_final, keep_depth): (vk::ImageLayout, bool),
         view_mask: u32,
     ) -> Result<RenderPass> {
-        Self::with_color_load(device, name, (color, depth), color_final, view_mask, None)
+        Self::with_color_load(device, name, (color, depth), (color_final, keep_depth), view_mask, None)
     }
 
     /// As `new`, but the colour attachment keeps what it holds (`kept_in`: its
@@ -108,9 +108,9 @@ impl RenderPass {
         device: &Arc<Device>,
         name: &str,
         (color, depth): (vk::Format, vk::Format),
-        kept_in: vk::ImageLayout,
+        (kept_in, keep_depth): (vk::ImageLayout, bool),
     ) -> Result<RenderPass> {
-        Self::with_color_load(device, name, (color, depth), kept_in, 0, Some(kept_in))
+        Self::with_color_load(device, name, (color, depth), (kept_in, keep_depth), 0, Some(kept_in))
     }
 
     /// One subpass drawing every pixel of a swapchain image (nothing loaded),
@@ -171,7 +171,7 @@ impl RenderPass {
         device: &Arc<Device>,
         name: &str,
         (color, depth): (vk::Format, vk::Format),
-        color_final: vk::ImageLayout,
+        (color_final, keep_depth): (vk::ImageLayout, bool),
         view_mask: u32,
         kept_in: Option<vk::ImageLayout>,
     ) -> Result<RenderPass> {
@@ -193,7 +193,11 @@ impl RenderPass {
                 .format(depth)
                 .samples(vk::SampleCountFlags::TYPE_1)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
-                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .store_op(if keep_depth {
+                    vk::AttachmentStoreOp::STORE
+                } else {
+                    vk::AttachmentStoreOp::DONT_CARE
+                })
                 .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
                 .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
                 .initial_layout(vk::ImageLayout::UNDEFINED)

@@ -3,6 +3,7 @@
 //! contiguous, so each slot is one array view, and a round samples the slot
 //! it does not write.
 
+use crate::gpu_scene::view::MAIN_VIEW;
 use std::ops::Range;
 
 /// Layers of one cube: Vulkan's faces +X, -X, +Y, -Y, +Z, -Z.
@@ -60,6 +61,17 @@ impl ProbeLayout {
 /// The first layer (face +X) of cube `cube`.
 pub fn first_layer(cube: usize) -> u32 {
     cube as u32 * CUBE_FACES
+}
+
+/// The view index of face +X of probe render `render` (the others follow),
+/// after the main view and `planar` planar probes' views.
+pub fn first_face_view(planar: usize, render: usize) -> u32 {
+    MAIN_VIEW + 1 + planar as u32 + 6 * render as u32
+}
+
+/// The view of planar probe `index`'s camera.
+pub fn planar_view(index: usize) -> u32 {
+    MAIN_VIEW + 1 + index as u32
 }
 
 #[cfg(test)]

@@ -2,12 +2,11 @@
 //! at the supersampled size, then copied to a host buffer (one per frame in
 //! flight, so the host reads one frame while the next renders).
 
-use super::frame_data::FrameData;
-use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use super::probe::DEPTH_FORMAT;
-use super::timing::{PassKind, Stamper};
+use super::view::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use crate::error::Result;
 use crate::gpu_scene::view::MAIN_VIEW;
+use crate::render::frame::data::FrameData;
 use crate::vk::image::texel_bytes;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Buffer, Cmd, Device, Image, ImageDesc};
@@ -39,7 +38,13 @@ impl MainTarget {
         } else {
             (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, vk::ImageUsageFlags::TRANSFER_SRC)
         };
-        let render_pass = RenderPass::new(device, "main pass", MAIN_FORMAT, DEPTH_FORMAT, final_layout, 0)?;
+        let render_pass = RenderPass::new(
+            device,
+            "main pass",
+            (MAIN_FORMAT, DEPTH_FORMAT),
+            (final_layout, false),
+            0,
+        )?;
         let mut color = Image::new(
             device,
             "main colour",
@@ -89,16 +94,9 @@ impl MainTarget {
         )
     }
 
-    /// Records the main view and the copy of its colour into `readback`,
-    /// timed as one pass (sky, meshes and the copy).
-    pub fn record(
-        &self,
-        cmd: &Cmd<'_>,
-        data: &FrameData,
-        inputs: &ViewInputs<'_>,
-        readback: &Buffer,
-        stamper: &Stamper<'_>,
-    ) {
+    /// Records the main view and the copy of its colour into `readback`
+    /// (`Op::Main`: one pass, sky, meshes and the copy).
+    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, readback: &Buffer) {
         let target = ViewTarget {
             name: "main",
             render_pass: &self.render_pass,
@@ -107,10 +105,6 @@ impl MainTarget {
             area: None,
         };
         let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
-        // One figure for the whole pass, its sky included: a timestamp
-        // inside a render pass cannot split it on a binning rasterizer such
-        // as lavapipe, which draws everything when the pass ends.
-        let start = stamper.last();
         record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE);
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL (or, sampled,
         // SHADER_READ_ONLY_OPTIMAL), its writes made visible to transfers and
@@ -119,7 +113,6 @@ impl MainTarget {
             cmd.copy_image_to_buffer(&self.color, 0..1, readback);
             cmd.host_read_barrier();
         }
-        stamper.pass(cmd, "main".into(), PassKind::Main, start);
     }
 }
 

@@ -19,10 +19,10 @@
 //! The image stays in GENERAL: compute writes it, the mirror shader reads it
 //! with texelFetch (no filtering: the march needs the stored value).
 
-use super::layout::first_layer;
 use crate::error::Result;
 use crate::gpu_scene::bindings::{BINDING_DEPTH, BINDING_LEVEL_DST, BINDING_LEVEL_SRC, DISTANCE_LOCAL_SIZE};
 use crate::gpu_scene::camera::DepthRange;
+use crate::render::frame::layout::first_layer;
 use crate::vk::image::ImageState;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{Binding, Cmd, DescriptorPool, DescriptorSetLayout, Device, Image, ImageDesc, Sampler, SetWriter};
@@ -174,7 +174,7 @@ impl DistancePyramid {
                 .write(device);
         }
         // Everything starts as sky.
-        super::probe::clear_to_general(device, &image, "clear probe distances", [f32::INFINITY; 4])?;
+        super::images::clear_to_general(device, &image, "clear probe distances", [f32::INFINITY; 4])?;
         Ok(DistancePyramid {
             image,
             sampled,
@@ -203,18 +203,10 @@ impl DistancePyramid {
     ) {
         cmd.begin_label("probe depth to distance");
         let depth_range = depth.all();
+        // The probe pass's depth writes before these reads, as a layout
+        // change (the pass list leaves the depth image's hazards to these two
+        // transitions; those of the distances it derives).
         cmd.image_barrier(depth, depth_range, DEPTH_WRITTEN, DEPTH_READ);
-        // Earlier passes read what this overwrites (the slot a round before sampled).
-        cmd.memory_barrier(
-            (
-                vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-            ),
-            (
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
-            ),
-        );
         let bind = vk::PipelineBindPoint::COMPUTE;
         cmd.bind_pipeline(bind, &self.convert);
         cmd.bind_sets(bind, &self.layout, 0, &[self.sets[level as usize]], &[]);
@@ -240,19 +232,8 @@ impl DistancePyramid {
         cmd.end_label();
     }
 
-    /// Per-face probes: after a face's conversion, before the next face's
-    /// pass. Its mirrors sample the distances (the round before's slot) through
-    /// a view of every layer, so their reads must follow this compute write
-    /// even where the texels differ. Fragment reads only: not a full flush.
-    pub fn before_next_face(&self, cmd: &Cmd<'_>) {
-        cmd.memory_barrier(
-            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-            (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ),
-        );
-    }
-
-    /// Builds the levels above `level` for the six faces of `cube`, and makes
-    /// them visible to the mirror shaders that follow.
+    /// Builds the levels above `level` for the six faces of `cube` (the pass
+    /// list orders it after the conversion and before what reads it).
     pub fn build_pyramid(&self, cmd: &Cmd<'_>, cube: u32, level: u32) {
         cmd.begin_label("probe distance pyramid");
         let bind = vk::PipelineBindPoint::COMPUTE;
@@ -262,8 +243,10 @@ impl DistancePyramid {
             vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::SHADER_READ,
         );
         for k in level + 1..self.levels {
-            // Level k - 1 written (by the conversion or the last step) before it is read.
-            cmd.memory_barrier(compute_rw, compute_rw);
+            // Level k - 1 written by the step before, inside this pass.
+            if k > level + 1 {
+                cmd.memory_barrier(compute_rw, compute_rw);
+            }
             cmd.bind_sets(bind, &self.layout, 0, &[self.sets[k as usize]], &[]);
             let side = (self.image.desc.width >> k).max(1);
             let push = Push {
@@ -279,15 +262,6 @@ impl DistancePyramid {
             let groups = side.div_ceil(DISTANCE_LOCAL_SIZE);
             cmd.dispatch(groups, groups, 6);
         }
-        // The pyramid written before any later mirror shader reads it, or a
-        // later conversion writes over it.
-        cmd.memory_barrier(
-            compute_rw,
-            (
-                vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-            ),
-        );
         cmd.end_label();
     }
 }

@@ -3,11 +3,12 @@
 //! probe render) and the draws, each relative to its view's origin, computed in
 //! f64 and only then rounded to f32.
 
-use super::layout::ProbeLayout;
-use super::plan::{Draw, FramePlan, ProbeRender, Reflection};
+use super::layout::{planar_view, ProbeLayout};
 use crate::gpu_scene::bindings::*;
 use crate::gpu_scene::camera::{view_to_clip, DepthRange};
 use crate::gpu_scene::view::{FrameUniforms, GpuView, MAIN_VIEW};
+use crate::render::plan::mirror::PlanarCamera;
+use crate::render::plan::{Draw, FramePlan, ProbeRender, Reflection};
 use crate::scene::{Lookup, Scene};
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
@@ -58,20 +59,9 @@ pub struct FrameData {
     pub render_calls: Vec<Vec<DrawCall>>,
 }
 
-/// The view index of face +X of probe render `render` (the others follow),
-/// after the main view and `planar` planar probes' views.
-pub fn first_face_view(planar: usize, render: usize) -> u32 {
-    MAIN_VIEW + 1 + planar as u32 + 6 * render as u32
-}
-
-/// The view of planar probe `index`'s camera.
-pub fn planar_view(index: usize) -> u32 {
-    MAIN_VIEW + 1 + index as u32
-}
-
 /// A planar probe's camera as a view: relative to its mirrored eye, with the
 /// sky unprojecting through the projection without the oblique near plane.
-fn planar_gpu_view(scene: &Scene, camera: &super::planar::PlanarCamera) -> GpuView {
+fn planar_gpu_view(scene: &Scene, camera: &PlanarCamera) -> GpuView {
     GpuView {
         clip_to_world: camera.without_oblique.inverse().as_mat4(),
         ..GpuView::new(scene, camera.eye, camera.world_to_clip)
@@ -204,6 +194,7 @@ impl FrameData {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::frame::layout::first_face_view;
     use crate::scene::RenderOverrides;
     use std::path::Path;
 

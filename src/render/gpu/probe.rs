@@ -12,16 +12,15 @@
 //!   the faces it meets, the vertex shader writing gl_Layer = gl_InstanceIndex.
 
 use super::distance::DistancePyramid;
-use super::frame_data::DrawCall;
-use super::layout::{first_layer, ProbeLayout};
-use super::pass::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
-use super::plan::{ProbeRender, ALL_FACES};
-use super::timing::{PassKind, Stamper};
+use super::images::{clear_for_sampling, slot_views, SlotView};
+use super::view::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use crate::error::Result;
-use crate::gpu_scene::camera::{CubeFace, DepthRange};
+use crate::gpu_scene::camera::{level_size, CubeFace, DepthRange, ALL_FACES};
 use crate::gpu_scene::texture::{upload_textures, Upload};
+use crate::render::frame::data::DrawCall;
+use crate::render::frame::layout::{first_layer, ProbeLayout};
 use crate::scene::Strategy;
-use crate::vk::image::{SHADER_READ, TRANSFER_DST, UNDEFINED};
+use crate::vk::image::SHADER_READ;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Cmd, Device, Image, ImageDesc, Sampler, Texture};
 use ash::vk;
@@ -71,17 +70,7 @@ pub struct ProbeTargets {
     /// Multiview passes narrowed to the faces a probe needs, by face mask
     /// (made when a frame first needs them: render passes of different view
     /// masks are not compatible, so each has its own framebuffers).
-    narrowed: HashMap<u8, NarrowedPass>,
-    /// Test only: leave out the barrier between a per-face conversion and the
-    /// next face's pass, so that a test can show hazard tracking catches it.
-    pub drop_distance_barrier: bool,
-}
-
-/// A multiview render pass over some faces, and per mip level its
-/// framebuffer per cube.
-pub struct NarrowedPass {
-    pub render_pass: RenderPass,
-    framebuffers: HashMap<u32, Vec<Framebuffer>>,
+    narrowed: HashMap<u8, RenderPass>,
 }
 
 struct ProbeArray {
@@ -92,24 +81,17 @@ struct ProbeArray {
     distances: Option<DistancePyramid>,
     /// Per slot, the cube-array view of every probe's cube in it.
     slot_views: Vec<vk::ImageView>,
-    /// The attachments of each mip level a frame has rendered into (level 0
-    /// made with the array, the others when a frame first needs them).
-    levels: HashMap<u32, LevelTargets>,
+    /// The one cache of attachments, keyed by (view mask, mip level): per
+    /// (slot, probe) cube, one framebuffer per face (+X..-Z) with per-face
+    /// rendering, else one. Mask `ALL_FACES` is the probe pass's (and the
+    /// layered pass that keeps faces, which is compatible with it); a
+    /// narrowed multiview mask, its own pass's. (ALL_FACES, 0) is made with
+    /// the array, the others when a frame first needs them.
+    framebuffers: HashMap<(u8, u32), Vec<Vec<Framebuffer>>>,
+    /// Single-pass strategies: per mip level, per cube, the 2D-array view of
+    /// its six faces (what every mask's framebuffers at that level attach).
+    face_views: HashMap<u32, Vec<vk::ImageView>>,
     depth: Image,
-}
-
-/// The attachments of one mip level of the probe array.
-struct LevelTargets {
-    /// Single-pass strategies: per (slot, probe), the 2D-array view of its six faces.
-    cube_views: Vec<vk::ImageView>,
-    /// Per (slot, probe): per-face, one framebuffer per face (+X..-Z);
-    /// single-pass strategies, one.
-    framebuffers: Vec<Vec<Framebuffer>>,
-}
-
-/// The face size of mip `level` of a `size` cube.
-pub fn level_size(size: u32, level: u32) -> u32 {
-    (size >> level).max(1)
 }
 
 impl ProbeTargets {
@@ -127,20 +109,22 @@ impl ProbeTargets {
         } else {
             0
         };
+        // Lookup "hybrid" converts the depth each pass leaves: it is stored.
+        let after = (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, hybrid);
+        let formats = (PROBE_FORMAT, DEPTH_FORMAT);
         let render_pass = RenderPass::new(
             device,
             &format!("probe pass ({})", strategy.name()),
-            PROBE_FORMAT,
-            DEPTH_FORMAT,
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            formats,
+            after,
             view_mask,
         )?;
         let keeping = if strategy == Strategy::Layered {
             Some(RenderPass::keeping_color(
                 device,
                 "probe pass (layered, some faces)",
-                (PROBE_FORMAT, DEPTH_FORMAT),
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                formats,
+                after,
             )?)
         } else {
             None
@@ -180,66 +164,47 @@ impl ProbeTargets {
             array,
             placeholder,
             narrowed: HashMap::new(),
-            drop_distance_barrier: false,
         })
     }
 
-    /// Makes the attachments of mip `level` and, multiview, the pass over the
-    /// faces in `mask` with its framebuffers at that level, unless they exist.
-    pub fn ensure(&mut self, device: &Arc<Device>, mask: u8, level: u32) -> Result<()> {
-        let Some(array) = &mut self.array else { return Ok(()) };
-        let (strategy, size) = (self.strategy, self.size);
-        if !array.levels.contains_key(&level) {
-            let targets = LevelTargets::new(array, device, strategy, &self.render_pass, (size, level), &self.names)?;
-            array.levels.insert(level, targets);
+    /// The cache key of a pass over the faces in `mask`: its own view mask
+    /// for a narrowed multiview pass, else `ALL_FACES`.
+    fn key(&self, mask: u8) -> u8 {
+        if self.strategy == Strategy::Multiview {
+            mask
+        } else {
+            ALL_FACES
         }
-        if strategy != Strategy::Multiview || mask == ALL_FACES {
+    }
+
+    /// Makes, unless they exist, the framebuffers of (`mask`, `level`) and,
+    /// multiview, the pass over the faces in `mask`.
+    pub fn ensure(&mut self, device: &Arc<Device>, mask: u8, level: u32) -> Result<()> {
+        let key = self.key(mask);
+        if key != ALL_FACES && !self.narrowed.contains_key(&key) {
+            let keep_depth = self.array.as_ref().is_some_and(|a| a.distances.is_some());
+            let pass = RenderPass::new(
+                device,
+                &format!("probe pass (multiview {key:06b})"),
+                (PROBE_FORMAT, DEPTH_FORMAT),
+                (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, keep_depth),
+                key as u32,
+            )?;
+            self.narrowed.insert(key, pass);
+        }
+        let Some(array) = &mut self.array else { return Ok(()) };
+        if array.framebuffers.contains_key(&(key, level)) {
             return Ok(());
         }
-        let narrowed = match self.narrowed.entry(mask) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(NarrowedPass {
-                render_pass: RenderPass::new(
-                    device,
-                    &format!("probe pass (multiview {mask:06b})"),
-                    PROBE_FORMAT,
-                    DEPTH_FORMAT,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    mask as u32,
-                )?,
-                framebuffers: HashMap::new(),
-            }),
-        };
-        if !narrowed.framebuffers.contains_key(&level) {
-            let side = level_size(size, level);
-            let extent = vk::Extent2D {
-                width: side,
-                height: side,
-            };
-            let framebuffers = array.levels[&level]
-                .cube_views
-                .iter()
-                .enumerate()
-                .map(|(cube, view)| {
-                    let label = format!("probe cube {cube} faces {mask:06b} level {level}");
-                    Framebuffer::new(
-                        device,
-                        &label,
-                        &narrowed.render_pass,
-                        &[*view, array.depth_view],
-                        extent,
-                        1,
-                    )
-                })
-                .collect::<Result<Vec<_>>>()?;
-            narrowed.framebuffers.insert(level, framebuffers);
-        }
+        let pass = self.narrowed.get(&key).unwrap_or(&self.render_pass);
+        let framebuffers = array.attachments(device, self.strategy, pass, (self.size, level, key), &self.names)?;
+        array.framebuffers.insert((key, level), framebuffers);
         Ok(())
     }
 
     /// The multiview pass over the faces in `mask`, once `ensure` made it.
     pub fn narrowed_pass(&self, mask: u8) -> Option<&RenderPass> {
-        self.narrowed.get(&mask).map(|n| &n.render_pass)
+        self.narrowed.get(&mask)
     }
 
     /// The first layer of probe `probe`'s cube in `slot`.
@@ -280,121 +245,91 @@ impl ProbeTargets {
         }
     }
 
-    /// Records the six faces of `render.probe` in `round` into `write_slot`:
-    /// views `first_view`..+6 (+X..-Z), each face drawing the calls that meet
-    /// it, each pass timed and labelled "probe NAME round K face +X" (or
-    /// "probe NAME round K (multiview)").
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(
+    /// Records one probe pass (`Op::Probe`): faces `faces` of `cube` at mip
+    /// `level`, views `first_view`..+6 (+X..-Z); per-face rendering draws
+    /// only `face`, with the calls that meet it. Labelled `name`.
+    pub fn record_pass(
         &self,
         cmd: &Cmd<'_>,
-        render: &ProbeRender,
-        (round, write_slot, level, depth): (u32, usize, u32, DepthRange),
-        first_view: u32,
-        calls: &[DrawCall],
+        (cube, faces, face, level): (usize, u8, Option<CubeFace>, u32),
+        (first_view, calls): (u32, &[DrawCall]),
         inputs: &ViewInputs<'_>,
-        stamper: &Stamper<'_>,
+        name: &str,
     ) {
         let Some(array) = &self.array else { return };
-        let name = &self.names[render.probe];
-        let Some(targets) = array.levels.get(&level) else {
-            panic!("probe level {level} recorded before `ensure` made it");
+        let key = self.key(faces);
+        let Some(framebuffers) = array.framebuffers.get(&(key, level)) else {
+            panic!("probe faces {faces:06b} at level {level} recorded before `ensure` made them");
         };
-        let cube = self.layout.index(write_slot, render.probe);
-        let fbs = &targets.framebuffers[cube];
-        // Lookup "hybrid": the faces just rendered into the distance pyramids.
-        let distances = |faces: u8, depth_layer: fn(usize) -> u32| {
-            if let Some(d) = &array.distances {
-                d.convert(cmd, &array.depth, depth_layer, (cube as u32, faces, level), depth);
-            }
-        };
+        let fbs = &framebuffers[cube];
         // A layered pass over some faces keeps the others (its sky covers
-        // every texel of the faces it draws, so nothing needs clearing).
-        let pass = match &self.keeping {
-            Some(keeping) if render.faces != ALL_FACES => keeping,
+        // every texel of the faces it draws, so nothing needs clearing); a
+        // narrowed multiview pass has its own view mask.
+        let render_pass = match (&self.keeping, self.narrowed.get(&key)) {
+            (_, Some(narrowed)) => narrowed,
+            (Some(keeping), None) if faces != ALL_FACES => keeping,
             _ => &self.render_pass,
         };
-        let view = |label: &str, fb: &Framebuffer, first: u32, calls: &[(DrawCall, Range<u32>)], sky: &[Range<u32>]| {
+        let view = |fb: &Framebuffer, render_pass, first: u32, calls: &[(DrawCall, Range<u32>)], sky: &[Range<u32>]| {
             let target = ViewTarget {
-                name: label,
-                render_pass: pass,
+                name,
+                render_pass,
                 framebuffer: fb,
                 flip_y: false,
                 area: None,
             };
-            let start = stamper.last();
             record_view(cmd, &target, inputs, first, calls, sky);
-            let kind = if self.strategy == Strategy::PerFace {
-                PassKind::Face
-            } else {
-                PassKind::Probe
-            };
-            stamper.pass(cmd, label.to_string(), kind, start);
         };
-        match self.strategy {
-            Strategy::PerFace => {
-                // Faces nothing samples are not rendered: they keep what they hold.
-                for (f, fb) in fbs.iter().enumerate().filter(|(f, _)| render.faces & (1 << f) != 0) {
-                    let face: Vec<_> = calls
-                        .iter()
-                        .filter(|c| c.faces & (1 << f) != 0)
-                        .map(|&c| (c, 0..1))
-                        .collect();
-                    let label = format!("probe {name} round {round} face {}", CubeFace::ALL[f].label());
-                    view(&label, fb, first_view + f as u32, &face, &SKY_ONCE);
-                    // The next face's pass reuses the depth image.
-                    distances(1 << f, |_| 0);
-                    if let (Some(d), false) = (&array.distances, self.drop_distance_barrier) {
-                        d.before_next_face(cmd);
-                    }
-                }
+        match (self.strategy, face) {
+            (Strategy::PerFace, Some(face)) => {
+                let f = face.layer();
+                let drawn: Vec<_> = calls
+                    .iter()
+                    .filter(|c| c.faces & face.bit() != 0)
+                    .map(|&c| (c, 0..1))
+                    .collect();
+                view(&fbs[f as usize], render_pass, first_view + f, &drawn, &SKY_ONCE);
             }
             // The vertex shader adds the face to the view index (gl_ViewIndex,
             // the face's bit in the view mask); every face of the pass sees the
             // union of the calls. A probe needing fewer faces uses the pass
             // whose view mask holds just those (`inputs` carries its pipelines).
-            Strategy::Multiview => {
+            (Strategy::Multiview, _) => {
                 let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
-                let label = format!("probe {name} round {round} (multiview)");
-                let narrowed = self
-                    .narrowed
-                    .get(&render.faces)
-                    .and_then(|n| Some((&n.render_pass, n.framebuffers.get(&level)?)));
-                match narrowed {
-                    Some((render_pass, framebuffers)) if render.faces != ALL_FACES => {
-                        let start = stamper.last();
-                        let target = ViewTarget {
-                            name: &label,
-                            render_pass,
-                            framebuffer: &framebuffers[cube],
-                            flip_y: false,
-                            area: None,
-                        };
-                        record_view(cmd, &target, inputs, first_view, &all, &SKY_ONCE);
-                        stamper.pass(cmd, label.clone(), PassKind::Probe, start);
-                    }
-                    _ => view(&label, &fbs[0], first_view, &all, &SKY_ONCE),
-                }
-                distances(render.faces, |f| f as u32);
+                view(&fbs[0], render_pass, first_view, &all, &SKY_ONCE);
             }
             // One instance per face an object meets (gl_InstanceIndex is the
             // face): a draw per run of consecutive faces.
-            Strategy::Layered => {
+            (Strategy::Layered, _) => {
                 let runs: Vec<_> = calls
                     .iter()
                     .flat_map(|&c| face_runs(c.faces).into_iter().map(move |r| (c, r)))
                     .collect();
-                view(
-                    &format!("probe {name} round {round} (layered)"),
-                    &fbs[0],
-                    first_view,
-                    &runs,
-                    &face_runs(render.faces),
-                );
-                distances(render.faces, |f| f as u32);
+                view(&fbs[0], render_pass, first_view, &runs, &face_runs(faces));
             }
+            (Strategy::PerFace, None) => panic!("a per-face probe pass names its face"),
         }
-        if let Some(d) = &array.distances {
+    }
+
+    /// Lookup "hybrid" (`Op::Distance`): faces `faces` just rendered into
+    /// `cube` at `level`, their depth into the distance pyramid's base.
+    pub fn record_distances(
+        &self,
+        cmd: &Cmd<'_>,
+        (cube, faces, level): (usize, u8, u32),
+        depth: DepthRange,
+        one_face_depth: bool,
+    ) {
+        let Some((array, d)) = self.array.as_ref().and_then(|a| Some((a, a.distances.as_ref()?))) else {
+            return;
+        };
+        let layer: fn(usize) -> u32 = if one_face_depth { |_| 0 } else { |f| f as u32 };
+        d.convert(cmd, &array.depth, layer, (cube as u32, faces, level), depth);
+    }
+
+    /// Lookup "hybrid" (`Op::Pyramid`): the pyramid levels above `level` of `cube`.
+    pub fn record_pyramid(&self, cmd: &Cmd<'_>, cube: usize, level: u32) {
+        if let Some(d) = self.array.as_ref().and_then(|a| a.distances.as_ref()) {
             d.build_pyramid(cmd, cube as u32, level);
         }
     }
@@ -430,42 +365,6 @@ impl ProbeTargets {
         let floats: Vec<f32> = halves.iter().map(|&h| half_to_f32(h)).collect();
         Ok(floats.chunks_exact(texels * 4).map(<[f32]>::to_vec).collect())
     }
-}
-
-/// Clears every layer and level of `image` to transparent black and leaves it
-/// ready for sampling (waits for the GPU: a creation step).
-pub fn clear_for_sampling(device: &Device, image: &Image, label: &str) -> Result<()> {
-    device.submit_and_wait(label, |cmd| {
-        let all = image.all();
-        cmd.image_barrier(image, all, UNDEFINED, TRANSFER_DST);
-        cmd.clear_color_image(image, all, [0.0, 0.0, 0.0, 0.0]);
-        cmd.image_barrier(image, all, TRANSFER_DST, SHADER_READ);
-        Ok(())
-    })
-}
-
-/// Clears every layer and level of `image` to `color` and leaves it in
-/// GENERAL for good, for compute shaders to write and fragment and compute
-/// shaders to read (waits for the GPU: a creation step).
-pub fn clear_to_general(device: &Device, image: &Image, label: &str, color: [f32; 4]) -> Result<()> {
-    device.submit_and_wait(label, |cmd| {
-        let all = image.all();
-        let general = (
-            vk::ImageLayout::GENERAL,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        );
-        cmd.image_barrier(image, all, UNDEFINED, general);
-        cmd.clear_color_image_in(image, all, color, vk::ImageLayout::GENERAL);
-        cmd.memory_barrier(
-            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-            (
-                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-            ),
-        );
-        Ok(())
-    })
 }
 
 /// The runs of consecutive set bits of a face mask, as instance ranges.
@@ -530,17 +429,7 @@ impl ProbeArray {
                 )
             },
         )?;
-        let slot_views = (0..layout.slots)
-            .map(|s| {
-                let layers = layout.slot_cube_layers(s);
-                image.view(
-                    &format!("probes slot {s} (cube array)"),
-                    vk::ImageViewType::CUBE_ARRAY,
-                    layers.start,
-                    layers.len() as u32,
-                )
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let slot_views = slot_views(&mut image, layout, SlotView::Cubes, "probes (cube array)")?;
         // Every layer starts black and ready for sampling: a view of a slot is
         // sampled whole, including cubes no round has written yet.
         clear_for_sampling(device, &image, "clear probes")?;
@@ -561,85 +450,93 @@ impl ProbeArray {
             depth_view,
             distances,
             slot_views,
-            levels: HashMap::new(),
+            framebuffers: HashMap::new(),
+            face_views: HashMap::new(),
             depth,
         };
-        let level0 = LevelTargets::new(&mut array, device, strategy, render_pass, (size, 0), names)?;
-        array.levels.insert(0, level0);
+        let level0 = array.attachments(device, strategy, render_pass, (size, 0, ALL_FACES), names)?;
+        array.framebuffers.insert((ALL_FACES, 0), level0);
         Ok(array)
     }
 }
 
-impl LevelTargets {
-    /// Views and framebuffers of mip `level` for every (slot, probe) cube.
-    fn new(
-        array: &mut ProbeArray,
+impl ProbeArray {
+    /// The framebuffers of (`key` mask, mip `level`) for every (slot, probe)
+    /// cube, made with `render_pass`: per-face, one per face; otherwise one
+    /// over the cube's six faces (their view made once per level).
+    fn attachments(
+        &mut self,
         device: &Arc<Device>,
         strategy: Strategy,
         render_pass: &RenderPass,
-        (size, level): (u32, u32),
+        (size, level, key): (u32, u32, u8),
         names: &[String],
-    ) -> Result<LevelTargets> {
-        let layout = array.layout;
+    ) -> Result<Vec<Vec<Framebuffer>>> {
+        let layout = self.layout;
         let side = level_size(size, level);
         let extent = vk::Extent2D {
             width: side,
             height: side,
         };
         let levels = level..level + 1;
-        let mut framebuffers = Vec::with_capacity(layout.count());
-        let mut cube_views = Vec::new();
-        for cube in 0..layout.count() {
-            let (slot, probe) = layout.slot_and_probe(cube);
-            let label = format!("probe {} slot {slot} level {level}", names[probe]);
-            let first = first_layer(cube);
-            let mut fbs = Vec::new();
-            match strategy {
-                Strategy::PerFace => {
-                    for face in CubeFace::ALL {
-                        let face_label = format!("{label} face {}", face.label());
-                        let layer = first + face.layer();
-                        let view = array.image.view_levels(
-                            &face_label,
-                            vk::ImageViewType::TYPE_2D,
-                            layer..layer + 1,
-                            levels.clone(),
-                        )?;
-                        fbs.push(Framebuffer::new(
-                            device,
-                            &face_label,
-                            render_pass,
-                            &[view, array.depth_view],
-                            extent,
-                            1,
-                        )?);
-                    }
-                }
-                Strategy::Multiview | Strategy::Layered => {
-                    let view = array.image.view_levels(
-                        &format!("{label} faces"),
+        if strategy != Strategy::PerFace && !self.face_views.contains_key(&level) {
+            let views = (0..layout.count())
+                .map(|cube| {
+                    let (slot, probe) = layout.slot_and_probe(cube);
+                    let first = first_layer(cube);
+                    self.image.view_levels(
+                        &format!("probe {} slot {slot} level {level} faces", names[probe]),
                         vk::ImageViewType::TYPE_2D_ARRAY,
                         first..first + 6,
                         levels.clone(),
+                    )
+                })
+                .collect::<Result<Vec<_>>>()?;
+            self.face_views.insert(level, views);
+        }
+        let mut framebuffers = Vec::with_capacity(layout.count());
+        for cube in 0..layout.count() {
+            let (slot, probe) = layout.slot_and_probe(cube);
+            let label = match key {
+                ALL_FACES => format!("probe {} slot {slot} level {level}", names[probe]),
+                _ => format!("probe cube {cube} faces {key:06b} level {level}"),
+            };
+            let mut fbs = Vec::new();
+            if strategy == Strategy::PerFace {
+                for face in CubeFace::ALL {
+                    let face_label = format!("{label} face {}", face.label());
+                    let layer = first_layer(cube) + face.layer();
+                    let view = self.image.view_levels(
+                        &face_label,
+                        vk::ImageViewType::TYPE_2D,
+                        layer..layer + 1,
+                        levels.clone(),
                     )?;
-                    cube_views.push(view);
-                    let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                    let attachments = [view, self.depth_view];
                     fbs.push(Framebuffer::new(
                         device,
-                        &label,
+                        &face_label,
                         render_pass,
-                        &[view, array.depth_view],
+                        &attachments,
                         extent,
-                        layers,
+                        1,
                     )?);
                 }
+            } else {
+                let attachments = [self.face_views[&level][cube], self.depth_view];
+                let layers = if strategy == Strategy::Layered { 6 } else { 1 };
+                fbs.push(Framebuffer::new(
+                    device,
+                    &label,
+                    render_pass,
+                    &attachments,
+                    extent,
+                    layers,
+                )?);
             }
             framebuffers.push(fbs);
         }
-        Ok(LevelTargets {
-            cube_views,
-            framebuffers,
-        })
+        Ok(framebuffers)
     }
 }
 

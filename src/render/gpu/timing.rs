@@ -1,43 +1,11 @@
-//! Naming GPU time: the frame records a timestamp after every pass it wants
-//! timed (each probe face with per-face rendering, each probe pass otherwise,
-//! each bounce round, the main pass as a whole), and each named
-//! pass is the time between two of them.
+//! Naming GPU time: the frame records a timestamp after every pass its pass
+//! list times and after each bounce round, and each named pass is the time
+//! between two of them.
 
+use crate::render::frame::passes::PassKind;
 use crate::vk::timing::Timestamps;
 use crate::vk::Cmd;
 use std::cell::{Cell, RefCell};
-
-/// What a timed pass is, as `cubeflect profile` reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PassKind {
-    /// One cube face of a probe (per-face rendering).
-    Face,
-    /// All faces of a probe in one pass (multiview, layered).
-    Probe,
-    /// A planar probe: the scene from the camera mirrored in its plane.
-    Planar,
-    /// A bounce round: every probe render in it.
-    Round,
-    /// The main view: its sky, its meshes and its read-back copy, as one
-    /// figure (a timestamp inside a render pass cannot split it on a binning
-    /// rasterizer).
-    Main,
-    /// A rough mirror's probe filtered into its roughness bands.
-    Prefilter,
-}
-
-impl PassKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            PassKind::Face => "face",
-            PassKind::Probe => "probe",
-            PassKind::Planar => "planar",
-            PassKind::Round => "round",
-            PassKind::Main => "main",
-            PassKind::Prefilter => "prefilter",
-        }
-    }
-}
 
 /// A timed pass: between stamp `start` and stamp `end`.
 #[derive(Debug, Clone, PartialEq)]

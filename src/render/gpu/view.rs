@@ -2,10 +2,9 @@
 //! the sky behind everything, then the planned draws. Barriers live in the
 //! render passes' subpass dependencies (src/vk/pipeline.rs).
 
-use super::frame_data::DrawCall;
 use crate::error::Result;
-use crate::gpu_scene::mesh::{vertex_attributes, GpuMeshes};
-use crate::scene::Vertex;
+use crate::gpu_scene::mesh::{vertex_attributes, GpuMeshes, VERTEX_STRIDE};
+use crate::render::frame::data::DrawCall;
 use crate::vk::pipeline::{Framebuffer, GraphicsDesc, Pipeline, PipelineLayout, RenderPass, ShaderModule};
 use crate::vk::{Cmd, Device};
 use ash::vk;
@@ -91,7 +90,7 @@ impl ViewPipelines {
                 name: &format!("{} meshes", kind.name),
                 vertex: &mesh_vert,
                 fragment: &fragments.mesh,
-                vertex_stride: size_of::<Vertex>() as u32,
+                vertex_stride: VERTEX_STRIDE,
                 attributes: &vertex_attributes(),
                 depth_test: true,
                 cull: vk::CullModeFlags::BACK,

@@ -13,11 +13,13 @@
 //! The filter runs after a round renders a probe whose mirror is rough, and
 //! only then: a probe the plan skips keeps its filtered levels too.
 
-use super::layout::ProbeLayout;
-use super::probe::{clear_to_general, level_size, PROBE_FORMAT};
-use super::timing::{PassKind, Stamper};
+use super::images::{clear_to_general, slot_views, SlotView};
+use super::probe::PROBE_FORMAT;
 use crate::error::Result;
 use crate::gpu_scene::bindings::{BINDING_FILTER_DST, BINDING_FILTER_SRC, DFG_SIZE};
+use crate::gpu_scene::camera::level_size;
+use crate::render::brdf::dfg;
+use crate::render::frame::layout::ProbeLayout;
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{
     Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, Image, ImageDesc, Sampler, SetWriter,
@@ -87,16 +89,7 @@ impl Prefilter {
                 )
             },
         )?;
-        let slot_views = (0..cubes.slots)
-            .map(|s| {
-                image.view_levels(
-                    &format!("prefiltered probes slot {s}"),
-                    vk::ImageViewType::CUBE_ARRAY,
-                    cubes.slot_cube_layers(s),
-                    0..levels,
-                )
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let slot_views = slot_views(&mut image, cubes, SlotView::Cubes, "prefiltered probes")?;
         let storage: Vec<vk::ImageView> = (0..levels)
             .map(|l| {
                 image.view_levels(
@@ -179,23 +172,11 @@ impl Prefilter {
     }
 
     /// Records the filtering of probe `probe`'s cube in `slot`, just rendered
-    /// (named `name` in the profile), every level, as one timed pass.
-    pub fn record(&self, cmd: &Cmd<'_>, (slot, probe): (usize, usize), name: &str, stamper: &Stamper<'_>) {
+    /// (`Op::Prefilter`), every level, labelled `name`. What it waits for and
+    /// what waits for it are the pass list's dependencies.
+    pub fn record(&self, cmd: &Cmd<'_>, (slot, probe): (usize, usize), name: &str) {
         let cube = self.cubes.index(slot, probe) as i32;
-        let start = stamper.last();
-        cmd.begin_label(&format!("prefilter {name}"));
-        // The probe's colour writes (its render pass), and earlier frames'
-        // and rounds' reads of these filtered levels, before the writes here.
-        cmd.memory_barrier(
-            (
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-            ),
-            (
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-            ),
-        );
+        cmd.begin_label(name);
         cmd.bind_pipeline(vk::PipelineBindPoint::COMPUTE, &self.pipeline);
         for l in 0..self.levels {
             let band = |k: u32| k as f32 / (self.levels - 1).max(1) as f32;
@@ -216,74 +197,16 @@ impl Prefilter {
             );
             cmd.push_constants(&self.layout, vk::ShaderStageFlags::COMPUTE, bytemuck::bytes_of(&push));
             cmd.dispatch(side.div_ceil(8), side.div_ceil(8), 6);
-            // Level l is the next level's source.
-            cmd.memory_barrier(
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
-            );
-        }
-        // The mirror shaders of later rounds and the main pass sample them.
-        cmd.memory_barrier(
-            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-            (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ),
-        );
-        cmd.end_label();
-        stamper.pass(cmd, format!("prefilter {name}"), PassKind::Prefilter, start);
-    }
-}
-
-/// The split-sum's second factor: for view cosine `cos_v` and roughness,
-/// (A, B) with the directional albedo = F0 * A + B under Schlick's Fresnel
-/// (and F0 * (A + B) without it), integrated with the reference's GGX and
-/// separable Smith masking by 1024 samples of the visible normals
-/// (stratified, so the table is deterministic).
-pub fn dfg(cos_v: f64, roughness: f64) -> (f64, f64) {
-    let alpha = (roughness * roughness).max(1e-4);
-    let mu = cos_v.clamp(1e-4, 1.0);
-    let wo = glam::DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-    let g1 = |c: f64| {
-        let tan2 = (1.0 - c * c).max(0.0) / (c * c).max(1e-12);
-        2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
-    };
-    let (mut a, mut b) = (0.0, 0.0);
-    let n = 32;
-    for i in 0..n {
-        for j in 0..n {
-            let (u1, u2) = ((i as f64 + 0.5) / n as f64, (j as f64 + 0.5) / n as f64);
-            let h = sample_vndf(wo, alpha, u1, u2);
-            let wi = h * (2.0 * wo.dot(h)) - wo;
-            if wi.z <= 0.0 {
-                continue;
+            // Level l is the next level's source (inside the pass).
+            if l + 1 < self.levels {
+                cmd.memory_barrier(
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
+                );
             }
-            // One sample's weight F G1(wi), split by Schlick's two terms.
-            let k = (1.0 - wo.dot(h).clamp(0.0, 1.0)).powi(5);
-            let g = g1(wi.z);
-            a += (1.0 - k) * g;
-            b += k * g;
         }
+        cmd.end_label();
     }
-    let count = (n * n) as f64;
-    (a / count, b / count)
-}
-
-/// Heitz 2018's visible-normal sample for `wo` in the tangent frame (z up).
-fn sample_vndf(wo: glam::DVec3, alpha: f64, u1: f64, u2: f64) -> glam::DVec3 {
-    use glam::DVec3;
-    let vh = DVec3::new(alpha * wo.x, alpha * wo.y, wo.z).normalize();
-    let lensq = vh.x * vh.x + vh.y * vh.y;
-    let t1 = if lensq > 0.0 {
-        DVec3::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
-    } else {
-        DVec3::X
-    };
-    let t2 = vh.cross(t1);
-    let r = u1.sqrt();
-    let phi = 2.0 * std::f64::consts::PI * u2;
-    let p1 = r * phi.cos();
-    let s = 0.5 * (1.0 + vh.z);
-    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
-    let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
-    DVec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(0.0)).normalize()
 }
 
 /// The DFG table, `DFG_SIZE` x `DFG_SIZE` (A, B) pairs, row r for roughness
@@ -314,19 +237,6 @@ pub fn dfg_buffer(device: &Arc<Device>) -> Result<Buffer> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_dfg_of_a_smooth_mirror_is_schlicks_two_terms() {
-        // Roughness 0: h = n, so A + B = 1 and B = (1 - cos)^5.
-        for mu in [0.2, 0.5, 1.0] {
-            let (a, b) = dfg(mu, 0.0);
-            let k = (1.0f64 - mu).powi(5);
-            assert!((a - (1.0 - k)).abs() < 1e-3 && (b - k).abs() < 1e-3, "mu {mu}: {a} {b}");
-        }
-        // Rough: masking loses energy.
-        let (a, b) = dfg(0.5, 1.0);
-        assert!(a + b < 0.6 && a + b > 0.3, "{}", a + b);
-    }
 
     #[test]
     fn levels_stop_at_eight_texels_and_at_six() {
