@@ -34,6 +34,13 @@ fn code_only(text: &str) -> String {
         } else if b[i..].starts_with(b"/*") {
             let end = text[i + 2..].find("*/").map_or(b.len(), |e| i + 2 + e + 2);
             i = end;
+        } else if b[i] == b'\'' && b.get(i + 2) == Some(&b'\'') {
+            // A character literal ('"' would otherwise open a string).
+            out.push_str("' '");
+            i += 3;
+        } else if b[i..].starts_with(b"'\\") && b.get(i + 3) == Some(&b'\'') {
+            out.push_str("' '");
+            i += 4;
         } else if b[i] == b'"' {
             i += 1;
             while i < b.len() && b[i] != b'"' {
@@ -440,8 +447,12 @@ fn named_paths(file: &SourceFile) -> Vec<ModPath> {
 fn reexports(file: &SourceFile) -> BTreeMap<String, ModPath> {
     let mut map = BTreeMap::new();
     let code = &file.code;
-    for (at, _) in code.match_indices("pub use ") {
-        let statement = &code[at + 8..code[at..].find(';').map_or(code.len(), |e| at + e)];
+    let starts = code
+        .match_indices("pub use ")
+        .map(|(at, m)| at + m.len())
+        .chain(code.match_indices("pub(crate) use ").map(|(at, m)| at + m.len()));
+    for start in starts {
+        let statement = &code[start..code[start..].find(';').map_or(code.len(), |e| start + e)];
         let probe = SourceFile {
             rel: file.rel.clone(),
             module: file.module.clone(),
@@ -481,6 +492,33 @@ fn defining_file(
     }
 }
 
+/// Paths that start with a module `file` imported by name (`use
+/// crate::render::frame;` then `frame::passes::Pass`), from the crate root.
+fn through_imported_modules(file: &SourceFile, named: &[ModPath], files: &[SourceFile]) -> Vec<ModPath> {
+    let modules: BTreeMap<&String, &ModPath> = named
+        .iter()
+        .filter(|p| p.len() > file.module.len() || !p.starts_with(&file.module))
+        .filter(|p| files.iter().any(|f| &f.module == *p))
+        .filter_map(|p| Some((p.last()?, p)))
+        .filter(|(name, _)| !file.children.contains(*name))
+        .collect();
+    let code = &file.code;
+    let mut found = Vec::new();
+    for (name, module) in modules {
+        let pattern = format!("{name}::");
+        for (at, _) in code.match_indices(&pattern) {
+            let before = code[..at].chars().last();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+                continue;
+            }
+            for tail in paths_at(code, at + pattern.len()) {
+                found.push(module.iter().cloned().chain(tail).collect());
+            }
+        }
+    }
+    found
+}
+
 /// The import circles among `files`: every group of two or more files each
 /// of which reaches the others through the paths they name (Tarjan's
 /// strongly connected components), as sorted lists of their names.
@@ -490,7 +528,9 @@ fn import_circles(files: &[SourceFile]) -> Vec<Vec<String>> {
         .iter()
         .enumerate()
         .map(|(i, f)| {
-            named_paths(f)
+            let mut paths = named_paths(f);
+            paths.extend(through_imported_modules(f, &paths, files));
+            paths
                 .iter()
                 .filter_map(|p| defining_file(p, files, &exports, 0))
                 .filter(|&j| j != i)
@@ -667,13 +707,38 @@ fn the_file_checks_catch_circles_re_exports_and_wrong_arrows() {
         f("m/b.rs", "mod tests { use super::super::a::A; }"),
     ];
     let circles = import_circles(&tree);
-    assert_eq!(circles.len(), 1, "the test module's arrow counts: {circles:?}");
+    assert_eq!(
+        circles,
+        vec![vec!["m/a.rs".to_string(), "m/b.rs".into()]],
+        "the test module's arrow counts"
+    );
     let tree = vec![
         f("m/mod.rs", "mod a; mod b; pub use a::A; pub use b::B;"),
         f("m/a.rs", "use super::b::B;"),
         f("m/b.rs", "pub struct B; mod tests { use super::*; }"),
     ];
     assert!(import_circles(&tree).is_empty());
+    // Through a module imported by name, a crate re-export and a char literal.
+    let aliased = vec![
+        f("n/mod.rs", "pub mod deep; pub(crate) use deep::inner::Item;"),
+        f("n/deep/mod.rs", "pub mod inner;"),
+        f(
+            "n/deep/inner.rs",
+            "use crate::user::helper; const Q: char = '\"'; pub struct Item;",
+        ),
+        f("user.rs", "use crate::n::deep; fn g(_: deep::inner::Item) {}"),
+    ];
+    assert_eq!(
+        import_circles(&aliased),
+        vec![vec!["n/deep/inner.rs".to_string(), "user.rs".into()]]
+    );
+    let via_reexport = vec![
+        f("n/mod.rs", "pub mod deep; pub(crate) use deep::inner::Item;"),
+        f("n/deep/mod.rs", "pub mod inner;"),
+        f("n/deep/inner.rs", "use crate::user::helper; pub struct Item;"),
+        f("user.rs", "use crate::n::Item;"),
+    ];
+    assert_eq!(import_circles(&via_reexport).len(), 1, "pub(crate) use is followed");
     // Inside render.
     let render = vec![
         f("render/plan/x.rs", "use crate::vk::Device;"),
