@@ -159,6 +159,44 @@ pub fn visible_from_camera(scene: &Scene, bounds: &Aabb) -> bool {
         || outside(&|p| p.z > p.w))
 }
 
+/// The faces of a probe at `centre` whose 90 degree views meet `bounds`. Face
+/// +X sees the points with x >= |y| and x >= |z| (relative to the centre); a
+/// box holds such a point exactly when its largest x is at least its smallest
+/// |y| and its smallest |z| (x, y and z are free to choose apart), likewise for
+/// every face. A small margin keeps the test conservative under rounding.
+pub fn faces_meeting(centre: DVec3, bounds: &Aabb) -> u8 {
+    let lo = bounds.min - centre;
+    let hi = bounds.max - centre;
+    let margin = 1e-9 * (hi - lo).length().max(1.0);
+    // Smallest |v| over [lo, hi] per axis.
+    let near = |l: f64, h: f64| {
+        if l <= 0.0 && h >= 0.0 {
+            0.0
+        } else {
+            l.abs().min(h.abs())
+        }
+    };
+    let n = [near(lo.x, hi.x), near(lo.y, hi.y), near(lo.z, hi.z)];
+    let mut mask = 0;
+    for (f, face) in CubeFace::ALL.iter().enumerate() {
+        let (forward, _) = face.forward_up();
+        let axis = if forward.x != 0.0 {
+            0
+        } else if forward.y != 0.0 {
+            1
+        } else {
+            2
+        };
+        // The farthest reach of the box along the face's direction.
+        let reach = if forward[axis] > 0.0 { hi[axis] } else { -lo[axis] };
+        let others = [(axis + 1) % 3, (axis + 2) % 3];
+        if others.iter().all(|&o| reach + margin >= n[o]) && reach + margin >= 0.0 {
+            mask |= 1 << f;
+        }
+    }
+    mask
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,10 @@
 //! The frame plan's rules: probes, faces, rounds, reuse and planar probes.
 
+use super::rounds::stable_after;
 use super::*;
+use crate::scene::Aabb;
 use crate::scene::{RenderOverrides, Scene};
+use glam::DVec3;
 use std::path::Path;
 
 fn scene(text: &str, bounces: i64) -> Scene {
