@@ -305,9 +305,7 @@ impl Renderer {
             )));
         }
         let data = FrameData::build(scene, &plan);
-        let (rough, names) = (self.rough.clone(), self.names.clone());
-        let options = pass_options(self.probes.strategy, scene, &rough, &names);
-        let list = PassList::build(&plan, &self.probes.layout, &options);
+        let list = self.pass_list(&plan, scene);
         self.prepare_targets(&list)?;
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
@@ -322,7 +320,7 @@ impl Renderer {
         // (vkQueueSubmit is a host-to-device memory dependency).
         let pending = match scene.render.converge {
             None => self.submit_whole(k, (&plan, &list), &data, cpu_start)?,
-            Some(eps) => self.submit_converging(k, (&plan, &list, &options), &data, eps, cpu_start)?,
+            Some(eps) => self.submit_converging(k, (scene, &plan, &list), &data, eps, cpu_start)?,
         };
         log::debug!(
             "frame {}: planned and recorded in {:.1} ms, submitted after {:.1} ms",
@@ -395,6 +393,12 @@ impl Renderer {
         rewrite(&mut slot.frame_uniforms, &[data.frame])?;
         rewrite(&mut slot.views, &data.views)?;
         rewrite(&mut slot.draws, &data.draws)
+    }
+
+    /// The passes of `plan`, a plan of `scene`.
+    fn pass_list(&self, plan: &FramePlan, scene: &Scene) -> PassList {
+        let options = pass_options(self.probes.strategy, scene, &self.rough, &self.names);
+        PassList::build(plan, &self.probes.layout, &options)
     }
 
     /// What slot `k`'s frame records with.
@@ -484,7 +488,7 @@ impl Renderer {
     fn submit_converging(
         &self,
         k: usize,
-        (plan, list, options): (&FramePlan, &PassList, &PassOptions<'_>),
+        (scene, plan, list): (&Scene, &FramePlan, &PassList),
         data: &FrameData,
         eps: f64,
         cpu_start: std::time::Instant,
@@ -526,7 +530,7 @@ impl Renderer {
             let mut ran = plan.clone();
             ran.rounds.truncate(run);
             ran.main_read_slot = ran.rounds.last().map(|r| r.write_slot);
-            PassList::build(&ran, &self.probes.layout, options)
+            self.pass_list(&ran, scene)
         });
         let main = ran.as_ref().unwrap_or(list).main();
         let ((), serial) = self.device.submit("main pass", |cmd| {

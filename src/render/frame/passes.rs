@@ -285,24 +285,7 @@ impl Builder<'_> {
             self.planar(round, pr, render, label);
             return;
         }
-        let cube = self.layout.index(round.write_slot, pr.probe);
         self.cube(round, pr, render, &label);
-        if self.options.hybrid {
-            let uses = vec![
-                Use::new(Resource::Distances, Access::ComputeRead),
-                Use::new(Resource::Distances, Access::ComputeWrite),
-            ];
-            let op = Op::Pyramid {
-                cube,
-                level: probe.level,
-            };
-            self.passes.push(Pass::new(
-                format!("{label} distance pyramid"),
-                op,
-                uses,
-                Some(PassKind::Distance),
-            ));
-        }
         if self.options.rough[probe.reflector] {
             self.prefilter(round, pr.probe);
         }
@@ -332,7 +315,8 @@ impl Builder<'_> {
     }
 
     /// A cube probe's render passes (six with per-face rendering, else one)
-    /// and, lookup "hybrid", the conversion of their depth to distances.
+    /// and, lookup "hybrid", the conversion of their depth to distances and
+    /// the distance pyramid.
     fn cube(&mut self, round: &Round, pr: &ProbeRender, render: usize, label: &str) {
         let probe = &self.plan.probes[pr.probe];
         let cube = self.layout.index(round.write_slot, pr.probe);
@@ -395,6 +379,19 @@ impl Builder<'_> {
                         .push(distance(pr.faces, format!("{label} distances"), false));
                 }
             }
+        }
+        if hybrid {
+            // The levels above, once every face of the render is converted.
+            let uses = vec![
+                Use::new(Resource::Distances, Access::ComputeRead),
+                Use::new(Resource::Distances, Access::ComputeWrite),
+            ];
+            let op = Op::Pyramid {
+                cube,
+                level: probe.level,
+            };
+            let name = format!("{label} distance pyramid");
+            self.passes.push(Pass::new(name, op, uses, Some(PassKind::Distance)));
         }
     }
 

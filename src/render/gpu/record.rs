@@ -150,9 +150,9 @@ impl Recorder<'_> {
                 let pipelines = self.pipelines.narrowed.get(&faces).unwrap_or(&self.pipelines.probe);
                 let inputs = self.inputs(pipelines, read_slot);
                 let calls = &data.render_calls[render];
-                let at = (cube, faces, level, face);
+                let target = (cube, faces, face, level);
                 self.probes
-                    .record_pass(cmd, (at.0, at.1, at.3, at.2), (first_view, calls), &inputs, &pass.name);
+                    .record_pass(cmd, target, (first_view, calls), &inputs, &pass.name);
             }
             Op::Planar {
                 render,
