@@ -647,13 +647,16 @@ const INSIDE_RENDER: &[(&str, Paths, Paths)] = &[
 
 /// The files breaking `INSIDE_RENDER`, with the path each names.
 fn render_violations(files: &[SourceFile]) -> Vec<(String, String)> {
+    let all = files;
     let mut bad = Vec::new();
     for f in files {
         let Some((_, banned, allowed)) = INSIDE_RENDER.iter().find(|(dir, ..)| f.rel.starts_with(dir)) else {
             continue;
         };
         let starts = |p: &[String], with: &[&str]| p.len() >= with.len() && p.iter().zip(with).all(|(a, b)| a == b);
-        for p in named_paths(f) {
+        let mut paths = named_paths(f);
+        paths.extend(through_imported_modules(f, &paths, all));
+        for p in paths {
             if banned.iter().any(|b| starts(&p, b)) && !allowed.iter().any(|a| starts(&p, a)) {
                 bad.push((f.rel.clone(), p.join("::")));
             }
@@ -738,7 +741,11 @@ fn the_file_checks_catch_circles_re_exports_and_wrong_arrows() {
         f("n/deep/inner.rs", "use crate::user::helper; pub struct Item;"),
         f("user.rs", "use crate::n::Item;"),
     ];
-    assert_eq!(import_circles(&via_reexport).len(), 1, "pub(crate) use is followed");
+    assert_eq!(
+        import_circles(&via_reexport),
+        vec![vec!["n/deep/inner.rs".to_string(), "user.rs".into()]],
+        "pub(crate) use is followed to the file that defines the item"
+    );
     // Inside render.
     let render = vec![
         f("render/plan/x.rs", "use crate::vk::Device;"),
@@ -754,6 +761,13 @@ fn the_file_checks_catch_circles_re_exports_and_wrong_arrows() {
             "render/gpu/ok.rs",
             "use crate::render::frame::passes::Pass; use crate::gpu_scene::camera::CubeFace;",
         ),
+        // The plan reached through the module `render`, imported by name.
+        f("render/mod.rs", "pub mod gpu; pub mod plan;"),
+        f("render/plan/mod.rs", ""),
+        f(
+            "render/gpu/w.rs",
+            "use crate::render; fn g(_: render::plan::FramePlan) {}",
+        ),
     ];
     let bad = render_violations(&render);
     let named: Vec<&str> = bad.iter().map(|(_, p)| p.as_str()).collect();
@@ -764,6 +778,7 @@ fn the_file_checks_catch_circles_re_exports_and_wrong_arrows() {
             "render::gpu::record::Recorder",
             "ash",
             "scene::Scene",
+            "render::plan::FramePlan",
             "render::plan::FramePlan"
         ]
     );

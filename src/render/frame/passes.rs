@@ -626,6 +626,24 @@ mod tests {
                 )));
             }
         }
+        // The first face and conversion wait for the frames before: their
+        // reads and writes of the distances (the last pyramid, the main pass).
+        let frames = |resource, from_access, to_access| Dependency {
+            resource,
+            from: Earlier::Frames,
+            from_access,
+            to_access,
+        };
+        let distances = Resource::Distances;
+        assert!(list.passes[0]
+            .after
+            .contains(&frames(distances, Access::ComputeWrite, Access::Fragment)));
+        for (from, to) in [
+            (Access::ComputeRead, Access::ComputeWrite),
+            (Access::ComputeWrite, Access::ComputeWrite),
+        ] {
+            assert!(list.passes[1].after.contains(&frames(distances, from, to)));
+        }
         let pyramid = &list.passes[2 * faces];
         assert!(matches!(pyramid.op, Op::Pyramid { cube: 0, level: 0 }));
         let last_convert = 2 * faces - 1;
@@ -690,8 +708,10 @@ mod tests {
                 face: None,
                 cube: 2,
                 read_slot: Some(0),
+                render: 2,
+                first_view,
                 ..
-            }
+            } if first_view == first_face_view(0, 2)
         ));
         // Round 2 samples slot 0 (cubes and filtered levels) and writes slot 1.
         assert_eq!(
@@ -791,5 +811,44 @@ mod tests {
             to_access: Access::Attachment,
         }));
         assert_eq!(list.stamp_count(1), 1 + 2 + 1);
+    }
+
+    #[test]
+    fn a_cube_probes_views_follow_the_planar_probes_views() {
+        let text = format!(
+            "{CAMERA}[render]\nbounces = 1\n\
+             [[object]]\nname = \"ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n\
+             [[object]]\nname = \"floor\"\nmesh = \"plane\"\ntranslate = [0.0, -1.0, 0.0]\nscale = 4.0\nmaterial = {{ kind = \"mirror\" }}\n"
+        );
+        let (plan, list) = list(&text, Strategy::Multiview, false);
+        assert_eq!((plan.planar_count(), plan.probes.len()), (1, 2));
+        let planar_views: Vec<u32> = list
+            .passes
+            .iter()
+            .filter_map(|p| match p.op {
+                Op::Planar { view, .. } => Some(view),
+                _ => None,
+            })
+            .collect();
+        let cube_views: Vec<(usize, u32)> = list
+            .passes
+            .iter()
+            .filter_map(|p| match p.op {
+                Op::Probe { render, first_view, .. } => Some((render, first_view)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(planar_views, vec![planar_view(0)]);
+        assert_eq!(cube_views.len(), 1);
+        // The cube's six views come after the planar probe's one, never on it.
+        let (render, first) = cube_views[0];
+        // The ball is render 0: its views would start on the planar view if
+        // the planar probes' were not counted before it.
+        assert_eq!(render, 0, "the ball is render 0, the floor render 1");
+        assert!(
+            first > planar_view(0),
+            "cube views {first}.. overlap the planar view {}",
+            planar_view(0)
+        );
     }
 }

@@ -230,23 +230,31 @@ impl Recorder<'_> {
         if needed.peek().is_none() {
             return;
         }
-        let (mut src, mut dst) = (
-            (vk::PipelineStageFlags::empty(), vk::AccessFlags::empty()),
-            (vk::PipelineStageFlags::empty(), vk::AccessFlags::empty()),
-        );
-        for d in needed {
-            let (stage, access) = scope(d.from_access);
-            src.0 |= stage;
-            // A read before a write needs its execution finished, nothing made visible.
-            if d.from_access.writes() {
-                src.1 |= access;
-            }
-            let (stage, access) = scope(d.to_access);
-            dst.0 |= stage;
-            dst.1 |= access;
-        }
+        let (src, dst) = barrier_scopes(needed);
         cmd.memory_barrier(src, dst);
     }
+}
+
+/// The source and destination (stages, accesses) of one barrier meeting
+/// every dependency in `deps`.
+type Scope = (vk::PipelineStageFlags, vk::AccessFlags);
+fn barrier_scopes<'d>(deps: impl Iterator<Item = &'d Dependency>) -> (Scope, Scope) {
+    let (mut src, mut dst) = (
+        (vk::PipelineStageFlags::empty(), vk::AccessFlags::empty()),
+        (vk::PipelineStageFlags::empty(), vk::AccessFlags::empty()),
+    );
+    for d in deps {
+        let (stage, access) = scope(d.from_access);
+        src.0 |= stage;
+        // A read before a write needs its execution finished, nothing made visible.
+        if d.from_access.writes() {
+            src.1 |= access;
+        }
+        let (stage, access) = scope(d.to_access);
+        dst.0 |= stage;
+        dst.1 |= access;
+    }
+    (src, dst)
 }
 
 /// The stages and accesses of an access, as a barrier names them.
@@ -350,6 +358,31 @@ mod tests {
         assert!(
             access.contains(vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE | vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
         );
-        assert_eq!(scope(Access::Transfer).1, vk::AccessFlags::TRANSFER_READ);
+        assert!(stage.contains(vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS));
+        assert_eq!(
+            scope(Access::ComputeRead),
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ)
+        );
+        assert_eq!(
+            scope(Access::Transfer),
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ)
+        );
+        // One barrier: the writer's stage and write access on the source
+        // side, the reader's on the destination; a read before a write
+        // only waits (no access on the source side).
+        let deps = [
+            dep(Resource::Distances, Access::ComputeWrite, Access::Fragment),
+            dep(Resource::Cubes(0), Access::ComputeRead, Access::Attachment),
+        ];
+        let (src, dst) = barrier_scopes(deps.iter());
+        assert_eq!(src.0, vk::PipelineStageFlags::COMPUTE_SHADER);
+        assert_eq!(src.1, vk::AccessFlags::SHADER_WRITE);
+        assert!(dst
+            .0
+            .contains(vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT));
+        assert!(!dst.0.contains(vk::PipelineStageFlags::COMPUTE_SHADER));
+        assert!(dst
+            .1
+            .contains(vk::AccessFlags::SHADER_READ | vk::AccessFlags::COLOR_ATTACHMENT_WRITE));
     }
 }
