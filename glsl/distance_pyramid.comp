@@ -28,7 +28,8 @@ void main() {
         for (int i = -1; i < 3; ++i) {
             ivec2 q = clamp(px * 2 + ivec2(i, j), ivec2(0), ivec2(pc.layers.w - 1));
             lo = min(lo, imageLoad(src, ivec3(q, layer)).r);
-            hi = max(hi, imageLoad(src, ivec3(q, layer + pc.layers.y)).r);
+            // The base level's sign flags its cells (probe_distance.comp).
+            hi = max(hi, abs(imageLoad(src, ivec3(q, layer + pc.layers.y)).r));
         }
     }
     imageStore(dst, ivec3(px, layer), vec4(lo));

@@ -100,96 +100,128 @@ int cube_face(vec3 d) {
 const int MARCH_HIT = 0;     // dir: where the ray meets a stored surface
 const int MARCH_SKY = 1;     // the ray leaves every stored surface behind: dir = r
 const int MARCH_UNKNOWN = 2; // the ray passes behind a stored surface, or ran out of steps
-
-// How far apart (in texel angles times the distance) the four texels of a
-// bilinear lookup may lie and still be one surface (a surface tilted up to
-// about 56 degrees from facing the probe); farther apart they straddle a
-// silhouette, where interpolation spans the gap between near and far, or a
-// surface too slanted to trust. Measured on scenes/room.toml at 160x120,
-// ssaa 4, cube 256 (in-mirror PSNR against the 64 spp reference / share of
-// mirror pixels traced): 8 gave 35.9 dB / 31%, 4 gave 36.1 / 33%, 2 gave
-// 37.0 / 37%, 1.5 (the choice) 37.2 / 42%, 1 gave 37.6 / 51%; trace 38.0 dB.
-const float SLANT_TEXELS = 1.5;
+// Why a march could not answer (March.why; the main pass's alpha says it).
+const int WHY_BEHIND = 0;     // the ray starts behind the stored surface
+const int WHY_SILHOUETTE = 1; // it crosses the stored surface in a cell that is not smooth
+const int WHY_STEPS = 2;      // out of steps
+const int WHY_MIRROR = 3;     // it met a mirror
 
 struct March {
     int status;
     vec3 dir;
+    int why;
 };
 
-// The stored distance in direction q at `level`, bilinear over the face's
-// texel centres, and how far apart its four texels are (huge where the sky
-// meets a surface: no interpolation there, the nearest texel's value).
-float stored_distance(int first_layer, vec3 q, int level, out float spread) {
-    int f = cube_face(q);
-    vec2 st = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / dot(FACE_M[f], q) * 0.5 + 0.5;
-    int side = textureSize(distances, level).x;
-    vec2 c = st * float(side) - 0.5;
-    vec2 fl = floor(c);
-    vec2 w = c - fl;
-    ivec2 i0 = clamp(ivec2(fl), ivec2(0), ivec2(side - 1));
-    ivec2 i1 = clamp(ivec2(fl) + 1, ivec2(0), ivec2(side - 1));
-    int layer = first_layer + f;
-    float d00 = texelFetch(distances, ivec3(i0.x, i0.y, layer), level).r;
-    float d10 = texelFetch(distances, ivec3(i1.x, i0.y, layer), level).r;
-    float d01 = texelFetch(distances, ivec3(i0.x, i1.y, layer), level).r;
-    float d11 = texelFetch(distances, ivec3(i1.x, i1.y, layer), level).r;
-    float lo = min(min(d00, d10), min(d01, d11));
-    float hi = max(max(d00, d10), max(d01, d11));
-    if (isinf(hi)) {
-        spread = isinf(lo) ? 0.0 : 3.0e38;
-        ivec2 n = clamp(ivec2(floor(st * float(side))), ivec2(0), ivec2(side - 1));
-        return texelFetch(distances, ivec3(n, layer), level).r;
+// The side of the distance pyramid's level `level`. Not textureSize with a
+// varying level: on lavapipe (Mesa 25.0.7) that query inside the march's
+// loop returned the next level's size at level 0 (64 for a 128 image) while
+// the same query outside the loop gave 128; level 0's size shifted is exact
+// (every level halves: cube sizes are powers of two).
+int level_side(int level) {
+    return max(textureSize(distances, 0).x >> level, 1);
+}
+
+// The inverse depth (0: the sky) at texel i of `layer`: |(a, b, 1)| at its
+// centre over the distance stored there.
+float inverse_depth(ivec2 i, int layer, int level) {
+    float side = float(level_side(level));
+    vec2 ab = (vec2(i) + 0.5) / side * 2.0 - 1.0;
+    return sqrt(1.0 + dot(ab, ab)) / texelFetch(distances, ivec3(i, layer), level).r;
+}
+
+// The inverse depths of the cell whose first texel is i: (i), (i + x),
+// (i + y), (i + x + y).
+vec4 cell_inverse_depths(ivec2 i, int layer, int level) {
+    return vec4(inverse_depth(i, layer, level), inverse_depth(i + ivec2(1, 0), layer, level),
+                inverse_depth(i + ivec2(0, 1), layer, level), inverse_depth(i + ivec2(1, 1), layer, level));
+}
+
+// Where in (0, s_max] the quadratic g0 + g1 s + g2 s^2 (g0 > 0) first
+// reaches zero; -1 where it stays positive.
+float first_root(float g0, float g1, float g2, float s_max) {
+    float s = -1.0;
+    if (abs(g2) <= 1e-12 * (abs(g1) + abs(g0) / max(s_max, 1e-30))) {
+        s = g1 < 0.0 ? -g0 / g1 : -1.0;
+    } else {
+        float disc = g1 * g1 - 4.0 * g2 * g0;
+        if (disc < 0.0) {
+            return -1.0;
+        }
+        // The two roots without cancellation; g0 > 0 keeps both non-zero.
+        float h = -0.5 * (g1 + (g1 >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
+        float r1 = h / g2;
+        float r2 = g0 / h;
+        float lo = min(r1, r2);
+        float hi = max(r1, r2);
+        s = lo >= 0.0 ? lo : hi;
     }
-    spread = hi - lo;
-    return mix(mix(d00, d10, w.x), mix(d01, d11, w.x), w.y);
+    return s >= 0.0 && s <= s_max ? s : -1.0;
 }
 
 // The first crossing of the ray p + t r (view-relative) with the surface the
-// probe stored: the points whose distance from the centre equals the stored
-// distance in their direction, interpolated bilinearly between texel centres.
+// probe stored. That surface is the inverse of its depth along the face's
+// axis (0: the sky), bilinear between texel centres: exact on any plane (the
+// inverse depth is linear in the face's coordinates), and linear past the
+// outermost centres, so that two faces agree on a plane where they meet.
 // Coarse levels bound that surface from below (the min of each texel's
-// neighbourhood): where the ray stays nearer than the bound over a texel's
-// whole cone it skips the cone, else it refines. At the finest level it
-// compares ray and surface where it enters and leaves each texel's cone and
-// finds a crossing between by regula falsi, exact to float precision within
-// the interpolated surface. A crossing where the four texels straddle a
-// silhouette is on no real surface: what the ray meets there was hidden from
-// the probe centre, and the march cannot answer.
+// neighbourhood, with a margin for the interpolation): where the ray stays
+// nearer than the bound over a texel's whole cone it skips the cone, else it
+// refines. At the finest level it walks the cells between texel centres:
+// inside one the surface is one bilinear patch of the inverse depth w(u, v),
+// and with the ray's depth z(t) and cell coordinates u = U(t) / z(t),
+// v = V(t) / z(t) (U, V and z linear in t) the ray meets it where
+// z - z^2 w = 0, a quadratic in t: solved, not searched, so a ray that grazes
+// a patch between two samples is not missed. A crossing in a cell the
+// conversion did not find smooth is on no real surface (what the ray meets
+// there was hidden from the probe centre), and the march cannot answer; nor
+// where the ray starts behind the stored surface.
 March hybrid_march(Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
     if (!(dot(r, r) > 1e-24)) {
-        return March(MARCH_UNKNOWN, r);
+        return March(MARCH_UNKNOWN, r, WHY_STEPS);
     }
     int first_layer = int(d.box_min.w) * 6;
     int max_layers = textureSize(distances, 0).z / 2;
     int base = d.params.w;
     int top = textureQueryLevels(distances) - 1;
-    // Cones at most two levels above the base (4x4 texels): with wider ones
-    // the march let rays that meet the reflected floor near the horizon pass
-    // as sky (scenes/two_mirrors.toml, 640x480, cube 128: 1244 such pixels
-    // against 33 at two levels and 2 with none; in-mirror PSNR 29.3 dB
-    // against trace's 37.8, and 37.7 dB capped). The cause is not found;
-    // the bound each level keeps checks out against the level below.
-    top = min(top, base + 2);
+    // Every level up to 1x1: the cap of two levels above the base that the
+    // march once needed (rays meeting the floor near the horizon passed as
+    // sky) was lavapipe's textureSize with a varying level (level_side), not
+    // the bounds.
     int level = top;
     float beyond = frame.scene.y * 1.01; // nothing is stored farther from the centre
-    float texel_angle = 2.0 / float(textureSize(distances, base).x);
+    int base_side = level_side(base);
+    // The interpolated surface's distance differs from its texels' by the
+    // change of |(a, b, 1)| over a cell and a half, under 3 base texels.
+    float margin = 4.0 / float(base_side);
     float t = 0.0;
-    float spread;
     for (int i = 0; i < 384; ++i) {
         vec3 q = x + r * t;
         float here = length(q);
         if (here > beyond) {
-            return March(MARCH_SKY, r);
+            return March(MARCH_SKY, r, 0);
         }
         int f = cube_face(q);
-        vec2 st = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / dot(FACE_M[f], q) * 0.5 + 0.5;
-        int side = textureSize(distances, level).x;
-        ivec2 texel = clamp(ivec2(floor(st * float(side))), ivec2(0), ivec2(side - 1));
-        // Where the ray leaves the texel's cone: its four side planes pass
-        // through the centre.
-        vec2 lo = vec2(texel) / float(side) * 2.0 - 1.0;
-        vec2 hi = vec2(texel + 1) / float(side) * 2.0 - 1.0;
+        float z0 = dot(FACE_M[f], q);
+        vec2 ab = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / z0;
+        vec2 lo;
+        vec2 hi;
+        ivec2 cell;
+        int side = level_side(level);
+        if (level > base) {
+            // A texel's cone.
+            cell = clamp(ivec2(floor((ab * 0.5 + 0.5) * float(side))), ivec2(0), ivec2(side - 1));
+            lo = vec2(cell) / float(side) * 2.0 - 1.0;
+            hi = vec2(cell + 1) / float(side) * 2.0 - 1.0;
+        } else {
+            // A cell between four texel centres, out to the face's edge
+            // at its borders.
+            cell = clamp(ivec2(floor((ab * 0.5 + 0.5) * float(side) - 0.5)), ivec2(0), ivec2(side - 2));
+            lo = mix((vec2(cell) + 0.5) / float(side) * 2.0 - 1.0, vec2(-1.0), equal(cell, ivec2(0)));
+            hi = mix((vec2(cell) + 1.5) / float(side) * 2.0 - 1.0, vec2(1.0), equal(cell, ivec2(side - 2)));
+        }
+        // Where the ray leaves the cone: its four side planes pass through
+        // the centre.
         vec3 planes[4] = vec3[4](FACE_A[f] - lo.x * FACE_M[f], FACE_A[f] - hi.x * FACE_M[f],
                                  FACE_B[f] - lo.y * FACE_M[f], FACE_B[f] - hi.y * FACE_M[f]);
         float t_exit = 3.0e38;
@@ -205,10 +237,10 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         // Out of the cone forever: far enough that any stored surface is passed.
         float t_out = min(t_exit, t + 2.0 * beyond);
         float next = t_out * (1.0 + 1e-6) + 1e-6 * max(here, 1e-6);
+        int layer = first_layer + f;
         if (level > base) {
-            int layer = first_layer + f;
-            float dmin = texelFetch(distances, ivec3(texel, layer), level).r;
-            float dmax = texelFetch(distances, ivec3(texel, layer + max_layers), level).r;
+            float dmin = texelFetch(distances, ivec3(cell, layer), level).r * (1.0 - margin);
+            float dmax = texelFetch(distances, ivec3(cell, layer + max_layers), level).r * (1.0 + margin);
             // |x + r t| is convex in t: its largest value on the segment is at an end.
             float there = length(x + r * t_out);
             if (max(here, there) < dmin) {
@@ -220,41 +252,44 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
             }
             continue;
         }
-        float f_in = stored_distance(first_layer, q, base, spread) - here;
-        if (f_in <= 0.0) {
-            // Behind the surface where the cone begins: the ray started
-            // behind it, or crossed a face edge where the faces disagree.
-            return March(MARCH_UNKNOWN, q);
+        // The cell's patch: inverse depths at its four centres.
+        vec4 w = cell_inverse_depths(cell, layer, level);
+        bool smooth_cell = texelFetch(distances, ivec3(cell, layer + max_layers), level).r >= 0.0;
+        // u = k a + u0 (0 and 1 at the cell's centres), and so for v.
+        float k = 0.5 * float(side);
+        vec2 uv0 = vec2(k - 0.5) - vec2(cell);
+        float zd = dot(FACE_M[f], r);
+        vec2 UV0 = k * ab * z0 + uv0 * z0;
+        vec2 UVd = k * vec2(dot(FACE_A[f], r), dot(FACE_B[f], r)) + uv0 * zd;
+        float e1 = w.y - w.x;
+        float e2 = w.z - w.x;
+        float e3 = w.x - w.y - w.z + w.w;
+        // G(s) = z - z^2 w(u, v) along q + r s: the sign of 1 - z w.
+        float g0 = z0 - (w.x * z0 * z0 + e1 * UV0.x * z0 + e2 * UV0.y * z0 + e3 * UV0.x * UV0.y);
+        float g1 = zd - (2.0 * w.x * z0 * zd + e1 * (UV0.x * zd + UVd.x * z0) + e2 * (UV0.y * zd + UVd.y * z0) +
+                         e3 * (UV0.x * UVd.y + UVd.x * UV0.y));
+        float g2 = -(w.x * zd * zd + e1 * UVd.x * zd + e2 * UVd.y * zd + e3 * UVd.x * UVd.y);
+        float s_hit;
+        if (g0 <= 0.0) {
+            // Behind the surface where the cell begins. At the start the ray
+            // left the mirror behind what the probe saw; later, the cell
+            // before ended in front: the surface was crossed where two faces
+            // (or a bound and the surface) meet.
+            if (t == 0.0) {
+                return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+            }
+            s_hit = 0.0;
+        } else {
+            s_hit = first_root(g0, g1, g2, t_out - t);
         }
-        vec3 q_out = x + r * t_out;
-        float f_out = stored_distance(first_layer, q_out, base, spread) - length(q_out);
-        if (f_out <= 0.0) {
-            float a = t, fa = f_in, b = t_out, fb = f_out;
-            for (int k = 0; k < 10; ++k) {
-                // Bisection where an end is the sky (+inf): no secant there.
-                float m = isinf(fa) || isinf(fb) || fa - fb <= 0.0 ? 0.5 * (a + b) : a + (b - a) * fa / (fa - fb);
-                vec3 qm = x + r * m;
-                float fm = stored_distance(first_layer, qm, base, spread) - length(qm);
-                if (fm > 0.0) {
-                    a = m;
-                    fa = fm;
-                } else {
-                    b = m;
-                    fb = fm;
-                }
-            }
-            float w = isinf(fa) ? 1.0 : fa / max(fa - fb, 1e-30);
-            vec3 h = x + r * (a + (b - a) * w);
-            float dh = stored_distance(first_layer, h, base, spread);
-            if (isinf(dh) || spread > dh * texel_angle * SLANT_TEXELS) {
-                return March(MARCH_UNKNOWN, h);
-            }
-            return March(MARCH_HIT, h);
+        if (s_hit >= 0.0) {
+            vec3 h = q + r * s_hit;
+            return smooth_cell ? March(MARCH_HIT, h, 0) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE);
         }
         t = next;
         level = min(level + 1, top);
     }
-    return March(MARCH_UNKNOWN, x + r * t);
+    return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS);
 }
 
 // Planar probe `layer` whose camera is views[view], at q (relative to that
@@ -339,6 +374,8 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
 // ray was traced (lookup "hybrid" counts these); 0 for every other surface.
 const float LOOKED_UP = 1.0;
 const float TRACED = 2.0;
+// Lookup "hybrid" writes TRACED_HYBRID + March.why for the pixels it traced.
+const float TRACED_HYBRID = 3.0;
 float g_lookup = 0.0;
 
 // The roughness of the mirror being shaded: the probe is read through its
@@ -378,7 +415,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             // rays through its centre only (its faces mark mirrors with a
             // negative alpha).
             if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
-                g_lookup = TRACED;
+                g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
                 return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
             }
 #endif

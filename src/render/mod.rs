@@ -687,6 +687,9 @@ impl Renderer {
 
     /// As `read_distances`, `above` levels up the pyramid (each texel the
     /// min, or with `max` the max, of its four below and their neighbours).
+    /// The max pyramid's base (`above` 0) holds each cell's smoothness in
+    /// its sign (`glsl/probe_distance.comp`): negative where the cell from
+    /// that texel to the next three straddles a silhouette.
     pub fn read_distance_pyramid(&self, index: usize, above: u32, max: bool) -> Result<Option<Vec<Vec<f32>>>> {
         if self.in_flight() > 0 {
             return Err(Error::BadInput("read_distances() with frames in flight".into()));

@@ -37,6 +37,9 @@ impl Frame {
 pub struct LookupCounts {
     pub mirror_pixels: usize,
     pub traced_pixels: usize,
+    /// Lookup `hybrid`'s traced pixels by why the probe could not answer:
+    /// behind a stored surface, at a silhouette, out of steps, a mirror met.
+    pub traced_why: [usize; 4],
 }
 
 impl LookupCounts {
@@ -44,15 +47,29 @@ impl LookupCounts {
     pub fn of(rgba: &[f32]) -> LookupCounts {
         let mut c = LookupCounts::default();
         for p in rgba.chunks_exact(4) {
-            // 1: looked up, 2: traced (glsl/include/mesh_fragment.glsl).
-            if p[3] == 1.0 || p[3] == 2.0 {
-                c.mirror_pixels += 1;
-            }
-            if p[3] == 2.0 {
-                c.traced_pixels += 1;
+            c.mirror_pixels += usize::from(Self::is_mirror(p[3]));
+            c.traced_pixels += usize::from(Self::is_traced(p[3]));
+            if let Some(why) = Self::hybrid_why(p[3]) {
+                c.traced_why[why] += 1;
             }
         }
         c
+    }
+
+    /// Whether a main-pass alpha flags a mirror pixel: 1 looked up, 2 traced,
+    /// 3 + why hybrid traced (glsl/include/mesh_fragment.glsl).
+    pub fn is_mirror(flag: f32) -> bool {
+        flag == 1.0 || Self::is_traced(flag)
+    }
+
+    /// Whether a main-pass alpha flags a pixel that traced its ray.
+    pub fn is_traced(flag: f32) -> bool {
+        flag == 2.0 || Self::hybrid_why(flag).is_some()
+    }
+
+    /// Why lookup `hybrid` traced a pixel (an index of `traced_why`), if it did.
+    pub fn hybrid_why(flag: f32) -> Option<usize> {
+        ((3.0..=6.0).contains(&flag) && flag.fract() == 0.0).then(|| flag as usize - 3)
     }
 
     /// The share of mirror pixels traced (None: no mirror pixel).

@@ -221,7 +221,7 @@ impl DistancePyramid {
                     self.max_offset as i32,
                     side as i32,
                 ],
-                depth: [a as f32, b as f32, 0.0, 0.0],
+                depth: [a as f32, b as f32, smooth_tolerance(side), 0.0],
             };
             cmd.push_constants(&self.layout, vk::ShaderStageFlags::COMPUTE, bytemuck::bytes_of(&push));
             let groups = side.div_ceil(DISTANCE_LOCAL_SIZE);
@@ -264,6 +264,21 @@ impl DistancePyramid {
         }
         cmd.end_label();
     }
+}
+
+/// How far (relative to the inverse depth) a texel may lie from the line
+/// its neighbours predict and still be on one surface with them
+/// (`glsl/probe_distance.comp`), in texel angles: where a crease (a box on
+/// the floor) passes, the interpolated surface then cuts the corner by at
+/// most half that. Measured at 160x120, ssaa 4, cube 128 (in-mirror PSNR /
+/// share of mirror pixels traced): room 37.0 dB at 0.5 and at 2 texels
+/// (10.4% / 9.3% traced), 36.9 dB at 8 (9.1%); default 37.8, 37.9, 37.9 dB
+/// (7.1%, 6.5%, 6.4%); two_mirrors 38.4 dB at each (2.1%, 1.9%, 1.9%).
+pub const SMOOTH_TEXELS: f32 = 2.0;
+
+/// [`SMOOTH_TEXELS`] relative to the inverse depth, for faces of `side` texels.
+pub fn smooth_tolerance(side: u32) -> f32 {
+    SMOOTH_TEXELS * 2.0 / side as f32
 }
 
 impl DistancePyramid {
