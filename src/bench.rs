@@ -14,6 +14,7 @@
 use crate::error::{Error, Result};
 use crate::metrics::{compare, Metrics};
 use crate::reference::{render_reference, Reference};
+use crate::render::frame::passes::PassKind;
 use crate::render::limits::strategy_unsupported;
 use crate::render::Renderer;
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
@@ -128,6 +129,10 @@ pub struct BenchRow {
     pub face_gpu_ms: Option<f64>,
     /// Of the main pass's mirror pixels, the share that traced its ray.
     pub traced_fraction: Option<f64>,
+    /// Lookup "hybrid": the rays its main pass listed for the trace pass
+    /// (the last timed frame), and the trace pass's median GPU time.
+    pub rays: Option<u32>,
+    pub trace_gpu_ms: Option<f64>,
     pub error: RowError,
     pub pareto: bool,
     /// Indices (into the report's rows) of the rows of the same scene and
@@ -178,6 +183,7 @@ struct Setting {
     gpu: Vec<f64>,
     cpu: Vec<f64>,
     per_face: Vec<f64>,
+    trace: Vec<f64>,
     last: Option<crate::render::Frame>,
 }
 
@@ -325,6 +331,7 @@ fn time_settings(
             gpu: Vec::new(),
             cpu: Vec::new(),
             per_face: Vec::new(),
+            trace: Vec::new(),
             last: None,
         });
     }
@@ -341,6 +348,8 @@ fn time_settings(
                     s.per_face
                         .push(t.round_gpu_ms.iter().sum::<f64>() / frame.faces_rendered as f64);
                 }
+                let trace = t.passes.iter().filter(|p| p.kind == PassKind::Trace);
+                s.trace.extend(trace.map(|p| p.gpu_ms));
             }
             s.last = Some(frame);
         }
@@ -371,6 +380,8 @@ fn time_settings(
             faces: frame.faces_rendered,
             face_gpu_ms: (!s.per_face.is_empty()).then(|| Spread::of(s.per_face).median),
             traced_fraction: frame.lookups.traced_fraction(),
+            rays: frame.lookups.rays,
+            trace_gpu_ms: (!s.trace.is_empty()).then(|| Spread::of(s.trace).median),
             error: RowError { image: whole, mirror },
             pareto: false,
             overlaps: Vec::new(),
@@ -434,7 +445,7 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7}  pareto  overlaps",
+            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15}  pareto  overlaps",
             "#",
             "scene",
             "strategy",
@@ -451,13 +462,14 @@ impl BenchReport {
             "psnr_m",
             "flip_m",
             "traced",
+            "rays (trace ms)",
         );
         for (i, r) in self.rows.iter().enumerate() {
             let mirror =
                 |f: fn(&Metrics) -> f64| r.error.mirror.as_ref().map_or("-".into(), |m| format!("{:.3}", f(m)));
             let _ = writeln!(
                 s,
-                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7}  {:<6}  {}",
+                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7} {:>15}  {:<6}  {}",
                 i,
                 r.scene,
                 if r.lookup == Lookup::Trace { "-" } else { r.strategy.name() },
@@ -474,12 +486,16 @@ impl BenchReport {
                 mirror(|m| m.psnr),
                 mirror(|m| m.flip),
                 r.traced_fraction.map_or("-".into(), |f| format!("{:.2}%", f * 100.0)),
+                r.rays.map_or("-".into(), |n| format!(
+                    "{n} ({})",
+                    r.trace_gpu_ms.map_or("-".into(), |t| format!("{t:.2}"))
+                )),
                 if r.pareto { "*" } else { "" },
                 r.overlaps.iter().map(|j| j.to_string()).collect::<Vec<_>>().join(",")
             );
         }
         s.push_str(
-            "psnr_m, flip_m: inside the mirrors. traced: the share of mirror pixels that traced their ray. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
+            "psnr_m, flip_m: inside the mirrors. traced: the share of mirror pixels that traced their ray. rays: those hybrid's main pass listed for its trace pass, and the trace pass's median GPU ms. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
         );
         s
     }
@@ -508,6 +524,8 @@ impl BenchReport {
                 "faces": r.faces,
                 "face_gpu_ms": r.face_gpu_ms,
                 "traced_fraction": r.traced_fraction,
+                "rays": r.rays,
+                "trace_gpu_ms": r.trace_gpu_ms,
                 "error": r.error.to_json(),
                 "pareto": r.pareto,
                 "overlaps": r.overlaps,
@@ -758,6 +776,8 @@ mod tests {
             faces: 6,
             face_gpu_ms: Some(gpu / 6.0),
             traced_fraction: None,
+            rays: None,
+            trace_gpu_ms: None,
             error: RowError {
                 image: metrics(0.5),
                 mirror: Some(metrics(rmse)),

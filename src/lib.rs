@@ -170,6 +170,9 @@ fn log_frame(frame: &render::Frame) {
             frame.lookups.mirror_pixels,
             f * 100.0
         );
+        if let Some(rays) = frame.lookups.rays {
+            log::info!("trace pass: {rays} ray(s) listed by the main pass");
+        }
     }
 }
 

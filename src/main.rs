@@ -75,6 +75,10 @@ struct SceneArgs {
     /// (the picture every skip is checked against).
     #[arg(long)]
     no_skip: bool,
+    /// Lookup "hybrid": trace the rays the probes cannot answer in the main
+    /// pass itself instead of in a trace pass of their own.
+    #[arg(long)]
+    trace_in_place: bool,
     /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
     /// (also CUBEFLECT_VALIDATE=1).
     #[arg(long)]
@@ -115,6 +119,7 @@ impl SceneArgs {
                 converge: self.converge,
                 planar_scale: self.planar_scale,
                 no_skip: self.no_skip,
+                trace_in_place: self.trace_in_place,
             },
             validation: validation(self.validate),
             time: self.time,

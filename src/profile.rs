@@ -161,12 +161,15 @@ impl ProfileReport {
             let (med, min, max) = spread(v);
             let _ = writeln!(s, "{name:<44} {:>6} {med:>10.3} {min:>10.3} {max:>10.3}", "");
         }
-        let _ = writeln!(s, "frame  time   GPU ms  probes r/s  faces r/s   draws issued/culled");
+        let _ = writeln!(
+            s,
+            "frame  time   GPU ms  probes r/s  faces r/s   draws issued/culled  mirror px traced/all  rays"
+        );
         for f in &self.frames {
             let w = &f.work;
             let _ = writeln!(
                 s,
-                "{:>5} {:>6.3} {:>8} {:>5}/{:<5} {:>5}/{:<5} {:>8}/{}",
+                "{:>5} {:>6.3} {:>8} {:>5}/{:<5} {:>5}/{:<5} {:>8}/{:<8} {:>9}/{:<9} {:>6}",
                 f.index,
                 f.time,
                 f.gpu_ms.map_or("-".into(), |g| format!("{g:.3}")),
@@ -175,7 +178,10 @@ impl ProfileReport {
                 w.faces_rendered,
                 w.faces_skipped,
                 w.draws_issued,
-                w.draws_culled
+                w.draws_culled,
+                f.lookups.traced_pixels,
+                f.lookups.mirror_pixels,
+                f.lookups.rays.map_or("-".into(), |r| r.to_string()),
             );
         }
         s
@@ -199,7 +205,10 @@ impl ProfileReport {
                     "faces": {"rendered": w.faces_rendered, "skipped": w.faces_skipped, "texels": w.texels_rendered},
                     "draws": {"issued": w.draws_issued, "culled": w.draws_culled},
                     "mirror_pixels": {"total": f.lookups.mirror_pixels, "traced": f.lookups.traced_pixels,
-                                      "traced_fraction": f.lookups.traced_fraction()},
+                                      "traced_fraction": f.lookups.traced_fraction(),
+                                      "traced_why": {"behind": f.lookups.traced_why[0], "silhouette": f.lookups.traced_why[1],
+                                                     "steps": f.lookups.traced_why[2], "mirror": f.lookups.traced_why[3]}},
+                    "rays": f.lookups.rays,
                     "passes": f.passes.iter().map(|p| json!({
                         "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,
                         "start_ms": p.start_ms,

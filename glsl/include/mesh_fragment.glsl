@@ -9,6 +9,13 @@
 #include "raster.glsl"
 #if defined(TRACE)
 #include "trace.glsl"
+#if defined(DEFER_TRACE)
+#include "rays.glsl"
+// Fragments run before the depth test would have culled them, so that a
+// fragment that appends a ray is one the depth test kept (a nearer one may
+// still cover it later: the trace pass checks the pixel still holds it).
+layout(early_fragment_tests) in;
+#endif
 #else
 #include "shading.glsl"
 #if defined(STATIC_INDEXING)
@@ -384,6 +391,32 @@ float g_lookup = 0.0;
 // is never traced.
 float g_roughness = 0.0;
 
+#if defined(DEFER_TRACE)
+// The ray reflection() left to the trace pass, if any (its pixel and weight
+// are filled in by defer_ray).
+bool g_defer = false;
+Ray g_deferred;
+
+// Appends the deferred ray with the mirror's `weight` for the trace pass, and
+// returns what this fragment adds now: nothing (the trace pass writes the
+// pixel), or, where the list is full, the ray traced here. The fragment's
+// alpha then holds the flag plus 8 (index + 1), which the trace pass checks
+// to know the pixel still holds this fragment.
+vec3 defer_ray(vec3 weight) {
+    uint i = atomicAdd(ray_count, 1u);
+    if (i >= uint(rays.length())) {
+        return weight * trace_radiance(g_deferred.origin.xyz, g_deferred.direction.xyz,
+                                       floatBitsToInt(g_deferred.origin.w));
+    }
+    atomicMax(ray_groups[0], i / uint(TRACE_LOCAL_SIZE) + 1u);
+    uvec2 px = uvec2(gl_FragCoord.xy);
+    g_deferred.pixel = uvec4(px.x | (px.y << 16), floatBitsToUint(weight));
+    rays[i] = g_deferred;
+    g_lookup += 8.0 * float(i + 1u);
+    return vec3(0.0);
+}
+#endif
+
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
     int slot = d.params.y;
     if (slot >= 0 && d.params.z == LOOKUP_PLANAR) {
@@ -416,7 +449,13 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             // negative alpha).
             if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
                 g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
+#if defined(DEFER_TRACE)
+                g_deferred = Ray(vec4(p + n * ray_offset(p), intBitsToFloat(int(d.probe.w))), vec4(r, g_lookup), uvec4(0));
+                g_defer = true;
+                return vec3(0.0);
+#else
                 return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
+#endif
             }
 #endif
             return seen.rgb;
@@ -450,6 +489,11 @@ void main() {
             c = albedo * reflection(d, v_position, n, r);
         } else {
             c = mirror_reflectance(m, cos_v) * reflection(d, v_position, n, r);
+#if defined(DEFER_TRACE)
+            if (g_defer) {
+                c = defer_ray(mirror_reflectance(m, cos_v));
+            }
+#endif
         }
     } else {
         vec3 base = m.color.rgb;

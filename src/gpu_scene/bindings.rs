@@ -30,6 +30,16 @@ pub const BINDING_ENV_EQUIRECT: u32 = 5;
 /// buffers of BVH nodes and triangles.
 pub const BINDING_BVH_NODES: u32 = 6;
 pub const BINDING_TRIANGLES: u32 = 7;
+/// Set 0 of the rasterizer with lookup "hybrid", storage buffer: the rays
+/// the main pass could not answer from a probe, for the trace pass (a count,
+/// the trace pass's indirect group counts, then one `Ray` each:
+/// glsl/include/rays.glsl).
+pub const BINDING_RAYS: u32 = 8;
+/// The trace pass's own set (glsl/trace_rays.comp): the main pass's colour,
+/// a storage image each ray writes its pixel of.
+pub const BINDING_TRACE_TARGET: u32 = 0;
+/// Rays per workgroup of the trace pass.
+pub const TRACE_LOCAL_SIZE: u32 = 64;
 /// Entries of the BVH traversal stack (glsl/include/bvh.glsl); trees deeper
 /// than it holds are refused when built (`Bvh::check_depth`).
 pub const BVH_STACK: u32 = 64;
@@ -100,6 +110,9 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SET_SCENE", SET_SCENE),
     ("SET_TECHNIQUE", SET_TECHNIQUE),
     ("BINDING_FRAME", BINDING_FRAME),
+    ("BINDING_RAYS", BINDING_RAYS),
+    ("BINDING_TRACE_TARGET", BINDING_TRACE_TARGET),
+    ("TRACE_LOCAL_SIZE", TRACE_LOCAL_SIZE),
     ("BINDING_VIEWS", BINDING_VIEWS),
     ("BINDING_MATERIALS", BINDING_MATERIALS),
     ("BINDING_TEXTURES", BINDING_TEXTURES),

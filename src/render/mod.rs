@@ -31,7 +31,8 @@ use gpu::probe::ProbeTargets;
 use gpu::record::{Pipelines, Recorder};
 use gpu::sets;
 use gpu::timing::{pass_timings, Stamper};
-use gpu::view::{ViewKind, ViewPipelines};
+use gpu::trace_pass::{self, TracePass};
+use gpu::view::{MirrorRays, ViewKind, ViewPipelines};
 
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round};
 use std::sync::Arc;
@@ -62,6 +63,9 @@ pub struct Renderer {
     names: Vec<String>,
     main: MainTarget,
     pipelines: Pipelines,
+    /// Lookup "hybrid": the trace pass after the main pass (each frame slot
+    /// holds its ray list).
+    tracer: Option<TracePass>,
     /// Test only: leave out one derived barrier (`drop_barrier_for_test`).
     drop_distance_barrier: bool,
     _set_layouts: [DescriptorSetLayout; 2],
@@ -154,24 +158,40 @@ impl Renderer {
             .map(|p| scene.objects[p.reflector].name.clone())
             .collect();
         let planar = PlanarTargets::new(device, plan.planar_extent, &planar_names, plan.slot_count())?;
+        let rays = mirror_rays(&device.info, scene);
+        let trace_pass = rays == MirrorRays::Deferred;
         let main = MainTarget::new(
             device,
             scene.render.width * scene.render.ssaa,
             scene.render.height * scene.render.ssaa,
             output == Output::Sampled,
+            trace_pass,
         )?;
         let tracing = scene.render.lookup.traces();
-        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let mut stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        if trace_pass {
+            stages |= vk::ShaderStageFlags::COMPUTE;
+        }
+        let mut scene_bindings = scene_set_bindings(stages, tracing);
+        if trace_pass {
+            scene_bindings.push(trace_pass::ray_list_binding());
+        }
         // Set 0 (SET_SCENE) and set 1 (SET_TECHNIQUE), in that order.
         let set_layouts = [
-            DescriptorSetLayout::new(device, "scene set", &scene_set_bindings(stages, tracing))?,
+            DescriptorSetLayout::new(device, "scene set", &scene_bindings)?,
             DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
         ];
-        let pipelines = Pipelines::new(device, strategy, tracing, &set_layouts, (&probes, &planar), &main)?;
+        let pipelines = Pipelines::new(device, strategy, rays, &set_layouts, (&probes, &planar), &main)?;
+        let tracer = if trace_pass {
+            Some(TracePass::new(device, &set_layouts[0], &main)?)
+        } else {
+            None
+        };
         let rough: Vec<bool> = scene.objects.iter().map(|o| o.material.roughness > 0.0).collect();
         // The most stamps a frame writes: every pass of the plan that skips
         // nothing, in one submission per round and one for the main pass.
-        let list = PassList::build(&plan, &probes.layout, &pass_options(strategy, scene, &rough, &names));
+        let options = pass_options(strategy, scene, (&rough, &names), trace_pass);
+        let list = PassList::build(&plan, &probes.layout, &options);
         let stamps = list.stamp_count(plan.rounds.len() + 1);
         let (pool, slots) = FrameSlot::all(
             device,
@@ -179,7 +199,7 @@ impl Renderer {
             &set_layouts,
             (&probes, &planar, &main),
             (prefilter.as_ref(), &dfg),
-            stamps,
+            (stamps, trace_pass),
             FRAMES_IN_FLIGHT,
         )?;
         Ok(Renderer {
@@ -195,6 +215,7 @@ impl Renderer {
             names,
             main,
             pipelines,
+            tracer,
             drop_distance_barrier: false,
             _set_layouts: set_layouts,
             _pool: pool,
@@ -397,7 +418,12 @@ impl Renderer {
 
     /// The passes of `plan`, a plan of `scene`.
     fn pass_list(&self, plan: &FramePlan, scene: &Scene) -> PassList {
-        let options = pass_options(self.probes.strategy, scene, &self.rough, &self.names);
+        let options = pass_options(
+            self.probes.strategy,
+            scene,
+            (&self.rough, &self.names),
+            self.tracer.is_some(),
+        );
         PassList::build(plan, &self.probes.layout, &options)
     }
 
@@ -415,6 +441,7 @@ impl Renderer {
             scene_set: slot.scene_set,
             probe_sets: &slot.probe_sets,
             readback: &slot.readback,
+            trace: self.tracer.as_ref().zip(slot.rays.as_ref()),
             drop_distance_barrier: self.drop_distance_barrier,
         }
     }
@@ -456,7 +483,7 @@ impl Renderer {
             for round in 0..planned {
                 self.record_round(cmd, (&recorder, &stamper), list, round);
             }
-            recorder.record(cmd, std::slice::from_ref(list.main()), &stamper);
+            recorder.record(cmd, list.after_rounds(), &stamper);
             if let Some(t) = &slot.timestamps {
                 t.copy_results(cmd, stamper.stamps_written());
             }
@@ -532,10 +559,10 @@ impl Renderer {
             ran.main_read_slot = ran.rounds.last().map(|r| r.write_slot);
             self.pass_list(&ran, scene)
         });
-        let main = ran.as_ref().unwrap_or(list).main();
+        let main = ran.as_ref().unwrap_or(list).after_rounds();
         let ((), serial) = self.device.submit("main pass", |cmd| {
             begin(cmd);
-            recorder.record(cmd, std::slice::from_ref(main), &stamper);
+            recorder.record(cmd, main, &stamper);
             if let Some(t) = &slot.timestamps {
                 t.copy_results(cmd, stamper.stamps_written());
             }
@@ -612,10 +639,14 @@ impl Renderer {
             p.ssaa
         );
         crate::output::first_not_finite(self.main.width, rgba.chunks_exact(4), 3, &what)?;
+        let lookups = LookupCounts {
+            rays: slot.rays.as_ref().map(|r| r.count().0),
+            ..LookupCounts::of(&rgba)
+        };
         Ok(Frame {
             width: self.main.width,
             height: self.main.height,
-            lookups: LookupCounts::of(&rgba),
+            lookups,
             rgba,
             ssaa: p.ssaa,
             faces_rendered: p.work.faces_rendered,
@@ -685,6 +716,18 @@ impl Renderer {
         self.read_distance_pyramid(index, 0, false)
     }
 
+    /// Lookup "hybrid" with a trace pass: the rays the last finished frame's
+    /// main pass listed for it (None without a trace pass).
+    pub fn ray_list(&self) -> Result<Option<Vec<trace_pass::ListedRay>>> {
+        if self.in_flight() > 0 || self.finished == 0 {
+            return Err(Error::BadInput(
+                "ray_list() needs a finished frame and none in flight".into(),
+            ));
+        }
+        let k = ((self.finished - 1) % self.slots.len() as u64) as usize;
+        Ok(self.slots[k].rays.as_ref().map(|r| r.rays()))
+    }
+
     /// As `read_distances`, `above` levels up the pyramid (each texel the
     /// min, or with `max` the max, of its four below and their neighbours).
     /// The max pyramid's base (`above` 0) holds each cell's smoothness in
@@ -721,11 +764,29 @@ impl Renderer {
 }
 
 /// What the pass list of a frame of `scene` needs besides its plan.
-fn pass_options<'a>(strategy: Strategy, scene: &Scene, rough: &'a [bool], names: &'a [String]) -> PassOptions<'a> {
+fn pass_options<'a>(
+    strategy: Strategy,
+    scene: &Scene,
+    (rough, names): (&'a [bool], &'a [String]),
+    trace_pass: bool,
+) -> PassOptions<'a> {
     PassOptions {
         strategy,
         hybrid: scene.render.lookup == Lookup::Hybrid,
         rough,
         names,
+        trace_pass,
+    }
+}
+
+/// What the main pass's mirrors do with the rays their probes cannot answer:
+/// lookup "hybrid" defers them to the trace pass where the device lets
+/// fragment shaders append to a list (and `--trace-in-place` does not ask
+/// otherwise); lookup "trace" traces every mirror pixel in place.
+fn mirror_rays(info: &crate::vk::DeviceInfo, scene: &Scene) -> MirrorRays {
+    match scene.render.lookup {
+        Lookup::Hybrid if info.fragment_stores && !scene.render.trace_in_place => MirrorRays::Deferred,
+        l if l.traces() => MirrorRays::InPlace,
+        _ => MirrorRays::None,
     }
 }

@@ -8,17 +8,19 @@ use super::gpu::prefilter::Prefilter;
 use super::gpu::probe::ProbeTargets;
 use super::gpu::sets;
 use super::gpu::timing::PassStamps;
+use super::gpu::trace_pass::RayList;
 use super::plan::FramePlan;
 use super::plan::Work;
 use super::report::RoundsReport;
 use crate::error::{Error, Result};
+use crate::gpu_scene::bindings::BINDING_RAYS;
 use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
 use crate::gpu_scene::view::GpuView;
 use crate::gpu_scene::{write_scene_set, GpuScene, SceneSetInputs};
 use crate::scene::Scene;
 use crate::vk::timing::Timestamps;
 use crate::vk::Serial;
-use crate::vk::{Buffer, DescriptorPool, DescriptorSetLayout, Device};
+use crate::vk::{Buffer, DescriptorPool, DescriptorSetLayout, Device, SetWriter};
 use ash::vk;
 use std::sync::Arc;
 
@@ -53,6 +55,8 @@ pub struct FrameSlot {
     /// the slot it reads, never the one it writes.
     pub probe_sets: Vec<vk::DescriptorSet>,
     pub readback: Buffer,
+    /// Lookup "hybrid" with a trace pass: the rays the main pass appends.
+    pub rays: Option<RayList>,
     /// As many as the frame's pass list writes (`PassList::stamp_count`),
     /// made again larger when a frame needs more.
     pub timestamps: Option<Timestamps>,
@@ -68,7 +72,7 @@ impl FrameSlot {
         data: &FrameData,
         (scene_set, probe_sets): (vk::DescriptorSet, Vec<vk::DescriptorSet>),
         main: &MainTarget,
-        stamps: u32,
+        (stamps, trace_pass): (u32, bool),
     ) -> Result<FrameSlot> {
         let name = |what: &str| format!("frame {i} {what}");
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -103,6 +107,15 @@ impl FrameSlot {
             timestamps: Timestamps::new(device, &name("timestamps"), stamps)?,
             probe_sets,
             readback: main.readback(device, &name("read-back"))?,
+            rays: if trace_pass {
+                Some(RayList::new(
+                    device,
+                    &name("ray list"),
+                    main.width as u64 * main.height as u64,
+                )?)
+            } else {
+                None
+            },
             pending: None,
         })
     }
@@ -115,7 +128,7 @@ impl FrameSlot {
         set_layouts: &[DescriptorSetLayout; 2],
         (probes, planar, main): (&ProbeTargets, &PlanarTargets, &MainTarget),
         rough: (Option<&Prefilter>, &Buffer),
-        stamps: u32,
+        stamps: (u32, bool),
         count: usize,
     ) -> Result<(DescriptorPool, Vec<FrameSlot>)> {
         let probe_slots = if plan.probes.is_empty() {
@@ -156,6 +169,11 @@ impl FrameSlot {
             bvh: self.bvh.as_ref(),
         };
         write_scene_set(device, self.scene_set, gpu, &inputs);
+        if let Some(rays) = &self.rays {
+            SetWriter::new(self.scene_set)
+                .buffer(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, &rays.buffer)
+                .write(device);
+        }
         let last = self.probe_sets.len() - 1;
         for (slot, set) in self.probe_sets.iter().enumerate() {
             let read = (slot < last).then_some(slot);

@@ -324,6 +324,7 @@ impl Builder<'_> {
             converge,
             planar_scale,
             no_skip: o.no_skip,
+            trace_in_place: o.trace_in_place,
             origin,
         })
     }

@@ -104,6 +104,10 @@ pub struct RenderSettings {
     /// Render everything: no culling, no reuse of earlier probes (`--no-skip`,
     /// the picture every skip is checked against).
     pub no_skip: bool,
+    /// Lookup "hybrid" traces the rays its probes cannot answer in the main
+    /// pass (`--trace-in-place`) instead of in the trace pass: the picture
+    /// the trace pass is checked against.
+    pub trace_in_place: bool,
     pub origin: RenderOrigins,
 }
 
@@ -122,6 +126,7 @@ pub struct RenderOverrides {
     pub converge: Option<f64>,
     pub planar_scale: Option<f64>,
     pub no_skip: bool,
+    pub trace_in_place: bool,
 }
 
 /// The largest `planar_scale`: a planar probe four times the output's side.

@@ -238,6 +238,20 @@ impl<'a> Cmd<'a> {
         unsafe { self.d().cmd_dispatch(self.raw, x, y, z) };
     }
 
+    /// A compute dispatch whose group counts are three u32 at `offset` of `buffer`.
+    pub fn dispatch_indirect(&self, buffer: &Buffer, offset: u64) {
+        // SAFETY: recording with a compute pipeline bound; the buffer is alive
+        // and made with INDIRECT_BUFFER usage.
+        unsafe { self.d().cmd_dispatch_indirect(self.raw, buffer.raw, offset) };
+    }
+
+    /// Writes `data` (a multiple of 4 bytes, at most 65536) at `offset`.
+    pub fn update_buffer(&self, buffer: &Buffer, offset: u64, data: &[u8]) {
+        // SAFETY: recording outside a render pass; the buffer is alive and
+        // made with TRANSFER_DST usage.
+        unsafe { self.d().cmd_update_buffer(self.raw, buffer.raw, offset, data) };
+    }
+
     pub fn fill_buffer(&self, buffer: &Buffer, value: u32) {
         // SAFETY: recording outside a render pass; the buffer is alive.
         unsafe { self.d().cmd_fill_buffer(self.raw, buffer.raw, 0, vk::WHOLE_SIZE, value) };

@@ -487,6 +487,7 @@ fn create_logical_device(
     // is uniform per draw (it comes from the draw's push constant).
     let core = vk::PhysicalDeviceFeatures::default()
         .shader_sampled_image_array_dynamic_indexing(info.dynamic_indexing)
+        .fragment_stores_and_atomics(info.fragment_stores)
         .image_cube_array(info.image_cube_array);
     let mut extensions = Vec::new();
     if accelerated {

@@ -33,6 +33,10 @@ pub struct DeviceInfo {
     /// shaderSampledImageArrayDynamicIndexing; without it the fragment shader
     /// selects textures with a switch over constant indices.
     pub dynamic_indexing: bool,
+    /// fragmentStoresAndAtomics: lookup "hybrid"'s main pass appends the rays
+    /// it cannot answer to a list for the trace pass; without it, it traces
+    /// them itself.
+    pub fragment_stores: bool,
     pub ray_tracing_pipeline: bool,
     pub ray_query: bool,
     pub acceleration_structure: bool,
@@ -92,6 +96,7 @@ impl DeviceInfo {
             multiview: true,
             shader_output_layer: true,
             dynamic_indexing: true,
+            fragment_stores: true,
             ray_tracing_pipeline: false,
             ray_query: false,
             acceleration_structure: false,
@@ -280,6 +285,7 @@ pub(super) fn query_info(
         .push_next(&mut f12);
     unsafe { instance.get_physical_device_features2(pd, &mut features) };
     let dynamic_indexing = features.features.shader_sampled_image_array_dynamic_indexing == vk::TRUE;
+    let fragment_stores = features.features.fragment_stores_and_atomics == vk::TRUE;
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
     let has = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str().ok() == Some(n));
     let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
@@ -317,6 +323,7 @@ pub(super) fn query_info(
         multiview: f11.multiview == vk::TRUE,
         shader_output_layer: f12.shader_output_layer == vk::TRUE,
         dynamic_indexing,
+        fragment_stores,
         ray_tracing_pipeline: has(ash::khr::ray_tracing_pipeline::NAME),
         ray_query: has(ash::khr::ray_query::NAME),
         acceleration_structure: has(ash::khr::acceleration_structure::NAME),

@@ -29,6 +29,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "mesh_static.frag",
         "mesh_trace.frag",
         "mesh_trace_static.frag",
+        "mesh_hybrid.frag",
+        "mesh_hybrid_static.frag",
         "sky.vert",
         "sky_multiview.vert",
         "sky_layered.vert",
@@ -42,6 +44,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "probe_distance.comp",
         "distance_pyramid.comp",
         "probe_filter.comp",
+        "trace_rays.comp",
+        "trace_rays_static.comp",
         "present.vert",
         "present.frag",
     )

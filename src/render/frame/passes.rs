@@ -29,6 +29,8 @@ pub enum PassKind {
     /// figure (a timestamp inside a render pass cannot split it on a binning
     /// rasterizer).
     Main,
+    /// Lookup "hybrid": the rays the main pass could not answer, traced.
+    Trace,
     /// A rough mirror's probe filtered into its roughness bands.
     Prefilter,
 }
@@ -42,6 +44,7 @@ impl PassKind {
             PassKind::Distance => "distance",
             PassKind::Round => "round",
             PassKind::Main => "main",
+            PassKind::Trace => "trace",
             PassKind::Prefilter => "prefilter",
         }
     }
@@ -64,6 +67,8 @@ pub enum Resource {
     PlanarDepth,
     /// The main pass's colour.
     Main,
+    /// Lookup "hybrid": the frame's list of rays for the trace pass.
+    Rays,
 }
 
 /// How a pass touches a resource.
@@ -77,11 +82,20 @@ pub enum Access {
     ComputeWrite,
     /// Read by a copy.
     Transfer,
+    /// Written by a transfer (a buffer update).
+    Clear,
+    /// Written (appended to, atomically) by fragment shaders.
+    FragmentWrite,
+    /// Read as an indirect dispatch's group counts.
+    Indirect,
 }
 
 impl Access {
     pub fn writes(self) -> bool {
-        matches!(self, Access::Attachment | Access::ComputeWrite)
+        matches!(
+            self,
+            Access::Attachment | Access::ComputeWrite | Access::Clear | Access::FragmentWrite
+        )
     }
 }
 
@@ -152,8 +166,12 @@ pub enum Op {
     Pyramid { cube: usize, level: u32 },
     /// The roughness bands of `cube` (slot, probe), just rendered.
     Prefilter { slot: usize, probe: usize },
-    /// The main view, sampling the probes of `read_slot`.
-    Main { read_slot: Option<usize> },
+    /// The main view, sampling the probes of `read_slot`; `copy`: the
+    /// read-back copy follows it (no trace pass does).
+    Main { read_slot: Option<usize>, copy: bool },
+    /// Lookup "hybrid": the main pass's ray list traced into its colour,
+    /// then the read-back copy.
+    Trace,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -186,11 +204,14 @@ pub struct PassOptions<'a> {
     pub rough: &'a [bool],
     /// Per probe (plan order), its reflector's name.
     pub names: &'a [String],
+    /// Lookup "hybrid" with a trace pass after the main pass.
+    pub trace_pass: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassList {
-    /// Every round's passes, then the main pass (the last).
+    /// Every round's passes, then the main pass and (lookup "hybrid") the
+    /// trace pass.
     pub passes: Vec<Pass>,
     pub rounds: Vec<RoundPasses>,
 }
@@ -221,19 +242,47 @@ impl PassList {
         }
         let mut uses = b.sampled(plan.main_read_slot);
         uses.push(Use::new(Resource::Main, Access::Attachment));
-        uses.push(Use::new(Resource::Main, Access::Transfer));
+        let trace = options.trace_pass;
+        if trace {
+            uses.push(Use::new(Resource::Rays, Access::Clear));
+            uses.push(Use::new(Resource::Rays, Access::FragmentWrite));
+        } else {
+            uses.push(Use::new(Resource::Main, Access::Transfer));
+        }
         let op = Op::Main {
             read_slot: plan.main_read_slot,
+            copy: !trace,
         };
         b.passes.push(Pass::new("main".into(), op, uses, Some(PassKind::Main)));
+        if trace {
+            let uses = vec![
+                Use::new(Resource::Rays, Access::ComputeRead),
+                Use::new(Resource::Rays, Access::Indirect),
+                Use::new(Resource::Main, Access::ComputeRead),
+                Use::new(Resource::Main, Access::ComputeWrite),
+                Use::new(Resource::Main, Access::Transfer),
+            ];
+            b.passes
+                .push(Pass::new("trace".into(), Op::Trace, uses, Some(PassKind::Trace)));
+        }
         let mut passes = b.passes;
         derive_dependencies(&mut passes);
         PassList { passes, rounds }
     }
 
-    /// The main pass (always the last).
+    /// The main pass.
     pub fn main(&self) -> &Pass {
-        self.passes.last().expect("every list ends with the main pass")
+        self.passes
+            .iter()
+            .find(|p| matches!(p.op, Op::Main { .. }))
+            .expect("every list has a main pass")
+    }
+
+    /// The passes after the last round: the main pass, and the trace pass
+    /// where there is one.
+    pub fn after_rounds(&self) -> &[Pass] {
+        let end = self.rounds.last().map_or(0, |r| r.passes.end);
+        &self.passes[end..]
     }
 
     /// Round `k`'s passes (0-based).
@@ -443,8 +492,9 @@ impl Pass {
     }
 }
 
-/// Every way the frames before this one may have touched `resource`.
-fn earlier_frames(resource: Resource) -> (Access, Vec<Access>) {
+/// Every way the frames before this one may have touched `resource`
+/// (`trace_pass`: theirs had one too).
+fn earlier_frames(resource: Resource, trace_pass: bool) -> (Access, Vec<Access>) {
     match resource {
         Resource::Distances | Resource::Prefiltered(_) => {
             (Access::ComputeWrite, vec![Access::Fragment, Access::ComputeRead])
@@ -453,8 +503,14 @@ fn earlier_frames(resource: Resource) -> (Access, Vec<Access>) {
         Resource::ProbeDepth => (Access::Attachment, vec![Access::ComputeRead]),
         Resource::Planar(_) => (Access::Attachment, vec![Access::Fragment]),
         Resource::PlanarDepth => (Access::Attachment, Vec::new()),
-        // The viewer samples the main colour; the read-back copies it.
+        // The trace pass writes the main colour last; the viewer samples it,
+        // the read-back copies it.
+        Resource::Main if trace_pass => (
+            Access::ComputeWrite,
+            vec![Access::Fragment, Access::Transfer, Access::ComputeRead],
+        ),
         Resource::Main => (Access::Attachment, vec![Access::Fragment, Access::Transfer]),
+        Resource::Rays => (Access::FragmentWrite, vec![Access::ComputeRead, Access::Indirect]),
     }
 }
 
@@ -463,6 +519,7 @@ fn earlier_frames(resource: Resource) -> (Access, Vec<Access>) {
 /// pass's own uses of one resource are ordered inside the pass.
 fn derive_dependencies(passes: &mut [Pass]) {
     use std::collections::BTreeMap;
+    let trace_pass = passes.iter().any(|p| p.op == Op::Trace);
     // Per resource: the last write, and the reads since.
     type Touch = (Earlier, Access);
     let mut state: BTreeMap<Resource, (Touch, Vec<Touch>)> = BTreeMap::new();
@@ -470,7 +527,7 @@ fn derive_dependencies(passes: &mut [Pass]) {
         let mut after = Vec::new();
         for u in &pass.uses {
             let (write, reads) = state.entry(u.resource).or_insert_with(|| {
-                let (w, r) = earlier_frames(u.resource);
+                let (w, r) = earlier_frames(u.resource, trace_pass);
                 (
                     (Earlier::Frames, w),
                     r.into_iter().map(|a| (Earlier::Frames, a)).collect(),
@@ -515,6 +572,11 @@ mod tests {
 
     /// The plan that skips nothing, and the list of its passes.
     fn list(text: &str, strategy: Strategy, hybrid: bool) -> (FramePlan, PassList) {
+        list_with(text, strategy, hybrid, false)
+    }
+
+    /// As `list`, with a trace pass after the main pass or not.
+    fn list_with(text: &str, strategy: Strategy, hybrid: bool, trace_pass: bool) -> (FramePlan, PassList) {
         let scene = Scene::parse(Path::new("passes.toml"), text, &RenderOverrides::default()).unwrap();
         let everything = PlanOptions {
             no_skip: true,
@@ -534,6 +596,7 @@ mod tests {
             hybrid,
             rough: &rough,
             names: &names,
+            trace_pass,
         };
         let list = PassList::build(&plan, &layout, &options);
         (plan, list)
@@ -654,7 +717,13 @@ mod tests {
             Access::ComputeRead
         )));
         let main = list.main();
-        assert_eq!(main.op, Op::Main { read_slot: Some(0) });
+        assert_eq!(
+            main.op,
+            Op::Main {
+                read_slot: Some(0),
+                copy: true
+            }
+        );
         assert!(main.after.contains(&dep(
             Resource::Distances,
             2 * faces,
@@ -671,6 +740,68 @@ mod tests {
         // Every pass is timed: one stamp at the start, one after each pass, one after the round.
         assert!(list.passes.iter().all(|p| p.timed.is_some()));
         assert_eq!(list.stamp_count(1), (1 + (2 * faces + 2) + 1) as u32);
+    }
+
+    #[test]
+    fn the_trace_pass_follows_the_main_pass_and_waits_for_its_rays_and_colour() {
+        let text =
+            format!("{CAMERA}[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n");
+        let (_, without) = list_with(&text, Strategy::Multiview, true, false);
+        let (_, list) = list_with(&text, Strategy::Multiview, true, true);
+        let n = list.passes.len();
+        assert_eq!(n, without.passes.len() + 1);
+        let (main, trace) = (&list.passes[n - 2], &list.passes[n - 1]);
+        assert_eq!(list.main(), main);
+        assert_eq!(list.after_rounds(), &list.passes[n - 2..]);
+        assert_eq!(without.after_rounds(), std::slice::from_ref(without.main()));
+        // The main pass empties and fills the list; the trace pass copies.
+        assert!(matches!(main.op, Op::Main { copy: false, .. }));
+        assert!(matches!(without.main().op, Op::Main { copy: true, .. }));
+        assert_eq!((trace.op.clone(), trace.timed), (Op::Trace, Some(PassKind::Trace)));
+        let main_uses = uses(main);
+        assert!(main_uses.contains(&(Resource::Rays, Access::Clear)));
+        assert!(main_uses.contains(&(Resource::Rays, Access::FragmentWrite)));
+        assert!(!main_uses.contains(&(Resource::Main, Access::Transfer)));
+        assert_eq!(
+            uses(trace),
+            vec![
+                (Resource::Main, Access::ComputeRead),
+                (Resource::Main, Access::ComputeWrite),
+                (Resource::Main, Access::Transfer),
+                (Resource::Rays, Access::ComputeRead),
+                (Resource::Rays, Access::Indirect),
+            ]
+        );
+        // The trace pass reads the rays (and their group count) the main pass
+        // appended, and the colour it drew.
+        let m = n - 2;
+        for to in [Access::ComputeRead, Access::Indirect] {
+            assert!(trace.after.contains(&dep(Resource::Rays, m, Access::FragmentWrite, to)));
+        }
+        for to in [Access::ComputeRead, Access::ComputeWrite, Access::Transfer] {
+            assert!(trace.after.contains(&dep(Resource::Main, m, Access::Attachment, to)));
+        }
+        // The main pass empties the list only after the frames before read it,
+        // and draws only after their trace pass wrote the colour.
+        let earlier = |resource, from_access, to_access| Dependency {
+            resource,
+            from: Earlier::Frames,
+            from_access,
+            to_access,
+        };
+        for from in [Access::FragmentWrite, Access::ComputeRead, Access::Indirect] {
+            assert!(main.after.contains(&earlier(Resource::Rays, from, Access::Clear)));
+        }
+        assert!(main
+            .after
+            .contains(&earlier(Resource::Main, Access::ComputeWrite, Access::Attachment)));
+        assert!(!without
+            .main()
+            .after
+            .iter()
+            .any(|d| d.from_access == Access::ComputeWrite && d.resource == Resource::Main));
+        // One more stamp: the trace pass is timed.
+        assert_eq!(list.stamp_count(2), without.stamp_count(2) + 1);
     }
 
     #[test]
@@ -756,7 +887,13 @@ mod tests {
         assert!(second
             .after
             .contains(&dep(Resource::Cubes(1), 3, Access::ComputeRead, Access::Attachment)));
-        assert_eq!(list.main().op, Op::Main { read_slot: Some(1) });
+        assert_eq!(
+            list.main().op,
+            Op::Main {
+                read_slot: Some(1),
+                copy: true
+            }
+        );
         assert!(list.main().after.contains(&dep(
             Resource::Prefiltered(1),
             7,

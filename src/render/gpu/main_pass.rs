@@ -32,12 +32,16 @@ pub struct MainTarget {
 
 impl MainTarget {
     /// `sampled`: see the field; otherwise the colour is read back each frame.
-    pub fn new(device: &Arc<Device>, width: u32, height: u32, sampled: bool) -> Result<MainTarget> {
-        let (final_layout, usage) = if sampled {
+    /// `storage`: the trace pass writes the colour too.
+    pub fn new(device: &Arc<Device>, width: u32, height: u32, sampled: bool, storage: bool) -> Result<MainTarget> {
+        let (final_layout, mut usage) = if sampled {
             (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, vk::ImageUsageFlags::SAMPLED)
         } else {
             (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, vk::ImageUsageFlags::TRANSFER_SRC)
         };
+        if storage {
+            usage |= vk::ImageUsageFlags::STORAGE;
+        }
         let render_pass = RenderPass::new(
             device,
             "main pass",
@@ -94,9 +98,34 @@ impl MainTarget {
         )
     }
 
-    /// Records the main view and the copy of its colour into `readback`
-    /// (`Op::Main`: one pass, sky, meshes and the copy).
-    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, readback: &Buffer) {
+    /// The colour image.
+    pub fn color(&self) -> &Image {
+        &self.color
+    }
+
+    /// The colour's layout after the render pass, and the stage and access
+    /// of whoever reads it next (the read-back copy, or the viewer's present
+    /// pass).
+    pub fn final_state(&self) -> (vk::ImageLayout, vk::PipelineStageFlags, vk::AccessFlags) {
+        if self.sampled {
+            (
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::SHADER_READ,
+            )
+        } else {
+            (
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_READ,
+            )
+        }
+    }
+
+    /// Records the main view, and with `copy` the copy of its colour into
+    /// `readback` (`Op::Main`: one pass, sky, meshes and the copy; with a
+    /// trace pass after it, the trace pass copies).
+    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, (readback, copy): (&Buffer, bool)) {
         let target = ViewTarget {
             name: "main",
             render_pass: &self.render_pass,
@@ -109,6 +138,13 @@ impl MainTarget {
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL (or, sampled,
         // SHADER_READ_ONLY_OPTIMAL), its writes made visible to transfers and
         // fragment shaders by the pass's outgoing dependency.
+        if copy {
+            self.copy(cmd, readback);
+        }
+    }
+
+    /// The colour copied into `readback` for the host (nothing when sampled).
+    pub fn copy(&self, cmd: &Cmd<'_>, readback: &Buffer) {
         if !self.sampled {
             cmd.copy_image_to_buffer(&self.color, 0..1, readback);
             cmd.host_read_barrier();

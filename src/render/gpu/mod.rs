@@ -11,4 +11,5 @@ pub mod probe;
 pub mod record;
 pub mod sets;
 pub mod timing;
+pub mod trace_pass;
 pub mod view;

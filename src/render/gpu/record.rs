@@ -9,7 +9,8 @@ use super::planar::PlanarTargets;
 use super::prefilter::Prefilter;
 use super::probe::ProbeTargets;
 use super::timing::Stamper;
-use super::view::{Fragments, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
+use super::trace_pass::{RayList, TracePass};
+use super::view::{Fragments, MirrorRays, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use crate::error::Result;
 use crate::gpu_scene::mesh::GpuMeshes;
 use crate::render::frame::data::FrameData;
@@ -35,11 +36,12 @@ pub struct Pipelines {
 }
 
 impl Pipelines {
-    /// `tracing`: the main pass's mirrors trace their rays.
+    /// `rays`: what the main pass's mirrors do with the rays their probes
+    /// cannot answer.
     pub fn new(
         device: &Arc<Device>,
         strategy: Strategy,
-        tracing: bool,
+        rays: MirrorRays,
         set_layouts: &[DescriptorSetLayout; 2],
         (probes, planar): (&ProbeTargets, &PlanarTargets),
         main: &MainTarget,
@@ -50,11 +52,11 @@ impl Pipelines {
             &[&set_layouts[0], &set_layouts[1]],
             PUSH_CONSTANT_BYTES,
         )?;
-        let fragments = Fragments::new(device, false)?;
-        let main_fragments = if tracing {
-            Some(Fragments::new(device, true)?)
-        } else {
+        let fragments = Fragments::new(device, MirrorRays::None)?;
+        let main_fragments = if rays == MirrorRays::None {
             None
+        } else {
+            Some(Fragments::new(device, rays)?)
         };
         let pipelines = |name: &str, variant, front_face, fragments, pass| {
             let kind = ViewKind {
@@ -114,6 +116,8 @@ pub struct Recorder<'a> {
     pub scene_set: vk::DescriptorSet,
     pub probe_sets: &'a [vk::DescriptorSet],
     pub readback: &'a Buffer,
+    /// Lookup "hybrid": the trace pass and the frame's ray list.
+    pub trace: Option<(&'a TracePass, &'a RayList)>,
     /// Test only: leave out the barrier a per-face probe pass needs after the
     /// conversion of the face before (`Renderer::drop_barrier_for_test`).
     pub drop_distance_barrier: bool,
@@ -193,9 +197,19 @@ impl Recorder<'_> {
                     p.record(cmd, (slot, probe), &pass.name);
                 }
             }
-            Op::Main { read_slot } => {
+            Op::Main { read_slot, copy } => {
                 let inputs = self.inputs(&self.pipelines.main, read_slot);
-                self.main.record(cmd, data, &inputs, self.readback);
+                if let Some((_, rays)) = self.trace {
+                    rays.record_clear(cmd);
+                }
+                self.main.record(cmd, data, &inputs, (self.readback, copy));
+            }
+            Op::Trace => {
+                let (trace, rays) = self.trace.expect("a trace pass has its pipeline and ray list");
+                cmd.begin_label(&pass.name);
+                trace.record(cmd, self.scene_set, rays, self.main);
+                self.main.copy(cmd, self.readback);
+                cmd.end_label();
             }
         }
     }
@@ -270,6 +284,9 @@ fn scope(access: Access) -> (vk::PipelineStageFlags, vk::AccessFlags) {
         Access::ComputeRead => (S::COMPUTE_SHADER, A::SHADER_READ),
         Access::ComputeWrite => (S::COMPUTE_SHADER, A::SHADER_WRITE),
         Access::Transfer => (S::TRANSFER, A::TRANSFER_READ),
+        Access::Clear => (S::TRANSFER, A::TRANSFER_WRITE),
+        Access::FragmentWrite => (S::FRAGMENT_SHADER, A::SHADER_READ | A::SHADER_WRITE),
+        Access::Indirect => (S::DRAW_INDIRECT, A::INDIRECT_COMMAND_READ),
     }
 }
 

@@ -32,17 +32,28 @@ pub struct Fragments {
     pub sky: ShaderModule,
 }
 
+/// How the main pass's mirrors shade what their probes cannot answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MirrorRays {
+    /// They trace nothing (the probe passes; lookups without tracing).
+    None,
+    /// They trace their rays in the fragment shader (lookup "trace", and
+    /// "hybrid" with `--trace-in-place`).
+    InPlace,
+    /// They append them to the ray list for the trace pass (lookup "hybrid").
+    Deferred,
+}
+
 impl Fragments {
-    /// `trace`: mirrors trace their rays (the main pass of lookup "trace").
-    pub fn new(device: &Arc<Device>, trace: bool) -> Result<Fragments> {
-        let mesh = match (trace, device.info.dynamic_indexing) {
-            (false, true) => "mesh.frag",
-            (false, false) => "mesh_static.frag",
-            (true, true) => "mesh_trace.frag",
-            (true, false) => "mesh_trace_static.frag",
+    pub fn new(device: &Arc<Device>, rays: MirrorRays) -> Result<Fragments> {
+        let stem = match rays {
+            MirrorRays::None => "mesh",
+            MirrorRays::InPlace => "mesh_trace",
+            MirrorRays::Deferred => "mesh_hybrid",
         };
+        let suffix = if device.info.dynamic_indexing { "" } else { "_static" };
         Ok(Fragments {
-            mesh: ShaderModule::new(device, mesh)?,
+            mesh: ShaderModule::new(device, &format!("{stem}{suffix}.frag"))?,
             sky: ShaderModule::new(device, "sky.frag")?,
         })
     }

@@ -1,0 +1,23 @@
+// The body of trace_rays.comp and trace_rays_static.comp.
+#include "trace.glsl"
+#include "rays.glsl"
+
+layout(local_size_x = TRACE_LOCAL_SIZE) in;
+
+layout(set = SET_TECHNIQUE, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= min(ray_count, uint(rays.length()))) {
+        return;
+    }
+    Ray ray = rays[i];
+    ivec2 px = ivec2(ray.pixel.x & 0xffffu, ray.pixel.x >> 16);
+    // A nearer fragment drawn later covered the one that appended the ray.
+    if (imageLoad(target, px).a != ray.direction.w + 8.0 * float(i + 1u)) {
+        return;
+    }
+    vec3 weight = uintBitsToFloat(ray.pixel.yzw);
+    vec3 radiance = trace_radiance(ray.origin.xyz, ray.direction.xyz, floatBitsToInt(ray.origin.w));
+    imageStore(target, px, vec4(weight * radiance, ray.direction.w));
+}

@@ -1,0 +1,86 @@
+//! Lookup "hybrid"'s trace pass: the main pass lists the rays its probes
+//! cannot answer, a compute pass traces the list. Against the same frame
+//! traced in place (`trace_in_place`: the fragment shader traces them).
+
+mod common;
+
+use common::*;
+use cubeflect::render::{LookupCounts, Renderer};
+use cubeflect::scene::{Lookup, RenderOverrides, Scene};
+use std::collections::HashMap;
+
+/// `path` at 96x72, 2x supersampled, lookup "hybrid", `bounces`.
+fn hybrid(path: &str, bounces: i64) -> Scene {
+    let o = RenderOverrides {
+        width: Some(96),
+        height: Some(72),
+        ssaa: Some(2),
+        cube_size: Some(128),
+        bounces: Some(bounces),
+        lookup: Some("hybrid".into()),
+        ..Default::default()
+    };
+    load(&repo().join(path), &o)
+}
+
+#[test]
+fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place_picture() {
+    // Measured: the same bits as tracing in place on each scene; 140, 138,
+    // 120 and 873 rays listed (facing_mirrors at two bounces: its mirrors see
+    // each other), 5 of the room's at pixels a nearer fragment covered after.
+    for (path, bounces) in [
+        ("scenes/default.toml", 1),
+        ("scenes/room.toml", 1),
+        ("scenes/two_mirrors.toml", 1),
+        ("scenes/facing_mirrors.toml", 2),
+    ] {
+        let scene = hybrid(path, bounces);
+        let device = device();
+        let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+        let deferred = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let rays = renderer.ray_list().unwrap().expect("hybrid lists its rays");
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+        let mut in_place_scene = scene.clone();
+        in_place_scene.render.trace_in_place = true;
+        let in_place = frame_with(&in_place_scene, Lookup::Hybrid);
+        assert_eq!(in_place.lookups.rays, None, "{path}: traced in place, no list");
+
+        // The list: one ray per listed pixel, and its count as reported.
+        assert_eq!(deferred.lookups.rays, Some(rays.len() as u32), "{path}");
+        let mut listed: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
+        for r in &rays {
+            listed.entry(r.pixel).or_default().push(r.flag);
+        }
+        // Every pixel the main pass flagged as traced has its ray in the
+        // list, with the same flag, and the two frames flag the same pixels.
+        let flags = |f: &cubeflect::render::Frame| f.rgba.chunks_exact(4).map(|p| p[3]).collect::<Vec<_>>();
+        let (a, b) = (flags(&deferred), flags(&in_place));
+        assert_eq!(a, b, "{path}: the frames flag their pixels alike");
+        let width = deferred.width;
+        let mut flagged = 0;
+        for (i, &flag) in a.iter().enumerate() {
+            let pixel = (i as u32 % width, i as u32 / width);
+            if LookupCounts::hybrid_why(flag).is_some() {
+                flagged += 1;
+                let in_list = listed.get(&pixel).is_some_and(|f| f.contains(&flag));
+                assert!(in_list, "{path}: pixel {pixel:?} flagged {flag} has no ray listed");
+            }
+        }
+        // Listed rays at pixels not flagged in the end: fragments a nearer
+        // one covered after they listed their ray (the trace pass skips them).
+        let covered = listed
+            .keys()
+            .filter(|&&(x, y)| LookupCounts::hybrid_why(a[(y * width + x) as usize]).is_none());
+        let covered = covered.count();
+        eprintln!(
+            "{path}: {flagged} pixels flagged, {} rays listed at {} pixels, {covered} of them covered after",
+            rays.len(),
+            listed.len()
+        );
+        assert!(flagged > 0, "{path}: something traces");
+        assert_eq!(listed.len() - covered, flagged, "{path}");
+        // The picture: what tracing in place gives (within 1/255; measured equal).
+        let d = max_difference(&deferred.image(), &in_place.image());
+        assert!(d <= 1, "{path}: {d}/255 apart from tracing in place");
+    }
+}
