@@ -150,21 +150,26 @@ fn supersampled(path: &str) -> Scene {
 #[test]
 fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // Against the reference at 64 spp, inside the mirrors (the reference's
-    // own mask), like with like: 160x120, 4x supersampled. The room (objects
-    // near a mirror in a closed room) at its own cube size, two mirror
-    // spheres with a box between them on a textured floor at 128. Each with
-    // how far ahead of distance hybrid must be (measured minus 1), and the
-    // most of the mirror pixels it may trace (measured plus 1.5 points).
+    // own mask), like with like: 160x120, 4x supersampled, each scene at its
+    // own cube size (256). The room (objects near a mirror in a closed room),
+    // the default scene, two mirror spheres with a box between them on a
+    // textured floor. Each with how far ahead of distance hybrid must be
+    // (measured minus 1), the most of the mirror pixels it may trace
+    // (measured plus 1.5 points), and whether it must beat trace: on the
+    // textured floors at grazing angles the probe shows the texture filtered,
+    // trace samples it once per ray, and the reference averages it.
     // At cube 128 the room measures 36.98 dB (7.9% traced) against trace's
     // 38.05: the probe's texels blur the checker floor that rays resolve.
-    for (path, cube, over_distance, most_traced) in [
-        // Measured: hybrid 38.01 dB (7.2% traced), trace 38.05, distance 25.9.
-        ("scenes/room.toml", 256, 11.0, 0.087),
-        // Measured: hybrid 38.39 dB (1.9% traced), trace 37.79, distance 28.93.
-        ("scenes/two_mirrors.toml", 128, 8.4, 0.034),
+    for (path, over_distance, most_traced, beats_trace) in [
+        // Measured: hybrid 38.01 dB (7.2% traced), trace 38.05, distance 25.96.
+        ("scenes/room.toml", 11.0, 0.087, false),
+        // Measured: hybrid 38.36 dB (5.7% traced), trace 37.45, distance 25.73.
+        ("scenes/default.toml", 11.6, 0.073, true),
+        // Measured: hybrid 38.60 dB (1.7% traced), trace 37.79, distance 28.94.
+        ("scenes/two_mirrors.toml", 8.6, 0.032, true),
     ] {
         let mut scene = supersampled(path);
-        scene.render.cube_size = cube;
+        scene.render.cube_size = 256;
         let device = device();
         let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
         device.check_validation().unwrap();
@@ -183,6 +188,9 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
             hybrid >= trace - 1.0,
             "{path}: hybrid {hybrid} dB against trace {trace} dB"
         );
+        if beats_trace {
+            assert!(hybrid > trace, "{path}: hybrid {hybrid} dB against trace {trace} dB");
+        }
         assert!(
             hybrid >= distance + over_distance,
             "{path}: hybrid {hybrid} dB against distance {distance} dB"
@@ -210,7 +218,9 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // angles (default, two_mirrors), where it shows the texture filtered at
     // its own resolution and trace samples it once per ray: against the
     // reference there hybrid is the closer of the two
-    // (hybrid_comes_within_a_db_of_tracing_inside_the_mirrors).
+    // (hybrid_comes_within_a_db_of_tracing_inside_the_mirrors checks it).
+    // The march's old fault, horizon rays passed as sky, measured 31.82 and
+    // 29.51 dB here on default and two_mirrors: under these bounds.
     for (path, bound, over_distance, most_traced) in [
         ("scenes/room.toml", 43.0, 18.0, 0.094), // measured 45.17, 7.9%; distance 26.14
         ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.52, 6.5%; distance 25.78
@@ -246,61 +256,67 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
 
 #[test]
 fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
-    // A square plate 1 in front of a probe, a wall 2 behind it, both facing
+    // A square plate 1 in front of a probe, a wall behind it, both facing
     // it: in the probe's -Z face each cell whose four texels all see the
     // plate, or all the wall, is smooth; each whose texels see both straddles
     // the plate's outline and is flagged, so that a ray crossing the surface
-    // there traces. Catches a conversion that flags nothing (rays behind the
-    // plate would take the wall's colour) and one that flags by slant or
-    // distance alone.
-    let text = "[camera]\neye = [0.0, 0.0, 1.5]\ntarget = [0.0, 0.0, 0.0]\n\
-                [[object]]\nmesh = \"sphere\"\nscale = 0.05\nmaterial = { kind = \"mirror\" }\n\
-                [[object]]\nmesh = \"plane\"\ntranslate = [0.2, 0.1, -1.0]\nrotate = [90.0, 0.0, 0.0]\nscale = 0.4\n\
-                material = { kind = \"unlit\" }\n\
-                [[object]]\nmesh = \"plane\"\ntranslate = [0.0, 0.0, -3.0]\nrotate = [90.0, 0.0, 0.0]\nscale = 8.0\n\
-                material = { kind = \"unlit\" }\n";
-    let o = RenderOverrides {
-        width: Some(32),
-        height: Some(24),
-        cube_size: Some(64),
-        lookup: Some("hybrid".into()),
-        ..Default::default()
-    };
-    let scene = scene_text("plate.toml", text, &o);
-    let device = device();
-    let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
-    renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
-    let cells = renderer.read_distance_pyramid(0, 0, true).unwrap().unwrap();
-    device.check_validation().unwrap();
-    let side = 64usize;
-    let (m, a, b) = FACE_AXES[5];
-    let (m, a, b) = (DVec3::from(m), DVec3::from(a), DVec3::from(b));
-    let centre = scene.objects[0].bounds.center();
-    // Whether texel (i, j)'s ray meets the plate ([0.2 +- 0.4] x [0.1 +- 0.4] at z = -1).
-    let plate = |i: usize, j: usize| {
-        let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-        let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-        let d = m + a * u + b * v;
-        let p = centre + d * ((-1.0 - centre.z) / d.z);
-        (p.x - 0.2).abs() < 0.4 && (p.y - 0.1).abs() < 0.4
-    };
-    let (mut straddling, mut flagged_wrongly, mut missed) = (0, 0, 0);
-    for j in 0..side - 1 {
-        for i in 0..side - 1 {
-            let seen = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| plate(i + di, j + dj));
-            let mixed = seen.iter().any(|&p| p) && !seen.iter().all(|&p| p);
-            let flagged = cells[5][j * side + i] < 0.0;
-            straddling += usize::from(mixed);
-            missed += usize::from(mixed && !flagged);
-            flagged_wrongly += usize::from(!mixed && flagged);
+    // there traces. With the wall at 3 the outline's jump in inverse depth is
+    // 2/3 of the plate's, at 1.25 it is 0.2: a tolerance past about 6 texel
+    // angles (three times the shipped one) leaves that outline smooth.
+    // Catches a conversion that flags nothing (rays behind the plate would
+    // take the wall's colour) and one that flags by slant or distance alone.
+    for wall in [3.0, 1.25] {
+        let text = format!(
+            "[camera]\neye = [0.0, 0.0, 1.5]\ntarget = [0.0, 0.0, 0.0]\n\
+             [[object]]\nmesh = \"sphere\"\nscale = 0.05\nmaterial = {{ kind = \"mirror\" }}\n\
+             [[object]]\nmesh = \"plane\"\ntranslate = [0.2, 0.1, -1.0]\nrotate = [90.0, 0.0, 0.0]\nscale = 0.4\n\
+             material = {{ kind = \"unlit\" }}\n\
+             [[object]]\nmesh = \"plane\"\ntranslate = [0.0, 0.0, -{wall}]\nrotate = [90.0, 0.0, 0.0]\nscale = 8.0\n\
+             material = {{ kind = \"unlit\" }}\n"
+        );
+        let o = RenderOverrides {
+            width: Some(32),
+            height: Some(24),
+            cube_size: Some(64),
+            lookup: Some("hybrid".into()),
+            ..Default::default()
+        };
+        let scene = scene_text("plate.toml", &text, &o);
+        let device = device();
+        let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+        renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let cells = renderer.read_distance_pyramid(0, 0, true).unwrap().unwrap();
+        device.check_validation().unwrap();
+        let side = 64usize;
+        let (m, a, b) = FACE_AXES[5];
+        let (m, a, b) = (DVec3::from(m), DVec3::from(a), DVec3::from(b));
+        let centre = scene.objects[0].bounds.center();
+        // Whether texel (i, j)'s ray meets the plate ([0.2 +- 0.4] x [0.1 +- 0.4] at z = -1).
+        let plate = |i: usize, j: usize| {
+            let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+            let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+            let d = m + a * u + b * v;
+            let p = centre + d * ((-1.0 - centre.z) / d.z);
+            (p.x - 0.2).abs() < 0.4 && (p.y - 0.1).abs() < 0.4
+        };
+        let (mut straddling, mut flagged_wrongly, mut missed) = (0, 0, 0);
+        for j in 0..side - 1 {
+            for i in 0..side - 1 {
+                let seen = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| plate(i + di, j + dj));
+                let mixed = seen.iter().any(|&p| p) && !seen.iter().all(|&p| p);
+                let flagged = cells[5][j * side + i] < 0.0;
+                straddling += usize::from(mixed);
+                missed += usize::from(mixed && !flagged);
+                flagged_wrongly += usize::from(!mixed && flagged);
+            }
         }
+        eprintln!(
+            "wall at {wall}: {straddling} cells straddle the plate's outline; {missed} not flagged, {flagged_wrongly} flagged off it"
+        );
+        assert!(straddling > 40, "the plate's outline crosses {straddling} cells");
+        assert_eq!(missed, 0, "wall at {wall}: cells across the outline left smooth");
+        assert_eq!(flagged_wrongly, 0, "wall at {wall}: cells on one plane flagged");
     }
-    eprintln!(
-        "{straddling} cells straddle the plate's outline; {missed} not flagged, {flagged_wrongly} flagged off it"
-    );
-    assert!(straddling > 40, "the plate's outline crosses {straddling} cells");
-    assert_eq!(missed, 0, "cells across the outline left smooth");
-    assert_eq!(flagged_wrongly, 0, "cells on one plane flagged");
 }
 
 /// The six walls of a closed room, as (outward axis, the rotation that turns
@@ -378,12 +394,12 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     let (hidden_traced, hidden) = places.hidden;
     assert!(hidden >= 8, "rays behind the box: {hidden}");
     assert!(
-        hidden_traced as f64 >= 0.7 * hidden as f64,
+        hidden_traced + 1 >= hidden,
         "of {hidden} mirror pixels whose rays pass behind the box, only {hidden_traced} traced"
     );
     let (new_near_box, new) = places.newly_traced;
     assert!(
-        new > 0 && new_near_box as f64 >= 0.9 * new as f64,
+        new > 0 && new_near_box as f64 >= 0.95 * new as f64,
         "of {new} pixels the box made traced, only {new_near_box} reflect a ray that passes behind or near it"
     );
     let device = device();
@@ -395,8 +411,7 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // Measured on Mesa 25.0.7: nothing traced in the empty room, 1.19% with
     // the box; hybrid against trace inside the mirror 49.88 dB empty and
     // 42.95 dB with the box (36.90 before the march solved each cell's
-    // patch exactly and flagged silhouettes at the conversion). Mesa 22.3.6
-    // rasterizes the probe a little differently: see the message.
+    // patch exactly and flagged silhouettes at the conversion).
     eprintln!(
         "traced: empty room {empty:.4}, with a box {boxed:.4}; against trace {agree:.2} dB empty, {agree_boxed:.2} dB with the box"
     );
@@ -529,8 +544,8 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
         let cells = renderer.read_distance_pyramid(0, 0, true).unwrap().unwrap();
         device.check_validation().unwrap();
         let side = 32usize;
-        // Each cell whose four texels see one wall, however slanted, is one
-        // smooth surface (a positive sign at the base of the max pyramid).
+        // Each cell whose four texels see one wall (seen at up to about 60
+        // degrees from this off-centre probe) is one smooth surface (a positive sign at the base of the max pyramid).
         let wall_of = |f: usize, i: usize, j: usize| {
             let (m, a, b) = FACE_AXES[f];
             let (m, a, b) = (DVec3::from(m), DVec3::from(a), DVec3::from(b));

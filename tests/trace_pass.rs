@@ -45,7 +45,8 @@ fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place
         let in_place = frame_with(&in_place_scene, Lookup::Hybrid);
         assert_eq!(in_place.lookups.rays, None, "{path}: traced in place, no list");
 
-        // The list: one ray per listed pixel, and its count as reported.
+        // The list, as long as the frame reports; a pixel may list more than
+        // one ray (a farther mirror fragment, then a nearer one).
         assert_eq!(deferred.lookups.rays, Some(rays.len() as u32), "{path}");
         let mut listed: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
         for r in &rays {
@@ -70,17 +71,27 @@ fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place
         // one covered after they listed their ray (the trace pass skips them).
         let covered = listed
             .keys()
-            .filter(|&&(x, y)| LookupCounts::hybrid_why(a[(y * width + x) as usize]).is_none());
-        let covered = covered.count();
+            .filter(|&&(x, y)| LookupCounts::hybrid_why(a[(y * width + x) as usize]).is_none())
+            .count();
         eprintln!(
             "{path}: {flagged} pixels flagged, {} rays listed at {} pixels, {covered} of them covered after",
             rays.len(),
             listed.len()
         );
         assert!(flagged > 0, "{path}: something traces");
-        assert_eq!(listed.len() - covered, flagged, "{path}");
-        // The picture: what tracing in place gives (within 1/255; measured equal).
+        if path == "scenes/room.toml" {
+            // Measured 5: the skip of covered rays runs (and the picture below
+            // shows their pixels untouched by them).
+            assert!(covered > 0, "{path}: no listed ray was covered");
+        }
+        // The picture: what tracing in place gives, bit for bit at the
+        // supersampled size (the same trace_radiance, the same weight).
+        let same = deferred
+            .rgba
+            .iter()
+            .zip(&in_place.rgba)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
         let d = max_difference(&deferred.image(), &in_place.image());
-        assert!(d <= 1, "{path}: {d}/255 apart from tracing in place");
+        assert!(same, "{path}: not the in-place picture ({d}/255 apart at most)");
     }
 }

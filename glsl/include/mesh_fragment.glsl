@@ -190,11 +190,16 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
     int first_layer = int(d.box_min.w) * 6;
     int max_layers = textureSize(distances, 0).z / 2;
     int base = d.params.w;
-    int top = textureQueryLevels(distances) - 1;
-    // Every level up to 1x1: the cap of two levels above the base that the
-    // march once needed (rays meeting the floor near the horizon passed as
-    // sky) was lavapipe's textureSize with a varying level (level_side), not
-    // the bounds.
+    // Cones up to four levels above the base (16x16 texels): wider ones skip
+    // little (their min is whatever is nearest in a sixteenth of a face or
+    // more) and every skip climbs a level and every miss descends one.
+    // Interleaved at 320x240, ssaa 2, cube 128, still probe (median GPU ms
+    // per frame): default 89.0 against 115.6 with every level up to 1x1,
+    // room 104.3 against 141.5; the same pictures. (The march once had to
+    // stop two levels above the base: rays meeting the floor near the
+    // horizon passed as sky. That was lavapipe's textureSize with a varying
+    // level, level_side, not the bounds.)
+    int top = min(textureQueryLevels(distances) - 1, base + 4);
     int level = top;
     float beyond = frame.scene.y * 1.01; // nothing is stored farther from the centre
     int base_side = level_side(base);

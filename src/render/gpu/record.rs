@@ -384,6 +384,27 @@ mod tests {
             scope(Access::Transfer),
             (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ)
         );
+        // The ray list: emptied by a buffer update, appended to atomically by
+        // fragment shaders (reads and writes), read as dispatch arguments.
+        assert_eq!(
+            scope(Access::Clear),
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE)
+        );
+        assert_eq!(
+            scope(Access::FragmentWrite),
+            (
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE
+            )
+        );
+        assert_eq!(
+            scope(Access::Indirect),
+            (
+                vk::PipelineStageFlags::DRAW_INDIRECT,
+                vk::AccessFlags::INDIRECT_COMMAND_READ
+            )
+        );
+        assert!(Access::Clear.writes() && Access::FragmentWrite.writes() && !Access::Indirect.writes());
         // One barrier: the writer's stage and write access on the source
         // side, the reader's on the destination; a read before a write
         // only waits (no access on the source side).

@@ -46,7 +46,8 @@ pub struct RayList {
 }
 
 impl RayList {
-    /// A list for a main pass of `pixels` pixels (each appends at most one).
+    /// A list for a main pass of `pixels` pixels (one ray each; overdraw may
+    /// list more, and a fragment past the end traces its ray in place).
     pub fn new(device: &Arc<Device>, name: &str, pixels: u64) -> Result<RayList> {
         let capacity = pixels.min(MAX_RAYS as u64) as u32;
         let buffer = Buffer::new(
