@@ -5,7 +5,7 @@
 
 mod common;
 
-use cubeflect::render::Renderer;
+use cubeflect::render::{DroppedBarrier, Renderer};
 use cubeflect::scene::RenderOverrides;
 use cubeflect::Error;
 
@@ -18,14 +18,14 @@ fn per_face_hybrid() -> cubeflect::scene::Scene {
     common::load(&common::repo().join("scenes/default.toml"), &overrides)
 }
 
-/// Renders one frame, dropping the per-face distance barrier when `drop_it`;
-/// every validation message the frame and the device's destruction raised.
-fn messages(drop_it: bool) -> Vec<String> {
+/// Renders one frame, dropping the barrier `dropped` names; every validation
+/// message the frame and the device's destruction raised.
+fn messages(dropped: Option<DroppedBarrier>) -> Vec<String> {
     let scene = per_face_hybrid();
     let device = common::device();
     let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
-    if drop_it {
-        renderer.drop_barrier_for_test();
+    if let Some(which) = dropped {
+        renderer.drop_barrier_for_test(which);
     }
     let mut said = match renderer.render(&scene) {
         Ok(_) => Vec::new(),
@@ -39,7 +39,7 @@ fn messages(drop_it: bool) -> Vec<String> {
 
 #[test]
 fn a_dropped_barrier_is_reported_as_a_read_after_write_hazard() {
-    let said = messages(true);
+    let said = messages(Some(DroppedBarrier::Distances));
     assert!(
         said.iter()
             .any(|m| m.contains("SYNC-HAZARD-READ-AFTER-WRITE") && m.contains("probe distances")),
@@ -48,7 +48,20 @@ fn a_dropped_barrier_is_reported_as_a_read_after_write_hazard() {
 }
 
 #[test]
+fn a_trace_pass_without_its_wait_for_the_ray_list_is_reported() {
+    // The trace pass reads the rays (and its group count) the main pass's
+    // fragment shaders appended; without the barrier between them the
+    // layer sees the read race the writes.
+    let said = messages(Some(DroppedBarrier::RayList));
+    assert!(
+        said.iter()
+            .any(|m| m.contains("SYNC-HAZARD-READ-AFTER-WRITE") && m.contains("ray list")),
+        "no hazard on the ray list with its barrier left out: {said:#?}"
+    );
+}
+
+#[test]
 fn with_the_barrier_the_same_frame_is_clean() {
-    let said = messages(false);
+    let said = messages(None);
     assert!(said.is_empty(), "{said:#?}");
 }

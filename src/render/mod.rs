@@ -28,6 +28,7 @@ use gpu::main_pass::MainTarget;
 use gpu::planar::PlanarTargets;
 use gpu::prefilter::Prefilter;
 use gpu::probe::ProbeTargets;
+pub use gpu::record::DroppedBarrier;
 use gpu::record::{Pipelines, Recorder};
 use gpu::sets;
 use gpu::timing::{pass_timings, Stamper};
@@ -66,8 +67,8 @@ pub struct Renderer {
     /// Lookup "hybrid": the trace pass after the main pass (each frame slot
     /// holds its ray list).
     tracer: Option<TracePass>,
-    /// Test only: leave out one derived barrier (`drop_barrier_for_test`).
-    drop_distance_barrier: bool,
+    /// Test only: a derived barrier to leave out (`drop_barrier_for_test`).
+    dropped_barrier: Option<DroppedBarrier>,
     _set_layouts: [DescriptorSetLayout; 2],
     _pool: DescriptorPool,
     slots: Vec<FrameSlot>,
@@ -216,7 +217,7 @@ impl Renderer {
             main,
             pipelines,
             tracer,
-            drop_distance_barrier: false,
+            dropped_barrier: None,
             _set_layouts: set_layouts,
             _pool: pool,
             slots,
@@ -442,7 +443,7 @@ impl Renderer {
             probe_sets: &slot.probe_sets,
             readback: &slot.readback,
             trace: self.tracer.as_ref().zip(slot.rays.as_ref()),
-            drop_distance_barrier: self.drop_distance_barrier,
+            dropped_barrier: self.dropped_barrier,
         }
     }
 
@@ -696,12 +697,11 @@ impl Renderer {
         self.history = None;
     }
 
-    /// Test only: leaves out one barrier (between a per-face probe's distance
-    /// conversion and its next face's pass, lookup "hybrid"), so that a test can
-    /// show that synchronization validation reports the hazard.
+    /// Test only: leaves out one derived barrier (lookup "hybrid"), so that a
+    /// test can show that synchronization validation reports the hazard.
     #[doc(hidden)]
-    pub fn drop_barrier_for_test(&mut self) {
-        self.drop_distance_barrier = true;
+    pub fn drop_barrier_for_test(&mut self, which: DroppedBarrier) {
+        self.dropped_barrier = Some(which);
     }
 
     /// The strategy probes are rendered with (after any fallback).

@@ -118,9 +118,19 @@ pub struct Recorder<'a> {
     pub readback: &'a Buffer,
     /// Lookup "hybrid": the trace pass and the frame's ray list.
     pub trace: Option<(&'a TracePass, &'a RayList)>,
-    /// Test only: leave out the barrier a per-face probe pass needs after the
-    /// conversion of the face before (`Renderer::drop_barrier_for_test`).
-    pub drop_distance_barrier: bool,
+    /// Test only: a derived barrier to leave out (`Renderer::drop_barrier_for_test`).
+    pub dropped_barrier: Option<DroppedBarrier>,
+}
+
+/// A derived barrier a test leaves out, to show that synchronization
+/// validation reports the hazard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DroppedBarrier {
+    /// A per-face probe pass's wait for the conversion of the face before
+    /// (it samples the distances that conversion wrote).
+    Distances,
+    /// The trace pass's wait for the rays the main pass appended.
+    RayList,
 }
 
 impl Recorder<'_> {
@@ -228,13 +238,17 @@ impl Recorder<'_> {
 
     /// One global barrier for every dependency of `pass` nothing else meets.
     fn barrier(&self, cmd: &Cmd<'_>, pass: &Pass) {
-        // Test only: a per-face pass forgets that it samples the distances
-        // the previous face's conversion wrote.
-        let dropped = |d: &Dependency| {
-            self.drop_distance_barrier
-                && matches!(pass.op, Op::Probe { face: Some(_), .. })
-                && (d.resource, d.from_access, d.to_access)
-                    == (Resource::Distances, Access::ComputeWrite, Access::Fragment)
+        // Test only: a pass forgets one thing it waits for.
+        let dropped = |d: &Dependency| match self.dropped_barrier {
+            Some(DroppedBarrier::Distances) => {
+                matches!(pass.op, Op::Probe { face: Some(_), .. })
+                    && (d.resource, d.from_access, d.to_access)
+                        == (Resource::Distances, Access::ComputeWrite, Access::Fragment)
+            }
+            Some(DroppedBarrier::RayList) => {
+                pass.op == Op::Trace && (d.resource, d.from_access) == (Resource::Rays, Access::FragmentWrite)
+            }
+            None => false,
         };
         let mut needed = pass
             .after
