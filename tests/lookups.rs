@@ -288,14 +288,10 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
         let cells = renderer.read_distance_pyramid(0, 0, true).unwrap().unwrap();
         device.check_validation().unwrap();
         let side = 64usize;
-        let (m, a, b) = FACE_AXES[5];
-        let (m, a, b) = (DVec3::from(m), DVec3::from(a), DVec3::from(b));
         let centre = scene.objects[0].bounds.center();
         // Whether texel (i, j)'s ray meets the plate ([0.2 +- 0.4] x [0.1 +- 0.4] at z = -1).
         let plate = |i: usize, j: usize| {
-            let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-            let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-            let d = m + a * u + b * v;
+            let d = texel_ray(5, (i, j), side);
             let p = centre + d * ((-1.0 - centre.z) / d.z);
             (p.x - 0.2).abs() < 0.4 && (p.y - 0.1).abs() < 0.4
         };
@@ -503,6 +499,29 @@ const FACE_AXES: [([f64; 3], [f64; 3], [f64; 3]); 6] = [
     ([0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
 ];
 
+/// The (unnormalised) direction through the centre of texel (i, j) of face
+/// `face` of a cube of `side` texels: M + u A + v B (FACE_AXES).
+fn texel_ray(face: usize, (i, j): (usize, usize), side: usize) -> DVec3 {
+    let (m, a, b) = FACE_AXES[face];
+    let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+    let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
+    DVec3::from(m) + DVec3::from(a) * u + DVec3::from(b) * v
+}
+
+/// Where the ray c + t d first meets a wall of the cube x, y, z = +-s that
+/// holds c: (t, the wall as 2 axis + whether the positive side).
+fn first_wall(c: DVec3, d: DVec3, s: f64) -> (f64, usize) {
+    (0..3)
+        .filter(|&k| d[k] != 0.0)
+        .map(|k| {
+            (
+                ((if d[k] > 0.0 { s } else { -s }) - c[k]) / d[k],
+                2 * k + usize::from(d[k] > 0.0),
+            )
+        })
+        .fold((f64::INFINITY, 0), |x, y| if y.0 < x.0 { y } else { x })
+}
+
 #[test]
 fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
     // A probe off the centre of a closed cube of half size s: every texel of
@@ -546,23 +565,7 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
         let side = 32usize;
         // Each cell whose four texels see one wall (seen at up to about 60
         // degrees from this off-centre probe) is one smooth surface (a positive sign at the base of the max pyramid).
-        let wall_of = |f: usize, i: usize, j: usize| {
-            let (m, a, b) = FACE_AXES[f];
-            let (m, a, b) = (DVec3::from(m), DVec3::from(a), DVec3::from(b));
-            let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-            let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-            let d = m + a * u + b * v;
-            (0..3)
-                .filter(|&k| d[k] != 0.0)
-                .map(|k| {
-                    (
-                        ((if d[k] > 0.0 { s } else { -s }) - c[k]) / d[k],
-                        2 * k + usize::from(d[k] > 0.0),
-                    )
-                })
-                .fold((f64::INFINITY, 0), |x, y| if y.0 < x.0 { y } else { x })
-                .1
-        };
+        let wall_of = |f: usize, i: usize, j: usize| first_wall(c, texel_ray(f, (i, j), side), s).1;
         let mut one_wall = 0;
         for (f, cells) in cells.iter().enumerate() {
             for j in 0..side - 1 {
@@ -584,18 +587,12 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
         }
         assert!(one_wall > 5000, "{one_wall} cells on one wall");
         let mut worst: f64 = 0.0;
-        for (f, (m, a, b)) in FACE_AXES.iter().enumerate() {
-            let (m, a, b) = (DVec3::from(*m), DVec3::from(*a), DVec3::from(*b));
+        for f in 0..6 {
             for j in 0..side {
                 for i in 0..side {
-                    let u = (i as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-                    let v = (j as f64 + 0.5) / side as f64 * 2.0 - 1.0;
-                    let d = m + a * u + b * v;
+                    let d = texel_ray(f, (i, j), side);
                     // The first wall: the smallest positive crossing of x, y or z = +-s.
-                    let t = (0..3)
-                        .filter(|&k| d[k] != 0.0)
-                        .map(|k| ((if d[k] > 0.0 { s } else { -s }) - c[k]) / d[k])
-                        .fold(f64::INFINITY, f64::min);
+                    let (t, _) = first_wall(c, d, s);
                     let want = t * d.length();
                     let got = faces[f][j * side + i] as f64;
                     worst = worst.max((got - want).abs() / want);

@@ -493,10 +493,11 @@ void main() {
             vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
             c = albedo * reflection(d, v_position, n, r);
         } else {
-            c = mirror_reflectance(m, cos_v) * reflection(d, v_position, n, r);
+            vec3 weight = mirror_reflectance(m, cos_v);
+            c = weight * reflection(d, v_position, n, r);
 #if defined(DEFER_TRACE)
             if (g_defer) {
-                c = defer_ray(mirror_reflectance(m, cos_v));
+                c = defer_ray(weight);
             }
 #endif
         }
