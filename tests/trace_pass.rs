@@ -95,3 +95,21 @@ fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place
         assert!(same, "{path}: not the in-place picture ({d}/255 apart at most)");
     }
 }
+
+#[test]
+fn each_frame_empties_the_list_before_its_main_pass_fills_it() {
+    // A still scene rendered frame after frame by one renderer (both frame
+    // slots, each twice): every frame lists the rays of its own main pass
+    // only. A list that was not emptied would grow frame by frame while the
+    // pictures stayed right (old rays fail the trace pass's check).
+    let scene = hybrid("scenes/default.toml", 1);
+    let device = device();
+    let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
+    let counts: Vec<Option<u32>> = (0..4)
+        .map(|_| renderer.render(&scene).unwrap_or_else(|e| panic!("{e}")).lookups.rays)
+        .collect();
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    let first = counts[0].expect("hybrid lists its rays");
+    assert!(first > 0, "the default scene lists rays");
+    assert!(counts.iter().all(|&c| c == Some(first)), "rays per frame: {counts:?}");
+}
