@@ -45,6 +45,8 @@ pub struct BenchOptions {
     pub roughness: Vec<f64>,
     /// Also time every setting with every skip off (`--no-skip`).
     pub no_skip: bool,
+    /// Also time every setting at full detail (`--no-lod`).
+    pub no_lod: bool,
     pub validation: bool,
 }
 
@@ -122,7 +124,11 @@ pub struct BenchRow {
     pub ssaa: u32,
     /// Rendered with every skip off.
     pub no_skip: bool,
+    /// Rendered with every mesh at full detail.
+    pub no_lod: bool,
     pub gpu_ms: Spread,
+    /// The triangles the last timed frame drew, every pass's.
+    pub triangles: u64,
     pub cpu_ms: Spread,
     /// Probe faces per frame and the GPU time of one, on average.
     pub faces: usize,
@@ -187,19 +193,41 @@ struct Setting {
     last: Option<crate::render::Frame>,
 }
 
-/// The settings of the sweep for one scene: (strategy, lookup, cube size, no_skip).
-fn sweep(opts: &BenchOptions) -> Vec<(Strategy, Lookup, u32, bool)> {
+/// One setting of the sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Key {
+    strategy: Strategy,
+    lookup: Lookup,
+    /// 0 for lookup "trace".
+    size: u32,
+    no_skip: bool,
+    no_lod: bool,
+}
+
+/// The settings of the sweep for one scene.
+fn sweep(opts: &BenchOptions) -> Vec<Key> {
     let mut settings = Vec::new();
-    let skips: &[bool] = if opts.no_skip { &[false, true] } else { &[false] };
-    for &no_skip in skips {
-        for &lookup in &opts.lookups {
-            if lookup == Lookup::Trace {
-                settings.push((Strategy::Multiview, lookup, 0, no_skip));
-                continue;
-            }
-            for &strategy in &opts.strategies {
-                for &size in &opts.cube_sizes {
-                    settings.push((strategy, lookup, size, no_skip));
+    let both = |on: bool| if on { vec![false, true] } else { vec![false] };
+    for no_lod in both(opts.no_lod) {
+        for no_skip in both(opts.no_skip) {
+            for &lookup in &opts.lookups {
+                let key = |strategy, size| Key {
+                    strategy,
+                    lookup,
+                    size,
+                    no_skip,
+                    no_lod,
+                };
+                if lookup == Lookup::Trace {
+                    // Trace draws only the main view: LOD changes it little,
+                    // but it is timed both ways like the rest.
+                    settings.push(key(Strategy::Multiview, 0));
+                    continue;
+                }
+                for &strategy in &opts.strategies {
+                    for &size in &opts.cube_sizes {
+                        settings.push(key(strategy, size));
+                    }
                 }
             }
         }
@@ -293,7 +321,14 @@ fn time_settings(
 ) -> Result<Vec<BenchRow>> {
     let mut settings = Vec::new();
     let mut keys = Vec::new();
-    for (strategy, lookup, size, no_skip) in sweep(opts) {
+    for key in sweep(opts) {
+        let Key {
+            strategy,
+            lookup,
+            size,
+            no_skip,
+            no_lod,
+        } = key;
         // Trace renders no probe: no strategy to refuse.
         if lookup != Lookup::Trace && strategy_unsupported(&device.info, strategy).is_some() {
             continue;
@@ -315,16 +350,18 @@ fn time_settings(
         s.render.cube_size = size.max(1);
         s.render.cube_auto = false;
         s.render.no_skip = no_skip;
+        s.render.no_lod = no_lod;
         progress(&format!(
-            "{}: {} {} cube {size} bounces {}{}",
+            "{}: {} {} cube {size} bounces {}{}{}",
             scene.path.display(),
             strategy.name(),
             lookup.name(),
             s.render.bounces,
-            if no_skip { " (no skip)" } else { "" }
+            if no_skip { " (no skip)" } else { "" },
+            if no_lod { " (no lod)" } else { "" }
         ));
         let renderer = Renderer::new(device, &s)?;
-        keys.push((strategy, lookup, size, no_skip));
+        keys.push(key);
         settings.push(Setting {
             scene: s,
             renderer,
@@ -357,8 +394,15 @@ fn time_settings(
     let reference_png = reference.image.to_srgb8();
     let mask = reference.mirror_mask();
     let mut rows = Vec::new();
-    for (s, (strategy, lookup, size, no_skip)) in settings.into_iter().zip(keys) {
+    for (s, key) in settings.into_iter().zip(keys) {
         let frame = s.last.expect("at least one frame per setting");
+        let triangles = frame
+            .timing
+            .passes
+            .iter()
+            .filter(|p| p.kind != PassKind::Round)
+            .map(|p| p.triangles)
+            .sum();
         let image = frame.image().to_srgb8();
         let whole = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
         // No mirror pixel (mirrors out of view): no in-mirror error.
@@ -369,13 +413,15 @@ fn time_settings(
         };
         rows.push(BenchRow {
             scene: String::new(),
-            strategy,
-            lookup,
-            cube_size: size,
+            strategy: key.strategy,
+            lookup: key.lookup,
+            cube_size: key.size,
             bounces: s.scene.render.bounces,
             ssaa: s.scene.render.ssaa,
-            no_skip,
+            no_skip: key.no_skip,
+            no_lod: key.no_lod,
             gpu_ms: Spread::of(s.gpu),
+            triangles,
             cpu_ms: Spread::of(s.cpu),
             faces: frame.faces_rendered,
             face_gpu_ms: (!s.per_face.is_empty()).then(|| Spread::of(s.per_face).median),
@@ -419,11 +465,12 @@ pub fn mark_overlaps(rows: &mut [BenchRow], first: usize) {
 
 impl BenchRow {
     fn label(&self) -> String {
+        let lod = if self.no_lod { " no-lod" } else { "" };
         if self.lookup == Lookup::Trace {
-            "trace".to_string()
+            format!("trace{lod}")
         } else {
             format!(
-                "{} {} {}{}",
+                "{} {} {}{}{lod}",
                 self.lookup.name(),
                 self.strategy.name(),
                 self.cube_size,
@@ -445,7 +492,7 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15}  pareto  overlaps",
+            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15}  pareto  overlaps",
             "#",
             "scene",
             "strategy",
@@ -454,6 +501,8 @@ impl BenchReport {
             "b",
             "ssaa",
             "skip",
+            "lod",
+            "triangles",
             "gpu ms min / median / max",
             "faces",
             "ms/face",
@@ -469,7 +518,7 @@ impl BenchReport {
                 |f: fn(&Metrics) -> f64| r.error.mirror.as_ref().map_or("-".into(), |m| format!("{:.3}", f(m)));
             let _ = writeln!(
                 s,
-                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7} {:>15}  {:<6}  {}",
+                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7} {:>15}  {:<6}  {}",
                 i,
                 r.scene,
                 if r.lookup == Lookup::Trace { "-" } else { r.strategy.name() },
@@ -478,6 +527,8 @@ impl BenchReport {
                 r.bounces,
                 r.ssaa,
                 if r.no_skip { "off" } else { "on" },
+                if r.no_lod { "off" } else { "on" },
+                r.triangles,
                 format!("{:.2} / {:.2} / {:.2}", r.gpu_ms.min, r.gpu_ms.median, r.gpu_ms.max),
                 r.faces,
                 r.face_gpu_ms.map_or("-".to_string(), |f| format!("{f:.4}")),
@@ -519,6 +570,8 @@ impl BenchReport {
                 "bounces": r.bounces,
                 "ssaa": r.ssaa,
                 "no_skip": r.no_skip,
+                "no_lod": r.no_lod,
+                "triangles": r.triangles,
                 "gpu_ms": r.gpu_ms.to_json(),
                 "cpu_ms": r.cpu_ms.to_json(),
                 "faces": r.faces,
@@ -767,6 +820,8 @@ mod tests {
             bounces: 1,
             ssaa: 4,
             no_skip: false,
+            no_lod: false,
+            triangles: 0,
             gpu_ms: Spread {
                 min: gpu * 0.9,
                 median: gpu,

@@ -79,6 +79,10 @@ struct SceneArgs {
     /// pass itself instead of in a trace pass of their own.
     #[arg(long)]
     trace_in_place: bool,
+    /// Draw every mesh at full detail: no coarser level for objects whose
+    /// detail a texel (a pixel) cannot show.
+    #[arg(long)]
+    no_lod: bool,
     /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
     /// (also CUBEFLECT_VALIDATE=1).
     #[arg(long)]
@@ -120,6 +124,7 @@ impl SceneArgs {
                 planar_scale: self.planar_scale,
                 no_skip: self.no_skip,
                 trace_in_place: self.trace_in_place,
+                no_lod: self.no_lod,
             },
             validation: validation(self.validate),
             time: self.time,
@@ -252,6 +257,10 @@ struct BenchArgs {
     /// Also time every setting with every skip off: what skipping buys.
     #[arg(long)]
     no_skip: bool,
+    /// Also time every setting with every mesh at full detail: what levels
+    /// of detail buy.
+    #[arg(long)]
+    no_lod: bool,
     #[arg(long)]
     validate: bool,
 }
@@ -497,6 +506,7 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         bounces: a.bounces,
         roughness: a.roughness,
         no_skip: a.no_skip,
+        no_lod: a.no_lod,
         validation: validation(a.validate),
     };
     let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;

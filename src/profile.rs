@@ -38,6 +38,18 @@ pub struct FrameProfile {
     pub finish_ms: f64,
 }
 
+impl FrameProfile {
+    /// The triangles the frame drew: its passes', not counting the rounds
+    /// that hold them twice.
+    pub fn triangles(&self) -> u64 {
+        self.passes
+            .iter()
+            .filter(|p| p.kind != PassKind::Round)
+            .map(|p| p.triangles)
+            .sum()
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct ProfileReport {
     pub device: String,
@@ -110,14 +122,19 @@ fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
 }
 
 impl ProfileReport {
-    /// Passes by name in first-seen order, with every frame's time for them.
-    fn by_pass(&self) -> Vec<(String, PassKind, Vec<f64>)> {
-        let mut rows: Vec<(String, PassKind, Vec<f64>)> = Vec::new();
+    /// Passes by name in first-seen order, with every frame's time and
+    /// triangles for them.
+    fn by_pass(&self) -> Vec<(String, PassKind, Vec<f64>, Vec<f64>)> {
+        let mut rows: Vec<(String, PassKind, Vec<f64>, Vec<f64>)> = Vec::new();
         for f in &self.frames {
             for p in &f.passes {
+                let triangles = p.triangles as f64;
                 match rows.iter_mut().find(|r| r.0 == p.name) {
-                    Some(r) => r.2.push(p.gpu_ms),
-                    None => rows.push((p.name.clone(), p.kind, vec![p.gpu_ms])),
+                    Some(r) => {
+                        r.2.push(p.gpu_ms);
+                        r.3.push(triangles);
+                    }
+                    None => rows.push((p.name.clone(), p.kind, vec![p.gpu_ms], vec![triangles])),
                 }
             }
         }
@@ -141,12 +158,17 @@ impl ProfileReport {
         }
         let _ = writeln!(
             s,
-            "{:<44} {:>6} {:>10} {:>10} {:>10}",
-            "pass", "kind", "median ms", "min ms", "max ms"
+            "{:<44} {:>6} {:>10} {:>10} {:>10} {:>12}",
+            "pass", "kind", "median ms", "min ms", "max ms", "triangles"
         );
-        for (name, kind, times) in self.by_pass() {
+        for (name, kind, times, triangles) in self.by_pass() {
             let (med, min, max) = spread(times);
-            let _ = writeln!(s, "{name:<44} {:>6} {med:>10.3} {min:>10.3} {max:>10.3}", kind.name());
+            let (tri, _, _) = spread(triangles);
+            let _ = writeln!(
+                s,
+                "{name:<44} {:>6} {med:>10.3} {min:>10.3} {max:>10.3} {tri:>12}",
+                kind.name()
+            );
         }
         let rows: [(&str, Vec<f64>); 4] = [
             ("frame GPU", self.frames.iter().filter_map(|f| f.gpu_ms).collect()),
@@ -163,13 +185,13 @@ impl ProfileReport {
         }
         let _ = writeln!(
             s,
-            "frame  time   GPU ms  probes r/s  faces r/s   draws issued/culled  mirror px traced/all  rays"
+            "frame  time   GPU ms  probes r/s  faces r/s   draws issued/culled  mirror px traced/all  rays  triangles"
         );
         for f in &self.frames {
             let w = &f.work;
             let _ = writeln!(
                 s,
-                "{:>5} {:>6.3} {:>8} {:>5}/{:<5} {:>5}/{:<5} {:>8}/{:<8} {:>9}/{:<9} {:>6}",
+                "{:>5} {:>6.3} {:>8} {:>5}/{:<5} {:>5}/{:<5} {:>8}/{:<8} {:>9}/{:<9} {:>6} {:>10}",
                 f.index,
                 f.time,
                 f.gpu_ms.map_or("-".into(), |g| format!("{g:.3}")),
@@ -182,6 +204,7 @@ impl ProfileReport {
                 f.lookups.traced_pixels,
                 f.lookups.mirror_pixels,
                 f.lookups.rays.map_or("-".into(), |r| r.to_string()),
+                f.triangles(),
             );
         }
         s
@@ -209,9 +232,10 @@ impl ProfileReport {
                                       "traced_why": {"behind": f.lookups.traced_why[0], "silhouette": f.lookups.traced_why[1],
                                                      "steps": f.lookups.traced_why[2], "mirror": f.lookups.traced_why[3]}},
                     "rays": f.lookups.rays,
+                    "triangles": f.triangles(),
                     "passes": f.passes.iter().map(|p| json!({
                         "name": p.name, "kind": p.kind.name(), "gpu_ms": p.gpu_ms,
-                        "start_ms": p.start_ms,
+                        "start_ms": p.start_ms, "triangles": p.triangles,
                     })).collect::<Vec<_>>(),
                 })
             })

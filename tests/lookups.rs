@@ -222,10 +222,12 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // The march's old fault, horizon rays passed as sky, measured 31.82 and
     // 29.51 dB here on default and two_mirrors: under these bounds.
     for (path, bound, over_distance, most_traced) in [
-        ("scenes/room.toml", 43.0, 18.0, 0.094), // measured 45.17, 7.9%; distance 26.14
-        ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.52, 6.5%; distance 25.78
+        // With levels of detail in the probes (trace's rays meet the full
+        // meshes): room 44.41 (45.17 without), facing_mirrors 60.57 (62.39).
+        ("scenes/room.toml", 42.4, 17.3, 0.094), // measured 44.41, 7.9%; distance 26.15
+        ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.52, 6.5%; distance 25.83
         ("scenes/two_mirrors.toml", 38.8, 10.7, 0.034), // measured 40.85, 1.9%; distance 29.09
-        ("scenes/facing_mirrors.toml", 60.4, 29.5, 0.083), // measured 62.39, 6.8%; distance 31.89
+        ("scenes/facing_mirrors.toml", 58.5, 27.6, 0.083), // measured 60.57, 6.8%; distance 31.91
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);

@@ -100,7 +100,14 @@ const STRADDLING: &str = r#"
 
 #[test]
 fn nothing_behind_the_mirror_leaks_into_the_planar_probe() {
-    let scene = scene_text("straddling.toml", STRADDLING, &small());
+    // Full detail: trace tests the rays against the full mesh, and a level
+    // of detail moves the ball's silhouette by up to a quarter pixel in the
+    // planar probe (43.20 dB with it), which is not what this test is about.
+    let o = RenderOverrides {
+        no_lod: true,
+        ..small()
+    };
+    let scene = scene_text("straddling.toml", STRADDLING, &o);
     let plan = cubeflect::render::plan::FramePlan::new(&scene);
     assert!(plan.probes[0].planar.is_some(), "the floor mirror gets a planar probe");
     let (planar, _) = shade(&scene, Lookup::Infinite);

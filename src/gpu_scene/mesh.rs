@@ -20,8 +20,9 @@ pub struct MeshRange {
 pub struct GpuMeshes {
     pub vertices: Buffer,
     pub indices: Buffer,
-    /// In `Scene::meshes` order.
-    pub ranges: Vec<MeshRange>,
+    /// In `Scene::meshes` order, each mesh's levels of detail finest first
+    /// (level 0 the mesh itself).
+    pub ranges: Vec<Vec<MeshRange>>,
 }
 
 /// The bytes of one vertex in the vertex buffer.
@@ -46,18 +47,30 @@ pub fn vertex_attributes() -> [(u32, vk::Format, u32); 3] {
 }
 
 impl GpuMeshes {
+    /// Where level `lod` of mesh `mesh` lies (its coarsest for any beyond).
+    pub fn range(&self, mesh: usize, lod: u8) -> MeshRange {
+        let levels = &self.ranges[mesh];
+        levels[(lod as usize).min(levels.len() - 1)]
+    }
+
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<GpuMeshes> {
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
         let mut ranges = Vec::new();
         for m in &scene.meshes {
-            ranges.push(MeshRange {
-                first_index: indices.len() as u32,
-                index_count: m.indices.len() as u32,
-                vertex_offset: vertices.len() as i32,
-            });
-            vertices.extend_from_slice(&m.vertices);
-            indices.extend_from_slice(&m.indices);
+            let levels =
+                std::iter::once((&m.vertices, &m.indices)).chain(m.lods.iter().map(|l| (&l.vertices, &l.indices)));
+            let mut mesh_ranges = Vec::with_capacity(m.lods.len() + 1);
+            for (level_vertices, level_indices) in levels {
+                mesh_ranges.push(MeshRange {
+                    first_index: indices.len() as u32,
+                    index_count: level_indices.len() as u32,
+                    vertex_offset: vertices.len() as i32,
+                });
+                vertices.extend_from_slice(level_vertices);
+                indices.extend_from_slice(level_indices);
+            }
+            ranges.push(mesh_ranges);
         }
         let vertex_bytes: &[u8] = bytemuck::cast_slice(&vertices);
         let index_bytes: &[u8] = bytemuck::cast_slice(&indices);

@@ -458,9 +458,9 @@ impl Renderer {
         let name = format!("round {}", list.rounds[k].number);
         let start = stamper.last();
         cmd.begin_label(&name);
-        recorder.record(cmd, list.round(k), stamper);
+        let triangles = recorder.record(cmd, list.round(k), stamper);
         cmd.end_label();
-        stamper.pass(cmd, name, PassKind::Round, start);
+        stamper.pass(cmd, name, PassKind::Round, start, triangles);
     }
 
     /// Every round and the main pass in one submission, timed by timestamps.

@@ -9,6 +9,11 @@ use std::path::{Path, PathBuf};
 
 /// The shortest animation period accepted, in seconds.
 const MIN_PERIOD: f64 = 1e-6;
+/// The built-in sphere's segments around at level 0 (half as many rings):
+/// it lies within about 6e-4 of its radius of the true sphere, a quarter
+/// pixel where it fills some 800 pixels across. Its coarser levels
+/// (src/scene/lod.rs) take 1/sqrt(2) of the segments each, down to 8.
+pub const SPHERE_SEGMENTS: u32 = 128;
 
 pub(super) struct Builder<'a> {
     pub(super) loc: Locator<'a>,
@@ -325,6 +330,7 @@ impl Builder<'_> {
             planar_scale,
             no_skip: o.no_skip,
             trace_in_place: o.trace_in_place,
+            no_lod: o.no_lod,
             origin,
         })
     }
@@ -827,7 +833,11 @@ impl Builder<'_> {
             return Ok(i);
         }
         let mesh = match key.as_str() {
-            "sphere" => Mesh::sphere(128, 64),
+            "sphere" => {
+                let mut m = Mesh::sphere(SPHERE_SEGMENTS, SPHERE_SEGMENTS / 2);
+                m.lods = lod::sphere_levels(SPHERE_SEGMENTS, SPHERE_SEGMENTS / 2, 8);
+                m
+            }
             "cube" => Mesh::cube(),
             "plane" => Mesh::plane(),
             path if path.to_ascii_lowercase().ends_with(".obj") => {
@@ -842,7 +852,10 @@ impl Builder<'_> {
                         .loc
                         .at(m.span(), format!("mesh file not found: {}", full.display())));
                 }
-                Mesh::load_obj(&full).map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?
+                let mut mesh =
+                    Mesh::load_obj(&full).map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?;
+                mesh.lods = mesh.simplified_levels();
+                mesh
             }
             other => {
                 return Err(self.loc.at(

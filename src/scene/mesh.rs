@@ -6,7 +6,7 @@ use std::f32::consts::PI;
 use std::path::Path;
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Vertex {
     pub position: [f32; 3],
     pub normal: [f32; 3],
@@ -67,6 +67,19 @@ pub struct Mesh {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
     pub bounds: Aabb,
+    /// Coarser levels of detail, finest first (src/scene/lod.rs); none for
+    /// the cube and the plane, which are exact as they are.
+    pub lods: Vec<LodLevel>,
+}
+
+/// One coarser level of detail of a mesh (src/scene/lod.rs builds them):
+/// its own vertices (only those it uses) and triangles.
+#[derive(Debug, Clone)]
+pub struct LodLevel {
+    pub vertices: Vec<Vertex>,
+    pub indices: Vec<u32>,
+    /// How far its surface may lie from level 0's, in mesh units.
+    pub error: f64,
 }
 
 /// How far (relative to a mesh's bounding diagonal) a vertex may lie off its
@@ -122,6 +135,7 @@ impl Mesh {
             vertices,
             indices,
             bounds: Aabb { min, max },
+            lods: Vec::new(),
         }
     }
 

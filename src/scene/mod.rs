@@ -6,6 +6,7 @@ mod build;
 pub mod env;
 mod error;
 mod file;
+pub mod lod;
 mod mesh;
 mod settings;
 mod texture;

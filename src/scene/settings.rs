@@ -108,6 +108,9 @@ pub struct RenderSettings {
     /// pass (`--trace-in-place`) instead of in the trace pass: the picture
     /// the trace pass is checked against.
     pub trace_in_place: bool,
+    /// Draw every mesh at full detail (`--no-lod`): the picture levels of
+    /// detail are checked against.
+    pub no_lod: bool,
     pub origin: RenderOrigins,
 }
 
@@ -127,6 +130,7 @@ pub struct RenderOverrides {
     pub planar_scale: Option<f64>,
     pub no_skip: bool,
     pub trace_in_place: bool,
+    pub no_lod: bool,
 }
 
 /// The largest `planar_scale`: a planar probe four times the output's side.

@@ -42,6 +42,8 @@ pub struct DrawCall {
     pub draw_index: u32,
     pub mesh: usize,
     pub faces: u8,
+    /// The mesh's level of detail (`Draw::lod`).
+    pub lod: u8,
 }
 
 /// Everything the rasterizer's shaders read for one frame. View 0 is the main
@@ -177,6 +179,7 @@ impl FrameData {
                 draw_index: self.draws.len() as u32,
                 mesh: o.mesh,
                 faces: d.faces,
+                lod: d.lod,
             });
             self.draws.push(GpuDraw {
                 object_to_world: relative.as_mat4(),

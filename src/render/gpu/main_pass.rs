@@ -125,7 +125,14 @@ impl MainTarget {
     /// Records the main view, and with `copy` the copy of its colour into
     /// `readback` (`Op::Main`: one pass, sky, meshes and the copy; with a
     /// trace pass after it, the trace pass copies).
-    pub fn record(&self, cmd: &Cmd<'_>, data: &FrameData, inputs: &ViewInputs<'_>, (readback, copy): (&Buffer, bool)) {
+    /// Returns the triangles drawn.
+    pub fn record(
+        &self,
+        cmd: &Cmd<'_>,
+        data: &FrameData,
+        inputs: &ViewInputs<'_>,
+        (readback, copy): (&Buffer, bool),
+    ) -> u64 {
         let target = ViewTarget {
             name: "main",
             render_pass: &self.render_pass,
@@ -134,13 +141,14 @@ impl MainTarget {
             area: None,
         };
         let calls: Vec<_> = data.main_calls.iter().map(|&c| (c, 0..1)).collect();
-        record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE);
+        let triangles = record_view(cmd, &target, inputs, MAIN_VIEW, &calls, &SKY_ONCE);
         // The render pass left the colour in TRANSFER_SRC_OPTIMAL (or, sampled,
         // SHADER_READ_ONLY_OPTIMAL), its writes made visible to transfers and
         // fragment shaders by the pass's outgoing dependency.
         if copy {
             self.copy(cmd, readback);
         }
+        triangles
     }
 
     /// The colour copied into `readback` for the host (nothing when sampled).

@@ -100,8 +100,8 @@ impl PlanarTargets {
         calls: &[DrawCall],
         inputs: &ViewInputs<'_>,
         name: &str,
-    ) {
-        let Some(images) = &self.images else { return };
+    ) -> u64 {
+        let Some(images) = &self.images else { return 0 };
         let target = ViewTarget {
             name,
             render_pass: &self.render_pass,
@@ -120,7 +120,7 @@ impl PlanarTargets {
             }),
         };
         let calls: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
-        record_view(cmd, &target, inputs, view, &calls, &SKY_ONCE);
+        record_view(cmd, &target, inputs, view, &calls, &SKY_ONCE)
     }
 }
 

@@ -255,8 +255,8 @@ impl ProbeTargets {
         (first_view, calls): (u32, &[DrawCall]),
         inputs: &ViewInputs<'_>,
         name: &str,
-    ) {
-        let Some(array) = &self.array else { return };
+    ) -> u64 {
+        let Some(array) = &self.array else { return 0 };
         let key = self.key(faces);
         let Some(framebuffers) = array.framebuffers.get(&(key, level)) else {
             panic!("probe faces {faces:06b} at level {level} recorded before `ensure` made them");
@@ -278,7 +278,7 @@ impl ProbeTargets {
                 flip_y: false,
                 area: None,
             };
-            record_view(cmd, &target, inputs, first, calls, sky);
+            record_view(cmd, &target, inputs, first, calls, sky)
         };
         match (self.strategy, face) {
             (Strategy::PerFace, Some(face)) => {
@@ -288,7 +288,7 @@ impl ProbeTargets {
                     .filter(|c| c.faces & face.bit() != 0)
                     .map(|&c| (c, 0..1))
                     .collect();
-                view(&fbs[f as usize], render_pass, first_view + f, &drawn, &SKY_ONCE);
+                view(&fbs[f as usize], render_pass, first_view + f, &drawn, &SKY_ONCE)
             }
             // The vertex shader adds the face to the view index (gl_ViewIndex,
             // the face's bit in the view mask); every face of the pass sees the
@@ -296,7 +296,8 @@ impl ProbeTargets {
             // whose view mask holds just those (`inputs` carries its pipelines).
             (Strategy::Multiview, _) => {
                 let all: Vec<_> = calls.iter().map(|&c| (c, 0..1)).collect();
-                view(&fbs[0], render_pass, first_view, &all, &SKY_ONCE);
+                // Each view of the mask rasterizes every call.
+                view(&fbs[0], render_pass, first_view, &all, &SKY_ONCE) * faces.count_ones() as u64
             }
             // One instance per face an object meets (gl_InstanceIndex is the
             // face): a draw per run of consecutive faces.
@@ -305,7 +306,7 @@ impl ProbeTargets {
                     .iter()
                     .flat_map(|&c| face_runs(c.faces).into_iter().map(move |r| (c, r)))
                     .collect();
-                view(&fbs[0], render_pass, first_view, &runs, &face_runs(faces));
+                view(&fbs[0], render_pass, first_view, &runs, &face_runs(faces))
             }
             (Strategy::PerFace, None) => panic!("a per-face probe pass names its face"),
         }

@@ -136,18 +136,23 @@ pub enum DroppedBarrier {
 impl Recorder<'_> {
     /// Records `passes` in order, each after its barrier and, when timed,
     /// followed by a stamp named after it.
-    pub fn record(&self, cmd: &Cmd<'_>, passes: &[Pass], stamper: &Stamper<'_>) {
+    /// Returns the triangles they drew.
+    pub fn record(&self, cmd: &Cmd<'_>, passes: &[Pass], stamper: &Stamper<'_>) -> u64 {
+        let mut all = 0;
         for pass in passes {
             self.barrier(cmd, pass);
             let start = stamper.last();
-            self.record_pass(cmd, pass);
+            let triangles = self.record_pass(cmd, pass);
+            all += triangles;
             if let Some(kind) = pass.timed {
-                stamper.pass(cmd, pass.name.clone(), kind, start);
+                stamper.pass(cmd, pass.name.clone(), kind, start, triangles);
             }
         }
+        all
     }
 
-    fn record_pass(&self, cmd: &Cmd<'_>, pass: &Pass) {
+    /// Records one pass; returns the triangles it drew.
+    fn record_pass(&self, cmd: &Cmd<'_>, pass: &Pass) -> u64 {
         let data = self.data;
         match pass.op {
             Op::Probe {
@@ -166,7 +171,7 @@ impl Recorder<'_> {
                 let calls = &data.render_calls[render];
                 let target = (cube, faces, face, level);
                 self.probes
-                    .record_pass(cmd, target, (first_view, calls), &inputs, &pass.name);
+                    .record_pass(cmd, target, (first_view, calls), &inputs, &pass.name)
             }
             Op::Planar {
                 render,
@@ -178,12 +183,12 @@ impl Recorder<'_> {
                 ..
             } => {
                 let Some(pipelines) = &self.pipelines.planar else {
-                    return;
+                    return 0;
                 };
                 let inputs = self.inputs(&pipelines[mirrored_twice as usize], read_slot);
                 let calls = &data.render_calls[render];
                 self.planar
-                    .record(cmd, (layer, view, footprint), calls, &inputs, &pass.name);
+                    .record(cmd, (layer, view, footprint), calls, &inputs, &pass.name)
             }
             Op::Distance {
                 cube,
@@ -196,23 +201,26 @@ impl Recorder<'_> {
                 self.probes
                     .record_distances(cmd, (cube, faces, level), depth, one_face_depth);
                 cmd.end_label();
+                0
             }
             Op::Pyramid { cube, level } => {
                 cmd.begin_label(&pass.name);
                 self.probes.record_pyramid(cmd, cube, level);
                 cmd.end_label();
+                0
             }
             Op::Prefilter { slot, probe } => {
                 if let Some(p) = self.prefilter {
                     p.record(cmd, (slot, probe), &pass.name);
                 }
+                0
             }
             Op::Main { read_slot, copy } => {
                 let inputs = self.inputs(&self.pipelines.main, read_slot);
                 if let Some((_, rays)) = self.trace {
                     rays.record_clear(cmd);
                 }
-                self.main.record(cmd, data, &inputs, (self.readback, copy));
+                self.main.record(cmd, data, &inputs, (self.readback, copy))
             }
             Op::Trace => {
                 let (trace, rays) = self.trace.expect("a trace pass has its pipeline and ray list");
@@ -220,6 +228,7 @@ impl Recorder<'_> {
                 trace.record(cmd, self.scene_set, rays, self.main);
                 self.main.copy(cmd, self.readback);
                 cmd.end_label();
+                0
             }
         }
     }

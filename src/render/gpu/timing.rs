@@ -14,6 +14,8 @@ pub struct PassStamps {
     pub kind: PassKind,
     pub start: u32,
     pub end: u32,
+    /// The triangles it drew (each view of a multiview pass counted).
+    pub triangles: u64,
 }
 
 /// A pass's GPU time in a finished frame.
@@ -24,6 +26,9 @@ pub struct PassTiming {
     /// When the pass started, after the frame's first stamp.
     pub start_ms: f64,
     pub gpu_ms: f64,
+    /// The triangles it drew (each view of a multiview pass counted; 0 for
+    /// a compute pass; a round: its passes').
+    pub triangles: u64,
 }
 
 /// Writes stamps while a frame is recorded and remembers what they bound.
@@ -71,10 +76,16 @@ impl<'a> Stamper<'a> {
     }
 
     /// Names the time from stamp `start` to a stamp written now.
-    pub fn pass(&self, cmd: &Cmd<'_>, name: String, kind: PassKind, start: u32) {
+    pub fn pass(&self, cmd: &Cmd<'_>, name: String, kind: PassKind, start: u32, triangles: u64) {
         let end = self.stamp(cmd);
         if self.timestamps.is_some() {
-            self.passes.borrow_mut().push(PassStamps { name, kind, start, end });
+            self.passes.borrow_mut().push(PassStamps {
+                name,
+                kind,
+                start,
+                end,
+                triangles,
+            });
         }
     }
 
@@ -96,6 +107,7 @@ pub fn pass_timings(passes: &[PassStamps], ns: &[f64]) -> Vec<PassTiming> {
             kind: p.kind,
             start_ms: ns[p.start as usize] / 1e6,
             gpu_ms: (ns[p.end as usize] - ns[p.start as usize]) / 1e6,
+            triangles: p.triangles,
         })
         .collect()
 }
@@ -112,12 +124,14 @@ mod tests {
                 kind: PassKind::Face,
                 start: 0,
                 end: 1,
+                triangles: 12,
             },
             PassStamps {
                 name: "round 1".into(),
                 kind: PassKind::Round,
                 start: 0,
                 end: 2,
+                triangles: 12,
             },
         ];
         let t = pass_timings(&passes, &[0.0, 2.5e6, 4.0e6]);

@@ -140,7 +140,8 @@ pub const SKY_ONCE: [Range<u32>; 1] = [0..1];
 
 /// Records one render pass: the sky (over `sky_instances`), then every call
 /// over its instance range (layered rendering: the instance is the face, which
-/// the vertex shader writes to gl_Layer; otherwise 0..1).
+/// the vertex shader writes to gl_Layer; otherwise 0..1). Returns the
+/// triangles drawn, each instance counted (once per view of a multiview pass).
 pub fn record_view(
     cmd: &Cmd<'_>,
     target: &ViewTarget<'_>,
@@ -148,7 +149,7 @@ pub fn record_view(
     view_index: u32,
     calls: &[(DrawCall, Range<u32>)],
     sky_instances: &[Range<u32>],
-) {
+) -> u64 {
     cmd.begin_label(target.name);
     let clear = [
         vk::ClearValue {
@@ -190,11 +191,14 @@ pub fn record_view(
         cmd.bind_pipeline(graphics, &inputs.pipelines.mesh);
         cmd.bind_vertex_and_index_buffers(&inputs.meshes.vertices, &inputs.meshes.indices);
     }
+    let mut triangles = 0;
     for (call, instances) in calls {
-        let m = inputs.meshes.ranges[call.mesh];
+        let m = inputs.meshes.range(call.mesh, call.lod);
         push(call.draw_index);
         cmd.draw_indexed(m.index_count, instances.clone(), m.first_index, m.vertex_offset);
+        triangles += (m.index_count / 3) as u64 * instances.len() as u64;
     }
     cmd.end_render_pass();
     cmd.end_label();
+    triangles
 }

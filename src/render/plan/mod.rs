@@ -14,6 +14,7 @@
 //! 1..=s+1: both of its slots then hold its final content.
 
 pub mod faces;
+pub mod lod;
 pub mod mirror;
 mod placement;
 mod reuse;

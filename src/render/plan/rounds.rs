@@ -3,6 +3,7 @@
 //! pass draw.
 
 use super::faces::{flat_mirror, flat_mirror_faces, visible_from_camera, FlatMirror};
+use super::lod;
 use super::reuse::Due;
 use super::types::*;
 use crate::gpu_scene::camera::{level_size, ALL_FACES};
@@ -172,6 +173,16 @@ pub(super) fn plan_rounds(
                 let d = due[p];
                 let rendered = d.every_round | if number <= 2 { d.first_rounds } else { 0 };
                 let probe = &probes[p];
+                let texel_angle = match probe.planar {
+                    Some(_) => (
+                        lod::LOD_PIXELS,
+                        lod::main_pixel_angle(scene, scene.render.planar_extent().1),
+                    ),
+                    None => (
+                        lod::LOD_TEXELS,
+                        lod::face_texel_angle(level_size(scene.render.cube_size, probe.level)),
+                    ),
+                };
                 let draws: Vec<Draw> = scene
                     .objects
                     .iter()
@@ -186,6 +197,7 @@ pub(super) fn plan_rounds(
                         } else {
                             probe.meets(&o.bounds) & rendered
                         },
+                        lod: lod::level_for(scene, o, probe.centre, texel_angle),
                     })
                     // An object no face sees is not drawn at all.
                     .filter(|d| d.faces != 0)
@@ -216,6 +228,10 @@ pub(super) fn main_draws(
     main_read_slot: Option<usize>,
 ) -> Vec<Draw> {
     let bounces = scene.render.bounces;
+    let pixel_angle = (
+        lod::LOD_PIXELS,
+        lod::main_pixel_angle(scene, scene.render.height * scene.render.ssaa),
+    );
     (0..scene.objects.len())
         .map(|i| Draw {
             object: i,
@@ -225,6 +241,7 @@ pub(super) fn main_draws(
                 r => r,
             },
             faces: ALL_FACES,
+            lod: lod::level_for(scene, &scene.objects[i], scene.camera.eye, pixel_angle),
         })
         .collect()
 }

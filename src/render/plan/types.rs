@@ -30,6 +30,9 @@ pub struct Draw {
     /// In a probe render, the faces whose view the object's bounds meet (bit
     /// f: face f); the main pass draws everything (`ALL_FACES`).
     pub faces: u8,
+    /// The mesh's level of detail it is drawn at, in every face (0: the
+    /// mesh itself; see `lod`).
+    pub lod: u8,
 }
 
 /// One dynamic cubemap: a camera at the reflector's centre.
