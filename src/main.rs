@@ -83,6 +83,10 @@ struct SceneArgs {
     /// detail a texel (a pixel) cannot show.
     #[arg(long)]
     no_lod: bool,
+    /// Render at most N probe faces a frame, the ones that matter most; the
+    /// others keep their last image (the scene's `probe_budget`).
+    #[arg(long, value_name = "N")]
+    probe_budget: Option<i64>,
     /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
     /// (also CUBEFLECT_VALIDATE=1).
     #[arg(long)]
@@ -125,6 +129,7 @@ impl SceneArgs {
                 no_skip: self.no_skip,
                 trace_in_place: self.trace_in_place,
                 no_lod: self.no_lod,
+                probe_budget: self.probe_budget,
             },
             validation: validation(self.validate),
             time: self.time,
@@ -261,6 +266,17 @@ struct BenchArgs {
     /// of detail buy.
     #[arg(long)]
     no_lod: bool,
+    /// The staleness sweep instead: these probe budgets (faces a frame, 0:
+    /// none), each over --staleness-frames frames of the moving scene,
+    /// against the reference at each frame's time (the first lookup, cube
+    /// size, strategy and bounce count).
+    #[arg(long, value_delimiter = ',')]
+    budgets: Vec<u32>,
+    #[arg(long, default_value_t = 8)]
+    staleness_frames: u32,
+    /// Frames a second of the staleness sweep.
+    #[arg(long, default_value_t = 12.0)]
+    fps: f64,
     #[arg(long)]
     validate: bool,
 }
@@ -507,6 +523,9 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         roughness: a.roughness,
         no_skip: a.no_skip,
         no_lod: a.no_lod,
+        budgets: a.budgets,
+        staleness_frames: a.staleness_frames,
+        fps: a.fps,
         validation: validation(a.validate),
     };
     let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;

@@ -150,6 +150,16 @@ const CORPUS: &[(&str, &str, &str)] = &[
         "bounces must be between 0 and 32, got 33",
     ),
     (
+        "small_probe_budget.toml",
+        ":5:26",
+        "probe_budget faces must be between 6 and 1048576, got 2",
+    ),
+    (
+        "probe_budget_key.toml",
+        ":5:18",
+        "unknown field `frames`, expected `faces`",
+    ),
+    (
         "zero_period.toml",
         ":8:35",
         "bob period must be a positive finite number, got 0",

@@ -978,6 +978,80 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
 }
 
 #[test]
+fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
+    let case = Case::new();
+    let json = case.path("b.json");
+    let scene = repo().join("scenes/room.toml");
+    let args = [
+        "--frames",
+        "1",
+        "--cube-sizes",
+        "32",
+        "--lookups",
+        "distance",
+        "--no-lod",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    let o = small_bench(&scene, &args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{j}");
+    assert_eq!(
+        (rows[0]["no_lod"].clone(), rows[1]["no_lod"].clone()),
+        (false.into(), true.into())
+    );
+    let triangles = |r: &serde_json::Value| r["triangles"].as_u64().unwrap();
+    assert!(
+        triangles(&rows[0]) > 0 && triangles(&rows[0]) < triangles(&rows[1]),
+        "the room's green ball draws coarser: {j}"
+    );
+}
+
+#[test]
+fn bench_budgets_sweeps_staleness_under_each_budget() {
+    let case = Case::new();
+    let json = case.path("b.json");
+    let scene = repo().join("scenes/gallery_moving.toml");
+    let args = [
+        "--cube-sizes",
+        "32",
+        "--strategies",
+        "per-face",
+        "--lookups",
+        "distance",
+        "--budgets",
+        "0,12",
+        "--staleness-frames",
+        "3",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    let o = small_bench(&scene, &args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = j["staleness"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{j}");
+    assert_eq!(
+        (rows[0]["budget"].clone(), rows[1]["budget"].clone()),
+        (serde_json::Value::Null, 12.into())
+    );
+    let faces = |r: &serde_json::Value, k: &str| r["faces"][k].as_f64().unwrap();
+    // The moving gallery renders more than 12 faces a frame without a budget.
+    assert!(faces(&rows[0], "min") > 12.0, "{j}");
+    assert!(faces(&rows[1], "max") <= 12.0, "{j}");
+    for r in rows {
+        let psnr = r["psnr_mirror"]["median"].as_f64().unwrap();
+        assert!(psnr.is_finite() && psnr > 10.0, "{j}");
+    }
+    // A budget under one cube probe is refused.
+    let o = small_bench(&scene, &["--budgets", "3"], case.dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--budgets: 3 is below 6"), "{}", stderr(&o));
+}
+
+#[test]
 fn bench_of_a_converging_scene_times_every_row() {
     // `converge` renders a round per submission; its GPU time is the sum of
     // its passes, never NaN (null in the JSON).

@@ -223,11 +223,11 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // 29.51 dB here on default and two_mirrors: under these bounds.
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
-        // meshes): room 44.41 (45.17 without), facing_mirrors 60.57 (62.39).
-        ("scenes/room.toml", 42.4, 17.3, 0.094), // measured 44.41, 7.9%; distance 26.15
-        ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.52, 6.5%; distance 25.83
+        // meshes): room 44.33 (45.17 without), facing_mirrors 59.59 (62.39).
+        ("scenes/room.toml", 42.3, 17.2, 0.094), // measured 44.33, 7.9%; distance 26.17
+        ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.48, 6.5%; distance 25.83
         ("scenes/two_mirrors.toml", 38.8, 10.7, 0.034), // measured 40.85, 1.9%; distance 29.09
-        ("scenes/facing_mirrors.toml", 58.5, 27.6, 0.083), // measured 60.57, 6.8%; distance 31.91
+        ("scenes/facing_mirrors.toml", 57.5, 26.6, 0.083), // measured 59.59, 6.8%; distance 31.94
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);

@@ -502,3 +502,40 @@ fn hybrid_with_skipping_gives_the_no_skip_picture_on_the_gallery() {
         "a rendered flat mirror skips faces: {w:?}"
     );
 }
+
+#[test]
+fn a_probe_budget_keeps_the_last_images_and_settles_on_the_unbudgeted_picture() {
+    // The moving gallery under 12 faces a frame: every frame within it,
+    // validation clean; then the scene stops and the faces left behind come
+    // in until none is due, when the picture is the one without a budget.
+    let mut scene = load(&repo().join("scenes/gallery_moving.toml"), &small());
+    scene.render.cube_size = 32;
+    scene.render.probe_budget = Some(12);
+    let moving: Vec<f64> = (0..6).map(|i| i as f64 / 12.0).collect();
+    let still = vec![0.5; 30];
+    let times = [moving.clone(), still].concat();
+    let budgeted = frames(&scene, &times, false);
+    for (i, f) in budgeted.iter().enumerate() {
+        assert!(
+            f.work.faces_rendered <= 12,
+            "frame {i}: {} faces",
+            f.work.faces_rendered
+        );
+    }
+    let rendered: Vec<usize> = budgeted.iter().map(|f| f.work.faces_rendered).collect();
+    let settled = rendered[6..]
+        .iter()
+        .position(|&n| n == 0)
+        .expect("every face comes in the end")
+        + 6;
+    assert!(settled > 7, "the stop leaves faces to catch up: {rendered:?}");
+    let mut free = scene.clone();
+    free.render.probe_budget = None;
+    let unbudgeted = &frames(&free, &[0.5], false)[0];
+    let d = max_difference(&budgeted[settled].image(), &unbudgeted.image());
+    assert!(d <= 1, "settled at frame {settled}, {d}/255 from the unbudgeted frame");
+    // While it moved, the budget kept images: the pictures differed.
+    let moving_free = frames(&free, &moving, false);
+    let d_moving = max_difference(&budgeted[5].image(), &moving_free[5].image());
+    assert!(d_moving > 1, "stale faces show while it moves");
+}

@@ -47,10 +47,10 @@ pub fn vertex_attributes() -> [(u32, vk::Format, u32); 3] {
 }
 
 impl GpuMeshes {
-    /// Where level `lod` of mesh `mesh` lies (its coarsest for any beyond).
+    /// Where level `lod` of mesh `mesh` lies (the plan names only levels
+    /// the mesh has: `plan::lod`).
     pub fn range(&self, mesh: usize, lod: u8) -> MeshRange {
-        let levels = &self.ranges[mesh];
-        levels[(lod as usize).min(levels.len() - 1)]
+        self.ranges[mesh][lod as usize]
     }
 
     pub fn new(device: &Arc<Device>, scene: &Scene) -> Result<GpuMeshes> {

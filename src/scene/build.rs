@@ -294,6 +294,7 @@ impl Builder<'_> {
             &mut bounces_origin,
         )?;
         let converge = self.converge(r, o)?;
+        let probe_budget = self.probe_budget(r, o)?;
         let planar_scale = self.planar_scale(r, o)?;
         for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
             if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
@@ -331,6 +332,7 @@ impl Builder<'_> {
             no_skip: o.no_skip,
             trace_in_place: o.trace_in_place,
             no_lod: o.no_lod,
+            probe_budget,
             origin,
         })
     }
@@ -391,6 +393,27 @@ impl Builder<'_> {
             }
             (None, None) => None,
         })
+    }
+
+    /// `probe_budget = { faces = N }` or `--probe-budget N`: N from
+    /// `MIN_PROBE_BUDGET` to `MAX_PROBE_BUDGET`.
+    fn probe_budget(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<Option<u32>, SceneError> {
+        if o.probe_budget.is_none() && r.probe_budget.is_none() {
+            return Ok(None);
+        }
+        let file = r.probe_budget.as_ref().map(|b| b.get_ref().faces.clone());
+        let mut origin = String::new();
+        let range = MIN_PROBE_BUDGET as i64..=MAX_PROBE_BUDGET as i64;
+        let faces = self.setting(
+            &file,
+            o.probe_budget,
+            "probe_budget faces",
+            "--probe-budget",
+            MIN_PROBE_BUDGET,
+            range,
+            &mut origin,
+        )?;
+        Ok(Some(faces))
     }
 
     /// `planar_scale`: above 0 and at most `MAX_PLANAR_SCALE` (default 1).

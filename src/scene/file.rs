@@ -79,6 +79,14 @@ pub struct RenderFile {
     pub lookup: Option<S<String>>,
     pub converge: Option<S<f64>>,
     pub planar_scale: Option<S<f64>>,
+    /// `{ faces = N }`: at most N probe faces rendered a frame.
+    pub probe_budget: Option<S<BudgetFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BudgetFile {
+    pub faces: S<i64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -25,11 +25,12 @@ const MIN_REDUCTION: f64 = 0.75;
 const MAX_RELATIVE_ERROR: f64 = 0.1;
 
 impl Mesh {
-    /// The triangles of level `level` (0: the mesh), the last level for any beyond.
+    /// The triangles of level `level` (0: the mesh; the plan names only
+    /// levels the mesh has).
     pub fn level_triangles(&self, level: usize) -> usize {
         match level {
             0 => self.indices.len() / 3,
-            l => self.lods[(l - 1).min(self.lods.len() - 1)].indices.len() / 3,
+            l => self.lods[l - 1].indices.len() / 3,
         }
     }
 
@@ -207,9 +208,10 @@ pub fn sphere_levels(segments: u32, rings: u32, min_segments: u32) -> Vec<LodLev
             break;
         }
         let m = Mesh::sphere(s, r);
-        // Both lie within their deviation of the true sphere, so within the
-        // sum of each other.
-        let error = sphere_deviation(&m) + finest;
+        // Both lie inside the true sphere, within their deviation of it
+        // along every ray from its centre: within the larger of the two of
+        // each other.
+        let error = sphere_deviation(&m).max(finest);
         levels.push(LodLevel {
             vertices: m.vertices,
             indices: m.indices,
@@ -350,7 +352,14 @@ mod tests {
                 .iter()
                 .map(|q| (1.0 - q.length()).abs())
                 .fold(0.0, f64::max);
-            assert!(off_sphere <= l.error, "level {}: {off_sphere} > {}", k + 1, l.error);
+            // Within the f32 rounding of the vertices.
+            const ROUNDING: f64 = 1e-7;
+            assert!(
+                off_sphere <= l.error + ROUNDING,
+                "level {}: {off_sphere} > {}",
+                k + 1,
+                l.error
+            );
             let m0 = Mesh::sphere(128, 64);
             let fine: Vec<DVec3> = m0
                 .vertices
@@ -359,17 +368,17 @@ mod tests {
                 .map(|v| Vec3::from_array(v.position).as_dvec3())
                 .collect();
             let off_level = farthest_from(&fine, &tris);
-            assert!(off_level <= l.error, "level {}: {off_level} > {}", k + 1, l.error);
+            assert!(
+                off_level <= l.error + ROUNDING,
+                "level {}: {off_level} > {}",
+                k + 1,
+                l.error
+            );
             // Not loose: the bound is what the tessellation makes, 1 - cos
             // of half a segment's angle or more.
             let segments = [90, 64, 46, 32, 22, 16, 12, 8][k];
             let chord = 1.0 - (std::f64::consts::PI / segments as f64).cos();
-            assert!(
-                l.error < 2.5 * chord + finest,
-                "level {}: {} against {chord}",
-                k + 1,
-                l.error
-            );
+            assert!(l.error < 2.5 * chord, "level {}: {} against {chord}", k + 1, l.error);
         }
     }
 

@@ -17,6 +17,7 @@ pub use error::SceneError;
 pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
 pub use settings::{
     Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN, MAX_PLANAR_SCALE,
+    MAX_PROBE_BUDGET, MIN_PROBE_BUDGET,
 };
 pub use texture::Texture;
 

@@ -111,6 +111,10 @@ pub struct RenderSettings {
     /// Draw every mesh at full detail (`--no-lod`): the picture levels of
     /// detail are checked against.
     pub no_lod: bool,
+    /// `probe_budget = { faces = N }` (`--probe-budget N`): at most N probe
+    /// faces rendered a frame, the rest keep their last image (see
+    /// src/render/plan/budget.rs). None: no cap.
+    pub probe_budget: Option<u32>,
     pub origin: RenderOrigins,
 }
 
@@ -131,7 +135,14 @@ pub struct RenderOverrides {
     pub no_skip: bool,
     pub trace_in_place: bool,
     pub no_lod: bool,
+    pub probe_budget: Option<i64>,
 }
+
+/// The smallest probe budget: one whole cube probe, so a probe that comes
+/// into view can always be rendered whole.
+pub const MIN_PROBE_BUDGET: u32 = 6;
+/// The largest: more faces than any scene here renders in a frame.
+pub const MAX_PROBE_BUDGET: u32 = 1 << 20;
 
 /// The largest `planar_scale`: a planar probe four times the output's side.
 pub const MAX_PLANAR_SCALE: f64 = 4.0;

@@ -4,10 +4,11 @@
 //! object's largest scale (its largest singular value). Seen from a view
 //! origin at distance d from the object's bounds it subtends at most
 //! e * a / d radians. The draw takes the coarsest level where that stays
-//! under `LOD_TEXELS` of the smallest angle a texel (or pixel) of the view
-//! spans anywhere in it. That angle, for a pinhole image whose plane lies at
-//! distance 1 with texels w wide, is w / (1 + x^2 + y^2) at its corner
-//! (x, y): for a 90 degree cube face of side s, (2 / s) / 3.
+//! under `LOD_TEXELS` of the smallest angle between neighbouring texels (or
+//! pixels) anywhere in the view. For a pinhole image whose plane lies at
+//! distance 1 with texels w wide, a step along x at (x, y) turns the ray by
+//! w sqrt(1 + y^2) / (1 + x^2 + y^2), least at a corner or an edge's middle:
+//! for a 90 degree cube face of side s, (2 / s) sqrt(2) / 3 at its corners.
 //!
 //! Mirrors are always drawn at level 0: what they show follows their
 //! normals, which a coarser level changes more than its positions.
@@ -24,18 +25,29 @@ pub const LOD_TEXELS: f64 = 1.0;
 /// Planar probes too: they are seen one texel a pixel, as the main view.
 pub const LOD_PIXELS: f64 = 0.25;
 
-/// The smallest angle (radians) a texel of a 90 degree cube face of side
-/// `side` spans: at its corners.
+/// The smallest angle (radians) between neighbouring texels of a 90 degree
+/// cube face of side `side`: at its corners.
 pub fn face_texel_angle(side: u32) -> f64 {
-    2.0 / side.max(1) as f64 / 3.0
+    pinhole_step_angle(2.0 / side.max(1) as f64, 1.0, 1.0)
 }
 
-/// The smallest angle a pixel of a pinhole view spans: `height` pixels over
-/// `fov_y` degrees at `aspect` (width / height), at its corners.
+/// The smallest angle between neighbouring pixels of a pinhole view:
+/// `height` pixels over `fov_y` degrees at `aspect` (width / height).
 pub fn view_pixel_angle(fov_y: f64, height: u32, aspect: f64) -> f64 {
     let ty = (fov_y.to_radians() / 2.0).tan();
-    let tx = ty * aspect;
-    2.0 * ty / height.max(1) as f64 / (1.0 + tx * tx + ty * ty)
+    pinhole_step_angle(2.0 * ty / height.max(1) as f64, ty * aspect, ty)
+}
+
+/// The least turn of a step `w` on the image plane at distance 1 over the
+/// rectangle |x| <= tx, |y| <= ty: a step along x turns the ray by
+/// w sqrt(1 + y^2) / (1 + x^2 + y^2), falling with |x| and, in y, rising then
+/// falling, so least where x = tx and y is 0 or ty (and the same along y).
+fn pinhole_step_angle(w: f64, tx: f64, ty: f64) -> f64 {
+    let along = |a: f64, b: f64| {
+        let at = |y: f64| (1.0 + y * y).sqrt() / (1.0 + a * a + y * y);
+        at(0.0).min(at(b))
+    };
+    w * along(tx, ty).min(along(ty, tx))
 }
 
 /// The level object `o` is drawn at from `origin`, where a texel spans at
@@ -112,7 +124,8 @@ mod tests {
             let i = s.objects.iter().position(|o| o.name == name).unwrap();
             render.draws.iter().find(|d| d.object == i).unwrap().lod
         };
-        let angle = LOD_TEXELS * face_texel_angle(256);
+        // The texel angle measured over a 256 face (`smallest_turn`).
+        let angle = LOD_TEXELS * smallest_turn(256, 256, 1.0, 1.0);
         // The near ball's bounds are 1.6 from the probe's centre, the far
         // one's 60.6.
         let (near, far) = (lod_of("near"), lod_of("far"));
@@ -125,9 +138,35 @@ mod tests {
         let main = |i: usize| plan.main_draws.iter().find(|d| d.object == i).unwrap();
         assert_eq!(main(0).lod, 0);
         assert!(matches!(main(0).reflection, Reflection::Probe(_)));
-        let pixel = main_pixel_angle(&s, 120);
-        let far_from_eye = s.objects[2].bounds.distance_to(s.camera.eye);
+        // 160x120 at 60 degrees; the eye (0, 1, 6) is nearest the far
+        // ball's box at (0, 0.4, -60.6).
+        let ty = (30f64).to_radians().tan();
+        let pixel = smallest_turn(160, 120, ty * 4.0 / 3.0, ty);
+        let far_from_eye = (0.6f64 * 0.6 + 66.6 * 66.6).sqrt();
         assert_eq!(main(2).lod, coarsest_under(&s, 2, far_from_eye, LOD_PIXELS * pixel));
+    }
+
+    #[test]
+    fn a_planar_probe_draws_at_a_quarter_of_its_pixel() {
+        // A floor mirror seen from 6 away, a ball 30 beyond it: its planar
+        // probe (the camera mirrored, 160x120 at 60 degrees) draws the ball
+        // at the level a quarter pixel allows from the mirrored eye.
+        let text = "[camera]\neye = [0.0, 3.0, 6.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 60.0\n\
+            [render]\nwidth = 160\nheight = 120\nbounces = 1\n\
+            [[object]]\nname = \"floor\"\nmesh = \"plane\"\nscale = 40.0\nmaterial = { kind = \"mirror\" }\n\
+            [[object]]\nname = \"far\"\nmesh = \"sphere\"\ntranslate = [0.0, 1.0, -30.0]\nscale = 0.4\n\
+            material = { kind = \"lambert\" }\n";
+        let s = Scene::parse(Path::new("planar.toml"), text, &RenderOverrides::default()).unwrap();
+        let plan = FramePlan::new(&s);
+        assert!(plan.probes[0].planar.is_some());
+        let draw = plan.rounds[0].renders[0].draws.iter().find(|d| d.object == 1).unwrap();
+        // The mirrored eye (0, -3, 6) is nearest the ball's box at (0, 0.6, -29.6).
+        let distance = (3.6f64 * 3.6 + 35.6 * 35.6).sqrt();
+        let ty = (30f64).to_radians().tan();
+        let pixel = smallest_turn(160, 120, ty * 4.0 / 3.0, ty);
+        let want = coarsest_under(&s, 1, distance, LOD_PIXELS * pixel);
+        assert_eq!(draw.lod, want);
+        assert!(want > 0, "far enough for a coarser level");
     }
 
     #[test]
@@ -140,21 +179,40 @@ mod tests {
 
     #[test]
     fn a_texel_spans_least_at_the_corners_of_its_view() {
-        // A face of side 2: texels 1 wide on the plane at distance 1. At the
-        // corner (1, 1) a step of 1 turns the ray by at least 1/3 rad.
-        assert_eq!(face_texel_angle(2), 1.0 / 3.0);
-        // A 90 degree square view of 2 pixels is that face.
-        assert!((view_pixel_angle(90.0, 2, 1.0) - 1.0 / 3.0).abs() < 1e-12);
-        // Against the exact turn between neighbouring texel centres of a
-        // 256 face, everywhere on it: never less.
+        // Against the turn between neighbouring texel centres of a 256
+        // face, measured at every texel of it: never less, and the least of
+        // them within 1% (at the corners).
         let s = 256;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b;
+        assert!(close(face_texel_angle(s), smallest_turn(s, s, 1.0, 1.0)));
+        // A 90 degree square view is that face.
+        assert!(close(view_pixel_angle(90.0, 256, 1.0), face_texel_angle(256)));
+        // A wide view: 16:9 at 50 degrees, 180 pixels high.
+        let ty = (25f64).to_radians().tan();
+        assert!(close(
+            view_pixel_angle(50.0, 180, 16.0 / 9.0),
+            smallest_turn(320, 180, ty * 16.0 / 9.0, ty)
+        ));
+    }
+
+    /// The least turn between horizontally or vertically neighbouring pixel
+    /// centres of a `w` x `h` image over |x| <= tx, |y| <= ty, measured;
+    /// asserted no less than the formula's and within 1% of it, which it returns.
+    fn smallest_turn(w: u32, h: u32, tx: f64, ty: f64) -> f64 {
         let dir = |i: u32, j: u32| {
-            let c = |k: u32| (k as f64 + 0.5) / s as f64 * 2.0 - 1.0;
-            DVec3::new(c(i), c(j), 1.0).normalize()
+            let x = ((i as f64 + 0.5) / w as f64 * 2.0 - 1.0) * tx;
+            let y = ((j as f64 + 0.5) / h as f64 * 2.0 - 1.0) * ty;
+            DVec3::new(x, y, 1.0).normalize()
         };
-        for (i, j) in [(0, 0), (0, 128), (128, 128), (254, 3)] {
-            let turn = dir(i, j).angle_between(dir(i + 1, j));
-            assert!(turn >= face_texel_angle(s), "({i}, {j}): {turn}");
+        let mut least = f64::INFINITY;
+        for j in 0..h - 1 {
+            for i in 0..w - 1 {
+                least = least.min(dir(i, j).angle_between(dir(i + 1, j)));
+                least = least.min(dir(i, j).angle_between(dir(i, j + 1)));
+            }
         }
+        let formula = pinhole_step_angle(2.0 * ty / h as f64, tx, ty);
+        assert!(formula <= least && least <= formula * 1.01, "{formula} against {least}");
+        formula
     }
 }

@@ -13,6 +13,7 @@
 //! what it writes. A probe that is stable after s rounds is rendered in rounds
 //! 1..=s+1: both of its slots then hold its final content.
 
+pub mod budget;
 pub mod faces;
 pub mod lod;
 pub mod mirror;
@@ -33,7 +34,7 @@ pub use types::{
 use crate::scene::{Lookup, Scene};
 use placement::{place_probes, planar_footprints};
 use reuse::{face_inputs, faces_this_frame, history_after};
-use rounds::{count_rounds, main_draws, plan_rounds, see_each_other};
+use rounds::{count_rounds, main_draws, plan_rounds, round_counts, see_each_other};
 
 impl FramePlan {
     /// The plan with every skip on and no earlier frame to reuse.
@@ -66,7 +67,11 @@ impl FramePlan {
             probes.clear();
         }
         let inputs = face_inputs(scene, &probes);
-        let due = faces_this_frame(scene, &probes, options, &inputs, round_count);
+        let mut due = faces_this_frame(scene, &probes, options, &inputs, round_count);
+        if let Some(budget) = scene.render.probe_budget.filter(|_| !options.no_skip) {
+            let rounds = round_counts(&probes, round_count, options.no_skip);
+            budget::spend(scene, &mut probes, options, (&inputs, &rounds), &mut due, budget);
+        }
         let (mut rounds, planned_renders) = plan_rounds(scene, &probes, options, &due, round_count);
         let main_read_slot = rounds.last().map(|r| r.write_slot);
         let main_draws = main_draws(scene, &probes, traced, main_read_slot);

@@ -125,6 +125,7 @@ pub(super) fn place_probes(scene: &Scene, reflectors: &[usize]) -> Vec<ProbePlan
                 faces: 0,
                 level: if planar.is_some() { 0 } else { level },
                 planar,
+                deferred: false,
             }
         })
         .collect()

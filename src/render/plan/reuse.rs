@@ -17,6 +17,13 @@ pub(super) struct FaceInputs {
     independent: bool,
 }
 
+impl FaceInputs {
+    /// The signature.
+    pub(super) fn inputs(&self) -> u64 {
+        self.inputs
+    }
+}
+
 pub(super) fn signature(parts: &[u64]) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -219,6 +226,7 @@ pub(super) fn history_after(
                         _ => FaceRecord {
                             inputs: inputs[p][f].inputs,
                             slots,
+                            frame: options.frame,
                         },
                     }
                 })

@@ -145,9 +145,26 @@ pub(super) fn probe_reflection(scene: &Scene, probes: &[ProbePlan], i: usize, re
     let probe_of = probes.iter().position(|p| p.reflector == i);
     match (scene.objects[i].is_reflector(), probe_of) {
         (false, _) => Reflection::None,
-        (true, Some(q)) if read_slot.is_some() => Reflection::Probe(q),
+        (true, Some(q)) if read_slot.is_some() && !probes[q].deferred => Reflection::Probe(q),
         (true, _) => Reflection::Environment,
     }
+}
+
+/// Whether round `number` renders `probe` (it is sampled, and can still change).
+pub(super) fn needs_round(probe: &ProbePlan, number: u32, no_skip: bool) -> bool {
+    probe.faces != 0 && (no_skip || probe.stable_after.is_none_or(|s| number <= s + 1))
+}
+
+/// Per probe, the rounds of `round_count` its every-round faces render in,
+/// and those its first-rounds faces do (`Due`).
+pub(super) fn round_counts(probes: &[ProbePlan], round_count: u32, no_skip: bool) -> Vec<(u32, u32)> {
+    probes
+        .iter()
+        .map(|p| {
+            let count = |last: u32| (1..=last).filter(|&n| needs_round(p, n, no_skip)).count() as u32;
+            (count(round_count), count(round_count.min(2)))
+        })
+        .collect()
 }
 
 /// The rounds and their probe renders (only the faces `due` this frame),
@@ -163,9 +180,7 @@ pub(super) fn plan_rounds(
     let mut planned_renders = 0;
     for number in 1..=round_count {
         let read_slot = (number >= 2).then_some(number as usize % 2);
-        let needs_round = |p: usize| {
-            probes[p].faces != 0 && (options.no_skip || probes[p].stable_after.is_none_or(|s| number <= s + 1))
-        };
+        let needs_round = |p: usize| needs_round(&probes[p], number, options.no_skip);
         planned_renders += (0..probes.len()).filter(|&p| needs_round(p)).count();
         let renders: Vec<ProbeRender> = (0..probes.len())
             .filter(|&p| needs_round(p))

@@ -55,6 +55,9 @@ pub struct ProbePlan {
     /// A planar probe (src/render/plan/mirror.rs): one image from the camera
     /// mirrored in the plane, whose eye is `centre`, and only face bit 0.
     pub planar: Option<PlanarPlan>,
+    /// `probe_budget`: it holds nothing yet and did not fit this frame's
+    /// budget; its mirror shows the environment (src/render/plan/budget.rs).
+    pub deferred: bool,
 }
 
 /// What a planar probe is.
@@ -168,6 +171,8 @@ pub struct FaceRecord {
     pub inputs: u64,
     /// The slots holding that content (bit s: slot s; 0: never rendered).
     pub slots: u8,
+    /// The frame that rendered it last.
+    pub frame: u64,
 }
 
 /// What the probe images hold from earlier frames: per probe and face, the

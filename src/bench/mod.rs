@@ -20,6 +20,11 @@ use crate::render::Renderer;
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
 use serde_json::json;
+pub use spread::Spread;
+pub use staleness::StalenessRow;
+
+mod spread;
+pub mod staleness;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -47,43 +52,12 @@ pub struct BenchOptions {
     pub no_skip: bool,
     /// Also time every setting at full detail (`--no-lod`).
     pub no_lod: bool,
+    /// The staleness sweep instead (`--budgets`): probe budgets in faces a
+    /// frame (0: none), each over `staleness_frames` frames at `fps`.
+    pub budgets: Vec<u32>,
+    pub staleness_frames: u32,
+    pub fps: f64,
     pub validation: bool,
-}
-
-/// Min, median and max of a measurement (the median of an even count is
-/// the upper of the two middle values: always a measured one).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Spread {
-    pub min: f64,
-    pub median: f64,
-    pub max: f64,
-}
-
-impl Spread {
-    /// NaN for no values (never measured).
-    pub fn of(mut v: Vec<f64>) -> Spread {
-        v.sort_by(f64::total_cmp);
-        match (v.first(), v.last()) {
-            (Some(&min), Some(&max)) => Spread {
-                min,
-                median: v[v.len() / 2],
-                max,
-            },
-            _ => Spread {
-                min: f64::NAN,
-                median: f64::NAN,
-                max: f64::NAN,
-            },
-        }
-    }
-
-    pub fn overlaps(&self, other: &Spread) -> bool {
-        self.min <= other.max && other.min <= self.max
-    }
-
-    fn to_json(self) -> serde_json::Value {
-        json!({"min": self.min, "median": self.median, "max": self.max})
-    }
 }
 
 /// A setting's error against the reference, over the image and inside the
@@ -180,6 +154,8 @@ pub struct BenchReport {
     pub height: u32,
     pub rows: Vec<BenchRow>,
     pub references: Vec<SceneReference>,
+    /// `--budgets`: the staleness sweep's rows (the only ones then).
+    pub staleness: Vec<StalenessRow>,
 }
 
 /// One setting of the sweep, with the scene as it renders it.
@@ -251,6 +227,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
     }
     let mut rows = Vec::new();
     let mut references = Vec::new();
+    let mut staleness = Vec::new();
     for path in &opts.scenes {
         let overrides = RenderOverrides {
             width: Some(opts.width as i64),
@@ -259,6 +236,17 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
             ..Default::default()
         };
         let loaded = Scene::load(path, &overrides)?;
+        if !opts.budgets.is_empty() {
+            // The first of each sweep's settings, over time.
+            let mut scene = loaded.clone();
+            scene.render.lookup = opts.lookups.first().copied().unwrap_or(scene.render.lookup);
+            scene.render.strategy = opts.strategies.first().copied().unwrap_or(scene.render.strategy);
+            scene.render.cube_size = opts.cube_sizes.first().copied().unwrap_or(scene.render.cube_size);
+            scene.render.bounces = opts.bounces.first().copied().unwrap_or(scene.render.bounces);
+            let sweep = (&opts.budgets[..], opts.staleness_frames, opts.fps, opts.spp);
+            staleness.extend(staleness::sweep(&device, &scene, sweep, &progress)?);
+            continue;
+        }
         let roughness: Vec<Option<f64>> = if opts.roughness.is_empty() {
             vec![None]
         } else {
@@ -304,6 +292,7 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
         height: opts.height,
         rows,
         references,
+        staleness,
     })
 }
 
@@ -483,6 +472,10 @@ impl BenchRow {
 impl BenchReport {
     pub fn table(&self) -> String {
         let mut s = format!("device: {}\nimage: {}x{}\n", self.device, self.width, self.height);
+        if !self.staleness.is_empty() {
+            s.push_str(&staleness::table(&self.staleness));
+            return s;
+        }
         for r in &self.references {
             let _ = writeln!(
                 s,
@@ -558,6 +551,7 @@ impl BenchReport {
             "device": self.device,
             "width": self.width,
             "height": self.height,
+            "staleness": staleness::to_json(&self.staleness),
             "references": self.references.iter().map(|r| json!({
                 "scene": r.scene, "roughness": r.roughness, "bounces": r.bounces, "spp": r.spp, "gpu_ms": r.gpu_ms,
                 "mask": format!("{mask_prefix}{}.png", r.file_key()),
@@ -899,6 +893,7 @@ mod tests {
                 gpu_ms: 500.0,
                 mask: image::RgbImage::new(8, 6),
             }],
+            staleness: Vec::new(),
         };
         let j = report.to_json("");
         // Through a string and back: what a reader of the file gets.
