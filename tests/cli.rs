@@ -1236,3 +1236,73 @@ fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
         assert!(stderr(&bad).contains(&want), "{}", stderr(&bad));
     }
 }
+
+#[test]
+fn the_scaling_scripts_write_the_family_and_measure_it() {
+    let case = Case::new();
+    // The family's scene: the room with 3 balls and 2 mirrors, loadable,
+    // with the triangles they add.
+    let scene = case.path("room_k3_m2.toml");
+    let py = |args: &[&str]| {
+        Command::new("python3")
+            .args(args)
+            .current_dir(repo())
+            .env("CUBEFLECT", env!("CARGO_BIN_EXE_cubeflect"))
+            .env("CUBEFLECT_VALIDATE", "1")
+            .output()
+            .expect("python3")
+    };
+    let o = py(&[
+        "scripts/scale_scene.py",
+        "--balls",
+        "3",
+        "--mirrors",
+        "2",
+        "--out",
+        scene.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let room = cubeflect::scene::Scene::load(&repo().join("scenes/room.toml"), &Default::default()).unwrap();
+    let family = cubeflect::scene::Scene::load(&scene, &Default::default()).unwrap();
+    let triangles = |s: &cubeflect::scene::Scene| {
+        s.objects
+            .iter()
+            .map(|o| s.meshes[o.mesh].indices.len() / 3)
+            .sum::<usize>()
+    };
+    assert_eq!(family.objects.len(), room.objects.len() + 4);
+    assert_eq!(
+        triangles(&family),
+        triangles(&room) + 4 * 16128,
+        "three balls and a mirror"
+    );
+    assert_eq!(family.reflectors().count(), 2);
+    // The measurement, tiny: every lookup still and moving, and trace.
+    let out = case.path("scale");
+    let o = py(&[
+        "scripts/scale_bench.py",
+        "--balls",
+        "0",
+        "--reps",
+        "1",
+        "--frames",
+        "2",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("scale.json")).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 7, "three lookups still and moving, and trace: {j}");
+    assert!(rows.iter().all(|r| r["gpu_ms"][0].as_f64().unwrap() > 0.0), "{j}");
+    assert_eq!(rows[0]["triangles"], triangles(&room) as u64, "{j}");
+    let svg = std::fs::read_to_string(out.join("scale.svg")).unwrap();
+    assert_eq!(svg.matches("<polyline").count(), 7, "a line per setting");
+    assert!(std::fs::read_to_string(out.join("scale.md"))
+        .unwrap()
+        .contains("| 1 | "));
+}
