@@ -42,11 +42,7 @@ impl FrameProfile {
     /// The triangles the frame drew: its passes', not counting the rounds
     /// that hold them twice.
     pub fn triangles(&self) -> u64 {
-        self.passes
-            .iter()
-            .filter(|p| p.kind != PassKind::Round)
-            .map(|p| p.triangles)
-            .sum()
+        crate::render::gpu::timing::triangles_drawn(&self.passes)
     }
 }
 

@@ -644,6 +644,11 @@ fn reference_and_compare_from_the_command_line() {
     assert!(!x.exists());
 }
 
+/// A JSON file a command wrote.
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 /// `bench SCENE` at 48x36 against a 2 spp reference, then `flags`.
 fn small_bench(scene: &Path, flags: &[&str], cwd: &Path) -> Output {
     let mut args = vec![
@@ -695,7 +700,7 @@ fn bench_sweeps_and_writes_json_and_a_plot() {
         5,
         "{table}"
     );
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 5, "{j}");
     // The front, worked out here from the rows' own numbers: a row is on it
@@ -814,7 +819,7 @@ fn profile_times_every_face_round_and_the_main_pass_whole_and_writes_json_and_a_
     let table = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(table.contains("probe left mirror round 2 face -Z"), "{table}");
     assert!(table.contains("median ms"), "{table}");
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     assert!(j["device"].as_str().is_some_and(|d| !d.is_empty()));
     assert!(j["scene"].as_str().unwrap().ends_with("two_mirrors.toml"));
     let frames = j["frames"].as_array().unwrap();
@@ -892,7 +897,7 @@ fn profile_times_every_face_round_and_the_main_pass_whole_and_writes_json_and_a_
     assert_eq!(frames[1]["probes"]["rendered"], 0);
     assert_eq!(frames[1]["faces"]["skipped"], 24);
     // The trace: complete events on a GPU and a CPU track, named as in the JSON.
-    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
+    let t = read_json(&trace);
     let events = t["traceEvents"].as_array().unwrap();
     let complete: Vec<_> = events.iter().filter(|e| e["ph"] == "X").collect();
     assert!(complete
@@ -958,7 +963,7 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
     ];
     let o = small_bench(&scene, &args, case.dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -995,7 +1000,7 @@ fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
     ];
     let o = small_bench(&scene, &args, case.dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -1030,7 +1035,7 @@ fn bench_budgets_sweeps_staleness_under_each_budget() {
     ];
     let o = small_bench(&scene, &args, case.dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let rows = j["staleness"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -1085,7 +1090,7 @@ fn bench_of_a_converging_scene_times_every_row() {
         case.dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     for r in rows {
@@ -1111,7 +1116,7 @@ fn profile_reports_a_planar_probes_pass() {
         .find(|l| l.starts_with("probe floor mirror round 1 (planar)"))
         .unwrap_or_else(|| panic!("no planar pass in\n{table}"));
     assert_eq!(row.split_whitespace().nth(6), Some("planar"), "the pass's kind: {row}");
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j = read_json(&json);
     let passes = j["frames"][0]["passes"].as_array().unwrap();
     let planar: Vec<_> = passes.iter().filter(|p| p["kind"] == "planar").collect();
     assert_eq!(planar.len(), 1, "{passes:?}");
@@ -1182,7 +1187,7 @@ fn bench_sweeps_roughness_with_a_reference_per_roughness_and_no_rough_trace() {
             case.dir.path(),
         );
         assert!(o.status.success(), "{}", stderr(&o));
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+        read_json(&json)
     };
     let j = sweep("infinite,trace", "0,0.5", "r.json");
     let rows = j["rows"].as_array().unwrap();
@@ -1295,7 +1300,7 @@ fn the_scaling_scripts_write_the_family_and_measure_it() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("scale.json")).unwrap()).unwrap();
+    let j = read_json(&out.join("scale.json"));
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 7, "three lookups still and moving, and trace: {j}");
     assert!(rows.iter().all(|r| r["gpu_ms"][0].as_f64().unwrap() > 0.0), "{j}");

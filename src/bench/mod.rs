@@ -385,13 +385,7 @@ fn time_settings(
     let mut rows = Vec::new();
     for (s, key) in settings.into_iter().zip(keys) {
         let frame = s.last.expect("at least one frame per setting");
-        let triangles = frame
-            .timing
-            .passes
-            .iter()
-            .filter(|p| p.kind != PassKind::Round)
-            .map(|p| p.triangles)
-            .sum();
+        let triangles = crate::render::gpu::timing::triangles_drawn(&frame.timing.passes);
         let image = frame.image().to_srgb8();
         let whole = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
         // No mirror pixel (mirrors out of view): no in-mirror error.

@@ -856,11 +856,7 @@ impl Builder<'_> {
             return Ok(i);
         }
         let mesh = match key.as_str() {
-            "sphere" => {
-                let mut m = Mesh::sphere(SPHERE_SEGMENTS, SPHERE_SEGMENTS / 2);
-                m.lods = lod::sphere_levels(SPHERE_SEGMENTS, SPHERE_SEGMENTS / 2, 8);
-                m
-            }
+            "sphere" => Mesh::sphere_with_levels(SPHERE_SEGMENTS, SPHERE_SEGMENTS / 2, 8),
             "cube" => Mesh::cube(),
             "plane" => Mesh::plane(),
             path if path.to_ascii_lowercase().ends_with(".obj") => {

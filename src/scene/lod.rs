@@ -194,12 +194,21 @@ impl<'a> TriangleTree<'a> {
     }
 }
 
-/// The built-in sphere's levels 1..: the same UV sphere with 1/sqrt(2) of
-/// the segments and rings each time (about half the triangles; the error of
-/// a chord grows as the square of its angle, so about twice the error), down
-/// to `min_segments` around.
-pub fn sphere_levels(segments: u32, rings: u32, min_segments: u32) -> Vec<LodLevel> {
-    let finest = sphere_deviation(&Mesh::sphere(segments, rings));
+impl Mesh {
+    /// The built-in sphere (`Mesh::sphere`) with its levels 1..: the same UV
+    /// sphere with 1/sqrt(2) of the segments and rings each time (about half
+    /// the triangles; the error of a chord grows as the square of its angle,
+    /// so about twice the error), down to `min_segments` around.
+    pub fn sphere_with_levels(segments: u32, rings: u32, min_segments: u32) -> Mesh {
+        let mut sphere = Mesh::sphere(segments, rings);
+        sphere.lods = sphere_levels(sphere_deviation(&sphere), (segments, rings), min_segments);
+        sphere
+    }
+}
+
+/// Levels 1.. of a UV sphere of `segments` x `rings` whose own deviation
+/// from the true sphere is `finest` (see `Mesh::sphere_with_levels`).
+fn sphere_levels(finest: f64, (segments, rings): (u32, u32), min_segments: u32) -> Vec<LodLevel> {
     let mut levels = Vec::new();
     for k in 1..=MAX_SPHERE_LEVELS {
         let step = |n: u32| ((n as f64 / 2f64.powf(k as f64 / 2.0) / 2.0).round() as u32 * 2).max(2);
@@ -280,10 +289,6 @@ pub fn closest_point(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
 mod tests {
     use super::*;
 
-    fn positions(vertices: &[Vertex], indices: &[u32]) -> Vec<Triangle> {
-        triangles(vertices, indices)
-    }
-
     /// The farthest any of `points` lies from the triangles (brute force).
     fn farthest_from(points: &[DVec3], triangles: &[[DVec3; 3]]) -> f64 {
         points
@@ -304,7 +309,7 @@ mod tests {
     #[test]
     fn the_tree_finds_the_nearest_triangle_as_brute_force_does() {
         let knot = Mesh::sphere(24, 12);
-        let tris = positions(&knot.vertices, &knot.indices);
+        let tris = triangles(&knot.vertices, &knot.indices);
         let tree = TriangleTree::new(&tris);
         for k in 0..200 {
             let f = k as f64;
@@ -336,18 +341,19 @@ mod tests {
 
     #[test]
     fn the_sphere_levels_halve_and_their_bounds_hold_against_the_true_sphere() {
-        let levels = sphere_levels(128, 64, 8);
-        let triangles: Vec<usize> = levels.iter().map(|l| l.indices.len() / 3).collect();
+        let m0 = Mesh::sphere_with_levels(128, 64, 8);
+        let levels = &m0.lods;
+        let counts: Vec<usize> = levels.iter().map(|l| l.indices.len() / 3).collect();
         // 90x46, 64x32, 46x22, 32x16, 22x12, 16x8, 12x6 and 8x4 segments x rings.
-        assert_eq!(triangles, vec![8100, 3968, 1932, 960, 484, 224, 120, 48]);
-        let finest = sphere_deviation(&Mesh::sphere(128, 64));
+        assert_eq!(counts, vec![8100, 3968, 1932, 960, 484, 224, 120, 48]);
+        let finest = sphere_deviation(&m0);
         let mut last = finest;
         for (k, l) in levels.iter().enumerate() {
             assert!(l.error > last, "level {}: error {} after {last}", k + 1, l.error);
             last = l.error;
             // Every sampled point of the level lies within its bound of the
             // sphere, and every point of level 0 within it of the level.
-            let tris = positions(&l.vertices, &l.indices);
+            let tris = triangles(&l.vertices, &l.indices);
             let off_sphere = samples(&tris)
                 .iter()
                 .map(|q| (1.0 - q.length()).abs())
@@ -360,7 +366,7 @@ mod tests {
                 k + 1,
                 l.error
             );
-            let m0 = Mesh::sphere(128, 64);
+
             let fine: Vec<DVec3> = m0
                 .vertices
                 .iter()
@@ -388,7 +394,7 @@ mod tests {
             Mesh::load_obj(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/knot.obj")).unwrap();
         let levels = knot.simplified_levels();
         assert!(levels.len() >= 2, "{} levels", levels.len());
-        let full = positions(&knot.vertices, &knot.indices);
+        let full = triangles(&knot.vertices, &knot.indices);
         let fine: Vec<DVec3> = knot
             .vertices
             .iter()
@@ -403,7 +409,7 @@ mod tests {
             );
             previous = l.indices.len();
             assert!(l.indices.iter().all(|&i| (i as usize) < l.vertices.len()), "compacted");
-            let tris = positions(&l.vertices, &l.indices);
+            let tris = triangles(&l.vertices, &l.indices);
             // Both ways: level 0's vertices from the level, the level's
             // points from level 0.
             let finer: Vec<DVec3> = tris

@@ -98,6 +98,16 @@ impl<'a> Stamper<'a> {
     }
 }
 
+/// The triangles a frame's `passes` drew: every pass's but the rounds',
+/// which count their passes' again.
+pub fn triangles_drawn(passes: &[PassTiming]) -> u64 {
+    passes
+        .iter()
+        .filter(|p| p.kind != PassKind::Round)
+        .map(|p| p.triangles)
+        .sum()
+}
+
 /// Milliseconds of each named pass, from the stamps' nanoseconds since stamp 0.
 pub fn pass_timings(passes: &[PassStamps], ns: &[f64]) -> Vec<PassTiming> {
     passes
