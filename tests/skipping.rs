@@ -538,4 +538,16 @@ fn a_probe_budget_keeps_the_last_images_and_settles_on_the_unbudgeted_picture() 
     let moving_free = frames(&free, &moving, false);
     let d_moving = max_difference(&budgeted[5].image(), &moving_free[5].image());
     assert!(d_moving > 1, "stale faces show while it moves");
+    // Kept, not blanked: close to the fresh frame over the image (measured
+    // 51.84 dB; a mirror showing black or the environment where its faces
+    // were left would lose far more).
+    let psnr = cubeflect::metrics::compare(
+        &budgeted[5].image().to_srgb8(),
+        &moving_free[5].image().to_srgb8(),
+        None,
+    )
+    .unwrap()
+    .psnr;
+    eprintln!("budgeted frame 5 against the unbudgeted one: {psnr:.2} dB");
+    assert!(psnr >= 40.0, "{psnr:.2} dB: the stale faces are not their last images");
 }

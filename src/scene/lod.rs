@@ -333,6 +333,9 @@ mod tests {
             (DVec3::new(2.0, -1.0, 0.0), b),
             (DVec3::new(-1.0, 3.0, 0.0), c),
             (DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.5, 0.5, 0.0)),
+            // Past corner a, and over edge ac.
+            (DVec3::new(-1.0, -1.0, 0.5), a),
+            (DVec3::new(-1.0, 0.5, 0.0), DVec3::new(0.0, 0.5, 0.0)),
         ] {
             let q = closest_point(p, a, b, c);
             assert!((q - want).length() < 1e-12, "{p}: {q}, not {want}");

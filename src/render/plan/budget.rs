@@ -214,8 +214,9 @@ mod tests {
             .expect("every face rendered in the end");
         assert!(still[settled..].iter().all(|&n| n == 0), "{still:?}");
         assert!(still[..settled].iter().all(|&n| n > 0 && n <= 12), "{still:?}");
-        // And the probes then hold what a frame without a budget renders:
-        // the same inputs face by face.
+        // A frame with nothing due means every needed face holds content for
+        // its current inputs (`faces_this_frame` compares them face by face);
+        // and none is left empty:
         let reference = FramePlan::new(&scene);
         let held = h.unwrap();
         for (p, probe) in reference.probes.iter().enumerate() {
@@ -227,27 +228,28 @@ mod tests {
         }
     }
 
-    /// Four mirror balls orbiting in front of the camera, and a fifth,
-    /// still, behind it.
-    fn orbiting(budget: i64) -> Scene {
+    /// Four mirror balls orbiting in front of the camera, each larger than
+    /// the one before, and a fifth, still, out of view to the right.
+    fn orbiting(budget: Option<i64>) -> Scene {
         let mut text = String::from(
             "[camera]\neye = [0.0, 1.0, 0.0]\ntarget = [0.0, 1.0, -5.0]\nfov_y = 60.0\n\
              [render]\nwidth = 160\nheight = 120\ncube_size = 64\n",
         );
         for k in 0..4 {
             text += &format!(
-                "[[object]]\nname = \"m{k}\"\nmesh = \"sphere\"\ntranslate = [{}, 1.0, -6.0]\nscale = 0.5\n\
+                "[[object]]\nname = \"m{k}\"\nmesh = \"sphere\"\ntranslate = [{}, 1.0, -6.0]\nscale = {}\n\
                  material = {{ kind = \"mirror\" }}\n\
                  animate = {{ orbit = {{ center = [0.0, 1.0, -6.0], axis = [0.0, 1.0, 0.0], period = {} }} }}\n",
                 1.0 + k as f64 * 0.7,
+                0.3 + 0.15 * k as f64,
                 3.0 + k as f64
             );
         }
-        text += "[[object]]\nname = \"behind\"\nmesh = \"sphere\"\ntranslate = [0.0, 1.0, 6.0]\n\
+        text += "[[object]]\nname = \"aside\"\nmesh = \"sphere\"\ntranslate = [8.0, 1.0, -6.0]\n\
                  material = { kind = \"mirror\" }\n\
                  [[object]]\nname = \"floor\"\nmesh = \"plane\"\nscale = 20.0\nmaterial = { kind = \"lambert\" }\n";
         let o = RenderOverrides {
-            probe_budget: Some(budget),
+            probe_budget: budget,
             ..Default::default()
         };
         Scene::parse(Path::new("orbiting.toml"), &text, &o).unwrap()
@@ -255,25 +257,51 @@ mod tests {
 
     #[test]
     fn a_probe_newly_in_view_renders_whole_on_its_first_frame() {
-        let mut scene = orbiting(12);
-        let mut h = None;
+        let (mut scene, mut free) = (orbiting(Some(12)), orbiting(None));
+        let (mut h, mut h_free) = (None, None);
         let before = run(&mut scene, 0..6, 0, &mut h);
-        let behind = scene.objects.iter().position(|o| o.name == "behind").unwrap();
-        let probe_of = |p: &FramePlan| p.probes.iter().position(|q| q.reflector == behind).unwrap();
+        run(&mut free, 0..6, 0, &mut h_free);
+        let aside = scene.objects.iter().position(|o| o.name == "aside").unwrap();
+        let probe_of = |p: &FramePlan| p.probes.iter().position(|q| q.reflector == aside).unwrap();
         for p in &before {
             assert_eq!(p.probes[probe_of(p)].faces, 0, "out of view, seen by no probe");
         }
-        // The camera turns round: the fifth mirror comes into view while
-        // the four still move (each of their faces is due every frame).
-        scene.camera.target = glam::DVec3::new(0.0, 1.0, 5.0);
+        // The camera turns right: the fifth mirror comes into view while
+        // some of the four, still moving, stay in it.
+        for s in [&mut scene, &mut free] {
+            s.camera.target = glam::DVec3::new(3.0, 1.0, -5.0);
+        }
         let plan = &run(&mut scene, 6..7, 0, &mut h)[0];
+        let unbudgeted = &run(&mut free, 6..7, 0, &mut h_free)[0];
+        let faces = |p: &FramePlan| p.work(Strategy::Multiview, p.rounds.len()).faces_rendered;
+        assert!(
+            faces(unbudgeted) > 12,
+            "the budget binds this frame: {}",
+            faces(unbudgeted)
+        );
+        assert!(faces(plan) <= 12);
         let q = probe_of(plan);
         let probe = &plan.probes[q];
         assert!(probe.faces != 0 && !probe.deferred);
         let rendered = plan.rounds[0].renders.iter().find(|r| r.probe == q).expect("rendered");
         assert_eq!(rendered.faces, probe.faces, "every face it needs, at once");
-        assert!(plan.work(Strategy::Multiview, plan.rounds.len()).faces_rendered <= 12);
-        let main = plan.main_draws.iter().find(|d| d.object == behind).unwrap();
+        // Others in view were cut to make room.
+        let cut = plan.probes.iter().enumerate().any(|(p, pp)| {
+            p != q
+                && pp.faces != 0
+                && plan.rounds[0]
+                    .renders
+                    .iter()
+                    .find(|r| r.probe == p)
+                    .map_or(0, |r| r.faces)
+                    != unbudgeted.rounds[0]
+                        .renders
+                        .iter()
+                        .find(|r| r.probe == p)
+                        .map_or(0, |r| r.faces)
+        });
+        assert!(cut, "no other probe gave way");
+        let main = plan.main_draws.iter().find(|d| d.object == aside).unwrap();
         assert_eq!(main.reflection, Reflection::Probe(q));
     }
 
@@ -281,7 +309,7 @@ mod tests {
     fn a_probe_that_does_not_fit_waits_showing_the_environment() {
         // Budget 6: the first frame has five probes to fill, one fits. The
         // mirror covering most of the screen goes first.
-        let scene = orbiting(6);
+        let scene = orbiting(Some(6));
         let plan = FramePlan::new(&scene);
         let in_view: Vec<usize> = (0..plan.probes.len()).filter(|&p| plan.probes[p].faces != 0).collect();
         assert!(in_view.len() >= 2, "{in_view:?}");
@@ -293,6 +321,8 @@ mod tests {
                 coverage(&scene, plan.probes[a].reflector).total_cmp(&coverage(&scene, plan.probes[b].reflector))
             })
             .unwrap();
+        // The largest is the last ball, not the first in order.
+        assert_ne!(largest, in_view[0], "{in_view:?}");
         assert_eq!(rendered[0], largest);
         for &p in &in_view {
             let draw = plan
@@ -316,5 +346,9 @@ mod tests {
         assert!(face_weight(0.1, false, 3) > face_weight(0.1, false, 2));
         // A mirror seen only in others still gains weight with age.
         assert!(face_weight(0.0, false, 2000) > face_weight(1.0, true, 0));
+        // The product the module's notes give, exactly.
+        assert_eq!(face_weight(0.1, true, 3), 0.1 * 2.0 * 4.0);
+        assert_eq!(face_weight(0.25, false, 0), 0.25);
+        assert_eq!(face_weight(0.0, false, 0), UNSEEN_COVERAGE);
     }
 }
