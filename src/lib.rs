@@ -171,7 +171,7 @@ fn log_frame(frame: &render::Frame) {
             f * 100.0
         );
         if let Some(rays) = frame.lookups.rays {
-            log::info!("trace pass: {rays} ray(s) listed by the main pass");
+            log::info!("trace pass: {rays} ray(s) listed by the march pass");
         }
     }
 }

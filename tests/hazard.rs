@@ -48,10 +48,23 @@ fn a_dropped_barrier_is_reported_as_a_read_after_write_hazard() {
 }
 
 #[test]
-fn a_trace_pass_without_its_wait_for_the_ray_list_is_reported() {
-    // The trace pass reads the rays (and its group count) the main pass's
-    // fragment shaders appended; without the barrier between them the
+fn a_march_pass_without_its_wait_for_the_march_list_is_reported() {
+    // The march pass reads the mirror rays (and its group count) the main
+    // pass's fragment shaders appended; without the barrier between them the
     // layer sees the read race the writes.
+    let said = messages(Some(DroppedBarrier::MarchList));
+    assert!(
+        said.iter()
+            .any(|m| m.contains("SYNC-HAZARD-READ-AFTER-WRITE") && m.contains("march list")),
+        "no hazard on the march list with its barrier left out: {said:#?}"
+    );
+}
+
+#[test]
+fn a_trace_pass_without_its_wait_for_the_ray_list_is_reported() {
+    // The trace pass reads the rays (and its group count) the march pass
+    // appended; without the barrier between them the layer sees the read
+    // race the writes.
     let said = messages(Some(DroppedBarrier::RayList));
     assert!(
         said.iter()

@@ -1,6 +1,7 @@
-//! Lookup "hybrid"'s trace pass: the main pass lists the rays its probes
-//! cannot answer, a compute pass traces the list. Against the same frame
-//! traced in place (`trace_in_place`: the fragment shader traces them).
+//! Lookup "hybrid"'s march and trace passes: the main pass lists its mirror
+//! rays, the march pass answers what the probes can and lists the rest, the
+//! trace pass traces that list. Against the same frame marched and traced in
+//! place (`trace_in_place`: the fragment shader does both).
 
 mod common;
 
@@ -24,10 +25,12 @@ fn hybrid(path: &str, bounces: i64) -> Scene {
 }
 
 #[test]
-fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place_picture() {
-    // Measured: the same bits as tracing in place on each scene; 140, 138,
-    // 120 and 873 rays listed (facing_mirrors at two bounces: its mirrors see
-    // each other), 5 of the room's at pixels a nearer fragment covered after.
+fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_place_picture() {
+    // Measured: the same bits as marching and tracing in place on each
+    // scene; 2166, 1672, 5318 and 12905 mirror rays listed for the march,
+    // 138, 132, 120 and 877 rays for the trace (facing_mirrors at two
+    // bounces: its mirrors see each other); 91, 67, 0 and 23 mirror rays at
+    // pixels a nearer fragment that is not a mirror covered after.
     for (path, bounces) in [
         ("scenes/default.toml", 1),
         ("scenes/room.toml", 1),
@@ -52,8 +55,9 @@ fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place
         for r in &rays {
             listed.entry(r.pixel).or_default().push(r.flag);
         }
-        // Every pixel the main pass flagged as traced has its ray in the
-        // list, with the same flag, and the two frames flag the same pixels.
+        // Every pixel the march pass flagged as traced has its ray in the
+        // list, with the same flag, and the two frames flag the same pixels
+        // (in place, the fragment shader flags them).
         let flags = |f: &cubeflect::render::Frame| f.rgba.chunks_exact(4).map(|p| p[3]).collect::<Vec<_>>();
         let (a, b) = (flags(&deferred), flags(&in_place));
         assert_eq!(a, b, "{path}: the frames flag their pixels alike");
@@ -67,22 +71,37 @@ fn the_trace_pass_traces_the_pixels_the_main_pass_flagged_and_gives_the_in_place
                 assert!(in_list, "{path}: pixel {pixel:?} flagged {flag} has no ray listed");
             }
         }
-        // Listed rays at pixels not flagged in the end: fragments a nearer
-        // one covered after they listed their ray (the trace pass skips them).
-        let covered = listed
+        // Mirror rays listed for the march at pixels a nearer fragment
+        // covered after (the march pass skips them, so none reaches the ray
+        // list), and the mirror pixels in the end: each has one march ray.
+        let marches = renderer.march_list().unwrap().expect("hybrid lists its mirror rays");
+        let mirror_pixel = |&(x, y): &(u32, u32)| LookupCounts::is_mirror(a[(y * width + x) as usize]);
+        let covered = marches.iter().filter(|m| !mirror_pixel(&m.pixel)).count();
+        let unflagged_rays = listed
             .keys()
             .filter(|&&(x, y)| LookupCounts::hybrid_why(a[(y * width + x) as usize]).is_none())
             .count();
+        assert_eq!(
+            unflagged_rays, 0,
+            "{path}: the march pass listed rays at pixels it did not flag"
+        );
+        let marched: std::collections::HashSet<_> = marches.iter().map(|m| m.pixel).collect();
+        let unmarched = (0..a.len() as u32)
+            .map(|i| (i % width, i / width))
+            .filter(|p| mirror_pixel(p) && !marched.contains(p))
+            .count();
+        assert_eq!(unmarched, 0, "{path}: mirror pixels without their march ray");
         eprintln!(
-            "{path}: {flagged} pixels flagged, {} rays listed at {} pixels, {covered} of them covered after",
+            "{path}: {flagged} pixels flagged, {} rays listed, {} mirror rays listed at {} pixels, {covered} of them covered after",
             rays.len(),
-            listed.len()
+            marches.len(),
+            marched.len()
         );
         assert!(flagged > 0, "{path}: something traces");
         if path == "scenes/room.toml" {
-            // Measured 5: the skip of covered rays runs (and the picture below
-            // shows their pixels untouched by them).
-            assert!(covered > 0, "{path}: no listed ray was covered");
+            // Measured 67: the march pass's skip of covered rays runs (and
+            // the picture below shows their pixels untouched by them).
+            assert!(covered > 0, "{path}: no listed mirror ray was covered");
         }
         // The picture: what tracing in place gives, bit for bit at the
         // supersampled size (the same trace_radiance, the same weight).

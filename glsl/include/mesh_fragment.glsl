@@ -7,13 +7,15 @@
 // distance lookup searches (negated on mirrors with "hybrid"); in the main
 // view it says how a mirror pixel was shaded (LOOKED_UP, TRACED).
 #include "raster.glsl"
+#include "march.glsl"
 #if defined(TRACE)
 #include "trace.glsl"
 #if defined(DEFER_TRACE)
 #include "rays.glsl"
 // Fragments run before the depth test would have culled them, so that a
 // fragment that appends a ray is one the depth test kept (a nearer one may
-// still cover it later: the trace pass checks the pixel still holds it).
+// still cover it later: the march and trace passes check the pixel still
+// holds it).
 layout(early_fragment_tests) in;
 #endif
 #else
@@ -85,223 +87,6 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
         f0 = f1;
     }
     return r;
-}
-
-// Lookup "hybrid". Vulkan's cube face selection: face f's coordinates are
-// (dot(A, d), dot(B, d)) / dot(M, d), each in [-1, 1].
-const vec3 FACE_A[6] = vec3[6](vec3(0, 0, -1), vec3(0, 0, 1), vec3(1, 0, 0), vec3(1, 0, 0), vec3(1, 0, 0), vec3(-1, 0, 0));
-const vec3 FACE_B[6] = vec3[6](vec3(0, -1, 0), vec3(0, -1, 0), vec3(0, 0, 1), vec3(0, 0, -1), vec3(0, -1, 0), vec3(0, -1, 0));
-const vec3 FACE_M[6] = vec3[6](vec3(1, 0, 0), vec3(-1, 0, 0), vec3(0, 1, 0), vec3(0, -1, 0), vec3(0, 0, 1), vec3(0, 0, -1));
-
-int cube_face(vec3 d) {
-    vec3 a = abs(d);
-    if (a.x >= a.y && a.x >= a.z) {
-        return d.x >= 0.0 ? 0 : 1;
-    }
-    if (a.y >= a.z) {
-        return d.y >= 0.0 ? 2 : 3;
-    }
-    return d.z >= 0.0 ? 4 : 5;
-}
-
-const int MARCH_HIT = 0;     // dir: where the ray meets a stored surface
-const int MARCH_SKY = 1;     // the ray leaves every stored surface behind: dir = r
-const int MARCH_UNKNOWN = 2; // the ray passes behind a stored surface, or ran out of steps
-// Why a march could not answer (March.why; the main pass's alpha says it).
-const int WHY_BEHIND = 0;     // the ray starts behind the stored surface
-const int WHY_SILHOUETTE = 1; // it crosses the stored surface in a cell that is not smooth
-const int WHY_STEPS = 2;      // out of steps
-const int WHY_MIRROR = 3;     // it met a mirror
-
-struct March {
-    int status;
-    vec3 dir;
-    int why;
-};
-
-// The side of the distance pyramid's level `level`. Not textureSize with a
-// varying level: on lavapipe (Mesa 25.0.7) that query inside the march's
-// loop returned the next level's size at level 0 (64 for a 128 image) while
-// the same query outside the loop gave 128; level 0's size shifted is exact
-// (every level halves: cube sizes are powers of two).
-int level_side(int level) {
-    return max(textureSize(distances, 0).x >> level, 1);
-}
-
-// The inverse depth (0: the sky) at texel i of `layer`: |(a, b, 1)| at its
-// centre over the distance stored there.
-float inverse_depth(ivec2 i, int layer, int level) {
-    float side = float(level_side(level));
-    vec2 ab = (vec2(i) + 0.5) / side * 2.0 - 1.0;
-    return sqrt(1.0 + dot(ab, ab)) / texelFetch(distances, ivec3(i, layer), level).r;
-}
-
-// The inverse depths of the cell whose first texel is i: (i), (i + x),
-// (i + y), (i + x + y).
-vec4 cell_inverse_depths(ivec2 i, int layer, int level) {
-    return vec4(inverse_depth(i, layer, level), inverse_depth(i + ivec2(1, 0), layer, level),
-                inverse_depth(i + ivec2(0, 1), layer, level), inverse_depth(i + ivec2(1, 1), layer, level));
-}
-
-// Where in (0, s_max] the quadratic g0 + g1 s + g2 s^2 (g0 > 0) first
-// reaches zero; -1 where it stays positive.
-float first_root(float g0, float g1, float g2, float s_max) {
-    float s = -1.0;
-    if (abs(g2) <= 1e-12 * (abs(g1) + abs(g0) / max(s_max, 1e-30))) {
-        s = g1 < 0.0 ? -g0 / g1 : -1.0;
-    } else {
-        float disc = g1 * g1 - 4.0 * g2 * g0;
-        if (disc < 0.0) {
-            return -1.0;
-        }
-        // The two roots without cancellation; g0 > 0 keeps both non-zero.
-        float h = -0.5 * (g1 + (g1 >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
-        float r1 = h / g2;
-        float r2 = g0 / h;
-        float lo = min(r1, r2);
-        float hi = max(r1, r2);
-        s = lo >= 0.0 ? lo : hi;
-    }
-    return s >= 0.0 && s <= s_max ? s : -1.0;
-}
-
-// The first crossing of the ray p + t r (view-relative) with the surface the
-// probe stored. That surface is the inverse of its depth along the face's
-// axis (0: the sky), bilinear between texel centres: exact on any plane (the
-// inverse depth is linear in the face's coordinates), and linear past the
-// outermost centres, so that two faces agree on a plane where they meet.
-// Coarse levels bound that surface from below (the min of each texel's
-// neighbourhood, with a margin for the interpolation): where the ray stays
-// nearer than the bound over a texel's whole cone it skips the cone, else it
-// refines. At the finest level it walks the cells between texel centres:
-// inside one the surface is one bilinear patch of the inverse depth w(u, v),
-// and with the ray's depth z(t) and cell coordinates u = U(t) / z(t),
-// v = V(t) / z(t) (U, V and z linear in t) the ray meets it where
-// z - z^2 w = 0, a quadratic in t: solved, not searched, so a ray that grazes
-// a patch between two samples is not missed. A crossing in a cell the
-// conversion did not find smooth is on no real surface (what the ray meets
-// there was hidden from the probe centre), and the march cannot answer; nor
-// where the ray starts behind the stored surface.
-March hybrid_march(Draw d, vec3 p, vec3 r) {
-    vec3 x = p - d.probe.xyz;
-    if (!(dot(r, r) > 1e-24)) {
-        return March(MARCH_UNKNOWN, r, WHY_STEPS);
-    }
-    int first_layer = int(d.box_min.w) * 6;
-    int max_layers = textureSize(distances, 0).z / 2;
-    int base = d.params.w;
-    // Cones up to four levels above the base (16x16 texels): wider ones skip
-    // little (their min is whatever is nearest in a sixteenth of a face or
-    // more) and every skip climbs a level and every miss descends one.
-    // Interleaved at 320x240, ssaa 2, cube 128, still probe (median GPU ms
-    // per frame): default 89.0 against 115.6 with every level up to 1x1,
-    // room 104.3 against 141.5; the same pictures. (The march once had to
-    // stop two levels above the base: rays meeting the floor near the
-    // horizon passed as sky. That was lavapipe's textureSize with a varying
-    // level, level_side, not the bounds.)
-    int top = min(textureQueryLevels(distances) - 1, base + 4);
-    int level = top;
-    float beyond = frame.scene.y * 1.01; // nothing is stored farther from the centre
-    int base_side = level_side(base);
-    // The interpolated surface's distance differs from its texels' by the
-    // change of |(a, b, 1)| over a cell and a half, under 3 base texels.
-    float margin = 4.0 / float(base_side);
-    float t = 0.0;
-    for (int i = 0; i < 384; ++i) {
-        vec3 q = x + r * t;
-        float here = length(q);
-        if (here > beyond) {
-            return March(MARCH_SKY, r, 0);
-        }
-        int f = cube_face(q);
-        float z0 = dot(FACE_M[f], q);
-        vec2 ab = vec2(dot(FACE_A[f], q), dot(FACE_B[f], q)) / z0;
-        vec2 lo;
-        vec2 hi;
-        ivec2 cell;
-        int side = level_side(level);
-        if (level > base) {
-            // A texel's cone.
-            cell = clamp(ivec2(floor((ab * 0.5 + 0.5) * float(side))), ivec2(0), ivec2(side - 1));
-            lo = vec2(cell) / float(side) * 2.0 - 1.0;
-            hi = vec2(cell + 1) / float(side) * 2.0 - 1.0;
-        } else {
-            // A cell between four texel centres, out to the face's edge
-            // at its borders.
-            cell = clamp(ivec2(floor((ab * 0.5 + 0.5) * float(side) - 0.5)), ivec2(0), ivec2(side - 2));
-            lo = mix((vec2(cell) + 0.5) / float(side) * 2.0 - 1.0, vec2(-1.0), equal(cell, ivec2(0)));
-            hi = mix((vec2(cell) + 1.5) / float(side) * 2.0 - 1.0, vec2(1.0), equal(cell, ivec2(side - 2)));
-        }
-        // Where the ray leaves the cone: its four side planes pass through
-        // the centre.
-        vec3 planes[4] = vec3[4](FACE_A[f] - lo.x * FACE_M[f], FACE_A[f] - hi.x * FACE_M[f],
-                                 FACE_B[f] - lo.y * FACE_M[f], FACE_B[f] - hi.y * FACE_M[f]);
-        float t_exit = 3.0e38;
-        for (int k = 0; k < 4; ++k) {
-            float den = dot(planes[k], r);
-            if (abs(den) > 1e-30) {
-                float th = -dot(planes[k], x) / den;
-                if (th > t) {
-                    t_exit = min(t_exit, th);
-                }
-            }
-        }
-        // Out of the cone forever: far enough that any stored surface is passed.
-        float t_out = min(t_exit, t + 2.0 * beyond);
-        float next = t_out * (1.0 + 1e-6) + 1e-6 * max(here, 1e-6);
-        int layer = first_layer + f;
-        if (level > base) {
-            float dmin = texelFetch(distances, ivec3(cell, layer), level).r * (1.0 - margin);
-            float dmax = texelFetch(distances, ivec3(cell, layer + max_layers), level).r * (1.0 + margin);
-            // |x + r t| is convex in t: its largest value on the segment is at an end.
-            float there = length(x + r * t_out);
-            if (max(here, there) < dmin) {
-                t = next;
-                level = min(level + 1, top);
-            } else {
-                // The ray may meet (or, past dmax, has passed) a surface here.
-                level = here > dmax ? base : level - 1;
-            }
-            continue;
-        }
-        // The cell's patch: inverse depths at its four centres.
-        vec4 w = cell_inverse_depths(cell, layer, level);
-        bool smooth_cell = texelFetch(distances, ivec3(cell, layer + max_layers), level).r >= 0.0;
-        // u = k a + u0 (0 and 1 at the cell's centres), and so for v.
-        float k = 0.5 * float(side);
-        vec2 uv0 = vec2(k - 0.5) - vec2(cell);
-        float zd = dot(FACE_M[f], r);
-        vec2 UV0 = k * ab * z0 + uv0 * z0;
-        vec2 UVd = k * vec2(dot(FACE_A[f], r), dot(FACE_B[f], r)) + uv0 * zd;
-        float e1 = w.y - w.x;
-        float e2 = w.z - w.x;
-        float e3 = w.x - w.y - w.z + w.w;
-        // G(s) = z - z^2 w(u, v) along q + r s: the sign of 1 - z w.
-        float g0 = z0 - (w.x * z0 * z0 + e1 * UV0.x * z0 + e2 * UV0.y * z0 + e3 * UV0.x * UV0.y);
-        float g1 = zd - (2.0 * w.x * z0 * zd + e1 * (UV0.x * zd + UVd.x * z0) + e2 * (UV0.y * zd + UVd.y * z0) +
-                         e3 * (UV0.x * UVd.y + UVd.x * UV0.y));
-        float g2 = -(w.x * zd * zd + e1 * UVd.x * zd + e2 * UVd.y * zd + e3 * UVd.x * UVd.y);
-        float s_hit;
-        if (g0 <= 0.0) {
-            // Behind the surface where the cell begins. At the start the ray
-            // left the mirror behind what the probe saw; later, the cell
-            // before ended in front: the surface was crossed where two faces
-            // (or a bound and the surface) meet.
-            if (t == 0.0) {
-                return March(MARCH_UNKNOWN, q, WHY_BEHIND);
-            }
-            s_hit = 0.0;
-        } else {
-            s_hit = first_root(g0, g1, g2, t_out - t);
-        }
-        if (s_hit >= 0.0) {
-            vec3 h = q + r * s_hit;
-            return smooth_cell ? March(MARCH_HIT, h, 0) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE);
-        }
-        t = next;
-        level = min(level + 1, top);
-    }
-    return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS);
 }
 
 // Planar probe `layer` whose camera is views[view], at q (relative to that
@@ -382,12 +167,6 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
     return env_radiance(r);
 }
 
-// What the main pass writes in alpha for a mirror: the probe answered, or the
-// ray was traced (lookup "hybrid" counts these); 0 for every other surface.
-const float LOOKED_UP = 1.0;
-const float TRACED = 2.0;
-// Lookup "hybrid" writes TRACED_HYBRID + March.why for the pixels it traced.
-const float TRACED_HYBRID = 3.0;
 float g_lookup = 0.0;
 
 // The roughness of the mirror being shaded: the probe is read through its
@@ -420,6 +199,29 @@ vec3 defer_ray(vec3 weight) {
     g_lookup += 8.0 * float(i + 1u);
     return vec3(0.0);
 }
+
+// The mirror's weight (what main() multiplies the reflection by), for the
+// march list.
+vec3 g_weight = vec3(0.0);
+
+// Lists the mirror ray p + t r (normal n) of the draw being shaded for the
+// march pass (glsl/march_rays.comp), which marches it with the probe's
+// pyramid and writes the pixel, or lists it in turn for the trace pass. The
+// fragment then adds nothing and its alpha holds LOOKED_UP plus 8 (index + 1),
+// which the march pass checks to know the pixel still holds it. False where
+// the list is full: the fragment marches here.
+bool defer_march(vec3 p, vec3 n, vec3 r) {
+    uint i = atomicAdd(march_count, 1u);
+    if (i >= uint(marches.length())) {
+        return false;
+    }
+    atomicMax(march_groups[0], i / uint(TRACE_LOCAL_SIZE) + 1u);
+    uvec2 px = uvec2(gl_FragCoord.xy);
+    marches[i] = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
+                          vec4(p + n * ray_offset(p), 0.0), uvec4(px.x | (px.y << 16), floatBitsToUint(g_weight)));
+    g_lookup = LOOKED_UP + 8.0 * float(i + 1u);
+    return true;
+}
 #endif
 
 vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
@@ -436,6 +238,13 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
         } else if (d.params.z == LOOKUP_DISTANCE) {
             dir = distance_direction(slot, d, p, r);
         } else if (d.params.z == LOOKUP_HYBRID) {
+#if defined(DEFER_TRACE)
+            // The march pass marches it, with every SIMD lane busy (here the
+            // mirror's small triangles leave most of them idle).
+            if (g_roughness == 0.0 && defer_march(p, n, r)) {
+                return vec3(0.0);
+            }
+#endif
             March m = hybrid_march(d, p, r);
             if (m.status == MARCH_SKY) {
                 // Nothing stored is met: the environment itself, at its own
@@ -494,6 +303,9 @@ void main() {
             c = albedo * reflection(d, v_position, n, r);
         } else {
             vec3 weight = mirror_reflectance(m, cos_v);
+#if defined(DEFER_TRACE)
+            g_weight = weight;
+#endif
             c = weight * reflection(d, v_position, n, r);
 #if defined(DEFER_TRACE)
             if (g_defer) {

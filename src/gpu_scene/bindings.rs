@@ -31,14 +31,19 @@ pub const BINDING_ENV_EQUIRECT: u32 = 5;
 pub const BINDING_BVH_NODES: u32 = 6;
 pub const BINDING_TRIANGLES: u32 = 7;
 /// Set 0 of the rasterizer with lookup "hybrid", storage buffer: the rays
-/// the main pass could not answer from a probe, for the trace pass (a count,
+/// the probes could not answer (listed by the march pass, and by a main
+/// pass fragment that marched in place), for the trace pass (a count,
 /// the trace pass's indirect group counts, then one `Ray` each:
 /// glsl/include/rays.glsl).
 pub const BINDING_RAYS: u32 = 8;
-/// The trace pass's own set (glsl/trace_rays.comp): the main pass's colour,
-/// a storage image each ray writes its pixel of.
+/// Set 0 of the rasterizer with lookup "hybrid", storage buffer: the main
+/// pass's mirror rays for the march pass (a count, the march pass's indirect
+/// group counts, then one `MarchRay` each: glsl/include/rays.glsl).
+pub const BINDING_MARCHES: u32 = 9;
+/// The trace pass's own set (glsl/trace_rays.comp; the march pass's set 2):
+/// the main pass's colour, a storage image each ray writes its pixel of.
 pub const BINDING_TRACE_TARGET: u32 = 0;
-/// Rays per workgroup of the trace pass.
+/// Rays per workgroup of the trace pass and of the march pass.
 pub const TRACE_LOCAL_SIZE: u32 = 64;
 /// Entries of the BVH traversal stack (glsl/include/bvh.glsl); trees deeper
 /// than it holds are refused when built (`Bvh::check_depth`).
@@ -111,6 +116,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SET_TECHNIQUE", SET_TECHNIQUE),
     ("BINDING_FRAME", BINDING_FRAME),
     ("BINDING_RAYS", BINDING_RAYS),
+    ("BINDING_MARCHES", BINDING_MARCHES),
     ("BINDING_TRACE_TARGET", BINDING_TRACE_TARGET),
     ("TRACE_LOCAL_SIZE", TRACE_LOCAL_SIZE),
     ("BINDING_VIEWS", BINDING_VIEWS),

@@ -175,7 +175,7 @@ impl Renderer {
         }
         let mut scene_bindings = scene_set_bindings(stages, tracing);
         if trace_pass {
-            scene_bindings.push(trace_pass::ray_list_binding());
+            scene_bindings.extend(trace_pass::ray_list_bindings());
         }
         // Set 0 (SET_SCENE) and set 1 (SET_TECHNIQUE), in that order.
         let set_layouts = [
@@ -184,7 +184,7 @@ impl Renderer {
         ];
         let pipelines = Pipelines::new(device, strategy, rays, &set_layouts, (&probes, &planar), &main)?;
         let tracer = if trace_pass {
-            Some(TracePass::new(device, &set_layouts[0], &main)?)
+            Some(TracePass::new(device, &set_layouts, &main)?)
         } else {
             None
         };
@@ -641,7 +641,7 @@ impl Renderer {
         );
         crate::output::first_not_finite(self.main.width, rgba.chunks_exact(4), 3, &what)?;
         let lookups = LookupCounts {
-            rays: slot.rays.as_ref().map(|r| r.count().0),
+            rays: slot.rays.as_ref().map(|r| r.rays.count().0),
             ..LookupCounts::of(&rgba)
         };
         Ok(Frame {
@@ -717,15 +717,26 @@ impl Renderer {
     }
 
     /// Lookup "hybrid" with a trace pass: the rays the last finished frame's
-    /// main pass listed for it (None without a trace pass).
+    /// march pass listed for it (None without a trace pass).
     pub fn ray_list(&self) -> Result<Option<Vec<trace_pass::ListedRay>>> {
+        Ok(self.finished_rays("ray_list()")?.map(|r| r.rays.rays()))
+    }
+
+    /// Lookup "hybrid" with a trace pass: the mirror rays the last finished
+    /// frame's main pass listed for the march pass (None without one).
+    pub fn march_list(&self) -> Result<Option<Vec<trace_pass::ListedMarch>>> {
+        Ok(self.finished_rays("march_list()")?.map(|r| r.marches.mirror_rays()))
+    }
+
+    /// The lists of the last finished frame (`what` asks for them).
+    fn finished_rays(&self, what: &str) -> Result<Option<&trace_pass::FrameRays>> {
         if self.in_flight() > 0 || self.finished == 0 {
-            return Err(Error::BadInput(
-                "ray_list() needs a finished frame and none in flight".into(),
-            ));
+            return Err(Error::BadInput(format!(
+                "{what} needs a finished frame and none in flight"
+            )));
         }
         let k = ((self.finished - 1) % self.slots.len() as u64) as usize;
-        Ok(self.slots[k].rays.as_ref().map(|r| r.rays()))
+        Ok(self.slots[k].rays.as_ref())
     }
 
     /// As `read_distances`, `above` levels up the pyramid (each texel the

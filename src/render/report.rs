@@ -40,9 +40,8 @@ pub struct LookupCounts {
     /// Lookup `hybrid`'s traced pixels by why the probe could not answer:
     /// behind a stored surface, at a silhouette, out of steps, a mirror met.
     pub traced_why: [usize; 4],
-    /// With a trace pass: the rays the main pass appended to its list (a
-    /// fragment a nearer one covered later appended one too, which the
-    /// trace pass skips).
+    /// With a trace pass: the rays appended to its list (by the march pass,
+    /// and by fragments that marched in place past a full march list).
     pub rays: Option<u32>,
 }
 

@@ -8,12 +8,12 @@ use super::gpu::prefilter::Prefilter;
 use super::gpu::probe::ProbeTargets;
 use super::gpu::sets;
 use super::gpu::timing::PassStamps;
-use super::gpu::trace_pass::RayList;
+use super::gpu::trace_pass::FrameRays;
 use super::plan::FramePlan;
 use super::plan::Work;
 use super::report::RoundsReport;
 use crate::error::{Error, Result};
-use crate::gpu_scene::bindings::BINDING_RAYS;
+use crate::gpu_scene::bindings::{BINDING_MARCHES, BINDING_RAYS};
 use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
 use crate::gpu_scene::view::GpuView;
 use crate::gpu_scene::{write_scene_set, GpuScene, SceneSetInputs};
@@ -55,8 +55,8 @@ pub struct FrameSlot {
     /// the slot it reads, never the one it writes.
     pub probe_sets: Vec<vk::DescriptorSet>,
     pub readback: Buffer,
-    /// Lookup "hybrid" with a trace pass: the rays the main pass appends.
-    pub rays: Option<RayList>,
+    /// Lookup "hybrid" with a trace pass: the march and ray lists.
+    pub rays: Option<FrameRays>,
     /// As many as the frame's pass list writes (`PassList::stamp_count`),
     /// made again larger when a frame needs more.
     pub timestamps: Option<Timestamps>,
@@ -108,9 +108,9 @@ impl FrameSlot {
             probe_sets,
             readback: main.readback(device, &name("read-back"))?,
             rays: if trace_pass {
-                Some(RayList::new(
+                Some(FrameRays::new(
                     device,
-                    &name("ray list"),
+                    [&name("march list"), &name("ray list")],
                     main.width as u64 * main.height as u64,
                 )?)
             } else {
@@ -171,7 +171,12 @@ impl FrameSlot {
         write_scene_set(device, self.scene_set, gpu, &inputs);
         if let Some(rays) = &self.rays {
             SetWriter::new(self.scene_set)
-                .buffer(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, &rays.buffer)
+                .buffer(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, &rays.rays.buffer)
+                .buffer(
+                    BINDING_MARCHES,
+                    vk::DescriptorType::STORAGE_BUFFER,
+                    &rays.marches.buffer,
+                )
                 .write(device);
         }
         let last = self.probe_sets.len() - 1;

@@ -33,8 +33,9 @@ pub struct DeviceInfo {
     /// shaderSampledImageArrayDynamicIndexing; without it the fragment shader
     /// selects textures with a switch over constant indices.
     pub dynamic_indexing: bool,
-    /// fragmentStoresAndAtomics: lookup "hybrid"'s main pass appends the rays
-    /// it cannot answer to a list for the trace pass; without it, it traces
+    /// fragmentStoresAndAtomics: lookup "hybrid"'s main pass appends its
+    /// mirror rays to a list for the march pass (which lists what the probes
+    /// cannot answer for the trace pass); without it, it marches and traces
     /// them itself.
     pub fragment_stores: bool,
     pub ray_tracing_pipeline: bool,

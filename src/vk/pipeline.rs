@@ -46,6 +46,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "probe_filter.comp",
         "trace_rays.comp",
         "trace_rays_static.comp",
+        "march_rays.comp",
+        "march_rays_static.comp",
         "present.vert",
         "present.frag",
     )

@@ -29,7 +29,10 @@ pub enum PassKind {
     /// figure (a timestamp inside a render pass cannot split it on a binning
     /// rasterizer).
     Main,
-    /// Lookup "hybrid": the rays the main pass could not answer, traced.
+    /// Lookup "hybrid": the main pass's mirror rays marched through their
+    /// probes' distances.
+    March,
+    /// Lookup "hybrid": the rays the probes could not answer, traced.
     Trace,
     /// A rough mirror's probe filtered into its roughness bands.
     Prefilter,
@@ -44,6 +47,7 @@ impl PassKind {
             PassKind::Distance => "distance",
             PassKind::Round => "round",
             PassKind::Main => "main",
+            PassKind::March => "march",
             PassKind::Trace => "trace",
             PassKind::Prefilter => "prefilter",
         }
@@ -67,6 +71,8 @@ pub enum Resource {
     PlanarDepth,
     /// The main pass's colour.
     Main,
+    /// Lookup "hybrid": the frame's list of mirror rays for the march pass.
+    Marches,
     /// Lookup "hybrid": the frame's list of rays for the trace pass.
     Rays,
 }
@@ -169,8 +175,12 @@ pub enum Op {
     /// The main view, sampling the probes of `read_slot`; `copy`: the
     /// read-back copy follows it (no trace pass does).
     Main { read_slot: Option<usize>, copy: bool },
-    /// Lookup "hybrid": the main pass's ray list traced into its colour,
-    /// then the read-back copy.
+    /// Lookup "hybrid": the main pass's march list marched into its colour
+    /// with the probes of `read_slot` (the rays they cannot answer listed for
+    /// the trace pass).
+    March { read_slot: Option<usize> },
+    /// Lookup "hybrid": the ray list traced into the main colour, then the
+    /// read-back copy.
     Trace,
 }
 
@@ -244,8 +254,12 @@ impl PassList {
         uses.push(Use::new(Resource::Main, Access::Attachment));
         let trace = options.trace_pass;
         if trace {
-            uses.push(Use::new(Resource::Rays, Access::Clear));
-            uses.push(Use::new(Resource::Rays, Access::FragmentWrite));
+            // Past a full march list a fragment marches in place and lists
+            // its ray for the trace pass itself.
+            for list in [Resource::Marches, Resource::Rays] {
+                uses.push(Use::new(list, Access::Clear));
+                uses.push(Use::new(list, Access::FragmentWrite));
+            }
         } else {
             uses.push(Use::new(Resource::Main, Access::Transfer));
         }
@@ -255,6 +269,27 @@ impl PassList {
         };
         b.passes.push(Pass::new("main".into(), op, uses, Some(PassKind::Main)));
         if trace {
+            // The march reads the distances and the cubes, as the main pass
+            // would have.
+            let mut uses: Vec<Use> = b
+                .sampled(plan.main_read_slot)
+                .into_iter()
+                .filter(|u| matches!(u.resource, Resource::Distances | Resource::Cubes(_)))
+                .map(|u| Use::new(u.resource, Access::ComputeRead))
+                .collect();
+            uses.extend([
+                Use::new(Resource::Marches, Access::ComputeRead),
+                Use::new(Resource::Marches, Access::Indirect),
+                Use::new(Resource::Main, Access::ComputeRead),
+                Use::new(Resource::Main, Access::ComputeWrite),
+                Use::new(Resource::Rays, Access::ComputeRead),
+                Use::new(Resource::Rays, Access::ComputeWrite),
+            ]);
+            let op = Op::March {
+                read_slot: plan.main_read_slot,
+            };
+            b.passes
+                .push(Pass::new("march".into(), op, uses, Some(PassKind::March)));
             let uses = vec![
                 Use::new(Resource::Rays, Access::ComputeRead),
                 Use::new(Resource::Rays, Access::Indirect),
@@ -510,7 +545,9 @@ fn earlier_frames(resource: Resource, trace_pass: bool) -> (Access, Vec<Access>)
             vec![Access::Fragment, Access::Transfer, Access::ComputeRead],
         ),
         Resource::Main => (Access::Attachment, vec![Access::Fragment, Access::Transfer]),
-        Resource::Rays => (Access::FragmentWrite, vec![Access::ComputeRead, Access::Indirect]),
+        Resource::Marches => (Access::FragmentWrite, vec![Access::ComputeRead, Access::Indirect]),
+        // The march pass appends to it last.
+        Resource::Rays => (Access::ComputeWrite, vec![Access::ComputeRead, Access::Indirect]),
     }
 }
 
@@ -743,25 +780,49 @@ mod tests {
     }
 
     #[test]
-    fn the_trace_pass_follows_the_main_pass_and_waits_for_its_rays_and_colour() {
+    fn the_march_and_trace_passes_follow_the_main_pass_and_wait_for_its_lists_and_colour() {
         let text =
             format!("{CAMERA}[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n");
         let (_, without) = list_with(&text, Strategy::Multiview, true, false);
         let (_, list) = list_with(&text, Strategy::Multiview, true, true);
         let n = list.passes.len();
-        assert_eq!(n, without.passes.len() + 1);
-        let (main, trace) = (&list.passes[n - 2], &list.passes[n - 1]);
+        assert_eq!(n, without.passes.len() + 2);
+        let (main, march, trace) = (&list.passes[n - 3], &list.passes[n - 2], &list.passes[n - 1]);
         assert_eq!(list.main(), main);
-        assert_eq!(list.after_rounds(), &list.passes[n - 2..]);
+        assert_eq!(list.after_rounds(), &list.passes[n - 3..]);
         assert_eq!(without.after_rounds(), std::slice::from_ref(without.main()));
-        // The main pass empties and fills the list; the trace pass copies.
+        // The main pass empties and fills both lists; the trace pass copies.
         assert!(matches!(main.op, Op::Main { copy: false, .. }));
         assert!(matches!(without.main().op, Op::Main { copy: true, .. }));
+        assert_eq!(march.timed, Some(PassKind::March));
         assert_eq!((trace.op.clone(), trace.timed), (Op::Trace, Some(PassKind::Trace)));
         let main_uses = uses(main);
-        assert!(main_uses.contains(&(Resource::Rays, Access::Clear)));
-        assert!(main_uses.contains(&(Resource::Rays, Access::FragmentWrite)));
+        for list in [Resource::Marches, Resource::Rays] {
+            assert!(main_uses.contains(&(list, Access::Clear)));
+            assert!(main_uses.contains(&(list, Access::FragmentWrite)));
+        }
         assert!(!main_uses.contains(&(Resource::Main, Access::Transfer)));
+        // The march reads what the main pass would have sampled, its list,
+        // and the colour it writes; it appends to the ray list.
+        let read_slot = match main.op {
+            Op::Main { read_slot, .. } => read_slot,
+            _ => unreachable!(),
+        };
+        assert_eq!(march.op, Op::March { read_slot });
+        let cubes = Resource::Cubes(read_slot.expect("the main pass samples a slot"));
+        assert_eq!(
+            uses(march),
+            vec![
+                (cubes, Access::ComputeRead),
+                (Resource::Distances, Access::ComputeRead),
+                (Resource::Main, Access::ComputeRead),
+                (Resource::Main, Access::ComputeWrite),
+                (Resource::Marches, Access::ComputeRead),
+                (Resource::Marches, Access::Indirect),
+                (Resource::Rays, Access::ComputeRead),
+                (Resource::Rays, Access::ComputeWrite),
+            ]
+        );
         assert_eq!(
             uses(trace),
             vec![
@@ -772,17 +833,29 @@ mod tests {
                 (Resource::Rays, Access::Indirect),
             ]
         );
-        // The trace pass reads the rays (and their group count) the main pass
-        // appended, and the colour it drew.
-        let m = n - 2;
+        // The march pass reads the mirror rays (and their group count) the
+        // main pass appended, the colour it drew, and appends after the main
+        // pass's appends to the ray list.
+        let (m, k) = (n - 3, n - 2);
         for to in [Access::ComputeRead, Access::Indirect] {
-            assert!(trace.after.contains(&dep(Resource::Rays, m, Access::FragmentWrite, to)));
+            assert!(march
+                .after
+                .contains(&dep(Resource::Marches, m, Access::FragmentWrite, to)));
+        }
+        for to in [Access::ComputeRead, Access::ComputeWrite] {
+            assert!(march.after.contains(&dep(Resource::Main, m, Access::Attachment, to)));
+            assert!(march.after.contains(&dep(Resource::Rays, m, Access::FragmentWrite, to)));
+        }
+        // The trace pass reads the rays (and their group count) the march
+        // pass appended, and the colour it wrote.
+        for to in [Access::ComputeRead, Access::Indirect] {
+            assert!(trace.after.contains(&dep(Resource::Rays, k, Access::ComputeWrite, to)));
         }
         for to in [Access::ComputeRead, Access::ComputeWrite, Access::Transfer] {
-            assert!(trace.after.contains(&dep(Resource::Main, m, Access::Attachment, to)));
+            assert!(trace.after.contains(&dep(Resource::Main, k, Access::ComputeWrite, to)));
         }
-        // The main pass empties the list only after the frames before read it,
-        // and draws only after their trace pass wrote the colour.
+        // The main pass empties the lists only after the frames before read
+        // them, and draws only after their trace pass wrote the colour.
         let earlier = |resource, from_access, to_access| Dependency {
             resource,
             from: Earlier::Frames,
@@ -790,6 +863,9 @@ mod tests {
             to_access,
         };
         for from in [Access::FragmentWrite, Access::ComputeRead, Access::Indirect] {
+            assert!(main.after.contains(&earlier(Resource::Marches, from, Access::Clear)));
+        }
+        for from in [Access::ComputeWrite, Access::ComputeRead, Access::Indirect] {
             assert!(main.after.contains(&earlier(Resource::Rays, from, Access::Clear)));
         }
         assert!(main
@@ -800,8 +876,8 @@ mod tests {
             .after
             .iter()
             .any(|d| d.from_access == Access::ComputeWrite && d.resource == Resource::Main));
-        // One more stamp: the trace pass is timed.
-        assert_eq!(list.stamp_count(2), without.stamp_count(2) + 1);
+        // Two more stamps: the march and trace passes are timed.
+        assert_eq!(list.stamp_count(2), without.stamp_count(2) + 2);
     }
 
     #[test]

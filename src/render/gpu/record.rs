@@ -9,7 +9,7 @@ use super::planar::PlanarTargets;
 use super::prefilter::Prefilter;
 use super::probe::ProbeTargets;
 use super::timing::Stamper;
-use super::trace_pass::{RayList, TracePass};
+use super::trace_pass::{FrameRays, TracePass};
 use super::view::{Fragments, MirrorRays, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use crate::error::Result;
 use crate::gpu_scene::mesh::GpuMeshes;
@@ -116,8 +116,8 @@ pub struct Recorder<'a> {
     pub scene_set: vk::DescriptorSet,
     pub probe_sets: &'a [vk::DescriptorSet],
     pub readback: &'a Buffer,
-    /// Lookup "hybrid": the trace pass and the frame's ray list.
-    pub trace: Option<(&'a TracePass, &'a RayList)>,
+    /// Lookup "hybrid": the march and trace passes and the frame's lists.
+    pub trace: Option<(&'a TracePass, &'a FrameRays)>,
     /// Test only: a derived barrier to leave out (`Renderer::drop_barrier_for_test`).
     pub dropped_barrier: Option<DroppedBarrier>,
 }
@@ -129,7 +129,9 @@ pub enum DroppedBarrier {
     /// A per-face probe pass's wait for the conversion of the face before
     /// (it samples the distances that conversion wrote).
     Distances,
-    /// The trace pass's wait for the rays the main pass appended.
+    /// The march pass's wait for the mirror rays the main pass appended.
+    MarchList,
+    /// The trace pass's wait for the rays the march pass appended.
     RayList,
 }
 
@@ -222,10 +224,18 @@ impl Recorder<'_> {
                 }
                 self.main.record(cmd, data, &inputs, (self.readback, copy))
             }
+            Op::March { read_slot } => {
+                let (trace, rays) = self.trace.expect("a march pass has its pipeline and lists");
+                let probes = self.probe_sets[read_slot.unwrap_or(self.probe_sets.len() - 1)];
+                cmd.begin_label(&pass.name);
+                trace.record_march(cmd, [self.scene_set, probes], &rays.marches, self.main);
+                cmd.end_label();
+                0
+            }
             Op::Trace => {
                 let (trace, rays) = self.trace.expect("a trace pass has its pipeline and ray list");
                 cmd.begin_label(&pass.name);
-                trace.record(cmd, self.scene_set, rays, self.main);
+                trace.record(cmd, self.scene_set, &rays.rays, self.main);
                 self.main.copy(cmd, self.readback);
                 cmd.end_label();
                 0
@@ -254,8 +264,12 @@ impl Recorder<'_> {
                     && (d.resource, d.from_access, d.to_access)
                         == (Resource::Distances, Access::ComputeWrite, Access::Fragment)
             }
+            Some(DroppedBarrier::MarchList) => {
+                matches!(pass.op, Op::March { .. })
+                    && (d.resource, d.from_access) == (Resource::Marches, Access::FragmentWrite)
+            }
             Some(DroppedBarrier::RayList) => {
-                pass.op == Op::Trace && (d.resource, d.from_access) == (Resource::Rays, Access::FragmentWrite)
+                pass.op == Op::Trace && (d.resource, d.from_access) == (Resource::Rays, Access::ComputeWrite)
             }
             None => false,
         };

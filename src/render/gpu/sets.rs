@@ -10,21 +10,24 @@ use crate::gpu_scene::bindings::{
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
+/// Set 1's bindings. The march pass (lookup "hybrid") reads the draws, the
+/// probes and their distances in compute.
 pub fn raster_set_bindings() -> Vec<Binding> {
-    let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+    type S = vk::ShaderStageFlags;
+    let marched = S::FRAGMENT | S::COMPUTE;
     vec![
-        Binding::new(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, 1, stages),
         Binding::new(
-            BINDING_PROBES,
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            BINDING_DRAWS,
+            vk::DescriptorType::STORAGE_BUFFER,
             1,
-            vk::ShaderStageFlags::FRAGMENT,
+            S::VERTEX | marched,
         ),
+        Binding::new(BINDING_PROBES, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, 1, marched),
         Binding::new(
             BINDING_DISTANCES,
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             1,
-            vk::ShaderStageFlags::FRAGMENT,
+            marched,
         ),
         Binding::new(
             BINDING_PLANAR,

@@ -1,15 +1,24 @@
-//! Lookup "hybrid"'s trace pass. The main pass appends each ray its probe
-//! cannot answer to the frame's ray list (`RayList`: its origin, direction,
-//! reflections left, weight and pixel; `glsl/include/rays.glsl`); this pass
-//! then traces the list in a compute shader (`glsl/trace_rays.comp`),
-//! dispatched indirectly by the list's own group count, and writes each
-//! ray's weighted radiance into its pixel of the main colour. A pixel appends
-//! at most one ray, so the trace is also the resolve: no two rays write one
-//! pixel. The cost follows the rays traced, not the fragments near one.
+//! Lookup "hybrid"'s march and trace passes. The main pass appends each
+//! mirror ray to the frame's march list (`RayList`, `glsl/include/rays.glsl`:
+//! the mirror point, direction, draw, weight and pixel); the march pass
+//! (`glsl/march_rays.comp`) marches each through its probe's distance
+//! pyramid, writes what the probe answers into its pixel of the main colour,
+//! and appends the rays the probe cannot answer to the ray list (origin,
+//! direction, reflections left, weight and pixel); the trace pass
+//! (`glsl/trace_rays.comp`) traces that list and writes each ray's weighted
+//! radiance into its pixel. Each pass is dispatched indirectly by its list's
+//! own group count. A pixel holds at most one entry of each list, so each
+//! pass is also its resolve: no two rays write one pixel.
+//!
+//! Marching in a compute pass rather than in the main pass's fragment shader
+//! keeps every SIMD lane of the device busy: a mirror's small triangles
+//! cover a few pixels each, and a fragment shader's lanes outside them idle
+//! through the march. The trace pass's cost follows the rays traced, not the
+//! fragments near one.
 
 use super::main_pass::MainTarget;
 use crate::error::Result;
-use crate::gpu_scene::bindings::{BINDING_RAYS, BINDING_TRACE_TARGET};
+use crate::gpu_scene::bindings::{BINDING_MARCHES, BINDING_RAYS, BINDING_TRACE_TARGET};
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, SetWriter};
 use ash::vk;
@@ -21,6 +30,8 @@ use std::sync::Arc;
 const HEADER_BYTES: u64 = 16;
 /// Bytes of one ray (`struct Ray` in glsl/include/rays.glsl).
 const RAY_BYTES: u64 = 48;
+/// Bytes of one mirror ray of the march list (`struct MarchRay`).
+const MARCH_RAY_BYTES: u64 = 64;
 /// Most rays a list holds. A fragment that appends one adds 8 (index + 1)
 /// to its alpha flag, which a float keeps exactly up to 2^24; past the list's
 /// end a fragment traces its ray itself.
@@ -38,22 +49,43 @@ pub struct ListedRay {
     pub weight: [f32; 3],
 }
 
-/// A frame's ray list: host-visible, so the frame's report reads its count
-/// (and tests its rays) once the frame is done.
+/// One mirror ray as the march list holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ListedMarch {
+    pub origin: [f32; 3],
+    pub direction: [f32; 3],
+    /// The draw whose fragment listed it.
+    pub draw: u32,
+    pub pixel: (u32, u32),
+    pub weight: [f32; 3],
+}
+
+/// A frame's ray list (or its march list): host-visible, so the frame's
+/// report reads its count (and tests its rays) once the frame is done.
 pub struct RayList {
     pub buffer: Buffer,
     pub capacity: u32,
 }
 
 impl RayList {
-    /// A list for a main pass of `pixels` pixels (one ray each; overdraw may
-    /// list more, and a fragment past the end traces its ray in place).
+    /// A ray list for a main pass of `pixels` pixels (one ray each; overdraw
+    /// may list more, and a ray past the end is traced where it was found).
     pub fn new(device: &Arc<Device>, name: &str, pixels: u64) -> Result<RayList> {
+        RayList::with_stride(device, name, pixels, RAY_BYTES)
+    }
+
+    /// A march list for a main pass of `pixels` pixels (past its end a
+    /// fragment marches its ray in place).
+    pub fn march_list(device: &Arc<Device>, name: &str, pixels: u64) -> Result<RayList> {
+        RayList::with_stride(device, name, pixels, MARCH_RAY_BYTES)
+    }
+
+    fn with_stride(device: &Arc<Device>, name: &str, pixels: u64, stride: u64) -> Result<RayList> {
         let capacity = pixels.min(MAX_RAYS as u64) as u32;
         let buffer = Buffer::new(
             device,
             name,
-            HEADER_BYTES + capacity as u64 * RAY_BYTES,
+            HEADER_BYTES + capacity as u64 * stride,
             vk::BufferUsageFlags::STORAGE_BUFFER
                 | vk::BufferUsageFlags::INDIRECT_BUFFER
                 | vk::BufferUsageFlags::TRANSFER_DST,
@@ -83,12 +115,34 @@ impl RayList {
         (header[0], header[0].min(self.capacity))
     }
 
-    /// The rays the list holds, in the order they were appended.
-    pub fn rays(&self) -> Vec<ListedRay> {
+    /// The rays a march list holds, in the order they were appended.
+    pub fn mirror_rays(&self) -> Vec<ListedMarch> {
+        self.words(MARCH_RAY_BYTES)
+            .chunks_exact(16)
+            .map(|w| {
+                let f = |i: usize| f32::from_bits(w[i]);
+                ListedMarch {
+                    origin: [f(0), f(1), f(2)],
+                    draw: w[3],
+                    direction: [f(4), f(5), f(6)],
+                    pixel: (w[12] & 0xffff, w[12] >> 16),
+                    weight: [f(13), f(14), f(15)],
+                }
+            })
+            .collect()
+    }
+
+    /// The words of the entries the list holds, `stride` bytes each.
+    fn words(&self, stride: u64) -> &[u32] {
         let (_, held) = self.count();
         let bytes = &self.buffer.mapped()[HEADER_BYTES as usize..];
-        let words: &[u32] = bytemuck::cast_slice(&bytes[..held as usize * RAY_BYTES as usize]);
-        words
+        bytemuck::cast_slice(&bytes[..held as usize * stride as usize])
+    }
+
+    /// The rays a ray list (not a march list) holds, in the order they were
+    /// appended.
+    pub fn rays(&self) -> Vec<ListedRay> {
+        self.words(RAY_BYTES)
             .chunks_exact(12)
             .map(|w| {
                 let f = |i: usize| f32::from_bits(w[i]);
@@ -105,19 +159,46 @@ impl RayList {
     }
 }
 
-/// The trace pass's pipeline and its set (the main colour as a storage image).
+/// A frame's two lists: the main pass's mirror rays for the march pass, and
+/// the rays the march pass leaves for the trace pass.
+pub struct FrameRays {
+    pub marches: RayList,
+    pub rays: RayList,
+}
+
+impl FrameRays {
+    /// Both lists for a main pass of `pixels` pixels, named `names` (the
+    /// march list's, the ray list's).
+    pub fn new(device: &Arc<Device>, names: [&str; 2], pixels: u64) -> Result<FrameRays> {
+        Ok(FrameRays {
+            marches: RayList::march_list(device, names[0], pixels)?,
+            rays: RayList::new(device, names[1], pixels)?,
+        })
+    }
+
+    /// Empties both before the main pass appends to them.
+    pub fn record_clear(&self, cmd: &Cmd<'_>) {
+        self.marches.record_clear(cmd);
+        self.rays.record_clear(cmd);
+    }
+}
+
+/// The march and trace passes' pipelines, and their set (the main colour as
+/// a storage image).
 pub struct TracePass {
     layout: PipelineLayout,
     pipeline: Pipeline,
+    march_layout: PipelineLayout,
+    march_pipeline: Pipeline,
     set: vk::DescriptorSet,
     _pool: DescriptorPool,
     _set_layout: DescriptorSetLayout,
 }
 
 impl TracePass {
-    /// Traces with `scene_layout` (set 0, which binds the ray list) into
-    /// `main`'s colour.
-    pub fn new(device: &Arc<Device>, scene_layout: &DescriptorSetLayout, main: &MainTarget) -> Result<TracePass> {
+    /// Marches and traces with `set_layouts` (set 0, which binds both lists,
+    /// and set 1, the draws and probes the march reads) into `main`'s colour.
+    pub fn new(device: &Arc<Device>, set_layouts: &[DescriptorSetLayout; 2], main: &MainTarget) -> Result<TracePass> {
         let compute = vk::ShaderStageFlags::COMPUTE;
         let set_layout = DescriptorSetLayout::new(
             device,
@@ -129,14 +210,20 @@ impl TracePass {
                 compute,
             )],
         )?;
+        let [scene_layout, raster_layout] = set_layouts;
         let layout =
             PipelineLayout::with_push_stages(device, "trace pass layout", &[scene_layout, &set_layout], 0, compute)?;
-        let shader = if device.info.dynamic_indexing {
-            "trace_rays.comp"
-        } else {
-            "trace_rays_static.comp"
-        };
-        let pipeline = Pipeline::compute(device, "trace pass", &ShaderModule::new(device, shader)?, &layout)?;
+        let march_layout = PipelineLayout::with_push_stages(
+            device,
+            "march pass layout",
+            &[scene_layout, raster_layout, &set_layout],
+            0,
+            compute,
+        )?;
+        let suffix = if device.info.dynamic_indexing { "" } else { "_static" };
+        let shader = |stem: &str| ShaderModule::new(device, &format!("{stem}{suffix}.comp"));
+        let pipeline = Pipeline::compute(device, "trace pass", &shader("trace_rays")?, &layout)?;
+        let march_pipeline = Pipeline::compute(device, "march pass", &shader("march_rays")?, &march_layout)?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "trace pass sets", &[(&set_layout, 1)])?;
         let set = sets.remove(0)[0];
         SetWriter::new(set)
@@ -145,20 +232,21 @@ impl TracePass {
         Ok(TracePass {
             layout,
             pipeline,
+            march_layout,
+            march_pipeline,
             set,
             _pool: pool,
             _set_layout: set_layout,
         })
     }
 
-    /// Records the trace of `rays` into `main`'s colour (`Op::Trace`), then
-    /// what the main pass leaves for the frame's end: the colour back in the
-    /// layout its reader expects, and the read-back copy.
-    pub fn record(&self, cmd: &Cmd<'_>, scene_set: vk::DescriptorSet, rays: &RayList, main: &MainTarget) {
-        type S = vk::PipelineStageFlags;
+    /// Records the march of `marches` into `main`'s colour (`Op::March`),
+    /// with the probes of `probe_set`. The colour moves to GENERAL for this
+    /// pass and the trace pass after it.
+    pub fn record_march(&self, cmd: &Cmd<'_>, sets: [vk::DescriptorSet; 2], marches: &RayList, main: &MainTarget) {
         type A = vk::AccessFlags;
-        let compute = (S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
-        let (layout, stage, access) = main.final_state();
+        let compute = (vk::PipelineStageFlags::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
+        let (layout, stage, _) = main.final_state();
         // After the render pass's final transition, which its outgoing
         // dependency orders before `stage` (the colour writes themselves
         // the pass list's barrier makes visible to this pass).
@@ -168,6 +256,20 @@ impl TracePass {
             (layout, stage, A::empty()),
             (vk::ImageLayout::GENERAL, compute.0, compute.1),
         );
+        let bind = vk::PipelineBindPoint::COMPUTE;
+        cmd.bind_pipeline(bind, &self.march_pipeline);
+        cmd.bind_sets(bind, &self.march_layout, 0, &[sets[0], sets[1], self.set], &[]);
+        cmd.dispatch_indirect(&marches.buffer, 4);
+    }
+
+    /// Records the trace of `rays` into `main`'s colour (`Op::Trace`; the
+    /// march pass before it left the colour in GENERAL), then what the main
+    /// pass leaves for the frame's end: the colour back in the layout its
+    /// reader expects, and the read-back copy.
+    pub fn record(&self, cmd: &Cmd<'_>, scene_set: vk::DescriptorSet, rays: &RayList, main: &MainTarget) {
+        type S = vk::PipelineStageFlags;
+        type A = vk::AccessFlags;
+        let (layout, stage, access) = main.final_state();
         let bind = vk::PipelineBindPoint::COMPUTE;
         cmd.bind_pipeline(bind, &self.pipeline);
         cmd.bind_sets(bind, &self.layout, 0, &[scene_set, self.set], &[]);
@@ -181,12 +283,12 @@ impl TracePass {
     }
 }
 
-/// Set 0's binding of the ray list (with lookup "hybrid" and a trace pass).
-pub fn ray_list_binding() -> Binding {
-    Binding::new(
-        BINDING_RAYS,
-        vk::DescriptorType::STORAGE_BUFFER,
-        1,
-        vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE,
-    )
+/// Set 0's bindings of the ray list and the march list (with lookup
+/// "hybrid" and a trace pass).
+pub fn ray_list_bindings() -> [Binding; 2] {
+    let stages = vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE;
+    [
+        Binding::new(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, 1, stages),
+        Binding::new(BINDING_MARCHES, vk::DescriptorType::STORAGE_BUFFER, 1, stages),
+    ]
 }

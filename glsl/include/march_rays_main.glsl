@@ -1,0 +1,49 @@
+// The body of march_rays.comp and march_rays_static.comp.
+#include "trace.glsl"
+#include "march.glsl"
+#include "rays.glsl"
+
+layout(local_size_x = TRACE_LOCAL_SIZE) in;
+
+layout(set = 2, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= min(march_count, uint(marches.length()))) {
+        return;
+    }
+    MarchRay ray = marches[i];
+    ivec2 px = ivec2(ray.pixel.x & 0xffffu, ray.pixel.x >> 16);
+    // A nearer fragment drawn later covered the one that listed the ray.
+    if (imageLoad(target, px).a != ray.direction.w + 8.0 * float(i + 1u)) {
+        return;
+    }
+    Draw d = draws[floatBitsToInt(ray.origin.w)];
+    vec3 weight = uintBitsToFloat(ray.pixel.yzw);
+    vec3 r = ray.direction.xyz;
+    // What the main pass's mirror does in place (mesh_fragment.glsl's
+    // reflection), with the same functions.
+    March m = hybrid_march(d, ray.origin.xyz, r);
+    vec3 c;
+    float flag = LOOKED_UP;
+    if (m.status == MARCH_SKY) {
+        c = env_radiance(r);
+    } else {
+        vec4 seen = sample_probe4(d.params.y, d.params.w, m.dir);
+        c = seen.rgb;
+        if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
+            flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
+            int left = int(d.probe.w);
+            uint j = atomicAdd(ray_count, 1u);
+            if (j < uint(rays.length())) {
+                atomicMax(ray_groups[0], j / uint(TRACE_LOCAL_SIZE) + 1u);
+                rays[j] = Ray(vec4(ray.trace_origin.xyz, intBitsToFloat(left)), vec4(r, flag), ray.pixel);
+                // The trace pass writes the pixel.
+                imageStore(target, px, vec4(0.0, 0.0, 0.0, flag + 8.0 * float(j + 1u)));
+                return;
+            }
+            c = trace_radiance(ray.trace_origin.xyz, r, left);
+        }
+    }
+    imageStore(target, px, vec4(weight * c, flag));
+}
