@@ -21,30 +21,52 @@ layout(push_constant) uniform Push {
     vec4 depth;   // x, y: a, b of the projection (view depth = b / (d + a)); z: smooth tolerance
 } pc;
 
-// 1 / view depth at texel p (0: the sky), linear in the face's coordinates on a plane.
-float inverse_depth(ivec2 p) {
-    float d = texelFetch(depth, ivec3(p, pc.layers.x), 0).r;
+// 1 / view depth for the depth value d (0: the sky), linear in the face's
+// coordinates on a plane.
+float inverse_of(float d) {
     return d > 0.0 ? (d + pc.depth.x) / pc.depth.y : 0.0;
 }
 
-bool inside(ivec2 p) {
-    return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, ivec2(pc.layers.w)));
-}
-
-// Whether the texels p and p + e lie on one surface: the line through p and
-// the texel before it predicts p + e, or the line through p + e and the one
-// after it predicts p (one of the two sides may hold another surface: the
-// silhouette is then in the neighbouring cell, not in this one).
-bool smooth_between(ivec2 p, ivec2 e) {
-    float a = inverse_depth(p);
-    float b = inverse_depth(p + e);
+// Whether the texels a and b (neighbours along one axis) lie on one surface:
+// the line through a and the texel before it predicts b, or the line
+// through b and the one after it predicts a (one of the two sides may hold
+// another surface: the silhouette is then in the neighbouring cell, not in
+// this one). Inverse depths; has_*: that texel lies on the face.
+bool smooth_between(float before, float a, float b, float after, bool has_before, bool has_after) {
     if (a == 0.0 && b == 0.0) {
         return true;
     }
     float tol = pc.depth.z * max(a, b);
-    bool before = inside(p - e) && abs(2.0 * a - inverse_depth(p - e) - b) <= tol;
-    bool after = inside(p + 2 * e) && abs(2.0 * b - inverse_depth(p + 2 * e) - a) <= tol;
-    return before || after;
+    return (has_before && abs(2.0 * a - before - b) <= tol) || (has_after && abs(2.0 * b - after - a) <= tol);
+}
+
+// Whether the cell from texel px to px + (1, 1) holds one smooth surface:
+// its four edges, from the inverse depths of the 4x4 texels around it
+// (px + (i - 1, j - 1) in v[j * 4 + i]: all that the edges' lines reach),
+// fetched in four gathers rather than sixteen fetches. Each 2x2 block comes
+// from the corner between its texel centres: w (i0, j0), z (i1, j0), x (i0,
+// j1), y (i1, j1). Past the face's edge the sampler clamps, and those texels
+// are not read.
+bool smooth_cell_at(ivec2 px, int side) {
+    float v[16];
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 2; ++i) {
+            vec2 corner = vec2(px + 2 * ivec2(i, j)) / float(side);
+            vec4 g = textureGather(depth, vec3(corner, float(pc.layers.x)));
+            int o = (2 * j) * 4 + 2 * i;
+            v[o] = inverse_of(g.w);
+            v[o + 1] = inverse_of(g.z);
+            v[o + 4] = inverse_of(g.x);
+            v[o + 5] = inverse_of(g.y);
+        }
+    }
+    bool left = px.x >= 1;
+    bool right = px.x + 2 < side;
+    bool up = px.y >= 1;
+    bool down = px.y + 2 < side;
+    return smooth_between(v[4], v[5], v[6], v[7], left, right) &&
+           smooth_between(v[8], v[9], v[10], v[11], left, right) &&
+           smooth_between(v[1], v[5], v[9], v[13], up, down) && smooth_between(v[2], v[6], v[10], v[14], up, down);
 }
 
 void main() {
@@ -60,13 +82,7 @@ void main() {
         vec2 ndc = (vec2(px) + 0.5) / float(side) * 2.0 - 1.0;
         dist = pc.depth.y / (d + pc.depth.x) * sqrt(1.0 + dot(ndc, ndc));
     }
-    bool smooth_cell = px.x + 1 < side && px.y + 1 < side;
-    if (smooth_cell) {
-        ivec2 ex = ivec2(1, 0);
-        ivec2 ey = ivec2(0, 1);
-        smooth_cell = smooth_between(px, ex) && smooth_between(px + ey, ex) && smooth_between(px, ey) &&
-                      smooth_between(px + ex, ey);
-    }
+    bool smooth_cell = px.x + 1 < side && px.y + 1 < side && smooth_cell_at(px, side);
     imageStore(dst, ivec3(px, pc.layers.y), vec4(dist));
     imageStore(dst, ivec3(px, pc.layers.y + pc.layers.z), vec4(smooth_cell ? dist : -dist));
 }
