@@ -109,7 +109,7 @@ pub struct BenchRow {
     pub face_gpu_ms: Option<f64>,
     /// Of the main pass's mirror pixels, the share that traced its ray.
     pub traced_fraction: Option<f64>,
-    /// Lookup "hybrid": the rays its main pass listed for the trace pass
+    /// Lookup "hybrid": the rays its march pass listed for the trace pass
     /// (the last timed frame), and the trace pass's median GPU time.
     pub rays: Option<u32>,
     pub trace_gpu_ms: Option<f64>,
@@ -533,7 +533,7 @@ impl BenchReport {
             );
         }
         s.push_str(
-            "psnr_m, flip_m: inside the mirrors. traced: the share of mirror pixels that traced their ray. rays: those hybrid's main pass listed for its trace pass, and the trace pass's median GPU ms. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
+            "psnr_m, flip_m: inside the mirrors. traced: the share of mirror pixels that traced their ray. rays: those hybrid's march pass listed for its trace pass, and the trace pass's median GPU ms. overlaps: rows whose GPU time ranges overlap this one's (their order is not measured).\n",
         );
         s
     }
