@@ -45,13 +45,16 @@ bool smooth_between(float before, float a, float b, float after, bool has_before
 // (px + (i - 1, j - 1) in v[j * 4 + i]: all that the edges' lines reach),
 // fetched in four gathers rather than sixteen fetches. Each 2x2 block comes
 // from the corner between its texel centres: w (i0, j0), z (i1, j0), x (i0,
-// j1), y (i1, j1). Past the face's edge the sampler clamps, and those texels
-// are not read.
+// j1), y (i1, j1). The depth image is mip 0's size and a probe at a coarser
+// level fills its first `side` texels, so the corner is in the image's own
+// texels. Texels past the face's edge (beyond `side`, or clamped at the
+// image's) are gathered but not read.
 bool smooth_cell_at(ivec2 px, int side) {
+    vec2 image = vec2(textureSize(depth, 0).xy);
     float v[16];
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
-            vec2 corner = vec2(px + 2 * ivec2(i, j)) / float(side);
+            vec2 corner = vec2(px + 2 * ivec2(i, j)) / image;
             vec4 g = textureGather(depth, vec3(corner, float(pc.layers.x)));
             int o = (2 * j) * 4 + 2 * i;
             v[o] = inverse_of(g.w);

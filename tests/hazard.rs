@@ -49,9 +49,12 @@ fn a_dropped_barrier_is_reported_as_a_read_after_write_hazard() {
 
 #[test]
 fn a_march_pass_without_its_wait_for_the_march_list_is_reported() {
-    // The march pass reads the mirror rays (and its group count) the main
-    // pass's fragment shaders appended; without the barrier between them the
-    // layer sees the read race the writes.
+    // The march pass's indirect dispatch reads the group count the main
+    // pass's fragment shaders raised as they appended their mirror rays;
+    // without its wait on the march list the layer sees that read race the
+    // writes. (Its shader's reads of the list stay ordered even so: the one
+    // barrier before the pass also meets its waits on the main pass's colour
+    // and ray list, from the same fragment stage.)
     let said = messages(Some(DroppedBarrier::MarchList));
     assert!(
         said.iter()
@@ -62,9 +65,10 @@ fn a_march_pass_without_its_wait_for_the_march_list_is_reported() {
 
 #[test]
 fn a_trace_pass_without_its_wait_for_the_ray_list_is_reported() {
-    // The trace pass reads the rays (and its group count) the march pass
-    // appended; without the barrier between them the layer sees the read
-    // race the writes.
+    // The trace pass's indirect dispatch reads the group count the march
+    // pass raised as it appended the rays; without its wait on the ray list
+    // the layer sees that read race the writes. (Its shader's reads stay
+    // ordered by its wait on the colour the march pass wrote.)
     let said = messages(Some(DroppedBarrier::RayList));
     assert!(
         said.iter()

@@ -266,8 +266,11 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
     // 2/3 of the plate's, at 1.25 it is 0.2: a tolerance past about 6 texel
     // angles (three times the shipped one) leaves that outline smooth.
     // Catches a conversion that flags nothing (rays behind the plate would
-    // take the wall's colour) and one that flags by slant or distance alone.
-    for wall in [3.0, 1.25] {
+    // take the wall's colour) and one that flags by slant or distance alone;
+    // with `cube_size = "auto"` the probe renders at a coarser level into the
+    // first texels of the shared depth image, which catches a conversion
+    // that reads that image at mip 0's coordinates.
+    for (wall, auto) in [(3.0, false), (1.25, false), (3.0, true)] {
         let text = format!(
             "[camera]\neye = [0.0, 0.0, 1.5]\ntarget = [0.0, 0.0, 0.0]\n\
              [[object]]\nmesh = \"sphere\"\nscale = 0.05\nmaterial = {{ kind = \"mirror\" }}\n\
@@ -279,7 +282,8 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
         let o = RenderOverrides {
             width: Some(32),
             height: Some(24),
-            cube_size: Some(64),
+            cube_size: (!auto).then_some(64),
+            cube_auto: auto,
             lookup: Some("hybrid".into()),
             ..Default::default()
         };
@@ -289,7 +293,9 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
         renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
         let cells = renderer.read_distance_pyramid(0, 0, true).unwrap().unwrap();
         device.check_validation().unwrap();
-        let side = 64usize;
+        let level = renderer.probe_level(0);
+        assert_eq!(level > 0, auto, "the probe's level: {level}");
+        let side = (renderer.probe_size() >> level) as usize;
         let centre = scene.objects[0].bounds.center();
         // Whether texel (i, j)'s ray meets the plate ([0.2 +- 0.4] x [0.1 +- 0.4] at z = -1).
         let plate = |i: usize, j: usize| {
@@ -309,9 +315,10 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
             }
         }
         eprintln!(
-            "wall at {wall}: {straddling} cells straddle the plate's outline; {missed} not flagged, {flagged_wrongly} flagged off it"
+            "wall at {wall}, {side} texels: {straddling} cells straddle the plate's outline; {missed} not flagged, {flagged_wrongly} flagged off it"
         );
-        assert!(straddling > 40, "the plate's outline crosses {straddling} cells");
+        // About 1.6 face widths of outline: 97 cells at 64 texels.
+        assert!(straddling > side, "the plate's outline crosses {straddling} cells");
         assert_eq!(missed, 0, "wall at {wall}: cells across the outline left smooth");
         assert_eq!(flagged_wrongly, 0, "wall at {wall}: cells on one plane flagged");
     }

@@ -48,8 +48,7 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         let in_place = frame_with(&in_place_scene, Lookup::Hybrid);
         assert_eq!(in_place.lookups.rays, None, "{path}: traced in place, no list");
 
-        // The list, as long as the frame reports; a pixel may list more than
-        // one ray (a farther mirror fragment, then a nearer one).
+        // The ray list, as long as the frame reports.
         assert_eq!(deferred.lookups.rays, Some(rays.len() as u32), "{path}");
         let mut listed: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
         for r in &rays {
@@ -71,9 +70,10 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
                 assert!(in_list, "{path}: pixel {pixel:?} flagged {flag} has no ray listed");
             }
         }
-        // Mirror rays listed for the march at pixels a nearer fragment
-        // covered after (the march pass skips them, so none reaches the ray
-        // list), and the mirror pixels in the end: each has one march ray.
+        // Mirror rays listed for the march at pixels a nearer fragment that
+        // is not a mirror covered after (the march pass skips them: no ray
+        // list entry lies at a pixel it did not flag), and the mirror pixels
+        // in the end: each has a ray in the march list.
         let marches = renderer.march_list().unwrap().expect("hybrid lists its mirror rays");
         let mirror_pixel = |&(x, y): &(u32, u32)| LookupCounts::is_mirror(a[(y * width + x) as usize]);
         let covered = marches.iter().filter(|m| !mirror_pixel(&m.pixel)).count();
@@ -116,19 +116,32 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
 }
 
 #[test]
-fn each_frame_empties_the_list_before_its_main_pass_fills_it() {
+fn each_frame_empties_the_lists_before_its_main_pass_fills_them() {
     // A still scene rendered frame after frame by one renderer (both frame
-    // slots, each twice): every frame lists the rays of its own main pass
-    // only. A list that was not emptied would grow frame by frame while the
-    // pictures stayed right (old rays fail the trace pass's check).
+    // slots, each twice): every frame lists the mirror rays and the rays of
+    // its own main pass only. A list that was not emptied would grow frame
+    // by frame while the pictures stayed right (old entries fail the march
+    // and trace passes' checks).
     let scene = hybrid("scenes/default.toml", 1);
     let device = device();
     let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
-    let counts: Vec<Option<u32>> = (0..4)
-        .map(|_| renderer.render(&scene).unwrap_or_else(|e| panic!("{e}")).lookups.rays)
+    let counts: Vec<(Option<u32>, usize)> = (0..4)
+        .map(|_| {
+            let rays = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}")).lookups.rays;
+            let marches = renderer
+                .march_list()
+                .unwrap()
+                .expect("hybrid lists its mirror rays")
+                .len();
+            (rays, marches)
+        })
         .collect();
     device.check_validation().unwrap_or_else(|e| panic!("{e}"));
-    let first = counts[0].expect("hybrid lists its rays");
-    assert!(first > 0, "the default scene lists rays");
-    assert!(counts.iter().all(|&c| c == Some(first)), "rays per frame: {counts:?}");
+    let first = counts[0];
+    assert!(first.0.is_some_and(|r| r > 0), "the default scene lists rays");
+    assert!(first.1 > 0, "the default scene lists mirror rays");
+    assert!(
+        counts.iter().all(|&c| c == first),
+        "rays, mirror rays per frame: {counts:?}"
+    );
 }

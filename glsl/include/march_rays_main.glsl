@@ -5,7 +5,7 @@
 
 layout(local_size_x = TRACE_LOCAL_SIZE) in;
 
-layout(set = 2, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
+layout(set = SET_MARCH_TARGET, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

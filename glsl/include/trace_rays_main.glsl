@@ -13,7 +13,8 @@ void main() {
     }
     Ray ray = rays[i];
     ivec2 px = ivec2(ray.pixel.x & 0xffffu, ray.pixel.x >> 16);
-    // A nearer fragment drawn later covered the one that appended the ray.
+    // A nearer fragment drawn later covered the one that appended the ray
+    // (the march pass appends only for pixels it still owns).
     if (imageLoad(target, px).a != ray.direction.w + 8.0 * float(i + 1u)) {
         return;
     }

@@ -12,6 +12,9 @@
 pub const SET_SCENE: u32 = 0;
 /// The technique's own set.
 pub const SET_TECHNIQUE: u32 = 1;
+/// The march pass's third set: the trace pass's own (the main colour),
+/// after the scene's and the rasterizer's.
+pub const SET_MARCH_TARGET: u32 = 2;
 
 /// Set 0, uniform buffer: environment kind, colour, SH irradiance, scene size.
 pub const BINDING_FRAME: u32 = 0;
@@ -114,6 +117,7 @@ pub const LOOKUP_PLANAR: u32 = 4;
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SET_SCENE", SET_SCENE),
     ("SET_TECHNIQUE", SET_TECHNIQUE),
+    ("SET_MARCH_TARGET", SET_MARCH_TARGET),
     ("BINDING_FRAME", BINDING_FRAME),
     ("BINDING_RAYS", BINDING_RAYS),
     ("BINDING_MARCHES", BINDING_MARCHES),

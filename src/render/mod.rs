@@ -32,7 +32,7 @@ pub use gpu::record::DroppedBarrier;
 use gpu::record::{Pipelines, Recorder};
 use gpu::sets;
 use gpu::timing::{pass_timings, Stamper};
-use gpu::trace_pass::{self, TracePass};
+use gpu::trace_pass::{self, RayPasses};
 use gpu::view::{MirrorRays, ViewKind, ViewPipelines};
 
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round};
@@ -64,9 +64,9 @@ pub struct Renderer {
     names: Vec<String>,
     main: MainTarget,
     pipelines: Pipelines,
-    /// Lookup "hybrid": the trace pass after the main pass (each frame slot
-    /// holds its ray list).
-    tracer: Option<TracePass>,
+    /// Lookup "hybrid": the march and trace passes after the main pass (each
+    /// frame slot holds their lists).
+    ray_passes: Option<RayPasses>,
     /// Test only: a derived barrier to leave out (`drop_barrier_for_test`).
     dropped_barrier: Option<DroppedBarrier>,
     _set_layouts: [DescriptorSetLayout; 2],
@@ -183,8 +183,8 @@ impl Renderer {
             DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
         ];
         let pipelines = Pipelines::new(device, strategy, rays, &set_layouts, (&probes, &planar), &main)?;
-        let tracer = if trace_pass {
-            Some(TracePass::new(device, &set_layouts, &main)?)
+        let ray_passes = if trace_pass {
+            Some(RayPasses::new(device, &set_layouts, &main)?)
         } else {
             None
         };
@@ -216,7 +216,7 @@ impl Renderer {
             names,
             main,
             pipelines,
-            tracer,
+            ray_passes,
             dropped_barrier: None,
             _set_layouts: set_layouts,
             _pool: pool,
@@ -423,7 +423,7 @@ impl Renderer {
             self.probes.strategy,
             scene,
             (&self.rough, &self.names),
-            self.tracer.is_some(),
+            self.ray_passes.is_some(),
         );
         PassList::build(plan, &self.probes.layout, &options)
     }
@@ -442,7 +442,7 @@ impl Renderer {
             scene_set: slot.scene_set,
             probe_sets: &slot.probe_sets,
             readback: &slot.readback,
-            trace: self.tracer.as_ref().zip(slot.rays.as_ref()),
+            trace: self.ray_passes.as_ref().zip(slot.lists.as_ref()),
             dropped_barrier: self.dropped_barrier,
         }
     }
@@ -641,7 +641,7 @@ impl Renderer {
         );
         crate::output::first_not_finite(self.main.width, rgba.chunks_exact(4), 3, &what)?;
         let lookups = LookupCounts {
-            rays: slot.rays.as_ref().map(|r| r.rays.count().0),
+            rays: slot.lists.as_ref().map(|l| l.rays.count().0),
             ..LookupCounts::of(&rgba)
         };
         Ok(Frame {
@@ -725,7 +725,7 @@ impl Renderer {
     /// Lookup "hybrid" with a trace pass: the mirror rays the last finished
     /// frame's main pass listed for the march pass (None without one).
     pub fn march_list(&self) -> Result<Option<Vec<trace_pass::ListedMarch>>> {
-        Ok(self.finished_rays("march_list()")?.map(|r| r.marches.mirror_rays()))
+        Ok(self.finished_rays("march_list()")?.map(|r| r.marches.listed_marches()))
     }
 
     /// The lists of the last finished frame (`what` asks for them).
@@ -736,7 +736,7 @@ impl Renderer {
             )));
         }
         let k = ((self.finished - 1) % self.slots.len() as u64) as usize;
-        Ok(self.slots[k].rays.as_ref())
+        Ok(self.slots[k].lists.as_ref())
     }
 
     /// As `read_distances`, `above` levels up the pyramid (each texel the
@@ -790,10 +790,11 @@ fn pass_options<'a>(
     }
 }
 
-/// What the main pass's mirrors do with the rays their probes cannot answer:
-/// lookup "hybrid" defers them to the trace pass where the device lets
-/// fragment shaders append to a list (and `--trace-in-place` does not ask
-/// otherwise); lookup "trace" traces every mirror pixel in place.
+/// What the main pass's mirrors do with their rays: lookup "hybrid" defers
+/// them to the march pass (and what the probes cannot answer to the trace
+/// pass) where the device lets fragment shaders append to a list (and
+/// `--trace-in-place` does not ask otherwise); lookup "trace" traces every
+/// mirror pixel in place.
 fn mirror_rays(info: &crate::vk::DeviceInfo, scene: &Scene) -> MirrorRays {
     match scene.render.lookup {
         Lookup::Hybrid if info.fragment_stores && !scene.render.trace_in_place => MirrorRays::Deferred,

@@ -56,7 +56,7 @@ pub struct FrameSlot {
     pub probe_sets: Vec<vk::DescriptorSet>,
     pub readback: Buffer,
     /// Lookup "hybrid" with a trace pass: the march and ray lists.
-    pub rays: Option<FrameRays>,
+    pub lists: Option<FrameRays>,
     /// As many as the frame's pass list writes (`PassList::stamp_count`),
     /// made again larger when a frame needs more.
     pub timestamps: Option<Timestamps>,
@@ -107,7 +107,7 @@ impl FrameSlot {
             timestamps: Timestamps::new(device, &name("timestamps"), stamps)?,
             probe_sets,
             readback: main.readback(device, &name("read-back"))?,
-            rays: if trace_pass {
+            lists: if trace_pass {
                 Some(FrameRays::new(
                     device,
                     [&name("march list"), &name("ray list")],
@@ -169,13 +169,13 @@ impl FrameSlot {
             bvh: self.bvh.as_ref(),
         };
         write_scene_set(device, self.scene_set, gpu, &inputs);
-        if let Some(rays) = &self.rays {
+        if let Some(lists) = &self.lists {
             SetWriter::new(self.scene_set)
-                .buffer(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, &rays.rays.buffer)
+                .buffer(BINDING_RAYS, vk::DescriptorType::STORAGE_BUFFER, &lists.rays.buffer)
                 .buffer(
                     BINDING_MARCHES,
                     vk::DescriptorType::STORAGE_BUFFER,
-                    &rays.marches.buffer,
+                    &lists.marches.buffer,
                 )
                 .write(device);
         }

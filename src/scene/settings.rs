@@ -104,9 +104,9 @@ pub struct RenderSettings {
     /// Render everything: no culling, no reuse of earlier probes (`--no-skip`,
     /// the picture every skip is checked against).
     pub no_skip: bool,
-    /// Lookup "hybrid" traces the rays its probes cannot answer in the main
-    /// pass (`--trace-in-place`) instead of in the trace pass: the picture
-    /// the trace pass is checked against.
+    /// Lookup "hybrid" marches its rays and traces the ones its probes cannot
+    /// answer in the main pass (`--trace-in-place`) instead of in the march
+    /// and trace passes: the picture those passes are checked against.
     pub trace_in_place: bool,
     /// Draw every mesh at full detail (`--no-lod`): the picture levels of
     /// detail are checked against.

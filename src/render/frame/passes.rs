@@ -214,14 +214,15 @@ pub struct PassOptions<'a> {
     pub rough: &'a [bool],
     /// Per probe (plan order), its reflector's name.
     pub names: &'a [String],
-    /// Lookup "hybrid" with a trace pass after the main pass.
+    /// Lookup "hybrid" with a march pass and a trace pass after the main
+    /// pass.
     pub trace_pass: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassList {
     /// Every round's passes, then the main pass and (lookup "hybrid") the
-    /// trace pass.
+    /// march and trace passes.
     pub passes: Vec<Pass>,
     pub rounds: Vec<RoundPasses>,
 }
@@ -313,8 +314,8 @@ impl PassList {
             .expect("every list has a main pass")
     }
 
-    /// The passes after the last round: the main pass, and the trace pass
-    /// where there is one.
+    /// The passes after the last round: the main pass, and the march and
+    /// trace passes where there are.
     pub fn after_rounds(&self) -> &[Pass] {
         let end = self.rounds.last().map_or(0, |r| r.passes.end);
         &self.passes[end..]

@@ -159,7 +159,7 @@ impl DistancePyramid {
         )?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "probe distance sets", &[(&set_layout, levels)])?;
         let sets = sets.remove(0);
-        // texelFetch only; D32 need not support linear filtering.
+        // Fetches and gathers only; D32 need not support linear filtering.
         let depth_sampler = Sampler::nearest(device, "probe depth")?;
         for (k, set) in sets.iter().enumerate() {
             SetWriter::new(*set)

@@ -32,7 +32,7 @@ pub struct MainTarget {
 
 impl MainTarget {
     /// `sampled`: see the field; otherwise the colour is read back each frame.
-    /// `storage`: the trace pass writes the colour too.
+    /// `storage`: the march and trace passes write the colour too.
     pub fn new(device: &Arc<Device>, width: u32, height: u32, sampled: bool, storage: bool) -> Result<MainTarget> {
         let (final_layout, mut usage) = if sampled {
             (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, vk::ImageUsageFlags::SAMPLED)

@@ -9,7 +9,7 @@ use super::planar::PlanarTargets;
 use super::prefilter::Prefilter;
 use super::probe::ProbeTargets;
 use super::timing::Stamper;
-use super::trace_pass::{FrameRays, TracePass};
+use super::trace_pass::{FrameRays, RayPasses};
 use super::view::{Fragments, MirrorRays, ViewInputs, ViewKind, ViewPipelines, PUSH_CONSTANT_BYTES};
 use crate::error::Result;
 use crate::gpu_scene::mesh::GpuMeshes;
@@ -117,7 +117,7 @@ pub struct Recorder<'a> {
     pub probe_sets: &'a [vk::DescriptorSet],
     pub readback: &'a Buffer,
     /// Lookup "hybrid": the march and trace passes and the frame's lists.
-    pub trace: Option<(&'a TracePass, &'a FrameRays)>,
+    pub trace: Option<(&'a RayPasses, &'a FrameRays)>,
     /// Test only: a derived barrier to leave out (`Renderer::drop_barrier_for_test`).
     pub dropped_barrier: Option<DroppedBarrier>,
 }
@@ -226,9 +226,9 @@ impl Recorder<'_> {
             }
             Op::March { read_slot } => {
                 let (trace, rays) = self.trace.expect("a march pass has its pipeline and lists");
-                let probes = self.probe_sets[read_slot.unwrap_or(self.probe_sets.len() - 1)];
                 cmd.begin_label(&pass.name);
-                trace.record_march(cmd, [self.scene_set, probes], &rays.marches, self.main);
+                let sets = [self.scene_set, self.probe_set(read_slot)];
+                trace.record_march(cmd, sets, &rays.marches, self.main);
                 cmd.end_label();
                 0
             }
@@ -243,14 +243,18 @@ impl Recorder<'_> {
         }
     }
 
+    /// The set 1 of the probe slot `read` (the last, binding none, for none).
+    fn probe_set(&self, read: Option<usize>) -> vk::DescriptorSet {
+        self.probe_sets[read.unwrap_or(self.probe_sets.len() - 1)]
+    }
+
     /// What a view pass binds: the frame's scene set and the set of the probe
     /// slot it samples (the last, binding none, when it samples none).
     fn inputs<'p>(&'p self, pipelines: &'p ViewPipelines, read: Option<usize>) -> ViewInputs<'p> {
-        let probes = self.probe_sets[read.unwrap_or(self.probe_sets.len() - 1)];
         ViewInputs {
             pipelines,
             layout: &self.pipelines.layout,
-            sets: [self.scene_set, probes],
+            sets: [self.scene_set, self.probe_set(read)],
             meshes: self.meshes,
         }
     }

@@ -18,7 +18,9 @@
 
 use super::main_pass::MainTarget;
 use crate::error::Result;
-use crate::gpu_scene::bindings::{BINDING_MARCHES, BINDING_RAYS, BINDING_TRACE_TARGET};
+use crate::gpu_scene::bindings::{
+    BINDING_MARCHES, BINDING_RAYS, BINDING_TRACE_TARGET, SET_MARCH_TARGET, SET_SCENE, SET_TECHNIQUE,
+};
 use crate::vk::pipeline::{Pipeline, PipelineLayout, ShaderModule};
 use crate::vk::{Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, SetWriter};
 use ash::vk;
@@ -32,9 +34,10 @@ const HEADER_BYTES: u64 = 16;
 const RAY_BYTES: u64 = 48;
 /// Bytes of one mirror ray of the march list (`struct MarchRay`).
 const MARCH_RAY_BYTES: u64 = 64;
-/// Most rays a list holds. A fragment that appends one adds 8 (index + 1)
-/// to its alpha flag, which a float keeps exactly up to 2^24; past the list's
-/// end a fragment traces its ray itself.
+/// Most rays a list holds. Whoever appends one adds 8 (index + 1) to the
+/// pixel's alpha flag, which a float keeps exactly up to 2^24; past the
+/// march list's end a fragment marches its ray itself, past the ray list's
+/// the ray is traced where it was found.
 pub const MAX_RAYS: u32 = 1 << 20;
 
 /// One ray as the list holds it.
@@ -65,6 +68,8 @@ pub struct ListedMarch {
 pub struct RayList {
     pub buffer: Buffer,
     pub capacity: u32,
+    /// Bytes of one entry: `RAY_BYTES` or `MARCH_RAY_BYTES`.
+    stride: u64,
 }
 
 impl RayList {
@@ -91,20 +96,17 @@ impl RayList {
                 | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
-        Ok(RayList { buffer, capacity })
+        Ok(RayList {
+            buffer,
+            capacity,
+            stride,
+        })
     }
 
-    /// Empties the list before the main pass appends to it: no rays, no
-    /// groups (one row and layer of them).
-    pub fn record_clear(&self, cmd: &Cmd<'_>) {
+    /// Empties the list: no rays, no groups (one row and layer of them).
+    /// `FrameRays::record_clear` makes it visible.
+    fn record_empty(&self, cmd: &Cmd<'_>) {
         cmd.update_buffer(&self.buffer, 0, bytemuck::cast_slice(&[0u32, 0, 1, 1]));
-        cmd.memory_barrier(
-            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-            (
-                vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-            ),
-        );
     }
 
     /// How many rays the last finished frame appended (some may have been
@@ -116,8 +118,9 @@ impl RayList {
     }
 
     /// The rays a march list holds, in the order they were appended.
-    pub fn mirror_rays(&self) -> Vec<ListedMarch> {
-        self.words(MARCH_RAY_BYTES)
+    pub fn listed_marches(&self) -> Vec<ListedMarch> {
+        assert_eq!(self.stride, MARCH_RAY_BYTES, "not a march list");
+        self.words()
             .chunks_exact(16)
             .map(|w| {
                 let f = |i: usize| f32::from_bits(w[i]);
@@ -132,17 +135,18 @@ impl RayList {
             .collect()
     }
 
-    /// The words of the entries the list holds, `stride` bytes each.
-    fn words(&self, stride: u64) -> &[u32] {
+    /// The words of the entries the list holds.
+    fn words(&self) -> &[u32] {
         let (_, held) = self.count();
         let bytes = &self.buffer.mapped()[HEADER_BYTES as usize..];
-        bytemuck::cast_slice(&bytes[..held as usize * stride as usize])
+        bytemuck::cast_slice(&bytes[..held as usize * self.stride as usize])
     }
 
     /// The rays a ray list (not a march list) holds, in the order they were
     /// appended.
     pub fn rays(&self) -> Vec<ListedRay> {
-        self.words(RAY_BYTES)
+        assert_eq!(self.stride, RAY_BYTES, "not a ray list");
+        self.words()
             .chunks_exact(12)
             .map(|w| {
                 let f = |i: usize| f32::from_bits(w[i]);
@@ -176,16 +180,25 @@ impl FrameRays {
         })
     }
 
-    /// Empties both before the main pass appends to them.
+    /// Empties both before the main pass appends to them, visible to its
+    /// fragment shaders. The march and trace passes' reads come after the
+    /// main pass's by the pass list's barriers, which chain after this one.
     pub fn record_clear(&self, cmd: &Cmd<'_>) {
-        self.marches.record_clear(cmd);
-        self.rays.record_clear(cmd);
+        self.marches.record_empty(cmd);
+        self.rays.record_empty(cmd);
+        cmd.memory_barrier(
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+            (
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        );
     }
 }
 
 /// The march and trace passes' pipelines, and their set (the main colour as
 /// a storage image).
-pub struct TracePass {
+pub struct RayPasses {
     layout: PipelineLayout,
     pipeline: Pipeline,
     march_layout: PipelineLayout,
@@ -195,10 +208,10 @@ pub struct TracePass {
     _set_layout: DescriptorSetLayout,
 }
 
-impl TracePass {
+impl RayPasses {
     /// Marches and traces with `set_layouts` (set 0, which binds both lists,
     /// and set 1, the draws and probes the march reads) into `main`'s colour.
-    pub fn new(device: &Arc<Device>, set_layouts: &[DescriptorSetLayout; 2], main: &MainTarget) -> Result<TracePass> {
+    pub fn new(device: &Arc<Device>, set_layouts: &[DescriptorSetLayout; 2], main: &MainTarget) -> Result<RayPasses> {
         let compute = vk::ShaderStageFlags::COMPUTE;
         let set_layout = DescriptorSetLayout::new(
             device,
@@ -213,6 +226,8 @@ impl TracePass {
         let [scene_layout, raster_layout] = set_layouts;
         let layout =
             PipelineLayout::with_push_stages(device, "trace pass layout", &[scene_layout, &set_layout], 0, compute)?;
+        // Sets in their numbers' order.
+        const _: () = assert!(SET_SCENE == 0 && SET_TECHNIQUE == 1 && SET_MARCH_TARGET == 2);
         let march_layout = PipelineLayout::with_push_stages(
             device,
             "march pass layout",
@@ -229,7 +244,7 @@ impl TracePass {
         SetWriter::new(set)
             .storage_image(BINDING_TRACE_TARGET, main.color_view)
             .write(device);
-        Ok(TracePass {
+        Ok(RayPasses {
             layout,
             pipeline,
             march_layout,
@@ -241,7 +256,8 @@ impl TracePass {
     }
 
     /// Records the march of `marches` into `main`'s colour (`Op::March`),
-    /// with the probes of `probe_set`. The colour moves to GENERAL for this
+    /// with `sets` (the frame's scene set, and the set of the probe slot the
+    /// main pass sampled). The colour moves to GENERAL for this
     /// pass and the trace pass after it.
     pub fn record_march(&self, cmd: &Cmd<'_>, sets: [vk::DescriptorSet; 2], marches: &RayList, main: &MainTarget) {
         type A = vk::AccessFlags;

@@ -38,9 +38,10 @@ pub enum MirrorRays {
     /// They trace nothing (the probe passes; lookups without tracing).
     None,
     /// They trace their rays in the fragment shader (lookup "trace", and
-    /// "hybrid" with `--trace-in-place`).
+    /// "hybrid" with `--trace-in-place`, which marches there too).
     InPlace,
-    /// They append them to the ray list for the trace pass (lookup "hybrid").
+    /// They append them to the march list for the march pass, which lists
+    /// what the probes cannot answer for the trace pass (lookup "hybrid").
     Deferred,
 }
 
