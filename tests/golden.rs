@@ -85,6 +85,16 @@ fn rough_metals_scene() {
 }
 
 #[test]
+fn torus_scene() {
+    golden("torus");
+}
+
+#[test]
+fn corner_scene() {
+    golden("corner");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()

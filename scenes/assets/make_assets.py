@@ -131,9 +131,84 @@ def torus_knot_obj(path, p=2, q=3, segments=160, sides=16, tube=0.28):
         fh.write("\n".join(lines) + "\n")
 
 
+def write_obj(path, comment, verts, norms, faces):
+    """faces: lists of (vertex, normal) index pairs, counter-clockwise seen from outside."""
+    lines = ["# %s made by make_assets.py" % comment]
+    lines.extend("v %.6f %.6f %.6f" % tuple(v) for v in verts)
+    lines.extend("vn %.6f %.6f %.6f" % tuple(n) for n in norms)
+    lines.extend("f " + " ".join("%d//%d" % (v + 1, n + 1) for v, n in f) for f in faces)
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+def torus_obj(path, major=0.75, minor=0.3, segments=64, sides=24):
+    """A torus about the y axis with smooth normals: a concave mirror that sees itself."""
+    verts, norms, faces = [], [], []
+    for i in range(segments):
+        t = 2 * math.pi * i / segments
+        for j in range(sides):
+            a = 2 * math.pi * j / sides
+            n = (math.cos(a) * math.cos(t), math.sin(a), math.cos(a) * math.sin(t))
+            r = major + minor * math.cos(a)
+            verts.append((r * math.cos(t), minor * math.sin(a), r * math.sin(t)))
+            norms.append(n)
+    for i in range(segments):
+        for j in range(sides):
+            k = [i * sides + j, ((i + 1) % segments) * sides + j,
+                 ((i + 1) % segments) * sides + (j + 1) % sides, i * sides + (j + 1) % sides]
+            # Wound so that the face's normal agrees with the outward one.
+            e1 = [b - a for a, b in zip(verts[k[0]], verts[k[1]])]
+            e2 = [b - a for a, b in zip(verts[k[0]], verts[k[3]])]
+            cross = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
+            if sum(c * n for c, n in zip(cross, norms[k[0]])) < 0:
+                k.reverse()
+            faces.append([(v, v) for v in k])
+    write_obj(path, "torus", verts, norms, faces)
+
+
+def corner_obj(path, length=1.2, height=1.2, thickness=0.04):
+    """Two thin mirror wings meeting at a right angle along the y axis, opening
+    towards +z: one mesh (two closed boxes) whose wings see each other."""
+    verts, norms, faces = [], [], []
+    s = math.sqrt(0.5)
+    for along in [(-s, 0.0, s), (s, 0.0, s)]:
+        across = (along[2], 0.0, -along[0])  # in the xz plane, perpendicular to the wing
+        up = (0.0, 1.0, 0.0)
+        axes = [along, up, across]
+        lo = [0.0, -height / 2, -thickness / 2]
+        hi = [length, height / 2, thickness / 2]
+        base = len(verts)
+        for c in range(8):
+            w = [hi[k] if c >> k & 1 else lo[k] for k in range(3)]
+            verts.append(tuple(sum(w[k] * axes[k][d] for k in range(3)) for d in range(3)))
+        for axis in range(3):
+            for sign in (-1, 1):
+                n = tuple(sign * axes[axis][d] for d in range(3))
+                norms.append(n)
+                bit = 1 << axis
+                quad = [c for c in range(8) if (c & bit != 0) == (sign > 0)]
+                # Order the face's four corners around its centre.
+                centre = [sum(verts[base + c][d] for c in quad) / 4 for d in range(3)]
+                u = axes[(axis + 1) % 3]
+                v = axes[(axis + 2) % 3]
+                def angle(c):
+                    p = [verts[base + c][d] - centre[d] for d in range(3)]
+                    return math.atan2(sum(p[d] * v[d] for d in range(3)), sum(p[d] * u[d] for d in range(3)))
+                quad.sort(key=angle)
+                e1 = [verts[base + quad[1]][d] - verts[base + quad[0]][d] for d in range(3)]
+                e2 = [verts[base + quad[2]][d] - verts[base + quad[0]][d] for d in range(3)]
+                cross = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
+                if sum(cross[d] * n[d] for d in range(3)) < 0:
+                    quad.reverse()
+                faces.append([(base + c, len(norms) - 1) for c in quad])
+    write_obj(path, "mirror corner", verts, norms, faces)
+
+
 if __name__ == "__main__":
     write_png("checker.png", 256, 256, checker)
     write_png("sky.png", 512, 256, equirect)
     for name in FACES:
         write_png("sky_%s.png" % name, 128, 128, face_pixel(name, 128))
     torus_knot_obj("knot.obj")
+    torus_obj("torus.obj")
+    corner_obj("corner.obj")

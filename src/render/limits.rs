@@ -266,6 +266,30 @@ fn check_memory(
     Ok(())
 }
 
+/// What this frame will leave out of the mirrors that can see themselves
+/// (`Object::self_sight`): a probe never holds its own reflector, so only
+/// lookup "trace", which traces the whole scene, shows a concave mirror in
+/// itself. One line per such mirror, for the log.
+pub fn self_reflections_left_out(scene: &Scene) -> Vec<String> {
+    if scene.render.lookup == Lookup::Trace || scene.render.bounces == 0 {
+        return Vec::new();
+    }
+    scene
+        .objects
+        .iter()
+        .filter_map(|o| match &o.self_sight {
+            Some(crate::scene::SelfSight::MaySee(why)) => Some(format!(
+                "{}: mirror \"{}\" can see itself ({}: {why}); lookup \"{}\" does not draw its self-reflection (lookup \"trace\" does)",
+                scene.path.display(),
+                o.name,
+                scene.meshes[o.mesh].source,
+                scene.render.lookup.name()
+            )),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
 /// size are prefiltered, and lookup "trace" traces perfect mirrors.
 pub fn check_rough(scene: &Scene) -> Result<()> {
@@ -330,5 +354,48 @@ mod tests {
         assert!(strategy_unsupported(&d, Strategy::Layered)
             .unwrap()
             .contains("shaderOutputLayer"));
+    }
+
+    #[test]
+    fn only_the_concave_mirrors_are_said_to_lose_their_self_reflection() {
+        // Every shipped scene: the torus and the corner can see themselves,
+        // every sphere, cube and flat mirror cannot (and costs nothing).
+        let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut seen = Vec::new();
+        for entry in std::fs::read_dir(&scenes).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            let scene = Scene::load(&path, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+            let lines = self_reflections_left_out(&scene);
+            let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+            if lines.is_empty() {
+                continue;
+            }
+            assert_eq!(lines.len(), 1, "{stem}: {lines:?}");
+            assert!(
+                lines[0].contains("can see itself") && lines[0].contains("concave"),
+                "{}",
+                lines[0]
+            );
+            seen.push(stem);
+        }
+        seen.sort();
+        assert_eq!(seen, ["corner", "torus"]);
+        // Lookup "trace" draws it, and with no bounce there is no reflection.
+        let corner = scenes.join("corner.toml");
+        for (lookup, bounces) in [("trace", 8), ("hybrid", 0)] {
+            let o = crate::scene::RenderOverrides {
+                lookup: Some(lookup.into()),
+                bounces: Some(bounces),
+                ..Default::default()
+            };
+            let scene = Scene::load(&corner, &o).unwrap();
+            assert!(
+                self_reflections_left_out(&scene).is_empty(),
+                "{lookup}, {bounces} bounces"
+            );
+        }
     }
 }

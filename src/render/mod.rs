@@ -132,6 +132,9 @@ impl Renderer {
     /// As `new`, handing frames on as `output` says.
     pub fn with_output(device: &Arc<Device>, scene: &Scene, output: Output) -> Result<Renderer> {
         limits::check_rough(scene)?;
+        for line in limits::self_reflections_left_out(scene) {
+            log::warn!("{line}");
+        }
         // Sized for the most any frame renders: every face of every probe.
         let everything = PlanOptions {
             no_skip: true,

@@ -22,6 +22,8 @@ pub(super) struct Builder<'a> {
     pub(super) mesh_index: HashMap<String, usize>,
     pub(super) textures: Vec<Texture>,
     pub(super) texture_index: HashMap<PathBuf, usize>,
+    /// Per mesh a mirror uses, `Mesh::self_sight` (worked out once).
+    pub(super) self_sights: HashMap<usize, SelfSight>,
 }
 
 impl Scene {
@@ -53,6 +55,7 @@ impl Scene {
             mesh_index: HashMap::new(),
             textures: Vec::new(),
             texture_index: HashMap::new(),
+            self_sights: HashMap::new(),
         }
         .build(file, overrides)
     }
@@ -710,6 +713,13 @@ impl Builder<'_> {
                 }
             }
         };
+        let self_sight = (material.kind == MaterialKind::Mirror).then(|| {
+            let meshes = &self.meshes;
+            self.self_sights
+                .entry(mesh)
+                .or_insert_with(|| meshes[mesh].self_sight())
+                .clone()
+        });
         let mut object = Object {
             name,
             mesh,
@@ -723,6 +733,7 @@ impl Builder<'_> {
             probe_box,
             probe_update,
             probe_kind,
+            self_sight,
         };
         object.set_time(0.0);
         Ok(object)
@@ -886,6 +897,11 @@ impl Builder<'_> {
             }
         };
         self.meshes.push(mesh);
+        // The built-in shapes' answers are known (and tested against
+        // `Mesh::self_sight`): a mirror ball then pays no test at load.
+        if let Some(known) = self_sight::built_in(&key) {
+            self.self_sights.insert(self.meshes.len() - 1, known);
+        }
         self.mesh_index.insert(key, self.meshes.len() - 1);
         Ok(self.meshes.len() - 1)
     }

@@ -122,7 +122,7 @@ impl Mesh {
         }
     }
 
-    fn new(source: String, vertices: Vec<Vertex>, indices: Vec<u32>) -> Mesh {
+    pub(super) fn new(source: String, vertices: Vec<Vertex>, indices: Vec<u32>) -> Mesh {
         let mut min = DVec3::splat(f64::INFINITY);
         let mut max = DVec3::splat(f64::NEG_INFINITY);
         for v in &vertices {

@@ -8,6 +8,7 @@ mod error;
 mod file;
 pub mod lod;
 mod mesh;
+mod self_sight;
 mod settings;
 mod texture;
 
@@ -15,6 +16,7 @@ pub use animate::{Animation, Bob, Orbit, Spin};
 pub use env::{Environment, EnvironmentImage, ShIrradiance};
 pub use error::SceneError;
 pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
+pub use self_sight::{SelfSight, CONVEX_TOLERANCE};
 pub use settings::{
     Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN, MAX_PLANAR_SCALE,
     MAX_PROBE_BUDGET, MIN_PROBE_BUDGET,
@@ -134,6 +136,10 @@ pub struct Object {
     pub probe_update: ProbeUpdate,
     /// Mirrors: a cube probe or a planar one (`[object.probe] kind`).
     pub probe_kind: ProbeKind,
+    /// Mirrors: whether the mesh can show itself in its own reflection
+    /// (`Mesh::self_sight`), which the probe lookups do not draw; None for
+    /// other materials.
+    pub self_sight: Option<SelfSight>,
 }
 
 /// `[object.probe] kind`: what kind of probe a mirror gets.

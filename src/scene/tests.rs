@@ -707,3 +707,19 @@ fn vectors_and_periods_too_small_or_large_to_use_are_refused() {
     .unwrap();
     assert!(s.objects[0].object_to_world.is_finite());
 }
+
+#[test]
+fn what_a_scene_says_of_its_built_in_mirrors_is_what_the_test_finds() {
+    // The scene takes the built-in shapes' answers from `built_in`
+    // rather than testing them at every load: they must agree with the
+    // test on the meshes the scene builds.
+    let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                [[object]]\nmesh = \"sphere\"\nmaterial = { kind = \"mirror\" }\n\
+                [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"mirror\" }\n\
+                [[object]]\nmesh = \"plane\"\nmaterial = { kind = \"mirror\" }\n";
+    let scene = parse(text).unwrap();
+    for o in &scene.objects {
+        let found = scene.meshes[o.mesh].self_sight();
+        assert_eq!(o.self_sight.as_ref(), Some(&found), "{}", scene.meshes[o.mesh].source);
+    }
+}
