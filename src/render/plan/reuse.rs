@@ -62,8 +62,14 @@ pub(super) fn debug_signature(value: &impl std::fmt::Debug) -> u64 {
 pub(super) fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
     // Materials, lights and the environment are fixed for a renderer's life;
     // hashing them with the settings keeps a changed one from being missed.
+    // The probe budget decides which faces render this frame, not what a
+    // face shows: a changed budget keeps every face's image.
+    let render = crate::scene::RenderSettings {
+        probe_budget: None,
+        ..scene.render.clone()
+    };
     let settings = signature(&[
-        debug_signature(&scene.render),
+        debug_signature(&render),
         environment_signature(&scene.environment),
         debug_signature(&scene.lights),
     ]);

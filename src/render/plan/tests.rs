@@ -678,3 +678,32 @@ fn of_two_facing_planar_mirrors_the_one_behind_the_camera_is_rendered_for_the_ot
     assert_eq!(plan.rounds.len(), 3);
     assert!(plan.rounds.iter().all(|r| r.renders.len() == 2));
 }
+
+#[test]
+fn a_changed_probe_budget_keeps_every_face_s_inputs_and_a_changed_size_does_not() {
+    // The budget picks the faces a frame renders; what each face shows does
+    // not depend on it, so its stored image stays valid.
+    let plain = scene(TWO_MIRRORS, 1);
+    let inputs = |s: &Scene| {
+        let plan = FramePlan::with_options(
+            s,
+            &PlanOptions {
+                no_skip: true,
+                history: None,
+                frame: 0,
+            },
+        );
+        let faces = face_inputs(s, &plan.probes);
+        faces.iter().flatten().map(|f| f.inputs()).collect::<Vec<u64>>()
+    };
+    let mut budgeted = plain.clone();
+    budgeted.render.probe_budget = Some(6);
+    assert_eq!(inputs(&plain), inputs(&budgeted));
+    let mut larger = plain.clone();
+    larger.render.cube_size *= 2;
+    let (a, b) = (inputs(&plain), inputs(&larger));
+    assert!(
+        a.iter().zip(&b).all(|(x, y)| x != y),
+        "a new cube size changes every face"
+    );
+}
