@@ -359,7 +359,7 @@ mod tests {
     #[test]
     fn only_the_concave_mirrors_are_said_to_lose_their_self_reflection() {
         // Every shipped scene: the torus and the corner can see themselves,
-        // every sphere, cube and flat mirror cannot (and costs nothing).
+        // every sphere, cube and flat mirror cannot.
         let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
         let mut seen = Vec::new();
         for entry in std::fs::read_dir(&scenes).unwrap() {
@@ -383,7 +383,8 @@ mod tests {
         }
         seen.sort();
         assert_eq!(seen, ["corner", "torus"]);
-        // Lookup "trace" draws it, and with no bounce there is no reflection.
+        // Lookup "trace" draws it, and bounces = 0 (environment mapping) has
+        // no probe of the scene to leave it out of.
         let corner = scenes.join("corner.toml");
         for (lookup, bounces) in [("trace", 8), ("hybrid", 0)] {
             let o = crate::scene::RenderOverrides {

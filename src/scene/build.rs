@@ -22,7 +22,8 @@ pub(super) struct Builder<'a> {
     pub(super) mesh_index: HashMap<String, usize>,
     pub(super) textures: Vec<Texture>,
     pub(super) texture_index: HashMap<PathBuf, usize>,
-    /// Per mesh a mirror uses, `Mesh::self_sight` (worked out once).
+    /// Per mesh, `Mesh::self_sight`: the built-in shapes' known answers as
+    /// they load, an OBJ's worked out once when a mirror first uses it.
     pub(super) self_sights: HashMap<usize, SelfSight>,
 }
 

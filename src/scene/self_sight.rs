@@ -13,8 +13,11 @@
 //!
 //! Anything else may see itself: an open mesh (a bowl is seen from inside),
 //! a concave one (a torus, two mirror wings in a corner). The test is
-//! conservative: it may say "may see itself" of a mesh that never does (a
-//! tolerance it cannot prove), never the other way round. It judges the
+//! conservative within its tolerances: it may say "may see itself" of a
+//! mesh that never does (a rounding it cannot tell from a dent), and says
+//! "cannot" of a mesh only as far as a sag or a dent of 1e-5 of its size
+//! (PLANE_TOLERANCE, CONVEX_TOLERANCE), which only grazing rays could meet.
+//! It judges the
 //! positions; what interpolated normals do near a silhouette is left as the
 //! shading leaves it for every mirror.
 
@@ -41,7 +44,9 @@ impl SelfSight {
 
 /// How far a vertex may lie in front of a triangle's plane (relative to
 /// the mesh's bounding diagonal) and still count as behind it: the float
-/// rounding of positions written as f32, with room to spare.
+/// rounding of positions written as f32, with room to spare. (That rounding
+/// grows with the coordinates, not the diagonal: a small mesh far from its
+/// own origin may be called "may see itself", the safe way to be wrong.)
 pub const CONVEX_TOLERANCE: f64 = 1e-5;
 
 /// Vertices this close (relative to the diagonal) are one point: seams
@@ -249,10 +254,11 @@ mod tests {
 
     #[test]
     fn the_shipped_convex_and_flat_meshes_cannot_see_themselves() {
-        // The built-in sphere at every tessellation levels of detail use
-        // (its seam and poles repeat positions: welded), the cube (split
-        // normals: welded), the plane (flat).
-        for (segments, rings) in [(128, 64), (90, 45), (32, 16), (8, 4)] {
+        // The built-in sphere at the tessellation a mirror is drawn at (its
+        // level 0, 128 x 64) and coarser ones (its seam and poles repeat
+        // positions: welded), the cube (split normals: welded), the plane
+        // (flat).
+        for (segments, rings) in [(128, 64), (64, 32), (32, 16), (8, 4)] {
             assert_eq!(
                 Mesh::sphere(segments, rings).self_sight(),
                 SelfSight::ClosedConvex,
@@ -292,8 +298,24 @@ mod tests {
             let mut dented = points.clone();
             dented[used] = centre + (centre - points[used]) * 0.2;
             let sight = mesh(&dented, &faces).self_sight();
-            assert!(sight.may_see_itself(), "dented hull {round}: {sight:?}");
+            assert!(
+                matches!(&sight, SelfSight::MaySee(why) if why.contains("concave")),
+                "dented hull {round}: {sight:?}"
+            );
         }
+        // Past the first cluster of the test's bounding spheres: one vertex
+        // of a 561-vertex sphere (on its equator, away from the seam) pulled
+        // in by a tenth of the radius.
+        let mut sphere = Mesh::sphere(32, 16);
+        assert!(sphere.vertices.len() > 8 * CLUSTER);
+        let v = &mut sphere.vertices[8 * 33 + 16];
+        assert!(v.position[1].abs() < 1e-6, "an equator vertex");
+        v.position = v.position.map(|c| c * 0.9);
+        let sight = sphere.self_sight();
+        assert!(
+            matches!(&sight, SelfSight::MaySee(why) if why.contains("concave")),
+            "{sight:?}"
+        );
     }
 
     #[test]

@@ -698,6 +698,7 @@ fn a_changed_probe_budget_keeps_every_face_s_inputs_and_a_changed_size_does_not(
     };
     let mut budgeted = plain.clone();
     budgeted.render.probe_budget = Some(6);
+    assert_eq!(inputs(&plain).len(), 12, "two cube probes");
     assert_eq!(inputs(&plain), inputs(&budgeted));
     let mut larger = plain.clone();
     larger.render.cube_size *= 2;
