@@ -13,9 +13,9 @@ void main() {
         return;
     }
     MarchRay ray = marches[i];
-    ivec2 px = ivec2(ray.pixel.x & 0xffffu, ray.pixel.x >> 16);
+    ivec2 px = unpack_pixel(ray.pixel.x);
     // A nearer fragment drawn later covered the one that listed the ray.
-    if (imageLoad(target, px).a != ray.direction.w + 8.0 * float(i + 1u)) {
+    if (imageLoad(target, px).a != owned_flag(ray.direction.w, i)) {
         return;
     }
     Draw d = draws[floatBitsToInt(ray.origin.w)];
@@ -34,12 +34,10 @@ void main() {
         if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
             flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
             int left = int(d.probe.w);
-            uint j = atomicAdd(ray_count, 1u);
-            if (j < uint(rays.length())) {
-                atomicMax(ray_groups[0], j / uint(TRACE_LOCAL_SIZE) + 1u);
-                rays[j] = Ray(vec4(ray.trace_origin.xyz, intBitsToFloat(left)), vec4(r, flag), ray.pixel);
+            uint j;
+            if (append_ray(Ray(vec4(ray.trace_origin.xyz, intBitsToFloat(left)), vec4(r, flag), ray.pixel), j)) {
                 // The trace pass writes the pixel.
-                imageStore(target, px, vec4(0.0, 0.0, 0.0, flag + 8.0 * float(j + 1u)));
+                imageStore(target, px, vec4(0.0, 0.0, 0.0, owned_flag(flag, j)));
                 return;
             }
             c = trace_radiance(ray.trace_origin.xyz, r, left);

@@ -187,16 +187,13 @@ Ray g_deferred;
 // alpha then holds the flag plus 8 (index + 1), which the trace pass checks
 // to know the pixel still holds this fragment.
 vec3 defer_ray(vec3 weight) {
-    uint i = atomicAdd(ray_count, 1u);
-    if (i >= uint(rays.length())) {
+    g_deferred.pixel = uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(weight));
+    uint i;
+    if (!append_ray(g_deferred, i)) {
         return weight * trace_radiance(g_deferred.origin.xyz, g_deferred.direction.xyz,
                                        floatBitsToInt(g_deferred.origin.w));
     }
-    atomicMax(ray_groups[0], i / uint(TRACE_LOCAL_SIZE) + 1u);
-    uvec2 px = uvec2(gl_FragCoord.xy);
-    g_deferred.pixel = uvec4(px.x | (px.y << 16), floatBitsToUint(weight));
-    rays[i] = g_deferred;
-    g_lookup += 8.0 * float(i + 1u);
+    g_lookup = owned_flag(g_lookup, i);
     return vec3(0.0);
 }
 
@@ -211,15 +208,14 @@ vec3 g_weight = vec3(0.0);
 // which the march pass checks to know the pixel still holds it. False where
 // the list is full: the fragment marches here.
 bool defer_march(vec3 p, vec3 n, vec3 r) {
-    uint i = atomicAdd(march_count, 1u);
-    if (i >= uint(marches.length())) {
+    MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
+                            vec4(p + n * ray_offset(p), 0.0),
+                            uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(g_weight)));
+    uint i;
+    if (!append_march(ray, i)) {
         return false;
     }
-    atomicMax(march_groups[0], i / uint(TRACE_LOCAL_SIZE) + 1u);
-    uvec2 px = uvec2(gl_FragCoord.xy);
-    marches[i] = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
-                          vec4(p + n * ray_offset(p), 0.0), uvec4(px.x | (px.y << 16), floatBitsToUint(g_weight)));
-    g_lookup = LOOKED_UP + 8.0 * float(i + 1u);
+    g_lookup = owned_flag(LOOKED_UP, i);
     return true;
 }
 #endif

@@ -33,4 +33,44 @@ layout(std430, set = SET_SCENE, binding = BINDING_MARCHES) buffer Marches {
     MarchRay marches[];
 };
 
+// A listed ray's pixel: (x, y) packed as x | y << 16, and back.
+uint pack_pixel(uvec2 px) {
+    return px.x | (px.y << 16);
+}
+
+ivec2 unpack_pixel(uint packed) {
+    return ivec2(packed & 0xffffu, packed >> 16);
+}
+
+// What a pixel's alpha holds while entry `index` of a list owns it: the
+// pixel's flag plus 8 (index + 1), exact in a float for up to 2^21
+// entries (a list holds MAX_RAYS, 2^20). The pass that reads the list skips an entry whose pixel no
+// longer holds this (a nearer fragment covered it).
+float owned_flag(float flag, uint index) {
+    return flag + 8.0 * float(index + 1u);
+}
+
+// Appends `ray` to the ray list and raises the trace pass's group count;
+// false (and nothing stored) where the list is full.
+bool append_ray(Ray ray, out uint index) {
+    index = atomicAdd(ray_count, 1u);
+    if (index >= uint(rays.length())) {
+        return false;
+    }
+    atomicMax(ray_groups[0], index / uint(TRACE_LOCAL_SIZE) + 1u);
+    rays[index] = ray;
+    return true;
+}
+
+// The same for the march list and the march pass.
+bool append_march(MarchRay ray, out uint index) {
+    index = atomicAdd(march_count, 1u);
+    if (index >= uint(marches.length())) {
+        return false;
+    }
+    atomicMax(march_groups[0], index / uint(TRACE_LOCAL_SIZE) + 1u);
+    marches[index] = ray;
+    return true;
+}
+
 #endif

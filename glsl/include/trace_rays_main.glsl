@@ -12,10 +12,10 @@ void main() {
         return;
     }
     Ray ray = rays[i];
-    ivec2 px = ivec2(ray.pixel.x & 0xffffu, ray.pixel.x >> 16);
+    ivec2 px = unpack_pixel(ray.pixel.x);
     // A nearer fragment drawn later covered the one that appended the ray
     // (the march pass appends only for pixels it still owns).
-    if (imageLoad(target, px).a != ray.direction.w + 8.0 * float(i + 1u)) {
+    if (imageLoad(target, px).a != owned_flag(ray.direction.w, i)) {
         return;
     }
     vec3 weight = uintBitsToFloat(ray.pixel.yzw);
