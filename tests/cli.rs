@@ -650,6 +650,17 @@ fn read_json(path: &Path) -> serde_json::Value {
 }
 
 /// `bench SCENE` at 48x36 against a 2 spp reference, then `flags`.
+/// `small_bench` in `case`'s folder with `flags` and `--json`, which must
+/// succeed: the JSON it wrote.
+fn bench_json(case: &Case, scene: &Path, flags: &[&str]) -> serde_json::Value {
+    let json = case.path("bench.json");
+    let mut args = flags.to_vec();
+    args.extend(["--json", json.to_str().unwrap()]);
+    let o = small_bench(scene, &args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    read_json(&json)
+}
+
 fn small_bench(scene: &Path, flags: &[&str], cwd: &Path) -> Output {
     let mut args = vec![
         "bench",
@@ -946,7 +957,6 @@ fn profile_times_every_face_round_and_the_main_pass_whole_and_writes_json_and_a_
 #[test]
 fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
     let case = Case::new();
-    let json = case.path("b.json");
     let scene = repo().join("scenes/gallery.toml");
     let args = [
         "--frames",
@@ -958,12 +968,8 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
         "--lookups",
         "infinite",
         "--no-skip",
-        "--json",
-        json.to_str().unwrap(),
     ];
-    let o = small_bench(&scene, &args, case.dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j = read_json(&json);
+    let j = bench_json(&case, &scene, &args);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -985,7 +991,6 @@ fn bench_no_skip_adds_a_row_per_setting_with_the_same_error() {
 #[test]
 fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
     let case = Case::new();
-    let json = case.path("b.json");
     let scene = repo().join("scenes/room.toml");
     let args = [
         "--frames",
@@ -995,12 +1000,8 @@ fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
         "--lookups",
         "distance",
         "--no-lod",
-        "--json",
-        json.to_str().unwrap(),
     ];
-    let o = small_bench(&scene, &args, case.dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j = read_json(&json);
+    let j = bench_json(&case, &scene, &args);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -1017,7 +1018,6 @@ fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
 #[test]
 fn bench_budgets_sweeps_staleness_under_each_budget() {
     let case = Case::new();
-    let json = case.path("b.json");
     let scene = repo().join("scenes/gallery_moving.toml");
     let args = [
         "--cube-sizes",
@@ -1030,12 +1030,8 @@ fn bench_budgets_sweeps_staleness_under_each_budget() {
         "0,12",
         "--staleness-frames",
         "3",
-        "--json",
-        json.to_str().unwrap(),
     ];
-    let o = small_bench(&scene, &args, case.dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j = read_json(&json);
+    let j = bench_json(&case, &scene, &args);
     let rows = j["staleness"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     assert_eq!(
@@ -1068,29 +1064,21 @@ fn bench_of_a_converging_scene_times_every_row() {
         format!("{text}\n[render]\nconverge = 0.01\n")
     };
     let scene = case.write("converging.toml", &text);
-    let json = case.path("b.json");
-    let o = small_bench(
-        &scene,
-        &[
-            "--frames",
-            "2",
-            "--warmup",
-            "0",
-            "--cube-sizes",
-            "16",
-            "--strategies",
-            "per-face",
-            "--lookups",
-            "infinite,distance",
-            "--bounces",
-            "4",
-            "--json",
-            json.to_str().unwrap(),
-        ],
-        case.dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j = read_json(&json);
+    let args = [
+        "--frames",
+        "2",
+        "--warmup",
+        "0",
+        "--cube-sizes",
+        "16",
+        "--strategies",
+        "per-face",
+        "--lookups",
+        "infinite,distance",
+        "--bounces",
+        "4",
+    ];
+    let j = bench_json(&case, &scene, &args);
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2, "{j}");
     for r in rows {
