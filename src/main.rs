@@ -83,6 +83,10 @@ struct SceneArgs {
     /// detail a texel (a pixel) cannot show.
     #[arg(long)]
     no_lod: bool,
+    /// No mirror traces its own mesh first, whatever its `[object.probe]
+    /// self` says: concave mirrors without their self-reflection.
+    #[arg(long)]
+    no_self: bool,
     /// Render at most N probe faces a frame, the ones that matter most; the
     /// others keep their last image (the scene's `probe_budget`).
     #[arg(long, value_name = "N")]
@@ -129,6 +133,7 @@ impl SceneArgs {
                 no_skip: self.no_skip,
                 trace_in_place: self.trace_in_place,
                 no_lod: self.no_lod,
+                no_self: self.no_self,
                 probe_budget: self.probe_budget,
             },
             validation: validation(self.validate),
@@ -266,6 +271,10 @@ struct BenchArgs {
     /// of detail buy.
     #[arg(long)]
     no_lod: bool,
+    /// Also time every probe setting with no mirror tracing itself: what
+    /// self-reflection costs and buys (scenes with a concave mirror).
+    #[arg(long)]
+    no_self: bool,
     /// The staleness sweep instead: these probe budgets (faces a frame, 0:
     /// none), each over --staleness-frames frames of the moving scene,
     /// against the reference at each frame's time (the first lookup, cube
@@ -523,6 +532,7 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         roughness: a.roughness,
         no_skip: a.no_skip,
         no_lod: a.no_lod,
+        no_self: a.no_self,
         budgets: a.budgets,
         staleness_frames: a.staleness_frames,
         fps: a.fps,

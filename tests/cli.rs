@@ -1016,6 +1016,47 @@ fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
 }
 
 #[test]
+fn bench_no_self_adds_a_row_per_probe_setting_where_a_mirror_traces_itself() {
+    // The corner's wings see each other: the row without the self trace
+    // is further from the reference inside the mirror. Trace (which traces
+    // the whole scene) and a scene of convex mirrors get no such row.
+    let case = Case::new();
+    let args = [
+        "--frames",
+        "1",
+        "--cube-sizes",
+        "32",
+        "--lookups",
+        "distance,trace",
+        "--no-self",
+    ];
+    let j = bench_json(&case, &repo().join("scenes/corner.toml"), &args);
+    let rows = j["rows"].as_array().unwrap();
+    let key = |r: &serde_json::Value| {
+        (
+            r["lookup"].as_str().unwrap().to_string(),
+            r["no_self"].as_bool().unwrap(),
+        )
+    };
+    let keys: Vec<_> = rows.iter().map(key).collect();
+    assert_eq!(
+        keys,
+        [
+            ("distance".into(), false),
+            ("trace".into(), false),
+            ("distance".into(), true)
+        ],
+        "{j}"
+    );
+    let in_mirror = |r: &serde_json::Value| r["error"]["psnr_mirror"].as_f64().unwrap();
+    assert!(in_mirror(&rows[0]) > in_mirror(&rows[2]) + 3.0, "{j}");
+    let j = bench_json(&case, &repo().join("scenes/default.toml"), &args);
+    let rows = j["rows"].as_array().unwrap();
+    assert!(rows.iter().all(|r| r["no_self"] == false), "{j}");
+    assert_eq!(rows.len(), 2, "{j}");
+}
+
+#[test]
 fn bench_budgets_sweeps_staleness_under_each_budget() {
     let case = Case::new();
     let scene = repo().join("scenes/gallery_moving.toml");

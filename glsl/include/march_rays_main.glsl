@@ -33,7 +33,7 @@ void main() {
         c = seen.rgb;
         if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
             flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
-            int left = int(d.probe.w);
+            int left = floatBitsToInt(ray.trace_origin.w);
             uint j;
             if (append_ray(Ray(vec4(ray.trace_origin.xyz, intBitsToFloat(left)), vec4(r, flag), ray.pixel), j)) {
                 // The trace pass writes the pixel.

@@ -8,6 +8,9 @@
 // view it says how a mirror pixel was shaded (LOOKED_UP, TRACED).
 #include "raster.glsl"
 #include "march.glsl"
+#if defined(SELF_TRACE)
+#include "self_trace.glsl"
+#endif
 #if defined(TRACE)
 #include "trace.glsl"
 #if defined(DEFER_TRACE)
@@ -175,6 +178,10 @@ float g_lookup = 0.0;
 // is never traced.
 float g_roughness = 0.0;
 
+// The reflections a ray traced from this mirror may still make: the draw's,
+// less what the mirror spent on itself (self_trace.glsl).
+int g_left = 0;
+
 #if defined(DEFER_TRACE)
 // The ray reflection() left to the trace pass, if any (its pixel and weight
 // are filled in by defer_ray).
@@ -209,7 +216,7 @@ vec3 g_weight = vec3(0.0);
 // the list is full: the fragment marches here.
 bool defer_march(vec3 p, vec3 n, vec3 r) {
     MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
-                            vec4(p + n * ray_offset(p), 0.0),
+                            vec4(p + n * ray_offset(p), intBitsToFloat(g_left)),
                             uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(g_weight)));
     uint i;
     if (!append_march(ray, i)) {
@@ -260,11 +267,11 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
                 g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
 #if defined(DEFER_TRACE)
-                g_deferred = Ray(vec4(p + n * ray_offset(p), intBitsToFloat(int(d.probe.w))), vec4(r, g_lookup), uvec4(0));
+                g_deferred = Ray(vec4(p + n * ray_offset(p), intBitsToFloat(g_left)), vec4(r, g_lookup), uvec4(0));
                 g_defer = true;
                 return vec3(0.0);
 #else
-                return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
+                return trace_radiance(p + n * ray_offset(p), r, g_left);
 #endif
             }
 #endif
@@ -275,7 +282,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {
         g_lookup = TRACED;
-        return trace_radiance(p + n * ray_offset(p), r, int(d.probe.w));
+        return trace_radiance(p + n * ray_offset(p), r, g_left);
     }
 #endif
     return env_radiance(r);
@@ -299,15 +306,28 @@ void main() {
             c = albedo * reflection(d, v_position, n, r);
         } else {
             vec3 weight = mirror_reflectance(m, cos_v);
-#if defined(DEFER_TRACE)
-            g_weight = weight;
+            vec3 p = v_position;
+            vec3 leave = n;
+            g_left = int(d.probe.w);
+#if defined(SELF_TRACE)
+            int hits;
+            if (!self_reflect(d, m, p, leave, r, weight, g_left, hits)) {
+                // A self-hit with no reflection left shows the environment.
+                g_lookup = LOOKED_UP;
+                c = weight * env_radiance(r);
+            } else
 #endif
-            c = weight * reflection(d, v_position, n, r);
+            {
 #if defined(DEFER_TRACE)
-            if (g_defer) {
-                c = defer_ray(weight);
+                g_weight = weight;
+#endif
+                c = weight * reflection(d, p, leave, r);
+#if defined(DEFER_TRACE)
+                if (g_defer) {
+                    c = defer_ray(weight);
+                }
+#endif
             }
-#endif
         }
     } else {
         vec3 base = m.color.rgb;

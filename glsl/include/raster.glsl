@@ -18,6 +18,9 @@ struct Draw {
     vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative);
                             // w: hybrid, the probe's cube in the distance pyramids
     vec4 box_max;
+    mat4 world_to_object;   // object_to_world's inverse
+    ivec4 self_bvh;         // x: the mirror's own tree's first node in the
+                            // self BVH (self_trace.glsl), -1: none
 };
 
 layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Draws {

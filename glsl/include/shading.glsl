@@ -60,4 +60,12 @@ vec3 mirror_reflectance(Material m, float cos_theta) {
     return m.color.rgb + (vec3(1.0) - m.color.rgb) * k;
 }
 
+// How far off a surface at p (relative to the view origin) a reflected ray
+// starts: a few float steps of p itself, so that it scales with the hit and
+// not with the scene (a millimetre mirror in a kilometre scene), with a floor
+// of 1e-8 scene diagonals where p is the origin.
+float ray_offset(vec3 p) {
+    return max(length(p) * 4.0e-6, frame.scene.x * 1.0e-3);
+}
+
 #endif

@@ -22,14 +22,6 @@ vec3 sample_texture_lod(int i, vec2 uv) {
 // reference's mask of mirror pixels).
 bool g_first_hit_mirror = false;
 
-// How far off a surface at p (relative to the view origin) a reflected ray
-// starts: a few float steps of p itself, so that it scales with the hit and
-// not with the scene (a millimetre mirror in a kilometre scene), with a floor
-// of 1e-8 scene diagonals where p is the origin.
-float ray_offset(vec3 p) {
-    return max(length(p) * 4.0e-6, frame.scene.x * 1.0e-3);
-}
-
 // Radiance along o + t d with `left` reflections allowed: a mirror hit with
 // none left shows the environment in the reflected direction.
 vec3 trace_radiance(vec3 o, vec3 d, int left) {

@@ -52,6 +52,9 @@ pub struct BenchOptions {
     pub no_skip: bool,
     /// Also time every setting at full detail (`--no-lod`).
     pub no_lod: bool,
+    /// Also time every probe setting with no mirror tracing itself
+    /// (`--no-self`), in scenes that have a mirror that does.
+    pub no_self: bool,
     /// The staleness sweep instead (`--budgets`): probe budgets in faces a
     /// frame (0: none), each over `staleness_frames` frames at `fps`.
     pub budgets: Vec<u32>,
@@ -100,6 +103,8 @@ pub struct BenchRow {
     pub no_skip: bool,
     /// Rendered with every mesh at full detail.
     pub no_lod: bool,
+    /// Rendered with no mirror tracing itself (`--no-self`).
+    pub no_self: bool,
     pub gpu_ms: Spread,
     /// The triangles the last timed frame drew, every pass's.
     pub triangles: u64,
@@ -178,13 +183,17 @@ struct Key {
     size: u32,
     no_skip: bool,
     no_lod: bool,
+    no_self: bool,
 }
 
 /// The settings of the sweep for one scene.
 fn sweep(opts: &BenchOptions) -> Vec<Key> {
     let mut settings = Vec::new();
     let both = |on: bool| if on { vec![false, true] } else { vec![false] };
-    for no_lod in both(opts.no_lod) {
+    for (no_lod, no_self) in both(opts.no_lod)
+        .into_iter()
+        .flat_map(|l| both(opts.no_self).into_iter().map(move |m| (l, m)))
+    {
         for no_skip in both(opts.no_skip) {
             for &lookup in &opts.lookups {
                 let key = |strategy, size| Key {
@@ -193,8 +202,14 @@ fn sweep(opts: &BenchOptions) -> Vec<Key> {
                     size,
                     no_skip,
                     no_lod,
+                    no_self,
                 };
                 if lookup == Lookup::Trace {
+                    // Trace traces the whole scene, the mirror included:
+                    // it has no self trace to turn off.
+                    if no_self {
+                        continue;
+                    }
                     // Trace draws only the main view: LOD changes it little,
                     // but it is timed both ways like the rest.
                     settings.push(key(Strategy::Multiview, 0));
@@ -317,6 +332,7 @@ fn time_settings(
             size,
             no_skip,
             no_lod,
+            no_self,
         } = key;
         // Trace renders no probe: no strategy to refuse.
         if lookup != Lookup::Trace && strategy_unsupported(&device.info, strategy).is_some() {
@@ -340,14 +356,20 @@ fn time_settings(
         s.render.cube_auto = false;
         s.render.no_skip = no_skip;
         s.render.no_lod = no_lod;
+        s.render.no_self = no_self;
+        // A scene with no mirror that traces itself draws the same either way.
+        if no_self && !scene.objects.iter().any(|o| o.self_trace) {
+            continue;
+        }
         progress(&format!(
-            "{}: {} {} cube {size} bounces {}{}{}",
+            "{}: {} {} cube {size} bounces {}{}{}{}",
             scene.path.display(),
             strategy.name(),
             lookup.name(),
             s.render.bounces,
             if no_skip { " (no skip)" } else { "" },
-            if no_lod { " (no lod)" } else { "" }
+            if no_lod { " (no lod)" } else { "" },
+            if no_self { " (no self)" } else { "" }
         ));
         let renderer = Renderer::new(device, &s)?;
         keys.push(key);
@@ -403,6 +425,7 @@ fn time_settings(
             ssaa: s.scene.render.ssaa,
             no_skip: key.no_skip,
             no_lod: key.no_lod,
+            no_self: key.no_self,
             gpu_ms: Spread::of(s.gpu),
             triangles,
             cpu_ms: Spread::of(s.cpu),
@@ -448,7 +471,11 @@ pub fn mark_overlaps(rows: &mut [BenchRow], first: usize) {
 
 impl BenchRow {
     fn label(&self) -> String {
-        let lod = if self.no_lod { " no-lod" } else { "" };
+        let lod = format!(
+            "{}{}",
+            if self.no_lod { " no-lod" } else { "" },
+            if self.no_self { " no-self" } else { "" }
+        );
         if self.lookup == Lookup::Trace {
             format!("trace{lod}")
         } else {
@@ -479,7 +506,7 @@ impl BenchReport {
         }
         let _ = writeln!(
             s,
-            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15}  pareto  overlaps",
+            "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15}  pareto  overlaps",
             "#",
             "scene",
             "strategy",
@@ -489,6 +516,7 @@ impl BenchReport {
             "ssaa",
             "skip",
             "lod",
+            "self",
             "triangles",
             "gpu ms min / median / max",
             "faces",
@@ -505,7 +533,7 @@ impl BenchReport {
                 |f: fn(&Metrics) -> f64| r.error.mirror.as_ref().map_or("-".into(), |m| format!("{:.3}", f(m)));
             let _ = writeln!(
                 s,
-                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7} {:>15}  {:<6}  {}",
+                "{:>3} {:<24} {:>9} {:>9} {:>5} {:>2} {:>4} {:>4} {:>4} {:>4} {:>10} {:>26} {:>6} {:>8} {:>7.2} {:>7.4} {:>7} {:>7} {:>7} {:>15}  {:<6}  {}",
                 i,
                 r.scene,
                 if r.lookup == Lookup::Trace { "-" } else { r.strategy.name() },
@@ -515,6 +543,7 @@ impl BenchReport {
                 r.ssaa,
                 if r.no_skip { "off" } else { "on" },
                 if r.no_lod { "off" } else { "on" },
+                if r.no_self { "off" } else { "auto" },
                 r.triangles,
                 format!("{:.2} / {:.2} / {:.2}", r.gpu_ms.min, r.gpu_ms.median, r.gpu_ms.max),
                 r.faces,
@@ -559,6 +588,7 @@ impl BenchReport {
                 "ssaa": r.ssaa,
                 "no_skip": r.no_skip,
                 "no_lod": r.no_lod,
+                "no_self": r.no_self,
                 "triangles": r.triangles,
                 "gpu_ms": r.gpu_ms.to_json(),
                 "cpu_ms": r.cpu_ms.to_json(),
@@ -809,6 +839,7 @@ mod tests {
             ssaa: 4,
             no_skip: false,
             no_lod: false,
+            no_self: false,
             triangles: 0,
             gpu_ms: Spread {
                 min: gpu * 0.9,

@@ -65,6 +65,11 @@ pub const BINDING_PLANAR: u32 = 3;
 /// (mip l for roughness l / (levels - 1)), and the split-sum DFG table.
 pub const BINDING_FILTERED: u32 = 4;
 pub const BINDING_DFG: u32 = 5;
+/// Set 1 of the rasterizer where a mirror traces itself (issue 21), storage
+/// buffers: every self-tracing mesh's object-space BVH, nodes and
+/// triangles (src/render/self_bvh.rs, glsl/include/self_trace.glsl).
+pub const BINDING_SELF_NODES: u32 = 6;
+pub const BINDING_SELF_TRIANGLES: u32 = 7;
 /// The prefilter's source (every probe cube) and destination (one level).
 pub const BINDING_FILTER_SRC: u32 = 0;
 pub const BINDING_FILTER_DST: u32 = 1;
@@ -137,6 +142,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_PLANAR", BINDING_PLANAR),
     ("BINDING_FILTERED", BINDING_FILTERED),
     ("BINDING_DFG", BINDING_DFG),
+    ("BINDING_SELF_NODES", BINDING_SELF_NODES),
+    ("BINDING_SELF_TRIANGLES", BINDING_SELF_TRIANGLES),
     ("BINDING_FILTER_SRC", BINDING_FILTER_SRC),
     ("BINDING_FILTER_DST", BINDING_FILTER_DST),
     ("DFG_SIZE", DFG_SIZE),

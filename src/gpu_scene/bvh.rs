@@ -5,7 +5,7 @@
 
 use super::bindings::BVH_STACK;
 use crate::error::{Error, Result};
-use crate::scene::Scene;
+use crate::scene::{Mesh, Scene};
 use crate::vk::{Buffer, Device};
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
@@ -52,38 +52,21 @@ impl Bvh {
     pub fn build(scene: &Scene, origin: DVec3) -> Bvh {
         let mut tris = Vec::new();
         for (object, o) in scene.objects.iter().enumerate() {
-            let mesh = &scene.meshes[o.mesh];
             let m = DMat4::from_translation(-origin) * o.object_to_world;
             let normal = DMat3::from_mat4(o.object_to_world).inverse().transpose();
-            let pos: Vec<Vec3> = mesh
-                .vertices
-                .iter()
-                .map(|v| m.transform_point3(Vec3::from_array(v.position).as_dvec3()).as_vec3())
-                .collect();
-            let nrm: Vec<Vec3> = mesh
-                .vertices
-                .iter()
-                .map(|v| {
-                    (normal * Vec3::from_array(v.normal).as_dvec3())
-                        .normalize_or_zero()
-                        .as_vec3()
-                })
-                .collect();
-            for t in mesh.indices.chunks_exact(3) {
-                let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
-                let uv = |i: usize| mesh.vertices[i].uv;
-                tris.push(GpuTriangle {
-                    p: [
-                        pos[a].extend(f32::from_bits(object as u32)),
-                        pos[b].extend(0.0),
-                        pos[c].extend(0.0),
-                    ],
-                    n: [nrm[a].extend(0.0), nrm[b].extend(0.0), nrm[c].extend(0.0)],
-                    uv01: Vec4::new(uv(a)[0], uv(a)[1], uv(b)[0], uv(b)[1]),
-                    uv2: Vec4::new(uv(c)[0], uv(c)[1], 0.0, 0.0),
-                });
-            }
+            push_triangles(&mut tris, &scene.meshes[o.mesh], (m, normal), object as u32);
         }
+        Bvh::over(tris)
+    }
+
+    /// One mesh's triangles in its own object space (p0.w holds 0).
+    pub fn of_mesh(mesh: &Mesh) -> Bvh {
+        let mut tris = Vec::new();
+        push_triangles(&mut tris, mesh, (DMat4::IDENTITY, DMat3::IDENTITY), 0);
+        Bvh::over(tris)
+    }
+
+    fn over(tris: Vec<GpuTriangle>) -> Bvh {
         let mut order: Vec<usize> = (0..tris.len()).collect();
         let centroids: Vec<Vec3> = tris
             .iter()
@@ -106,6 +89,56 @@ impl Bvh {
             triangles,
             depth,
         }
+    }
+
+    /// Appends `other` after this tree's nodes and triangles (its indices
+    /// shifted to match) and returns its root's node index.
+    pub fn append(&mut self, other: &Bvh) -> u32 {
+        let (node_base, tri_base) = (self.nodes.len() as u32, self.triangles.len() as u32);
+        self.nodes.extend(other.nodes.iter().map(|n| {
+            let (first, count) = (n.min.w.to_bits(), n.max.w.to_bits());
+            let base = if count == 0 { node_base } else { tri_base };
+            GpuNode {
+                min: n.min.truncate().extend(f32::from_bits(first + base)),
+                max: n.max,
+            }
+        }));
+        self.triangles.extend_from_slice(&other.triangles);
+        self.depth = self.depth.max(other.depth);
+        node_base
+    }
+}
+
+/// `mesh`'s triangles, positions through `m` and normals through `normal`,
+/// each naming `object`.
+fn push_triangles(tris: &mut Vec<GpuTriangle>, mesh: &Mesh, (m, normal): (DMat4, DMat3), object: u32) {
+    let pos: Vec<Vec3> = mesh
+        .vertices
+        .iter()
+        .map(|v| m.transform_point3(Vec3::from_array(v.position).as_dvec3()).as_vec3())
+        .collect();
+    let nrm: Vec<Vec3> = mesh
+        .vertices
+        .iter()
+        .map(|v| {
+            (normal * Vec3::from_array(v.normal).as_dvec3())
+                .normalize_or_zero()
+                .as_vec3()
+        })
+        .collect();
+    for t in mesh.indices.chunks_exact(3) {
+        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+        let uv = |i: usize| mesh.vertices[i].uv;
+        tris.push(GpuTriangle {
+            p: [
+                pos[a].extend(f32::from_bits(object)),
+                pos[b].extend(0.0),
+                pos[c].extend(0.0),
+            ],
+            n: [nrm[a].extend(0.0), nrm[b].extend(0.0), nrm[c].extend(0.0)],
+            uv01: Vec4::new(uv(a)[0], uv(a)[1], uv(b)[0], uv(b)[1]),
+            uv2: Vec4::new(uv(c)[0], uv(c)[1], 0.0, 0.0),
+        });
     }
 }
 
@@ -288,6 +321,52 @@ mod tests {
             .flat_map(|t| t.p.iter().map(|p| p.z))
             .fold(f32::MIN, f32::max);
         assert!((z_max + 4.0).abs() < 1e-5, "{z_max}");
+    }
+
+    #[test]
+    fn appended_trees_keep_their_own_triangles_under_their_own_roots() {
+        // The self BVH: each mesh's object-space tree after the one before,
+        // its children and leaves shifted, found from the root append gives.
+        let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+            [[object]]\nmesh = \"sphere\"\ntranslate = [9.0, 0.0, 0.0]\nmaterial = { kind = \"mirror\" }\n\
+            [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"unlit\" }\n";
+        let scene = Scene::parse(Path::new("b.toml"), text, &RenderOverrides::default()).unwrap();
+        let (sphere, cube) = (Bvh::of_mesh(&scene.meshes[0]), Bvh::of_mesh(&scene.meshes[1]));
+        let mut all = Bvh::of_mesh(&scene.meshes[0]);
+        let root = all.append(&cube);
+        assert_eq!(root as usize, sphere.nodes.len());
+        assert_eq!(all.depth, sphere.depth.max(cube.depth));
+        // Every triangle reachable from a root, each once, and exactly that
+        // tree's, in object space (the sphere's translation is not in it).
+        fn leaves(bvh: &Bvh, n: usize, out: &mut Vec<usize>) {
+            let node = bvh.nodes[n];
+            let (a, count) = (node.min.w.to_bits() as usize, node.max.w.to_bits() as usize);
+            if count == 0 {
+                leaves(bvh, a, out);
+                leaves(bvh, a + 1, out);
+            } else {
+                out.extend(a..a + count);
+            }
+        }
+        for (tree, first_node, first_tri) in [(&sphere, 0, 0), (&cube, root as usize, sphere.triangles.len())] {
+            let mut found = Vec::new();
+            leaves(&all, first_node, &mut found);
+            found.sort_unstable();
+            let expected: Vec<usize> = (first_tri..first_tri + tree.triangles.len()).collect();
+            assert_eq!(found, expected);
+            for (i, t) in tree.triangles.iter().enumerate() {
+                assert_eq!(all.triangles[first_tri + i].p[0], t.p[0]);
+            }
+        }
+        let x_max = sphere
+            .triangles
+            .iter()
+            .flat_map(|t| t.p.iter().map(|p| p.x))
+            .fold(f32::MIN, f32::max);
+        assert!(
+            (x_max - 1.0).abs() < 1e-6,
+            "the unit sphere about its own origin: {x_max}"
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@ use super::frame::layout::ProbeLayout;
 use super::gpu::main_pass::MAIN_FORMAT;
 use super::gpu::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
 use super::plan::FramePlan;
+use super::self_bvh::traces_itself;
 use crate::error::{Error, Result};
 use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_TEXTURES};
 use crate::gpu_scene::camera::level_size;
@@ -267,9 +268,11 @@ fn check_memory(
 }
 
 /// What this frame will leave out of the mirrors that can see themselves
-/// (`Object::self_sight`): a probe never holds its own reflector, so only
-/// lookup "trace", which traces the whole scene, shows a concave mirror in
-/// itself. One line per such mirror, for the log.
+/// (`Object::self_sight`): a probe never holds its own reflector, so a
+/// mirror that does not trace itself first (`[object.probe] self = "off"`,
+/// or a rough one: `self_bvh::traces_itself`) misses its self-reflection.
+/// Lookup "trace" traces the whole scene and misses nothing. One line per
+/// such mirror, for the log.
 pub fn self_reflections_left_out(scene: &Scene) -> Vec<String> {
     if scene.render.lookup == Lookup::Trace || scene.render.bounces == 0 {
         return Vec::new();
@@ -277,13 +280,21 @@ pub fn self_reflections_left_out(scene: &Scene) -> Vec<String> {
     scene
         .objects
         .iter()
+        .filter(|o| !traces_itself(scene, o))
         .filter_map(|o| match &o.self_sight {
             Some(crate::scene::SelfSight::MaySee(why)) => Some(format!(
-                "{}: mirror \"{}\" can see itself ({}: {why}); lookup \"{}\" does not draw its self-reflection (lookup \"trace\" does)",
+                "{}: mirror \"{}\" can see itself ({}: {why}); lookup \"{}\" does not draw its self-reflection ({}; lookup \"trace\" does)",
                 scene.path.display(),
                 o.name,
                 scene.meshes[o.mesh].source,
-                scene.render.lookup.name()
+                scene.render.lookup.name(),
+                if o.material.roughness > 0.0 {
+                    "it is rough"
+                } else if scene.render.no_self {
+                    "--no-self"
+                } else {
+                    "[object.probe] self = \"off\""
+                }
             )),
             _ => None,
         })
@@ -357,9 +368,10 @@ mod tests {
     }
 
     #[test]
-    fn only_the_concave_mirrors_are_said_to_lose_their_self_reflection() {
-        // Every shipped scene: the torus and the corner can see themselves,
-        // every sphere, cube and flat mirror cannot.
+    fn a_concave_mirror_is_said_to_lose_its_self_reflection_only_where_it_does_not_trace_itself() {
+        // Every shipped scene traces its concave mirrors (self = "auto"), so
+        // none is warned of; with --no-self the torus and the corner are,
+        // and no sphere, cube or flat mirror ever is.
         let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
         let mut seen = Vec::new();
         for entry in std::fs::read_dir(&scenes).unwrap() {
@@ -368,14 +380,19 @@ mod tests {
                 continue;
             }
             let scene = Scene::load(&path, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
-            let lines = self_reflections_left_out(&scene);
             let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+            assert_eq!(self_reflections_left_out(&scene), Vec::<String>::new(), "{stem}");
+            let no_self = crate::scene::RenderOverrides {
+                no_self: true,
+                ..Default::default()
+            };
+            let lines = self_reflections_left_out(&Scene::load(&path, &no_self).unwrap());
             if lines.is_empty() {
                 continue;
             }
             assert_eq!(lines.len(), 1, "{stem}: {lines:?}");
             assert!(
-                lines[0].contains("can see itself") && lines[0].contains("concave"),
+                lines[0].contains("can see itself") && lines[0].contains("concave") && lines[0].contains("--no-self"),
                 "{}",
                 lines[0]
             );
@@ -390,6 +407,7 @@ mod tests {
             let o = crate::scene::RenderOverrides {
                 lookup: Some(lookup.into()),
                 bounces: Some(bounces),
+                no_self: true,
                 ..Default::default()
             };
             let scene = Scene::load(&corner, &o).unwrap();

@@ -8,6 +8,7 @@ pub mod gpu;
 pub mod limits;
 pub mod plan;
 mod report;
+pub mod self_bvh;
 mod slot;
 
 use slot::{rewrite, FrameSlot, Pending};
@@ -34,6 +35,7 @@ use gpu::sets;
 use gpu::timing::{pass_timings, Stamper};
 use gpu::trace_pass::{self, RayPasses};
 use gpu::view::{MirrorRays, ViewKind, ViewPipelines};
+use self_bvh::SelfBvh;
 
 use plan::{FramePlan, PlanOptions, ProbeHistory, Round};
 use std::sync::Arc;
@@ -67,6 +69,9 @@ pub struct Renderer {
     /// Lookup "hybrid": the march and trace passes after the main pass (each
     /// frame slot holds their lists).
     ray_passes: Option<RayPasses>,
+    /// The mirrors that trace themselves first: their meshes' trees (None:
+    /// no such mirror, and nothing bound).
+    self_bvh: Option<SelfBvh>,
     /// Test only: a derived barrier to leave out (`drop_barrier_for_test`).
     dropped_barrier: Option<DroppedBarrier>,
     _set_layouts: [DescriptorSetLayout; 2],
@@ -172,6 +177,7 @@ impl Renderer {
             trace_pass,
         )?;
         let tracing = scene.render.lookup.traces();
+        let self_bvh = SelfBvh::new(device, scene)?;
         let mut stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         if trace_pass {
             stages |= vk::ShaderStageFlags::COMPUTE;
@@ -183,9 +189,16 @@ impl Renderer {
         // Set 0 (SET_SCENE) and set 1 (SET_TECHNIQUE), in that order.
         let set_layouts = [
             DescriptorSetLayout::new(device, "scene set", &scene_bindings)?,
-            DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings())?,
+            DescriptorSetLayout::new(device, "raster set", &sets::raster_set_bindings(self_bvh.is_some()))?,
         ];
-        let pipelines = Pipelines::new(device, strategy, rays, &set_layouts, (&probes, &planar), &main)?;
+        let pipelines = Pipelines::new(
+            device,
+            strategy,
+            (rays, self_bvh.is_some()),
+            &set_layouts,
+            (&probes, &planar),
+            &main,
+        )?;
         let ray_passes = if trace_pass {
             Some(RayPasses::new(device, &set_layouts, &main)?)
         } else {
@@ -199,7 +212,7 @@ impl Renderer {
         let stamps = list.stamp_count(plan.rounds.len() + 1);
         let (pool, slots) = FrameSlot::all(
             device,
-            (scene, &plan, &gpu),
+            (scene, &plan, &gpu, self_bvh.as_ref()),
             &set_layouts,
             (&probes, &planar, &main),
             (prefilter.as_ref(), &dfg),
@@ -220,6 +233,7 @@ impl Renderer {
             main,
             pipelines,
             ray_passes,
+            self_bvh,
             dropped_barrier: None,
             _set_layouts: set_layouts,
             _pool: pool,
@@ -329,7 +343,8 @@ impl Renderer {
                 scene.path.display()
             )));
         }
-        let data = FrameData::build(scene, &plan);
+        let roots = self.self_bvh.as_ref().map_or(&[][..], |b| &b.roots);
+        let data = FrameData::build(scene, &plan, roots);
         let list = self.pass_list(&plan, scene);
         self.prepare_targets(&list)?;
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;

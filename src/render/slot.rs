@@ -12,6 +12,7 @@ use super::gpu::trace_pass::FrameRays;
 use super::plan::FramePlan;
 use super::plan::Work;
 use super::report::RoundsReport;
+use super::self_bvh::SelfBvh;
 use crate::error::{Error, Result};
 use crate::gpu_scene::bindings::{BINDING_MARCHES, BINDING_RAYS};
 use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
@@ -124,7 +125,7 @@ impl FrameSlot {
     /// set 0 and a set 1 per probe slot plus one binding no probe.
     pub fn all(
         device: &Arc<Device>,
-        (scene, plan, gpu): (&Scene, &FramePlan, &GpuScene),
+        (scene, plan, gpu, self_bvh): (&Scene, &FramePlan, &GpuScene, Option<&SelfBvh>),
         set_layouts: &[DescriptorSetLayout; 2],
         (probes, planar, main): (&ProbeTargets, &PlanarTargets, &MainTarget),
         rough: (Option<&Prefilter>, &Buffer),
@@ -143,12 +144,13 @@ impl FrameSlot {
             &[(&set_layouts[0], n), (&set_layouts[1], n * probe_slots)],
         )?;
         let (scene_sets, mut probe_sets) = (allocated.remove(0), allocated.remove(0));
-        let data = FrameData::build(scene, plan);
+        let roots = self_bvh.map_or(&[][..], |b| &b.roots);
+        let data = FrameData::build(scene, plan, roots);
         let mut slots = Vec::with_capacity(count);
         for (i, scene_set) in scene_sets.into_iter().enumerate() {
             let sets = (scene_set, probe_sets.drain(..probe_slots as usize).collect());
             let slot = FrameSlot::new(device, i, scene, &data, sets, main, stamps)?;
-            slot.write_sets(device, gpu, (probes, planar), rough);
+            slot.write_sets(device, gpu, (probes, planar), rough, self_bvh.map(|b| &b.buffers));
             slots.push(slot);
         }
         Ok((pool, slots))
@@ -162,6 +164,7 @@ impl FrameSlot {
         gpu: &GpuScene,
         targets: (&ProbeTargets, &PlanarTargets),
         rough: (Option<&Prefilter>, &Buffer),
+        self_bvh: Option<&BvhBuffers>,
     ) {
         let inputs = SceneSetInputs {
             frame_uniforms: &self.frame_uniforms,
@@ -182,7 +185,7 @@ impl FrameSlot {
         let last = self.probe_sets.len() - 1;
         for (slot, set) in self.probe_sets.iter().enumerate() {
             let read = (slot < last).then_some(slot);
-            sets::write_raster_set(device, *set, &self.draws, targets, rough, read);
+            sets::write_raster_set(device, *set, (&self.draws, self_bvh), targets, rough, read);
         }
     }
 }

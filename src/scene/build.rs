@@ -336,6 +336,7 @@ impl Builder<'_> {
             no_skip: o.no_skip,
             trace_in_place: o.trace_in_place,
             no_lod: o.no_lod,
+            no_self: o.no_self,
             probe_budget,
             origin,
         })
@@ -690,6 +691,7 @@ impl Builder<'_> {
         let mesh_bounds = self.meshes[mesh].bounds;
         let mut probe_update = ProbeUpdate::default();
         let mut probe_kind = ProbeKind::Auto;
+        let mut self_mode = None;
         let probe_box = match &f.probe {
             None => None,
             Some(p) => {
@@ -699,6 +701,7 @@ impl Builder<'_> {
                 let pf = p.get_ref();
                 probe_update = self.probe_update(pf)?;
                 probe_kind = self.probe_kind(pf, &self.meshes[mesh])?;
+                self_mode = self.self_mode(pf)?;
                 match (&pf.box_min, &pf.box_max) {
                     (Some(lo), Some(hi)) => {
                         let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
@@ -721,6 +724,8 @@ impl Builder<'_> {
                 .or_insert_with(|| meshes[mesh].self_sight())
                 .clone()
         });
+        // None: "auto", by the test.
+        let self_trace = self_mode.unwrap_or_else(|| self_sight.as_ref().is_some_and(SelfSight::may_see_itself));
         let mut object = Object {
             name,
             mesh,
@@ -735,9 +740,24 @@ impl Builder<'_> {
             probe_update,
             probe_kind,
             self_sight,
+            self_trace,
         };
         object.set_time(0.0);
         Ok(object)
+    }
+
+    /// `self = "auto" | "on" | "off"`: Some(forced), None for "auto".
+    fn self_mode(&self, pf: &file::ProbeFile) -> Result<Option<bool>, SceneError> {
+        let Some(m) = &pf.self_trace else { return Ok(None) };
+        match m.get_ref().as_str() {
+            "auto" => Ok(None),
+            "on" => Ok(Some(true)),
+            "off" => Ok(Some(false)),
+            other => Err(self.loc.at(
+                m.span(),
+                format!("unknown self \"{other}\", expected \"auto\", \"on\" or \"off\""),
+            )),
+        }
     }
 
     /// `kind = "auto" | "cube" | "planar"`; "planar" only for a mesh whose

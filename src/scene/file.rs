@@ -128,6 +128,9 @@ pub struct ProbeFile {
     pub update: Option<S<UpdateFile>>,
     pub slice: Option<S<String>>,
     pub kind: Option<S<String>>,
+    /// `self = "auto" | "on" | "off"`: trace the mirror's own mesh first.
+    #[serde(rename = "self")]
+    pub self_trace: Option<S<String>>,
 }
 
 /// `update = "on-change" | "always" | "once"` or `update = { every = N }`.

@@ -140,6 +140,10 @@ pub struct Object {
     /// (`Mesh::self_sight`), which the probe lookups do not draw; None for
     /// other materials.
     pub self_sight: Option<SelfSight>,
+    /// Mirrors: whether a probe lookup first traces the reflected ray
+    /// against the mirror's own mesh (`[object.probe] self`; "auto": when
+    /// `self_sight` says it may see itself).
+    pub self_trace: bool,
 }
 
 /// `[object.probe] kind`: what kind of probe a mirror gets.

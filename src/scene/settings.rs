@@ -111,6 +111,9 @@ pub struct RenderSettings {
     /// Draw every mesh at full detail (`--no-lod`): the picture levels of
     /// detail are checked against.
     pub no_lod: bool,
+    /// No mirror traces itself first (`--no-self`), whatever its
+    /// `[object.probe] self` says: the picture without self-reflection.
+    pub no_self: bool,
     /// `probe_budget = { faces = N }` (`--probe-budget N`): at most N probe
     /// faces rendered a frame, the rest keep their last image (see
     /// src/render/plan/budget.rs). None: no cap.
@@ -135,6 +138,7 @@ pub struct RenderOverrides {
     pub no_skip: bool,
     pub trace_in_place: bool,
     pub no_lod: bool,
+    pub no_self: bool,
     pub probe_budget: Option<i64>,
 }
 

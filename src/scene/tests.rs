@@ -723,3 +723,29 @@ fn what_a_scene_says_of_its_built_in_mirrors_is_what_the_test_finds() {
         assert_eq!(o.self_sight.as_ref(), Some(&found), "{}", scene.meshes[o.mesh].source);
     }
 }
+
+#[test]
+fn a_mirror_traces_itself_by_its_self_key_or_by_the_test() {
+    let obj = |mesh: &str, probe: &str| {
+        parse(&with_object(&format!(
+            "mesh = \"{mesh}\"\nmaterial = {{ kind = \"mirror\" }}\n[object.probe]\n{probe}"
+        )))
+    };
+    let traces = |mesh: &str, probe: &str| obj(mesh, probe).unwrap().objects[0].self_trace;
+    // "auto" (or nothing): what the test found.
+    assert!(traces("assets/torus.obj", ""));
+    assert!(traces("assets/torus.obj", "self = \"auto\""));
+    assert!(!traces("sphere", ""));
+    assert!(!traces("sphere", "self = \"auto\""));
+    // Forced either way.
+    assert!(traces("sphere", "self = \"on\""));
+    assert!(!traces("assets/torus.obj", "self = \"off\""));
+    // Only mirrors have probes; a word it does not know is named.
+    let no_probe = parse(&with_object("mesh = \"cube\"\nmaterial = { kind = \"unlit\" }")).unwrap();
+    assert!(!no_probe.objects[0].self_trace);
+    let e = obj("sphere", "self = \"yes\"").unwrap_err().to_string();
+    assert!(
+        e.starts_with("scenes/t.toml:8:8: unknown self \"yes\", expected \"auto\", \"on\" or \"off\""),
+        "{e}"
+    );
+}

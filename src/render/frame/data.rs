@@ -32,8 +32,14 @@ pub struct GpuDraw {
     /// box_max.w: planar, the view that samples it exactly.
     pub box_min: Vec4,
     pub box_max: Vec4,
+    /// `object_to_world`'s inverse: from the view origin to object space,
+    /// where a self-tracing mirror's tree lies.
+    pub world_to_object: Mat4,
+    /// x: the first node of the mirror's own tree in the self BVH (-1: it
+    /// traces nothing of itself; src/render/self_bvh.rs); yzw: 0.
+    pub self_bvh: IVec4,
 }
-const _: () = assert!(size_of::<GpuDraw>() == 192);
+const _: () = assert!(size_of::<GpuDraw>() == 272);
 
 /// One recorded draw: which `GpuDraw` it reads, which mesh it draws, and (in
 /// a probe render) the cube faces it is drawn into.
@@ -76,7 +82,9 @@ pub fn face_projection(depth: DepthRange) -> DMat4 {
 }
 
 impl FrameData {
-    pub fn build(scene: &Scene, plan: &FramePlan) -> FrameData {
+    /// `self_roots`: per object, its tree in the self BVH (`self_bvh::build`;
+    /// empty or -1: none).
+    pub fn build(scene: &Scene, plan: &FramePlan, self_roots: &[i32]) -> FrameData {
         let mut data = FrameData {
             frame: FrameUniforms::new(scene),
             views: vec![GpuView::main(scene)],
@@ -87,7 +95,8 @@ impl FrameData {
         let planar: Vec<_> = plan.probes.iter().filter_map(|p| p.planar).collect();
         data.views
             .extend(planar.iter().map(|p| planar_gpu_view(scene, &p.camera)));
-        data.main_calls = data.push_draws(scene, plan, scene.camera.eye, &plan.main_draws, plan.main_read_slot);
+        let origin = (scene.camera.eye, plan.main_read_slot);
+        data.main_calls = data.push_draws(scene, plan, origin, &plan.main_draws, self_roots);
         for (round, render) in plan.renders() {
             let probe = &plan.probes[render.probe];
             match &probe.planar {
@@ -105,7 +114,8 @@ impl FrameData {
                     }
                 }
             }
-            let calls = data.push_draws(scene, plan, probe.centre, &render.draws, round.read_slot);
+            let origin = (probe.centre, round.read_slot);
+            let calls = data.push_draws(scene, plan, origin, &render.draws, self_roots);
             data.render_calls.push(calls);
         }
         data
@@ -116,9 +126,9 @@ impl FrameData {
         &mut self,
         scene: &Scene,
         plan: &FramePlan,
-        origin: DVec3,
+        (origin, read_slot): (DVec3, Option<usize>),
         draws: &[Draw],
-        read_slot: Option<usize>,
+        self_roots: &[i32],
     ) -> Vec<DrawCall> {
         let lookup = match scene.render.lookup {
             Lookup::Infinite | Lookup::Trace => LOOKUP_INFINITE,
@@ -175,6 +185,14 @@ impl FrameData {
                 Reflection::Probe(p) if plan.probes[p].planar.is_some() => LOOKUP_PLANAR,
                 _ => lookup,
             };
+            // Only a cube probe's lookup traces the mirror's own mesh first
+            // (a planar probe's mirror is flat; one showing the environment,
+            // with no bounce to spend, traces nothing, as "trace" does not).
+            let cube_probe = matches!(d.reflection, Reflection::Probe(p) if plan.probes[p].planar.is_none());
+            let self_root = match self_roots.get(d.object) {
+                Some(&root) if cube_probe => root,
+                _ => -1,
+            };
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
                 mesh: o.mesh,
@@ -188,6 +206,8 @@ impl FrameData {
                 probe: (probe - origin).as_vec3().extend(left as f32),
                 box_min: (proxy.min - origin).as_vec3().extend(cube as f32),
                 box_max: (proxy.max - origin).as_vec3().extend(viewer as f32),
+                world_to_object: relative.inverse().as_mat4(),
+                self_bvh: IVec4::new(self_root, 0, 0, 0),
             });
         }
         calls
@@ -216,7 +236,7 @@ mod tests {
             material = { kind = "unlit" }
         "#;
         let scene = Scene::parse(Path::new("far.toml"), text, &RenderOverrides::default()).unwrap();
-        let data = FrameData::build(&scene, &FramePlan::new(&scene));
+        let data = FrameData::build(&scene, &FramePlan::new(&scene), &[]);
         let m = data.draws[0].object_to_world;
         let corner = m.transform_point3(glam::Vec3::ONE);
         assert_eq!(corner, glam::Vec3::new(0.375, 0.125, -4.875));
@@ -241,7 +261,7 @@ mod tests {
         "#;
         let scene = Scene::parse(Path::new("p.toml"), text, &RenderOverrides::default()).unwrap();
         let plan = FramePlan::new(&scene);
-        let data = FrameData::build(&scene, &plan);
+        let data = FrameData::build(&scene, &plan, &[]);
         assert_eq!(data.views.len(), 7);
         assert_eq!(data.main_calls.len(), 2);
         assert_eq!(data.render_calls.len(), 1);
@@ -266,7 +286,7 @@ mod tests {
         let text = "[camera]\neye = [0.0, 2.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\
                     [[object]]\nmesh = \"sphere\"\nscale = [1.0, 1e-39, 2.0]\nmaterial = { kind = \"lambert\" }\n";
         let scene = Scene::parse(Path::new("flat.toml"), text, &RenderOverrides::default()).unwrap();
-        let data = FrameData::build(&scene, &FramePlan::new(&scene));
+        let data = FrameData::build(&scene, &FramePlan::new(&scene), &[]);
         let n = data.draws[0].normal_to_world;
         assert!(n.to_cols_array().iter().all(|x| x.is_finite()), "{n}");
         let up = n.transform_vector3(glam::Vec3::new(0.3, 0.5, 0.2)).normalize();

@@ -37,11 +37,11 @@ pub struct Pipelines {
 
 impl Pipelines {
     /// `rays`: what the main pass's mirrors do with the rays their probes
-    /// cannot answer.
+    /// cannot answer; `self_trace`: whether some mirror traces itself first.
     pub fn new(
         device: &Arc<Device>,
         strategy: Strategy,
-        rays: MirrorRays,
+        (rays, self_trace): (MirrorRays, bool),
         set_layouts: &[DescriptorSetLayout; 2],
         (probes, planar): (&ProbeTargets, &PlanarTargets),
         main: &MainTarget,
@@ -52,11 +52,11 @@ impl Pipelines {
             &[&set_layouts[0], &set_layouts[1]],
             PUSH_CONSTANT_BYTES,
         )?;
-        let fragments = Fragments::new(device, MirrorRays::None)?;
+        let fragments = Fragments::new(device, MirrorRays::None, self_trace)?;
         let main_fragments = if rays == MirrorRays::None {
             None
         } else {
-            Some(Fragments::new(device, rays)?)
+            Some(Fragments::new(device, rays, self_trace)?)
         };
         let pipelines = |name: &str, variant, front_face, fragments, pass| {
             let kind = ViewKind {

@@ -6,16 +6,20 @@ use super::prefilter::Prefilter;
 use super::probe::ProbeTargets;
 use crate::gpu_scene::bindings::{
     BINDING_DFG, BINDING_DISTANCES, BINDING_DRAWS, BINDING_FILTERED, BINDING_PLANAR, BINDING_PROBES,
+    BINDING_SELF_NODES, BINDING_SELF_TRIANGLES,
 };
+use crate::gpu_scene::bvh::BvhBuffers;
 use crate::vk::{Binding, Buffer, Device, SetWriter};
 use ash::vk;
 
 /// Set 1's bindings. The march pass (lookup "hybrid") reads the draws, the
-/// probes and their distances in compute.
-pub fn raster_set_bindings() -> Vec<Binding> {
+/// probes and their distances in compute. `self_trace`: the self BVH's two
+/// buffers, which mirror fragments read.
+pub fn raster_set_bindings(self_trace: bool) -> Vec<Binding> {
     type S = vk::ShaderStageFlags;
     let marched = S::FRAGMENT | S::COMPUTE;
-    vec![
+    let storage = vk::DescriptorType::STORAGE_BUFFER;
+    let mut bindings = vec![
         Binding::new(
             BINDING_DRAWS,
             vk::DescriptorType::STORAGE_BUFFER,
@@ -41,32 +45,41 @@ pub fn raster_set_bindings() -> Vec<Binding> {
             1,
             vk::ShaderStageFlags::FRAGMENT,
         ),
-        Binding::new(
-            BINDING_DFG,
-            vk::DescriptorType::STORAGE_BUFFER,
-            1,
-            vk::ShaderStageFlags::FRAGMENT,
-        ),
-    ]
+        Binding::new(BINDING_DFG, storage, 1, S::FRAGMENT),
+    ];
+    if self_trace {
+        bindings.push(Binding::new(BINDING_SELF_NODES, storage, 1, S::FRAGMENT));
+        bindings.push(Binding::new(BINDING_SELF_TRIANGLES, storage, 1, S::FRAGMENT));
+    }
+    bindings
 }
 
-/// Writes set 1: `draws`, and every probe's cube and planar image in `slot`
-/// (None: the placeholders).
+/// Writes set 1: `draws` and the self BVH (where the layout has it), and
+/// every probe's cube and planar image in `slot` (None: the placeholders).
 pub fn write_raster_set(
     device: &Device,
     set: vk::DescriptorSet,
-    draws: &Buffer,
+    (draws, self_bvh): (&Buffer, Option<&BvhBuffers>),
     (probes, planar): (&ProbeTargets, &PlanarTargets),
     (prefilter, dfg): (Option<&Prefilter>, &Buffer),
     slot: Option<usize>,
 ) {
     let (distances, layout) = probes.distance_view();
-    let writer = SetWriter::new(set)
+    let mut writer = SetWriter::new(set)
         .buffer(BINDING_DRAWS, vk::DescriptorType::STORAGE_BUFFER, draws)
         .images(BINDING_PROBES, &[(probes.slot_view(slot), &probes.sampler)])
         .image_in(BINDING_DISTANCES, distances, &probes.nearest, layout)
         .images(BINDING_PLANAR, &[(planar.slot_view(slot), &planar.sampler)])
         .buffer(BINDING_DFG, vk::DescriptorType::STORAGE_BUFFER, dfg);
+    if let Some(bvh) = self_bvh {
+        writer = writer
+            .buffer(BINDING_SELF_NODES, vk::DescriptorType::STORAGE_BUFFER, &bvh.nodes)
+            .buffer(
+                BINDING_SELF_TRIANGLES,
+                vk::DescriptorType::STORAGE_BUFFER,
+                &bvh.triangles,
+            );
+    }
     // Rough mirrors sample the slot's prefiltered cubes (in GENERAL); the
     // other sets, which no rough mirror reads, the placeholder.
     match (prefilter, slot) {

@@ -46,15 +46,18 @@ pub enum MirrorRays {
 }
 
 impl Fragments {
-    pub fn new(device: &Arc<Device>, rays: MirrorRays) -> Result<Fragments> {
+    /// `self_trace`: the variant whose mirrors trace their own mesh first
+    /// (glsl/include/self_trace.glsl), for a scene that has such a mirror.
+    pub fn new(device: &Arc<Device>, rays: MirrorRays, self_trace: bool) -> Result<Fragments> {
         let stem = match rays {
             MirrorRays::None => "mesh",
             MirrorRays::InPlace => "mesh_trace",
             MirrorRays::Deferred => "mesh_hybrid",
         };
+        let own = if self_trace { "_self" } else { "" };
         let suffix = if device.info.dynamic_indexing { "" } else { "_static" };
         Ok(Fragments {
-            mesh: ShaderModule::new(device, &format!("{stem}{suffix}.frag"))?,
+            mesh: ShaderModule::new(device, &format!("{stem}{own}{suffix}.frag"))?,
             sky: ShaderModule::new(device, "sky.frag")?,
         })
     }

@@ -1,0 +1,7 @@
+#version 460
+// As mesh_hybrid_static.frag, with mirrors that trace their own mesh first (self_trace.glsl).
+#define TRACE
+#define DEFER_TRACE
+#define SELF_TRACE
+#define STATIC_INDEXING
+#include "mesh_fragment.glsl"

@@ -1,0 +1,5 @@
+#version 460
+// As mesh_trace.frag, with mirrors that trace their own mesh first (self_trace.glsl).
+#define TRACE
+#define SELF_TRACE
+#include "mesh_fragment.glsl"

@@ -1,0 +1,369 @@
+//! Self-reflection (issue 21): a concave mirror's reflected ray first meets
+//! the mirror's own mesh (traced against an object-space BVH of it), and
+//! goes to the probe only where it leaves the mirror. Where the pictures
+//! should show it is worked out here on the CPU from the mesh and the
+//! camera, independently of the renderer. All on the Vulkan device with
+//! validation on.
+
+mod common;
+use common::*;
+use cubeflect::output::LinearImage;
+use cubeflect::render::self_bvh;
+use cubeflect::scene::{Environment, RenderOverrides, Scene};
+use glam::DVec3;
+
+/// scenes/corner.toml (two mirror wings at a right angle, one mesh, in the
+/// checkered room) without the ball and the box, so that nothing stands
+/// between the wings or between them and the camera.
+fn bare_corner(overrides: &RenderOverrides) -> Scene {
+    let text = std::fs::read_to_string(repo().join("scenes/corner.toml")).unwrap();
+    let cut = text
+        .find("[[object]]\nname = \"yellow ball\"")
+        .expect("the corner scene's ball");
+    scene_text("corner.toml", &text[..cut], overrides)
+}
+
+fn small_with(bounces: i64, lookup: &str, no_self: bool) -> RenderOverrides {
+    RenderOverrides {
+        bounces: Some(bounces),
+        lookup: Some(lookup.into()),
+        no_self,
+        ..small()
+    }
+}
+
+/// A mesh's front faces in world space, for the tests' own rays.
+struct WorldMesh {
+    triangles: Vec<[DVec3; 3]>,
+}
+
+impl WorldMesh {
+    fn of(scene: &Scene, name: &str) -> WorldMesh {
+        let o = scene.objects.iter().find(|o| o.name == name).expect("the object");
+        let mesh = &scene.meshes[o.mesh];
+        let p = |i: u32| {
+            o.object_to_world
+                .transform_point3(DVec3::from_array(mesh.vertices[i as usize].position.map(f64::from)))
+        };
+        WorldMesh {
+            triangles: mesh
+                .indices
+                .chunks_exact(3)
+                .map(|t| [p(t[0]), p(t[1]), p(t[2])])
+                .collect(),
+        }
+    }
+
+    /// The nearest front face along o + t d (t > 0): t and its unit normal.
+    fn hit(&self, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
+        let mut best: Option<(f64, DVec3)> = None;
+        for [a, b, c] in &self.triangles {
+            let (e1, e2) = (*b - *a, *c - *a);
+            let n = e1.cross(e2);
+            if d.dot(n) >= 0.0 {
+                continue; // back-facing or edge-on
+            }
+            let pv = d.cross(e2);
+            let det = e1.dot(pv);
+            let tv = o - *a;
+            let u = tv.dot(pv) / det;
+            let qv = tv.cross(e1);
+            let v = d.dot(qv) / det;
+            let t = e2.dot(qv) / det;
+            if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 1e-9 && best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, n.normalize()));
+            }
+        }
+        best
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Path {
+    /// The camera ray meets the mirror, and its reflection leaves it.
+    Once,
+    /// The reflection meets the mirror again.
+    Twice,
+}
+
+/// Per pixel of the scene's camera, what its rays do at the mirror `name`:
+/// None where five points across the pixel disagree (edges) or miss it.
+fn paths(scene: &Scene, name: &str) -> Vec<Option<Path>> {
+    let mesh = WorldMesh::of(scene, name);
+    let camera = Pinhole::new(scene);
+    let (w, h) = (scene.render.width, scene.render.height);
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let mut seen = None;
+            let mut agree = true;
+            for (dx, dy) in [(0.5, 0.5), (0.15, 0.15), (0.85, 0.15), (0.15, 0.85), (0.85, 0.85)] {
+                let d = camera.ray_through(x as f64 + dx, y as f64 + dy);
+                let path = mesh.hit(camera.eye(), d).map(|(t, n)| {
+                    let p = camera.eye() + d * t;
+                    match mesh.hit(p + n * 1e-6, reflect(d, n)) {
+                        Some(_) => Path::Twice,
+                        None => Path::Once,
+                    }
+                });
+                agree &= path.is_some() && (seen.is_none() || seen == path);
+                seen = path;
+            }
+            out.push(seen.filter(|_| agree));
+        }
+    }
+    out
+}
+
+fn largest_channel_difference(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f32::max)
+}
+
+fn pixels_on(paths: &[Option<Path>], which: Path) -> Vec<usize> {
+    paths
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| **p == Some(which))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+#[test]
+fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
+    // With lookup "infinite" the probe alone cannot show a wing in the
+    // other (it is drawn without the mirror): the pixels whose reflection
+    // meets the other wing change when the mirror traces itself, and
+    // those whose reflection leaves it stay the same, bit for bit.
+    for lookup in ["infinite", "distance", "hybrid"] {
+        let with = bare_corner(&small_with(8, lookup, false));
+        let without = bare_corner(&small_with(8, lookup, true));
+        let paths = paths(&with, "corner");
+        let (once, twice) = (pixels_on(&paths, Path::Once), pixels_on(&paths, Path::Twice));
+        assert!(
+            once.len() > 300 && twice.len() > 300,
+            "{} once, {} twice",
+            once.len(),
+            twice.len()
+        );
+        let (a, b) = (render(&with), render(&without));
+        for &i in &once {
+            assert_eq!(a.rgb[i], b.rgb[i], "{lookup}: pixel {i} reflects once and changed");
+        }
+        let changed = twice
+            .iter()
+            .filter(|&&i| largest_channel_difference(a.rgb[i], b.rgb[i]) > 0.02)
+            .count();
+        assert!(
+            changed as f64 >= 0.95 * twice.len() as f64,
+            "{lookup}: {changed} of {} pixels that see the other wing show it",
+            twice.len()
+        );
+    }
+}
+
+#[test]
+fn a_hit_on_the_mirror_itself_spends_a_reflection_as_trace_does() {
+    // With one bounce a ray that meets the other wing has no reflection
+    // left: it shows the environment there, tinted by both wings, as
+    // lookup "trace" counts it. With two it goes on to the room.
+    let one = bare_corner(&small_with(1, "infinite", false));
+    let Environment::Color(env) = one.environment else {
+        panic!("the corner's environment is a colour")
+    };
+    let tint = one.objects.iter().find(|o| o.name == "corner").unwrap().material.tint;
+    let expected = (tint * tint * env).as_vec3().to_array();
+    let paths = paths(&one, "corner");
+    let twice = pixels_on(&paths, Path::Twice);
+    assert!(twice.len() > 300, "{}", twice.len());
+    let images: Vec<(&str, LinearImage)> = vec![
+        ("infinite, 1 bounce", render(&one)),
+        (
+            "hybrid, 1 bounce",
+            render(&bare_corner(&small_with(1, "hybrid", false))),
+        ),
+        ("trace, 1 bounce", render(&bare_corner(&small_with(1, "trace", false)))),
+    ];
+    for (what, image) in &images {
+        for &i in &twice {
+            let d = largest_channel_difference(image.rgb[i], expected);
+            assert!(d < 1e-4, "{what}: pixel {i} is {:?}, not {expected:?}", image.rgb[i]);
+        }
+    }
+    let two = render(&bare_corner(&small_with(2, "infinite", false)));
+    let room = twice
+        .iter()
+        .filter(|&&i| largest_channel_difference(two.rgb[i], expected) > 0.02)
+        .count();
+    assert!(
+        room as f64 >= 0.95 * twice.len() as f64,
+        "with two bounces {room} of {} pixels go on past the environment",
+        twice.len()
+    );
+}
+
+#[test]
+fn what_stands_between_the_wings_hides_one_from_the_other() {
+    // scenes/corner.toml as shipped: the ball and the box stand in front of
+    // the wings. Where a reflection would meet the other wing but meets the
+    // ball or the box first, the probe's answer stands: the pixel is what
+    // it is without the self trace, bit for bit.
+    for lookup in ["distance", "hybrid"] {
+        let scene = |no_self| {
+            let o = RenderOverrides {
+                width: Some(320),
+                height: Some(240),
+                ..small_with(8, lookup, no_self)
+            };
+            load(&repo().join("scenes/corner.toml"), &o)
+        };
+        let (with, without) = (scene(false), scene(true));
+        let corner = WorldMesh::of(&with, "corner");
+        let box_mesh = WorldMesh::of(&with, "red box");
+        let ball = with.objects.iter().find(|o| o.name == "yellow ball").unwrap();
+        let (centre, radius) = (ball.bounds.center(), (ball.bounds.max.x - ball.bounds.min.x) * 0.5);
+        let camera = Pinhole::new(&with);
+        let mut hidden = Vec::new();
+        for y in 0..with.render.height {
+            for x in 0..with.render.width {
+                let d = camera.ray(x, y);
+                let Some((t, n)) = corner.hit(camera.eye(), d) else {
+                    continue;
+                };
+                // Only the mirror's own pixels, clear of the ball's rim (a
+                // ray in reach of it either way is left out).
+                let p = camera.eye() + d * t;
+                let r = reflect(d, n);
+                let (o, grow) = (p + n * 1e-6, 1.05);
+                let to_ball = hit_sphere(camera.eye(), d, centre, radius * grow);
+                if to_ball.is_some_and(|tb| tb < t) || box_mesh.hit(camera.eye(), d).is_some_and(|(tb, _)| tb < t) {
+                    continue;
+                }
+                let Some((t_self, _)) = corner.hit(o, r) else {
+                    continue;
+                };
+                let blocked = hit_sphere(o, r, centre, radius * 0.9).is_some_and(|tb| tb < t_self * 0.9)
+                    || box_mesh.hit(o, r).is_some_and(|(tb, _)| tb < t_self * 0.9);
+                let near_rim = hit_sphere(o, r, centre, radius * 1.1).is_some() && !blocked;
+                if blocked && !near_rim {
+                    hidden.push((y * with.render.width + x) as usize);
+                }
+            }
+        }
+        assert!(hidden.len() > 60, "{lookup}: {} pixels", hidden.len());
+        let (a, b) = (render(&with), render(&without));
+        let same = hidden.iter().filter(|&&i| a.rgb[i] == b.rgb[i]).count();
+        assert!(
+            same as f64 >= 0.95 * hidden.len() as f64,
+            "{lookup}: {same} of the {} pixels whose other wing is hidden keep the probe's answer",
+            hidden.len()
+        );
+    }
+}
+
+/// A mirror ball that shows the inside of the wings (and the red box they
+/// reflect in each other), seen from beside the corner.
+const BALL_AND_CORNER: &str = r#"
+[camera]
+eye = [1.6, 0.6, 0.8]
+target = [0.0, 0.0, 3.0]
+fov_y = 45.0
+
+[render]
+bounces = 4
+
+[environment]
+color = [0.3, 0.35, 0.45]
+
+[[light]]
+kind = "point"
+position = [0.0, 3.0, 2.0]
+intensity = 6.0
+
+[[object]]
+name = "floor"
+mesh = "plane"
+translate = [0.0, -0.9, 0.0]
+scale = 6.0
+material = { kind = "lambert", texture = "assets/checker.png", color = [0.8, 0.8, 0.8] }
+
+[[object]]
+name = "corner"
+mesh = "assets/corner.obj"
+scale = 1.2
+material = { kind = "mirror", tint = [0.95, 0.95, 0.95] }
+
+[[object]]
+name = "ball"
+mesh = "sphere"
+translate = [0.0, 0.0, 3.0]
+scale = 0.8
+material = { kind = "mirror", tint = [0.9, 0.9, 0.9] }
+
+[[object]]
+name = "red box"
+mesh = "cube"
+translate = [-0.3, -0.6, 1.2]
+scale = 0.3
+material = { kind = "lambert", color = [0.85, 0.15, 0.1] }
+"#;
+
+#[test]
+fn a_concave_mirror_seen_in_another_mirror_sees_itself_there() {
+    // The ball's probe faces draw the corner, which traces itself there
+    // too, so the ball's own pixels change with the corner's
+    // self-reflection (the ball is convex and traces nothing of itself).
+    // Four bounces: camera, ball, one wing, the other, then the room.
+    let scene = |no_self| {
+        scene_text(
+            "ball_and_corner.toml",
+            BALL_AND_CORNER,
+            &small_with(4, "distance", no_self),
+        )
+    };
+    let (with, without) = (scene(false), scene(true));
+    let ball = with.objects.iter().find(|o| o.name == "ball").unwrap();
+    assert!(!ball.self_trace, "a sphere cannot see itself");
+    let (centre, radius) = (ball.bounds.center(), (ball.bounds.max.x - ball.bounds.min.x) * 0.5);
+    let camera = Pinhole::new(&with);
+    let (a, b) = (render(&with), render(&without));
+    let (mut ball_pixels, mut changed) = (0, 0);
+    for y in 0..with.render.height {
+        for x in 0..with.render.width {
+            if hit_sphere(camera.eye(), camera.ray(x, y), centre, radius * 0.98).is_none() {
+                continue;
+            }
+            let i = (y * with.render.width + x) as usize;
+            ball_pixels += 1;
+            changed += usize::from(largest_channel_difference(a.rgb[i], b.rgb[i]) > 0.02);
+        }
+    }
+    assert!(ball_pixels > 3000, "{ball_pixels}");
+    assert!(
+        changed > 80,
+        "{changed} of the ball's {ball_pixels} pixels show the corner's self-reflection"
+    );
+}
+
+#[test]
+fn a_convex_mirror_told_to_trace_itself_draws_the_same_picture() {
+    // The sphere never meets itself: forcing the self trace (`self = "on"`)
+    // on the default scene's mirror ball changes no pixel, and left to
+    // "auto" the scene builds no self BVH at all.
+    let o = RenderOverrides {
+        lookup: Some("hybrid".into()),
+        ..small()
+    };
+    let auto = load(&repo().join("scenes/default.toml"), &o);
+    assert!(self_bvh::build(&auto).is_none(), "a convex mirror builds no tree");
+    let mut on = auto.clone();
+    for o in on.objects.iter_mut().filter(|o| o.self_sight.is_some()) {
+        o.self_trace = true;
+    }
+    assert!(self_bvh::build(&on).is_some());
+    let (a, b) = (render(&auto), render(&on));
+    assert!(
+        a.rgb == b.rgb,
+        "the pictures differ (by {}/255 at most)",
+        max_difference(&a, &b)
+    );
+}
