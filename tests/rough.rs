@@ -665,3 +665,103 @@ fn every_rough_mirror_is_checked_not_only_the_first() {
     let renderer = cubeflect::render::Renderer::new(&device(), &sharp).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(renderer.plan().probes.iter().filter(|p| p.planar.is_some()).count(), 1);
 }
+
+/// A rough mirror ball between two checkered walls, one just off its left
+/// side and one far to its right: the lobe blurs what it reflects by its
+/// width times the distance, so the near wall stays sharp in the mirror
+/// while the far one blurs.
+fn two_walls(roughness: f64) -> Scene {
+    let text = format!(
+        r#"
+        [camera]
+        eye = [0.0, 0.0, 6.0]
+        target = [0.0, 0.0, 0.0]
+        fov_y = 24.0
+        [render]
+        width = 96
+        height = 96
+        ssaa = 4
+        cube_size = 256
+        bounces = 1
+        [environment]
+        color = [0.05, 0.05, 0.08]
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        material = {{ kind = "mirror", tint = [0.95, 0.95, 0.95], roughness = {roughness} }}
+        [[object]]
+        name = "near wall"
+        mesh = "plane"
+        translate = [-1.25, 0.0, 0.0]
+        rotate = [0.0, 0.0, -90.0]
+        scale = 1.6
+        material = {{ kind = "unlit", texture = "assets/checker.png", color = [1.0, 1.0, 1.0] }}
+        [[object]]
+        name = "far wall"
+        mesh = "plane"
+        translate = [9.0, 0.0, 0.0]
+        rotate = [0.0, 0.0, 90.0]
+        scale = 9.0
+        material = {{ kind = "unlit", texture = "assets/checker.png", color = [1.0, 1.0, 1.0] }}
+    "#
+    );
+    scene_text("two_walls.toml", &text, &RenderOverrides::default())
+}
+
+#[test]
+fn a_rough_mirror_blurs_a_near_wall_less_than_a_far_one() {
+    // The band is chosen by the distance to what the lookup found, against
+    // the distance from the probe centre (Frostbite's distance-based
+    // roughness), and looked up along the lobe's dominant direction.
+    // Against 1024 spp, inside the mirror where its lobe's centre meets the
+    // near wall, and where it meets the far one. Measured on lavapipe
+    // (distance and hybrid alike): near 25.6 dB, far 28.5 dB; with one band
+    // for every distance (the mirror's own roughness) near 20.75 dB, far
+    // 29.95 dB. The bars: near at least 24 dB, far at least 27 dB.
+    let scene = two_walls(0.3);
+    let cam = Pinhole::new(&scene);
+    // The wall the mirror direction meets, well inside it.
+    let wall = |x: u32, y: u32| -> Option<bool> {
+        let d = cam.ray(x, y);
+        let t = hit_sphere(cam.eye(), d, DVec3::ZERO, 0.97)?;
+        let p = cam.eye() + d * t;
+        let r = reflect(d, p.normalize());
+        let at = |x_wall: f64, half: f64| {
+            let s = (x_wall - p.x) / r.x;
+            let q = p + r * s;
+            s > 0.0 && q.y.abs() < half && q.z.abs() < half
+        };
+        if at(-1.25, 1.2) {
+            Some(true)
+        } else if at(9.0, 7.0) {
+            Some(false)
+        } else {
+            None
+        }
+    };
+    let count = |near: bool| {
+        (0..scene.render.height)
+            .flat_map(|y| (0..scene.render.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| wall(x, y) == Some(near))
+            .count()
+    };
+    assert!(
+        count(true) > 150 && count(false) > 150,
+        "{} {}",
+        count(true),
+        count(false)
+    );
+    let reference = trace(&scene, 1024);
+    for lookup in ["distance", "hybrid"] {
+        let mut s = scene.clone();
+        s.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
+        let raster = render(&s);
+        let near = psnr_where(&raster, &reference, |x, y| wall(x, y) == Some(true));
+        let far = psnr_where(&raster, &reference, |x, y| wall(x, y) == Some(false));
+        eprintln!("{lookup}: near wall {near:.2} dB, far wall {far:.2} dB");
+        assert!(
+            near > 24.0 && far > 27.0,
+            "{lookup}: near wall {near:.2} dB, far wall {far:.2} dB"
+        );
+    }
+}

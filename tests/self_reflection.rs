@@ -130,10 +130,12 @@ fn pixels_on(paths: &[Option<Path>], which: Path) -> Vec<usize> {
 
 #[test]
 fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
-    // With lookup "infinite" the probe alone cannot show a wing in the
-    // other (it is drawn without the mirror): the pixels whose reflection
-    // meets the other wing change when the mirror traces itself, and
-    // those whose reflection leaves it stay the same, bit for bit.
+    // The probe alone cannot show a wing in the other (it is drawn
+    // without the mirror): the pixels whose reflection meets the other wing
+    // change when the mirror traces itself, and those whose reflection
+    // leaves it stay the same, bit for bit. With "hybrid" what they show is
+    // what lookup "trace" shows (which traces the scene's own tree).
+    let trace = render(&bare_corner(&small_with(8, "trace", false)));
     for lookup in ["infinite", "distance", "hybrid"] {
         let with = bare_corner(&small_with(8, lookup, false));
         let without = bare_corner(&small_with(8, lookup, true));
@@ -158,6 +160,25 @@ fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
             "{lookup}: {changed} of {} pixels that see the other wing show it",
             twice.len()
         );
+        if lookup == "hybrid" {
+            // At a probe fine enough for the floor's checkers seen twice.
+            let fine = RenderOverrides {
+                cube_size: Some(256),
+                ..small_with(8, lookup, false)
+            };
+            // Measured: the median pixel 1.3e-4 off, 90% within 1.5e-3; the
+            // rest are the checkers' edges, which the probe's texels blur.
+            let a = render(&bare_corner(&fine));
+            let as_traced = twice
+                .iter()
+                .filter(|&&i| largest_channel_difference(a.rgb[i], trace.rgb[i]) < 0.01)
+                .count();
+            assert!(
+                as_traced as f64 >= 0.9 * twice.len() as f64,
+                "{as_traced} of {} pixels that see the other wing show what trace shows",
+                twice.len()
+            );
+        }
     }
 }
 
@@ -206,7 +227,8 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
     // scenes/corner.toml as shipped: the ball and the box stand in front of
     // the wings. Where a reflection would meet the other wing but meets the
     // ball or the box first, the probe's answer stands: the pixel is what
-    // it is without the self trace, bit for bit.
+    // it is without the self trace, bit for bit; where nothing stands in
+    // the way, the other wing shows.
     for lookup in ["distance", "hybrid"] {
         let scene = |no_self| {
             let o = RenderOverrides {
@@ -222,7 +244,7 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
         let ball = with.objects.iter().find(|o| o.name == "yellow ball").unwrap();
         let (centre, radius) = (ball.bounds.center(), (ball.bounds.max.x - ball.bounds.min.x) * 0.5);
         let camera = Pinhole::new(&with);
-        let mut hidden = Vec::new();
+        let (mut hidden, mut open) = (Vec::new(), Vec::new());
         for y in 0..with.render.height {
             for x in 0..with.render.width {
                 let d = camera.ray(x, y);
@@ -241,11 +263,17 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
                 let Some((t_self, _)) = corner.hit(o, r) else {
                     continue;
                 };
-                let blocked = hit_sphere(o, r, centre, radius * 0.9).is_some_and(|tb| tb < t_self * 0.9)
-                    || box_mesh.hit(o, r).is_some_and(|(tb, _)| tb < t_self * 0.9);
-                let near_rim = hit_sphere(o, r, centre, radius * 1.1).is_some() && !blocked;
-                if blocked && !near_rim {
-                    hidden.push((y * with.render.width + x) as usize);
+                // Well inside the ball (or the box) and well short of the
+                // wing: hidden; clear of a grown ball and of the box: open.
+                // Rays near the ball's rim are neither.
+                let i = (y * with.render.width + x) as usize;
+                let in_box = box_mesh.hit(o, r).is_some_and(|(tb, _)| tb < t_self);
+                if in_box && box_mesh.hit(o, r).is_some_and(|(tb, _)| tb < t_self * 0.9)
+                    || hit_sphere(o, r, centre, radius * 0.9).is_some_and(|tb| tb < t_self * 0.9)
+                {
+                    hidden.push(i);
+                } else if !in_box && hit_sphere(o, r, centre, radius * 1.1).is_none_or(|tb| tb > t_self) {
+                    open.push(i);
                 }
             }
         }
@@ -256,6 +284,15 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
             same as f64 >= 0.95 * hidden.len() as f64,
             "{lookup}: {same} of the {} pixels whose other wing is hidden keep the probe's answer",
             hidden.len()
+        );
+        let shown = open
+            .iter()
+            .filter(|&&i| largest_channel_difference(a.rgb[i], b.rgb[i]) > 0.02)
+            .count();
+        assert!(
+            open.len() > 300 && shown as f64 >= 0.9 * open.len() as f64,
+            "{lookup}: {shown} of the {} pixels whose other wing is in sight show it",
+            open.len()
         );
     }
 }
@@ -341,6 +378,76 @@ fn a_concave_mirror_seen_in_another_mirror_sees_itself_there() {
     assert!(
         changed > 80,
         "{changed} of the ball's {ball_pixels} pixels show the corner's self-reflection"
+    );
+}
+
+#[test]
+fn a_concave_mirror_in_a_probe_spends_what_its_depth_leaves() {
+    // Two bounces: camera, ball, one wing, and at the other wing no
+    // reflection is left, as trace counts it (the corner is two deep, in
+    // the ball's probe): those pixels show the environment tinted by the
+    // ball and twice by the corner, whatever lies beyond the second wing
+    // (here often the floor). Worked out by rays the test casts; the ball
+    // looks its probe up by distance, exact away from edges.
+    let scene = scene_text(
+        "ball_and_corner.toml",
+        BALL_AND_CORNER,
+        &small_with(2, "distance", false),
+    );
+    let Environment::Color(env) = scene.environment else {
+        panic!("a colour environment")
+    };
+    let tint = |name: &str| scene.objects.iter().find(|o| o.name == name).unwrap().material.tint;
+    let expected = (tint("ball") * tint("corner") * tint("corner") * env)
+        .as_vec3()
+        .to_array();
+    let ball = scene.objects.iter().find(|o| o.name == "ball").unwrap();
+    let (centre, radius) = (ball.bounds.center(), (ball.bounds.max.x - ball.bounds.min.x) * 0.5);
+    let corner = WorldMesh::of(&scene, "corner");
+    let others = [WorldMesh::of(&scene, "floor"), WorldMesh::of(&scene, "red box")];
+    let blocked = |o: DVec3, d: DVec3, t: f64| others.iter().any(|m| m.hit(o, d).is_some_and(|(u, _)| u < t));
+    // Camera, ball, wing, wing, with nothing else on the way.
+    let camera = Pinhole::new(&scene);
+    let path = |px: f64, py: f64| -> bool {
+        let d = camera.ray_through(px, py);
+        let Some(t) = hit_sphere(camera.eye(), d, centre, radius * 0.98) else {
+            return false;
+        };
+        let p = camera.eye() + d * t;
+        let n = (p - centre).normalize();
+        let r = reflect(d, n);
+        let Some((t1, n1)) = corner.hit(p + n * 1e-6, r) else {
+            return false;
+        };
+        let p1 = p + r * t1;
+        let r1 = reflect(r, n1);
+        let Some((t2, _)) = corner.hit(p1 + n1 * 1e-6, r1) else {
+            return false;
+        };
+        !blocked(p, r, t1) && !blocked(p1, r1, t2) && !blocked(camera.eye(), d, t)
+    };
+    let image = render(&scene);
+    let (w, h) = (scene.render.width, scene.render.height);
+    let mut checked = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let all =
+                (-1..=1).all(|dy| (-1..=1).all(|dx| path((x as i64 + dx) as f64 + 0.5, (y as i64 + dy) as f64 + 0.5)));
+            if all {
+                checked.push((y * w + x) as usize);
+            }
+        }
+    }
+    assert!(checked.len() > 30, "{} pixels", checked.len());
+    let right = checked
+        .iter()
+        .filter(|&&i| largest_channel_difference(image.rgb[i], expected) < 2e-3)
+        .count();
+    assert!(
+        right as f64 >= 0.9 * checked.len() as f64,
+        "{right} of {} pixels show {expected:?}: {:?}",
+        checked.len(),
+        checked.iter().take(8).map(|&i| image.rgb[i]).collect::<Vec<_>>()
     );
 }
 

@@ -41,6 +41,12 @@ layout(location = 3) flat in uint v_view;
 
 layout(location = 0) out vec4 out_color;
 
+// How far along its ray from the mirror the last lookup found what it
+// shows (box_direction, distance_direction, hybrid's march); -1 where it
+// found nothing (the sky, or lookup "infinite"). Rough mirrors pick their
+// prefiltered band by it (band_roughness).
+float g_hit_t = -1.0;
+
 // Parallax correction: where the reflected ray from p leaves the proxy box,
 // seen from the probe centre. Outside the box (or on no exit) the direction alone.
 vec3 box_direction(Draw d, vec3 p, vec3 r) {
@@ -49,7 +55,11 @@ vec3 box_direction(Draw d, vec3 p, vec3 r) {
     vec3 t2 = (d.box_max.xyz - p) / safe;
     vec3 far_t = max(t1, t2);
     float t = min(min(far_t.x, far_t.y), far_t.z);
-    return t > 0.0 ? p + r * t - d.probe.xyz : r;
+    if (t > 0.0) {
+        g_hit_t = t;
+        return p + r * t - d.probe.xyz;
+    }
+    return r;
 }
 
 // Distance impostor search: the point on p + t r where the ray meets the
@@ -84,7 +94,8 @@ vec3 distance_direction(int slot, Draw d, vec3 p, vec3 r) {
                     f1 = fm;
                 }
             }
-            return x + r * (t0 + (t1 - t0) * f0 / (f0 - f1));
+            g_hit_t = t0 + (t1 - t0) * f0 / (f0 - f1);
+            return x + r * g_hit_t;
         }
         t0 = t1;
         f0 = f1;
@@ -172,6 +183,34 @@ vec3 planar_reflection(Draw d, vec3 p, vec3 r) {
 
 float g_lookup = 0.0;
 
+// Rough mirrors near what they reflect (issue 21): the roughness of the
+// prefiltered band to read at `hit` (relative to the probe centre), found
+// `t` along the ray from the mirror (-1: nothing found). The mirror's lobe
+// spreads over what it reflects in proportion to t; the band was filtered
+// as seen from the probe centre, |hit| away. So the band's roughness is the
+// mirror's scaled by t / |hit|, at most the mirror's own: sharp at a
+// contact, the mirror's where the hit is as far from the mirror as from the
+// centre. This is the distance-based roughness of Lagarde & de Rousiers,
+// "Moving Frostbite to PBR" (2014), linear in roughness. Measured on the
+// default scene (160x120, ssaa 4, cube 128, against 256 spp, in the
+// mirror, hybrid): linear 30.9 / 30.7 dB at roughness 0.3 / 0.6; alpha
+// scaled instead (roughness by the square root) 29.1 / 32.7 dB.
+float band_roughness(float roughness, vec3 hit, float t) {
+    if (t < 0.0) {
+        return roughness;
+    }
+    return roughness * min(t / max(length(hit), 1e-30), 1.0);
+}
+
+// The direction a rough lobe's reflection mostly comes from: the mirror
+// direction leaned toward the normal as the lobe widens (Frostbite's
+// specular dominant direction for GGX, same paper).
+vec3 dominant_direction(vec3 n, vec3 r, float roughness) {
+    float a = roughness * roughness;
+    float s = 1.0 - a;
+    return normalize(mix(n, r, s * (sqrt(s) + a)));
+}
+
 // The roughness of the mirror being shaded: the probe is read through its
 // prefiltered levels at the lobe's centre direction (what each lookup's
 // parallax correction finds for the mirror direction), and a rough mirror
@@ -256,7 +295,8 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             }
             vec4 seen = sample_probe4(slot, d.params.w, m.dir);
             if (g_roughness > 0.0) {
-                return sample_rough(slot, d.params.w, m.dir, g_roughness);
+                float t = dot(m.dir - (p - d.probe.xyz), r);
+                return sample_rough(slot, d.params.w, m.dir, band_roughness(g_roughness, m.dir, t));
             }
 #if defined(TRACE)
             // Only where the probe cannot answer (main pass; probe passes keep
@@ -277,7 +317,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
 #endif
             return seen.rgb;
         }
-        return sample_rough(slot, d.params.w, dir, g_roughness);
+        return sample_rough(slot, d.params.w, dir, band_roughness(g_roughness, dir, g_hit_t));
     }
 #if defined(TRACE)
     if (slot == REFLECT_TRACE) {
@@ -303,15 +343,17 @@ void main() {
             // albedo, F0 A + B with Fresnel, tint (A + B) without.
             vec2 ab = dfg_lookup(cos_v, g_roughness);
             vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
-            c = albedo * reflection(d, v_position, n, r);
+            c = albedo * reflection(d, v_position, n, dominant_direction(n, r, g_roughness));
         } else {
             vec3 weight = mirror_reflectance(m, cos_v);
             vec3 p = v_position;
             vec3 leave = n;
             g_left = int(d.probe.w);
 #if defined(SELF_TRACE)
-            int hits;
-            if (!self_reflect(d, m, p, leave, r, weight, g_left, hits)) {
+            if (d.self_bvh.x >= 0) {
+                g_left = d.self_bvh.y;
+            }
+            if (!self_reflect(d, m, p, leave, r, weight, g_left)) {
                 // A self-hit with no reflection left shows the environment.
                 g_lookup = LOOKED_UP;
                 c = weight * env_radiance(r);

@@ -20,7 +20,8 @@ struct Draw {
     vec4 box_max;
     mat4 world_to_object;   // object_to_world's inverse
     ivec4 self_bvh;         // x: the mirror's own tree's first node in the
-                            // self BVH (self_trace.glsl), -1: none
+                            // self BVH (self_trace.glsl), -1: none; y: the
+                            // reflections its hits on itself may spend
 };
 
 layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Draws {

@@ -2,8 +2,11 @@
 // mirror that can see itself (src/scene/self_sight.rs) first follows its
 // reflected ray through its own mesh, an object-space BVH built once
 // (src/render/self_bvh.rs), reflecting again at each hit with the
-// bounce budget spent as lookup "trace" spends it. Only the ray that leaves
-// the mirror goes on to the probe (or to the scene, where "hybrid" traces).
+// bounce budget spent as lookup "trace" spends it (the probe read after
+// that was rendered for the mirror's own depth: with other mirrors in the
+// scene it may hold as many reflections of them as the budget had before
+// the hits on itself). Only the ray that leaves the mirror goes on to the
+// probe (or to the scene, where "hybrid" traces).
 #ifndef SELF_TRACE_GLSL
 #define SELF_TRACE_GLSL
 
@@ -28,20 +31,32 @@ layout(std430, set = SET_TECHNIQUE, binding = BINDING_SELF_TRIANGLES) readonly b
 #undef BVH_NODE
 #undef BVH_TRI
 
-// Whether the probe of draw d holds a surface on p + t r (r a unit vector)
-// nearer than t_self, where the ray meets the mirror itself: an object
-// between two parts of the mirror (the ball in front of the corner's
-// wings) hides one from the other. "hybrid" asks its march, whose
-// crossing, or the place it could not answer at (its trace then meets
-// whichever comes first), is the nearer; the other lookups search the
-// distances every probe face stores in alpha (as the distance lookup does),
-// at the middles of 16 equal steps short of the mirror (where the probe
-// holds what lies behind it from the centre, not the mirror).
+// Whether the probe of draw d puts something on p + t r (r a unit vector)
+// before t_self, where the ray meets the mirror itself: an object between
+// two parts of the mirror (the ball in front of the corner's wings) hides
+// one from the other. "hybrid" asks its march: a crossing nearer than the
+// mirror wins, and so, in the main pass, does a place the march cannot
+// answer (the trace pass then traces the whole scene, mirror included, and
+// meets whichever comes first); a probe face traces nothing, and there the
+// mirror's own hit is the better answer. The other lookups ask what the
+// distance lookup asks of a point: is it behind the surface the probe
+// stored in its direction? They ask it at the middles of 16 equal steps
+// short of the mirror (at the mirror the probe holds what lies behind it).
+// A point behind something the centre saw, that the ray passes behind
+// rather than through, counts too: the probe cannot tell them apart.
 bool probe_holds_nearer(Draw d, vec3 p, vec3 r, float t_self) {
     vec3 x = p - d.probe.xyz;
     if (d.params.z == LOOKUP_HYBRID) {
         March m = hybrid_march(d, p, r);
-        return m.status != MARCH_SKY && dot(m.dir - x, r) < t_self;
+        if (m.status == MARCH_SKY) {
+            return false;
+        }
+#if !defined(TRACE)
+        if (m.status == MARCH_UNKNOWN) {
+            return false;
+        }
+#endif
+        return dot(m.dir - x, r) < t_self;
     }
     const int STEPS = 16;
     for (int k = 0; k < STEPS; ++k) {
@@ -56,14 +71,14 @@ bool probe_holds_nearer(Draw d, vec3 p, vec3 r, float t_self) {
 // Follows the mirror ray from p in direction r (leaving the surface along
 // n) of draw d, whose material is m, through the mirror's own mesh. At each
 // hit the weight takes the mirror's reflectance there and the ray reflects,
-// spending one of `left` reflections as trace_radiance spends them. Returns
+// spending one of `left` reflections (the draw's self_bvh.y: what trace
+// would have left at this depth) as trace_radiance spends them. Returns
 // true with p, n (the normal to leave along) and r the ray that left the
 // mirror (or met what the probe holds nearer than the mirror); false where
 // a hit found no reflection left, r then being the direction whose
-// environment the pixel shows. `hits` counts the hits.
+// environment the pixel shows.
 bool self_reflect(Draw d, Material m, inout vec3 p, inout vec3 n, inout vec3 r, inout vec3 weight,
-                  inout int left, out int hits) {
-    hits = 0;
+                  inout int left) {
     if (d.self_bvh.x < 0) {
         return true;
     }
@@ -84,7 +99,6 @@ bool self_reflect(Draw d, Material m, inout vec3 p, inout vec3 n, inout vec3 r, 
         p = o + r * h.t;
         weight *= mirror_reflectance(m, dot(-r, shading));
         r = reflect(r, shading);
-        hits += 1;
         if (left <= 0) {
             return false;
         }

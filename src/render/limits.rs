@@ -5,8 +5,8 @@
 use super::frame::layout::ProbeLayout;
 use super::gpu::main_pass::MAIN_FORMAT;
 use super::gpu::probe::{self, DEPTH_FORMAT, PROBE_FORMAT};
+use super::plan::self_trace::traces_itself;
 use super::plan::FramePlan;
-use super::self_bvh::traces_itself;
 use crate::error::{Error, Result};
 use crate::gpu_scene::bindings::{MAX_LIGHTS, MAX_TEXTURES};
 use crate::gpu_scene::camera::level_size;

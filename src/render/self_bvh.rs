@@ -1,31 +1,19 @@
 //! Self-reflection (issue 21): a probe never holds its own reflector, so a
 //! concave mirror's rays first meet its own triangles, traced against an
 //! object-space BVH of that one mesh (glsl/include/self_trace.glsl), and go
-//! to the probe only where they miss it. The trees of every mesh that needs
-//! one are built once at load, in one pair of buffers (set 1's
+//! to the probe only where they miss it (which mirrors: the plan's
+//! `self_trace`). The trees of every mesh that needs one are built once,
+//! when the renderer is made, in one pair of buffers (set 1's
 //! BINDING_SELF_NODES and BINDING_SELF_TRIANGLES); a scene without such a
 //! mirror builds and binds none, and its shaders are the ones without.
 
+use super::plan::self_trace::traces_itself;
 use crate::error::Result;
 use crate::gpu_scene::bvh::{Bvh, BvhBuffers};
-use crate::scene::{Lookup, Object, Scene};
+use crate::scene::Scene;
 use crate::vk::Device;
 use std::collections::HashMap;
 use std::sync::Arc;
-
-/// Whether `o`'s probe lookup traces its own mesh first: a sharp mirror
-/// whose `self_trace` is on (`[object.probe] self`; `--no-self` turns every
-/// one off), under a lookup that
-/// reads probes and a bounce budget that reflects at all. Lookup "trace"
-/// traces the whole scene, the mirror included, already; a rough mirror's
-/// lobe is left to its prefiltered probe.
-pub fn traces_itself(scene: &Scene, o: &Object) -> bool {
-    o.self_trace
-        && !scene.render.no_self
-        && o.material.roughness == 0.0
-        && scene.render.lookup != Lookup::Trace
-        && scene.render.bounces > 0
-}
 
 /// The object-space trees of every mesh some mirror traces itself in,
 /// one after the other, and per object the node its tree starts at (-1:

@@ -36,7 +36,8 @@ pub struct GpuDraw {
     /// where a self-tracing mirror's tree lies.
     pub world_to_object: Mat4,
     /// x: the first node of the mirror's own tree in the self BVH (-1: it
-    /// traces nothing of itself; src/render/self_bvh.rs); yzw: 0.
+    /// traces nothing of itself; src/render/self_bvh.rs); y: the
+    /// reflections its hits on itself may spend (`Draw::self_trace`); zw: 0.
     pub self_bvh: IVec4,
 }
 const _: () = assert!(size_of::<GpuDraw>() == 272);
@@ -185,13 +186,10 @@ impl FrameData {
                 Reflection::Probe(p) if plan.probes[p].planar.is_some() => LOOKUP_PLANAR,
                 _ => lookup,
             };
-            // Only a cube probe's lookup traces the mirror's own mesh first
-            // (a planar probe's mirror is flat; one showing the environment,
-            // with no bounce to spend, traces nothing, as "trace" does not).
-            let cube_probe = matches!(d.reflection, Reflection::Probe(p) if plan.probes[p].planar.is_none());
-            let self_root = match self_roots.get(d.object) {
-                Some(&root) if cube_probe => root,
-                _ => -1,
+            // The plan says which mirrors trace themselves, and how far.
+            let (self_root, self_left) = match (d.self_trace, self_roots.get(d.object)) {
+                (Some(left), Some(&root)) if root >= 0 => (root, left as i32),
+                _ => (-1, 0),
             };
             calls.push(DrawCall {
                 draw_index: self.draws.len() as u32,
@@ -207,7 +205,7 @@ impl FrameData {
                 box_min: (proxy.min - origin).as_vec3().extend(cube as f32),
                 box_max: (proxy.max - origin).as_vec3().extend(viewer as f32),
                 world_to_object: relative.inverse().as_mat4(),
-                self_bvh: IVec4::new(self_root, 0, 0, 0),
+                self_bvh: IVec4::new(self_root, self_left, 0, 0),
             });
         }
         calls

@@ -20,6 +20,7 @@ pub mod mirror;
 mod placement;
 mod reuse;
 mod rounds;
+pub mod self_trace;
 pub mod sizing;
 mod types;
 mod work;

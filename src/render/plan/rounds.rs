@@ -5,6 +5,7 @@
 use super::faces::{flat_mirror, flat_mirror_faces, visible_from_camera, FlatMirror};
 use super::lod;
 use super::reuse::Due;
+use super::self_trace::self_trace;
 use super::types::*;
 use crate::gpu_scene::camera::{level_size, ALL_FACES};
 use crate::scene::{Aabb, Lookup, Scene};
@@ -204,15 +205,22 @@ pub(super) fn plan_rounds(
                     .enumerate()
                     // The reflector is never in its own probe: its camera sits inside it.
                     .filter(|(i, _)| *i != probe.reflector)
-                    .map(|(i, o)| Draw {
-                        object: i,
-                        reflection: probe_reflection(scene, probes, i, read_slot),
-                        faces: if options.no_skip {
-                            probe.all_faces()
-                        } else {
-                            probe.meets(&o.bounds) & rendered
-                        },
-                        lod: lod::level_for(scene, o, probe.centre, texel_angle),
+                    .map(|(i, o)| {
+                        let reflection = probe_reflection(scene, probes, i, read_slot);
+                        // The main pass reads the last round: a mirror in
+                        // this round's faces is that many reflections deeper.
+                        let depth = round_count - number + 2;
+                        Draw {
+                            object: i,
+                            reflection,
+                            faces: if options.no_skip {
+                                probe.all_faces()
+                            } else {
+                                probe.meets(&o.bounds) & rendered
+                            },
+                            lod: lod::level_for(scene, o, probe.centre, texel_angle),
+                            self_trace: self_trace(scene, probes, i, reflection, depth),
+                        }
                     })
                     // An object no face sees is not drawn at all.
                     .filter(|d| d.faces != 0)
@@ -248,15 +256,19 @@ pub(super) fn main_draws(
         lod::main_pixel_angle(scene, scene.render.height * scene.render.ssaa),
     );
     (0..scene.objects.len())
-        .map(|i| Draw {
-            object: i,
-            reflection: match probe_reflection(scene, probes, i, main_read_slot) {
+        .map(|i| {
+            let reflection = match probe_reflection(scene, probes, i, main_read_slot) {
                 Reflection::None => Reflection::None,
                 _ if traced && bounces > 0 => Reflection::Trace(bounces - 1),
                 r => r,
-            },
-            faces: ALL_FACES,
-            lod: lod::level_for(scene, &scene.objects[i], scene.camera.eye, pixel_angle),
+            };
+            Draw {
+                object: i,
+                reflection,
+                faces: ALL_FACES,
+                lod: lod::level_for(scene, &scene.objects[i], scene.camera.eye, pixel_angle),
+                self_trace: self_trace(scene, probes, i, reflection, 1),
+            }
         })
         .collect()
 }

@@ -708,3 +708,64 @@ fn a_changed_probe_budget_keeps_every_face_s_inputs_and_a_changed_size_does_not(
         "a new cube size changes every face"
     );
 }
+
+#[test]
+fn a_mirror_that_traces_itself_spends_what_trace_would_have_left_at_its_depth() {
+    // A mirror ball beside the concave corner, 4 bounces, 4 rounds: in the
+    // main pass the corner has 3 reflections after its own; in the ball's
+    // probe, round k of 4, it is 4 - k + 2 reflections deep, so 4 - that
+    // remain; in round 1 it shows the environment and traces nothing. The
+    // ball (convex) never traces itself, nor does anything with lookup
+    // "trace" or `--no-self`.
+    let text = r#"
+        [camera]
+        eye = [1.6, 0.6, 0.8]
+        target = [0.0, 0.0, 3.0]
+        [[object]]
+        name = "corner"
+        mesh = "scenes/assets/corner.obj"
+        material = { kind = "mirror" }
+        [[object]]
+        name = "ball"
+        mesh = "sphere"
+        translate = [0.0, 0.0, 3.0]
+        material = { kind = "mirror" }
+    "#;
+    let s = scene(text, 4);
+    let plan = FramePlan::new(&s);
+    assert_eq!(plan.rounds.len(), 4);
+    let corner_main = plan.main_draws.iter().find(|d| d.object == 0).unwrap();
+    assert_eq!(corner_main.self_trace, Some(3));
+    assert!(plan
+        .main_draws
+        .iter()
+        .find(|d| d.object == 1)
+        .unwrap()
+        .self_trace
+        .is_none());
+    let ball_probe = plan.probes.iter().position(|p| p.reflector == 1).unwrap();
+    let mut seen = Vec::new();
+    for (round, render) in plan.renders().filter(|(_, r)| r.probe == ball_probe) {
+        let corner = render.draws.iter().find(|d| d.object == 0).unwrap();
+        seen.push((round.number, corner.self_trace));
+    }
+    assert_eq!(seen, [(1, None), (2, Some(0)), (3, Some(1)), (4, Some(2))]);
+    for o in [
+        RenderOverrides {
+            lookup: Some("trace".into()),
+            ..Default::default()
+        },
+        RenderOverrides {
+            no_self: true,
+            ..Default::default()
+        },
+    ] {
+        let s = Scene::parse(Path::new("plan.toml"), text, &o).unwrap();
+        let plan = FramePlan::new(&s);
+        let mut draws = plan
+            .main_draws
+            .iter()
+            .chain(plan.renders().flat_map(|(_, r)| r.draws.iter()));
+        assert!(draws.all(|d| d.self_trace.is_none()), "{o:?}");
+    }
+}

@@ -33,6 +33,12 @@ pub struct Draw {
     /// The mesh's level of detail it is drawn at, in every face (0: the
     /// mesh itself; see `lod`).
     pub lod: u8,
+    /// A mirror that follows its reflected ray through its own mesh before
+    /// its cube probe (issue 21; `self_trace::traces_itself`): the
+    /// reflections its hits on itself may spend, as lookup "trace" would
+    /// have left them at this depth. None: it does not (no probe to read, a
+    /// planar probe, or `traces_itself` says no).
+    pub self_trace: Option<u32>,
 }
 
 /// One dynamic cubemap: a camera at the reflector's centre.
