@@ -387,13 +387,15 @@ fn a_concave_mirror_in_a_probe_spends_what_its_depth_leaves() {
     // reflection is left, as trace counts it (the corner is two deep, in
     // the ball's probe): those pixels show the environment tinted by the
     // ball and twice by the corner, whatever lies beyond the second wing
-    // (here often the floor). Worked out by rays the test casts; the ball
-    // looks its probe up by distance, exact away from edges.
-    let scene = scene_text(
-        "ball_and_corner.toml",
-        BALL_AND_CORNER,
-        &small_with(2, "distance", false),
-    );
+    // (the pixels checked are those where the floor or the box lies
+    // beyond it). Worked out by rays the test casts; the ball looks its
+    // probe up by distance, exact away from edges.
+    let o = RenderOverrides {
+        width: Some(320),
+        height: Some(240),
+        ..small_with(2, "distance", false)
+    };
+    let scene = scene_text("ball_and_corner.toml", BALL_AND_CORNER, &o);
     let Environment::Color(env) = scene.environment else {
         panic!("a colour environment")
     };
@@ -421,10 +423,14 @@ fn a_concave_mirror_in_a_probe_spends_what_its_depth_leaves() {
         };
         let p1 = p + r * t1;
         let r1 = reflect(r, n1);
-        let Some((t2, _)) = corner.hit(p1 + n1 * 1e-6, r1) else {
+        let Some((t2, n2)) = corner.hit(p1 + n1 * 1e-6, r1) else {
             return false;
         };
-        !blocked(p, r, t1) && !blocked(p1, r1, t2) && !blocked(camera.eye(), d, t)
+        // Beyond the second wing the floor or the box: with a reflection
+        // more to spend the pixel would show it, not the environment.
+        let p2 = p1 + r1 * t2;
+        let beyond = blocked(p2 + n2 * 1e-6, reflect(r1, n2), f64::INFINITY);
+        beyond && !blocked(p, r, t1) && !blocked(p1, r1, t2) && !blocked(camera.eye(), d, t)
     };
     let image = render(&scene);
     let (w, h) = (scene.render.width, scene.render.height);

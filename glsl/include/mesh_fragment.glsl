@@ -41,10 +41,10 @@ layout(location = 3) flat in uint v_view;
 
 layout(location = 0) out vec4 out_color;
 
-// How far along its ray from the mirror the last lookup found what it
-// shows (box_direction, distance_direction, hybrid's march); -1 where it
-// found nothing (the sky, or lookup "infinite"). Rough mirrors pick their
-// prefiltered band by it (band_roughness).
+// How far along its ray from the mirror box_direction or
+// distance_direction found what it shows; -1 where it found nothing (the
+// sky, or lookup "infinite"). Rough mirrors pick their prefiltered band by
+// it (band_roughness; hybrid passes its march's own distance).
 float g_hit_t = -1.0;
 
 // Parallax correction: where the reflected ray from p leaves the proxy box,
@@ -193,8 +193,8 @@ float g_lookup = 0.0;
 // centre. This is the distance-based roughness of Lagarde & de Rousiers,
 // "Moving Frostbite to PBR" (2014), linear in roughness. Measured on the
 // default scene (160x120, ssaa 4, cube 128, against 256 spp, in the
-// mirror, hybrid): linear 30.9 / 30.7 dB at roughness 0.3 / 0.6; alpha
-// scaled instead (roughness by the square root) 29.1 / 32.7 dB.
+// mirror, lookup "distance"): linear 30.7 / 30.7 dB at roughness 0.3 /
+// 0.6; alpha scaled instead (roughness by the square root) 29.1 / 32.7 dB.
 float band_roughness(float roughness, vec3 hit, float t) {
     if (t < 0.0) {
         return roughness;
@@ -295,7 +295,9 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             }
             vec4 seen = sample_probe4(slot, d.params.w, m.dir);
             if (g_roughness > 0.0) {
-                float t = dot(m.dir - (p - d.probe.xyz), r);
+                // Only a crossing says how far the ray went; where the
+                // march could not answer, the mirror's own band.
+                float t = m.status == MARCH_HIT ? dot(m.dir - (p - d.probe.xyz), r) : -1.0;
                 return sample_rough(slot, d.params.w, m.dir, band_roughness(g_roughness, m.dir, t));
             }
 #if defined(TRACE)

@@ -151,6 +151,23 @@ pub(super) fn probe_reflection(scene: &Scene, probes: &[ProbePlan], i: usize, re
     }
 }
 
+/// How many reflections deep a mirror drawn in a probe's faces of round
+/// `number` (of `round_count`) is, where the main pass sees that probe's
+/// mirror directly: 2 in the round whose content is final, one more for
+/// each round before it. The content is final in the last round, or for a
+/// probe stable after s rounds in round s (rounds s and s + 1 then draw
+/// the same, and both slots hold it; so do later rounds under `--no-skip`,
+/// whose picture must be the one skipping gives). With `converge` the
+/// rounds that run are not known in advance: every face counts as final.
+pub(super) fn face_depth(stable_after: Option<u32>, converge: bool, number: u32, round_count: u32) -> u32 {
+    let last = stable_after.map_or(round_count, |s| s.min(round_count));
+    if converge {
+        2
+    } else {
+        2 + last.saturating_sub(number)
+    }
+}
+
 /// Whether round `number` renders `probe` (it is sampled, and can still change).
 pub(super) fn needs_round(probe: &ProbePlan, number: u32, no_skip: bool) -> bool {
     probe.faces != 0 && (no_skip || probe.stable_after.is_none_or(|s| number <= s + 1))
@@ -207,9 +224,8 @@ pub(super) fn plan_rounds(
                     .filter(|(i, _)| *i != probe.reflector)
                     .map(|(i, o)| {
                         let reflection = probe_reflection(scene, probes, i, read_slot);
-                        // The main pass reads the last round: a mirror in
-                        // this round's faces is that many reflections deeper.
-                        let depth = round_count - number + 2;
+                        let converge = scene.render.converge.is_some();
+                        let depth = face_depth(probe.stable_after, converge, number, round_count);
                         Draw {
                             object: i,
                             reflection,

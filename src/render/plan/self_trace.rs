@@ -20,8 +20,8 @@ pub fn traces_itself(scene: &Scene, o: &Object) -> bool {
 }
 
 /// `Draw::self_trace` for object `i` drawn with `reflection` at reflection
-/// depth `depth` (1: the main pass; a probe face of round k, when the main
-/// pass reads round K: K - k + 2): the reflections left after its own, as
+/// depth `depth` (1: the main pass; in a probe face, `rounds::face_depth`):
+/// the reflections left after its own, as
 /// trace counts them. Only a cube probe's lookup traces itself (a planar
 /// probe's mirror is flat; a mirror showing the environment has no bounce
 /// to spend).

@@ -769,3 +769,20 @@ fn a_mirror_that_traces_itself_spends_what_trace_would_have_left_at_its_depth() 
         assert!(draws.all(|d| d.self_trace.is_none()), "{o:?}");
     }
 }
+
+#[test]
+fn a_mirror_in_a_probe_face_is_as_deep_as_the_round_whose_picture_is_final() {
+    use super::rounds::face_depth;
+    // A probe in a cycle of mirrors changes every round: its last round is
+    // what the main pass sees, so round k of 4 is 4 - k + 2 deep.
+    let cycle: Vec<u32> = (1..=4).map(|k| face_depth(None, false, k, 4)).collect();
+    assert_eq!(cycle, [5, 4, 3, 2]);
+    // Stable after 2 rounds: round 2 is final, and so is every later one
+    // (the same picture, with or without skipping them).
+    let stable: Vec<u32> = (1..=5).map(|k| face_depth(Some(2), false, k, 5)).collect();
+    assert_eq!(stable, [3, 2, 2, 2, 2]);
+    // Stable after more rounds than run: the last one is final.
+    assert_eq!(face_depth(Some(9), false, 1, 3), 4);
+    // With converge the rounds that run are not known: every face is final.
+    assert_eq!(face_depth(None, true, 1, 8), 2);
+}
