@@ -2,6 +2,9 @@
 #include "trace.glsl"
 #include "march.glsl"
 #include "rays.glsl"
+#if defined(SELF_TRACE)
+#include "self_trace.glsl"
+#endif
 
 layout(local_size_x = TRACE_LOCAL_SIZE) in;
 
@@ -20,10 +23,22 @@ void main() {
     }
     Draw d = draws[floatBitsToInt(ray.origin.w)];
     vec3 weight = uintBitsToFloat(ray.pixel.yzw);
+    vec3 p = ray.origin.xyz;
+    vec3 n = ray.normal.xyz;
     vec3 r = ray.direction.xyz;
+    int left = floatBitsToInt(ray.normal.w);
+#if defined(SELF_TRACE)
+    // The mirror's hits on itself first (self_trace.glsl), here where every
+    // SIMD lane is busy, as the main pass would have in place.
+    if (!self_reflect(d, materials[d.params.x], p, n, r, weight, left)) {
+        imageStore(target, px, vec4(weight * env_radiance(r), LOOKED_UP));
+        return;
+    }
+#endif
     // What the main pass's mirror does in place (mesh_fragment.glsl's
     // reflection), with the same functions.
-    March m = hybrid_march(d, ray.origin.xyz, r);
+    vec3 trace_origin = p + n * ray_offset(p);
+    March m = hybrid_march(d, p, r);
     vec3 c;
     float flag = LOOKED_UP;
     if (m.status == MARCH_SKY) {
@@ -33,14 +48,14 @@ void main() {
         c = seen.rgb;
         if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
             flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
-            int left = floatBitsToInt(ray.trace_origin.w);
             uint j;
-            if (append_ray(Ray(vec4(ray.trace_origin.xyz, intBitsToFloat(left)), vec4(r, flag), ray.pixel), j)) {
+            uvec4 pixel = uvec4(ray.pixel.x, floatBitsToUint(weight));
+            if (append_ray(Ray(vec4(trace_origin, intBitsToFloat(left)), vec4(r, flag), pixel), j)) {
                 // The trace pass writes the pixel.
                 imageStore(target, px, vec4(0.0, 0.0, 0.0, owned_flag(flag, j)));
                 return;
             }
-            c = trace_radiance(ray.trace_origin.xyz, r, left);
+            c = trace_radiance(trace_origin, r, left);
         }
     }
     imageStore(target, px, vec4(weight * c, flag));

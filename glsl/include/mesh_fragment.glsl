@@ -255,7 +255,7 @@ vec3 g_weight = vec3(0.0);
 // the list is full: the fragment marches here.
 bool defer_march(vec3 p, vec3 n, vec3 r) {
     MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
-                            vec4(p + n * ray_offset(p), intBitsToFloat(g_left)),
+                            vec4(n, intBitsToFloat(g_left)),
                             uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(g_weight)));
     uint i;
     if (!append_march(ray, i)) {
@@ -355,6 +355,16 @@ void main() {
             if (d.self_bvh.x >= 0) {
                 g_left = d.self_bvh.y;
             }
+#if defined(DEFER_TRACE)
+            // The march pass follows the ray through the mirror itself
+            // before it marches, with every SIMD lane busy; only where the
+            // list is full does the fragment do it here.
+            g_weight = weight;
+            bool listed = d.params.y >= 0 && d.params.z == LOOKUP_HYBRID && defer_march(p, leave, r);
+            if (listed) {
+                c = vec3(0.0);
+            } else
+#endif
             if (!self_reflect(d, m, p, leave, r, weight, g_left)) {
                 // A self-hit with no reflection left shows the environment.
                 g_lookup = LOOKED_UP;

@@ -23,7 +23,8 @@ layout(std430, set = SET_SCENE, binding = BINDING_RAYS) buffer Rays {
 struct MarchRay {
     vec4 origin;       // xyz: the mirror point (view-relative); w: its draw (int bits)
     vec4 direction;    // xyz: the reflected direction; w: the pixel's flag (LOOKED_UP)
-    vec4 trace_origin; // xyz: where a trace of the ray starts (off the surface); w: reflections left (int bits)
+    vec4 normal;       // xyz: the surface's normal there (a trace starts off the surface
+                       // along it); w: reflections left (int bits)
     uvec4 pixel;       // x: the pixel (x | y << 16); yzw: the mirror's weight (float bits)
 };
 

@@ -200,7 +200,7 @@ impl Renderer {
             &main,
         )?;
         let ray_passes = if trace_pass {
-            Some(RayPasses::new(device, &set_layouts, &main)?)
+            Some(RayPasses::new(device, &set_layouts, &main, self_bvh.is_some())?)
         } else {
             None
         };

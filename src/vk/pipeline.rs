@@ -54,6 +54,8 @@ pub fn spirv(name: &str) -> &'static [u8] {
         "trace_rays_static.comp",
         "march_rays.comp",
         "march_rays_static.comp",
+        "march_rays_self.comp",
+        "march_rays_self_static.comp",
         "present.vert",
         "present.frag",
     )

@@ -14,7 +14,7 @@ use ash::vk;
 
 /// Set 1's bindings. The march pass (lookup "hybrid") reads the draws, the
 /// probes and their distances in compute. `self_trace`: the self BVH's two
-/// buffers, which mirror fragments read.
+/// buffers, which mirror fragments and the march pass read.
 pub fn raster_set_bindings(self_trace: bool) -> Vec<Binding> {
     type S = vk::ShaderStageFlags;
     let marched = S::FRAGMENT | S::COMPUTE;
@@ -48,8 +48,8 @@ pub fn raster_set_bindings(self_trace: bool) -> Vec<Binding> {
         Binding::new(BINDING_DFG, storage, 1, S::FRAGMENT),
     ];
     if self_trace {
-        bindings.push(Binding::new(BINDING_SELF_NODES, storage, 1, S::FRAGMENT));
-        bindings.push(Binding::new(BINDING_SELF_TRIANGLES, storage, 1, S::FRAGMENT));
+        bindings.push(Binding::new(BINDING_SELF_NODES, storage, 1, marched));
+        bindings.push(Binding::new(BINDING_SELF_TRIANGLES, storage, 1, marched));
     }
     bindings
 }

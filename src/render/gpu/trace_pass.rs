@@ -211,7 +211,14 @@ pub struct RayPasses {
 impl RayPasses {
     /// Marches and traces with `set_layouts` (set 0, which binds both lists,
     /// and set 1, the draws and probes the march reads) into `main`'s colour.
-    pub fn new(device: &Arc<Device>, set_layouts: &[DescriptorSetLayout; 2], main: &MainTarget) -> Result<RayPasses> {
+    /// `self_trace`: the march follows a mirror's rays through its own mesh
+    /// first (the scene has such a mirror, and set 1 its tree).
+    pub fn new(
+        device: &Arc<Device>,
+        set_layouts: &[DescriptorSetLayout; 2],
+        main: &MainTarget,
+        self_trace: bool,
+    ) -> Result<RayPasses> {
         let compute = vk::ShaderStageFlags::COMPUTE;
         let set_layout = DescriptorSetLayout::new(
             device,
@@ -238,7 +245,8 @@ impl RayPasses {
         let suffix = if device.info.dynamic_indexing { "" } else { "_static" };
         let shader = |stem: &str| ShaderModule::new(device, &format!("{stem}{suffix}.comp"));
         let pipeline = Pipeline::compute(device, "trace pass", &shader("trace_rays")?, &layout)?;
-        let march_pipeline = Pipeline::compute(device, "march pass", &shader("march_rays")?, &march_layout)?;
+        let march = if self_trace { "march_rays_self" } else { "march_rays" };
+        let march_pipeline = Pipeline::compute(device, "march pass", &shader(march)?, &march_layout)?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "trace pass sets", &[(&set_layout, 1)])?;
         let set = sets.remove(0)[0];
         SetWriter::new(set)
