@@ -16,6 +16,7 @@ use crate::metrics::{compare, Metrics};
 use crate::reference::{render_reference, Reference};
 use crate::render::frame::passes::PassKind;
 use crate::render::limits::strategy_unsupported;
+use crate::render::plan::self_trace::traces_itself;
 use crate::render::Renderer;
 use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
@@ -356,11 +357,11 @@ fn time_settings(
         s.render.cube_auto = false;
         s.render.no_skip = no_skip;
         s.render.no_lod = no_lod;
-        s.render.no_self = no_self;
         // A scene with no mirror that traces itself draws the same either way.
-        if no_self && !scene.objects.iter().any(|o| o.self_trace) {
+        if no_self && !s.objects.iter().any(|o| traces_itself(&s, o)) {
             continue;
         }
+        s.render.no_self = no_self;
         progress(&format!(
             "{}: {} {} cube {size} bounces {}{}{}{}",
             scene.path.display(),

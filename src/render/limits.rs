@@ -270,7 +270,8 @@ fn check_memory(
 /// What this frame will leave out of the mirrors that can see themselves
 /// (`Object::self_sight`): a probe never holds its own reflector, so a
 /// mirror that does not trace itself first (`[object.probe] self = "off"`,
-/// or a rough one: `self_bvh::traces_itself`) misses its self-reflection.
+/// or a rough one: `plan::self_trace::traces_itself`) misses its
+/// self-reflection.
 /// Lookup "trace" traces the whole scene and misses nothing. One line per
 /// such mirror, for the log.
 pub fn self_reflections_left_out(scene: &Scene) -> Vec<String> {

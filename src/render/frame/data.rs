@@ -33,7 +33,8 @@ pub struct GpuDraw {
     pub box_min: Vec4,
     pub box_max: Vec4,
     /// `object_to_world`'s inverse: from the view origin to object space,
-    /// where a self-tracing mirror's tree lies.
+    /// where a self-tracing mirror's tree lies (zero for every other draw,
+    /// which never reads it).
     pub world_to_object: Mat4,
     /// x: the first node of the mirror's own tree in the self BVH (-1: it
     /// traces nothing of itself; src/render/self_bvh.rs); y: the
@@ -204,7 +205,12 @@ impl FrameData {
                 probe: (probe - origin).as_vec3().extend(left as f32),
                 box_min: (proxy.min - origin).as_vec3().extend(cube as f32),
                 box_max: (proxy.max - origin).as_vec3().extend(viewer as f32),
-                world_to_object: relative.inverse().as_mat4(),
+                // Only a mirror that walks its own tree reads it.
+                world_to_object: if self_root >= 0 {
+                    relative.inverse().as_mat4()
+                } else {
+                    Mat4::ZERO
+                },
                 self_bvh: IVec4::new(self_root, self_left, 0, 0),
             });
         }
