@@ -709,7 +709,7 @@ fn two_walls(roughness: f64) -> Scene {
 }
 
 #[test]
-fn a_rough_mirror_blurs_a_near_wall_less_than_a_far_one() {
+fn a_rough_mirror_shows_a_near_wall_sharper_than_one_band_for_every_distance_would() {
     // The band is chosen by the distance to what the lookup found, against
     // the distance from the probe centre (Frostbite's distance-based
     // roughness), and looked up along the lobe's dominant direction.

@@ -36,6 +36,10 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         ("scenes/room.toml", 1),
         ("scenes/two_mirrors.toml", 1),
         ("scenes/facing_mirrors.toml", 2),
+        // Concave mirrors: the march pass follows the rays through the
+        // mirror itself, where in place the fragment shader does.
+        ("scenes/corner.toml", 8),
+        ("scenes/torus.toml", 8),
     ] {
         let scene = hybrid(path, bounces);
         let device = device();
@@ -105,13 +109,29 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         }
         // The picture: what tracing in place gives, bit for bit at the
         // supersampled size (the same trace_radiance, the same weight).
+        // Where a mirror follows its rays through itself, the march pass
+        // (compute) and the fragment shader walk the same tree with the
+        // same functions but need not round alike: there the same 8-bit
+        // picture. Measured: the corner bit for bit, the torus at most
+        // 6e-8 apart in linear, both 0/255.
         let same = deferred
             .rgba
             .iter()
             .zip(&in_place.rgba)
             .all(|(x, y)| x.to_bits() == y.to_bits());
         let d = max_difference(&deferred.image(), &in_place.image());
-        assert!(same, "{path}: not the in-place picture ({d}/255 apart at most)");
+        let largest = deferred
+            .rgba
+            .iter()
+            .zip(&in_place.rgba)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        eprintln!("{path}: in place and deferred {largest:e} apart at most (linear)");
+        if scene.objects.iter().any(|o| o.self_trace) {
+            assert_eq!(d, 0, "{path}: not the in-place 8-bit picture ({largest:e} apart)");
+        } else {
+            assert!(same, "{path}: not the in-place picture ({d}/255 apart at most)");
+        }
     }
 }
 

@@ -115,7 +115,8 @@ mod tests {
         // lambert corner trace nothing of themselves.
         assert_eq!(roots[0], 0);
         assert_eq!(roots[2], 0);
-        assert!(roots[3] > 0);
+        let torus_nodes = Bvh::of_mesh(&s.meshes[s.objects[0].mesh]).nodes.len();
+        assert_eq!(roots[3] as usize, torus_nodes);
         assert_eq!([roots[1], roots[4], roots[5], roots[6]], [-1; 4]);
         let triangles = |i: usize| s.meshes[s.objects[i].mesh].indices.len() / 3;
         assert_eq!(bvh.triangles.len(), triangles(0) + triangles(3));
