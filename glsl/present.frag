@@ -2,7 +2,8 @@
 // The viewer's present pass: box-filters the main pass's supersampled colour
 // down to the window (the same average, in the same order, as the PNG
 // writer's LinearImage::downsample), draws the overlay's text, and encodes
-// sRGB (with a UNORM swapchain) exactly as scene::env::linear_to_srgb8 does.
+// sRGB (with a UNORM swapchain) exactly as scene::env::linear_to_srgb8 does,
+// after the scene's exposure and tone map (output::tone_map).
 
 layout(set = 0, binding = 0) uniform sampler2D main_color;
 
@@ -22,8 +23,18 @@ layout(push_constant) uniform Push {
     uint ssaa;
     uint encode_srgb;
     uint show_overlay;
-    uint unused;
+    uint tonemap;    // 0: clamp, 1: ACES (Narkowicz 2015)
+    float scale;     // 2^exposure
 } pc;
+
+vec3 tone_map(vec3 x) {
+    x *= pc.scale;
+    if (pc.tonemap == 1u) {
+        x = max(x, vec3(0.0));
+        x = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
+    }
+    return clamp(x, 0.0, 1.0);
+}
 
 layout(location = 0) out vec4 out_color;
 
@@ -63,7 +74,7 @@ void main() {
             acc += texelFetch(main_color, p * k + ivec2(dx, dy), 0).rgb;
         }
     }
-    vec3 c = acc * (1.0 / float(k * k));
+    vec3 c = tone_map(acc * (1.0 / float(k * k)));
     if (pc.show_overlay != 0u) {
         c = with_overlay(p, c);
     }

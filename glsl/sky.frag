@@ -11,5 +11,9 @@ void main() {
     vec4 p = views[v_view].clip_to_world * vec4(v_ndc, 1.0, 1.0);
     // Alpha: the distance lookup's "infinitely far" (the largest half float,
     // 65504 scene diagonals).
-    out_color = vec4(env_radiance(normalize(p.xyz / p.w)), 65504.0);
+    vec3 d = normalize(p.xyz / p.w);
+    // The pixel's footprint on the sphere of directions: the square root of
+    // the solid angle its derivatives span.
+    float angle = sqrt(length(cross(dFdx(d), dFdy(d))));
+    out_color = vec4(env_radiance_over(d, angle), 65504.0);
 }

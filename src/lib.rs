@@ -14,6 +14,7 @@ pub mod error;
 pub mod gpu_scene;
 pub mod metrics;
 pub mod output;
+pub mod probe_dump;
 pub mod profile;
 pub mod reference;
 pub mod render;
@@ -176,22 +177,37 @@ fn log_frame(frame: &render::Frame) {
     }
 }
 
-/// The `cubeflect render` command: scene file in, PNG out.
-pub fn render_file(job: &Job, out: &Path) -> Result<RenderReport> {
+/// The `cubeflect render` command: scene file in, PNG (or EXR) out, and with
+/// `dump_probes` every cube probe's faces as EXR in that folder.
+pub fn render_file(job: &Job, out: &Path, dump_probes: Option<&Path>) -> Result<RenderReport> {
     let start = std::time::Instant::now();
     check_output_path("--out", out)?;
+    if let Some(dir) = dump_probes.filter(|d| d.exists() && !d.is_dir()) {
+        return Err(Error::BadInput(format!(
+            "--dump-probes {}: is a file, expected a folder",
+            dir.display()
+        )));
+    }
     let (scene, device, mut renderer) = prepare(job)?;
     let frame = renderer.render(&scene)?;
     log_frame(&frame);
     let image = frame.image();
     let probes = renderer.plan().probes.len();
+    let dumps = match dump_probes {
+        Some(_) => probe_dump::read(&renderer, &scene, frame.rounds.run)?,
+        None => Vec::new(),
+    };
     // Everything checked, the device's destruction included, before the
     // output exists: a failed run leaves no file behind.
     drop(renderer);
     Device::close(device)?;
-    output::write_png_atomic(&image.to_srgb8(), out)?;
+    output::write_image_atomic(&image, &scene.render.display, out)?;
+    let mut written = vec![out.to_path_buf()];
+    if let Some(dir) = dump_probes {
+        written.extend(probe_dump::write(&dumps, dir)?);
+    }
     Ok(RenderReport {
-        written: vec![out.to_path_buf()],
+        written,
         width: image.width,
         height: image.height,
         frames: 1,
@@ -285,11 +301,12 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
     let mut faces = 0;
     let mut last = None;
     let times: Vec<f64> = (0..seq.frames).map(|i| job.time + i as f64 / seq.fps).collect();
+    let display = scene.render.display;
     // Each finished frame is encoded and written while the next ones render.
     renderer.render_sequence(&mut scene, &times, seq.frames_in_flight, |i, frame| {
         let written_in = std::time::Instant::now();
         faces += frame.faces_rendered;
-        let image = frame.image().to_srgb8();
+        let image = frame.image().to_ldr(&display);
         if let Some(dir) = &seq.out_dir {
             let path = dir.join(format!("frame_{i:04}.png"));
             output::write_png_atomic(&image, &path)?;
@@ -340,7 +357,7 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backe
     let (scene, device) = load_posed(job, backend.device_options(job.validation))?;
     let r = reference::render_reference_with(&device, &scene, spp, backend)?;
     Device::close(device)?;
-    output::write_png_atomic(&r.image.to_srgb8(), out)?;
+    output::write_image_atomic(&r.image, &scene.render.display, out)?;
     Ok(RenderReport {
         written: vec![out.to_path_buf()],
         width: r.image.width,
@@ -360,18 +377,33 @@ pub fn reference_file(job: &Job, out: &Path, spp: u32, backend: reference::Backe
 }
 
 /// The `cubeflect compare` command: metrics of `a` against `b`, optionally over
-/// a mask, with an optional heat map of the difference.
-pub fn compare_files(a: &Path, b: &Path, mask: Option<&Path>, diff: Option<&Path>) -> Result<metrics::Metrics> {
+/// a mask, with an optional heat map of the difference. Two 8-bit files are
+/// scored on their sRGB codes; where either is a float file (OpenEXR,
+/// Radiance HDR), or `linear` asks, both are scored on linear values.
+pub fn compare_files(
+    a: &Path,
+    b: &Path,
+    mask: Option<&Path>,
+    diff: Option<&Path>,
+    linear: bool,
+) -> Result<metrics::Metrics> {
     if let Some(d) = diff {
         check_output_path("--diff", d)?;
     }
-    let ia = metrics::read_rgb(a, "image")?;
-    let ib = metrics::read_rgb(b, "image")?;
+    let (la, float_a) = LinearImage::read(a, "image")?;
+    let (lb, float_b) = LinearImage::read(b, "image")?;
     let im = mask.map(|m| metrics::read_rgb(m, "mask")).transpose()?;
-    let m = metrics::compare(&ia, &ib, im.as_ref())
-        .map_err(|e| Error::BadInput(format!("{} vs {}: {e}", a.display(), b.display())))?;
-    if let Some(d) = diff {
-        output::write_png_atomic(&metrics::heat_map(&ia, &ib, 0.25), d)?;
+    let what = |e: String| Error::BadInput(format!("{} vs {}: {e}", a.display(), b.display()));
+    let (m, heat) = if linear || float_a || float_b {
+        let m = metrics::compare_linear(&la, &lb, im.as_ref()).map_err(what)?;
+        (m, diff.map(|_| metrics::heat_map_linear(&la, &lb, 0.25)))
+    } else {
+        let (ia, ib) = (metrics::read_rgb(a, "image")?, metrics::read_rgb(b, "image")?);
+        let m = metrics::compare(&ia, &ib, im.as_ref()).map_err(what)?;
+        (m, diff.map(|_| metrics::heat_map(&ia, &ib, 0.25)))
+    };
+    if let (Some(d), Some(heat)) = (diff, heat) {
+        output::write_png_atomic(&heat, d)?;
     }
     Ok(m)
 }

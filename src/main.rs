@@ -91,10 +91,26 @@ struct SceneArgs {
     /// others keep their last image (the scene's `probe_budget`).
     #[arg(long, value_name = "N")]
     probe_budget: Option<i64>,
+    #[command(flatten)]
+    display: DisplayArgs,
     /// Turn on VK_LAYER_KHRONOS_validation; any message fails the command
     /// (also CUBEFLECT_VALIDATE=1).
     #[arg(long)]
     validate: bool,
+}
+
+/// What an 8-bit output (PNG, GIF, the window) makes of the linear picture;
+/// an `.exr` output is the linear picture and takes neither.
+#[derive(Args)]
+struct DisplayArgs {
+    /// Stops: the picture is scaled by 2^STOPS before the tone map (the
+    /// scene's `exposure`, default 0).
+    #[arg(long, value_name = "STOPS", allow_negative_numbers = true)]
+    exposure: Option<f64>,
+    /// clamp (the default: clamp to [0, 1]) or aces (filmic) before sRGB
+    /// (the scene's `tonemap`).
+    #[arg(long, value_name = "CURVE")]
+    tonemap: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -135,6 +151,8 @@ impl SceneArgs {
                 no_lod: self.no_lod,
                 no_self: self.no_self,
                 probe_budget: self.probe_budget,
+                exposure: self.display.exposure,
+                tonemap: self.display.tonemap,
             },
             validation: validation(self.validate),
             time: self.time,
@@ -147,9 +165,14 @@ impl SceneArgs {
 struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
-    /// Output PNG (default: the scene's stem + .png, in the current folder).
+    /// Output image (default: the scene's stem + .png, in the current
+    /// folder): PNG, or OpenEXR (linear 32-bit float) when it ends in .exr.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write every cube probe's faces (and distances, where the lookup
+    /// keeps them) as OpenEXR into this folder (see src/probe_dump.rs).
+    #[arg(long, value_name = "DIR")]
+    dump_probes: Option<PathBuf>,
     /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.
     #[arg(long, value_name = "N")]
     frames: Option<u32>,
@@ -206,6 +229,8 @@ struct ReferenceArgs {
     height: Option<i64>,
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     time: f64,
+    #[command(flatten)]
+    display: DisplayArgs,
     #[arg(long)]
     validate: bool,
 }
@@ -223,6 +248,10 @@ struct CompareArgs {
     /// Print JSON instead of a line of text.
     #[arg(long)]
     json: bool,
+    /// Score linear values even where both files are 8-bit (decoded from
+    /// sRGB); a float file (.exr, .hdr) is always scored linear.
+    #[arg(long)]
+    linear: bool,
 }
 
 #[derive(Args)]
@@ -286,6 +315,10 @@ struct BenchArgs {
     /// Frames a second of the staleness sweep.
     #[arg(long, default_value_t = 12.0)]
     fps: f64,
+    /// Score the pictures on their linear values (whole range) instead of
+    /// their 8-bit sRGB encodings.
+    #[arg(long)]
+    linear: bool,
     #[arg(long)]
     validate: bool,
 }
@@ -384,12 +417,17 @@ fn render(a: RenderArgs) -> Result<(), Error> {
                 return Err(Error::BadInput("--out-dir and --gif go with --frames N".into()));
             }
             let out = a.out.unwrap_or_else(|| cubeflect::default_output(&job.scene));
-            cubeflect::render_file(&job, &out)?
+            cubeflect::render_file(&job, &out, a.dump_probes.as_deref())?
         }
         Some(n) => {
             if a.out.is_some() {
                 return Err(Error::BadInput(
                     "with --frames, name the outputs with --out-dir and/or --gif, not --out".into(),
+                ));
+            }
+            if a.dump_probes.is_some() {
+                return Err(Error::BadInput(
+                    "--dump-probes goes with a single frame, not --frames".into(),
                 ));
             }
             let seq = Sequence {
@@ -430,6 +468,8 @@ fn reference(a: ReferenceArgs) -> Result<(), Error> {
             width: a.width,
             height: a.height,
             bounces: a.bounces,
+            exposure: a.display.exposure,
+            tonemap: a.display.tonemap,
             ..Default::default()
         },
         validation: validation(a.validate),
@@ -464,13 +504,18 @@ fn reference(a: ReferenceArgs) -> Result<(), Error> {
 }
 
 fn compare(a: CompareArgs) -> Result<(), Error> {
-    let m = cubeflect::compare_files(&a.a, &a.b, a.mask.as_deref(), a.diff.as_deref())?;
+    let m = cubeflect::compare_files(&a.a, &a.b, a.mask.as_deref(), a.diff.as_deref(), a.linear)?;
     if a.json {
         println!("{}", m.to_json());
     } else {
         println!(
-            "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  flip {:.4}  ({} pixels)",
-            m.rmse, m.psnr, m.ssim, m.flip, m.pixels
+            "rmse {:.6}  psnr {:.2} dB  ssim {:.4}  flip {:.4}  ({} pixels, {})",
+            m.rmse,
+            m.psnr,
+            m.ssim,
+            m.flip,
+            m.pixels,
+            m.space.name()
         );
     }
     Ok(())
@@ -536,6 +581,7 @@ fn bench(a: BenchArgs) -> Result<(), Error> {
         budgets: a.budgets,
         staleness_frames: a.staleness_frames,
         fps: a.fps,
+        linear: a.linear,
         validation: validation(a.validate),
     };
     let report = cubeflect::bench::run(&opts, |line| log::info!("{line}"))?;

@@ -5,10 +5,35 @@
 //! values with the usual 11x11 Gaussian window (sigma 1.5, K1 0.01, K2 0.03);
 //! FLIP is NVIDIA's LDR-FLIP (the gfx-rs `nv-flip` crate) at its default 67
 //! pixels per degree, averaged over the selected pixels.
+//!
+//! `compare_linear` scores linear images (OpenEXR, or the renderer's own
+//! output) instead: RMSE, PSNR (peak 1, the display's white) and SSIM on the
+//! linear values themselves, whole range. FLIP there is still LDR-FLIP, of
+//! each image's clamped 8-bit sRGB encoding: the nv-flip crate offers no
+//! HDR-FLIP, and the JSON says so (`flip_space`).
 
 use crate::error::{Error, Result};
+use crate::output::LinearImage;
 use image::RgbImage;
 use std::path::Path;
+
+/// The values metrics are computed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Space {
+    /// 8-bit sRGB codes scaled to [0, 1]: what a viewer sees.
+    Srgb8,
+    /// Linear RGB, unclamped.
+    Linear,
+}
+
+impl Space {
+    pub fn name(self) -> &'static str {
+        match self {
+            Space::Srgb8 => "srgb8",
+            Space::Linear => "linear",
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Metrics {
@@ -20,6 +45,8 @@ pub struct Metrics {
     pub flip: f64,
     /// Pixels compared.
     pub pixels: usize,
+    /// What RMSE, PSNR and SSIM were computed on (FLIP is always on 8-bit sRGB).
+    pub space: Space,
 }
 
 impl Metrics {
@@ -27,18 +54,42 @@ impl Metrics {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "rmse": self.rmse, "psnr": self.psnr, "ssim": self.ssim, "flip": self.flip, "pixels": self.pixels,
+            "space": self.space.name(),
+            "flip_space": "srgb8 (LDR-FLIP of each image's clamped sRGB encoding; nv-flip offers no HDR-FLIP)",
         })
     }
 }
 
-fn value(img: &RgbImage, x: u32, y: u32, c: usize) -> f64 {
-    img.get_pixel(x, y)[c] as f64 / 255.0
+/// An image's values in the space scored, rows top to bottom.
+struct Values {
+    width: u32,
+    height: u32,
+    rgb: Vec<[f64; 3]>,
 }
 
-fn luma(img: &RgbImage) -> Vec<f64> {
-    img.pixels()
-        .map(|p| (0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64) / 255.0)
-        .collect()
+impl Values {
+    fn srgb8(img: &RgbImage) -> Values {
+        Values {
+            width: img.width(),
+            height: img.height(),
+            rgb: img.pixels().map(|p| p.0.map(|c| c as f64 / 255.0)).collect(),
+        }
+    }
+
+    fn linear(img: &LinearImage) -> Values {
+        Values {
+            width: img.width,
+            height: img.height,
+            rgb: img.rgb.iter().map(|p| p.map(f64::from)).collect(),
+        }
+    }
+
+    fn luma(&self) -> Vec<f64> {
+        self.rgb
+            .iter()
+            .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
+            .collect()
+    }
 }
 
 /// Separable Gaussian blur with clamped edges.
@@ -70,8 +121,8 @@ fn blur(v: &[f64], w: usize, h: usize, kernel: &[f64]) -> Vec<f64> {
 }
 
 /// The SSIM map (one value per pixel).
-fn ssim_map(a: &RgbImage, b: &RgbImage) -> Vec<f64> {
-    let (w, h) = (a.width() as usize, a.height() as usize);
+fn ssim_map(a: &Values, b: &Values) -> Vec<f64> {
+    let (w, h) = (a.width as usize, a.height as usize);
     let kernel: Vec<f64> = {
         let k: Vec<f64> = (-5..=5)
             .map(|i: i32| (-(i * i) as f64 / (2.0 * 1.5 * 1.5)).exp())
@@ -79,7 +130,7 @@ fn ssim_map(a: &RgbImage, b: &RgbImage) -> Vec<f64> {
         let sum: f64 = k.iter().sum();
         k.into_iter().map(|x| x / sum).collect()
     };
-    let (x, y) = (luma(a), luma(b));
+    let (x, y) = (a.luma(), b.luma());
     let xx: Vec<f64> = x.iter().map(|v| v * v).collect();
     let yy: Vec<f64> = y.iter().map(|v| v * v).collect();
     let xy: Vec<f64> = x.iter().zip(&y).map(|(p, q)| p * q).collect();
@@ -96,44 +147,74 @@ fn ssim_map(a: &RgbImage, b: &RgbImage) -> Vec<f64> {
         .collect()
 }
 
-/// Compares `a` with `b` over the pixels where `mask` (if given) is bright.
+/// Compares `a` with `b` over the pixels where `mask` (if given) is bright,
+/// on their 8-bit sRGB codes.
 pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&RgbImage>) -> std::result::Result<Metrics, String> {
-    if a.dimensions() != b.dimensions() {
+    scored(&Values::srgb8(a), &Values::srgb8(b), a, b, mask, Space::Srgb8)
+}
+
+/// Compares linear `a` with `b` on their linear values (FLIP on their
+/// clamped sRGB encodings).
+pub fn compare_linear(
+    a: &LinearImage,
+    b: &LinearImage,
+    mask: Option<&RgbImage>,
+) -> std::result::Result<Metrics, String> {
+    scored(
+        &Values::linear(a),
+        &Values::linear(b),
+        &a.to_srgb8(),
+        &b.to_srgb8(),
+        mask,
+        Space::Linear,
+    )
+}
+
+fn scored(
+    a: &Values,
+    b: &Values,
+    a8: &RgbImage,
+    b8: &RgbImage,
+    mask: Option<&RgbImage>,
+    space: Space,
+) -> std::result::Result<Metrics, String> {
+    if (a.width, a.height) != (b.width, b.height) {
         return Err(format!(
             "the images differ in size: {:?} and {:?}",
-            a.dimensions(),
-            b.dimensions()
+            (a.width, a.height),
+            (b.width, b.height)
         ));
     }
     if let Some(m) = mask {
-        if m.dimensions() != a.dimensions() {
+        if m.dimensions() != (a.width, a.height) {
             return Err(format!(
                 "the mask is {:?}, the images {:?}",
                 m.dimensions(),
-                a.dimensions()
+                (a.width, a.height)
             ));
         }
     }
     let selected = |x: u32, y: u32| mask.is_none_or(|m| m.get_pixel(x, y).0.iter().any(|&c| c > 127));
     let ssim = ssim_map(a, b);
     let flip = nv_flip::flip(
-        nv_flip::FlipImageRgb8::with_data(b.width(), b.height(), b.as_raw()),
-        nv_flip::FlipImageRgb8::with_data(a.width(), a.height(), a.as_raw()),
+        nv_flip::FlipImageRgb8::with_data(b8.width(), b8.height(), b8.as_raw()),
+        nv_flip::FlipImageRgb8::with_data(a8.width(), a8.height(), a8.as_raw()),
         nv_flip::DEFAULT_PIXELS_PER_DEGREE,
     )
     .to_vec();
     let (mut sq, mut ss, mut fl, mut n) = (0.0, 0.0, 0.0, 0usize);
-    for y in 0..a.height() {
-        for x in 0..a.width() {
+    for y in 0..a.height {
+        for x in 0..a.width {
             if !selected(x, y) {
                 continue;
             }
+            let i = (y * a.width + x) as usize;
             for c in 0..3 {
-                let d = value(a, x, y, c) - value(b, x, y, c);
+                let d = a.rgb[i][c] - b.rgb[i][c];
                 sq += d * d;
             }
-            ss += ssim[(y * a.width() + x) as usize];
-            fl += flip[(y * a.width() + x) as usize] as f64;
+            ss += ssim[i];
+            fl += flip[i] as f64;
             n += 1;
         }
     }
@@ -151,12 +232,22 @@ pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&RgbImage>) -> std::resu
         ssim: ss / n as f64,
         flip: fl / n as f64,
         pixels: n,
+        space,
     })
 }
 
 /// A heat map of the per-pixel error (largest channel difference): black for
 /// none, through blue, red and yellow, to white at `scale` or more.
 pub fn heat_map(a: &RgbImage, b: &RgbImage, scale: f64) -> RgbImage {
+    heat_map_of(&Values::srgb8(a), &Values::srgb8(b), scale)
+}
+
+/// `heat_map` of linear images, on their linear values.
+pub fn heat_map_linear(a: &LinearImage, b: &LinearImage, scale: f64) -> RgbImage {
+    heat_map_of(&Values::linear(a), &Values::linear(b), scale)
+}
+
+fn heat_map_of(a: &Values, b: &Values, scale: f64) -> RgbImage {
     let stops: [(f64, [f64; 3]); 5] = [
         (0.0, [0.0, 0.0, 0.0]),
         (0.25, [0.0, 0.0, 1.0]),
@@ -164,10 +255,9 @@ pub fn heat_map(a: &RgbImage, b: &RgbImage, scale: f64) -> RgbImage {
         (0.75, [1.0, 1.0, 0.0]),
         (1.0, [1.0, 1.0, 1.0]),
     ];
-    RgbImage::from_fn(a.width(), a.height(), |x, y| {
-        let d = (0..3)
-            .map(|c| (value(a, x, y, c) - value(b, x, y, c)).abs())
-            .fold(0.0, f64::max);
+    RgbImage::from_fn(a.width, a.height, |x, y| {
+        let i = (y * a.width + x) as usize;
+        let d = (0..3).map(|c| (a.rgb[i][c] - b.rgb[i][c]).abs()).fold(0.0, f64::max);
         let t = (d / scale).clamp(0.0, 1.0);
         let i = stops.iter().position(|s| s.0 >= t).unwrap_or(4).max(1);
         let (t0, c0) = stops[i - 1];
@@ -254,6 +344,22 @@ mod tests {
         assert!(compare(&a, &flat(4, 8, 0), None)
             .unwrap_err()
             .contains("differ in size"));
+    }
+
+    #[test]
+    fn linear_scores_see_differences_above_one_that_codes_clamp_away() {
+        let img = |v: f32| LinearImage {
+            width: 16,
+            height: 16,
+            rgb: vec![[v; 3]; 256],
+        };
+        let (a, b) = (img(2.0), img(4.0));
+        let m = compare_linear(&a, &b, None).unwrap();
+        assert_eq!((m.rmse, m.space), (2.0, Space::Linear));
+        assert!((m.psnr + 20.0 * 2.0f64.log10()).abs() < 1e-12, "peak 1: {}", m.psnr);
+        let codes = compare(&a.to_srgb8(), &b.to_srgb8(), None).unwrap();
+        assert_eq!((codes.rmse, codes.space), (0.0, Space::Srgb8), "both clamp to white");
+        assert_eq!(m.to_json()["space"], "linear");
     }
 
     #[test]

@@ -1,8 +1,11 @@
-//! From a rendered frame to a PNG: box-filter the supersampled linear image
-//! down, encode as 8-bit sRGB, and write the file atomically.
+//! From a rendered frame to a file: box-filter the supersampled linear image
+//! down, then either write it as it is (OpenEXR, 32-bit float, when the name
+//! ends in `.exr`) or tone-map and encode it as 8-bit sRGB (PNG), and write
+//! the file atomically.
 
 use crate::error::{Error, Result};
 use crate::scene::env::linear_to_srgb8;
+use crate::scene::{Display, ToneMap};
 use std::path::Path;
 
 /// A linear RGB image, f32, rows top to bottom.
@@ -51,10 +54,94 @@ impl LinearImage {
         first_not_finite(self.width, self.rgb.iter().map(|p| &p[..]), 3, what)
     }
 
+    /// Clamped and sRGB-encoded: `to_ldr` with the default display.
     pub fn to_srgb8(&self) -> image::RgbImage {
         let bytes = self.rgb.iter().flat_map(|p| p.map(linear_to_srgb8)).collect();
         image::RgbImage::from_raw(self.width, self.height, bytes).expect("buffer size matches the dimensions")
     }
+
+    /// The 8-bit picture `display` makes of this image: scaled by
+    /// 2^exposure, tone-mapped, sRGB-encoded.
+    pub fn to_ldr(&self, display: &Display) -> image::RgbImage {
+        if *display == Display::default() {
+            return self.to_srgb8();
+        }
+        let scale = display.exposure.exp2() as f32;
+        let bytes = self
+            .rgb
+            .iter()
+            .flat_map(|p| p.map(|c| linear_to_srgb8(tone_map(display.tonemap, c * scale))))
+            .collect();
+        image::RgbImage::from_raw(self.width, self.height, bytes).expect("buffer size matches the dimensions")
+    }
+
+    /// Reads an image as linear RGB: OpenEXR and Radiance HDR as they are,
+    /// 8-bit files (PNG) decoded from sRGB. True in `.1` when the file was
+    /// float (linear, whole range).
+    pub fn read(path: &Path, what: &str) -> Result<(LinearImage, bool)> {
+        let bad = |e: image::ImageError| Error::BadInput(format!("{}: cannot read {what}: {e}", path.display()));
+        let img = image::ImageReader::open(path)
+            .map_err(|e| bad(image::ImageError::IoError(e)))?
+            .with_guessed_format()
+            .map_err(|e| bad(image::ImageError::IoError(e)))?
+            .decode()
+            .map_err(bad)?;
+        let float = matches!(img.color(), image::ColorType::Rgb32F | image::ColorType::Rgba32F);
+        let rgb = if float {
+            img.to_rgb32f().pixels().map(|p| p.0).collect()
+        } else {
+            img.to_rgb8()
+                .pixels()
+                .map(|p| p.0.map(|c| crate::scene::env::srgb_to_linear(c) as f32))
+                .collect()
+        };
+        let image = LinearImage {
+            width: img.width(),
+            height: img.height(),
+            rgb,
+        };
+        image.check_finite(&format!("{}", path.display()))?;
+        Ok((image, float))
+    }
+}
+
+/// The tone curve on one linear channel (already exposed), into [0, 1].
+pub fn tone_map(tonemap: ToneMap, x: f32) -> f32 {
+    match tonemap {
+        ToneMap::Clamp => x.clamp(0.0, 1.0),
+        ToneMap::Aces => {
+            // Narkowicz 2015, "ACES Filmic Tone Mapping Curve".
+            let x = x.max(0.0);
+            ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
+        }
+    }
+}
+
+/// True when `path` names an OpenEXR file (ends in `.exr`, any case): the
+/// outputs that keep the linear picture.
+pub fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// Writes `img` to `path`: OpenEXR (linear RGB, 32-bit float, whole range)
+/// when the name ends in `.exr`, otherwise PNG through `display`.
+pub fn write_image_atomic(img: &LinearImage, display: &Display, path: &Path) -> Result<()> {
+    if is_exr(path) {
+        write_exr_atomic(img, path)
+    } else {
+        write_png_atomic(&img.to_ldr(display), path)
+    }
+}
+
+/// Writes `img` as OpenEXR, linear 32-bit float RGB, atomically.
+pub fn write_exr_atomic(img: &LinearImage, path: &Path) -> Result<()> {
+    let data: Vec<f32> = img.rgb.iter().flatten().copied().collect();
+    let buffer = image::Rgb32FImage::from_raw(img.width, img.height, data).expect("buffer size matches the dimensions");
+    write_atomic(path, |w| {
+        image::DynamicImage::ImageRgb32F(buffer).write_to(w, image::ImageFormat::OpenExr)
+    })
 }
 
 /// Writes `img` as PNG to `path` through a temporary file in the same folder and
@@ -208,6 +295,54 @@ mod tests {
             e.starts_with("frame 0: pixel (1, 0) is not finite (NaN in channel green"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_tone_maps_keep_the_default_picture_and_bring_hdr_below_white() {
+        let img = LinearImage {
+            width: 4,
+            height: 1,
+            rgb: vec![[0.0; 3], [0.18; 3], [1.0; 3], [16.0; 3]],
+        };
+        assert_eq!(img.to_ldr(&Display::default()), img.to_srgb8());
+        // ACES: black stays black, order kept; its
+        // values from Narkowicz's coefficients by hand: 0.0867 / 0.3249 at
+        // 0.18, 2.54 / 3.16 at 1.
+        let aces = |x: f32| tone_map(ToneMap::Aces, x);
+        assert_eq!(aces(0.0), 0.0);
+        assert!((aces(0.18) - 0.266_9).abs() < 1e-3, "{}", aces(0.18));
+        assert!((aces(1.0) - 0.803_8).abs() < 1e-3, "{}", aces(1.0));
+        // White from 7.24 up (0.08 x^2 - 0.56 x - 0.14 = 0), rising below.
+        assert!(aces(4.0) > 0.97 && aces(4.0) < 0.975, "{}", aces(4.0));
+        assert_eq!(aces(16.0), 1.0);
+        assert!((0..72).all(|i| aces(i as f32 * 0.1) < aces((i + 1) as f32 * 0.1)));
+        // Exposure in stops: +1 doubles before the curve.
+        let up = img.to_ldr(&Display {
+            exposure: 1.0,
+            tonemap: ToneMap::Clamp,
+        });
+        assert_eq!(up.get_pixel(1, 0).0[0], linear_to_srgb8(0.36));
+        assert_eq!(up.get_pixel(3, 0).0[0], 255);
+    }
+
+    #[test]
+    fn exr_keeps_what_png_clamps() {
+        let dir = tempfile::tempdir().unwrap();
+        let img = LinearImage {
+            width: 2,
+            height: 1,
+            rgb: vec![[0.25, 3.5, 1000.0], [0.0, 1e-4, 65504.0 * 4.0]],
+        };
+        let path = dir.path().join("a.exr");
+        write_image_atomic(&img, &Display::default(), &path).unwrap();
+        let (back, float) = LinearImage::read(&path, "image").unwrap();
+        assert!(float);
+        assert_eq!(back, img, "32-bit float, whole range");
+        let png = dir.path().join("a.png");
+        write_image_atomic(&img, &Display::default(), &png).unwrap();
+        let (back, float) = LinearImage::read(&png, "image").unwrap();
+        assert!(!float);
+        assert_eq!(back.pixel(0, 0)[1], 1.0, "the PNG clamps 3.5 to white");
     }
 
     #[test]

@@ -13,10 +13,12 @@ const RULES: &[(&str, &[&str])] = &[
     ("vk", &["error"]),
     ("scene", &["error"]),
     ("output", &["error", "scene"]),
-    ("metrics", &["error"]),
+    ("metrics", &["error", "output"]),
     ("gpu_scene", &["error", "scene", "vk"]),
     ("render", &["error", "scene", "vk", "gpu_scene", "output"]),
     ("reference", &["error", "scene", "vk", "gpu_scene", "output"]),
+    // `render --dump-probes`: reads a renderer's probes, writes files.
+    ("probe_dump", &["error", "scene", "render", "output"]),
 ];
 const COMMANDS: &[&str] = &["lib", "main", "bench", "profile", "view"];
 

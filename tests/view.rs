@@ -72,15 +72,16 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
         .collect();
     scenes.sort();
     assert!(scenes.len() >= 10, "the shipped scenes are found");
-    // Also default.toml at 3x supersampling (it sets 2x itself).
-    let with_ssaa3 = scenes.iter().find(|p| p.ends_with("default.toml")).cloned().unwrap();
-    let runs = scenes.iter().map(|p| (p, None)).chain([(&with_ssaa3, Some("3"))]);
-    for (scene, ssaa) in runs {
-        let mut stem = scene.file_stem().unwrap().to_string_lossy().into_owned();
-        let extra: Vec<&str> = ssaa.map_or(Vec::new(), |k| vec!["--ssaa", k]);
-        if ssaa.is_some() {
-            stem.push_str("_ssaa3");
-        }
+    // Also default.toml at 3x supersampling (it sets 2x itself), and through
+    // the ACES tone map 1.5 stops up (the present pass's curve against the
+    // PNG writer's).
+    let default = scenes.iter().find(|p| p.ends_with("default.toml")).cloned().unwrap();
+    let runs = scenes.iter().map(|p| (p, Vec::new(), "")).chain([
+        (&default, vec!["--ssaa", "3"], "_ssaa3"),
+        (&default, vec!["--tonemap", "aces", "--exposure", "1.5"], "_aces"),
+    ]);
+    for (scene, extra, suffix) in runs {
+        let stem = format!("{}{suffix}", scene.file_stem().unwrap().to_string_lossy());
         let (shot, reference) = (
             dir.path().join(format!("{stem}.view.png")),
             dir.path().join(format!("{stem}.png")),
@@ -119,6 +120,56 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
         );
         assert_matches(&shot, &reference, &stem);
     }
+}
+
+#[test]
+fn an_exr_screenshot_holds_the_linear_picture_render_writes_to_exr() {
+    // The viewer's EXR comes from its main pass's colour, render's from its
+    // own read-back (linear, tests/hdr.rs): they agree value for value
+    // within what the PNG test allows (2/255 of white, relative above 1).
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("scenes/default.toml");
+    let (shot, reference) = (dir.path().join("view.exr"), dir.path().join("render.exr"));
+    x.view(
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "128x96",
+            "--frames",
+            "6",
+            "--fps",
+            "24",
+            "--no-overlay",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let time = time_of(5, 24.0);
+    render(
+        &scene,
+        &reference,
+        &["--width", "128", "--height", "96", "--time", &time],
+    );
+    let read = |p: &Path| {
+        image::open(p)
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+            .to_rgb32f()
+    };
+    let (a, b) = (read(&shot), read(&reference));
+    assert_eq!(a.dimensions(), (128, 96), "the window's size");
+    assert_eq!(a.dimensions(), b.dimensions());
+    let mut worst = 0.0f32;
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        for c in 0..3 {
+            worst = worst.max((p.0[c] - q.0[c]).abs() / q.0[c].abs().max(1.0));
+        }
+    }
+    assert!(
+        worst <= 2.0 / 255.0,
+        "the EXRs differ by up to {worst} (relative above 1)"
+    );
 }
 
 /// `two_mirrors.toml` with its camera at `eye` looking at `target`, as

@@ -21,6 +21,29 @@ vec3 env_radiance(vec3 d) {
     return frame.env_color.rgb;
 }
 
+// The environment averaged over a footprint about `angle` radians across
+// around unit direction d (a pixel's or a probe texel's): the mip whose
+// texels are that wide (src/gpu_scene builds the chain), so a sun smaller
+// than the footprint keeps its power instead of being hit or missed whole.
+// Footprints below a texel read level 0 exactly as env_radiance does.
+vec3 env_radiance_over(vec3 d, float angle) {
+    if (frame.env_kind.x == ENV_EQUIRECT) {
+        float u = 0.5 + atan(d.x, -d.z) / (2.0 * PI);
+        float v = acos(clamp(d.y, -1.0, 1.0)) / PI;
+        // A texel spans pi / height of latitude and sin(polar angle) times
+        // as much of longitude: its width is the square root of the two.
+        float sin_polar = sqrt(max(1.0 - d.y * d.y, 1.0e-6));
+        float texel = PI / float(textureSize(env_equirect, 0).y) * sqrt(sin_polar);
+        return textureLod(env_equirect, vec2(u, v), max(log2(angle / texel) + 0.5, 0.0)).rgb;
+    }
+    if (frame.env_kind.x == ENV_FACES) {
+        // A texel spans 2 / side radians at a face's centre.
+        float texel = 2.0 / float(textureSize(env_cube, 0).x);
+        return textureLod(env_cube, d, max(log2(angle / texel) + 0.5, 0.0)).rgb;
+    }
+    return frame.env_color.rgb;
+}
+
 // Irradiance / pi at normal n from the SH coefficients (Ramamoorthi & Hanrahan 2001);
 // exactly the environment's colour when it is constant.
 vec3 sh_ambient(vec3 n) {

@@ -12,7 +12,7 @@
 //! and more accurate) uses the in-mirror error.
 
 use crate::error::{Error, Result};
-use crate::metrics::{compare, Metrics};
+use crate::metrics::{compare, compare_linear, Metrics};
 use crate::reference::{render_reference, Reference};
 use crate::render::frame::passes::PassKind;
 use crate::render::limits::strategy_unsupported;
@@ -61,6 +61,9 @@ pub struct BenchOptions {
     pub budgets: Vec<u32>,
     pub staleness_frames: u32,
     pub fps: f64,
+    /// Score on linear values (`--linear`, `metrics::compare_linear`)
+    /// instead of each picture's 8-bit sRGB encoding.
+    pub linear: bool,
     pub validation: bool,
 }
 
@@ -87,6 +90,7 @@ impl RowError {
             "rmse_mirror": m(|x| x.rmse), "psnr_mirror": m(|x| x.psnr), "flip_mirror": m(|x| x.flip),
             "ssim_mirror": m(|x| x.ssim),
             "mirror_pixels": self.mirror.map_or(0, |x| x.pixels),
+            "space": self.image.space.name(),
         })
     }
 }
@@ -403,17 +407,25 @@ fn time_settings(
             s.last = Some(frame);
         }
     }
-    let reference_png = reference.image.to_srgb8();
     let mask = reference.mirror_mask();
     let mut rows = Vec::new();
     for (s, key) in settings.into_iter().zip(keys) {
         let frame = s.last.expect("at least one frame per setting");
         let triangles = crate::render::gpu::timing::triangles_drawn(&frame.timing.passes);
-        let image = frame.image().to_srgb8();
-        let whole = compare(&image, &reference_png, None).map_err(Error::BadInput)?;
+        let image = frame.image();
+        let display = &s.scene.render.display;
+        let score = |mask: Option<&image::RgbImage>| {
+            if opts.linear {
+                compare_linear(&image, &reference.image, mask)
+            } else {
+                compare(&image.to_ldr(display), &reference.image.to_ldr(display), mask)
+            }
+            .map_err(Error::BadInput)
+        };
+        let whole = score(None)?;
         // No mirror pixel (mirrors out of view): no in-mirror error.
         let mirror = if mask.pixels().any(|p| p[0] > 127) {
-            Some(compare(&image, &reference_png, Some(&mask)).map_err(Error::BadInput)?)
+            Some(score(Some(&mask))?)
         } else {
             None
         };
@@ -827,6 +839,7 @@ mod tests {
             ssim: 0.9,
             flip: 0.1,
             pixels: 10,
+            space: crate::metrics::Space::Srgb8,
         }
     }
 

@@ -12,7 +12,7 @@ pub mod texture;
 pub mod view;
 
 use crate::error::{Error, Result};
-use crate::scene::{Environment, Scene};
+use crate::scene::{EnvTexels, Environment, EnvironmentImage, Scene};
 use crate::vk::{Binding, Buffer, Device, Sampler, SetWriter, Texture};
 use ash::vk;
 use bindings::*;
@@ -43,23 +43,11 @@ const WHITE: [u8; 4] = [255; 4];
 fn scene_uploads(scene: &Scene) -> Vec<Upload<'_>> {
     let mut uploads = vec![Upload::solid("placeholder white", &WHITE, 1)];
     uploads.push(match &scene.environment {
-        Environment::Faces(faces) => Upload::srgb(
-            "environment cube".into(),
-            faces[0].width,
-            faces[0].height,
-            faces.iter().map(|f| f.rgba8.as_slice()).collect(),
-            false,
-        ),
+        Environment::Faces(faces) => environment_upload("environment cube", faces),
         _ => Upload::solid("environment cube (unused)", &BLACK, 6),
     });
     uploads.push(match &scene.environment {
-        Environment::Equirect(img) => Upload::srgb(
-            "environment equirect".into(),
-            img.width,
-            img.height,
-            vec![&img.rgba8],
-            false,
-        ),
+        Environment::Equirect(img) => environment_upload("environment equirect", std::slice::from_ref(img)),
         _ => Upload::solid("environment equirect (unused)", &BLACK, 1),
     });
     for t in &scene.textures {
@@ -72,6 +60,41 @@ fn scene_uploads(scene: &Scene) -> Vec<Upload<'_>> {
         ));
     }
     uploads
+}
+
+/// An environment's images (one, or six faces of one kind) as they were
+/// loaded: 8-bit sRGB, or linear half floats (the loader refuses faces of
+/// mixed kinds, so every layer is kept).
+fn environment_upload<'a>(name: &str, images: &'a [EnvironmentImage]) -> Upload<'a> {
+    let (w, h) = (images[0].width, images[0].height);
+    match &images[0].texels {
+        EnvTexels::Srgb8(_) => Upload::srgb(
+            name.into(),
+            w,
+            h,
+            images
+                .iter()
+                .filter_map(|i| match &i.texels {
+                    EnvTexels::Srgb8(b) => Some(b.as_slice()),
+                    EnvTexels::Half(_) => None,
+                })
+                .collect(),
+            true,
+        ),
+        EnvTexels::Half(_) => Upload::half(
+            format!("{name} (HDR)"),
+            w,
+            h,
+            images
+                .iter()
+                .filter_map(|i| match &i.texels {
+                    EnvTexels::Half(t) => Some(t.as_slice()),
+                    EnvTexels::Srgb8(_) => None,
+                })
+                .collect(),
+            true,
+        ),
+    }
 }
 
 impl GpuScene {
@@ -103,14 +126,16 @@ impl GpuScene {
             .address_mode_u(vk::SamplerAddressMode::REPEAT)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .max_lod(0.0);
+            // The sky reads the level its footprint needs (env_radiance_over).
+            .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+            .max_lod(vk::LOD_CLAMP_NONE);
         Ok(GpuScene {
             white,
             env_cube,
             env_equirect,
             textures: textures.collect(),
             repeat_sampler: Sampler::new(device, "repeat", vk::SamplerAddressMode::REPEAT, true)?,
-            clamp_sampler: Sampler::new(device, "clamp", vk::SamplerAddressMode::CLAMP_TO_EDGE, false)?,
+            clamp_sampler: Sampler::new(device, "clamp", vk::SamplerAddressMode::CLAMP_TO_EDGE, true)?,
             equirect_sampler: Sampler::from_info(device, "equirect", &equirect)?,
             materials,
         })

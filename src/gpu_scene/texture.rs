@@ -44,6 +44,20 @@ impl<'a> Upload<'a> {
     }
 }
 
+impl<'a> Upload<'a> {
+    /// A linear HDR image the scene loaded: RGBA half floats (their bits).
+    pub fn half(name: String, width: u32, height: u32, layers: Vec<&'a [u16]>, mips: bool) -> Upload<'a> {
+        Upload {
+            name,
+            format: vk::Format::R16G16B16A16_SFLOAT,
+            width,
+            height,
+            layers: layers.into_iter().map(bytemuck::cast_slice).collect(),
+            mips,
+        }
+    }
+}
+
 /// Creates and fills every texture, in order, in one submission.
 pub fn upload_textures(device: &Arc<Device>, uploads: &[Upload<'_>]) -> Result<Vec<Texture>> {
     let mut staging_bytes = StagingBytes::default();
@@ -51,10 +65,11 @@ pub fn upload_textures(device: &Arc<Device>, uploads: &[Upload<'_>]) -> Result<V
         .iter()
         .map(|u| u.layers.iter().map(|l| staging_bytes.push(l)).collect())
         .collect();
-    let can_blit = blit_supported(device, vk::Format::R8G8B8A8_SRGB);
     let mut textures = Vec::with_capacity(uploads.len());
     for u in uploads {
-        let mips = if u.mips && can_blit {
+        // Without blits (and linear filtering) of the format, one level:
+        // the picture is then what it was before mips, aliasing and all.
+        let mips = if u.mips && blit_supported(device, u.format) {
             crate::vk::image::full_mip_count(u.width, u.height)
         } else {
             1

@@ -709,6 +709,20 @@ impl Renderer {
         self.probes.read_back(index, self.main_read_slot.unwrap_or(0), level)
     }
 
+    /// Rough mirrors: level `level` of probe `index`'s prefiltered cube as
+    /// the last finished frame's main pass saw it (level l holds roughness
+    /// l / (levels - 1)), six RGBA f32 faces; None without a prefilter or
+    /// past its last level. Only with no frame in flight.
+    pub fn read_prefiltered(&self, index: usize, level: u32) -> Result<Option<Vec<Vec<f32>>>> {
+        if self.in_flight() > 0 {
+            return Err(Error::BadInput("read_prefiltered() with frames in flight".into()));
+        }
+        match &self.prefilter {
+            Some(p) if level < p.levels => Ok(Some(p.read_back((self.main_read_slot.unwrap_or(0), index), level)?)),
+            _ => Ok(None),
+        }
+    }
+
     /// Forgets what the probes hold: the next frame renders them whatever
     /// moved (the benchmark times frames of a moving scene this way).
     pub fn forget_probes(&mut self) {
@@ -776,6 +790,21 @@ impl Renderer {
     /// submitted frame's main pass is done; a pass submitted after that frame
     /// may sample it. The next frame's main pass waits for such reads (its
     /// render pass's incoming dependency covers fragment shaders).
+    /// `Output::Sampled`: the last finished frame's picture at the output
+    /// size, read back from the GPU (the viewer's EXR screenshot). Only with
+    /// no frame in flight, and after whatever sampled it has finished.
+    pub fn read_sampled_image(&self, ssaa: u32) -> Result<crate::output::LinearImage> {
+        if self.in_flight() > 0 || !self.main.sampled {
+            return Err(Error::BadInput(
+                "read_sampled_image() needs a sampled output and no frame in flight".into(),
+            ));
+        }
+        let rgba = self.main.read_sampled()?;
+        let image = crate::output::LinearImage::downsample(self.main.width, self.main.height, &rgba, ssaa);
+        image.check_finite("the viewer's picture")?;
+        Ok(image)
+    }
+
     pub fn main_color(&self) -> (vk::ImageView, u32, u32) {
         (self.main.color_view, self.main.width, self.main.height)
     }

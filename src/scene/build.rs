@@ -322,6 +322,18 @@ impl Builder<'_> {
         )?;
         let lookup = self.choice(&r.lookup, &o.lookup, "lookup", "--lookup", Lookup::NAMES, Lookup::parse)?;
         origin.strategy_chosen = strategy.is_some();
+        let tonemap = self.choice(
+            &r.tonemap,
+            &o.tonemap,
+            "tonemap",
+            "--tonemap",
+            ToneMap::NAMES,
+            ToneMap::parse,
+        )?;
+        let display = Display {
+            exposure: self.exposure(r, o)?,
+            tonemap: tonemap.unwrap_or(ToneMap::Clamp),
+        };
         Ok(RenderSettings {
             width,
             height,
@@ -338,8 +350,23 @@ impl Builder<'_> {
             no_lod: o.no_lod,
             no_self: o.no_self,
             probe_budget,
+            display,
             origin,
         })
+    }
+
+    /// `exposure`: finite stops within `MAX_EXPOSURE` either way (default 0).
+    fn exposure(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
+        let (x, span) = match (o.exposure, &r.exposure) {
+            (Some(x), _) => (x, None),
+            (None, Some(v)) => (*v.get_ref(), Some(v.span())),
+            (None, None) => return Ok(0.0),
+        };
+        if !(x.is_finite() && x.abs() <= MAX_EXPOSURE) {
+            let message = format!("exposure must be a number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, got {x}");
+            return Err(self.flag_or_file(if span.is_some() { "file" } else { "--exposure" }, span, message));
+        }
+        Ok(x)
     }
 
     /// `cube_size`: a number, or "auto" (the flag's number wins over the
@@ -533,13 +560,13 @@ impl Builder<'_> {
             return Ok(Environment::Color(c));
         }
         if let Some(p) = &f.equirect {
-            let tex = self.load_image(p, "environment equirect image")?;
-            if tex.width < 2 || tex.height < 1 {
+            let (path, img) = self.load_environment_image(p, "environment equirect image")?;
+            if img.width < 2 || img.height < 1 {
                 return Err(self
                     .loc
-                    .at(p.span(), format!("{}: equirect image is too small", tex.path.display())));
+                    .at(p.span(), format!("{}: equirect image is too small", path.display())));
             }
-            return Ok(Environment::Equirect(EnvironmentImage::from_texture(&tex)));
+            return Ok(Environment::Equirect(img));
         }
         if let Some(faces) = &f.faces {
             if faces.get_ref().len() != 6 {
@@ -551,43 +578,42 @@ impl Builder<'_> {
                     ),
                 ));
             }
-            let mut images = Vec::with_capacity(6);
+            let mut images: Vec<(PathBuf, EnvironmentImage)> = Vec::with_capacity(6);
             for name in faces.get_ref() {
                 let spanned = S::new(faces.span(), name.clone());
-                let tex = self.load_image(&spanned, "environment face image")?;
-                if tex.width != tex.height {
+                let (path, img) = self.load_environment_image(&spanned, "environment face image")?;
+                if img.width != img.height {
                     return Err(self.loc.at(
                         faces.span(),
                         format!(
                             "{}: cube face images must be square, got {}x{}",
-                            tex.path.display(),
-                            tex.width,
-                            tex.height
+                            path.display(),
+                            img.width,
+                            img.height
                         ),
                     ));
                 }
-                if let Some(first) = images.first() {
-                    let first: &Texture = first;
-                    if tex.width != first.width {
+                if let Some((first_path, first)) = images.first() {
+                    if img.width != first.width || img.is_hdr() != first.is_hdr() {
                         return Err(self.loc.at(
                             faces.span(),
                             format!(
-                                "{}: cube face images must all be the same size ({} is {}x{}, this one {}x{})",
-                                tex.path.display(),
-                                first.path.display(),
+                                "{}: cube face images must all be the same size and kind ({} is {}x{}{}, this one {}x{}{})",
+                                path.display(),
+                                first_path.display(),
                                 first.width,
                                 first.height,
-                                tex.width,
-                                tex.height
+                                if first.is_hdr() { " HDR" } else { " 8-bit" },
+                                img.width,
+                                img.height,
+                                if img.is_hdr() { " HDR" } else { " 8-bit" },
                             ),
                         ));
                     }
                 }
-                images.push(tex);
+                images.push((path, img));
             }
-            return Ok(Environment::Faces(
-                images.iter().map(EnvironmentImage::from_texture).collect(),
-            ));
+            return Ok(Environment::Faces(images.into_iter().map(|(_, i)| i).collect()));
         }
         Ok(Environment::Color(DVec3::ZERO))
     }
@@ -927,7 +953,8 @@ impl Builder<'_> {
         Ok(self.meshes.len() - 1)
     }
 
-    fn load_image(&self, p: &S<String>, what: &str) -> Result<Texture, SceneError> {
+    /// Decodes the image `p` names (any format `image` reads, by content).
+    fn decode_image(&self, p: &S<String>, what: &str) -> Result<(PathBuf, image::DynamicImage), SceneError> {
         let full = self.resolve(p.get_ref());
         if full.is_dir() {
             return Err(self
@@ -948,13 +975,87 @@ impl Builder<'_> {
                 self.loc
                     .at(p.span(), format!("{}: cannot decode {what}: {e}", full.display()))
             })?;
-        let rgba = img.to_rgba8();
+        Ok((full, img))
+    }
+
+    /// An 8-bit texture. A float file (`.hdr`, `.exr`) is taken as linear and
+    /// encoded to sRGB (clamped to [0, 1]: an albedo is a fraction).
+    fn load_image(&self, p: &S<String>, what: &str) -> Result<Texture, SceneError> {
+        let (full, img) = self.decode_image(p, what)?;
+        let rgba8 = if is_float(&img) {
+            let linear = self.linear_texels(p, &full, &img, what)?;
+            linear
+                .iter()
+                .flat_map(|t| {
+                    let [r, g, b] = t.map(|c| env::linear_to_srgb8(c.min(1.0)));
+                    [r, g, b, 255]
+                })
+                .collect()
+        } else {
+            img.to_rgba8().into_raw()
+        };
         Ok(Texture {
             path: full,
-            width: rgba.width(),
-            height: rgba.height(),
-            rgba8: rgba.into_raw(),
+            width: img.width(),
+            height: img.height(),
+            rgba8,
         })
+    }
+
+    /// An environment image: an 8-bit file as sRGB, a float file (`.hdr`,
+    /// `.exr`) as linear radiance, whole range.
+    fn load_environment_image(&self, p: &S<String>, what: &str) -> Result<(PathBuf, EnvironmentImage), SceneError> {
+        let (full, img) = self.decode_image(p, what)?;
+        if !is_float(&img) {
+            let rgba = img.to_rgba8();
+            let tex = Texture {
+                path: full.clone(),
+                width: rgba.width(),
+                height: rgba.height(),
+                rgba8: rgba.into_raw(),
+            };
+            return Ok((full, EnvironmentImage::from_texture(&tex)));
+        }
+        let linear = self.linear_texels(p, &full, &img, what)?;
+        let over = linear.iter().flatten().filter(|&&c| c > MAX_HALF).count();
+        if over > 0 {
+            log::warn!(
+                "{}: {over} value(s) above {MAX_HALF} (the largest half float) are clamped to it",
+                full.display()
+            );
+        }
+        Ok((full, EnvironmentImage::from_linear(img.width(), img.height(), &linear)))
+    }
+
+    /// A float image's linear RGB texels, refusing NaN, infinity and
+    /// negative values with the texel's place.
+    fn linear_texels(
+        &self,
+        p: &S<String>,
+        full: &Path,
+        img: &image::DynamicImage,
+        what: &str,
+    ) -> Result<Vec<[f32; 3]>, SceneError> {
+        let rgb = img.to_rgb32f();
+        let width = rgb.width();
+        let texels: Vec<[f32; 3]> = rgb.pixels().map(|p| p.0).collect();
+        if let Some((i, t)) = texels
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|c| !(c.is_finite() && *c >= 0.0)))
+        {
+            return Err(self.loc.at(
+                p.span(),
+                format!(
+                    "{}: {what} texel ({}, {}) is {:?}; radiance must be finite and not negative",
+                    full.display(),
+                    i as u32 % width,
+                    i as u32 / width,
+                    t
+                ),
+            ));
+        }
+        Ok(texels)
     }
 
     fn texture(&mut self, p: &S<String>) -> Result<usize, SceneError> {
@@ -967,4 +1068,10 @@ impl Builder<'_> {
         self.texture_index.insert(full, self.textures.len() - 1);
         Ok(self.textures.len() - 1)
     }
+}
+
+/// True for an image decoded from a float format (Radiance `.hdr`, OpenEXR):
+/// linear values, whole range.
+fn is_float(img: &image::DynamicImage) -> bool {
+    matches!(img.color(), image::ColorType::Rgb32F | image::ColorType::Rgba32F)
 }

@@ -9,27 +9,63 @@ use std::f64::consts::PI;
 pub struct EnvironmentImage {
     pub width: u32,
     pub height: u32,
-    /// sRGB-encoded RGBA8, as uploaded to the GPU.
-    pub rgba8: Vec<u8>,
+    pub texels: EnvTexels,
 }
+
+/// An environment image's texels, rows top to bottom, as uploaded to the GPU.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum EnvTexels {
+    /// An 8-bit file (PNG, ...): sRGB-encoded RGBA8.
+    Srgb8(Vec<u8>),
+    /// An HDR file (Radiance `.hdr`, OpenEXR `.exr`): linear RGBA as the bits
+    /// of IEEE half floats, whole range up to `MAX_HALF`.
+    Half(Vec<u16>),
+}
+
+/// The largest finite half float: HDR texels above it are clamped to it at
+/// load, with a warning naming the file.
+pub const MAX_HALF: f32 = 65504.0;
 
 impl EnvironmentImage {
     pub fn from_texture(t: &Texture) -> Self {
         EnvironmentImage {
             width: t.width,
             height: t.height,
-            rgba8: t.rgba8.clone(),
+            texels: EnvTexels::Srgb8(t.rgba8.clone()),
         }
     }
 
+    /// An HDR image from linear RGB texels (rows top to bottom), stored as
+    /// half floats. Every value must be finite and not negative (the loader
+    /// checks, naming the file); those above `MAX_HALF` are clamped to it.
+    pub fn from_linear(width: u32, height: u32, rgb: &[[f32; 3]]) -> Self {
+        let half = |x: f32| half::f16::from_f32(x.min(MAX_HALF)).to_bits();
+        let texels = rgb
+            .iter()
+            .flat_map(|p| [half(p[0]), half(p[1]), half(p[2]), half(1.0)])
+            .collect();
+        EnvironmentImage {
+            width,
+            height,
+            texels: EnvTexels::Half(texels),
+        }
+    }
+
+    /// True when the texels are linear floats (an HDR file).
+    pub fn is_hdr(&self) -> bool {
+        matches!(self.texels, EnvTexels::Half(_))
+    }
+
     /// Linear RGB of the texel at (x, y), nearest.
-    fn texel(&self, x: u32, y: u32) -> DVec3 {
+    pub fn texel(&self, x: u32, y: u32) -> DVec3 {
         let i = ((y.min(self.height - 1) * self.width + x.min(self.width - 1)) * 4) as usize;
-        DVec3::new(
-            srgb_to_linear(self.rgba8[i]),
-            srgb_to_linear(self.rgba8[i + 1]),
-            srgb_to_linear(self.rgba8[i + 2]),
-        )
+        match &self.texels {
+            EnvTexels::Srgb8(b) => DVec3::new(srgb_to_linear(b[i]), srgb_to_linear(b[i + 1]), srgb_to_linear(b[i + 2])),
+            EnvTexels::Half(h) => {
+                let f = |k: usize| half::f16::from_bits(h[i + k]).to_f64();
+                DVec3::new(f(0), f(1), f(2))
+            }
+        }
     }
 }
 
@@ -132,29 +168,73 @@ impl Environment {
         }
     }
 
-    /// SH projection by numerical integration over a lat-long grid.
+    /// SH projection by numerical integration over the image's own texels,
+    /// each weighted by the solid angle it covers: a sun smaller than any
+    /// grid but the image's own still counts once, at its full energy.
     pub fn sh_irradiance(&self) -> ShIrradiance {
-        if let Environment::Color(c) = self {
-            // Exact: only the constant band is non-zero.
-            let mut l = [DVec3::ZERO; 9];
-            l[0] = *c * (0.282_095 * 4.0 * PI);
-            return ShIrradiance(l);
-        }
-        let (nu, nv) = (256usize, 128usize);
         let mut l = [DVec3::ZERO; 9];
-        for j in 0..nv {
-            let theta = (j as f64 + 0.5) / nv as f64 * PI;
-            let d_omega = (2.0 * PI / nu as f64) * (PI / nv as f64) * theta.sin();
-            for i in 0..nu {
-                let phi = (i as f64 + 0.5) / nu as f64 * 2.0 * PI;
-                let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                let radiance = self.radiance(d);
-                for (k, y) in sh_basis(d).iter().enumerate() {
-                    l[k] += radiance * (*y * d_omega);
+        let mut add = |d: DVec3, radiance: DVec3, d_omega: f64| {
+            for (k, y) in sh_basis(d).iter().enumerate() {
+                l[k] += radiance * (*y * d_omega);
+            }
+        };
+        match self {
+            Environment::Color(c) => {
+                // Exact: only the constant band is non-zero.
+                let mut l = [DVec3::ZERO; 9];
+                l[0] = *c * (0.282_095 * 4.0 * PI);
+                return ShIrradiance(l);
+            }
+            Environment::Equirect(img) => {
+                let (w, h) = (img.width as f64, img.height as f64);
+                for y in 0..img.height {
+                    let (t0, t1) = (y as f64 / h * PI, (y + 1) as f64 / h * PI);
+                    let d_omega = (2.0 * PI / w) * (t0.cos() - t1.cos());
+                    let theta = (y as f64 + 0.5) / h * PI;
+                    for x in 0..img.width {
+                        // u = 0.5 + atan2(x, -z) / 2pi: phi = (u - 0.5) 2pi.
+                        let phi = ((x as f64 + 0.5) / w - 0.5) * 2.0 * PI;
+                        let d = DVec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+                        add(d, img.texel(x, y), d_omega);
+                    }
+                }
+            }
+            Environment::Faces(faces) => {
+                for (f, img) in faces.iter().enumerate() {
+                    let side = img.width as f64;
+                    for y in 0..img.height {
+                        for x in 0..img.width {
+                            let s = |i: u32| i as f64 / side * 2.0 - 1.0;
+                            let (s0, s1, t0, t1) = (s(x), s(x + 1), s(y), s(y + 1));
+                            let d_omega = cube_area(s1, t1) - cube_area(s0, t1) - cube_area(s1, t0) + cube_area(s0, t0);
+                            let d = face_direction(f, (s0 + s1) * 0.5, (t0 + t1) * 0.5).normalize();
+                            add(d, img.texel(x, y), d_omega);
+                        }
+                    }
                 }
             }
         }
         ShIrradiance(l)
+    }
+}
+
+/// The solid angle of the part of a cube face from its centre to (s, t),
+/// signed (Driscoll's area element): texel (s0..s1, t0..t1) covers
+/// `A(s1,t1) - A(s0,t1) - A(s1,t0) + A(s0,t0)`.
+fn cube_area(s: f64, t: f64) -> f64 {
+    (s * t).atan2((s * s + t * t + 1.0).sqrt())
+}
+
+/// The direction through (s, t) in [-1, 1] of cube face `face` (not unit),
+/// the inverse of `cube_face_coords`.
+pub fn face_direction(face: usize, s: f64, t: f64) -> DVec3 {
+    match face {
+        0 => DVec3::new(1.0, -t, -s),
+        1 => DVec3::new(-1.0, -t, s),
+        2 => DVec3::new(s, 1.0, t),
+        3 => DVec3::new(s, -1.0, -t),
+        4 => DVec3::new(s, -t, 1.0),
+        _ => DVec3::new(-s, -t, -1.0),
     }
 }
 

@@ -81,6 +81,9 @@ pub struct RenderFile {
     pub planar_scale: Option<S<f64>>,
     /// `{ faces = N }`: at most N probe faces rendered a frame.
     pub probe_budget: Option<S<BudgetFile>>,
+    /// Stops applied before the tone map of an 8-bit output.
+    pub exposure: Option<S<f64>>,
+    pub tonemap: Option<S<String>>,
 }
 
 #[derive(Debug, Deserialize)]

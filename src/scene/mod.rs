@@ -13,13 +13,13 @@ mod settings;
 mod texture;
 
 pub use animate::{Animation, Bob, Orbit, Spin};
-pub use env::{Environment, EnvironmentImage, ShIrradiance};
+pub use env::{EnvTexels, Environment, EnvironmentImage, ShIrradiance, MAX_HALF};
 pub use error::SceneError;
 pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
 pub use self_sight::{SelfSight, CONVEX_TOLERANCE};
 pub use settings::{
-    Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, AUTO_CUBE_MAX, AUTO_CUBE_MIN, MAX_PLANAR_SCALE,
-    MAX_PROBE_BUDGET, MIN_PROBE_BUDGET,
+    Display, Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, ToneMap, AUTO_CUBE_MAX, AUTO_CUBE_MIN,
+    MAX_EXPOSURE, MAX_PLANAR_SCALE, MAX_PROBE_BUDGET, MIN_PROBE_BUDGET,
 };
 pub use texture::Texture;
 

@@ -27,6 +27,52 @@ impl Strategy {
     }
 }
 
+/// How linear radiance becomes an 8-bit picture (PNG, GIF, the viewer's
+/// window). An `.exr` output is the linear image itself and takes neither.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ToneMap {
+    /// Clamp to [0, 1], then encode sRGB: the picture before tone mapping
+    /// existed, bit for bit.
+    Clamp,
+    /// Narkowicz's fit of the ACES filmic curve (2015), then sRGB.
+    Aces,
+}
+
+impl ToneMap {
+    pub const ALL: [ToneMap; 2] = [Self::Clamp, Self::Aces];
+    pub const NAMES: &'static [&'static str] = &["clamp", "aces"];
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|x| x.name() == s)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Clamp => "clamp",
+            Self::Aces => "aces",
+        }
+    }
+}
+
+/// `[render] exposure` and `tonemap`: what an 8-bit output does with the
+/// linear picture.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Display {
+    /// Stops: the linear picture is scaled by 2^exposure before the tone map.
+    pub exposure: f64,
+    pub tonemap: ToneMap,
+}
+
+impl Default for Display {
+    fn default() -> Self {
+        Display {
+            exposure: 0.0,
+            tonemap: ToneMap::Clamp,
+        }
+    }
+}
+
+/// The largest exposure either way, in stops.
+pub const MAX_EXPOSURE: f64 = 32.0;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Lookup {
     /// Sample the cube with the reflected direction alone (environment at infinity).
@@ -118,6 +164,7 @@ pub struct RenderSettings {
     /// faces rendered a frame, the rest keep their last image (see
     /// src/render/plan/budget.rs). None: no cap.
     pub probe_budget: Option<u32>,
+    pub display: Display,
     pub origin: RenderOrigins,
 }
 
@@ -140,6 +187,10 @@ pub struct RenderOverrides {
     pub no_lod: bool,
     pub no_self: bool,
     pub probe_budget: Option<i64>,
+    /// `--exposure STOPS`.
+    pub exposure: Option<f64>,
+    /// `--tonemap clamp|aces`.
+    pub tonemap: Option<String>,
 }
 
 /// The smallest probe budget: one whole cube probe, so a probe that comes

@@ -630,7 +630,7 @@ fn sh_of_equirect_and_face_environments_matches_a_numerical_integral() {
     let equirect = Environment::Equirect(EnvironmentImage {
         width: w,
         height: h,
-        rgba8,
+        texels: EnvTexels::Srgb8(rgba8),
     });
     // Six faces: face f's texel (s, t) looks along M + s A + t B (FACTS.md).
     let axes = [
@@ -657,7 +657,7 @@ fn sh_of_equirect_and_face_environments_matches_a_numerical_integral() {
             EnvironmentImage {
                 width: side,
                 height: side,
-                rgba8,
+                texels: EnvTexels::Srgb8(rgba8),
             }
         })
         .collect();
@@ -748,4 +748,212 @@ fn a_mirror_traces_itself_by_its_self_key_or_by_the_test() {
         e.starts_with("scenes/t.toml:8:8: unknown self \"yes\", expected \"auto\", \"on\" or \"off\""),
         "{e}"
     );
+}
+
+/// Writes a float image (`.hdr` or `.exr`, by extension) of linear texels.
+fn write_float_image(path: &Path, w: u32, h: u32, texel: impl Fn(u32, u32) -> [f32; 3]) {
+    let img = image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(texel(x, y)));
+    image::DynamicImage::ImageRgb32F(img).save(path).unwrap();
+}
+
+#[test]
+fn a_small_very_bright_sun_in_an_hdr_map_lights_as_its_whole_energy_says() {
+    // A sky of radiance 0.5 and a sun of 2x2 texels at 20000 in a 1024x512
+    // lat-long map: far above 1, and smaller than any grid but the image's
+    // own. Placed on texels 4i, 4i+1 so that a 256x128 sampling grid of the
+    // map (the projection before this test) misses it entirely.
+    let (w, h, sun) = (1024u32, 512u32, 20000.0f32);
+    let (sx, sy) = (4 * 100, 4 * 40);
+    let dir = tempfile::tempdir().unwrap();
+    for ext in ["hdr", "exr"] {
+        let map = dir.path().join(format!("sun.{ext}"));
+        write_float_image(&map, w, h, |x, y| {
+            if (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y) {
+                [sun; 3]
+            } else {
+                [0.5; 3]
+            }
+        });
+        let scene = dir.path().join("s.toml");
+        std::fs::write(&scene, format!("{CAMERA}[environment]\nequirect = \"sun.{ext}\"\n")).unwrap();
+        let s = Scene::load(&scene, &RenderOverrides::default()).unwrap();
+        let Environment::Equirect(img) = &s.environment else {
+            panic!("an equirect environment");
+        };
+        assert!(img.is_hdr(), "{ext}: read as linear floats");
+        // Read back unclamped: within RGBE's 8-bit mantissa (1/256) and a
+        // half float's 11 bits.
+        let texel = img.texel(sx, sy);
+        assert!(
+            (texel.x - sun as f64).abs() <= sun as f64 / 200.0,
+            "{ext}: the sun texel reads {texel}"
+        );
+        // The sun by its exact solid angle, independent of the projection:
+        // two columns of 2 pi / w each, between the rows' polar angles.
+        let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
+        let omega = 2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos());
+        let theta = (sy + 1) as f64 / h as f64 * PI;
+        let phi = ((sx + 1) as f64 / w as f64 - 0.5) * 2.0 * PI;
+        let to_sun = DVec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+        let power = texel.x * omega; // irradiance of the sun face on
+        for n in [
+            to_sun,
+            -to_sun,
+            (to_sun + DVec3::Y * 0.5).normalize(),
+            to_sun.any_orthonormal_vector(),
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::X,
+        ] {
+            // E / pi = sky (0.5 over the sky's share, the rest is the sun's
+            // two texels) + the sun's power * max(n . s, 0) / pi.
+            let want = 0.5 * (1.0 - omega / (4.0 * PI)) + power * n.dot(to_sun).max(0.0) / PI;
+            let got = s.ambient.eval(n).x;
+            // Order-2 SH smooths a point light: it is off by at most 0.094 of
+            // the light's peak irradiance (at the terminator: 1/4 - 5/32), by
+            // 0.0625 face on. Missing the sun is off by all of it.
+            let band_limit = 0.094 * power / PI + 1e-3;
+            assert!(
+                (got - want).abs() <= band_limit,
+                "{ext} at n = {n}: SH {got:.4}, integral {want:.4} (sun face on: {:.4})",
+                power / PI
+            );
+        }
+        let face_on = s.ambient.eval(to_sun).x;
+        assert!(
+            face_on > 0.5 + 0.9 * power / PI,
+            "{ext}: the sun counts face on: {face_on}"
+        );
+    }
+}
+
+#[test]
+fn hdr_faces_read_as_linear_and_kinds_or_bad_values_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["px", "nx", "py", "ny", "pz", "nz"];
+    for (i, n) in names.iter().enumerate() {
+        // Face i at radiance 10 * (i + 1), far above 1.
+        write_float_image(&dir.path().join(format!("{n}.exr")), 8, 8, |_, _| {
+            [10.0 * (i + 1) as f32; 3]
+        });
+    }
+    image::RgbImage::from_pixel(8, 8, image::Rgb([255, 255, 255]))
+        .save(dir.path().join("white.png"))
+        .unwrap();
+    let faces = |list: &[String]| {
+        let list: Vec<String> = list.iter().map(|f| format!("\"{f}\"")).collect();
+        let scene = dir.path().join("s.toml");
+        std::fs::write(
+            &scene,
+            format!("{CAMERA}[environment]\nfaces = [{}]\n", list.join(", ")),
+        )
+        .unwrap();
+        Scene::load(&scene, &RenderOverrides::default())
+    };
+    let mut list: Vec<String> = names.iter().map(|n| format!("{n}.exr")).collect();
+    let s = faces(&list).unwrap();
+    for (i, d) in [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z]
+        .into_iter()
+        .enumerate()
+    {
+        assert_eq!(s.environment.radiance(d).x, 10.0 * (i + 1) as f64, "face {i}");
+    }
+    // The SH mean over the sphere: the faces' average radiance, 35, face
+    // solid angles summing to 4 pi exactly.
+    let mean = s.ambient.0[0].x / (0.282_095 * 4.0 * PI);
+    assert!((mean - 35.0).abs() < 1e-4, "mean radiance {mean}");
+    list[3] = "white.png".into();
+    let e = faces(&list).unwrap_err().to_string();
+    assert!(
+        e.contains("white.png: cube face images must all be the same size and kind"),
+        "{e}"
+    );
+    assert!(e.contains("8x8 HDR, this one 8x8 8-bit"), "{e}");
+    // NaN and negative radiance name the file and the texel.
+    write_float_image(&dir.path().join("nan.exr"), 8, 8, |x, y| {
+        if (x, y) == (3, 5) {
+            [0.0, f32::NAN, 0.0]
+        } else {
+            [1.0; 3]
+        }
+    });
+    // (Radiance's RGBE cannot hold a negative value; OpenEXR can.)
+    write_float_image(&dir.path().join("neg.exr"), 4, 2, |x, _| [1.0 - x as f32; 3]);
+    for (file, want) in [
+        ("nan.exr", "texel (3, 5) is [0.0, NaN, 0.0]"),
+        ("neg.exr", "texel (2, 0)"),
+    ] {
+        let scene = dir.path().join("s.toml");
+        std::fs::write(&scene, format!("{CAMERA}[environment]\nequirect = \"{file}\"\n")).unwrap();
+        let e = Scene::load(&scene, &RenderOverrides::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(file) && e.contains(want) && e.contains("must be finite and not negative"),
+            "{e}"
+        );
+    }
+    // A truncated HDR file is a decode error naming it.
+    let bytes = std::fs::read(dir.path().join("px.exr")).unwrap();
+    std::fs::write(dir.path().join("cut.exr"), &bytes[..bytes.len() / 2]).unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, format!("{CAMERA}[environment]\nequirect = \"cut.exr\"\n")).unwrap();
+    let e = Scene::load(&scene, &RenderOverrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cut.exr: cannot decode environment equirect image"), "{e}");
+}
+
+#[test]
+fn exposure_and_tonemap_are_read_overridden_and_refused_when_absurd() {
+    let d = parse(CAMERA).unwrap().render.display;
+    assert_eq!(d, Display::default());
+    assert_eq!(
+        (d.exposure, d.tonemap),
+        (0.0, ToneMap::Clamp),
+        "the picture before tone mapping"
+    );
+    let s = parse(&format!("{CAMERA}[render]\nexposure = -1.5\ntonemap = \"aces\"\n")).unwrap();
+    assert_eq!(
+        s.render.display,
+        Display {
+            exposure: -1.5,
+            tonemap: ToneMap::Aces
+        }
+    );
+    let flags = RenderOverrides {
+        exposure: Some(2.0),
+        tonemap: Some("clamp".into()),
+        ..Default::default()
+    };
+    let s = Scene::parse(
+        Path::new("scenes/t.toml"),
+        &format!("{CAMERA}[render]\nexposure = -1.5\ntonemap = \"aces\"\n"),
+        &flags,
+    )
+    .unwrap();
+    assert_eq!(
+        (s.render.display.exposure, s.render.display.tonemap),
+        (2.0, ToneMap::Clamp)
+    );
+    let e = err(&format!("{CAMERA}[render]\ntonemap = \"reinhard\"\n"));
+    assert!(
+        e.starts_with("scenes/t.toml:5:11: unknown tonemap \"reinhard\", expected one of \"clamp\", \"aces\""),
+        "{e}"
+    );
+    for bad in ["40.0", "nan", "-inf"] {
+        let e = err(&format!("{CAMERA}[render]\nexposure = {bad}\n"));
+        assert!(
+            e.contains("exposure must be a number of stops from -32 to 32"),
+            "{bad}: {e}"
+        );
+    }
+    let flags = RenderOverrides {
+        exposure: Some(f64::NAN),
+        ..Default::default()
+    };
+    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &flags)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--exposure: exposure must be"), "{e}");
 }

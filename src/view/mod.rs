@@ -587,7 +587,15 @@ impl App<'_> {
         let live = opened(&mut self.live)?;
         let frame = live.renderer.finish()?;
         live.device.wait(f.present)?;
-        if let Some(path) = f.screenshot {
+        let exr = f.screenshot.as_deref().is_some_and(crate::output::is_exr);
+        if let Some(path) = f.screenshot.clone().filter(|_| exr) {
+            // The linear picture before the tone map, read from the main
+            // pass's colour: this frame was rendered alone (see `step`).
+            let img = live.renderer.read_sampled_image(self.scene.render.ssaa)?;
+            crate::output::write_exr_atomic(&img, &path)?;
+            log::info!("wrote {}", path.display());
+            self.screenshots.push(path);
+        } else if let Some(path) = f.screenshot {
             let img = live
                 .present
                 .screenshot(f.slot, &live.swapchain)
@@ -647,7 +655,16 @@ impl App<'_> {
             (None, true) => self.options.screenshot.clone(),
             _ => None,
         };
+        // An EXR screenshot reads the main pass's colour, which every frame
+        // shares: that frame is the only one in flight, start to finish.
+        let alone = screenshot.as_deref().is_some_and(crate::output::is_exr);
+        if alone {
+            self.drain()?;
+        }
         self.render_and_present((slot, image), time, screenshot)?;
+        if alone {
+            self.drain()?;
+        }
         self.count_frame(now, wall_dt);
         if last {
             self.last_screenshot = false;
@@ -764,11 +781,20 @@ impl App<'_> {
             ));
         }
         let ssaa = self.scene.render.ssaa;
+        let display = self.scene.render.display;
         let ((), serial) = live
             .device
             .submit_synced(&format!("present frame {}", self.frame), sync, |cmd| {
-                live.present
-                    .record(cmd, slot, &live.swapchain, image, ssaa, overlay_text.as_ref(), shoot)
+                live.present.record(
+                    cmd,
+                    slot,
+                    &live.swapchain,
+                    image,
+                    ssaa,
+                    &display,
+                    overlay_text.as_ref(),
+                    shoot,
+                )
             })?;
         if !live.swapchain.present(image)? {
             self.swapchain_dirty = true;

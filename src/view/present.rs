@@ -5,6 +5,7 @@
 use super::text::OverlayText;
 use crate::error::Result;
 use crate::render::FRAMES_IN_FLIGHT;
+use crate::scene::{Display, ToneMap};
 use crate::vk::pipeline::{Framebuffer, GraphicsDesc, Pipeline, PipelineLayout, RenderPass, ShaderModule};
 use crate::vk::swapchain::Swapchain;
 use crate::vk::{Binding, Buffer, Cmd, DescriptorPool, DescriptorSetLayout, Device, Sampler, SetWriter};
@@ -23,9 +24,13 @@ struct Push {
     ssaa: u32,
     encode_srgb: u32,
     show_overlay: u32,
-    unused: u32,
+    /// 0: clamp, 1: ACES (`scene::ToneMap`).
+    tonemap: u32,
+    /// 2^exposure.
+    scale: f32,
+    pad: [u32; 3],
 }
-const _: () = assert!(size_of::<Push>() == 16);
+const _: () = assert!(size_of::<Push>() == 32);
 
 /// One frame slot's own buffers: the overlay block and the screenshot copy.
 struct Slot {
@@ -162,6 +167,7 @@ impl PresentPass {
         swapchain: &Swapchain,
         image: u32,
         ssaa: u32,
+        display: &Display,
         overlay: Option<&OverlayText>,
         screenshot: bool,
     ) -> Result<()> {
@@ -181,7 +187,12 @@ impl PresentPass {
             ssaa,
             encode_srgb: swapchain.encode_srgb as u32,
             show_overlay: overlay.is_some() as u32,
-            unused: 0,
+            tonemap: match display.tonemap {
+                ToneMap::Clamp => 0,
+                ToneMap::Aces => 1,
+            },
+            scale: display.exposure.exp2() as f32,
+            pad: [0; 3],
         };
         cmd.begin_label("present");
         cmd.begin_render_pass(&self.render_pass, &self.framebuffers[image as usize], &[], false);

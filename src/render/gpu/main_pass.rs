@@ -35,7 +35,11 @@ impl MainTarget {
     /// `storage`: the march and trace passes write the colour too.
     pub fn new(device: &Arc<Device>, width: u32, height: u32, sampled: bool, storage: bool) -> Result<MainTarget> {
         let (final_layout, mut usage) = if sampled {
-            (vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL, vk::ImageUsageFlags::SAMPLED)
+            // TRANSFER_SRC: `read_sampled` (the viewer's EXR screenshot).
+            (
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC,
+            )
         } else {
             (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, vk::ImageUsageFlags::TRANSFER_SRC)
         };
@@ -149,6 +153,14 @@ impl MainTarget {
             self.copy(cmd, readback);
         }
         triangles
+    }
+
+    /// `sampled`: the colour as the last frame left it, RGBA f32, read back
+    /// from and to the layout a fragment shader samples it in. Waits for the
+    /// GPU; no frame may be writing or sampling it meanwhile.
+    pub fn read_sampled(&self) -> Result<Vec<f32>> {
+        let bytes = self.color.read_layers(0..1, 0, crate::vk::image::SHADER_READ)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
     /// The colour copied into `readback` for the host (nothing when sampled).

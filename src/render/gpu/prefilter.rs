@@ -85,7 +85,11 @@ impl Prefilter {
                 layers,
                 cube: true,
                 ..ImageDesc::d2(PROBE_FORMAT, size, size).mips(levels).usage(
-                    vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+                    vk::ImageUsageFlags::STORAGE
+                        | vk::ImageUsageFlags::SAMPLED
+                        | vk::ImageUsageFlags::TRANSFER_DST
+                        // `read_back`: tests and measurements.
+                        | vk::ImageUsageFlags::TRANSFER_SRC,
                 )
             },
         )?;
@@ -167,6 +171,22 @@ impl Prefilter {
     }
 
     /// The cube-array view of `slot`'s filtered cubes.
+    /// Reads level `level` of probe `probe`'s filtered cube in `slot` back:
+    /// six faces of RGBA f32. Waits for the GPU: a test and measurement path.
+    pub fn read_back(&self, (slot, probe): (usize, usize), level: u32) -> Result<Vec<Vec<f32>>> {
+        let first = (self.cubes.index(slot, probe) * 6) as u32;
+        let general = (
+            vk::ImageLayout::GENERAL,
+            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+        );
+        let bytes = self.image.read_layers(first..first + 6, level, general)?;
+        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(&bytes);
+        let floats: Vec<f32> = halves.iter().map(|&h| super::probe::half_to_f32(h)).collect();
+        let side = level_size(self.size, level) as usize;
+        Ok(floats.chunks_exact(side * side * 4).map(<[f32]>::to_vec).collect())
+    }
+
     pub fn slot_view(&self, slot: usize) -> vk::ImageView {
         self.slot_views[slot]
     }

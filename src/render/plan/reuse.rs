@@ -40,10 +40,10 @@ pub(super) fn environment_signature(env: &crate::scene::Environment) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     match env {
         Environment::Color(c) => c.to_array().map(f64::to_bits).hash(&mut h),
-        Environment::Equirect(image) => (image.width, image.height, &image.rgba8).hash(&mut h),
+        Environment::Equirect(image) => (image.width, image.height, &image.texels).hash(&mut h),
         Environment::Faces(faces) => {
             for image in faces {
-                (image.width, image.height, &image.rgba8).hash(&mut h);
+                (image.width, image.height, &image.texels).hash(&mut h);
             }
         }
     }

@@ -1,0 +1,113 @@
+//! `cubeflect render --dump-probes DIR`: every cube probe's faces as the
+//! frame's main pass sampled them, as OpenEXR (linear, 32-bit float), so a
+//! user can look at what a probe holds.
+//!
+//! Files are `probeNN_OBJECT_roundR_F_SIDE.exr`: NN the probe's index in the
+//! plan, OBJECT the reflector's name (characters other than letters, digits,
+//! `-` and `_` become `_`), R the bounce round whose picture the probe holds
+//! (the last round the frame ran: earlier rounds' pictures are overwritten
+//! on the GPU and not kept), F the face in Vulkan's order (0 to 5) and SIDE
+//! its name (`px nx py ny pz nz` for +X, -X, +Y, -Y, +Z, -Z). Rows run from
+//! the face image's first row, as `samplerCube` reads it. Where the lookup
+//! keeps a distance (`distance`, `hybrid`) a second file, `..._distance.exr`,
+//! holds the distance from the probe's centre in scene units in all three
+//! channels (+inf where only the environment was drawn).
+
+use crate::error::{Error, Result};
+use crate::output::{write_exr_atomic, LinearImage};
+use crate::render::Renderer;
+use crate::scene::{Lookup, Scene};
+use std::path::{Path, PathBuf};
+
+/// The faces' names in Vulkan's cube order.
+pub const FACE_NAMES: [&str; 6] = ["px", "nx", "py", "ny", "pz", "nz"];
+
+/// One image to write: its file name and its linear texels.
+pub struct Dumped {
+    pub name: String,
+    pub image: LinearImage,
+}
+
+/// Reads every cube probe of the renderer's last frame back (planar probes,
+/// one image each, are left out and said so); `round` is the round whose
+/// picture they hold.
+pub fn read(renderer: &Renderer, scene: &Scene, round: usize) -> Result<Vec<Dumped>> {
+    let bounds = scene.bounds();
+    // The probes' alpha is distance in units of the scene's diagonal
+    // (glsl/include/mesh_fragment.glsl, gpu_scene::view).
+    let diagonal = (bounds.max - bounds.min).length().max(1e-6) as f32;
+    let keeps_distance = matches!(scene.render.lookup, Lookup::Distance | Lookup::Hybrid);
+    let mut out = Vec::new();
+    for (i, probe) in renderer.plan().probes.iter().enumerate() {
+        let object = &scene.objects[probe.reflector].name;
+        if probe.planar.is_some() {
+            log::info!("--dump-probes: probe {i} ({object}) is planar, one image: not dumped");
+            continue;
+        }
+        let faces = renderer.read_probe(i)?;
+        let stem = format!("probe{i:02}_{}_round{round}", file_safe(object));
+        for (f, texels) in faces.iter().enumerate() {
+            let side = ((texels.len() / 4) as f64).sqrt() as u32;
+            let rgb = texels.chunks_exact(4).map(|t| [t[0], t[1], t[2]]).collect();
+            let name = format!("{stem}_{f}_{}", FACE_NAMES[f]);
+            out.push(Dumped {
+                name: format!("{name}.exr"),
+                image: LinearImage {
+                    width: side,
+                    height: side,
+                    rgb,
+                },
+            });
+            if keeps_distance {
+                let rgb = texels
+                    .chunks_exact(4)
+                    .map(|t| {
+                        // The sky writes 65504 (the largest half): nothing there.
+                        let d = if t[3] >= 65504.0 {
+                            f32::INFINITY
+                        } else {
+                            t[3].abs() * diagonal
+                        };
+                        [d; 3]
+                    })
+                    .collect();
+                out.push(Dumped {
+                    name: format!("{name}_distance.exr"),
+                    image: LinearImage {
+                        width: side,
+                        height: side,
+                        rgb,
+                    },
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Writes the images into `dir` (created if missing), each atomically.
+pub fn write(dumps: &[Dumped], dir: &Path) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut written = Vec::with_capacity(dumps.len());
+    for d in dumps {
+        let path = dir.join(&d.name);
+        write_exr_atomic(&d.image, &path)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}

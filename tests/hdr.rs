@@ -1,0 +1,499 @@
+//! HDR in and out (issue 22, part 1): an HDR environment reaches an `.exr`
+//! output unclamped and a PNG through the tone map; `compare` scores EXR on
+//! linear values. Every render runs with validation on.
+
+mod common;
+
+use common::{cubeflect, load};
+use cubeflect::scene::RenderOverrides;
+use std::path::Path;
+use std::process::Output;
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A sky of radiance 0.25 at the horizon rising to 8 straight up, a ground
+/// of 0.3, written as OpenEXR: most of what the camera sees of it is above 1.
+fn write_sky(path: &Path) {
+    let (w, h) = (128u32, 64u32);
+    let img = image::Rgb32FImage::from_fn(w, h, |_, y| {
+        let up = (std::f32::consts::PI * (y as f32 + 0.5) / h as f32).cos();
+        let v = if up > 0.0 { 0.25 + 7.75 * up * up } else { 0.3 };
+        image::Rgb([v, v * 0.9, v * 0.8])
+    });
+    image::DynamicImage::ImageRgb32F(img).save(path).unwrap();
+}
+
+const SCENE: &str = r#"[camera]
+eye = [0.0, 0.6, 4.0]
+target = [0.0, 1.2, 0.0]
+
+[render]
+width = 64
+height = 48
+cube_size = 32
+
+[environment]
+equirect = "sky.exr"
+
+[[object]]
+name = "ball"
+mesh = "sphere"
+material = { kind = "mirror" }
+
+[[object]]
+name = "floor"
+mesh = "plane"
+translate = [0.0, -1.0, 0.0]
+scale = 3.0
+material = { kind = "lambert", color = [0.6, 0.6, 0.6] }
+"#;
+
+/// The test's own sRGB encoding of a value already in [0, 1].
+fn srgb8(x: f64) -> u8 {
+    let s = if x <= 0.003_130_8 {
+        x * 12.92
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5).floor() as u8
+}
+
+fn read_exr(path: &Path) -> image::Rgb32FImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb32f()
+}
+
+#[test]
+fn an_hdr_environment_reaches_the_exr_unclamped_and_the_png_through_the_tone_map() {
+    let dir = tempfile::tempdir().unwrap();
+    write_sky(&dir.path().join("sky.exr"));
+    let scene_path = dir.path().join("hdr.toml");
+    std::fs::write(&scene_path, SCENE).unwrap();
+    let path = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
+    let render = |out: &str, flags: &[&str]| {
+        let scene = scene_path.to_str().unwrap();
+        let mut args = vec!["render", scene, "--out", out];
+        args.extend_from_slice(flags);
+        let o = cubeflect(&args, dir.path());
+        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+    };
+    render(&path("a.exr"), &[]);
+    render(&path("clamp.png"), &[]);
+    render(&path("aces.png"), &["--tonemap", "aces", "--exposure", "-1"]);
+
+    // The EXR holds the renderer's own linear picture, value for value.
+    let linear = common::render(&load(&scene_path, &RenderOverrides::default()));
+    let exr = read_exr(&dir.path().join("a.exr"));
+    assert_eq!(exr.dimensions(), (linear.width, linear.height));
+    let from_file: Vec<[f32; 3]> = exr.pixels().map(|p| p.0).collect();
+    assert!(
+        from_file == linear.rgb,
+        "the EXR differs from the linear picture rendered"
+    );
+    // Above 1 where the camera sees the sky, in the mirror too (the ball is
+    // in the middle of the picture).
+    let top = linear.pixel(linear.width / 2, 0);
+    assert!(top[0] > 2.0, "the sky at the top reaches the EXR at {top:?}");
+    let bright = linear.rgb.iter().filter(|p| p[0] > 1.0).count();
+    assert!(bright > linear.rgb.len() / 10, "{bright} pixels above 1");
+    // The mirror shows it unclamped too: every ball pixel (the test's own
+    // rays) whose reflection looks well up at the sky.
+    let scene = load(&scene_path, &RenderOverrides::default());
+    let pinhole = common::Pinhole::new(&scene);
+    let mut up = 0;
+    for y in 0..linear.height {
+        for x in 0..linear.width {
+            let d = pinhole.ray(x, y);
+            let Some(t) = common::hit_sphere(pinhole.eye(), d, glam::DVec3::ZERO, 1.0) else {
+                continue;
+            };
+            let r = common::reflect(d, (pinhole.eye() + d * t).normalize());
+            if r.y > 0.7 {
+                let c = linear.pixel(x, y)[0];
+                assert!(c > 1.5, "ball pixel ({x}, {y}) reflecting {r} is {c}");
+                up += 1;
+            }
+        }
+    }
+    assert!(up > 20, "{up} ball pixels look up");
+
+    // PNG, by default: clamped, then sRGB, every pixel.
+    let clamp = image::open(dir.path().join("clamp.png")).unwrap().to_rgb8();
+    let aces = image::open(dir.path().join("aces.png")).unwrap().to_rgb8();
+    for (i, p) in linear.rgb.iter().enumerate() {
+        let (x, y) = (i as u32 % linear.width, i as u32 / linear.width);
+        let want: [u8; 3] = p.map(|c| srgb8((c as f64).clamp(0.0, 1.0)));
+        assert_eq!(clamp.get_pixel(x, y).0, want, "clamp at ({x}, {y}) of {p:?}");
+        // ACES (Narkowicz's fit) of the picture one stop down.
+        let want: [u8; 3] = p.map(|c| {
+            let v = c as f64 * 0.5;
+            srgb8(((v * (2.51 * v + 0.03)) / (v * (2.43 * v + 0.59) + 0.14)).clamp(0.0, 1.0))
+        });
+        let got = aces.get_pixel(x, y).0;
+        assert!(
+            got.iter().zip(want).all(|(g, w)| g.abs_diff(w) <= 1),
+            "aces at ({x}, {y}) of {p:?}: {got:?}, want {want:?}"
+        );
+    }
+    let (top_clamped, top_mapped) = (clamp.get_pixel(32, 0).0[0], aces.get_pixel(32, 0).0[0]);
+    assert_eq!(top_clamped, 255, "clamp saturates the bright sky");
+    assert!(top_mapped < 250, "the tone map keeps it below white: {top_mapped}");
+}
+
+#[test]
+fn compare_scores_exr_on_linear_values() {
+    let dir = tempfile::tempdir().unwrap();
+    write_sky(&dir.path().join("sky.exr"));
+    let scene_path = dir.path().join("hdr.toml");
+    std::fs::write(&scene_path, SCENE).unwrap();
+    let path = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
+    let scene = scene_path.to_str().unwrap();
+    for (out, flags) in [
+        ("a.exr", vec![]),
+        ("b.exr", vec!["--lookup", "box"]),
+        ("a.png", vec![]),
+        ("b.png", vec!["--lookup", "box"]),
+    ] {
+        let o = cubeflect(
+            &[&["render", scene, "--out", &path(out)][..], &flags].concat(),
+            dir.path(),
+        );
+        assert!(o.status.success(), "{out}: {}", stderr(&o));
+    }
+    let compare = |a: &str, b: &str, extra: &[&str]| -> serde_json::Value {
+        let pa = path(a);
+        let pb = path(b);
+        let o = cubeflect(&[&["compare", &pa, &pb, "--json"][..], extra].concat(), dir.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let same = compare("a.exr", "a.exr", &[]);
+    assert_eq!(
+        (same["rmse"].as_f64(), same["space"].as_str()),
+        (Some(0.0), Some("linear"))
+    );
+    assert!(same["psnr"].is_null(), "{same}");
+    assert!(same["flip_space"].as_str().unwrap().contains("no HDR-FLIP"), "{same}");
+    // The RMSE of the linear values, computed here from the files.
+    let (a, b) = (read_exr(&dir.path().join("a.exr")), read_exr(&dir.path().join("b.exr")));
+    let sq: f64 = a
+        .pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| (p.0[c] as f64 - q.0[c] as f64).powi(2)))
+        .sum();
+    let want = (sq / (3 * a.width() * a.height()) as f64).sqrt();
+    let got = compare("a.exr", "b.exr", &[]);
+    assert_eq!(got["space"], "linear");
+    let rmse = got["rmse"].as_f64().unwrap();
+    assert!(
+        want > 1e-3 && (rmse - want).abs() < 1e-9 * want.max(1.0),
+        "rmse {rmse}, want {want}"
+    );
+    // Two PNGs are scored on their codes, as before; --linear decodes them.
+    let png = compare("a.png", "b.png", &[]);
+    assert_eq!(png["space"], "srgb8");
+    let decoded = compare("a.png", "b.png", &["--linear"]);
+    assert_eq!(decoded["space"], "linear");
+    assert_ne!(png["rmse"], decoded["rmse"]);
+    // The PNG clamps what the EXR keeps: its linear error is smaller.
+    assert!(decoded["rmse"].as_f64().unwrap() < rmse, "{decoded} vs {got}");
+}
+
+#[test]
+fn dump_probes_writes_each_face_in_vulkans_order_with_its_distance() {
+    // A mirror ball at the origin in an HDR cube environment whose face i
+    // has radiance 10 (i + 1), and an unlit cube whose near side is the
+    // plane x = 2.5: the probe's +X face sees the cube, the others the
+    // environment face of their own direction.
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["px", "nx", "py", "ny", "pz", "nz"];
+    for (i, n) in names.iter().enumerate() {
+        let img = image::Rgb32FImage::from_pixel(16, 16, image::Rgb([10.0 * (i + 1) as f32; 3]));
+        image::DynamicImage::ImageRgb32F(img)
+            .save(dir.path().join(format!("{n}.exr")))
+            .unwrap();
+    }
+    let faces: Vec<String> = names.iter().map(|n| format!("\"{n}.exr\"")).collect();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\nwidth = 32\nheight = 24\n\
+             cube_size = 32\nlookup = \"distance\"\n[environment]\nfaces = [{}]\n\
+             [[object]]\nname = \"the ball\"\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n\
+             [[object]]\nname = \"box\"\nmesh = \"cube\"\ntranslate = [3.5, 0.0, 0.0]\n\
+             material = {{ kind = \"unlit\", color = [0.8, 0.4, 0.2] }}\n",
+            faces.join(", ")
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("dump");
+    let o = cubeflect(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.path().join("s.png").to_str().unwrap(),
+            "--dump-probes",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 12, "six faces and six distances: {files:?}");
+    // The centre texel of each face (side 32: texels 15 and 16 straddle it).
+    let centre = |name: &str| read_exr(&out.join(name)).get_pixel(16, 16).0;
+    for (i, n) in names.iter().enumerate() {
+        let colour = centre(&format!("probe00_the_ball_round1_{i}_{n}.exr"));
+        let distance = centre(&format!("probe00_the_ball_round1_{i}_{n}_distance.exr"))[0];
+        if i == 0 {
+            assert_eq!(
+                colour,
+                [0.8f32, 0.4, 0.2].map(|c| half::f16::from_f32(c).to_f32()),
+                "+X sees the box"
+            );
+            assert!(
+                (distance - 2.5).abs() < 0.01,
+                "+X: the box's near side at 2.5, got {distance}"
+            );
+        } else {
+            assert_eq!(
+                colour,
+                [10.0 * (i + 1) as f32; 3],
+                "face {i} ({n}) sees its own direction, unclamped"
+            );
+            assert_eq!(distance, f32::INFINITY, "face {i}: nothing but the environment");
+        }
+    }
+    // A file where the folder should be is refused before any work.
+    let o = cubeflect(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.path().join("t.png").to_str().unwrap(),
+            "--dump-probes",
+            scene.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is a file, expected a folder"), "{}", stderr(&o));
+    assert!(!dir.path().join("t.png").exists());
+}
+
+#[test]
+fn bench_linear_scores_the_linear_pictures_where_the_default_scores_their_codes() {
+    let dir = tempfile::tempdir().unwrap();
+    write_sky(&dir.path().join("sky.exr"));
+    let scene = dir.path().join("hdr.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let bench = |extra: &[&str]| -> serde_json::Value {
+        let json = dir.path().join("b.json");
+        let args = [
+            "bench",
+            scene.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--spp",
+            "2",
+            "--ssaa",
+            "1",
+            "--frames",
+            "1",
+            "--cube-sizes",
+            "32",
+            "--lookups",
+            "infinite",
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        let o = cubeflect(&[&args[..], extra].concat(), dir.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap()
+    };
+    let (codes, linear) = (bench(&[]), bench(&["--linear"]));
+    let error = |j: &serde_json::Value| j["rows"][0]["error"].clone();
+    assert_eq!(error(&codes)["space"], "srgb8", "{codes}");
+    assert_eq!(error(&linear)["space"], "linear", "{linear}");
+    // The sky above 1 is clamped away in the codes and kept in linear: the
+    // two scores differ.
+    let rmse = |j: &serde_json::Value| error(j)["rmse"].as_f64().unwrap();
+    assert!((rmse(&codes) - rmse(&linear)).abs() > 1e-4, "{codes} vs {linear}");
+}
+
+/// The solid angle of the part of a cube face from its centre to (s, t)
+/// (signed): texel (s0..s1, t0..t1) covers A(s1,t1) - A(s0,t1) - A(s1,t0) + A(s0,t0).
+fn cube_area(s: f64, t: f64) -> f64 {
+    (s * t).atan2((s * s + t * t + 1.0).sqrt())
+}
+
+/// The power a probe's faces hold: every texel's radiance (red) times the
+/// solid angle it covers.
+fn probe_power(faces: &[Vec<f32>]) -> f64 {
+    let mut sum = 0.0;
+    for face in faces {
+        let side = ((face.len() / 4) as f64).sqrt() as u32;
+        for y in 0..side {
+            for x in 0..side {
+                let c = |i: u32| i as f64 / side as f64 * 2.0 - 1.0;
+                let (s0, s1, t0, t1) = (c(x), c(x + 1), c(y), c(y + 1));
+                let omega = cube_area(s1, t1) - cube_area(s0, t1) - cube_area(s1, t0) + cube_area(s0, t0);
+                sum += face[((y * side + x) * 4) as usize] as f64 * omega;
+            }
+        }
+    }
+    sum
+}
+
+/// The probe of a mirror ball at the origin under `environment` (a TOML
+/// `[environment]` body; its files in `dir`), read back, validation checked.
+fn probe_of(dir: &Path, environment: &str) -> Vec<Vec<f32>> {
+    let scene = dir.join("s.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\nwidth = 32\nheight = 24\n\
+             cube_size = 64\n[environment]\n{environment}\n\
+             [[object]]\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n"
+        ),
+    )
+    .unwrap();
+    let scene = load(&scene, &RenderOverrides::default());
+    let (device, renderer, _) = common::render_with_renderer(&scene);
+    let faces = renderer.read_probe(0).unwrap();
+    drop(renderer);
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    faces
+}
+
+#[test]
+fn a_probe_holds_a_small_very_bright_suns_whole_power() {
+    // A sun of 2x2 texels at 20000 over a sky of 0.5, much smaller than a
+    // probe texel (64 a face: 0.03 rad at a face's centre, against 0.006
+    // for a texel of the 1024x512 map). Sampled at each probe texel's
+    // centre it was hit or missed whole: the probe held 0% to 219% of its
+    // power at these places. Read at the mip of each texel's footprint, it
+    // keeps it within 15%.
+    use std::f64::consts::PI;
+    let (w, h, sun) = (1024u32, 512u32, 20000.0f32);
+    let sun16 = half::f16::from_f32(sun).to_f64();
+    let dir = tempfile::tempdir().unwrap();
+    let check = |what: String, faces: &[Vec<f32>], sky_power: f64, sun_power: f64| {
+        let got = (probe_power(faces) - sky_power) / sun_power;
+        assert!(
+            (got - 1.0).abs() <= 0.15,
+            "{what}: the probe holds {got:.3} of the sun's power"
+        );
+    };
+    for (sx, sy) in [
+        (400u32, 160u32),
+        (401, 161),
+        (700, 220),
+        (130, 90),
+        (512, 255),
+        (0, 300),
+        (1022, 40),
+    ] {
+        let img = image::Rgb32FImage::from_fn(w, h, |x, y| {
+            let on = (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
+            image::Rgb([if on { sun } else { 0.5 }; 3])
+        });
+        image::DynamicImage::ImageRgb32F(img)
+            .save(dir.path().join("sun.exr"))
+            .unwrap();
+        let faces = probe_of(dir.path(), "equirect = \"sun.exr\"");
+        // The sun's solid angle from its rows' polar angles; the sky's power
+        // is 0.5 over the rest of the sphere.
+        let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
+        let omega = 2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos());
+        check(
+            format!("lat-long, sun at ({sx}, {sy})"),
+            &faces,
+            0.5 * (4.0 * PI - omega),
+            sun16 * omega,
+        );
+    }
+    // Six faces of 256, the sun on +X near its centre and near a corner.
+    let names = ["px", "nx", "py", "ny", "pz", "nz"];
+    for (sx, sy) in [(127u32, 130u32), (240, 9)] {
+        for (i, n) in names.iter().enumerate() {
+            let img = image::Rgb32FImage::from_fn(256, 256, |x, y| {
+                let on = i == 0 && (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
+                image::Rgb([if on { sun } else { 0.5 }; 3])
+            });
+            image::DynamicImage::ImageRgb32F(img)
+                .save(dir.path().join(format!("{n}.exr")))
+                .unwrap();
+        }
+        let list: Vec<String> = names.iter().map(|n| format!("\"{n}.exr\"")).collect();
+        let faces = probe_of(dir.path(), &format!("faces = [{}]", list.join(", ")));
+        let c = |i: u32| i as f64 / 256.0 * 2.0 - 1.0;
+        let omega = cube_area(c(sx + 2), c(sy + 2)) - cube_area(c(sx), c(sy + 2)) - cube_area(c(sx + 2), c(sy))
+            + cube_area(c(sx), c(sy));
+        check(
+            format!("faces, sun at ({sx}, {sy}) of +X"),
+            &faces,
+            0.5 * (4.0 * PI - omega),
+            sun16 * omega,
+        );
+    }
+}
+
+#[test]
+fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
+    // The GGX prefilter gathers each level from the one before with 32
+    // samples a texel; its kernel depends only on the angle between the
+    // texel's direction and the sample's, so in the limit it moves power
+    // and neither makes nor loses it. Measured on lavapipe: every level
+    // within 17% of the sun's power in the map (the probe itself within 15%,
+    // above).
+    use std::f64::consts::PI;
+    let (w, h, sun) = (1024u32, 512u32, 20000.0f32);
+    let sun16 = half::f16::from_f32(sun).to_f64();
+    let dir = tempfile::tempdir().unwrap();
+    for (sx, sy) in [(400u32, 160u32), (401, 161), (700, 220), (130, 90), (512, 255)] {
+        let img = image::Rgb32FImage::from_fn(w, h, |x, y| {
+            let on = (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
+            image::Rgb([if on { sun } else { 0.5 }; 3])
+        });
+        image::DynamicImage::ImageRgb32F(img)
+            .save(dir.path().join("sun.exr"))
+            .unwrap();
+        let scene = dir.path().join("s.toml");
+        std::fs::write(
+            &scene,
+            "[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\nwidth = 32\nheight = 24\n\
+             cube_size = 128\n[environment]\nequirect = \"sun.exr\"\n\
+             [[object]]\nmesh = \"sphere\"\nmaterial = { kind = \"mirror\", roughness = 0.5 }\n",
+        )
+        .unwrap();
+        let scene = load(&scene, &RenderOverrides::default());
+        let (device, renderer, _) = common::render_with_renderer(&scene);
+        let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
+        let omega = 2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos());
+        let sky = 0.5 * (4.0 * PI - omega);
+        let mut levels = 0;
+        while let Some(faces) = renderer.read_prefiltered(0, levels).unwrap() {
+            let held = (probe_power(&faces) - sky) / (sun16 * omega);
+            assert!(
+                (held - 1.0).abs() <= 0.2,
+                "sun at ({sx}, {sy}): level {levels} holds {held:.3} of its power"
+            );
+            levels += 1;
+        }
+        assert_eq!(levels, 5, "a 128 probe has five roughness bands");
+        drop(renderer);
+        device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    }
+}
