@@ -178,6 +178,36 @@ const CORPUS: &[(&str, &str, &str)] = &[
     ),
     ("unreadable_png.toml", ":6:42", "texture is a directory: "),
     ("unreadable_png.toml", ":6:42", "tests/bad/assets"),
+    (
+        "gltf_truncated.toml",
+        ":5:8",
+        "assets/truncated.glb: cannot read glTF: failed to fill whole buffer",
+    ),
+    (
+        "gltf_bad_index.toml",
+        ":5:8",
+        "assets/bad_index.gltf: node tri (mesh 0, primitive 0): index 99 is out of range (3 vertices)",
+    ),
+    (
+        "gltf_lines.toml",
+        ":5:8",
+        "assets/lines.gltf: node tri (mesh 0, primitive 0): its mode is Lines, not triangles",
+    ),
+    (
+        "gltf_no_buffer.toml",
+        ":5:8",
+        "assets/no_buffer.gltf: buffer 0's file \"gone.bin\" not found",
+    ),
+    (
+        "gltf_no_texture.toml",
+        ":5:8",
+        "assets/no_texture.gltf: image 0's file \"gone.png\" not found",
+    ),
+    (
+        "obj_no_mtl.toml",
+        ":5:8",
+        "assets/no_mtl.obj: cannot read its material library (mtllib)",
+    ),
     ("missing_obj.toml", ":5:8", "mesh file not found: "),
     ("missing_obj.toml", ":5:8", "assets/missing.obj"),
     (

@@ -155,6 +155,56 @@ proptest! {
     }
 
     #[test]
+    fn any_gltf_bytes_at_any_place_load_or_are_refused(
+        cut in 0usize..6000,
+        flips in proptest::collection::vec((0usize..6000, any::<u8>()), 0..6),
+        bin_flips in proptest::collection::vec((0usize..1000, any::<u8>()), 0..6),
+    ) {
+        // The shipped glTF room, its JSON and its buffer changed and cut.
+        let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets");
+        let mut json = std::fs::read(assets.join("gltf_room.gltf")).unwrap();
+        let mut bin = std::fs::read(assets.join("gltf_room.bin")).unwrap();
+        for (at, b) in flips {
+            if at < json.len() {
+                json[at] = b;
+            }
+        }
+        for (at, b) in bin_flips {
+            if at < bin.len() {
+                bin[at] = b;
+            }
+        }
+        json.truncate(cut.min(json.len()));
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("gltf_room.gltf"), &json).unwrap();
+        std::fs::write(dir.path().join("gltf_room.bin"), &bin).unwrap();
+        std::fs::copy(assets.join("checker.png"), dir.path().join("checker.png")).unwrap();
+        let _ = cubeflect::scene::import::gltf_scene(&dir.path().join("gltf_room.gltf"));
+    }
+
+    #[test]
+    fn any_hdr_environment_bytes_load_or_are_refused(
+        cut in 0usize..3000,
+        flips in proptest::collection::vec((0usize..3000, any::<u8>()), 0..8),
+        exr in any::<bool>(),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let name = if exr { "e.exr" } else { "e.hdr" };
+        let img = image::Rgb32FImage::from_fn(16, 8, |x, y| image::Rgb([x as f32 * 10.0, y as f32, 0.5]));
+        image::DynamicImage::ImageRgb32F(img).save(dir.path().join(name)).unwrap();
+        let mut bytes = std::fs::read(dir.path().join(name)).unwrap();
+        for (at, b) in flips {
+            if at < bytes.len() {
+                bytes[at] = b;
+            }
+        }
+        bytes.truncate(cut.min(bytes.len()));
+        std::fs::write(dir.path().join(name), &bytes).unwrap();
+        let text = format!("[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\nequirect = \"{name}\"\n");
+        let _ = Scene::parse(&dir.path().join("s.toml"), &text, &RenderOverrides::default());
+    }
+
+    #[test]
     fn any_texture_bytes_load_or_are_refused(cut in 0usize..2000, flips in proptest::collection::vec((0usize..2000, any::<u8>()), 0..8)) {
         // The shipped checker PNG, truncated and with bytes changed.
         let mut png = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png")).unwrap();

@@ -95,6 +95,16 @@ fn corner_scene() {
 }
 
 #[test]
+fn gltf_scene() {
+    golden("gltf");
+}
+
+#[test]
+fn bunny_scene() {
+    golden("bunny");
+}
+
+#[test]
 fn every_shipped_scene_has_a_golden_test() {
     let mut names: Vec<String> = std::fs::read_dir(repo().join("scenes"))
         .unwrap()

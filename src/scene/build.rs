@@ -25,6 +25,9 @@ pub(super) struct Builder<'a> {
     /// Per mesh, `Mesh::self_sight`: the built-in shapes' known answers as
     /// they load, an OBJ's worked out once when a mirror first uses it.
     pub(super) self_sights: HashMap<usize, SelfSight>,
+    /// Per mesh file split into its materials' parts: each part's mesh
+    /// index and file material (loaded once however many objects use it).
+    pub(super) part_index: HashMap<PathBuf, Vec<(usize, String, Option<import::FileMaterial>)>>,
 }
 
 impl Scene {
@@ -57,6 +60,7 @@ impl Scene {
             textures: Vec::new(),
             texture_index: HashMap::new(),
             self_sights: HashMap::new(),
+            part_index: HashMap::new(),
         }
         .build(file, overrides)
     }
@@ -64,32 +68,47 @@ impl Scene {
 
 impl Builder<'_> {
     pub(super) fn build(mut self, file: SceneFile, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
-        let camera = self.camera(&file.camera)?;
+        let imported = file.scene.as_ref().map(|s| self.gltf_scene(s)).transpose()?;
+        let camera = match (&file.camera, &imported) {
+            (Some(c), _) => self.camera(c)?,
+            (None, Some((_, Some(c)))) => *c,
+            (None, Some((_, None))) => {
+                return Err(self
+                    .loc
+                    .whole("the [scene] glTF file has no perspective camera: give the scene a [camera]".to_string()))
+            }
+            (None, None) => return Err(self.loc.at(0..0, "missing field `camera`")),
+        };
         let render = self.render(&file.render, overrides)?;
         let environment = match &file.environment {
             None => Environment::Color(DVec3::ZERO),
             Some(env) => self.environment(env)?,
         };
-        let lights = file
+        let mut lights = file
             .lights
             .iter()
             .map(|l| self.light(l))
             .collect::<Result<Vec<_>, _>>()?;
         let mut objects = Vec::with_capacity(file.objects.len());
+        if let Some((scene, _)) = imported {
+            lights.extend(scene.lights);
+            objects.extend(scene.objects);
+        }
         let mut names: HashMap<String, std::ops::Range<usize>> = HashMap::new();
         for (i, o) in file.objects.iter().enumerate() {
-            let object = self.object(i, o)?;
+            let parts = self.object(i, o)?;
             if let Some(name) = &o.get_ref().name {
-                if names.contains_key(&object.name) {
-                    let (line, _) = self.loc.line_col(names[&object.name].start);
+                let given = name.get_ref();
+                if names.contains_key(given) {
+                    let (line, _) = self.loc.line_col(names[given].start);
                     return Err(self.loc.at(
                         name.span(),
-                        format!("object name \"{}\" is already used at line {line}", object.name),
+                        format!("object name \"{given}\" is already used at line {line}"),
                     ));
                 }
-                names.insert(object.name.clone(), name.span());
+                names.insert(given.clone(), name.span());
             }
-            objects.push(object);
+            objects.extend(parts);
         }
         Ok(Scene {
             path: self.loc.path.to_path_buf(),
@@ -103,6 +122,100 @@ impl Builder<'_> {
             textures: self.textures,
             time: 0.0,
         })
+    }
+
+    /// `[scene] gltf`: every primitive of the file's scene as an object in
+    /// place (named by its node), its lights, and its first perspective
+    /// camera (which a `[camera]` overrides).
+    fn gltf_scene(&mut self, s: &S<file::SceneSection>) -> Result<(ImportedScene, Option<Camera>), SceneError> {
+        let g = &s.get_ref().gltf;
+        let full = self.resolve(g.get_ref());
+        if !full.is_file() {
+            return Err(self
+                .loc
+                .at(g.span(), format!("glTF file not found: {}", full.display())));
+        }
+        let at = |e: String| self.loc.at(g.span(), format!("{}: {e}", full.display()));
+        let file_scene = import::gltf_scene(&full).map_err(at)?;
+        for line in &file_scene.ignored {
+            log::warn!("{}: {line}", full.display());
+        }
+        let mut objects = Vec::with_capacity(file_scene.parts.len());
+        for part in file_scene.parts {
+            if let Some(fm) = part.material.as_ref().filter(|fm| !fm.ignored.is_empty()) {
+                log::warn!(
+                    "{}: material \"{}\": not mapped, ignored: {}",
+                    full.display(),
+                    fm.name,
+                    fm.ignored.join("; ")
+                );
+            }
+            // Every glTF primitive has a material, the spec's default at least.
+            let Some(fm) = &part.material else {
+                return Err(self.loc.at(
+                    g.span(),
+                    format!("{}: part {} has no material", full.display(), part.name),
+                ));
+            };
+            let material = self.file_material(fm, &full, g.span())?;
+            let mut mesh = part.mesh;
+            mesh.lods = mesh.simplified_levels();
+            self.meshes.push(mesh);
+            let object = self.placed_object(part.name, self.meshes.len() - 1, material);
+            objects.push(object);
+        }
+        let lights = file_scene
+            .lights
+            .iter()
+            .map(|l| match *l {
+                import::FileLight::Directional { direction, radiance } => Light::Directional { direction, radiance },
+                import::FileLight::Point { position, intensity } => Light::Point { position, intensity },
+            })
+            .collect();
+        let camera = file_scene.cameras.first().and_then(|c| {
+            let target = c.eye + c.forward;
+            (c.forward.cross(c.up).length() > 1e-6 && c.fov_y > 0.0 && c.fov_y < 180.0).then_some(Camera {
+                eye: c.eye,
+                target,
+                up: c.up,
+                fov_y: c.fov_y,
+                base_eye: c.eye,
+                orbit: None,
+            })
+        });
+        Ok((ImportedScene { objects, lights }, camera))
+    }
+
+    /// An object with the identity transform, no motion and default probe
+    /// keys: a part of an imported scene, its node transform in its mesh.
+    fn placed_object(&mut self, name: String, mesh: usize, material: Material) -> Object {
+        let mesh_bounds = self.meshes[mesh].bounds;
+        let self_sight = (material.kind == MaterialKind::Mirror).then(|| {
+            let meshes = &self.meshes;
+            self.self_sights
+                .entry(mesh)
+                .or_insert_with(|| meshes[mesh].self_sight())
+                .clone()
+        });
+        let self_trace = self_sight.as_ref().is_some_and(SelfSight::may_see_itself);
+        let mut object = Object {
+            name,
+            mesh,
+            object_to_world: DMat4::IDENTITY,
+            material,
+            bounds: mesh_bounds,
+            translate: DVec3::ZERO,
+            rotate_scale: DMat4::IDENTITY,
+            animation: Animation::default(),
+            mesh_bounds,
+            probe_box: None,
+            probe_update: ProbeUpdate::default(),
+            probe_kind: ProbeKind::Auto,
+            self_sight,
+            self_trace,
+        };
+        object.set_time(0.0);
+        object
     }
 
     fn vec3(&self, v: &S<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
@@ -672,7 +785,9 @@ impl Builder<'_> {
         }
     }
 
-    fn object(&mut self, index: usize, o: &S<file::ObjectFile>) -> Result<Object, SceneError> {
+    /// The objects an `[[object]]` makes: one, or one per part of a mesh
+    /// file that brings its own materials (named "NAME/PART").
+    fn object(&mut self, index: usize, o: &S<file::ObjectFile>) -> Result<Vec<Object>, SceneError> {
         let f = o.get_ref();
         let name = match &f.name {
             Some(n) if n.get_ref().trim().is_empty() => {
@@ -707,23 +822,57 @@ impl Builder<'_> {
                 v
             }
         };
-        let material = self.material(&f.material)?;
+        let own = f.material.as_ref().map(|m| self.material(m)).transpose()?;
         let animation = f
             .animate
             .as_ref()
             .map_or(Ok(Animation::default()), |a| self.animation(a))?;
-        let mesh = self.mesh(&f.mesh)?;
         let rotate_scale = object_to_world(DVec3::ZERO, rotate, scale);
+        let parts = self.parts(&f.mesh, own.is_some())?;
+        if let Some(p) = &f.probe {
+            let mirror = |m: &Option<Material>| own.or(*m).is_some_and(|m| m.kind == MaterialKind::Mirror);
+            if !parts.iter().any(|(_, _, m)| mirror(m)) {
+                return Err(self.loc.at(p.span(), "[object.probe] is for mirrors"));
+            }
+        }
+        let single = parts.len() == 1;
+        let mut objects = Vec::with_capacity(parts.len());
+        for (mesh, part, file_material) in parts {
+            let Some(material) = own.or(file_material) else {
+                let message = if part.is_empty() {
+                    format!("missing field `material`: mesh \"{}\" brings none", f.mesh.get_ref())
+                } else {
+                    format!(
+                        "{}: part \"{part}\" has no material in the file: give the object a [object.material]",
+                        f.mesh.get_ref()
+                    )
+                };
+                return Err(self.loc.at(o.span(), message));
+            };
+            let name = if single { name.clone() } else { format!("{name}/{part}") };
+            objects.push(self.object_part(f, name, mesh, material, (translate, rotate_scale), animation)?);
+        }
+        Ok(objects)
+    }
+
+    /// One object of `f`'s: its mesh, material, transform and probe keys.
+    fn object_part(
+        &mut self,
+        f: &file::ObjectFile,
+        name: String,
+        mesh: usize,
+        material: Material,
+        (translate, rotate_scale): (DVec3, DMat4),
+        animation: Animation,
+    ) -> Result<Object, SceneError> {
         let mesh_bounds = self.meshes[mesh].bounds;
         let mut probe_update = ProbeUpdate::default();
         let mut probe_kind = ProbeKind::Auto;
         let mut self_mode = None;
         let probe_box = match &f.probe {
             None => None,
-            Some(p) => {
-                if material.kind != MaterialKind::Mirror {
-                    return Err(self.loc.at(p.span(), "[object.probe] is for mirrors"));
-                }
+            // The probe keys are a mirror's: parts of other materials skip them.
+            Some(p) if material.kind == MaterialKind::Mirror => {
                 let pf = p.get_ref();
                 probe_update = self.probe_update(pf)?;
                 probe_kind = self.probe_kind(pf, &self.meshes[mesh])?;
@@ -742,6 +891,7 @@ impl Builder<'_> {
                     _ => return Err(self.loc.at(p.span(), "[object.probe] needs both box_min and box_max")),
                 }
             }
+            Some(_) => None,
         };
         let self_sight = (material.kind == MaterialKind::Mirror).then(|| {
             let meshes = &self.meshes;
@@ -908,6 +1058,89 @@ impl Builder<'_> {
         self.dir.join(relative)
     }
 
+    /// The meshes `m` names, each with a part name and the material its file
+    /// gives it. A built-in shape, or an OBJ the scene's own material covers
+    /// (`merged`), is one mesh as it always was; an OBJ without one is split
+    /// by its `.mtl`; a glTF file is its primitives, with their node
+    /// transforms applied.
+    fn parts(&mut self, m: &S<String>, merged: bool) -> Result<Vec<(usize, String, Option<Material>)>, SceneError> {
+        let lower = m.get_ref().to_ascii_lowercase();
+        let gltf = lower.ends_with(".gltf") || lower.ends_with(".glb");
+        if !gltf && (merged || !lower.ends_with(".obj")) {
+            return Ok(vec![(self.mesh(m)?, String::new(), None)]);
+        }
+        let full = self.resolve(m.get_ref());
+        if full.is_dir() {
+            return Err(self
+                .loc
+                .at(m.span(), format!("mesh file is a directory: {}", full.display())));
+        }
+        if !full.is_file() {
+            return Err(self
+                .loc
+                .at(m.span(), format!("mesh file not found: {}", full.display())));
+        }
+        if !self.part_index.contains_key(&full) {
+            let parts = if gltf {
+                import::gltf_parts(&full)
+            } else {
+                import::obj_parts(&full)
+            }
+            .map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?;
+            let mut list = Vec::with_capacity(parts.len());
+            for mut part in parts {
+                if let Some(fm) = part.material.as_ref().filter(|fm| !fm.ignored.is_empty()) {
+                    log::warn!(
+                        "{}: material \"{}\": not mapped, ignored: {}",
+                        full.display(),
+                        fm.name,
+                        fm.ignored.join("; ")
+                    );
+                }
+                part.mesh.lods = part.mesh.simplified_levels();
+                self.meshes.push(part.mesh);
+                list.push((self.meshes.len() - 1, part.name, part.material));
+            }
+            self.part_index.insert(full.clone(), list);
+        }
+        let list = self.part_index[&full].clone();
+        let mut out = Vec::with_capacity(list.len());
+        for (mesh, name, fm) in list {
+            let material = match fm {
+                None => None,
+                Some(fm) => Some(self.file_material(&fm, &full, m.span())?),
+            };
+            out.push((mesh, name, material));
+        }
+        Ok(out)
+    }
+
+    /// A file's material, its texture loaded (errors name the mesh file).
+    fn file_material(
+        &mut self,
+        fm: &import::FileMaterial,
+        file: &Path,
+        span: std::ops::Range<usize>,
+    ) -> Result<Material, SceneError> {
+        let what = format!("texture of material \"{}\" in {}", fm.name, file.display());
+        let texture = match &fm.texture {
+            None => None,
+            Some(import::FileTexture::Path(p)) => Some(self.texture_at(p.clone(), span, &what)?),
+            Some(import::FileTexture::Decoded(t)) => {
+                self.textures.push(t.clone());
+                Some(self.textures.len() - 1)
+            }
+        };
+        Ok(Material {
+            kind: fm.kind,
+            color: fm.color,
+            texture,
+            tint: fm.tint,
+            roughness: fm.roughness,
+            fresnel: fm.fresnel,
+        })
+    }
+
     fn mesh(&mut self, m: &S<String>) -> Result<usize, SceneError> {
         let key = m.get_ref().clone();
         if let Some(&i) = self.mesh_index.get(&key) {
@@ -955,7 +1188,17 @@ impl Builder<'_> {
 
     /// Decodes the image `p` names (any format `image` reads, by content).
     fn decode_image(&self, p: &S<String>, what: &str) -> Result<(PathBuf, image::DynamicImage), SceneError> {
-        let full = self.resolve(p.get_ref());
+        self.decode_image_at(self.resolve(p.get_ref()), p.span(), what)
+    }
+
+    /// Decodes the image at `full` (a path already resolved), naming `span`.
+    fn decode_image_at(
+        &self,
+        full: PathBuf,
+        span: std::ops::Range<usize>,
+        what: &str,
+    ) -> Result<(PathBuf, image::DynamicImage), SceneError> {
+        let p = S::new(span, String::new());
         if full.is_dir() {
             return Err(self
                 .loc
@@ -980,8 +1223,9 @@ impl Builder<'_> {
 
     /// An 8-bit texture. A float file (`.hdr`, `.exr`) is taken as linear and
     /// encoded to sRGB (clamped to [0, 1]: an albedo is a fraction).
-    fn load_image(&self, p: &S<String>, what: &str) -> Result<Texture, SceneError> {
-        let (full, img) = self.decode_image(p, what)?;
+    fn load_image_at(&self, full: PathBuf, span: std::ops::Range<usize>, what: &str) -> Result<Texture, SceneError> {
+        let p = &S::new(span.clone(), String::new());
+        let (full, img) = self.decode_image_at(full, span, what)?;
         let rgba8 = if is_float(&img) {
             let linear = self.linear_texels(p, &full, &img, what)?;
             linear
@@ -1059,15 +1303,25 @@ impl Builder<'_> {
     }
 
     fn texture(&mut self, p: &S<String>) -> Result<usize, SceneError> {
-        let full = self.resolve(p.get_ref());
+        self.texture_at(self.resolve(p.get_ref()), p.span(), "texture")
+    }
+
+    /// The texture at `full` (loaded once), its errors at `span`.
+    fn texture_at(&mut self, full: PathBuf, span: std::ops::Range<usize>, what: &str) -> Result<usize, SceneError> {
         if let Some(&i) = self.texture_index.get(&full) {
             return Ok(i);
         }
-        let tex = self.load_image(p, "texture")?;
+        let tex = self.load_image_at(full.clone(), span, what)?;
         self.textures.push(tex);
         self.texture_index.insert(full, self.textures.len() - 1);
         Ok(self.textures.len() - 1)
     }
+}
+
+/// The objects and lights a `[scene] gltf` brings.
+struct ImportedScene {
+    objects: Vec<Object>,
+    lights: Vec<Light>,
 }
 
 /// True for an image decoded from a float format (Radiance `.hdr`, OpenEXR):

@@ -9,7 +9,10 @@ pub type S<T> = Spanned<T>;
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
-    pub camera: S<CameraFile>,
+    /// `gltf = "file.glb"`: import a whole glTF scene.
+    pub scene: Option<S<SceneSection>>,
+    /// Required, but with a `[scene] gltf` that has a camera.
+    pub camera: Option<S<CameraFile>>,
     #[serde(default)]
     pub render: RenderFile,
     pub environment: Option<S<EnvironmentFile>>,
@@ -17,6 +20,12 @@ pub struct SceneFile {
     pub lights: Vec<S<LightFile>>,
     #[serde(default, rename = "object")]
     pub objects: Vec<S<ObjectFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSection {
+    pub gltf: S<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -118,7 +127,9 @@ pub struct ObjectFile {
     pub translate: Option<S<[f64; 3]>>,
     pub rotate: Option<S<[f64; 3]>>,
     pub scale: Option<S<ScaleFile>>,
-    pub material: S<MaterialFile>,
+    /// Required, but for a mesh file that brings its own materials (OBJ
+    /// with `.mtl`, glTF), which this then overrides.
+    pub material: Option<S<MaterialFile>>,
     pub animate: Option<S<AnimateFile>>,
     pub probe: Option<S<ProbeFile>>,
 }

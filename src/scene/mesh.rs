@@ -236,9 +236,17 @@ impl Mesh {
     pub fn load_obj(path: &Path) -> Result<Mesh, String> {
         let (models, _materials) =
             tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| format!("cannot read OBJ: {e}"))?;
+        let all: Vec<&tobj::Model> = models.iter().collect();
+        Mesh::of_obj_models(path.display().to_string(), &all, "the OBJ file")
+    }
+
+    /// One mesh of OBJ `models` (their vertices and triangles appended),
+    /// named `name`; `what` names them in messages ("the OBJ file",
+    /// "material \"steel\"").
+    pub fn of_obj_models(name: String, models: &[&tobj::Model], what: &str) -> Result<Mesh, String> {
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
-        for model in &models {
+        for model in models {
             let m = &model.mesh;
             let count = m.positions.len() / 3;
             let base = vertices.len() as u32;
@@ -281,7 +289,7 @@ impl Mesh {
             }
         }
         if indices.is_empty() {
-            return Err("the OBJ file holds no triangles".into());
+            return Err(format!("{what} holds no triangles"));
         }
         // A mesh of only degenerate triangles draws nothing and has no
         // surface to reflect or light.
@@ -291,7 +299,7 @@ impl Mesh {
         };
         if !indices.chunks_exact(3).any(|t| area(t) > 0.0) {
             return Err(format!(
-                "all {} triangles of the OBJ file are degenerate (no area)",
+                "all {} triangles of {what} are degenerate (no area)",
                 indices.len() / 3
             ));
         }
@@ -303,12 +311,12 @@ impl Mesh {
                 [0.0, 1.0, 0.0]
             };
         }
-        Ok(Mesh::new(path.display().to_string(), vertices, indices))
+        Ok(Mesh::new(name, vertices, indices))
     }
 }
 
 /// Area-weighted vertex normals from the triangles (cross products are area-weighted as they come).
-fn compute_normals(vertices: &mut [Vertex], indices: &[u32]) {
+pub(super) fn compute_normals(vertices: &mut [Vertex], indices: &[u32]) {
     let mut acc = vec![Vec3::ZERO; vertices.len()];
     for t in indices.chunks_exact(3) {
         let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];

@@ -6,6 +6,7 @@ mod build;
 pub mod env;
 mod error;
 mod file;
+pub mod import;
 pub mod lod;
 mod mesh;
 mod self_sight;

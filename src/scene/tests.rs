@@ -957,3 +957,113 @@ fn exposure_and_tonemap_are_read_overridden_and_refused_when_absurd() {
         .to_string();
     assert!(e.contains("--exposure: exposure must be"), "{e}");
 }
+
+#[test]
+fn an_obj_without_a_scene_material_takes_its_mtl_one_part_per_material() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png"),
+        dir.path().join("checker.png"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("parts.mtl"),
+        "newmtl steel\nillum 3\nKs 0.9 0.8 0.7\n\
+         newmtl glass\nillum 5\n\
+         newmtl paint\nKd 0.2 0.4 0.6\nmap_Kd checker.png\nKs 0.5 0.5 0.5\n\
+         newmtl glow\nKe 1.0 0.5 0.0\n",
+    )
+    .unwrap();
+    let mut obj = String::from("mtllib parts.mtl\n");
+    for (i, m) in ["steel", "glass", "paint", "glow"].iter().enumerate() {
+        let x = i as f64 * 3.0;
+        obj += &format!(
+            "v {x} 0 0\nv {} 0 0\nv {x} 1 0\nusemtl {m}\nf {} {} {}\n",
+            x + 1.0,
+            3 * i + 1,
+            3 * i + 2,
+            3 * i + 3
+        );
+    }
+    std::fs::write(dir.path().join("parts.obj"), obj).unwrap();
+    let scene = dir.path().join("s.toml");
+    let load = |object: &str| {
+        std::fs::write(
+            &scene,
+            format!("{CAMERA}[[object]]\nname = \"thing\"\nmesh = \"parts.obj\"\n{object}"),
+        )
+        .unwrap();
+        Scene::load(&scene, &RenderOverrides::default())
+    };
+    let s = load("").unwrap();
+    let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
+    assert_eq!(names, ["thing/steel", "thing/glass", "thing/paint", "thing/glow"]);
+    let m: Vec<Material> = s.objects.iter().map(|o| o.material).collect();
+    // illum 3: a mirror tinted Ks; illum 5: with Fresnel; Kd and map_Kd:
+    // lambert; Ke: unlit.
+    assert_eq!((m[0].kind, m[0].fresnel), (MaterialKind::Mirror, false));
+    assert!((m[0].tint - DVec3::new(0.9, 0.8, 0.7)).length() < 1e-6);
+    assert_eq!(
+        (m[1].kind, m[1].fresnel, m[1].tint),
+        (MaterialKind::Mirror, true, DVec3::ONE)
+    );
+    assert_eq!(m[2].kind, MaterialKind::Lambert);
+    assert!((m[2].color - DVec3::new(0.2, 0.4, 0.6)).length() < 1e-6);
+    assert!(m[2].texture.is_some() && s.textures.len() == 1, "map_Kd beside the OBJ");
+    assert_eq!(m[3].kind, MaterialKind::Unlit);
+    assert!((m[3].color - DVec3::new(1.0, 0.5, 0.0)).length() < 1e-6);
+    // Each part is its own mesh: the steel one is the first triangle only.
+    assert_eq!(s.meshes[s.objects[0].mesh].indices.len(), 3);
+    assert!(s.objects[1].bounds.min.x >= 3.0 - 1e-9);
+    // The scene's material overrides the file's: one object, one mesh, as
+    // an OBJ always loaded.
+    let s = load("material = { kind = \"unlit\" }\n").unwrap();
+    assert_eq!(s.objects.len(), 1);
+    assert_eq!(s.objects[0].name, "thing");
+    assert_eq!(s.meshes[s.objects[0].mesh].indices.len(), 12);
+    // [object.probe] goes to the mirror parts; no part a mirror: refused.
+    let s = load("[object.probe]\nupdate = \"once\"\n").unwrap();
+    assert_eq!(
+        s.objects
+            .iter()
+            .filter(|o| o.probe_update != ProbeUpdate::default())
+            .count(),
+        2
+    );
+    let e = load("material = { kind = \"lambert\" }\n[object.probe]\nupdate = \"once\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("[object.probe] is for mirrors"), "{e}");
+    // A name used twice is refused for the name given, parts or not.
+    std::fs::write(
+        &scene,
+        format!("{CAMERA}[[object]]\nname = \"a\"\nmesh = \"parts.obj\"\n[[object]]\nname = \"a\"\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n"),
+    )
+    .unwrap();
+    let e = Scene::load(&scene, &RenderOverrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("object name \"a\" is already used"), "{e}");
+}
+
+#[test]
+fn a_gltf_mesh_brings_every_primitive_under_the_objects_transform() {
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/gltf_room.gltf");
+    let text = format!(
+        "{CAMERA}[[object]]\nname = \"room\"\nmesh = \"{}\"\ntranslate = [10.0, 0.0, 0.0]\n",
+        room.display()
+    );
+    let s = parse(&text).unwrap();
+    let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
+    assert_eq!(names, ["room/floor", "room/mirror cube", "room/red box", "room/lamp"]);
+    // The node's transform in the mesh, the object's on top.
+    let b = s.objects[1].bounds;
+    assert!((b.min - DVec3::new(9.2, 0.2, -0.8)).length() < 1e-6, "{b:?}");
+    assert!(s.lights.is_empty(), "a mesh brings no lights; [scene] gltf does");
+    let text = format!("{text}material = {{ kind = \"lambert\" }}\n");
+    let s = parse(&text).unwrap();
+    assert!(
+        s.objects.iter().all(|o| o.material.kind == MaterialKind::Lambert),
+        "the scene's material wins"
+    );
+}

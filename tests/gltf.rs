@@ -1,0 +1,127 @@
+//! glTF 2.0 scenes (issue 22, part 2): `scenes/gltf.toml` imports
+//! `scenes/assets/gltf_room.gltf` whole (camera, KHR_lights_punctual sun,
+//! materials), and must give the picture, and the reference, of the same
+//! scene written in TOML. Validation on.
+
+mod common;
+
+use common::{load, repo};
+use cubeflect::output::LinearImage;
+use cubeflect::scene::{MaterialKind, RenderOverrides, Scene};
+
+/// `scenes/gltf.toml` as cubeflect's own TOML: the numbers are the glTF
+/// file's (scenes/assets/make_gltf.py prints the sun's direction).
+const TWIN: &str = r#"
+[camera]
+eye = [0.0, 2.2, 6.5]
+target = [0.0, 0.8, 0.0]
+
+[render]
+width = 640
+height = 480
+ssaa = 2
+cube_size = 128
+
+[environment]
+color = [0.35, 0.5, 0.75]
+
+[[light]]
+kind = "directional"
+direction = [-0.35777087639996635, -0.8944271909999159, -0.2683281572999747]
+intensity = 1.5
+
+[[object]]
+name = "floor"
+mesh = "plane"
+scale = [4.0, 1.0, 4.0]
+material = { kind = "lambert", texture = "assets/checker.png" }
+
+[[object]]
+name = "mirror cube"
+mesh = "cube"
+translate = [0.0, 1.0, 0.0]
+scale = 0.8
+material = { kind = "mirror", tint = [0.9, 0.9, 0.9], fresnel = true }
+
+[[object]]
+name = "red box"
+mesh = "cube"
+translate = [-2.2, 0.5, -0.5]
+scale = 0.5
+material = { kind = "lambert", color = [0.8, 0.1, 0.1] }
+
+[[object]]
+name = "lamp"
+mesh = "cube"
+translate = [2.0, 0.4, 0.8]
+scale = [0.3, 0.4, 0.3]
+material = { kind = "unlit", color = [1.0, 0.7, 0.3] }
+"#;
+
+fn small() -> RenderOverrides {
+    RenderOverrides {
+        width: Some(160),
+        height: Some(120),
+        ..Default::default()
+    }
+}
+
+fn scenes() -> (Scene, Scene) {
+    let imported = load(&repo().join("scenes/gltf.toml"), &small());
+    let twin = common::scene_text("gltf_twin.toml", TWIN, &small());
+    (imported, twin)
+}
+
+/// The largest channel difference of the two pictures' 8-bit codes.
+fn worst(a: &LinearImage, b: &LinearImage) -> u8 {
+    common::max_difference(a, b)
+}
+
+#[test]
+fn the_gltf_scene_brings_its_camera_lights_and_materials() {
+    let (s, twin) = scenes();
+    assert!((s.camera.eye - twin.camera.eye).length() < 1e-6, "{:?}", s.camera.eye);
+    let (f, g) = (
+        (s.camera.target - s.camera.eye).normalize(),
+        (twin.camera.target - twin.camera.eye).normalize(),
+    );
+    assert!(f.dot(g) > 1.0 - 1e-12, "the camera looks where the file says");
+    assert!((s.camera.fov_y - 45.0).abs() < 1e-5, "yfov is an f32 in the file");
+    assert_eq!(s.lights.len(), 1);
+    let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
+    assert_eq!(names, ["floor", "mirror cube", "red box", "lamp"]);
+    let kinds: Vec<MaterialKind> = s.objects.iter().map(|o| o.material.kind).collect();
+    assert_eq!(
+        kinds,
+        [
+            MaterialKind::Lambert,
+            MaterialKind::Mirror,
+            MaterialKind::Lambert,
+            MaterialKind::Unlit
+        ],
+        "baseColor -> lambert, metallic -> mirror, emissive -> unlit"
+    );
+    let mirror = s.objects[1].material;
+    assert!(mirror.fresnel && mirror.roughness == 0.0);
+    assert!((mirror.tint.x - 0.9).abs() < 1e-6, "F0 = base colour");
+    assert!(s.objects[0].material.texture.is_some(), "the floor's baseColorTexture");
+    assert!(
+        (s.objects[3].material.color.y - 0.7).abs() < 1e-6,
+        "the lamp shows its emissive colour"
+    );
+    // The node transforms are in the meshes: the mirror cube's world bounds.
+    let b = s.objects[1].bounds;
+    assert!((b.min - glam::DVec3::new(-0.8, 0.2, -0.8)).length() < 1e-6, "{b:?}");
+    assert!((b.max - glam::DVec3::new(0.8, 1.8, 0.8)).length() < 1e-6, "{b:?}");
+}
+
+#[test]
+fn the_gltf_scene_renders_and_traces_as_its_toml_twin_within_one_code() {
+    let (s, twin) = scenes();
+    let (a, b) = (common::render(&s), common::render(&twin));
+    let d = worst(&a, &b);
+    assert!(d <= 1, "the pictures differ by up to {d}/255");
+    let (a, b) = (common::trace(&s, 16), common::trace(&twin, 16));
+    let d = worst(&a, &b);
+    assert!(d <= 1, "the references differ by up to {d}/255");
+}
