@@ -25,7 +25,13 @@ fn the_bunny_renders_validation_clean_under_every_strategy_and_lookup() {
         3674,
         "the package's triangles"
     );
-    assert!(scene.environment.radiance(glam::DVec3::Y).x > 0.3, "the HDR sky");
+    let cubeflect::scene::Environment::Equirect(sky) = &scene.environment else {
+        panic!("a lat-long sky");
+    };
+    assert!(sky.is_hdr(), "read as linear floats");
+    let horizon = scene.environment.radiance(glam::DVec3::new(0.0, 0.01, -1.0));
+    assert!(horizon.x > 1.5, "the sky above 1 at the horizon: {horizon}");
+    let display = scene.render.display;
     for lookup in Lookup::ALL {
         let mut first = None;
         for strategy in Strategy::ALL {
@@ -37,7 +43,14 @@ fn the_bunny_renders_validation_clean_under_every_strategy_and_lookup() {
             match &first {
                 None => first = Some(image),
                 Some(a) => {
-                    let d = common::max_difference(a, &image);
+                    // As the PNG shows them: ACES, one stop down.
+                    let (p, q) = (a.to_ldr(&display), image.to_ldr(&display));
+                    let d = p
+                        .pixels()
+                        .zip(q.pixels())
+                        .flat_map(|(x, y)| (0..3).map(move |c| x[c].abs_diff(y[c])))
+                        .max()
+                        .unwrap_or(0);
                     assert!(d <= 2, "{lookup:?}: {strategy:?} differs from per-face by {d}/255");
                 }
             }

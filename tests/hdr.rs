@@ -83,6 +83,7 @@ fn an_hdr_environment_reaches_the_exr_unclamped_and_the_png_through_the_tone_map
     render(&path("a.exr"), &[]);
     render(&path("clamp.png"), &[]);
     render(&path("aces.png"), &["--tonemap", "aces", "--exposure", "-1"]);
+    render(&path("aces.exr"), &["--tonemap", "aces", "--exposure", "-1"]);
 
     // The EXR holds the renderer's own linear picture, value for value.
     let linear = common::render(&load(&scene_path, &RenderOverrides::default()));
@@ -456,8 +457,9 @@ fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
     // samples a texel; its kernel depends only on the angle between the
     // texel's direction and the sample's, so in the limit it moves power
     // and neither makes nor loses it. Measured on lavapipe: every level
-    // within 17% of the sun's power in the map (the probe itself within 15%,
-    // above).
+    // within 17% of the sun's power in the map; the test allows 20% (and
+    // the probe itself 15%, above). Point-sampled, level 0 held 154% at
+    // one of these places.
     use std::f64::consts::PI;
     let (w, h, sun) = (1024u32, 512u32, 20000.0f32);
     let sun16 = half::f16::from_f32(sun).to_f64();

@@ -124,12 +124,15 @@ fn every_shipped_scene_in_the_viewer_matches_render_at_the_same_size_and_time() 
 
 #[test]
 fn an_exr_screenshot_holds_the_linear_picture_render_writes_to_exr() {
-    // The viewer's EXR comes from its main pass's colour, render's from its
-    // own read-back (linear, tests/hdr.rs): they agree value for value
-    // within what the PNG test allows (2/255 of white, relative above 1).
+    // The bunny's HDR sky puts much of the picture above 1, which the
+    // window's 8-bit image cannot hold; the viewer also runs 2 stops up
+    // through ACES, which the EXR must ignore. Its EXR comes from the main
+    // pass's colour, render's from its own read-back (linear, tests/hdr.rs):
+    // they agree value for value within what the PNG test allows (2/255 of
+    // white, relative above 1).
     let x = Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
-    let scene = repo().join("scenes/default.toml");
+    let scene = repo().join("scenes/bunny.toml");
     let (shot, reference) = (dir.path().join("view.exr"), dir.path().join("render.exr"));
     x.view(
         &[
@@ -141,6 +144,10 @@ fn an_exr_screenshot_holds_the_linear_picture_render_writes_to_exr() {
             "--fps",
             "24",
             "--no-overlay",
+            "--exposure",
+            "2",
+            "--tonemap",
+            "aces",
             "--screenshot",
             shot.to_str().unwrap(),
         ],
@@ -169,6 +176,11 @@ fn an_exr_screenshot_holds_the_linear_picture_render_writes_to_exr() {
     assert!(
         worst <= 2.0 / 255.0,
         "the EXRs differ by up to {worst} (relative above 1)"
+    );
+    let bright = a.pixels().filter(|p| p.0[2] > 1.1).count();
+    assert!(
+        bright > 128 * 96 / 10,
+        "{bright} pixels above 1.1: the linear picture, unclamped"
     );
 }
 

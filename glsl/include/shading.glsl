@@ -25,7 +25,9 @@ vec3 env_radiance(vec3 d) {
 // around unit direction d (a pixel's or a probe texel's): the mip whose
 // texels are that wide (src/gpu_scene builds the chain), so a sun smaller
 // than the footprint keeps its power instead of being hit or missed whole.
-// Footprints below a texel read level 0 exactly as env_radiance does.
+// Half a level up (energy over sharpness: a sun then keeps its power within
+// 10% in a probe, tests/hdr.rs); footprints below 1/sqrt(2) of a texel read
+// level 0 exactly as env_radiance does.
 vec3 env_radiance_over(vec3 d, float angle) {
     if (frame.env_kind.x == ENV_EQUIRECT) {
         float u = 0.5 + atan(d.x, -d.z) / (2.0 * PI);

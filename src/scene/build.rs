@@ -110,6 +110,15 @@ impl Builder<'_> {
             }
             objects.extend(parts);
         }
+        // Every name is unique, the parts of imported files' too (their
+        // names come from the files: a clash is reported, not renamed).
+        let mut seen = std::collections::HashSet::new();
+        if let Some(o) = objects.iter().find(|o| !seen.insert(o.name.as_str())) {
+            return Err(self.loc.whole(format!(
+                "object name \"{}\" is used twice (once by an imported file's part): rename one",
+                o.name
+            )));
+        }
         Ok(Scene {
             path: self.loc.path.to_path_buf(),
             camera,

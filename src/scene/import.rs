@@ -59,6 +59,28 @@ pub enum FileTexture {
     Decoded(Texture),
 }
 
+impl FileMaterial {
+    /// Refuses colours no TOML material could have: negative or not finite.
+    fn check(&self) -> Result<(), String> {
+        for (what, c) in [("colour", self.color), ("tint", self.tint)] {
+            if !c.is_finite() || c.min_element() < 0.0 {
+                return Err(format!(
+                    "material \"{}\": its {what} {:?} must be finite and not negative",
+                    self.name,
+                    c.to_array()
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.roughness) {
+            return Err(format!(
+                "material \"{}\": roughness {} is not between 0 and 1",
+                self.name, self.roughness
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One mesh of a file and the material the file gives it (None: none).
 #[derive(Debug, Clone)]
 pub struct Part {
@@ -98,6 +120,9 @@ pub fn obj_parts(path: &Path) -> Result<Vec<Part>, String> {
                 dir,
             )),
         };
+        if let Some(m) = &material {
+            m.check()?;
+        }
         let name = material.as_ref().map_or("no material".to_string(), |m| m.name.clone());
         let what = format!("material \"{name}\"");
         let mesh = Mesh::of_obj_models(format!("{}#{name}", path.display()), &group, &what)?;
@@ -261,6 +286,13 @@ pub fn gltf_scene(path: &Path) -> Result<FileScene, String> {
         }
         if let Some(light) = node.light() {
             let color = linear(light.color()) * light.intensity() as f64;
+            if !color.is_finite() || color.min_element() < 0.0 {
+                return Err(format!(
+                    "light of node {}: colour x intensity {:?} must be finite and not negative",
+                    node_name(&node),
+                    color.to_array()
+                ));
+            }
             use gltf::khr_lights_punctual::Kind;
             match light.kind() {
                 Kind::Directional => out.lights.push(FileLight::Directional {
@@ -468,7 +500,8 @@ fn rgba8(d: &gltf::image::Data) -> Result<Texture, String> {
     let rgba8: Vec<u8> = match d.format {
         Format::R8G8B8A8 => px.clone(),
         Format::R8G8B8 => px.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
-        Format::R8G8 => px.chunks_exact(2).flat_map(|p| [p[0], p[1], 0, 255]).collect(),
+        // Grey and alpha (the gltf crate's name for a two-channel image).
+        Format::R8G8 => px.chunks_exact(2).flat_map(|p| [p[0], p[0], p[0], 255]).collect(),
         Format::R8 => px.iter().flat_map(|&v| [v, v, v, 255]).collect(),
         other => return Err(format!("its pixel format {other:?} is not 8-bit")),
     };

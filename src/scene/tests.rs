@@ -1067,3 +1067,248 @@ fn a_gltf_mesh_brings_every_primitive_under_the_objects_transform() {
         "the scene's material wins"
     );
 }
+
+#[test]
+fn a_sun_near_a_cube_faces_corner_lights_by_its_true_solid_angle() {
+    // Six faces of 32, a 2x2-texel sun at 20000 near the +X face's corner,
+    // where a texel covers a third of a centre texel's solid angle (equal
+    // weights over-count it 3x there). The solid angle here is integrated
+    // on the face plane, dA / (1 + s^2 + t^2)^(3/2), not by the loader's formula.
+    let dir = tempfile::tempdir().unwrap();
+    let (side, sx, sy, sun) = (32u32, 29u32, 1u32, 20000.0f32);
+    let names = ["px", "nx", "py", "ny", "pz", "nz"];
+    for (i, n) in names.iter().enumerate() {
+        write_float_image(&dir.path().join(format!("{n}.exr")), side, side, |x, y| {
+            let on = i == 0 && (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
+            [if on { sun } else { 0.5 }; 3]
+        });
+    }
+    let list: Vec<String> = names.iter().map(|n| format!("\"{n}.exr\"")).collect();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        format!("{CAMERA}[environment]\nfaces = [{}]\n", list.join(", ")),
+    )
+    .unwrap();
+    let s = Scene::load(&scene, &RenderOverrides::default()).unwrap();
+    let c = |i: u32| i as f64 / side as f64 * 2.0 - 1.0;
+    let (n, mut omega, mut centroid) = (200, 0.0, DVec3::ZERO);
+    for j in 0..n {
+        for i in 0..n {
+            let st = |a: u32, k: usize| c(a) + (c(a + 2) - c(a)) * (k as f64 + 0.5) / n as f64;
+            let (u, v) = (st(sx, i), st(sy, j));
+            let d_omega = (c(sx + 2) - c(sx)) * (c(sy + 2) - c(sy)) / (n * n) as f64 / (1.0 + u * u + v * v).powf(1.5);
+            omega += d_omega;
+            // +X face: texel (s, t) looks along (1, -t, -s) (Vulkan's table).
+            centroid += DVec3::new(1.0, -v, -u).normalize() * d_omega;
+        }
+    }
+    let to_sun = centroid.normalize();
+    let power = half::f16::from_f32(sun).to_f64() * omega;
+    for normal in [to_sun, -to_sun, to_sun.any_orthonormal_vector(), DVec3::X, DVec3::Y] {
+        let want = 0.5 * (1.0 - omega / (4.0 * PI)) + power * normal.dot(to_sun).max(0.0) / PI;
+        let got = s.ambient.eval(normal).x;
+        assert!(
+            (got - want).abs() <= 0.094 * power / PI + 1e-3,
+            "at {normal}: SH {got:.4}, integral {want:.4}"
+        );
+    }
+}
+
+#[test]
+fn gltf_node_transforms_nest_and_a_mirrored_node_keeps_its_triangles_facing_out() {
+    // parent: translate (1, 2, 3), a quarter turn about +Y; child: scale
+    // (2, 1, -1), a mirror. One triangle, no normals, its buffer a data URI.
+    use std::io::Write as _;
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.write_all(&v.to_le_bytes()).unwrap();
+    }
+    let b64 = {
+        const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        bin.chunks(3)
+            .flat_map(|c| {
+                let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+                (0..4).map(move |k| {
+                    if k <= c.len() {
+                        A[(n >> (18 - 6 * k) & 63) as usize] as char
+                    } else {
+                        '='
+                    }
+                })
+            })
+            .collect::<String>()
+    };
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let gltf = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
+        "nodes": [{{"name": "parent", "translation": [1, 2, 3], "rotation": [0, {h}, 0, {h}], "children": [1]}},
+                  {{"name": "child", "scale": [2, 1, -1], "mesh": 0}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}, "material": 0}}]}}],
+        "materials": [{{"name": "paint", "pbrMetallicRoughness": {{"metallicFactor": 0.0}}}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}],
+        "buffers": [{{"byteLength": 36, "uri": "data:application/octet-stream;base64,{b64}"}}]}}"#
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.gltf"), gltf).unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, format!("{CAMERA}[scene]\ngltf = \"t.gltf\"\n")).unwrap();
+    let s = Scene::load(&scene, &RenderOverrides::default()).unwrap();
+    assert_eq!(s.objects.len(), 1);
+    let mesh = &s.meshes[s.objects[0].mesh];
+    let p = |i: u32| DVec3::from_array(mesh.vertices[mesh.indices[i as usize] as usize].position.map(f64::from));
+    // T R S by hand: (1,0,0) -> (2,0,0) -> (0,0,-2) -> (1,2,1); (0,1,0) -> (1,3,3).
+    let mut corners: Vec<[i64; 3]> = (0..3).map(|i| (p(i) * 1e5).round().as_i64vec3().to_array()).collect();
+    corners.sort();
+    assert_eq!(
+        corners,
+        [
+            [100000, 200000, 100000],
+            [100000, 200000, 300000],
+            [100000, 300000, 300000]
+        ]
+    );
+    // The local +Z face, mirrored by the scale and turned: it faces -X. The
+    // winding was flipped with it, so the triangle's own normal agrees.
+    let geometric = (p(1) - p(0)).cross(p(2) - p(0)).normalize();
+    assert!((geometric - DVec3::NEG_X).length() < 1e-6, "winding gives {geometric}");
+    for v in &mesh.vertices {
+        let n = DVec3::from_array(v.normal.map(f64::from));
+        assert!((n - DVec3::NEG_X).length() < 1e-6, "computed normal {n}");
+    }
+}
+
+#[test]
+fn imported_values_no_toml_could_hold_are_refused_and_names_stay_unique() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m.mtl"), "newmtl bad\nKd -1 0.5 0.5\n").unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl bad\nf 1 2 3\n",
+    )
+    .unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, format!("{CAMERA}[[object]]\nmesh = \"m.obj\"\n")).unwrap();
+    let e = Scene::load(&scene, &RenderOverrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.obj: material \"bad\": its colour [-1.0, 0.5, 0.5] must be finite and not negative"),
+        "{e}"
+    );
+    // A TOML object named like a part of the imported scene.
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/gltf_room.gltf");
+    std::fs::write(
+        &scene,
+        format!(
+            "[scene]\ngltf = \"{}\"\n[[object]]\nname = \"floor\"\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n",
+            room.display()
+        ),
+    )
+    .unwrap();
+    let e = Scene::load(&scene, &RenderOverrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("object name \"floor\" is used twice"), "{e}");
+}
+
+/// Standard base64 with padding (RFC 4648), for glTF data URIs.
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    bytes
+        .chunks(3)
+        .flat_map(|c| {
+            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+            (0..4).map(move |k| {
+                if k <= c.len() {
+                    A[(n >> (18 - 6 * k) & 63) as usize] as char
+                } else {
+                    '='
+                }
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn gltf_cameras_lights_defaults_and_part_names_follow_the_stated_rules() {
+    // One triangle, used by a two-primitive mesh (the second primitive has
+    // no material: the spec's default, metallic 1 and roughness 1) and by
+    // two nodes of the same name; an orthographic camera before a
+    // perspective one; a spot and a point light.
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.extend(v.to_le_bytes());
+    }
+    let gltf = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 1, 2, 3, 4, 5]}}],
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {{"KHR_lights_punctual": {{"lights": [
+            {{"type": "spot", "color": [1, 0.5, 0.25], "intensity": 2, "spot": {{}}}},
+            {{"type": "point", "intensity": 3}}]}}}},
+        "nodes": [{{"name": "twin", "mesh": 0}}, {{"name": "twin", "mesh": 0, "translation": [0, 0, -4]}},
+                  {{"camera": 0, "translation": [9, 9, 9]}}, {{"camera": 1, "translation": [0, 1, 5]}},
+                  {{"translation": [0, 3, 0], "extensions": {{"KHR_lights_punctual": {{"light": 0}}}}}},
+                  {{"translation": [1, 3, 0], "extensions": {{"KHR_lights_punctual": {{"light": 1}}}}}}],
+        "cameras": [{{"type": "orthographic", "orthographic": {{"xmag": 1, "ymag": 1, "znear": 0.1, "zfar": 10}}}},
+                    {{"type": "perspective", "perspective": {{"yfov": 0.5, "znear": 0.1}}}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}, "material": 0}}, {{"attributes": {{"POSITION": 0}}}}]}}],
+        "materials": [{{"name": "paint", "pbrMetallicRoughness": {{"baseColorFactor": [0.5, 0.25, 1, 1], "metallicFactor": 0.2}}}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}],
+        "buffers": [{{"byteLength": 36, "uri": "data:application/octet-stream;base64,{}"}}]}}"#,
+        base64(&bin)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.gltf"), gltf).unwrap();
+    let scene = dir.path().join("s.toml");
+    let load = |camera: &str| {
+        std::fs::write(&scene, format!("{camera}[scene]\ngltf = \"t.gltf\"\n")).unwrap();
+        Scene::load(&scene, &RenderOverrides::default())
+    };
+    let s = load("").unwrap();
+    let names: Vec<&str> = s.objects.iter().map(|o| o.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["twin.0", "twin.1", "twin.0~2", "twin.1~2"],
+        "node.primitive, a repeat numbered"
+    );
+    let (painted, default) = (s.objects[0].material, s.objects[1].material);
+    assert_eq!(painted.kind, MaterialKind::Lambert, "metallic 0.2 is below 0.5");
+    assert!((painted.color - DVec3::new(0.5, 0.25, 1.0)).length() < 1e-6);
+    assert_eq!(
+        (default.kind, default.roughness, default.fresnel),
+        (MaterialKind::Mirror, 1.0, true)
+    );
+    assert_eq!(default.tint, DVec3::ONE, "the default base colour is white");
+    assert!(
+        (s.objects[2].bounds.min.z + 4.0).abs() < 1e-6,
+        "the second node's translation"
+    );
+    // The orthographic camera is left out: the perspective one is used.
+    assert_eq!(s.camera.eye, DVec3::new(0.0, 1.0, 5.0));
+    assert!((s.camera.fov_y - 0.5f64.to_degrees()).abs() < 1e-4);
+    // The spot light is a point light of colour x intensity.
+    assert_eq!(s.lights.len(), 2);
+    match s.lights[0] {
+        Light::Point { position, intensity } => {
+            assert_eq!(position, DVec3::new(0.0, 3.0, 0.0));
+            assert!((intensity - DVec3::new(2.0, 1.0, 0.5)).length() < 1e-6, "{intensity}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(s.lights[1], Light::Point { intensity, .. } if intensity == DVec3::splat(3.0)));
+    // A [camera] overrides the file's.
+    let s = load(CAMERA).unwrap();
+    assert_eq!(s.camera.eye, DVec3::new(0.0, 1.0, 5.0));
+    assert_eq!(s.camera.target, DVec3::ZERO);
+    // With no perspective camera and no [camera]: refused, saying so.
+    let text = std::fs::read_to_string(dir.path().join("t.gltf")).unwrap();
+    std::fs::write(dir.path().join("t.gltf"), text.replace(r#""camera": 1, "#, "")).unwrap();
+    let e = load("").unwrap_err().to_string();
+    assert!(
+        e.contains("has no perspective camera: give the scene a [camera]"),
+        "{e}"
+    );
+}
