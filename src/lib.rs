@@ -189,12 +189,13 @@ pub fn render_file(job: &Job, out: &Path, dump_probes: Option<&Path>) -> Result<
         )));
     }
     let (scene, device, mut renderer) = prepare(job)?;
+    renderer.capture_rounds(dump_probes.is_some());
     let frame = renderer.render(&scene)?;
     log_frame(&frame);
     let image = frame.image();
     let probes = renderer.plan().probes.len();
     let dumps = match dump_probes {
-        Some(_) => probe_dump::read(&renderer, &scene, frame.rounds.run)?,
+        Some(_) => probe_dump::read(&renderer, &scene, &frame)?,
         None => Vec::new(),
     };
     // Everything checked, the device's destruction included, before the

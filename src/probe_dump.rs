@@ -4,9 +4,10 @@
 //!
 //! Files are `probeNN_OBJECT_roundR_F_SIDE.exr`: NN the probe's index in the
 //! plan, OBJECT the reflector's name (characters other than letters, digits,
-//! `-` and `_` become `_`), R the bounce round whose picture the probe holds
-//! (the last round the frame ran: earlier rounds' pictures are overwritten
-//! on the GPU and not kept), F the face in Vulkan's order (0 to 5) and SIDE
+//! `-` and `_` become `_`), R the bounce round that rendered it (every round
+//! that rendered the probe: the frame is rendered a round at a time and the
+//! probes read back after each, `Renderer::capture_rounds`), F the face in
+//! Vulkan's order (0 to 5) and SIDE
 //! its name (`px nx py ny pz nz` for +X, -X, +Y, -Y, +Z, -Z). Rows run from
 //! the face image's first row, as `samplerCube` reads it. Where the lookup
 //! keeps a distance (`distance`, `hybrid`) a second file, `..._distance.exr`,
@@ -15,7 +16,7 @@
 
 use crate::error::{Error, Result};
 use crate::output::{write_exr_atomic, LinearImage};
-use crate::render::Renderer;
+use crate::render::{Frame, Renderer};
 use crate::scene::{Lookup, Scene};
 use std::path::{Path, PathBuf};
 
@@ -28,25 +29,25 @@ pub struct Dumped {
     pub image: LinearImage,
 }
 
-/// Reads every cube probe of the renderer's last frame back (planar probes,
-/// one image each, are left out and said so); `round` is the round whose
-/// picture they hold.
-pub fn read(renderer: &Renderer, scene: &Scene, round: usize) -> Result<Vec<Dumped>> {
+/// Every cube probe of `frame` (rendered with `Renderer::capture_rounds`) as
+/// each round left it (planar probes, one image each, are left out and said
+/// so).
+pub fn read(renderer: &Renderer, scene: &Scene, frame: &Frame) -> Result<Vec<Dumped>> {
     let bounds = scene.bounds();
     // The probes' alpha is distance in units of the scene's diagonal
     // (glsl/include/mesh_fragment.glsl, gpu_scene::view).
     let diagonal = (bounds.max - bounds.min).length().max(1e-6) as f32;
     let keeps_distance = matches!(scene.render.lookup, Lookup::Distance | Lookup::Hybrid);
     let mut out = Vec::new();
-    for (i, probe) in renderer.plan().probes.iter().enumerate() {
+    let probes = &renderer.plan().probes;
+    for (i, probe) in probes.iter().enumerate().filter(|(_, p)| p.planar.is_some()) {
         let object = &scene.objects[probe.reflector].name;
-        if probe.planar.is_some() {
-            log::info!("--dump-probes: probe {i} ({object}) is planar, one image: not dumped");
-            continue;
-        }
-        let faces = renderer.read_probe(i)?;
-        let stem = format!("probe{i:02}_{}_round{round}", file_safe(object));
-        for (f, texels) in faces.iter().enumerate() {
+        log::info!("--dump-probes: probe {i} ({object}) is planar, one image: not dumped");
+    }
+    for rp in &frame.round_probes {
+        let object = &scene.objects[probes[rp.probe].reflector].name;
+        let stem = format!("probe{:02}_{}_round{}", rp.probe, file_safe(object), rp.round);
+        for (f, texels) in rp.faces.iter().enumerate() {
             let side = ((texels.len() / 4) as f64).sqrt() as u32;
             let rgb = texels.chunks_exact(4).map(|t| [t[0], t[1], t[2]]).collect();
             let name = format!("{stem}_{f}_{}", FACE_NAMES[f]);

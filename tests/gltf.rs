@@ -125,3 +125,59 @@ fn the_gltf_scene_renders_and_traces_as_its_toml_twin_within_one_code() {
     let d = worst(&a, &b);
     assert!(d <= 1, "the references differ by up to {d}/255");
 }
+
+#[test]
+fn what_a_file_material_cannot_show_is_warned_once_per_material_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.mtl"),
+        "newmtl steel\nillum 3\nmap_Bump bumps.png\nnewmtl paint\nKd 0.5 0.5 0.5\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nusemtl steel\nf 1 2 3\nusemtl paint\nf 2 4 3\n",
+    )
+    .unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0.0, 0.5, 4.0]\ntarget = [0.0, 0.5, 0.0]\n[render]\nwidth = 32\nheight = 24\ncube_size = 16\n\
+         [[object]]\nname = \"a\"\nmesh = \"m.obj\"\n[[object]]\nname = \"b\"\nmesh = \"m.obj\"\ntranslate = [-2.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("s.exr");
+    let o = common::cubeflect(
+        &["render", scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        dir.path(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let warning = "material \"steel\": not mapped, ignored: map_Bump / norm";
+    assert_eq!(
+        err.matches(warning).count(),
+        1,
+        "once, though two objects use it: {err}"
+    );
+    assert!(err.contains("m.obj"), "{err}");
+    assert!(
+        !err.contains("material \"paint\": not mapped"),
+        "paint maps whole: {err}"
+    );
+    // `reference` writes EXR too: float, read back as such.
+    let traced = dir.path().join("t.exr");
+    let o = common::cubeflect(
+        &[
+            "reference",
+            scene.to_str().unwrap(),
+            "--spp",
+            "2",
+            "--out",
+            traced.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (image, float) = LinearImage::read(&traced, "reference").unwrap();
+    assert!(float && image.width == 32, "an EXR of the reference");
+}

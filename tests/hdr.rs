@@ -499,3 +499,36 @@ fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
         device.check_validation().unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+#[test]
+fn dump_probes_keeps_every_round_each_as_that_round_left_the_probe() {
+    // Two facing mirrors at 2 bounces: round 1 renders each probe with the
+    // other mirror showing the environment, round 2 with it showing round
+    // 1's probe. The capture keeps both; the last is what the main pass
+    // sampled (read_probe after the frame).
+    let mut scene = load(&common::repo().join("scenes/two_mirrors.toml"), &common::small());
+    scene.render.bounces = 2;
+    scene.render.no_skip = true;
+    let device = common::device();
+    let mut renderer = cubeflect::render::Renderer::new(&device, &scene).unwrap();
+    renderer.capture_rounds(true);
+    let frame = renderer.render(&scene).unwrap();
+    let probes = renderer.plan().probes.len();
+    assert_eq!(probes, 2);
+    let rounds: Vec<(usize, usize)> = frame.round_probes.iter().map(|r| (r.round, r.probe)).collect();
+    assert_eq!(rounds, [(1, 0), (1, 1), (2, 0), (2, 1)], "each probe in each round");
+    let mut changed = 0;
+    for p in 0..probes {
+        let (first, last) = (&frame.round_probes[p].faces, &frame.round_probes[2 + p].faces);
+        let sampled = renderer.read_probe(p).unwrap();
+        assert!(last == &sampled, "probe {p}: the last round is what the frame sampled");
+        changed += usize::from(first != last);
+    }
+    // The left mirror sees the right one, which round 2 shows reflecting.
+    assert!(changed >= 1, "round 2 changed no probe");
+    drop(renderer);
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    // The same picture as without the capture.
+    let plain = common::render(&scene);
+    assert!(plain == frame.image(), "capturing the rounds changed the picture");
+}

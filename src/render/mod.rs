@@ -13,7 +13,7 @@ mod slot;
 
 use slot::{rewrite, FrameSlot, Pending};
 
-pub use report::{Frame, FrameTiming, LookupCounts, RoundsReport};
+pub use report::{Frame, FrameTiming, LookupCounts, RoundProbe, RoundsReport};
 
 use crate::error::{Error, Result};
 use crate::gpu_scene::bvh::Bvh;
@@ -74,6 +74,8 @@ pub struct Renderer {
     self_bvh: Option<SelfBvh>,
     /// Test only: a derived barrier to leave out (`drop_barrier_for_test`).
     dropped_barrier: Option<DroppedBarrier>,
+    /// `capture_rounds`: each round submitted alone and its probes read back.
+    capture_rounds: bool,
     _set_layouts: [DescriptorSetLayout; 2],
     _pool: DescriptorPool,
     slots: Vec<FrameSlot>,
@@ -235,6 +237,7 @@ impl Renderer {
             ray_passes,
             self_bvh,
             dropped_barrier: None,
+            capture_rounds: false,
             _set_layouts: set_layouts,
             _pool: pool,
             slots,
@@ -350,17 +353,15 @@ impl Renderer {
         let plan_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
         let k = (self.submitted % self.slots.len() as u64) as usize;
         self.write_slot(k, scene, &data)?;
-        let submissions = if scene.render.converge.is_some() {
-            list.rounds.len() + 1
-        } else {
-            1
-        };
+        let per_round = scene.render.converge.is_some() || self.capture_rounds;
+        let submissions = if per_round { list.rounds.len() + 1 } else { 1 };
         self.ensure_stamps(k, list.stamp_count(submissions))?;
         // Host writes to the slot's buffers are visible to the submissions below
         // (vkQueueSubmit is a host-to-device memory dependency).
-        let pending = match scene.render.converge {
-            None => self.submit_whole(k, (&plan, &list), &data, cpu_start)?,
-            Some(eps) => self.submit_converging(k, (scene, &plan, &list), &data, eps, cpu_start)?,
+        let pending = match (scene.render.converge, per_round) {
+            (None, false) => self.submit_whole(k, (&plan, &list), &data, cpu_start)?,
+            // Capturing alone: every planned round runs (no change is <= -1).
+            (eps, _) => self.submit_converging(k, (scene, &plan, &list), &data, eps.unwrap_or(-1.0), cpu_start)?,
         };
         log::debug!(
             "frame {}: planned and recorded in {:.1} ms, submitted after {:.1} ms",
@@ -525,6 +526,7 @@ impl Renderer {
             passes: stamper.into_passes(),
             stamps,
             gpu_sums_passes: false,
+            round_probes: Vec::new(),
         })
     }
 
@@ -542,6 +544,7 @@ impl Renderer {
         let planned = plan.rounds.len();
         let slot = &self.slots[k];
         let mut changes = Vec::new();
+        let mut round_probes = Vec::new();
         let mut run = 0;
         // One stamper over every submission; the frame's GPU time is then the
         // sum of its passes, not the span that holds the read-backs too.
@@ -562,7 +565,20 @@ impl Renderer {
                 Ok(())
             })?;
             run += 1;
-            if run >= 2 {
+            if self.capture_rounds {
+                let round = &plan.rounds[run - 1];
+                for r in round.renders.iter().filter(|r| plan.probes[r.probe].planar.is_none()) {
+                    let faces = self
+                        .probes
+                        .read_back(r.probe, round.write_slot, plan.probes[r.probe].level)?;
+                    round_probes.push(RoundProbe {
+                        round: run,
+                        probe: r.probe,
+                        faces,
+                    });
+                }
+            }
+            if run >= 2 && eps >= 0.0 {
                 let change = self.round_change(plan, &plan.rounds[run - 1])?;
                 changes.push(change);
                 if change <= eps as f32 {
@@ -609,6 +625,7 @@ impl Renderer {
             passes: stamper.into_passes(),
             stamps,
             gpu_sums_passes: true,
+            round_probes,
         })
     }
 
@@ -672,6 +689,7 @@ impl Renderer {
             work: p.work,
             rounds: p.rounds,
             timing,
+            round_probes: p.round_probes,
         })
     }
 
@@ -727,6 +745,13 @@ impl Renderer {
     /// moved (the benchmark times frames of a moving scene this way).
     pub fn forget_probes(&mut self) {
         self.history = None;
+    }
+
+    /// Submits each bounce round alone and reads its cube probes back as
+    /// it left them, into `Frame::round_probes` (`render --dump-probes`): a
+    /// measurement path, waiting for the GPU after every round.
+    pub fn capture_rounds(&mut self, on: bool) {
+        self.capture_rounds = on;
     }
 
     /// Test only: leaves out one derived barrier (lookup "hybrid"), so that a

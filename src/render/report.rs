@@ -21,6 +21,20 @@ pub struct Frame {
     pub lookups: LookupCounts,
     pub rounds: RoundsReport,
     pub timing: FrameTiming,
+    /// With `Renderer::capture_rounds`: every cube probe each round rendered,
+    /// as that round left it (empty otherwise).
+    pub round_probes: Vec<RoundProbe>,
+}
+
+/// A cube probe as one bounce round left it (`render --dump-probes`).
+#[derive(Debug, Clone)]
+pub struct RoundProbe {
+    /// 1-based.
+    pub round: usize,
+    /// Index into the plan's probes.
+    pub probe: usize,
+    /// Six RGBA f32 faces, +X, -X, +Y, -Y, +Z, -Z.
+    pub faces: Vec<Vec<f32>>,
 }
 
 impl Frame {

@@ -11,7 +11,7 @@ use super::gpu::timing::PassStamps;
 use super::gpu::trace_pass::FrameRays;
 use super::plan::FramePlan;
 use super::plan::Work;
-use super::report::RoundsReport;
+use super::report::{RoundProbe, RoundsReport};
 use super::self_bvh::SelfBvh;
 use crate::error::{Error, Result};
 use crate::gpu_scene::bindings::{BINDING_MARCHES, BINDING_RAYS};
@@ -39,6 +39,8 @@ pub struct Pending {
     /// The frame was several submissions (`converge`): its GPU time is the
     /// sum of its rounds and main pass, not the span from first to last stamp.
     pub gpu_sums_passes: bool,
+    /// `Renderer::capture_rounds`: each round's cube probes as it left them.
+    pub round_probes: Vec<RoundProbe>,
 }
 
 /// What one frame in flight owns.
