@@ -26,8 +26,9 @@ pub(super) struct Builder<'a> {
     /// they load, an OBJ's worked out once when a mirror first uses it.
     pub(super) self_sights: HashMap<usize, SelfSight>,
     /// Per mesh file split into its materials' parts: each part's mesh
-    /// index and file material (loaded once however many objects use it).
-    pub(super) part_index: HashMap<PathBuf, Vec<(usize, String, Option<import::FileMaterial>)>>,
+    /// index, name and material (read, textures loaded and warned about once
+    /// however many objects use the file).
+    pub(super) part_index: HashMap<PathBuf, Vec<(usize, String, Option<Material>)>>,
 }
 
 impl Scene {
@@ -151,27 +152,17 @@ impl Builder<'_> {
         }
         let mut objects = Vec::with_capacity(file_scene.parts.len());
         for part in file_scene.parts {
-            if let Some(fm) = part.material.as_ref().filter(|fm| !fm.ignored.is_empty()) {
-                log::warn!(
-                    "{}: material \"{}\": not mapped, ignored: {}",
-                    full.display(),
-                    fm.name,
-                    fm.ignored.join("; ")
-                );
-            }
             // Every glTF primitive has a material, the spec's default at least.
-            let Some(fm) = &part.material else {
+            if part.material.is_none() {
                 return Err(self.loc.at(
                     g.span(),
                     format!("{}: part {} has no material", full.display(), part.name),
                 ));
-            };
-            let material = self.file_material(fm, &full, g.span())?;
-            let mut mesh = part.mesh;
-            mesh.lods = mesh.simplified_levels();
-            self.meshes.push(mesh);
-            let object = self.placed_object(part.name, self.meshes.len() - 1, material);
-            objects.push(object);
+            }
+            let (mesh, name, material) = self.imported_part(part, &full, g.span())?;
+            if let Some(material) = material {
+                objects.push(self.placed_object(name, mesh, material));
+            }
         }
         let lights = file_scene
             .lights
@@ -195,17 +186,23 @@ impl Builder<'_> {
         Ok((ImportedScene { objects, lights }, camera))
     }
 
-    /// An object with the identity transform, no motion and default probe
-    /// keys: a part of an imported scene, its node transform in its mesh.
-    fn placed_object(&mut self, name: String, mesh: usize, material: Material) -> Object {
-        let mesh_bounds = self.meshes[mesh].bounds;
-        let self_sight = (material.kind == MaterialKind::Mirror).then(|| {
+    /// A mirror's `Mesh::self_sight` (worked out once per mesh); None for
+    /// other materials.
+    fn mirror_self_sight(&mut self, mesh: usize, material: &Material) -> Option<SelfSight> {
+        (material.kind == MaterialKind::Mirror).then(|| {
             let meshes = &self.meshes;
             self.self_sights
                 .entry(mesh)
                 .or_insert_with(|| meshes[mesh].self_sight())
                 .clone()
-        });
+        })
+    }
+
+    /// An object with the identity transform, no motion and default probe
+    /// keys: a part of an imported scene, its node transform in its mesh.
+    fn placed_object(&mut self, name: String, mesh: usize, material: Material) -> Object {
+        let mesh_bounds = self.meshes[mesh].bounds;
+        let self_sight = self.mirror_self_sight(mesh, &material);
         let self_trace = self_sight.as_ref().is_some_and(SelfSight::may_see_itself);
         let mut object = Object {
             name,
@@ -902,13 +899,7 @@ impl Builder<'_> {
             }
             Some(_) => None,
         };
-        let self_sight = (material.kind == MaterialKind::Mirror).then(|| {
-            let meshes = &self.meshes;
-            self.self_sights
-                .entry(mesh)
-                .or_insert_with(|| meshes[mesh].self_sight())
-                .clone()
-        });
+        let self_sight = self.mirror_self_sight(mesh, &material);
         // None: "auto", by the test.
         let self_trace = self_mode.unwrap_or_else(|| self_sight.as_ref().is_some_and(SelfSight::may_see_itself));
         let mut object = Object {
@@ -1078,6 +1069,27 @@ impl Builder<'_> {
         if !gltf && (merged || !lower.ends_with(".obj")) {
             return Ok(vec![(self.mesh(m)?, String::new(), None)]);
         }
+        let full = self.mesh_file(m)?;
+        if let Some(list) = self.part_index.get(&full) {
+            return Ok(list.clone());
+        }
+        let parts = if gltf {
+            import::gltf_parts(&full)
+        } else {
+            import::obj_parts(&full)
+        }
+        .map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?;
+        let list = parts
+            .into_iter()
+            .map(|part| self.imported_part(part, &full, m.span()))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.part_index.insert(full, list.clone());
+        Ok(list)
+    }
+
+    /// The file a mesh path names, resolved; refused when it is a folder or
+    /// missing.
+    fn mesh_file(&self, m: &S<String>) -> Result<PathBuf, SceneError> {
         let full = self.resolve(m.get_ref());
         if full.is_dir() {
             return Err(self
@@ -1089,39 +1101,35 @@ impl Builder<'_> {
                 .loc
                 .at(m.span(), format!("mesh file not found: {}", full.display())));
         }
-        if !self.part_index.contains_key(&full) {
-            let parts = if gltf {
-                import::gltf_parts(&full)
-            } else {
-                import::obj_parts(&full)
-            }
-            .map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?;
-            let mut list = Vec::with_capacity(parts.len());
-            for mut part in parts {
-                if let Some(fm) = part.material.as_ref().filter(|fm| !fm.ignored.is_empty()) {
+        Ok(full)
+    }
+
+    /// A part of mesh file `file` taken in: what its material cannot show
+    /// warned (once: each file is read once), its material's texture loaded,
+    /// its levels of detail built and its mesh added.
+    fn imported_part(
+        &mut self,
+        mut part: import::Part,
+        file: &Path,
+        span: std::ops::Range<usize>,
+    ) -> Result<(usize, String, Option<Material>), SceneError> {
+        let material = match &part.material {
+            None => None,
+            Some(fm) => {
+                if !fm.ignored.is_empty() {
                     log::warn!(
                         "{}: material \"{}\": not mapped, ignored: {}",
-                        full.display(),
+                        file.display(),
                         fm.name,
                         fm.ignored.join("; ")
                     );
                 }
-                part.mesh.lods = part.mesh.simplified_levels();
-                self.meshes.push(part.mesh);
-                list.push((self.meshes.len() - 1, part.name, part.material));
+                Some(self.file_material(fm, file, span)?)
             }
-            self.part_index.insert(full.clone(), list);
-        }
-        let list = self.part_index[&full].clone();
-        let mut out = Vec::with_capacity(list.len());
-        for (mesh, name, fm) in list {
-            let material = match fm {
-                None => None,
-                Some(fm) => Some(self.file_material(&fm, &full, m.span())?),
-            };
-            out.push((mesh, name, material));
-        }
-        Ok(out)
+        };
+        part.mesh.lods = part.mesh.simplified_levels();
+        self.meshes.push(part.mesh);
+        Ok((self.meshes.len() - 1, part.name, material))
     }
 
     /// A file's material, its texture loaded (errors name the mesh file).
@@ -1160,17 +1168,7 @@ impl Builder<'_> {
             "cube" => Mesh::cube(),
             "plane" => Mesh::plane(),
             path if path.to_ascii_lowercase().ends_with(".obj") => {
-                let full = self.resolve(path);
-                if full.is_dir() {
-                    return Err(self
-                        .loc
-                        .at(m.span(), format!("mesh file is a directory: {}", full.display())));
-                }
-                if !full.is_file() {
-                    return Err(self
-                        .loc
-                        .at(m.span(), format!("mesh file not found: {}", full.display())));
-                }
+                let full = self.mesh_file(m)?;
                 let mut mesh =
                     Mesh::load_obj(&full).map_err(|e| self.loc.at(m.span(), format!("{}: {e}", full.display())))?;
                 mesh.lods = mesh.simplified_levels();
