@@ -52,6 +52,17 @@ fn the_bunny_renders_validation_clean_under_every_strategy_and_lookup() {
                         .max()
                         .unwrap_or(0);
                     assert!(d <= 2, "{lookup:?}: {strategy:?} differs from per-face by {d}/255");
+                    // And linear, where the tone map squeezes the bright sky.
+                    let worst = a
+                        .rgb
+                        .iter()
+                        .zip(&image.rgb)
+                        .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs() / q[c].abs().max(1.0)))
+                        .fold(0.0f32, f32::max);
+                    assert!(
+                        worst <= 2.0 / 255.0,
+                        "{lookup:?}: {strategy:?} differs from per-face by {worst} linear"
+                    );
                 }
             }
         }

@@ -94,6 +94,9 @@ fn an_hdr_environment_reaches_the_exr_unclamped_and_the_png_through_the_tone_map
         from_file == linear.rgb,
         "the EXR differs from the linear picture rendered"
     );
+    // Exposure and tone map are for 8-bit outputs: the EXR is the same.
+    let toned = read_exr(&dir.path().join("aces.exr"));
+    assert!(toned == exr, "the EXR took the tone map");
     // Above 1 where the camera sees the sky, in the mirror too (the ball is
     // in the middle of the picture).
     let top = linear.pixel(linear.width / 2, 0);
@@ -199,6 +202,28 @@ fn compare_scores_exr_on_linear_values() {
     let decoded = compare("a.png", "b.png", &["--linear"]);
     assert_eq!(decoded["space"], "linear");
     assert_ne!(png["rmse"], decoded["rmse"]);
+    // The RMSE of the PNGs' codes decoded by the sRGB curve, here.
+    let srgb = |c: u8| {
+        let c = c as f64 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let png = |n: &str| image::open(dir.path().join(n)).unwrap().to_rgb8();
+    let (pa, pb) = (png("a.png"), png("b.png"));
+    let sq: f64 = pa
+        .pixels()
+        .zip(pb.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| (srgb(p.0[c]) - srgb(q.0[c])).powi(2)))
+        .sum();
+    let want_png = (sq / (3 * pa.width() * pa.height()) as f64).sqrt();
+    let got_png = decoded["rmse"].as_f64().unwrap();
+    assert!(
+        (got_png - want_png).abs() < 1e-6 * want_png.max(1e-3),
+        "rmse {got_png}, want {want_png}"
+    );
     // The PNG clamps what the EXR keeps: its linear error is smaller.
     assert!(decoded["rmse"].as_f64().unwrap() < rmse, "{decoded} vs {got}");
 }
@@ -357,6 +382,20 @@ fn probe_power(faces: &[Vec<f32>]) -> f64 {
     sum
 }
 
+/// Writes a `w` x `h` lat-long map of a sky at 0.5 and a 2x2-texel sun at
+/// `sun` from texel (sx, sy); returns the sun's solid angle, from its rows'
+/// polar angles (two columns of 2 pi / w each).
+fn write_sun_map(path: &Path, (w, h): (u32, u32), (sx, sy): (u32, u32), sun: f32) -> f64 {
+    use std::f64::consts::PI;
+    let img = image::Rgb32FImage::from_fn(w, h, |x, y| {
+        let on = (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
+        image::Rgb([if on { sun } else { 0.5 }; 3])
+    });
+    image::DynamicImage::ImageRgb32F(img).save(path).unwrap();
+    let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
+    2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos())
+}
+
 /// The probe of a mirror ball at the origin under `environment` (a TOML
 /// `[environment]` body; its files in `dir`), read back, validation checked.
 fn probe_of(dir: &Path, environment: &str) -> Vec<Vec<f32>> {
@@ -406,18 +445,9 @@ fn a_probe_holds_a_small_very_bright_suns_whole_power() {
         (0, 300),
         (1022, 40),
     ] {
-        let img = image::Rgb32FImage::from_fn(w, h, |x, y| {
-            let on = (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
-            image::Rgb([if on { sun } else { 0.5 }; 3])
-        });
-        image::DynamicImage::ImageRgb32F(img)
-            .save(dir.path().join("sun.exr"))
-            .unwrap();
+        let omega = write_sun_map(&dir.path().join("sun.exr"), (w, h), (sx, sy), sun);
         let faces = probe_of(dir.path(), "equirect = \"sun.exr\"");
-        // The sun's solid angle from its rows' polar angles; the sky's power
-        // is 0.5 over the rest of the sphere.
-        let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
-        let omega = 2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos());
+        // The sky's power is 0.5 over the rest of the sphere.
         check(
             format!("lat-long, sun at ({sx}, {sy})"),
             &faces,
@@ -465,13 +495,7 @@ fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
     let sun16 = half::f16::from_f32(sun).to_f64();
     let dir = tempfile::tempdir().unwrap();
     for (sx, sy) in [(400u32, 160u32), (401, 161), (700, 220), (130, 90), (512, 255)] {
-        let img = image::Rgb32FImage::from_fn(w, h, |x, y| {
-            let on = (sx..sx + 2).contains(&x) && (sy..sy + 2).contains(&y);
-            image::Rgb([if on { sun } else { 0.5 }; 3])
-        });
-        image::DynamicImage::ImageRgb32F(img)
-            .save(dir.path().join("sun.exr"))
-            .unwrap();
+        let omega = write_sun_map(&dir.path().join("sun.exr"), (w, h), (sx, sy), sun);
         let scene = dir.path().join("s.toml");
         std::fs::write(
             &scene,
@@ -482,8 +506,6 @@ fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
         .unwrap();
         let scene = load(&scene, &RenderOverrides::default());
         let (device, renderer, _) = common::render_with_renderer(&scene);
-        let (t0, t1) = (sy as f64 / h as f64 * PI, (sy + 2) as f64 / h as f64 * PI);
-        let omega = 2.0 * (2.0 * PI / w as f64) * (t0.cos() - t1.cos());
         let sky = 0.5 * (4.0 * PI - omega);
         let mut levels = 0;
         while let Some(faces) = renderer.read_prefiltered(0, levels).unwrap() {

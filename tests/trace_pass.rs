@@ -129,6 +129,8 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         eprintln!("{path}: in place and deferred {largest:e} apart at most (linear)");
         if scene.objects.iter().any(|o| o.self_trace) {
             assert_eq!(d, 0, "{path}: not the in-place 8-bit picture ({largest:e} apart)");
+            // Fragment and compute round differently: measured 6e-8 at most.
+            assert!(largest < 1e-6, "{path}: in place and deferred {largest:e} apart");
         } else {
             assert!(same, "{path}: not the in-place picture ({d}/255 apart at most)");
         }
