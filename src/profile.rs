@@ -226,7 +226,8 @@ impl ProfileReport {
                     "mirror_pixels": {"total": f.lookups.mirror_pixels, "traced": f.lookups.traced_pixels,
                                       "traced_fraction": f.lookups.traced_fraction(),
                                       "traced_why": {"behind": f.lookups.traced_why[0], "silhouette": f.lookups.traced_why[1],
-                                                     "steps": f.lookups.traced_why[2], "mirror": f.lookups.traced_why[3]}},
+                                                     "steps": f.lookups.traced_why[2], "mirror": f.lookups.traced_why[3],
+                                                     "hidden": f.lookups.traced_why[4]}},
                     "rays": f.lookups.rays,
                     "triangles": f.triangles(),
                     "passes": f.passes.iter().map(|p| json!({

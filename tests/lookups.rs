@@ -158,15 +158,18 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // (measured plus 1.5 points), and whether it must beat trace: on the
     // textured floors at grazing angles the probe shows the texture filtered,
     // trace samples it once per ray, and the reference averages it.
-    // At cube 128 the room measures 36.98 dB (7.9% traced) against trace's
+    // At cube 128 the room measures 37.36 dB (7.2% traced) against trace's
     // 38.05: the probe's texels blur the checker floor that rays resolve.
     for (path, over_distance, most_traced, beats_trace) in [
-        // Measured: hybrid 38.01 dB (7.2% traced), trace 38.05, distance 25.96.
-        ("scenes/room.toml", 11.0, 0.087, false),
-        // Measured: hybrid 38.36 dB (5.7% traced), trace 37.45, distance 25.73.
-        ("scenes/default.toml", 11.6, 0.073, true),
-        // Measured: hybrid 38.60 dB (1.7% traced), trace 37.79, distance 28.94.
-        ("scenes/two_mirrors.toml", 8.6, 0.032, true),
+        // Measured: hybrid 38.06 dB (6.8% traced), trace 38.05, distance 25.99
+        // (38.01 dB and 7.2% before jump_cell).
+        ("scenes/room.toml", 11.0, 0.083, false),
+        // Measured: hybrid 38.42 dB (5.5% traced), trace 37.46, distance 25.73
+        // (38.36 dB and 5.7%).
+        ("scenes/default.toml", 11.6, 0.070, true),
+        // Measured: hybrid 38.61 dB (1.5% traced), trace 37.79, distance 28.94
+        // (38.60 dB and 1.7%).
+        ("scenes/two_mirrors.toml", 8.6, 0.030, true),
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;
@@ -212,8 +215,15 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // at its own resolution, the ray at the texture's).
     // Each also against `distance` (against trace too): hybrid must beat it by
     // the margin given, about the measured one minus 1 dB.
-    // The share traced is bounded too (measured plus 1.5 points): a hybrid
-    // that traced everything would match trace exactly.
+    // The share traced is bounded too, measured plus 0.4 points (0.3 on
+    // two_mirrors), under what was traced before the march split the cells
+    // where the depth jumps (jump_cell; then room 7.9%, default 6.5%,
+    // two_mirrors 1.9%): a hybrid that traced everything would match trace
+    // exactly. And the bounds on the picture are over what they were before
+    // a hit on one side of a jump took that side's colour (onto_side; then
+    // 44.33, 41.48, 40.85 and 59.59 dB): blended across the outline, as
+    // bilinear filtering has it where the ray meets the cell, the edge pixels
+    // of facing_mirrors measured 58.02 dB.
     // The probe differs most from trace on the textured floors at grazing
     // angles (default, two_mirrors), where it shows the texture filtered at
     // its own resolution and trace samples it once per ray: against the
@@ -223,11 +233,12 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // 29.51 dB here on default and two_mirrors: under these bounds.
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
-        // meshes): room 44.33 (45.17 without), facing_mirrors 59.59 (62.39).
-        ("scenes/room.toml", 42.3, 17.2, 0.094), // measured 44.33, 7.9%; distance 26.17
-        ("scenes/default.toml", 39.5, 14.7, 0.080), // measured 41.48, 6.5%; distance 25.83
-        ("scenes/two_mirrors.toml", 38.8, 10.7, 0.034), // measured 40.85, 1.9%; distance 29.09
-        ("scenes/facing_mirrors.toml", 57.5, 26.6, 0.083), // measured 59.59, 6.8%; distance 31.94
+        // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
+        // 59.59 (62.39).
+        ("scenes/room.toml", 43.9, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
+        ("scenes/default.toml", 39.0, 14.2, 0.061), // measured 41.07, 5.7%; distance 25.82
+        ("scenes/two_mirrors.toml", 38.3, 10.3, 0.019), // measured 40.37, 1.6%; distance 29.09
+        ("scenes/facing_mirrors.toml", 61.8, 30.9, 0.071), // measured 63.86, 6.7%; distance 31.94
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);

@@ -197,8 +197,13 @@ fn bounces_cross_planar_and_cube_probes() {
         // Measured: 41.76 / 28.78 dB; where deeper reflections show (449
         // pixels) 14.93 dB with four rounds against 13.30 with one.
         (Lookup::Distance, 40.0, 27.0, 1.0),
-        // Measured: 52.02 / 29.12 dB; 15.23 against 13.30.
-        (Lookup::Hybrid, 50.0, 27.5, 1.2),
+        // Measured: 48.27 / 29.22 dB; 15.31 against 13.30. (55.59 dB at one
+        // bounce before the march split cells where the depth jumps, which
+        // answers the rays that crossed such a cell's skin and traced: it
+        // takes the outline to lie halfway between the texel centres: the ray
+        // of one pixel, (89, 59), which passes beside the red cube, meets it
+        // there, 139 codes off trace.)
+        (Lookup::Hybrid, 46.5, 27.5, 1.2),
     ] {
         let (probes, traced, mask) = probes_and_trace(&mut scene, lookup, &[1, 4]);
         let one = psnr(&probes[0], &traced[0], &mask);

@@ -29,6 +29,18 @@ vec3 face_coords(int f, vec3 v) {
     return vec3(s * v.x, -v.y, s * v.z);
 }
 
+// The inverse of face_coords: the vector whose coordinates on face f are c.
+vec3 face_vector(int f, vec3 c) {
+    float s = (f & 1) == 0 ? 1.0 : -1.0;
+    if (f < 2) {
+        return vec3(s * c.z, -c.y, -s * c.x);
+    }
+    if (f < 4) {
+        return vec3(c.x, s * c.z, s * c.y);
+    }
+    return vec3(s * c.x, -c.y, s * c.z);
+}
+
 int cube_face(vec3 d) {
     vec3 a = abs(d);
     if (a.x >= a.y && a.x >= a.z) {
@@ -48,6 +60,10 @@ const int WHY_BEHIND = 0;     // the ray starts behind the stored surface
 const int WHY_SILHOUETTE = 1; // it crosses the stored surface in a cell that is not smooth
 const int WHY_STEPS = 2;      // out of steps
 const int WHY_MIRROR = 3;     // it met a mirror
+// It passed behind a surface the probe saw in front, into what its centre
+// could not see (at a depth jump; glsl/include/march.glsl's jump_cell).
+// 3 + WHY_HIDDEN = 7 is the largest flag owned_flag (rays.glsl) can carry.
+const int WHY_HIDDEN = 4;
 
 struct March {
     int status;
@@ -102,6 +118,159 @@ float first_root(float g0, float g1, float g2, float s_max) {
     return s >= 0.0 && s <= s_max ? s : -1.0;
 }
 
+// The ray q + r s inside one cell of a face: its depth z0 + zd s along the
+// face's axis and its cell coordinates times that depth, UV0 + UVd s
+// (u = U / z, v = V / z, 0 and 1 at the cell's texel centres).
+struct Segment {
+    float z0;
+    float zd;
+    vec2 UV0;
+    vec2 UVd;
+};
+
+// z^2 c(u, v) along the segment, for c bilinear between the cell's corner
+// values (c.x at (0, 0), c.y at (1, 0), c.z at (0, 1), c.w at (1, 1)): the
+// coefficients of a quadratic in s.
+vec3 patch_z2(vec4 c, Segment g) {
+    float e1 = c.y - c.x;
+    float e2 = c.z - c.x;
+    float e3 = c.x - c.y - c.z + c.w;
+    return vec3(c.x * g.z0 * g.z0 + e1 * g.UV0.x * g.z0 + e2 * g.UV0.y * g.z0 + e3 * g.UV0.x * g.UV0.y,
+                2.0 * c.x * g.z0 * g.zd + e1 * (g.UV0.x * g.zd + g.UVd.x * g.z0) +
+                    e2 * (g.UV0.y * g.zd + g.UVd.y * g.z0) + e3 * (g.UV0.x * g.UVd.y + g.UVd.x * g.UV0.y),
+                c.x * g.zd * g.zd + e1 * g.UVd.x * g.zd + e2 * g.UVd.y * g.zd + e3 * g.UVd.x * g.UVd.y);
+}
+
+// The ratio of inverse depths past which two neighbouring corners of a cell
+// lie on two surfaces, one in front of the other (a 15% jump in depth).
+const float JUMP_RATIO = 1.15;
+
+// Whether a cell that is not smooth holds a depth jump between two surfaces
+// and nothing else: its corners' inverse depths (0: the sky), in order, have
+// one gap wider than JUMP_RATIO and the others narrower (three surfaces, or a
+// crease, are not split). `near` flags the corners on the nearer side.
+bool jump_split(vec4 w, out vec4 near) {
+    // Sorted, nearest (largest inverse depth) first.
+    vec4 a = vec4(max(w.x, w.y), min(w.x, w.y), max(w.z, w.w), min(w.z, w.w));
+    vec4 b = vec4(max(a.x, a.z), min(a.x, a.z), max(a.y, a.w), min(a.y, a.w));
+    vec4 s = vec4(b.x, max(b.y, b.z), min(b.y, b.z), b.w);
+    vec3 upper = s.xyz;
+    vec3 lower = s.yzw;
+    // upper > lower * ratio, written without dividing by the sky's zero.
+    bvec3 gap = greaterThan(upper, lower * JUMP_RATIO);
+    int gaps = int(gap.x) + int(gap.y) + int(gap.z);
+    float threshold = gap.x ? lower.x : (gap.y ? lower.y : lower.z);
+    near = vec4(greaterThan(w, vec4(threshold)));
+    return gaps == 1;
+}
+
+// The surface on one side of a jump: the kept corners' values, and at each
+// other corner the mean of its kept edge neighbours (or, where it has none,
+// the kept corner across the diagonal).
+vec4 extend_side(vec4 c, vec4 keep) {
+    vec4 kc = c * keep;
+    vec4 sum = vec4(kc.y + kc.z, kc.x + kc.w, kc.x + kc.w, kc.y + kc.z);
+    vec4 n = vec4(keep.y + keep.z, keep.x + keep.w, keep.x + keep.w, keep.y + keep.z);
+    vec4 filled = mix(c.wzyx, sum / max(n, vec4(1.0)), step(vec4(0.5), n));
+    return mix(filled, c, keep);
+}
+
+// The roots of c.x + c.y s + c.z s^2 in (0, s_max), in order; s_max where
+// there are fewer.
+vec2 roots_in(vec3 c, float s_max) {
+    vec2 r = vec2(s_max);
+    if (abs(c.z) <= 1e-12 * (abs(c.y) + abs(c.x) / max(s_max, 1e-30))) {
+        if (c.y != 0.0) {
+            r.x = -c.x / c.y;
+        }
+    } else {
+        float disc = c.y * c.y - 4.0 * c.z * c.x;
+        if (disc >= 0.0) {
+            float h = -0.5 * (c.y + (c.y >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
+            r = h != 0.0 ? vec2(h / c.z, c.x / h) : vec2(0.0);
+        }
+    }
+    r = vec2(min(r.x, r.y), max(r.x, r.y));
+    r.x = r.x > 0.0 && r.x < s_max ? r.x : s_max;
+    r.y = r.y > 0.0 && r.y < s_max ? r.y : s_max;
+    return vec2(min(r.x, r.y), max(r.x, r.y));
+}
+
+// The ray's segment s in [0, s_max] through a cell that holds a depth jump.
+// The cell splits where the corners' near/far labels interpolate to a half:
+// the near side holds the front surface (its corners, extended across), the
+// far side the one behind. Along a probe centre's ray the space in front of
+// what it saw is empty, so on the far side the ray meets the far surface or
+// nothing, and on the near side the near surface or nothing while it is in
+// front of it. Behind the near surface on the near side is what the centre
+// could not see: the march cannot answer. MARCH_SKY here: the ray leaves the
+// cell meeting nothing.
+// A hit at h (face f, cell coordinates u = k a + uv0.x, v = k b + uv0.y) on
+// one side of a jump, moved within the cell to the nearest place where the
+// bilinear weights of the corners off that side (keep 0) are all zero: the
+// colour sampled there is that side's own, not blended across the outline
+// as it would be where the ray met it. Its depth along the face's axis kept.
+vec3 onto_side(vec3 h, int f, float k, vec2 uv0, vec4 keep) {
+    vec3 c = face_coords(f, h);
+    vec2 uv = clamp((c.xy / c.z) * k + uv0, 0.0, 1.0);
+    // The corners (0, 0), (1, 0), (0, 1), (1, 1): an edge u = 0 holds x, z.
+    bvec4 edge_kept = bvec4(keep.x + keep.z == 2.0, keep.y + keep.w == 2.0, keep.x + keep.y == 2.0,
+                            keep.z + keep.w == 2.0); // u = 0, u = 1, v = 0, v = 1
+    float best = 1e30;
+    vec2 to = uv;
+    for (int i = 0; i < 4; ++i) {
+        vec2 e = i == 0 ? vec2(0.0, uv.y) : (i == 1 ? vec2(1.0, uv.y) : (i == 2 ? vec2(uv.x, 0.0) : vec2(uv.x, 1.0)));
+        float dist = distance(e, uv);
+        if (edge_kept[i] && dist < best) {
+            best = dist;
+            to = e;
+        }
+    }
+    for (int i = 0; i < 4; ++i) {
+        vec2 corner = vec2(float(i & 1), float(i >> 1));
+        float dist = distance(corner, uv);
+        if (keep[i] > 0.5 && dist < best) {
+            best = dist;
+            to = corner;
+        }
+    }
+    return face_vector(f, vec3((to - uv0) / k, 1.0) * c.z);
+}
+
+March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, bool at_start, int f, float k, vec2 uv0) {
+    vec3 z = vec3(seg.z0, seg.zd, 0.0);
+    vec3 g_near = z - patch_z2(extend_side(w, near), seg);
+    vec3 g_far = z - patch_z2(extend_side(w, vec4(1.0) - near), seg);
+    vec3 m = patch_z2(near - 0.5, seg);
+    vec2 split = roots_in(m, s_max);
+    bool near_side = m.x > 0.0 || (m.x == 0.0 && m.y > 0.0);
+    float sa = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        float sb = i == 0 ? split.x : (i == 1 ? split.y : s_max);
+        if (sb > sa || i == 0) {
+            vec3 g = near_side ? g_near : g_far;
+            float ga = g.x + (g.y + g.z * sa) * sa;
+            if (ga <= 0.0) {
+                if (at_start && sa == 0.0) {
+                    return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+                }
+                if (near_side) {
+                    return March(MARCH_UNKNOWN, q + r * sa, WHY_HIDDEN);
+                }
+                return March(MARCH_HIT, onto_side(q + r * sa, f, k, uv0, near_side ? near : vec4(1.0) - near), 0);
+            }
+            float s = first_root(ga, g.y + 2.0 * g.z * sa, g.z, sb - sa);
+            if (s >= 0.0) {
+                vec4 keep = near_side ? near : vec4(1.0) - near;
+                return March(MARCH_HIT, onto_side(q + r * (sa + s), f, k, uv0, keep), 0);
+            }
+            near_side = !near_side;
+            sa = sb;
+        }
+    }
+    return March(MARCH_SKY, r, 0);
+}
+
 // The first crossing of the ray p + t r (view-relative) with the surface the
 // probe stored. That surface is the inverse of its depth along the face's
 // axis (0: the sky), bilinear between texel centres: exact on any plane (the
@@ -115,10 +284,13 @@ float first_root(float g0, float g1, float g2, float s_max) {
 // and with the ray's depth z(t) and cell coordinates u = U(t) / z(t),
 // v = V(t) / z(t) (U, V and z linear in t) the ray meets it where
 // z - z^2 w = 0, a quadratic in t: solved, not searched, so a ray that grazes
-// a patch between two samples is not missed. A crossing in a cell the
-// conversion did not find smooth is on no real surface (what the ray meets
-// there was hidden from the probe centre), and the march cannot answer; nor
-// where the ray starts behind the stored surface.
+// a patch between two samples is not missed. A cell the conversion did not
+// find smooth is split where its depth jumps (jump_cell): the ray meets the
+// near surface or the far one, or passes behind the near one into what the
+// probe centre could not see, where the march cannot answer. In a cell that
+// is neither smooth nor one jump (a crease, three surfaces) a crossing is on
+// no surface known, and the march cannot answer; nor where the ray starts
+// behind the stored surface.
 March hybrid_march(Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
     if (!(dot(r, r) > 1e-24)) {
@@ -222,32 +394,36 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         float k = 0.5 * float(side);
         vec2 uv0 = vec2(k - 0.5) - vec2(cell);
         float zd = fr.z;
-        vec2 UV0 = k * fq.xy + uv0 * z0;
-        vec2 UVd = k * fr.xy + uv0 * zd;
-        float e1 = w.y - w.x;
-        float e2 = w.z - w.x;
-        float e3 = w.x - w.y - w.z + w.w;
-        // G(s) = z - z^2 w(u, v) along q + r s: the sign of 1 - z w.
-        float g0 = z0 - (w.x * z0 * z0 + e1 * UV0.x * z0 + e2 * UV0.y * z0 + e3 * UV0.x * UV0.y);
-        float g1 = zd - (2.0 * w.x * z0 * zd + e1 * (UV0.x * zd + UVd.x * z0) + e2 * (UV0.y * zd + UVd.y * z0) +
-                         e3 * (UV0.x * UVd.y + UVd.x * UV0.y));
-        float g2 = -(w.x * zd * zd + e1 * UVd.x * zd + e2 * UVd.y * zd + e3 * UVd.x * UVd.y);
-        float s_hit;
-        if (g0 <= 0.0) {
-            // Behind the surface where the cell begins. At the start the ray
-            // left the mirror behind what the probe saw; later, the cell
-            // before ended in front: the surface was crossed where two faces
-            // (or a bound and the surface) meet.
-            if (t == 0.0) {
-                return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+        Segment seg = Segment(z0, zd, k * fq.xy + uv0 * z0, k * fr.xy + uv0 * zd);
+        float s_max = t_out - t;
+        vec4 near;
+        if (!smooth_cell && jump_split(w, near)) {
+            // A depth jump: two surfaces, split where the corners' labels
+            // interpolate to a half.
+            March m = jump_cell(seg, w, near, q, r, s_max, t == 0.0, f, k, uv0);
+            if (m.status != MARCH_SKY) {
+                return m;
             }
-            s_hit = 0.0;
         } else {
-            s_hit = first_root(g0, g1, g2, t_out - t);
-        }
-        if (s_hit >= 0.0) {
-            vec3 h = q + r * s_hit;
-            return smooth_cell ? March(MARCH_HIT, h, 0) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE);
+            // G(s) = z - z^2 w(u, v) along q + r s: the sign of 1 - z w.
+            vec3 g = vec3(z0, zd, 0.0) - patch_z2(w, seg);
+            float s_hit;
+            if (g.x <= 0.0) {
+                // Behind the surface where the cell begins. At the start the ray
+                // left the mirror behind what the probe saw; later, the cell
+                // before ended in front: the surface was crossed where two faces
+                // (or a bound and the surface) meet.
+                if (t == 0.0) {
+                    return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+                }
+                s_hit = 0.0;
+            } else {
+                s_hit = first_root(g.x, g.y, g.z, s_max);
+            }
+            if (s_hit >= 0.0) {
+                vec3 h = q + r * s_hit;
+                return smooth_cell ? March(MARCH_HIT, h, 0) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE);
+            }
         }
         t = next;
         level = min(level + 1, top);

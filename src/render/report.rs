@@ -52,8 +52,9 @@ pub struct LookupCounts {
     pub mirror_pixels: usize,
     pub traced_pixels: usize,
     /// Lookup `hybrid`'s traced pixels by why the probe could not answer:
-    /// behind a stored surface, at a silhouette, out of steps, a mirror met.
-    pub traced_why: [usize; 4],
+    /// behind a stored surface, at a silhouette, out of steps, a mirror met,
+    /// passed behind what the probe saw in front (hidden from its centre).
+    pub traced_why: [usize; 5],
     /// With a trace pass: the rays appended to its list (by the march pass,
     /// and by fragments that marched in place past a full march list).
     pub rays: Option<u32>,
@@ -86,7 +87,7 @@ impl LookupCounts {
 
     /// Why lookup `hybrid` traced a pixel (an index of `traced_why`), if it did.
     pub fn hybrid_why(flag: f32) -> Option<usize> {
-        ((3.0..=6.0).contains(&flag) && flag.fract() == 0.0).then(|| flag as usize - 3)
+        ((3.0..=7.0).contains(&flag) && flag.fract() == 0.0).then(|| flag as usize - 3)
     }
 
     /// The share of mirror pixels traced (None: no mirror pixel).
