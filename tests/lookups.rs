@@ -405,7 +405,8 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // traces as many pixels as it should but the wrong ones.
     let places = hidden_by_the_box(&room(true), &empty_frame, &boxed_frame);
     // Measured: 9 of 9 surely hidden pixels traced (the box hides little of
-    // the room), and 46 of the 46 pixels the box made traced near it.
+    // the room), and 45 of the 45 pixels the box made traced near it (46 of
+    // 46 before the march split the cells where the depth jumps).
     eprintln!("{places:?}");
     let (hidden_traced, hidden) = places.hidden;
     assert!(hidden >= 8, "rays behind the box: {hidden}");
@@ -424,10 +425,11 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // With the box, what the probe cannot see is traced: still what a ray sees.
     let boxed_mask = render_reference(&device, &room(true), 4).unwrap().mirror_mask();
     let agree_boxed = compare(&hybrid_boxed, &traced_boxed, Some(&boxed_mask)).unwrap().psnr;
-    // Measured on Mesa 25.0.7: nothing traced in the empty room, 1.19% with
-    // the box; hybrid against trace inside the mirror 49.88 dB empty and
-    // 42.95 dB with the box (36.90 before the march solved each cell's
-    // patch exactly and flagged silhouettes at the conversion).
+    // Measured on Mesa 25.0.7: nothing traced in the empty room, 1.17% with
+    // the box; hybrid against trace inside the mirror 49.87 dB empty and
+    // 44.93 dB with the box (42.95 before the split at depth jumps, 36.90
+    // before the march solved each cell's patch exactly and flagged
+    // silhouettes at the conversion).
     eprintln!(
         "traced: empty room {empty:.4}, with a box {boxed:.4}; against trace {agree:.2} dB empty, {agree_boxed:.2} dB with the box"
     );

@@ -313,7 +313,6 @@ fn roughness_0_without_fresnel_written_out_gives_todays_pictures_bit_for_bit() {
 fn what_rough_mirrors_cannot_do_yet_is_refused_with_the_reason() {
     let device = device();
     for (render, why) in [
-        ("bounces = 0", "bounces = 0"),
         ("cube_size = \"auto\"", "cube_size = \"auto\""),
         ("lookup = \"trace\"", "lookup \"trace\""),
         ("cube_size = 8", "cube_size below 16"),
@@ -485,6 +484,99 @@ fn far_away_the_prefiltered_lookup_converges_to_the_reference() {
         assert!(
             sharp_db + 3.0 < db,
             "roughness {roughness}: sharp {sharp_db:.2} dB, rough {db:.2} dB"
+        );
+    }
+}
+
+/// The rough sphere under the sky beside a perfect mirror sphere that
+/// reflects it (its probe's first round sees the rough one before any probe
+/// of the rough one exists), at `bounces`. Lookup "distance": the sharp
+/// sphere's probe finds the rough one near it (hybrid would trace the rays
+/// that meet a mirror, and a traced ray treats it as sharp).
+fn rough_beside_sharp(roughness: f64, bounces: u32) -> Scene {
+    let text = format!(
+        r#"
+        [camera]
+        eye = [1.2, 0.3, 5.0]
+        target = [1.2, 0.0, 0.0]
+        fov_y = 40.0
+        [render]
+        width = 144
+        height = 96
+        ssaa = 2
+        cube_size = 128
+        bounces = {bounces}
+        lookup = "distance"
+        [environment]
+        equirect = "assets/sky.png"
+        [[object]]
+        name = "rough ball"
+        mesh = "sphere"
+        material = {{ kind = "mirror", tint = [0.95, 0.95, 0.95], roughness = {roughness} }}
+        probe = {{ box_min = [-1e4, -1e4, -1e4], box_max = [1e4, 1e4, 1e4] }}
+        [[object]]
+        name = "sharp ball"
+        mesh = "sphere"
+        translate = [2.4, 0.0, 0.0]
+        material = {{ kind = "mirror" }}
+    "#
+    );
+    let path = repo().join("scenes/rough_beside_sharp.toml");
+    Scene::parse(&path, &text, &RenderOverrides::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
+    // Where no probe holds anything yet, a rough mirror shows the
+    // environment: at bounces 0 (environment mapping) in the main view, and
+    // in the first round of another mirror's probe. It must be the
+    // environment averaged over its lobe (env_prefiltered), as the
+    // reference's GGX samples with no bounce left average it, not the
+    // environment in the lobe's one direction. Against 1024 spp, inside the
+    // rough sphere at bounces 0, and inside the sharp sphere where it
+    // reflects the rough one at bounces 1 (the reference's ray has no
+    // bounce left there either). Measured on lavapipe: bounces 0, 34.20 and
+    // 37.62 dB at roughness 0.3 and 0.6 (25.26 and 20.53 with the
+    // environment in the lobe's direction, as a probe's first round showed
+    // it before; bounces 0 was refused); in the sharp sphere 28.86 and
+    // 28.98 dB (26.08 and 21.06 before: there the lookup's parallax is the
+    // larger error). Each bound is over the value before.
+    let cam = Pinhole::new(&sky_sphere(0.3));
+    let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
+    let beside = Pinhole::new(&rough_beside_sharp(0.3, 1));
+    let sharp_centre = DVec3::new(2.4, 0.0, 0.0);
+    // Sharp-sphere pixels whose reflection meets the rough sphere (shrunk
+    // radii: a margin from both outlines).
+    let reflects_rough = |x, y| {
+        let d = beside.ray(x, y);
+        hit_sphere(beside.eye(), d, sharp_centre, 0.97).is_some_and(|t| {
+            let p = beside.eye() + d * t;
+            let r = reflect(d, (p - sharp_centre).normalize());
+            hit_sphere(p, r, DVec3::ZERO, 0.95).is_some()
+        })
+    };
+    let count = (0..96)
+        .flat_map(|y| (0..144).map(move |x| (x, y)))
+        .filter(|&(x, y)| reflects_rough(x, y))
+        .count();
+    assert!(count > 100, "{count} pixels of the sharp sphere reflect the rough one");
+    for (roughness, least_alone, least_seen) in [(0.3, 32.0, 27.5), (0.6, 35.5, 27.5)] {
+        let mut alone = sky_sphere(roughness);
+        alone.render.bounces = 0;
+        let alone_db = psnr_where(&render(&alone), &trace(&alone, 1024), inside);
+        let seen = rough_beside_sharp(roughness, 1);
+        let seen_db = psnr_where(&render(&seen), &trace(&seen, 1024), reflects_rough);
+        eprintln!(
+            "roughness {roughness}: bounces 0, inside the rough sphere {alone_db:.2} dB; \
+             bounces 1, the rough sphere in the sharp one {seen_db:.2} dB"
+        );
+        assert!(
+            alone_db > least_alone,
+            "roughness {roughness}, bounces 0: {alone_db:.2} dB"
+        );
+        assert!(
+            seen_db > least_seen,
+            "roughness {roughness}, in the sharp sphere: {seen_db:.2} dB"
         );
     }
 }

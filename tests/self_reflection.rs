@@ -228,8 +228,10 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
     // the wings. Where a reflection would meet the other wing but meets the
     // ball or the box first, the probe's answer stands: the pixel is what
     // it is without the self trace, bit for bit; where nothing stands in
-    // the way, the other wing shows.
-    for lookup in ["distance", "hybrid"] {
+    // the way, the other wing shows, as trace shows it: measured, of 4516
+    // such pixels within 0.05 of trace, 3745 (distance) and 4191 (hybrid)
+    // with the self trace, 223 and 224 without.
+    for (lookup, near_trace_share) in [("distance", 0.78), ("hybrid", 0.88)] {
         let scene = |no_self| {
             let o = RenderOverrides {
                 width: Some(320),
@@ -292,6 +294,27 @@ fn what_stands_between_the_wings_hides_one_from_the_other() {
         assert!(
             open.len() > 300 && shown as f64 >= 0.9 * open.len() as f64,
             "{lookup}: {shown} of the {} pixels whose other wing is in sight show it",
+            open.len()
+        );
+        // And what they show is what a ray sees: against lookup "trace"
+        // (which traces the whole scene, the corner included), the open
+        // pixels with the self trace against those without it.
+        let mut traced_scene = scene(false);
+        traced_scene.render.lookup = cubeflect::scene::Lookup::Trace;
+        let t = render(&traced_scene);
+        let near_trace = |img: &LinearImage| {
+            open.iter()
+                .filter(|&&i| largest_channel_difference(img.rgb[i], t.rgb[i]) <= 0.05)
+                .count()
+        };
+        let (with_near, without_near) = (near_trace(&a), near_trace(&b));
+        eprintln!(
+            "{lookup}: of {} open pixels within 0.05 of trace: {with_near} with the self trace, {without_near} without",
+            open.len()
+        );
+        assert!(
+            with_near as f64 >= near_trace_share * open.len() as f64,
+            "{lookup}: {with_near} of the {} pixels whose other wing is in sight show what trace shows",
             open.len()
         );
     }

@@ -67,8 +67,12 @@ const int WHY_HIDDEN = 4;
 
 struct March {
     int status;
+    // Where to read the probe's colour.
     vec3 dir;
     int why;
+    // MARCH_HIT: where the ray met the stored surface (relative to the
+    // centre, like dir, which a hit at a depth jump moves off it: onto_side).
+    vec3 at;
 };
 
 // The side of the distance pyramid's level `level`, from level 0's side
@@ -252,23 +256,28 @@ March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, boo
             float ga = g.x + (g.y + g.z * sa) * sa;
             if (ga <= 0.0) {
                 if (at_start && sa == 0.0) {
-                    return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+                    return March(MARCH_UNKNOWN, q, WHY_BEHIND, q);
                 }
                 if (near_side) {
-                    return March(MARCH_UNKNOWN, q + r * sa, WHY_HIDDEN);
+                    return March(MARCH_UNKNOWN, q + r * sa, WHY_HIDDEN, q + r * sa);
                 }
-                return March(MARCH_HIT, onto_side(q + r * sa, f, k, uv0, near_side ? near : vec4(1.0) - near), 0);
+                return March(MARCH_HIT, onto_side(q + r * sa, f, k, uv0, vec4(1.0) - near), 0, q + r * sa);
             }
             float s = first_root(ga, g.y + 2.0 * g.z * sa, g.z, sb - sa);
             if (s >= 0.0) {
                 vec4 keep = near_side ? near : vec4(1.0) - near;
-                return March(MARCH_HIT, onto_side(q + r * (sa + s), f, k, uv0, keep), 0);
+                vec3 h = q + r * (sa + s);
+                return March(MARCH_HIT, onto_side(h, f, k, uv0, keep), 0, h);
             }
-            near_side = !near_side;
-            sa = sb;
         }
+        // Each root of the labels' quadratic changes the side, a double one
+        // (an empty interval) twice.
+        if (i < 2 && sb < s_max) {
+            near_side = !near_side;
+        }
+        sa = max(sa, sb);
     }
-    return March(MARCH_SKY, r, 0);
+    return March(MARCH_SKY, r, 0, r);
 }
 
 // The first crossing of the ray p + t r (view-relative) with the surface the
@@ -294,7 +303,7 @@ March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, boo
 March hybrid_march(Draw d, vec3 p, vec3 r) {
     vec3 x = p - d.probe.xyz;
     if (!(dot(r, r) > 1e-24)) {
-        return March(MARCH_UNKNOWN, r, WHY_STEPS);
+        return March(MARCH_UNKNOWN, r, WHY_STEPS, r);
     }
     int first_layer = int(d.box_min.w) * 6;
     ivec3 size0 = textureSize(distances, 0);
@@ -321,7 +330,7 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         vec3 q = x + r * t;
         float here = length(q);
         if (here > beyond) {
-            return March(MARCH_SKY, r, 0);
+            return March(MARCH_SKY, r, 0, r);
         }
         int f = cube_face(q);
         // q and r in the face's frame: (a, b) scaled by the depth z, and z.
@@ -414,7 +423,7 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
                 // before ended in front: the surface was crossed where two faces
                 // (or a bound and the surface) meet.
                 if (t == 0.0) {
-                    return March(MARCH_UNKNOWN, q, WHY_BEHIND);
+                    return March(MARCH_UNKNOWN, q, WHY_BEHIND, q);
                 }
                 s_hit = 0.0;
             } else {
@@ -422,13 +431,13 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
             }
             if (s_hit >= 0.0) {
                 vec3 h = q + r * s_hit;
-                return smooth_cell ? March(MARCH_HIT, h, 0) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE);
+                return smooth_cell ? March(MARCH_HIT, h, 0, h) : March(MARCH_UNKNOWN, h, WHY_SILHOUETTE, h);
             }
         }
         t = next;
         level = min(level + 1, top);
     }
-    return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS);
+    return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS, x + r * t);
 }
 
 #endif

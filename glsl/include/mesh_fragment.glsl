@@ -297,7 +297,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             if (g_roughness > 0.0) {
                 // Only a crossing says how far the ray went; where the
                 // march could not answer, the mirror's own band.
-                float t = m.status == MARCH_HIT ? dot(m.dir - (p - d.probe.xyz), r) : -1.0;
+                float t = m.status == MARCH_HIT ? dot(m.at - (p - d.probe.xyz), r) : -1.0;
                 return sample_rough(slot, d.params.w, m.dir, band_roughness(g_roughness, m.dir, t));
             }
 #if defined(TRACE)
@@ -327,7 +327,9 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
         return trace_radiance(p + n * ray_offset(p), r, g_left);
     }
 #endif
-    return env_radiance(r);
+    // No probe yet (bounces 0, a probe's first round): the environment, over
+    // the lobe of a rough mirror.
+    return g_roughness > 0.0 ? env_prefiltered(r, g_roughness) : env_radiance(r);
 }
 
 void main() {

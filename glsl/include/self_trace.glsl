@@ -56,7 +56,7 @@ bool probe_holds_nearer(Draw d, vec3 p, vec3 r, float t_self) {
             return false;
         }
 #endif
-        return dot(m.dir - x, r) < t_self;
+        return dot(m.at - x, r) < t_self;
     }
     const int STEPS = 16;
     for (int k = 0; k < STEPS; ++k) {

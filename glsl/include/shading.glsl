@@ -46,6 +46,47 @@ vec3 env_radiance_over(vec3 d, float angle) {
     return frame.env_color.rgb;
 }
 
+// The environment prefiltered for a GGX lobe of `roughness` (alpha =
+// roughness^2) about the unit direction r, as the probes' rough levels are
+// (split sum: N = V = R, the lobe sampled by its normal distribution,
+// samples weighted by n.l; glsl/probe_filter.comp), each sample read over
+// its share of the lobe's solid angle, 1 / (count pdf), from the
+// environment's mips (filtered importance sampling: Krivanek & Colbert,
+// GPU Gems 3, 2008). What a rough mirror shows where no probe holds anything
+// yet (bounces 0, a probe's first round): the average of the environment
+// over its lobe, as the reference's sampled rays find it, not the
+// environment in one direction.
+vec3 env_prefiltered(vec3 r, float roughness) {
+    if (frame.env_kind.x != ENV_EQUIRECT && frame.env_kind.x != ENV_FACES) {
+        return frame.env_color.rgb;
+    }
+    const uint COUNT = 32u;
+    float a2 = roughness * roughness * roughness * roughness;
+    vec3 t = normalize(abs(r.y) < 0.999 ? cross(vec3(0.0, 1.0, 0.0), r) : cross(vec3(1.0, 0.0, 0.0), r));
+    vec3 b = cross(r, t);
+    vec3 sum = vec3(0.0);
+    float weight = 0.0;
+    for (uint i = 0u; i < COUNT; ++i) {
+        // Hammersley point i of COUNT.
+        vec2 u = vec2((float(i) + 0.5) / float(COUNT), float(bitfieldReverse(i)) * 2.3283064365386963e-10);
+        float cos_h = sqrt((1.0 - u.x) / (1.0 + (a2 - 1.0) * u.x));
+        float sin_h = sqrt(max(1.0 - cos_h * cos_h, 0.0));
+        float phi = 2.0 * PI * u.y;
+        vec3 h = t * (sin_h * cos(phi)) + b * (sin_h * sin(phi)) + r * cos_h;
+        vec3 l = 2.0 * cos_h * h - r;
+        float nl = dot(r, l);
+        if (nl > 0.0) {
+            // pdf of l: D(h) (n.h) / (4 v.h), with v = n: D(h) / 4.
+            float q = cos_h * cos_h * (a2 - 1.0) + 1.0;
+            float pdf = a2 / (PI * q * q) * 0.25;
+            float angle = sqrt(1.0 / (float(COUNT) * pdf));
+            sum += env_radiance_over(l, angle) * nl;
+            weight += nl;
+        }
+    }
+    return sum / max(weight, 1.0e-8);
+}
+
 // Irradiance / pi at normal n from the SH coefficients (Ramamoorthi & Hanrahan 2001);
 // exactly the environment's colour when it is constant.
 vec3 sh_ambient(vec3 n) {

@@ -303,7 +303,9 @@ pub fn self_reflections_left_out(scene: &Scene) -> Vec<String> {
 }
 
 /// Refuses what rough mirrors cannot do yet: only cube probes of a fixed
-/// size are prefiltered, and lookup "trace" traces perfect mirrors.
+/// size are prefiltered, and lookup "trace" traces perfect mirrors. (At
+/// bounces 0 a rough mirror shows the environment prefiltered for its lobe,
+/// env_prefiltered in glsl/include/shading.glsl.)
 pub fn check_rough(scene: &Scene) -> Result<()> {
     for o in scene.objects.iter().filter(|o| o.material.roughness > 0.0) {
         check_rough_mirror(scene, o)?;
@@ -312,9 +314,7 @@ pub fn check_rough(scene: &Scene) -> Result<()> {
 }
 
 fn check_rough_mirror(scene: &Scene, o: &crate::scene::Object) -> Result<()> {
-    let why = if scene.render.bounces == 0 {
-        "bounces = 0 (environment mapping) has no probe to prefilter yet; use 1 or more"
-    } else if !scene.render.cube_auto && super::gpu::prefilter::levels_for(scene.render.cube_size) < 2 {
+    let why = if !scene.render.cube_auto && super::gpu::prefilter::levels_for(scene.render.cube_size) < 2 {
         "cube_size below 16 leaves no roughness band to prefilter; use 16 or more"
     } else if scene.render.cube_auto {
         "cube_size = \"auto\" is not prefiltered yet; give the probes a size"

@@ -111,7 +111,9 @@ fn rough_targets(
         )?),
         _ => None,
     };
-    let dfg = if rough {
+    // Every rough mirror's split sum reads it, with a probe or without one
+    // (bounces 0: the environment prefiltered in the shader).
+    let dfg = if scene.objects.iter().any(|o| o.material.roughness > 0.0) {
         gpu::prefilter::dfg_buffer(device)?
     } else {
         Buffer::with_data(device, "no DFG table", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?
