@@ -356,6 +356,49 @@ fn bench_linear_scores_the_linear_pictures_where_the_default_scores_their_codes(
     // two scores differ.
     let rmse = |j: &serde_json::Value| error(j)["rmse"].as_f64().unwrap();
     assert!((rmse(&codes) - rmse(&linear)).abs() > 1e-4, "{codes} vs {linear}");
+    // And the linear score is the RMSE of the two pictures' values, computed
+    // here from what render and reference write at the bench's settings.
+    let size = ["--width", "48", "--height", "36"];
+    let picture = dir.path().join("render.exr");
+    let args = [
+        "render",
+        scene.to_str().unwrap(),
+        "--ssaa",
+        "1",
+        "--cube-size",
+        "32",
+        "--lookup",
+        "infinite",
+        "--out",
+        picture.to_str().unwrap(),
+    ];
+    let o = cubeflect(&[&args[..], &size[..]].concat(), dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let truth = dir.path().join("reference.exr");
+    let args = [
+        "reference",
+        scene.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--out",
+        truth.to_str().unwrap(),
+    ];
+    let o = cubeflect(&[&args[..], &size[..]].concat(), dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (read_exr(&picture), read_exr(&truth));
+    let sum: f64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+        .sum();
+    let own = (sum / a.as_raw().len() as f64).sqrt();
+    assert!(own > 1e-3, "the pictures differ: {own}");
+    assert!(
+        (rmse(&linear) - own).abs() <= 1e-5 * own,
+        "bench --linear says {}, the pictures' own RMSE is {own}",
+        rmse(&linear)
+    );
 }
 
 /// The solid angle of the part of a cube face from its centre to (s, t)

@@ -22,6 +22,8 @@ pub(super) struct Builder<'a> {
     pub(super) mesh_index: HashMap<String, usize>,
     pub(super) textures: Vec<Texture>,
     pub(super) texture_index: HashMap<PathBuf, usize>,
+    /// The textures decoded from glTF images, by (file, image index).
+    pub(super) decoded_index: HashMap<(PathBuf, usize), usize>,
     /// Per mesh, `Mesh::self_sight`: the built-in shapes' known answers as
     /// they load, an OBJ's worked out once when a mirror first uses it.
     pub(super) self_sights: HashMap<usize, SelfSight>,
@@ -60,6 +62,7 @@ impl Scene {
             mesh_index: HashMap::new(),
             textures: Vec::new(),
             texture_index: HashMap::new(),
+            decoded_index: HashMap::new(),
             self_sights: HashMap::new(),
             part_index: HashMap::new(),
         }
@@ -1143,9 +1146,13 @@ impl Builder<'_> {
         let texture = match &fm.texture {
             None => None,
             Some(import::FileTexture::Path(p)) => Some(self.texture_at(p.clone(), span, &what)?),
-            Some(import::FileTexture::Decoded(t)) => {
-                self.textures.push(t.clone());
-                Some(self.textures.len() - 1)
+            Some(import::FileTexture::Decoded { image, texture }) => {
+                // Once per image of the file, however many materials use it.
+                let key = (file.to_path_buf(), *image);
+                Some(*self.decoded_index.entry(key).or_insert_with(|| {
+                    self.textures.push(texture.clone());
+                    self.textures.len() - 1
+                }))
             }
         };
         Ok(Material {

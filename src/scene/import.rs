@@ -55,8 +55,10 @@ impl FileMaterial {
 pub enum FileTexture {
     /// A file beside the mesh file (OBJ `map_Kd`, a glTF image's URI).
     Path(PathBuf),
-    /// Decoded from inside the file (a `.glb` buffer, a data URI).
-    Decoded(Texture),
+    /// A glTF image, decoded (from a file beside it, a `.glb` buffer or a
+    /// data URI); `image` is its index in the file, which materials that
+    /// share it name alike.
+    Decoded { image: usize, texture: Texture },
 }
 
 impl FileMaterial {
@@ -468,8 +470,9 @@ fn gltf_material(m: &gltf::Material<'_>, images: &[gltf::image::Data]) -> FileMa
                     info.tex_coord()
                 ));
             } else {
-                match images.get(info.texture().source().index()).map(rgba8) {
-                    Some(Ok(t)) => f.texture = Some(FileTexture::Decoded(t)),
+                let image = info.texture().source().index();
+                match images.get(image).map(rgba8) {
+                    Some(Ok(texture)) => f.texture = Some(FileTexture::Decoded { image, texture }),
                     Some(Err(e)) => f.ignored.push(format!("baseColorTexture ({e})")),
                     None => f.ignored.push("baseColorTexture (its image is missing)".into()),
                 }

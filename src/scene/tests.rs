@@ -1232,6 +1232,67 @@ fn base64(bytes: &[u8]) -> String {
 }
 
 #[test]
+fn a_gltf_image_shared_by_two_materials_is_one_texture() {
+    // Three primitives of one triangle: two materials whose base colour
+    // textures name image 0, a third naming image 1 (2x2 PNGs as data URIs).
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.extend(v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 1.0, 0.0, 0.0, 1.0] {
+        bin.extend(v.to_le_bytes());
+    }
+    let png = |rgb: [u8; 3]| {
+        let img = image::RgbImage::from_pixel(2, 2, image::Rgb(rgb));
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+        format!("data:image/png;base64,{}", base64(bytes.get_ref()))
+    };
+    let material = |name: &str, texture: usize| {
+        format!(
+            r#"{{"name": "{name}", "pbrMetallicRoughness": {{"metallicFactor": 0, "baseColorTexture": {{"index": {texture}}}}}}}"#
+        )
+    };
+    let primitive = |m: usize| format!(r#"{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": {m}}}"#);
+    let gltf = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
+        "nodes": [{{"name": "tri", "mesh": 0}}],
+        "meshes": [{{"primitives": [{}, {}, {}]}}],
+        "materials": [{}, {}, {}],
+        "textures": [{{"source": 0}}, {{"source": 1}}],
+        "images": [{{"uri": "{}"}}, {{"uri": "{}"}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+                      {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "buffers": [{{"byteLength": 60, "uri": "data:application/octet-stream;base64,{}"}}]}}"#,
+        primitive(0),
+        primitive(1),
+        primitive(2),
+        material("red a", 0),
+        material("red b", 0),
+        material("blue", 1),
+        png([255, 0, 0]),
+        png([0, 0, 255]),
+        base64(&bin)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.gltf"), gltf).unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n[scene]\ngltf = \"t.gltf\"\n",
+    )
+    .unwrap();
+    let s = Scene::load(&scene, &RenderOverrides::default()).unwrap_or_else(|e| panic!("{e}"));
+    let textures: Vec<Option<usize>> = s.objects.iter().map(|o| o.material.texture).collect();
+    assert_eq!(s.objects.len(), 3);
+    assert!(textures.iter().all(Option::is_some), "{textures:?}");
+    assert_eq!(textures[0], textures[1], "one image, one texture");
+    assert_ne!(textures[0], textures[2]);
+    assert_eq!(s.textures.len(), 2, "two images, two textures");
+}
+
+#[test]
 fn gltf_cameras_lights_defaults_and_part_names_follow_the_stated_rules() {
     // One triangle, used by a two-primitive mesh (the second primitive has
     // no material: the spec's default, metallic 1 and roughness 1) and by
