@@ -216,14 +216,17 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // Each also against `distance` (against trace too): hybrid must beat it by
     // the margin given, about the measured one minus 1 dB.
     // The share traced is bounded too, measured plus 0.4 points (0.3 on
-    // two_mirrors), under what was traced before the march split the cells
-    // where the depth jumps (jump_cell; then room 7.9%, default 6.5%,
-    // two_mirrors 1.9%): a hybrid that traced everything would match trace
-    // exactly. And the bounds on the picture are over what they were before
-    // a hit on one side of a jump took that side's colour (onto_side; then
-    // 44.33, 41.48, 40.85 and 59.59 dB): blended across the outline, as
-    // bilinear filtering has it where the ray meets the cell, the edge pixels
-    // of facing_mirrors measured 58.02 dB.
+    // two_mirrors): on the room, default and two_mirrors under what was
+    // traced before the march split the cells where the depth jumps
+    // (jump_cell; then 7.9%, 6.5% and 1.9%; facing_mirrors 6.8%, whose traced
+    // pixels are mostly mirrors met): a hybrid that traced everything would
+    // match trace exactly. The picture's bounds are 2 dB under the measured
+    // value, but on the room and facing_mirrors over what they were before
+    // (44.33 and 59.59 dB; facing_mirrors 58.02 with the split but a hit's
+    // colour blended across the outline, as bilinear filtering has it, not
+    // taken from its own side: onto_side). Default and two_mirrors are 0.4
+    // and 0.5 dB further from trace than before (41.48 and 40.85 dB), and
+    // as close to the reference (hybrid_comes_within_a_db_of_tracing_...).
     // The probe differs most from trace on the textured floors at grazing
     // angles (default, two_mirrors), where it shows the texture filtered at
     // its own resolution and trace samples it once per ray: against the
@@ -235,7 +238,7 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
         // 59.59 (62.39).
-        ("scenes/room.toml", 43.9, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
+        ("scenes/room.toml", 45.0, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
         ("scenes/default.toml", 39.0, 14.2, 0.061), // measured 41.07, 5.7%; distance 25.82
         ("scenes/two_mirrors.toml", 38.3, 10.3, 0.019), // measured 40.37, 1.6%; distance 29.09
         ("scenes/facing_mirrors.toml", 61.8, 30.9, 0.071), // measured 63.86, 6.7%; distance 31.94
@@ -433,7 +436,7 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     eprintln!(
         "traced: empty room {empty:.4}, with a box {boxed:.4}; against trace {agree:.2} dB empty, {agree_boxed:.2} dB with the box"
     );
-    assert!(agree_boxed > 41.0, "with the box: {agree_boxed} dB against trace");
+    assert!(agree_boxed > 44.0, "with the box: {agree_boxed} dB against trace");
     assert!(empty < 0.002, "an empty room: {empty} of the mirror traced");
     assert!(agree > 46.0, "what the probe answers is what a ray sees: {agree} dB");
     assert!(

@@ -198,11 +198,13 @@ fn bounces_cross_planar_and_cube_probes() {
         // pixels) 14.93 dB with four rounds against 13.30 with one.
         (Lookup::Distance, 40.0, 27.0, 1.0),
         // Measured: 48.27 / 29.22 dB; 15.31 against 13.30. (55.59 dB at one
-        // bounce before the march split cells where the depth jumps, which
-        // answers the rays that crossed such a cell's skin and traced: it
+        // bounce before the march split cells where the depth jumps; 52.02
+        // when this bound was first set, before later march work.) The split
+        // answers the rays that crossed such a cell's skin and traced. It
         // takes the outline to lie halfway between the texel centres: the ray
         // of one pixel, (89, 59), which passes beside the red cube, meets it
-        // there, 139 codes off trace.)
+        // there, 139 codes off trace; the other pixels are checked apart
+        // (outliers, HYBRID_REST).
         (Lookup::Hybrid, 46.5, 27.5, 1.2),
     ] {
         let (probes, traced, mask) = probes_and_trace(&mut scene, lookup, &[1, 4]);
@@ -222,6 +224,20 @@ fn bounces_cross_planar_and_cube_probes() {
         );
         assert!(deeper.1 > 300, "{} pixels show deeper reflections", deeper.1);
         assert!(one >= least_one, "{lookup:?}, 1 bounce: {one:.2} dB");
+        if lookup == Lookup::Hybrid {
+            // What the lower bound lets through is the outline's guess and
+            // no more: a pixel or two far off, the rest close to trace.
+            let (far, rest) = outliers(&probes[0], &traced[0], &mask, 32);
+            eprintln!(
+                "hybrid, 1 bounce: {} pixels more than 32 codes off trace; the rest {rest:.2} dB",
+                far.len()
+            );
+            assert!(far.len() <= 2, "pixels far off trace: {far:?}");
+            assert!(
+                rest >= HYBRID_REST,
+                "hybrid, 1 bounce, but for those pixels: {rest:.2} dB"
+            );
+        }
         assert!(four >= least_four, "{lookup:?}, 4 bounces: {four:.2} dB");
         assert!(
             rounds >= no_rounds + least_gain,
@@ -229,6 +245,31 @@ fn bounces_cross_planar_and_cube_probes() {
         );
     }
 }
+
+/// In `mask`, the pixels of `a` more than `codes` off `b` in some channel,
+/// and the PSNR over the others.
+fn outliers(a: &RgbImage, b: &RgbImage, mask: &RgbImage, codes: u8) -> (Vec<(u32, u32)>, f64) {
+    let (mut far, mut sum, mut n) = (Vec::new(), 0.0, 0usize);
+    for (x, y, m) in mask.enumerate_pixels() {
+        if m[0] == 0 {
+            continue;
+        }
+        let (p, q) = (a.get_pixel(x, y), b.get_pixel(x, y));
+        if (0..3).any(|c| p[c].abs_diff(q[c]) > codes) {
+            far.push((x, y));
+            continue;
+        }
+        for c in 0..3 {
+            sum += ((p[c] as f64 - q[c] as f64) / 255.0).powi(2);
+        }
+        n += 3;
+    }
+    (far, -10.0 * (sum / n as f64).log10())
+}
+
+/// Hybrid at one bounce against trace over the mirror pixels but the few
+/// far off: measured 56.97 dB (one pixel far off).
+const HYBRID_REST: f64 = 55.0;
 
 /// Mirror pixels whose traced colour changes by more than 8/255 from the
 /// first bounce count to the second: where deeper reflections show (and how many).
