@@ -5,6 +5,8 @@
 // with the lobe that is left, alpha^2 = alpha_l^2 - alpha_(l-1)^2; level 0 is
 // the probe itself. The split-sum's prefiltered radiance: N = V = R, the
 // lobe sampled by its normal distribution, samples weighted by n.l (Karis 2013).
+#include "lobe.glsl"
+
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 0, binding = BINDING_FILTER_SRC) uniform samplerCubeArray source;
@@ -14,8 +16,6 @@ layout(push_constant) uniform Push {
     ivec4 p;   // x: cube (slot * probes + probe), y: side written, z: samples
     vec4 f;    // x: the lobe's alpha (0: a copy), y: the source level
 } pc;
-
-const float PI = 3.14159265358979;
 
 // The direction of texel (s, t) in [-1, 1] of a face, inverting Vulkan's
 // cube-face selection table (+X, -X, +Y, -Y, +Z, -Z; t grows downwards).
@@ -30,9 +30,6 @@ vec3 face_direction(int face, vec2 st) {
     return vec3(-s, -t, -1.0);
 }
 
-vec2 hammersley(uint i, uint n) {
-    return vec2((float(i) + 0.5) / float(n), float(bitfieldReverse(i)) * 2.3283064365386963e-10);
-}
 
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
@@ -50,19 +47,16 @@ void main() {
     if (alpha <= 0.0) {
         color = textureLod(source, vec4(n, cube), lod).rgb;
     } else {
-        vec3 t = normalize(abs(n.y) < 0.999 ? cross(vec3(0.0, 1.0, 0.0), n) : cross(vec3(1.0, 0.0, 0.0), n));
-        vec3 b = cross(n, t);
+        vec3 t;
+        vec3 b;
+        lobe_frame(n, t, b);
         vec3 sum = vec3(0.0);
         float weight = 0.0;
         uint count = uint(pc.p.z);
         float a2 = alpha * alpha;
         for (uint i = 0u; i < count; ++i) {
-            vec2 u = hammersley(i, count);
-            float cos_h = sqrt((1.0 - u.x) / (1.0 + (a2 - 1.0) * u.x));
-            float sin_h = sqrt(max(1.0 - cos_h * cos_h, 0.0));
-            float phi = 2.0 * PI * u.y;
-            vec3 h = t * (sin_h * cos(phi)) + b * (sin_h * sin(phi)) + n * cos_h;
-            vec3 l = 2.0 * dot(n, h) * h - n;
+            float cos_h;
+            vec3 l = lobe_direction(n, t, b, a2, hammersley(i, count), cos_h);
             float nl = dot(n, l);
             if (nl > 0.0) {
                 sum += textureLod(source, vec4(l, cube), lod).rgb * nl;

@@ -100,25 +100,36 @@ vec4 cell_inverse_depths(ivec2 i, int layer, int level, float side) {
                 inverse_depth(i + ivec2(1, 1), layer, level, side));
 }
 
-// Where in (0, s_max] the quadratic g0 + g1 s + g2 s^2 (g0 > 0) first
+// The real roots of c.x + c.y s + c.z s^2, in order, computed without
+// cancellation; -1 in place of each missing one (none where the
+// discriminant is negative, one where the quadratic is linear on
+// [0, s_max]).
+vec2 quadratic_roots(vec3 c, float s_max) {
+    if (abs(c.z) <= 1e-12 * (abs(c.y) + abs(c.x) / max(s_max, 1e-30))) {
+        if (c.y == 0.0) {
+            return vec2(-1.0);
+        }
+        float s = -c.x / c.y;
+        return vec2(min(s, -1.0), max(s, -1.0));
+    }
+    float disc = c.y * c.y - 4.0 * c.z * c.x;
+    if (disc < 0.0) {
+        return vec2(-1.0);
+    }
+    float h = -0.5 * (c.y + (c.y >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
+    if (h == 0.0) {
+        return vec2(-1.0);
+    }
+    float r1 = h / c.z;
+    float r2 = c.x / h;
+    return vec2(min(r1, r2), max(r1, r2));
+}
+
+// Where in [0, s_max] the quadratic g0 + g1 s + g2 s^2 (g0 > 0) first
 // reaches zero; -1 where it stays positive.
 float first_root(float g0, float g1, float g2, float s_max) {
-    float s = -1.0;
-    if (abs(g2) <= 1e-12 * (abs(g1) + abs(g0) / max(s_max, 1e-30))) {
-        s = g1 < 0.0 ? -g0 / g1 : -1.0;
-    } else {
-        float disc = g1 * g1 - 4.0 * g2 * g0;
-        if (disc < 0.0) {
-            return -1.0;
-        }
-        // The two roots without cancellation; g0 > 0 keeps both non-zero.
-        float h = -0.5 * (g1 + (g1 >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
-        float r1 = h / g2;
-        float r2 = g0 / h;
-        float lo = min(r1, r2);
-        float hi = max(r1, r2);
-        s = lo >= 0.0 ? lo : hi;
-    }
+    vec2 r = quadratic_roots(vec3(g0, g1, g2), s_max);
+    float s = r.x >= 0.0 ? r.x : r.y;
     return s >= 0.0 && s <= s_max ? s : -1.0;
 }
 
@@ -182,33 +193,12 @@ vec4 extend_side(vec4 c, vec4 keep) {
 // The roots of c.x + c.y s + c.z s^2 in (0, s_max), in order; s_max where
 // there are fewer.
 vec2 roots_in(vec3 c, float s_max) {
-    vec2 r = vec2(s_max);
-    if (abs(c.z) <= 1e-12 * (abs(c.y) + abs(c.x) / max(s_max, 1e-30))) {
-        if (c.y != 0.0) {
-            r.x = -c.x / c.y;
-        }
-    } else {
-        float disc = c.y * c.y - 4.0 * c.z * c.x;
-        if (disc >= 0.0) {
-            float h = -0.5 * (c.y + (c.y >= 0.0 ? 1.0 : -1.0) * sqrt(disc));
-            r = h != 0.0 ? vec2(h / c.z, c.x / h) : vec2(0.0);
-        }
-    }
-    r = vec2(min(r.x, r.y), max(r.x, r.y));
+    vec2 r = quadratic_roots(c, s_max);
     r.x = r.x > 0.0 && r.x < s_max ? r.x : s_max;
     r.y = r.y > 0.0 && r.y < s_max ? r.y : s_max;
     return vec2(min(r.x, r.y), max(r.x, r.y));
 }
 
-// The ray's segment s in [0, s_max] through a cell that holds a depth jump.
-// The cell splits where the corners' near/far labels interpolate to a half:
-// the near side holds the front surface (its corners, extended across), the
-// far side the one behind. Along a probe centre's ray the space in front of
-// what it saw is empty, so on the far side the ray meets the far surface or
-// nothing, and on the near side the near surface or nothing while it is in
-// front of it. Behind the near surface on the near side is what the centre
-// could not see: the march cannot answer. MARCH_SKY here: the ray leaves the
-// cell meeting nothing.
 // A hit at h (face f, cell coordinates u = k a + uv0.x, v = k b + uv0.y) on
 // one side of a jump, moved within the cell to the nearest place where the
 // bilinear weights of the corners off that side (keep 0) are all zero: the

@@ -4,6 +4,7 @@
 #define SHADING_GLSL
 
 #include "bindings.glsl"
+#include "lobe.glsl"
 
 const float PI = 3.14159265358979;
 
@@ -62,18 +63,14 @@ vec3 env_prefiltered(vec3 r, float roughness) {
     }
     const uint COUNT = 32u;
     float a2 = roughness * roughness * roughness * roughness;
-    vec3 t = normalize(abs(r.y) < 0.999 ? cross(vec3(0.0, 1.0, 0.0), r) : cross(vec3(1.0, 0.0, 0.0), r));
-    vec3 b = cross(r, t);
+    vec3 t;
+    vec3 b;
+    lobe_frame(r, t, b);
     vec3 sum = vec3(0.0);
     float weight = 0.0;
     for (uint i = 0u; i < COUNT; ++i) {
-        // Hammersley point i of COUNT.
-        vec2 u = vec2((float(i) + 0.5) / float(COUNT), float(bitfieldReverse(i)) * 2.3283064365386963e-10);
-        float cos_h = sqrt((1.0 - u.x) / (1.0 + (a2 - 1.0) * u.x));
-        float sin_h = sqrt(max(1.0 - cos_h * cos_h, 0.0));
-        float phi = 2.0 * PI * u.y;
-        vec3 h = t * (sin_h * cos(phi)) + b * (sin_h * sin(phi)) + r * cos_h;
-        vec3 l = 2.0 * cos_h * h - r;
+        float cos_h;
+        vec3 l = lobe_direction(r, t, b, a2, hammersley(i, COUNT), cos_h);
         float nl = dot(r, l);
         if (nl > 0.0) {
             // pdf of l: D(h) (n.h) / (4 v.h), with v = n: D(h) / 4.

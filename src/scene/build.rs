@@ -167,14 +167,7 @@ impl Builder<'_> {
                 objects.push(self.placed_object(name, mesh, material));
             }
         }
-        let lights = file_scene
-            .lights
-            .iter()
-            .map(|l| match *l {
-                import::FileLight::Directional { direction, radiance } => Light::Directional { direction, radiance },
-                import::FileLight::Point { position, intensity } => Light::Point { position, intensity },
-            })
-            .collect();
+        let lights = file_scene.lights;
         let camera = file_scene.cameras.first().and_then(|c| {
             let target = c.eye + c.forward;
             (c.forward.cross(c.up).length() > 1e-6 && c.fov_y > 0.0 && c.fov_y < 180.0).then_some(Camera {
@@ -202,7 +195,8 @@ impl Builder<'_> {
     }
 
     /// An object with the identity transform, no motion and default probe
-    /// keys: a part of an imported scene, its node transform in its mesh.
+    /// keys (`self` by the self test): a part of an imported scene, its node
+    /// transform in its mesh, and what `object_part` places and keys.
     fn placed_object(&mut self, name: String, mesh: usize, material: Material) -> Object {
         let mesh_bounds = self.meshes[mesh].bounds;
         let self_sight = self.mirror_self_sight(mesh, &material);
@@ -874,7 +868,6 @@ impl Builder<'_> {
         (translate, rotate_scale): (DVec3, DMat4),
         animation: Animation,
     ) -> Result<Object, SceneError> {
-        let mesh_bounds = self.meshes[mesh].bounds;
         let mut probe_update = ProbeUpdate::default();
         let mut probe_kind = ProbeKind::Auto;
         let mut self_mode = None;
@@ -902,25 +895,17 @@ impl Builder<'_> {
             }
             Some(_) => None,
         };
-        let self_sight = self.mirror_self_sight(mesh, &material);
-        // None: "auto", by the test.
-        let self_trace = self_mode.unwrap_or_else(|| self_sight.as_ref().is_some_and(SelfSight::may_see_itself));
-        let mut object = Object {
-            name,
-            mesh,
-            object_to_world: DMat4::IDENTITY,
-            material,
-            bounds: mesh_bounds,
-            translate,
-            rotate_scale,
-            animation,
-            mesh_bounds,
-            probe_box,
-            probe_update,
-            probe_kind,
-            self_sight,
-            self_trace,
-        };
+        let mut object = self.placed_object(name, mesh, material);
+        object.translate = translate;
+        object.rotate_scale = rotate_scale;
+        object.animation = animation;
+        object.probe_box = probe_box;
+        object.probe_update = probe_update;
+        object.probe_kind = probe_kind;
+        // None: "auto", as placed_object decided by the self test.
+        if let Some(forced) = self_mode {
+            object.self_trace = forced;
+        }
         object.set_time(0.0);
         Ok(object)
     }

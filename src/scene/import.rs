@@ -14,9 +14,9 @@
 //!
 //! What cannot be mapped is said once per material, as a warning naming it.
 
-use super::mesh::{compute_normals, Mesh, Vertex};
-use super::{MaterialKind, Texture};
-use glam::{DMat3, DMat4, DVec3, Vec3};
+use super::mesh::{compute_normals, normalize_normals, Mesh, Vertex};
+use super::{Light, MaterialKind, Texture};
+use glam::{DMat3, DMat4, DVec3};
 use std::path::{Path, PathBuf};
 
 /// A material as a mesh file gives it, before textures are loaded.
@@ -191,20 +191,6 @@ pub struct FileCamera {
     pub fov_y: f64,
 }
 
-/// A KHR_lights_punctual light of a glTF file, in the file's world.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FileLight {
-    /// `direction`: the way the light travels (its node's -Z).
-    Directional {
-        direction: DVec3,
-        radiance: DVec3,
-    },
-    Point {
-        position: DVec3,
-        intensity: DVec3,
-    },
-}
-
 /// What a glTF file holds for cubeflect: its primitives as parts (node
 /// transforms applied to their vertices), its perspective cameras and its
 /// lights, in the order its default scene's nodes give them.
@@ -212,7 +198,9 @@ pub enum FileLight {
 pub struct FileScene {
     pub parts: Vec<Part>,
     pub cameras: Vec<FileCamera>,
-    pub lights: Vec<FileLight>,
+    /// KHR_lights_punctual lights, in the file's world (a directional
+    /// light travels along its node's -Z).
+    pub lights: Vec<Light>,
     /// What the import left out, one line each (said once, as a warning).
     pub ignored: Vec<String>,
 }
@@ -297,11 +285,11 @@ pub fn gltf_scene(path: &Path) -> Result<FileScene, String> {
             }
             use gltf::khr_lights_punctual::Kind;
             match light.kind() {
-                Kind::Directional => out.lights.push(FileLight::Directional {
+                Kind::Directional => out.lights.push(Light::Directional {
                     direction: world.transform_vector3(DVec3::NEG_Z).normalize(),
                     radiance: color,
                 }),
-                Kind::Point => out.lights.push(FileLight::Point {
+                Kind::Point => out.lights.push(Light::Point {
                     position: world.transform_point3(DVec3::ZERO),
                     intensity: color,
                 }),
@@ -310,7 +298,7 @@ pub fn gltf_scene(path: &Path) -> Result<FileScene, String> {
                         "light of node {}: a spot light, drawn as a point light (no cone)",
                         node_name(&node)
                     ));
-                    out.lights.push(FileLight::Point {
+                    out.lights.push(Light::Point {
                         position: world.transform_point3(DVec3::ZERO),
                         intensity: color,
                     });
@@ -420,14 +408,7 @@ fn primitive_mesh(
     if normals.is_none() {
         compute_normals(&mut vertices, &indices);
     }
-    for v in &mut vertices {
-        let n = Vec3::from_array(v.normal);
-        v.normal = if n.is_finite() && n.length() > 0.0 {
-            n.normalize().to_array()
-        } else {
-            [0.0, 1.0, 0.0]
-        };
-    }
+    normalize_normals(&mut vertices);
     if indices.is_empty() {
         return Err("it has no triangles".into());
     }

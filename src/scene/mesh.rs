@@ -303,15 +303,21 @@ impl Mesh {
                 indices.len() / 3
             ));
         }
-        for v in &mut vertices {
-            let n = Vec3::from_array(v.normal);
-            v.normal = if n.is_finite() && n.length() > 0.0 {
-                n.normalize().to_array()
-            } else {
-                [0.0, 1.0, 0.0]
-            };
-        }
+        normalize_normals(&mut vertices);
         Ok(Mesh::new(name, vertices, indices))
+    }
+}
+
+/// Every vertex normal of unit length; one that is zero or not finite (a
+/// vertex of degenerate triangles only) points up.
+pub(super) fn normalize_normals(vertices: &mut [Vertex]) {
+    for v in vertices {
+        let n = Vec3::from_array(v.normal);
+        v.normal = if n.is_finite() && n.length() > 0.0 {
+            n.normalize().to_array()
+        } else {
+            [0.0, 1.0, 0.0]
+        };
     }
 }
 
