@@ -592,6 +592,20 @@ fn dump_probes_keeps_every_round_each_as_that_round_left_the_probe() {
     // The left mirror sees the right one, which round 2 shows reflecting.
     assert!(changed >= 1, "round 2 changed no probe");
     drop(renderer);
+    // Round 1 is what a frame of one bounce leaves in each probe: the
+    // capture read the round's own probes, not another slot.
+    let mut one = scene.clone();
+    one.render.bounces = 1;
+    let mut single = cubeflect::render::Renderer::new(&device, &one).unwrap();
+    single.render(&one).unwrap();
+    for p in 0..probes {
+        let round_one = single.read_probe(p).unwrap();
+        assert!(
+            frame.round_probes[p].faces == round_one,
+            "probe {p}: round 1 of the capture is not what one bounce leaves"
+        );
+    }
+    drop(single);
     device.check_validation().unwrap_or_else(|e| panic!("{e}"));
     // The same picture as without the capture.
     let plain = common::render(&scene);

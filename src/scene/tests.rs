@@ -1179,6 +1179,90 @@ fn gltf_node_transforms_nest_and_a_mirrored_node_keeps_its_triangles_facing_out(
     }
 }
 
+/// A glTF file of one triangle (positions, normals (1, 1, 0) / sqrt 2, UVs)
+/// under `node` (JSON keys besides "mesh"), with `rest` (more top-level
+/// JSON, each entry ending in a comma) and `material` (its JSON).
+fn one_triangle_gltf(node: &str, material: &str, rest: &str) -> String {
+    let mut bin = Vec::new();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    for v in [
+        0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, h, h, 0.0, h, h, 0.0, h, h, 0.0,
+    ] {
+        bin.extend(v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 1.0, 0.0, 0.0, 1.0] {
+        bin.extend(v.to_le_bytes());
+    }
+    format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}], {rest}
+        "nodes": [{{"mesh": 0 {node}}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}}, "material": 0}}]}}],
+        "materials": [{material}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+                      {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"}},
+                      {{"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 36}},
+                        {{"buffer": 0, "byteOffset": 72, "byteLength": 24}}],
+        "buffers": [{{"byteLength": 96, "uri": "data:application/octet-stream;base64,{}"}}]}}"#,
+        base64(&bin)
+    )
+}
+
+#[test]
+fn gltf_normals_take_the_inverse_transpose_and_what_no_toml_could_hold_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    let load = |gltf: String| {
+        std::fs::write(dir.path().join("t.gltf"), gltf).unwrap();
+        std::fs::write(&scene, format!("{CAMERA}[scene]\ngltf = \"t.gltf\"\n")).unwrap();
+        Scene::load(&scene, &RenderOverrides::default())
+    };
+    let paint = r#"{"pbrMetallicRoughness": {"metallicFactor": 0}}"#;
+    // Scaled 2 along x, a normal (1, 1, 0) / sqrt 2 goes through the
+    // inverse transpose, diag(1/2, 1, 1): (1/2, 1, 0) normalised, where the
+    // scale itself would give (2, 1, 0).
+    let s = load(one_triangle_gltf(r#", "scale": [2, 1, 1]"#, paint, "")).unwrap_or_else(|e| panic!("{e}"));
+    let want = DVec3::new(0.5, 1.0, 0.0).normalize();
+    for v in &s.meshes[s.objects[0].mesh].vertices {
+        let n = DVec3::from_array(v.normal.map(f64::from));
+        assert!((n - want).length() < 1e-5, "normal {n}, want {want}");
+    }
+    // A transform that overflows f32, and a light of negative colour.
+    let e = load(one_triangle_gltf(r#", "translation": [1e39, 0, 0]"#, paint, ""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("t.gltf") && e.contains("its transform is not finite"), "{e}");
+    let lights = r#""extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "color": [-1, 0, 0]}]}},"#;
+    let e = load(one_triangle_gltf(
+        r#", "extensions": {"KHR_lights_punctual": {"light": 0}}"#,
+        paint,
+        lights,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("t.gltf") && e.contains("must be finite and not negative"),
+        "{e}"
+    );
+    // A grey-and-alpha base colour image is read as grey, opaque.
+    let png = {
+        let img = image::GrayAlphaImage::from_pixel(2, 2, image::LumaA([100, 30]));
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+        format!("data:image/png;base64,{}", base64(bytes.get_ref()))
+    };
+    let textured = r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "baseColorTexture": {"index": 0}}}"#;
+    let images = format!(r#""textures": [{{"source": 0}}], "images": [{{"uri": "{png}"}}],"#);
+    let s = load(one_triangle_gltf("", textured, &images)).unwrap_or_else(|e| panic!("{e}"));
+    let t = &s.textures[s.objects[0].material.texture.expect("textured")];
+    assert_eq!(
+        &t.rgba8[..4],
+        &[100, 100, 100, 255],
+        "grey, not grey and alpha as red and green"
+    );
+}
+
 #[test]
 fn imported_values_no_toml_could_hold_are_refused_and_names_stay_unique() {
     let dir = tempfile::tempdir().unwrap();
@@ -1360,10 +1444,17 @@ fn gltf_cameras_lights_defaults_and_part_names_follow_the_stated_rules() {
         other => panic!("{other:?}"),
     }
     assert!(matches!(s.lights[1], Light::Point { intensity, .. } if intensity == DVec3::splat(3.0)));
-    // A [camera] overrides the file's.
-    let s = load(CAMERA).unwrap();
-    assert_eq!(s.camera.eye, DVec3::new(0.0, 1.0, 5.0));
-    assert_eq!(s.camera.target, DVec3::ZERO);
+    // A [camera] overrides the file's: its eye, target and (unset) field of
+    // view, where the file's camera stands at (0, 1, 5) with yfov 0.5 rad.
+    let s = load("[camera]\neye = [3.0, 2.0, 7.0]\ntarget = [0.0, 0.5, 0.0]\n").unwrap();
+    assert_eq!(s.camera.eye, DVec3::new(3.0, 2.0, 7.0));
+    assert_eq!(s.camera.target, DVec3::new(0.0, 0.5, 0.0));
+    let default_fov = parse(CAMERA).unwrap().camera.fov_y;
+    assert_eq!(
+        s.camera.fov_y, default_fov,
+        "the scene's default, not the file's 28.6 degrees"
+    );
+    assert!((default_fov - 0.5f64.to_degrees()).abs() > 1.0);
     // With no perspective camera and no [camera]: refused, saying so.
     let text = std::fs::read_to_string(dir.path().join("t.gltf")).unwrap();
     std::fs::write(dir.path().join("t.gltf"), text.replace(r#""camera": 1, "#, "")).unwrap();
