@@ -164,12 +164,14 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
         // Measured: hybrid 38.06 dB (6.8% traced), trace 38.05, distance 25.99
         // (38.01 dB and 7.2% before jump_cell).
         ("scenes/room.toml", 11.0, 0.083, false),
-        // Measured: hybrid 38.42 dB (5.5% traced), trace 37.46, distance 25.73
-        // (38.36 dB and 5.7%).
-        ("scenes/default.toml", 11.6, 0.070, true),
-        // Measured: hybrid 38.61 dB (1.5% traced), trace 37.79, distance 28.94
-        // (38.60 dB and 1.7%).
-        ("scenes/two_mirrors.toml", 8.6, 0.030, true),
+        // Measured: hybrid 38.42 dB (3.3% traced), trace 37.46, distance 25.73
+        // (5.5% before the march stopped where its ray leaves the scene's
+        // bounds, scene_exit; 38.36 dB and 5.7% before jump_cell). The bound
+        // is under 5.5%.
+        ("scenes/default.toml", 11.6, 0.048, true),
+        // Measured: hybrid 38.61 dB (1.4% traced), trace 37.79, distance 28.94
+        // (1.5% before scene_exit; 38.60 dB and 1.7% before jump_cell).
+        ("scenes/two_mirrors.toml", 8.6, 0.029, true),
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;
@@ -219,8 +221,10 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // two_mirrors): on the room, default and two_mirrors under what was
     // traced before the march split the cells where the depth jumps
     // (jump_cell; then 7.9%, 6.5% and 1.9%; facing_mirrors 6.8%, whose traced
-    // pixels are mostly mirrors met): a hybrid that traced everything would
-    // match trace exactly. The picture's bounds are 2 dB under the measured
+    // pixels are mostly mirrors met), on default and facing_mirrors under
+    // what was traced before the march stopped where its ray leaves the
+    // scene's bounds (scene_exit; 5.7% and 6.7%): a hybrid that traced
+    // everything would match trace exactly. The picture's bounds are 2 dB under the measured
     // value, but on the room and facing_mirrors over what they were before
     // (44.33 and 59.59 dB; facing_mirrors 58.02 with the split but a hit's
     // colour blended across the outline, as bilinear filtering has it, not
@@ -239,9 +243,9 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
         // 59.59 (62.39).
         ("scenes/room.toml", 45.0, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
-        ("scenes/default.toml", 39.0, 14.2, 0.061), // measured 41.07, 5.7%; distance 25.82
-        ("scenes/two_mirrors.toml", 38.3, 10.3, 0.019), // measured 40.37, 1.6%; distance 29.09
-        ("scenes/facing_mirrors.toml", 61.8, 30.9, 0.071), // measured 63.86, 6.7%; distance 31.94
+        ("scenes/default.toml", 39.0, 14.2, 0.041), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
+        ("scenes/two_mirrors.toml", 38.7, 10.3, 0.019), // measured 40.78 (40.37 before scene_exit), 1.6%; distance 29.09
+        ("scenes/facing_mirrors.toml", 61.5, 30.9, 0.064), // measured 63.51 (63.86 before scene_exit), 5.9% (6.7%); distance 31.94
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
@@ -652,4 +656,112 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
         eprintln!("scale {s:e}: largest relative distance error {worst:.2e}");
         assert!(worst < 1e-6, "scale {s:e}: relative error {worst:e}");
     }
+}
+
+#[test]
+fn hybrid_answers_rays_that_leave_the_scene_past_what_they_passed_behind() {
+    // A mirror ball beside a post, under a sky: rays from the ball's side
+    // pass the post into what the probe centre sees behind it. With nothing
+    // there but the sky (the post is the scene's end on that side), the
+    // march answers them where they leave the scene's bounds (march.glsl's
+    // scene_exit and exit_answer); with a backdrop behind the post they meet
+    // it where the probe centre cannot see, and must still be traced.
+    let scene = |backdrop: bool| {
+        let mut text = String::from(
+            "[camera]\neye = [0.0, 0.4, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 30.0\n\
+             [environment]\nequirect = \"assets/sky.png\"\n\
+             [[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n\
+             [[object]]\nname = \"post\"\nmesh = \"cube\"\ntranslate = [-1.2, 0.2, 0.4]\nscale = [0.15, 0.6, 0.15]\n\
+             material = { kind = \"unlit\", color = [0.9, 0.3, 0.2] }\n",
+        );
+        if backdrop {
+            text += &wall(
+                [-3.0, 0.0, 0.0],
+                "[0.0, 0.0, -90.0]",
+                "[6.0, 1.0, 6.0]",
+                "{ kind = \"unlit\", texture = \"assets/checker.png\", color = [0.2, 0.5, 0.9] }",
+            );
+        }
+        let o = RenderOverrides {
+            width: Some(96),
+            height: Some(72),
+            ssaa: Some(2),
+            cube_size: Some(128),
+            ..Default::default()
+        };
+        scene_text("exit.toml", &text, &o)
+    };
+    // By the test's geometry: the sub-pixels inside the ball whose reflected
+    // ray misses the post (by 0.05) but reaches a point the ball's centre
+    // sees behind it (the post shrunk by 0.05, three texels of the probe at
+    // the post: surely hidden, not at its outline, which the probe knows to
+    // a texel) before the backdrop's plane (x = -3), and meets that plane
+    // within the backdrop's square.
+    let (lo, hi) = (DVec3::new(-1.35, -0.4, 0.25), DVec3::new(-1.05, 0.8, 0.55));
+    let meets = |o: DVec3, d: DVec3, margin: f64| {
+        let (a, b) = ((lo - margin - o) / d, (hi + margin - o) / d);
+        a.min(b).max_element().max(0.0) <= a.max(b).min_element().min(1.0)
+    };
+    let hidden_pixels = |frame: &cubeflect::render::Frame, scene: &Scene| {
+        let cam = Pinhole::new(scene);
+        let ssaa = scene.render.ssaa as f64;
+        let (mut traced, mut all) = (0, 0);
+        for sy in 0..frame.height {
+            for sx in 0..frame.width {
+                let d = cam.ray_through((sx as f64 + 0.5) / ssaa, (sy as f64 + 0.5) / ssaa);
+                let Some(t) = hit_sphere(cam.eye(), d, DVec3::ZERO, 0.58) else {
+                    continue;
+                };
+                let p = cam.eye() + d * t;
+                let r = reflect(d, p.normalize());
+                if r.x >= -1e-3 || meets(p, r * 40.0, 0.05) {
+                    continue;
+                }
+                let to_backdrop = (-3.0 - p.x) / r.x;
+                let behind = (1..=400).any(|k| meets(DVec3::ZERO, p + r * (to_backdrop * k as f64 / 400.0), -0.05));
+                let on_backdrop = (p + r * to_backdrop).abs().max_element() < 5.9;
+                if behind && on_backdrop {
+                    all += 1;
+                    let i = (sy * frame.width + sx) as usize;
+                    traced += usize::from(LookupCounts::is_traced(frame.rgba[i * 4 + 3]));
+                }
+            }
+        }
+        (traced, all)
+    };
+    let device = device();
+    for backdrop in [false, true] {
+        let s = scene(backdrop);
+        let frame = frame_with(&s, Lookup::Hybrid);
+        let (traced, all) = hidden_pixels(&frame, &s);
+        let hybrid = frame.image().to_srgb8();
+        let (trace, _) = shade(&s, Lookup::Trace);
+        let mask = render_reference(&device, &s, 4).unwrap().mirror_mask();
+        let agree = compare(&hybrid, &trace, Some(&mask)).unwrap().psnr;
+        eprintln!(
+            "backdrop {backdrop}: {traced} of {all} rays passing behind the post traced ({:?} by reason); \
+             against trace {agree:.2} dB",
+            frame.lookups.traced_why
+        );
+        // Measured: 0 of 78 traced without the backdrop (67 of 78 before the
+        // march stopped at the bounds), 78 of 78 with it.
+        assert!(all >= 60, "backdrop {backdrop}: only {all} rays pass behind the post");
+        if backdrop {
+            assert!(
+                traced as f64 >= 0.95 * all as f64,
+                "{traced} of {all} rays that meet the backdrop behind the post traced"
+            );
+        } else {
+            assert!(
+                traced as f64 <= 0.1 * all as f64,
+                "{traced} of {all} rays that pass behind the post into the sky traced"
+            );
+        }
+        // Measured 44.86 dB without the backdrop (the same before the march
+        // stopped at the bounds: what it answers there is what trace sees)
+        // and 37.48 with it (the checker at the probe's resolution).
+        let bound = if backdrop { 35.5 } else { 42.8 };
+        assert!(agree > bound, "backdrop {backdrop}: {agree} dB against trace");
+    }
+    device.check_validation().unwrap();
 }

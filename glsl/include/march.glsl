@@ -270,6 +270,46 @@ March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, boo
     return March(MARCH_SKY, r, 0, r);
 }
 
+// Where the ray x + t r (x relative to the probe centre, inside the scene)
+// leaves the scene's bounds for good, with a margin of 1e-3 scene diagonals:
+// with lookup "hybrid" a mirror's box_min and box_max hold the bounds of
+// every object (view-relative; src/render/frame/data.rs). Whatever the ray
+// passes behind out there, the probe's centre not seeing it, is empty.
+float scene_exit(Draw d, vec3 x, vec3 r) {
+    vec3 pad = vec3(1e-3 * frame.scene.y);
+    vec3 lo = d.box_min.xyz - d.probe.xyz - pad;
+    vec3 hi = d.box_max.xyz - d.probe.xyz + pad;
+    vec3 safe = mix(vec3(1e-30), r, greaterThan(abs(r), vec3(1e-30)));
+    vec3 far_t = max((lo - x) / safe, (hi - x) / safe);
+    return max(min(min(far_t.x, far_t.y), far_t.z), 0.0);
+}
+
+// The march's answer where the ray q + r s leaves the scene's bounds (s = 0
+// at the cell's start): past them it meets nothing, so what it passes behind
+// there is empty and the environment is the answer, as far as the march
+// found no crossing before. But the march can miss a crossing where two
+// faces (or a bound and the surface) meet, and catches it in a later cell,
+// where the ray starts behind the stored surface; and an outline is known to
+// a texel. So where the ray is behind, here, the near surface of a depth
+// jump (extended over the cell), the interpolated surface of a smooth cell,
+// or any corner of any other cell, it is traced as "passed behind a
+// surface", not answered. Never a hit: a ray the probe's centre saw pass
+// behind a surface out here has passed it, not met it.
+March exit_answer(Segment seg, vec4 w, vec4 near, bool jump, bool smooth_cell, float margin, vec3 q, vec3 r) {
+    bool behind;
+    if (jump) {
+        // On either side: the outline between the two is only known to
+        // within a texel, and a ray past the far side's may meet the near
+        // surface's edge.
+        behind = seg.z0 - patch_z2(extend_side(w, near), seg).x <= 0.0;
+    } else if (smooth_cell) {
+        behind = seg.z0 - patch_z2(w, seg).x <= 0.0;
+    } else {
+        behind = seg.z0 * max(max(w.x, w.y), max(w.z, w.w)) * (1.0 + margin) >= 1.0;
+    }
+    return behind ? March(MARCH_UNKNOWN, q, WHY_HIDDEN, q) : March(MARCH_SKY, r, 0, r);
+}
+
 // The first crossing of the ray p + t r (view-relative) with the surface the
 // probe stored. That surface is the inverse of its depth along the face's
 // axis (0: the sky), bilinear between texel centres: exact on any plane (the
@@ -315,12 +355,18 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
     // The interpolated surface's distance differs from its texels' by the
     // change of |(a, b, 1)| over a cell and a half, under 3 base texels.
     float margin = 4.0 / float(base_side);
+    float t_leave = scene_exit(d, x, r);
     float t = 0.0;
     for (int i = 0; i < 384; ++i) {
         vec3 q = x + r * t;
         float here = length(q);
         if (here > beyond) {
             return March(MARCH_SKY, r, 0, r);
+        }
+        // Where the ray leaves the scene's bounds the march ends (exit_answer).
+        bool at_exit = t >= t_leave;
+        if (at_exit) {
+            level = base;
         }
         int f = cube_face(q);
         // q and r in the face's frame: (a, b) scaled by the depth z, and z.
@@ -361,6 +407,10 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         // Out of the cone forever: far enough that any stored surface is passed.
         float t_out = min(t_exit, t + 2.0 * beyond);
         float next = t_out * (1.0 + 1e-6) + 1e-6 * max(here, 1e-6);
+        if (!at_exit) {
+            // The march stops at the bounds to look where it is.
+            next = min(next, t_leave);
+        }
         int layer = first_layer + f;
         if (level > base) {
             float dmin = texelFetch(distances, ivec3(cell, layer), level).r * (1.0 - margin);
@@ -394,9 +444,15 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
         vec2 uv0 = vec2(k - 0.5) - vec2(cell);
         float zd = fr.z;
         Segment seg = Segment(z0, zd, k * fq.xy + uv0 * z0, k * fr.xy + uv0 * zd);
-        float s_max = t_out - t;
         vec4 near;
-        if (!smooth_cell && jump_split(w, near)) {
+        bool jump = !smooth_cell && jump_split(w, near);
+        if (at_exit) {
+            return exit_answer(seg, w, near, jump, smooth_cell, margin, q, r);
+        }
+        // Past the scene's bounds the ray meets nothing (a surface the
+        // interpolation extends out there is not one).
+        float s_max = min(t_out, t_leave) - t;
+        if (jump) {
             // A depth jump: two surfaces, split where the corners' labels
             // interpolate to a half.
             March m = jump_cell(seg, w, near, q, r, s_max, t == 0.0, f, k, uv0);

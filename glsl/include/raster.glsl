@@ -15,7 +15,8 @@ struct Draw {
                             // (cube_size = "auto"; planar: its camera's view)
     vec4 probe;             // mirrors: probe centre (view-relative; planar: the
                             // mirrored eye); w: reflections left to trace
-    vec4 box_min;           // mirrors: proxy box of the box lookup (view-relative);
+    vec4 box_min;           // mirrors: proxy box of the box lookup (hybrid: the
+                            // scene's bounds; view-relative);
                             // w: hybrid, the probe's cube in the distance pyramids
     vec4 box_max;
     mat4 world_to_object;   // object_to_world's inverse

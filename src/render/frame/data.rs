@@ -27,9 +27,10 @@ pub struct GpuDraw {
     /// Mirrors: xyz the probe centre relative to the view origin; w the
     /// reflections a traced ray may still make.
     pub probe: Vec4,
-    /// Mirrors: the proxy box of the box lookup, relative to the view origin;
-    /// box_min.w: hybrid, the probe's cube in the distance pyramids;
-    /// box_max.w: planar, the view that samples it exactly.
+    /// Mirrors: the proxy box of the box lookup (hybrid: the scene's bounds,
+    /// where its march stops), relative to the view origin; box_min.w:
+    /// hybrid, the probe's cube in the distance pyramids; box_max.w:
+    /// planar, the view that samples it exactly.
     pub box_min: Vec4,
     pub box_max: Vec4,
     /// `object_to_world`'s inverse: from the view origin to object space,
@@ -162,7 +163,12 @@ impl FrameData {
             let (reflection, probe, proxy, left, level) = match d.reflection {
                 Reflection::Probe(p) => {
                     let probe = &plan.probes[p];
-                    let proxy = scene.objects[probe.reflector].probe_box.unwrap_or(scene_bounds);
+                    // Hybrid's march stops where its ray leaves the scene's
+                    // bounds (march.glsl's scene_exit): no proxy of its own.
+                    let proxy = match scene.objects[probe.reflector].probe_box {
+                        Some(b) if lookup != LOOKUP_HYBRID => b,
+                        _ => scene_bounds,
+                    };
                     cube = ProbeLayout::new(plan.probes.len(), plan.slot_count()).index(read_slot.unwrap_or(0), p);
                     match probe.planar {
                         // Its layer in the slot, and its camera's view in .w.
@@ -281,6 +287,44 @@ mod tests {
         let plane = data.draws[data.render_calls[0][0].draw_index as usize];
         assert_eq!(plane.params.x, 1);
         assert_eq!(plane.params.y, REFLECT_ENVIRONMENT);
+    }
+
+    #[test]
+    fn a_hybrid_mirror_carries_the_scene_bounds_and_a_box_mirror_its_proxy() {
+        // The box lookup reads the mirror's [object.probe] box; hybrid's march
+        // stops where its ray leaves every object's bounds (march.glsl's
+        // scene_exit), whatever box the file gives. Relative to the eye.
+        let text = |lookup: &str| {
+            format!(
+                "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n[render]\nlookup = \"{lookup}\"\n\
+                 [[object]]\nmesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n\
+                 [object.probe]\nbox_min = [-1.0, -2.0, -3.0]\nbox_max = [1.0, 2.0, 3.0]\n\
+                 [[object]]\nmesh = \"cube\"\ntranslate = [3.0, 0.0, 0.0]\nmaterial = {{ kind = \"lambert\" }}\n"
+            )
+        };
+        for (lookup, lo, hi) in [
+            (
+                "box",
+                glam::Vec3::new(-1.0, -2.0, -8.0),
+                glam::Vec3::new(1.0, 2.0, -2.0),
+            ),
+            (
+                "hybrid",
+                glam::Vec3::new(-1.0, -1.0, -6.0),
+                glam::Vec3::new(4.0, 1.0, -4.0),
+            ),
+        ] {
+            let scene = Scene::parse(Path::new("b.toml"), &text(lookup), &RenderOverrides::default()).unwrap();
+            let plan = FramePlan::new(&scene);
+            let data = FrameData::build(&scene, &plan, &[]);
+            let mirror = data.draws[data.main_calls[0].draw_index as usize];
+            assert_eq!(mirror.params.x, 0, "{lookup}: the mirror's draw");
+            assert_eq!(
+                (mirror.box_min.truncate(), mirror.box_max.truncate()),
+                (lo, hi),
+                "{lookup}"
+            );
+        }
     }
 
     #[test]
