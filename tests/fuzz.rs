@@ -3,7 +3,7 @@
 //! scene or an error, never a panic. No GPU. A few hundred cases each here
 //! (seconds); run longer with `PROPTEST_CASES=100000 cargo test --test fuzz`.
 
-use cubeflect::scene::{Mesh, RenderOverrides, Scene};
+use cubeflect::scene::{Environment, Mesh, RenderOverrides, Scene};
 use proptest::prelude::*;
 use std::path::Path;
 
@@ -156,36 +156,45 @@ proptest! {
 
     #[test]
     fn any_gltf_bytes_at_any_place_load_or_are_refused(
-        cut in 0usize..6000,
-        flips in proptest::collection::vec((0usize..6000, any::<u8>()), 0..6),
-        bin_flips in proptest::collection::vec((0usize..1000, any::<u8>()), 0..6),
+        cut in 0.0f64..1.2,
+        flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..6),
+        bin_flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..6),
     ) {
-        // The shipped glTF room, its JSON and its buffer changed and cut.
+        // The shipped glTF room, its JSON and its buffer changed and cut
+        // (positions are fractions of each file: every change lands in it),
+        // imported by a scene file.
         let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets");
         let mut json = std::fs::read(assets.join("gltf_room.gltf")).unwrap();
         let mut bin = std::fs::read(assets.join("gltf_room.bin")).unwrap();
-        for (at, b) in flips {
-            if at < json.len() {
-                json[at] = b;
-            }
-        }
-        for (at, b) in bin_flips {
-            if at < bin.len() {
-                bin[at] = b;
-            }
-        }
-        json.truncate(cut.min(json.len()));
+        mutate(&mut json, &flips, cut);
+        mutate(&mut bin, &bin_flips, 2.0);
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("gltf_room.gltf"), &json).unwrap();
         std::fs::write(dir.path().join("gltf_room.bin"), &bin).unwrap();
         std::fs::copy(assets.join("checker.png"), dir.path().join("checker.png")).unwrap();
-        let _ = cubeflect::scene::import::gltf_scene(&dir.path().join("gltf_room.gltf"));
+        let text = "[scene]\ngltf = \"gltf_room.gltf\"\n[environment]\ncolor = [0.3, 0.4, 0.5]\n";
+        match Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default()) {
+            // What loads is fit to render: finite positions, indices in range.
+            Ok(scene) => {
+                for o in &scene.objects {
+                    let m = &scene.meshes[o.mesh];
+                    prop_assert!(m.vertices.iter().all(|v| v.position.iter().all(|x| x.is_finite())), "{}", m.source);
+                    prop_assert!(m.indices.iter().all(|&i| (i as usize) < m.vertices.len()), "{}", m.source);
+                    prop_assert!(o.object_to_world.is_finite(), "{}", o.name);
+                }
+            }
+            // What does not says which file.
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(m.contains("gltf_room") || m.contains("checker.png"), "{m}");
+            }
+        }
     }
 
     #[test]
     fn any_hdr_environment_bytes_load_or_are_refused(
-        cut in 0usize..3000,
-        flips in proptest::collection::vec((0usize..3000, any::<u8>()), 0..8),
+        cut in 0.0f64..1.2,
+        flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..8),
         exr in any::<bool>(),
     ) {
         let dir = tempfile::tempdir().unwrap();
@@ -193,37 +202,64 @@ proptest! {
         let img = image::Rgb32FImage::from_fn(16, 8, |x, y| image::Rgb([x as f32 * 10.0, y as f32, 0.5]));
         image::DynamicImage::ImageRgb32F(img).save(dir.path().join(name)).unwrap();
         let mut bytes = std::fs::read(dir.path().join(name)).unwrap();
-        for (at, b) in flips {
-            if at < bytes.len() {
-                bytes[at] = b;
-            }
-        }
-        bytes.truncate(cut.min(bytes.len()));
+        mutate(&mut bytes, &flips, cut);
         std::fs::write(dir.path().join(name), &bytes).unwrap();
         let text = format!("[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\nequirect = \"{name}\"\n");
-        let _ = Scene::parse(&dir.path().join("s.toml"), &text, &RenderOverrides::default());
+        match Scene::parse(&dir.path().join("s.toml"), &text, &RenderOverrides::default()) {
+            // An environment that loads holds radiance: finite, not negative.
+            Ok(scene) => {
+                let Environment::Equirect(env) = &scene.environment else {
+                    panic!("an equirect environment");
+                };
+                prop_assert!(env.width > 0 && env.height > 0);
+                for y in 0..env.height {
+                    for x in 0..env.width {
+                        let t = env.texel(x, y);
+                        prop_assert!(t.is_finite() && t.min_element() >= 0.0, "({x}, {y}): {t}");
+                    }
+                }
+            }
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(m.contains(name), "{m}");
+            }
+        }
     }
 
     #[test]
-    fn any_texture_bytes_load_or_are_refused(cut in 0usize..2000, flips in proptest::collection::vec((0usize..2000, any::<u8>()), 0..8)) {
+    fn any_texture_bytes_load_or_are_refused(cut in 0.0f64..1.2, flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..8)) {
         // The shipped checker PNG, truncated and with bytes changed.
         let mut png = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/checker.png")).unwrap();
-        for (at, b) in flips {
-            if at < png.len() {
-                png[at] = b;
-            }
-        }
+        mutate(&mut png, &flips, 2.0);
         // Chunks whose bytes changed get their CRC fixed, so that the
         // decoder reaches the changed data instead of stopping at the CRC.
         fix_crcs(&mut png);
-        png.truncate(cut.min(png.len()));
+        let keep = ((cut * png.len() as f64) as usize).min(png.len());
+        png.truncate(keep);
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("t.png"), &png).unwrap();
         let text = "[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
                     [environment]\nequirect = \"t.png\"\n\
                     [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"lambert\", texture = \"t.png\" }\n";
-        let _ = Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default());
+        match Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default()) {
+            Ok(scene) => prop_assert!(scene.textures.iter().all(|t| t.width > 0 && t.rgba8.len() == (t.width * t.height * 4) as usize)),
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(m.contains("t.png"), "{m}");
+            }
+        }
     }
+}
+
+/// Sets each (place, byte) of `flips` (a place is a fraction of the file's
+/// length, so that every change lands in it), then keeps the first `cut`
+/// of its length (1 or more: all of it).
+fn mutate(bytes: &mut Vec<u8>, flips: &[(f64, u8)], cut: f64) {
+    let len = bytes.len();
+    for &(at, b) in flips {
+        bytes[((at * len as f64) as usize).min(len - 1)] = b;
+    }
+    bytes.truncate(((cut * len as f64) as usize).min(len));
 }
 
 /// CRC-32 (ISO 3309, PNG's), bit by bit.

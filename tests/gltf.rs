@@ -143,6 +143,7 @@ fn what_a_file_material_cannot_show_is_warned_once_per_material_naming_it() {
     std::fs::write(
         &scene,
         "[camera]\neye = [0.0, 0.5, 4.0]\ntarget = [0.0, 0.5, 0.0]\n[render]\nwidth = 32\nheight = 24\ncube_size = 16\n\
+         [environment]\ncolor = [0.3, 0.5, 0.8]\n[[light]]\nkind = \"directional\"\ndirection = [0.2, -0.5, -1.0]\n\
          [[object]]\nname = \"a\"\nmesh = \"m.obj\"\n[[object]]\nname = \"b\"\nmesh = \"m.obj\"\ntranslate = [-2.0, 0.0, 0.0]\n",
     )
     .unwrap();
@@ -164,20 +165,39 @@ fn what_a_file_material_cannot_show_is_warned_once_per_material_naming_it() {
         !err.contains("material \"paint\": not mapped"),
         "paint maps whole: {err}"
     );
-    // `reference` writes EXR too: float, read back as such.
-    let traced = dir.path().join("t.exr");
-    let o = common::cubeflect(
-        &[
-            "reference",
-            scene.to_str().unwrap(),
-            "--spp",
-            "2",
-            "--out",
-            traced.to_str().unwrap(),
-        ],
-        dir.path(),
+    // `reference` writes EXR too: float, read back as such, and the same
+    // picture as its PNG (the same samples: the reference is seeded).
+    let reference = |out: &std::path::Path| {
+        let o = common::cubeflect(
+            &[
+                "reference",
+                scene.to_str().unwrap(),
+                "--spp",
+                "2",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        LinearImage::read(out, "reference").unwrap()
+    };
+    let (image, float) = reference(&dir.path().join("t.exr"));
+    let (png, png_float) = reference(&dir.path().join("t.png"));
+    assert!(
+        float && !png_float && (image.width, image.height) == (32, 24),
+        "an EXR of the reference"
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (image, float) = LinearImage::read(&traced, "reference").unwrap();
-    assert!(float && image.width == 32, "an EXR of the reference");
+    let (a, b) = (image.to_srgb8(), png.to_srgb8());
+    let worst = a
+        .pixels()
+        .zip(b.pixels())
+        .map(|(p, q)| (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap())
+        .max();
+    assert_eq!(worst, Some(0), "the EXR encoded is the PNG");
+    let first = image.rgb[0];
+    assert!(
+        image.rgb.iter().any(|&c| c != first),
+        "a picture, not one colour: {first:?}"
+    );
 }

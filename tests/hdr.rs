@@ -317,6 +317,67 @@ fn dump_probes_writes_each_face_in_vulkans_order_with_its_distance() {
 }
 
 #[test]
+fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
+    // two_mirrors at 2 bounces and lookup "box" (no distances): each
+    // mirror's probe in round 1 and in round 2, six faces each, named by
+    // probe, reflector (its space made safe), round, face and side; round 2
+    // differs from round 1 where a mirror sees the other one reflecting.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dump");
+    let scene = common::repo().join("scenes/two_mirrors.toml");
+    let o = cubeflect(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--ssaa",
+            "1",
+            "--cube-size",
+            "16",
+            "--bounces",
+            "2",
+            "--lookup",
+            "box",
+            "--no-skip",
+            "--out",
+            dir.path().join("t.png").to_str().unwrap(),
+            "--dump-probes",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let sides = ["px", "nx", "py", "ny", "pz", "nz"];
+    let mut expected = Vec::new();
+    for (p, name) in [(0, "left_mirror"), (1, "right_mirror")] {
+        for round in [1, 2] {
+            for (f, side) in sides.iter().enumerate() {
+                expected.push(format!("probe{p:02}_{name}_round{round}_{f}_{side}.exr"));
+            }
+        }
+    }
+    expected.sort();
+    assert_eq!(files, expected);
+    let changed = (0..2)
+        .flat_map(|p| sides.iter().enumerate().map(move |(f, side)| (p, f, side)))
+        .filter(|(p, f, side)| {
+            let name = ["left_mirror", "right_mirror"][*p];
+            let face = |round: u32| read_exr(&out.join(format!("probe{p:02}_{name}_round{round}_{f}_{side}.exr")));
+            face(1) != face(2)
+        })
+        .count();
+    assert!(changed >= 1, "round 2's files are round 1's");
+}
+
+#[test]
 fn bench_linear_scores_the_linear_pictures_where_the_default_scores_their_codes() {
     let dir = tempfile::tempdir().unwrap();
     write_sky(&dir.path().join("sky.exr"));

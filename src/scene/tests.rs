@@ -7,6 +7,14 @@ use std::path::Path;
 
 const CAMERA: &str = "[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n";
 
+/// Why the scene file at `path` is refused (it must be).
+fn refused(path: &Path) -> String {
+    match Scene::load(path, &RenderOverrides::default()) {
+        Ok(_) => panic!("{} loaded", path.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
 fn parse(text: &str) -> Result<Scene, SceneError> {
     Scene::parse(Path::new("scenes/t.toml"), text, &RenderOverrides::default())
 }
@@ -310,9 +318,7 @@ fn missing_and_corrupt_assets_name_the_path() {
     std::fs::write(dir.path().join("bad.obj"), b"v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
     let load = |object: &str| {
         std::fs::write(&scene, with_object(object)).unwrap();
-        Scene::load(&scene, &RenderOverrides::default())
-            .unwrap_err()
-            .to_string()
+        refused(&scene)
     };
     let e = load("mesh = \"cube\"\nmaterial = { kind = \"unlit\", texture = \"gone.png\" }");
     assert!(e.contains("texture not found: ") && e.contains("gone.png"), "{e}");
@@ -885,9 +891,7 @@ fn hdr_faces_read_as_linear_and_kinds_or_bad_values_are_refused() {
     ] {
         let scene = dir.path().join("s.toml");
         std::fs::write(&scene, format!("{CAMERA}[environment]\nequirect = \"{file}\"\n")).unwrap();
-        let e = Scene::load(&scene, &RenderOverrides::default())
-            .unwrap_err()
-            .to_string();
+        let e = refused(&scene);
         assert!(
             e.contains(file) && e.contains(want) && e.contains("must be finite and not negative"),
             "{e}"
@@ -898,9 +902,7 @@ fn hdr_faces_read_as_linear_and_kinds_or_bad_values_are_refused() {
     std::fs::write(dir.path().join("cut.exr"), &bytes[..bytes.len() / 2]).unwrap();
     let scene = dir.path().join("s.toml");
     std::fs::write(&scene, format!("{CAMERA}[environment]\nequirect = \"cut.exr\"\n")).unwrap();
-    let e = Scene::load(&scene, &RenderOverrides::default())
-        .unwrap_err()
-        .to_string();
+    let e = refused(&scene);
     assert!(e.contains("cut.exr: cannot decode environment equirect image"), "{e}");
 }
 
@@ -1040,9 +1042,7 @@ fn an_obj_without_a_scene_material_takes_its_mtl_one_part_per_material() {
         format!("{CAMERA}[[object]]\nname = \"a\"\nmesh = \"parts.obj\"\n[[object]]\nname = \"a\"\nmesh = \"cube\"\nmaterial = {{ kind = \"unlit\" }}\n"),
     )
     .unwrap();
-    let e = Scene::load(&scene, &RenderOverrides::default())
-        .unwrap_err()
-        .to_string();
+    let e = refused(&scene);
     assert!(e.contains("object name \"a\" is already used"), "{e}");
 }
 
@@ -1274,9 +1274,7 @@ fn imported_values_no_toml_could_hold_are_refused_and_names_stay_unique() {
     .unwrap();
     let scene = dir.path().join("s.toml");
     std::fs::write(&scene, format!("{CAMERA}[[object]]\nmesh = \"m.obj\"\n")).unwrap();
-    let e = Scene::load(&scene, &RenderOverrides::default())
-        .unwrap_err()
-        .to_string();
+    let e = refused(&scene);
     assert!(
         e.contains("m.obj: material \"bad\": its colour [-1.0, 0.5, 0.5] must be finite and not negative"),
         "{e}"
@@ -1291,9 +1289,7 @@ fn imported_values_no_toml_could_hold_are_refused_and_names_stay_unique() {
         ),
     )
     .unwrap();
-    let e = Scene::load(&scene, &RenderOverrides::default())
-        .unwrap_err()
-        .to_string();
+    let e = refused(&scene);
     assert!(e.contains("object name \"floor\" is used twice"), "{e}");
 }
 
