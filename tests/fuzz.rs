@@ -158,21 +158,24 @@ proptest! {
     fn any_gltf_bytes_at_any_place_load_or_are_refused(
         cut in 0.0f64..1.2,
         flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..6),
+        bin_cut in 0.0f64..1.2,
         bin_flips in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 0..6),
     ) {
         // The shipped glTF room, its JSON and its buffer changed and cut
         // (positions are fractions of each file: every change lands in it),
-        // imported by a scene file.
+        // imported by a scene file (with a camera of its own: a file whose
+        // camera a change broke is refused for that, naming the scene).
         let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets");
         let mut json = std::fs::read(assets.join("gltf_room.gltf")).unwrap();
         let mut bin = std::fs::read(assets.join("gltf_room.bin")).unwrap();
         mutate(&mut json, &flips, cut);
-        mutate(&mut bin, &bin_flips, 2.0);
+        mutate(&mut bin, &bin_flips, bin_cut);
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("gltf_room.gltf"), &json).unwrap();
         std::fs::write(dir.path().join("gltf_room.bin"), &bin).unwrap();
         std::fs::copy(assets.join("checker.png"), dir.path().join("checker.png")).unwrap();
-        let text = "[scene]\ngltf = \"gltf_room.gltf\"\n[environment]\ncolor = [0.3, 0.4, 0.5]\n";
+        let text = "[scene]\ngltf = \"gltf_room.gltf\"\n[camera]\neye = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                    [environment]\ncolor = [0.3, 0.4, 0.5]\n";
         match Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default()) {
             // What loads is fit to render: finite positions, indices in range.
             Ok(scene) => {
@@ -242,7 +245,16 @@ proptest! {
                     [environment]\nequirect = \"t.png\"\n\
                     [[object]]\nmesh = \"cube\"\nmaterial = { kind = \"lambert\", texture = \"t.png\" }\n";
         match Scene::parse(&dir.path().join("s.toml"), text, &RenderOverrides::default()) {
-            Ok(scene) => prop_assert!(scene.textures.iter().all(|t| t.width > 0 && t.rgba8.len() == (t.width * t.height * 4) as usize)),
+            // The environment and the texture decode the same file alike.
+            Ok(scene) => {
+                let Environment::Equirect(env) = &scene.environment else {
+                    panic!("an equirect environment");
+                };
+                prop_assert_eq!(scene.textures.len(), 1);
+                let t = &scene.textures[0];
+                prop_assert!(t.width > 0 && (t.width, t.height) == (env.width, env.height));
+                prop_assert_eq!(t.rgba8.len(), (t.width * t.height * 4) as usize);
+            }
             Err(e) => {
                 let m = e.to_string();
                 prop_assert!(m.contains("t.png"), "{m}");
@@ -256,6 +268,9 @@ proptest! {
 /// of its length (1 or more: all of it).
 fn mutate(bytes: &mut Vec<u8>, flips: &[(f64, u8)], cut: f64) {
     let len = bytes.len();
+    if len == 0 {
+        return;
+    }
     for &(at, b) in flips {
         bytes[((at * len as f64) as usize).min(len - 1)] = b;
     }

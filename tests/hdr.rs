@@ -316,15 +316,32 @@ fn dump_probes_writes_each_face_in_vulkans_order_with_its_distance() {
     assert!(!dir.path().join("t.png").exists());
 }
 
+/// scenes/two_mirrors.toml without its red box. With the box, what each
+/// probe sees of the other mirror is its upper cap, whose reflections go up
+/// to the constant sky: round 2 then equals round 1 but for half-float
+/// rounding (of the right mirror's tint). Without it each sees the other
+/// whole, the floor and the first mirror in it.
+fn open_mirrors() -> String {
+    let text = std::fs::read_to_string(common::repo().join("scenes/two_mirrors.toml")).unwrap();
+    let at = text
+        .find("[[object]]\nname = \"red box\"")
+        .expect("two_mirrors has its box");
+    let end = text[at + 1..].find("[[object]]").map_or(text.len(), |e| at + 1 + e);
+    format!("{}{}", &text[..at], &text[end..])
+}
+
 #[test]
 fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
-    // two_mirrors at 2 bounces and lookup "box" (no distances): each
-    // mirror's probe in round 1 and in round 2, six faces each, named by
-    // probe, reflector (its space made safe), round, face and side; round 2
-    // differs from round 1 where a mirror sees the other one reflecting.
+    // The two mirrors at 2 bounces and lookup "box" (no distances), seeing
+    // each other whole (open_mirrors): each mirror's probe in round 1 and in
+    // round 2, six faces each, named by probe, reflector (its space made
+    // safe), round, face and side; round 2 shows each mirror in the other
+    // as round 1's probe, not as the environment would look there.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("dump");
-    let scene = common::repo().join("scenes/two_mirrors.toml");
+    let scene = dir.path().join("open.toml");
+    let assets = common::repo().join("scenes/assets/");
+    std::fs::write(&scene, open_mirrors().replace("assets/", assets.to_str().unwrap())).unwrap();
     let o = cubeflect(
         &[
             "render",
@@ -366,15 +383,18 @@ fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
     }
     expected.sort();
     assert_eq!(files, expected);
-    let changed = (0..2)
-        .flat_map(|p| sides.iter().enumerate().map(move |(f, side)| (p, f, side)))
-        .filter(|(p, f, side)| {
-            let name = ["left_mirror", "right_mirror"][*p];
-            let face = |round: u32| read_exr(&out.join(format!("probe{p:02}_{name}_round{round}_{f}_{side}.exr")));
-            face(1) != face(2)
-        })
-        .count();
-    assert!(changed >= 1, "round 2's files are round 1's");
+    // Each mirror's face towards the other (+X of the left one, -X of the
+    // right one) changes by more than half-float rounding.
+    for (p, name, face) in [(0, "left_mirror", "0_px"), (1, "right_mirror", "1_nx")] {
+        let read = |round: u32| read_exr(&out.join(format!("probe{p:02}_{name}_round{round}_{face}.exr")));
+        let (one, two) = (read(1), read(2));
+        let most = one
+            .pixels()
+            .zip(two.pixels())
+            .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(most > 0.1, "probe {p}: round 2's face {face} is round 1's (by {most})");
+    }
 }
 
 #[test]
@@ -628,11 +648,11 @@ fn a_rough_mirrors_prefiltered_levels_keep_a_small_very_bright_suns_power() {
 
 #[test]
 fn dump_probes_keeps_every_round_each_as_that_round_left_the_probe() {
-    // Two facing mirrors at 2 bounces: round 1 renders each probe with the
-    // other mirror showing the environment, round 2 with it showing round
-    // 1's probe. The capture keeps both; the last is what the main pass
+    // Two facing mirrors at 2 bounces (open_mirrors): round 1 renders each
+    // probe with the other mirror showing the environment, round 2 with it
+    // showing round 1's probe. The capture keeps both; the last is what the main pass
     // sampled (read_probe after the frame).
-    let mut scene = load(&common::repo().join("scenes/two_mirrors.toml"), &common::small());
+    let mut scene = common::scene_text("open_mirrors.toml", &open_mirrors(), &common::small());
     scene.render.bounces = 2;
     scene.render.no_skip = true;
     let device = common::device();
@@ -643,15 +663,20 @@ fn dump_probes_keeps_every_round_each_as_that_round_left_the_probe() {
     assert_eq!(probes, 2);
     let rounds: Vec<(usize, usize)> = frame.round_probes.iter().map(|r| (r.round, r.probe)).collect();
     assert_eq!(rounds, [(1, 0), (1, 1), (2, 0), (2, 1)], "each probe in each round");
-    let mut changed = 0;
     for p in 0..probes {
         let (first, last) = (&frame.round_probes[p].faces, &frame.round_probes[2 + p].faces);
         let sampled = renderer.read_probe(p).unwrap();
         assert!(last == &sampled, "probe {p}: the last round is what the frame sampled");
-        changed += usize::from(first != last);
+        // The face towards the other mirror (+X of the left one, -X of the
+        // right one), which round 2 shows reflecting: more than rounding.
+        let face = if p == 0 { 0 } else { 1 };
+        let most = first[face]
+            .iter()
+            .zip(&last[face])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(most > 0.1, "probe {p}: round 2 changed face {face} by only {most}");
     }
-    // The left mirror sees the right one, which round 2 shows reflecting.
-    assert!(changed >= 1, "round 2 changed no probe");
     drop(renderer);
     // Round 1 is what a frame of one bounce leaves in each probe: the
     // capture read the round's own probes, not another slot.

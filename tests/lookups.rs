@@ -238,14 +238,24 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // (hybrid_comes_within_a_db_of_tracing_inside_the_mirrors checks it).
     // The march's old fault, horizon rays passed as sky, measured 31.82 and
     // 29.51 dB here on default and two_mirrors: under these bounds.
+    // Default's and two_mirrors' bounds hold what the march asks where its
+    // ray leaves the scene's bounds (exit_answer): answering the
+    // environment there whatever the ray passed behind measured 40.74 dB on
+    // default (rays meeting the floor within a texel of its far edge), and
+    // two_mirrors was at 40.37 before the exit traced the 38 pixels the
+    // march had passed as sky at an outline. facing_mirrors' bound is under
+    // 61.8 since then: 2 pixels within a texel of the lamp's outline, which
+    // the march traced only because their rays went on behind the lamp, are
+    // answered as sky (trace: the lamp's edge; against the reference 52.97
+    // -> 52.92 dB, docs/bench/lavapipe-hybrid.txt).
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
         // 59.59 (62.39).
         ("scenes/room.toml", 45.0, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
-        ("scenes/default.toml", 39.0, 14.2, 0.041), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
-        ("scenes/two_mirrors.toml", 38.7, 10.3, 0.019), // measured 40.78 (40.37 before scene_exit), 1.6%; distance 29.09
-        ("scenes/facing_mirrors.toml", 61.5, 30.9, 0.064), // measured 63.51 (63.86 before scene_exit), 5.9% (6.7%); distance 31.94
+        ("scenes/default.toml", 40.9, 14.2, 0.041), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
+        ("scenes/two_mirrors.toml", 40.6, 10.3, 0.019), // measured 40.78 (40.37 before scene_exit), 1.6%; distance 29.09
+        ("scenes/facing_mirrors.toml", 61.5, 30.9, 0.063), // measured 63.51 (63.86 before scene_exit), 5.9% (6.7%); distance 31.94
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
