@@ -169,8 +169,9 @@ struct RenderArgs {
     /// folder): PNG, or OpenEXR (linear 32-bit float) when it ends in .exr.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Also write every cube probe's faces (and distances, where the lookup
-    /// keeps them) as OpenEXR into this folder (see src/probe_dump.rs).
+    /// Also write every probe's faces (a cube's six, a planar probe's one) and
+    /// distances, where they are kept, as OpenEXR into this folder (see
+    /// src/probe_dump.rs).
     #[arg(long, value_name = "DIR")]
     dump_probes: Option<PathBuf>,
     /// Render N frames (frame i at time + i / fps) into --out-dir and/or --gif.

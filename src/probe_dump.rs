@@ -2,7 +2,8 @@
 //! frame's main pass sampled them, as OpenEXR (linear, 32-bit float), so a
 //! user can look at what a probe holds.
 //!
-//! Files are `probeNN_OBJECT_roundR_F_SIDE.exr`: NN the probe's index in the
+//! Files are `probeNN_OBJECT_roundR_F_SIDE.exr` (a planar probe's one
+//! image: `probeNN_OBJECT_roundR_planar.exr`): NN the probe's index in the
 //! plan, OBJECT the reflector's name (characters other than letters, digits,
 //! `-` and `_` become `_`), R the bounce round that rendered it (every round
 //! that rendered the probe: the frame is rendered a round at a time and the
@@ -12,7 +13,10 @@
 //! the face image's first row, as `samplerCube` reads it. Where the lookup
 //! keeps a distance (`distance`, `hybrid`) a second file, `..._distance.exr`,
 //! holds the distance from the probe's centre in scene units in all three
-//! channels (+inf where only the environment was drawn).
+//! channels (+inf where only the environment was drawn). A planar probe's
+//! image has the main view's rows (texel (x, y) is what pixel (x, y) of the
+//! supersampled main view samples, at `planar_scale` 1), and always its
+//! distances, from its camera (the eye mirrored in the mirror's plane).
 
 use crate::error::{Error, Result};
 use crate::output::{write_exr_atomic, LinearImage};
@@ -29,9 +33,8 @@ pub struct Dumped {
     pub image: LinearImage,
 }
 
-/// Every cube probe of `frame` (rendered with `Renderer::capture_rounds`) as
-/// each round left it (planar probes, one image each, are left out and said
-/// so).
+/// Every probe of `frame` (rendered with `Renderer::capture_rounds`) as
+/// each round left it.
 pub fn read(renderer: &Renderer, scene: &Scene, frame: &Frame) -> Result<Vec<Dumped>> {
     let bounds = scene.bounds();
     // The probes' alpha is distance in units of the scene's diagonal
@@ -40,26 +43,24 @@ pub fn read(renderer: &Renderer, scene: &Scene, frame: &Frame) -> Result<Vec<Dum
     let keeps_distance = matches!(scene.render.lookup, Lookup::Distance | Lookup::Hybrid);
     let mut out = Vec::new();
     let probes = &renderer.plan().probes;
-    for (i, probe) in probes.iter().enumerate().filter(|(_, p)| p.planar.is_some()) {
-        let object = &scene.objects[probe.reflector].name;
-        log::info!("--dump-probes: probe {i} ({object}) is planar, one image: not dumped");
-    }
     for rp in &frame.round_probes {
         let object = &scene.objects[probes[rp.probe].reflector].name;
         let stem = format!("probe{:02}_{}_round{}", rp.probe, file_safe(object), rp.round);
+        let (width, height) = rp.size;
         for (f, texels) in rp.faces.iter().enumerate() {
-            let side = ((texels.len() / 4) as f64).sqrt() as u32;
+            let name = if rp.planar {
+                format!("{stem}_planar")
+            } else {
+                format!("{stem}_{f}_{}", FACE_NAMES[f])
+            };
             let rgb = texels.chunks_exact(4).map(|t| [t[0], t[1], t[2]]).collect();
-            let name = format!("{stem}_{f}_{}", FACE_NAMES[f]);
             out.push(Dumped {
                 name: format!("{name}.exr"),
-                image: LinearImage {
-                    width: side,
-                    height: side,
-                    rgb,
-                },
+                image: LinearImage { width, height, rgb },
             });
-            if keeps_distance {
+            // A planar probe keeps its distances whatever the lookup: other
+            // views march through it (src/render/gpu/planar.rs).
+            if keeps_distance || rp.planar {
                 let rgb = texels
                     .chunks_exact(4)
                     .map(|t| {
@@ -74,11 +75,7 @@ pub fn read(renderer: &Renderer, scene: &Scene, frame: &Frame) -> Result<Vec<Dum
                     .collect();
                 out.push(Dumped {
                     name: format!("{name}_distance.exr"),
-                    image: LinearImage {
-                        width: side,
-                        height: side,
-                        rgb,
-                    },
+                    image: LinearImage { width, height, rgb },
                 });
             }
         }

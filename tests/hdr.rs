@@ -398,6 +398,112 @@ fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
 }
 
 #[test]
+fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
+    // scenes/floor_mirror.toml at 64x48: the floor mirror's planar probe is
+    // one image with the main view's rows. Where the main view shows the
+    // mirror it is the mirror's tint (0.9) times the probe's texel at the
+    // same pixel; where the eye mirrored in the floor (y = 0) sees the ball
+    // through the mirror, the distance file holds how far.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dump");
+    let png = dir.path().join("f.png");
+    let scene_path = common::repo().join("scenes/floor_mirror.toml");
+    let o = cubeflect(
+        &[
+            "render",
+            scene_path.to_str().unwrap(),
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--ssaa",
+            "1",
+            "--out",
+            png.to_str().unwrap(),
+            "--dump-probes",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let stem = "probe00_floor_mirror_round1_planar";
+    assert_eq!(files, [format!("{stem}.exr"), format!("{stem}_distance.exr")]);
+    let (colour, distance) = (
+        read_exr(&out.join(format!("{stem}.exr"))),
+        read_exr(&out.join(format!("{stem}_distance.exr"))),
+    );
+    assert_eq!(colour.dimensions(), (64, 48));
+    let picture = image::open(&png).unwrap().to_rgb8();
+    let scene = load(
+        &scene_path,
+        &RenderOverrides {
+            width: Some(64),
+            height: Some(48),
+            ..Default::default()
+        },
+    );
+    let cam = common::Pinhole::new(&scene);
+    let eye = cam.eye();
+    let mirrored = glam::DVec3::new(eye.x, -eye.y, eye.z);
+    let ball = (glam::DVec3::new(0.0, 0.8, 0.0), 0.5);
+    // What stands on the mirror, with a margin: the small cube and the pillar.
+    let boxes = [
+        (glam::DVec3::new(1.15, -0.1, 0.35), glam::DVec3::new(2.05, 0.7, 1.25)),
+        (glam::DVec3::new(-2.6, -0.1, -2.2), glam::DVec3::new(-1.8, 2.1, -1.4)),
+    ];
+    let blocked = |o: glam::DVec3, d: glam::DVec3, t_max: f64| {
+        common::hit_sphere(o, d, ball.0, ball.1 + 0.05).is_some_and(|t| t < t_max)
+            || boxes.iter().any(|(lo, hi)| {
+                let (a, b) = ((*lo - o) / d, (*hi - o) / d);
+                a.min(b).max_element().max(0.0) <= a.max(b).min_element().min(t_max)
+            })
+    };
+    let (mut mirror, mut matched, mut on_ball, mut near) = (0, 0, 0, 0);
+    for y in 0..48 {
+        for x in 0..64 {
+            let d = cam.ray(x, y);
+            if d.y >= 0.0 {
+                continue;
+            }
+            let t = -eye.y / d.y;
+            let m = eye + d * t;
+            if m.x.abs() > 2.8 || m.z.abs() > 2.8 || blocked(eye, d, t) {
+                continue;
+            }
+            mirror += 1;
+            let texel = colour.get_pixel(x, y).0;
+            let expect = texel.map(|c| cubeflect::scene::env::linear_to_srgb8(0.9 * c));
+            let got = picture.get_pixel(x, y).0;
+            matched += usize::from((0..3).all(|c| expect[c].abs_diff(got[c]) <= 1));
+            // The mirrored eye's ray through m, meeting the ball well inside
+            // its outline (the mesh is a tessellated sphere).
+            let r = (m - mirrored).normalize();
+            if let Some(s) = common::hit_sphere(mirrored, r, ball.0, ball.1 * 0.9) {
+                let exact = common::hit_sphere(mirrored, r, ball.0, ball.1).unwrap_or(s);
+                on_ball += 1;
+                // The mesh's facets lie inside the sphere, a little farther
+                // (measured up to 0.03); from the real eye it would be 0.5
+                // nearer, from the mirror 2 or more.
+                let off = distance.get_pixel(x, y)[0] as f64 - exact;
+                near += usize::from((-0.01..0.06).contains(&off));
+            }
+        }
+    }
+    assert!(mirror >= 300, "only {mirror} mirror pixels");
+    assert_eq!(
+        matched, mirror,
+        "the main view's mirror is its tint times the planar texel at its pixel"
+    );
+    assert!(on_ball >= 20, "only {on_ball} texels see the ball");
+    assert_eq!(near, on_ball, "distances from the mirrored eye to the ball");
+}
+
+#[test]
 fn bench_linear_scores_the_linear_pictures_where_the_default_scores_their_codes() {
     let dir = tempfile::tempdir().unwrap();
     write_sky(&dir.path().join("sky.exr"));

@@ -17,6 +17,7 @@ pub use report::{Frame, FrameTiming, LookupCounts, RoundProbe, RoundsReport};
 
 use crate::error::{Error, Result};
 use crate::gpu_scene::bvh::Bvh;
+use crate::gpu_scene::camera::level_size;
 use crate::gpu_scene::mesh::GpuMeshes;
 use crate::gpu_scene::{scene_set_bindings, GpuScene};
 use crate::scene::{Lookup, Scene, Strategy};
@@ -569,14 +570,25 @@ impl Renderer {
             run += 1;
             if self.capture_rounds {
                 let round = &plan.rounds[run - 1];
-                for r in round.renders.iter().filter(|r| plan.probes[r.probe].planar.is_none()) {
-                    let faces = self
-                        .probes
-                        .read_back(r.probe, round.write_slot, plan.probes[r.probe].level)?;
+                for r in &round.renders {
+                    let probe = &plan.probes[r.probe];
+                    let (faces, size, planar) = match probe.planar {
+                        Some(planar) => {
+                            let image = self.planar.read_back(planar.index, round.write_slot)?;
+                            (vec![image], (self.planar.width, self.planar.height), true)
+                        }
+                        None => {
+                            let side = level_size(self.probes.size, probe.level);
+                            let faces = self.probes.read_back(r.probe, round.write_slot, probe.level)?;
+                            (faces, (side, side), false)
+                        }
+                    };
                     round_probes.push(RoundProbe {
                         round: run,
                         probe: r.probe,
                         faces,
+                        size,
+                        planar,
                     });
                 }
             }

@@ -26,15 +26,21 @@ pub struct Frame {
     pub round_probes: Vec<RoundProbe>,
 }
 
-/// A cube probe as one bounce round left it (`render --dump-probes`).
+/// A probe as one bounce round left it (`render --dump-probes`).
 #[derive(Debug, Clone)]
 pub struct RoundProbe {
     /// 1-based.
     pub round: usize,
     /// Index into the plan's probes.
     pub probe: usize,
-    /// Six RGBA f32 faces, +X, -X, +Y, -Y, +Z, -Z.
+    /// A cube probe: six RGBA f32 faces, +X, -X, +Y, -Y, +Z, -Z, each
+    /// `size` squared. A planar probe: one RGBA f32 image of `size`, rows
+    /// top to bottom as the main view's pixels (texel (x, y) is what its
+    /// pixel (x, y) samples).
     pub faces: Vec<Vec<f32>>,
+    /// (width, height) of each image.
+    pub size: (u32, u32),
+    pub planar: bool,
 }
 
 impl Frame {

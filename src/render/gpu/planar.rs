@@ -11,12 +11,13 @@
 //! each slot one view, one shared depth image.
 
 use super::images::{clear_for_sampling, slot_views, SlotView};
-use super::probe::{DEPTH_FORMAT, PROBE_FORMAT};
+use super::probe::{half_to_f32, DEPTH_FORMAT, PROBE_FORMAT};
 use super::view::{record_view, ViewInputs, ViewTarget, SKY_ONCE};
 use crate::error::Result;
 use crate::gpu_scene::texture::{upload_textures, Upload};
 use crate::render::frame::data::DrawCall;
 use crate::render::frame::layout::ProbeLayout;
+use crate::vk::image::SHADER_READ;
 use crate::vk::pipeline::{Framebuffer, RenderPass};
 use crate::vk::{Cmd, Device, Image, ImageDesc, Sampler, Texture};
 use ash::vk;
@@ -37,8 +38,8 @@ pub struct PlanarTargets {
 }
 
 struct PlanarImages {
-    /// Kept alive for the views and framebuffers made of it.
-    _color: Image,
+    /// Every (slot, planar probe)'s image, at its `ProbeLayout` index.
+    color: Image,
     _depth: Image,
     /// Per slot, the 2D-array view of every planar probe's image in it.
     slot_views: Vec<vk::ImageView>,
@@ -79,6 +80,19 @@ impl PlanarTargets {
             placeholder: (t, view),
             sampler: Sampler::new(device, "planar probes", vk::SamplerAddressMode::CLAMP_TO_EDGE, false)?,
         })
+    }
+
+    /// Reads slot `slot` of planar probe `planar` (its index among the
+    /// planar probes) back: RGBA f32, rows top to bottom as the main view's
+    /// pixels. Waits for the GPU: a measurement and test path.
+    pub fn read_back(&self, planar: usize, slot: usize) -> Result<Vec<f32>> {
+        let Some(images) = &self.images else {
+            return Ok(Vec::new());
+        };
+        let layer = ProbeLayout::new(self.count, self.slots).index(slot, planar) as u32;
+        let bytes = images.color.read_layers(layer..layer + 1, 0, SHADER_READ)?;
+        let halves: Vec<u16> = bytemuck::pod_collect_to_vec(&bytes);
+        Ok(halves.iter().map(|&h| half_to_f32(h)).collect())
     }
 
     /// The 2D-array view of `slot` (every planar probe's image, in planar
@@ -170,7 +184,7 @@ impl PlanarImages {
         // Every layer starts black and ready for sampling, like the cubes.
         clear_for_sampling(device, &color, "clear planar probes")?;
         Ok(PlanarImages {
-            _color: color,
+            color,
             _depth: depth,
             slot_views,
             framebuffers,
