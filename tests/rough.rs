@@ -857,3 +857,39 @@ fn a_rough_mirror_shows_a_near_wall_sharper_than_one_band_for_every_distance_wou
         );
     }
 }
+
+#[test]
+fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
+    // Issue 21's bar: scenes/default.toml's mirror ball stands on the
+    // checkered floor. Made rough (0.3, 0.6), at the rough bench's settings
+    // (320x240, ssaa 4, cube 128), against a 256 spp reference, whose own
+    // noise inside the mirror is 41.6 dB against 1024 spp at roughness 0.3
+    // (README). Measured: at 0.3 distance 30.08 and hybrid 30.16 dB, at 0.6
+    // 30.34 and 30.31 (box 27.23 and 30.59); with one band for every
+    // distance, as before the distance-based band, 25.3 and 25.9; hybrid
+    // stopping its rough rays at the scene's bounds, 29.81 at 0.3.
+    let o = RenderOverrides {
+        width: Some(320),
+        height: Some(240),
+        ssaa: Some(4),
+        cube_size: Some(128),
+        ..Default::default()
+    };
+    let device = device();
+    for roughness in [0.3, 0.6] {
+        let mut scene = load(&repo().join("scenes/default.toml"), &o);
+        for m in scene.objects.iter_mut().filter(|m| m.is_reflector()) {
+            m.material.roughness = roughness;
+        }
+        let reference = cubeflect::reference::render_reference(&device, &scene, 256).unwrap_or_else(|e| panic!("{e}"));
+        device.check_validation().unwrap();
+        let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+        for lookup in ["distance", "hybrid"] {
+            scene.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
+            let raster = render(&scene).to_srgb8();
+            let db = cubeflect::metrics::compare(&raster, &image, Some(&mask)).unwrap().psnr;
+            eprintln!("roughness {roughness}, {lookup}: {db:.2} dB inside the ball");
+            assert!(db >= 30.0, "roughness {roughness}, {lookup}: {db:.2} dB");
+        }
+    }
+}

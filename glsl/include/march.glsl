@@ -330,7 +330,9 @@ March exit_answer(Segment seg, vec4 w, vec4 near, bool jump, bool smooth_cell, f
 // is neither smooth nor one jump (a crease, three surfaces) a crossing is on
 // no surface known, and the march cannot answer; nor where the ray starts
 // behind the stored surface.
-March hybrid_march(Draw d, vec3 p, vec3 r) {
+// With `to_bounds` it stops where the ray leaves the scene's bounds
+// (scene_exit, exit_answer).
+March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
     vec3 x = p - d.probe.xyz;
     if (!(dot(r, r) > 1e-24)) {
         return March(MARCH_UNKNOWN, r, WHY_STEPS, r);
@@ -355,7 +357,12 @@ March hybrid_march(Draw d, vec3 p, vec3 r) {
     // The interpolated surface's distance differs from its texels' by the
     // change of |(a, b, 1)| over a cell and a half, under 3 base texels.
     float margin = 4.0 / float(base_side);
-    float t_leave = scene_exit(d, x, r);
+    // A rough mirror's lobe is wider than its ray: it marches only to pick
+    // its band's distance and direction, and past the bounds, as before
+    // them, the place the ray passed behind is the better direction to
+    // sample its blur in (stopping there measured 0.35 dB further from the
+    // reference inside default's mirror at roughness 0.3).
+    float t_leave = to_bounds ? scene_exit(d, x, r) : 3.0e38;
     float t = 0.0;
     for (int i = 0; i < 384; ++i) {
         vec3 q = x + r * t;

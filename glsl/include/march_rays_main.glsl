@@ -38,7 +38,7 @@ void main() {
     // What the main pass's mirror does in place (mesh_fragment.glsl's
     // reflection), with the same functions.
     vec3 trace_origin = p + n * ray_offset(p);
-    March m = hybrid_march(d, p, r);
+    March m = hybrid_march(d, p, r, true);
     vec3 c;
     float flag = LOOKED_UP;
     if (m.status == MARCH_SKY) {

@@ -287,7 +287,7 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
                 return vec3(0.0);
             }
 #endif
-            March m = hybrid_march(d, p, r);
+            March m = hybrid_march(d, p, r, g_roughness == 0.0);
             if (m.status == MARCH_SKY) {
                 // Nothing stored is met: the environment itself, at its own
                 // resolution rather than the probe's (rough: the probe's blur).

@@ -47,7 +47,7 @@ layout(std430, set = SET_TECHNIQUE, binding = BINDING_SELF_TRIANGLES) readonly b
 bool probe_holds_nearer(Draw d, vec3 p, vec3 r, float t_self) {
     vec3 x = p - d.probe.xyz;
     if (d.params.z == LOOKUP_HYBRID) {
-        March m = hybrid_march(d, p, r);
+        March m = hybrid_march(d, p, r, true);
         if (m.status == MARCH_SKY) {
             return false;
         }
