@@ -491,8 +491,8 @@ fn far_away_the_prefiltered_lookup_converges_to_the_reference() {
 /// The rough sphere under the sky beside a perfect mirror sphere that
 /// reflects it (its probe's first round sees the rough one before any probe
 /// of the rough one exists), at `bounces`. Lookup "distance": the sharp
-/// sphere's probe finds the rough one near it (hybrid would trace the rays
-/// that meet a mirror, and a traced ray treats it as sharp).
+/// sphere's probe finds the rough one near it (hybrid traces the rays that
+/// meet a mirror).
 fn rough_beside_sharp(roughness: f64, bounces: u32) -> Scene {
     let text = format!(
         r#"
@@ -540,7 +540,10 @@ fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
     // environment in the lobe's direction, as a probe's first round showed
     // it before; bounces 0 was refused); in the sharp sphere 28.86 and
     // 28.98 dB (26.08 and 21.06 before: there the lookup's parallax is the
-    // larger error). Each bound is over the value before.
+    // larger error). Each bound is over the value before. And where hybrid
+    // traces those rays (the sharp sphere's rays meet a mirror), the trace
+    // pass's ray, with no reflection left, shows the rough sphere the same
+    // way (trace.glsl).
     let cam = Pinhole::new(&sky_sphere(0.3));
     let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
     let beside = Pinhole::new(&rough_beside_sharp(0.3, 1));
@@ -565,10 +568,17 @@ fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
         alone.render.bounces = 0;
         let alone_db = psnr_where(&render(&alone), &trace(&alone, 1024), inside);
         let seen = rough_beside_sharp(roughness, 1);
-        let seen_db = psnr_where(&render(&seen), &trace(&seen, 1024), reflects_rough);
+        let reference = trace(&seen, 1024);
+        let seen_db = psnr_where(&render(&seen), &reference, reflects_rough);
+        // Lookup hybrid traces the sharp sphere's rays that meet the rough
+        // one (a mirror met), and the trace pass shades it with no
+        // reflection left: the same split sum of the environment.
+        let mut traced = seen.clone();
+        traced.render.lookup = cubeflect::scene::Lookup::Hybrid;
+        let traced_db = psnr_where(&render(&traced), &reference, reflects_rough);
         eprintln!(
             "roughness {roughness}: bounces 0, inside the rough sphere {alone_db:.2} dB; \
-             bounces 1, the rough sphere in the sharp one {seen_db:.2} dB"
+             bounces 1, the rough sphere in the sharp one {seen_db:.2} dB, traced there {traced_db:.2} dB"
         );
         assert!(
             alone_db > least_alone,
@@ -577,6 +587,12 @@ fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
         assert!(
             seen_db > least_seen,
             "roughness {roughness}, in the sharp sphere: {seen_db:.2} dB"
+        );
+        // Measured 37.89 and 36.76 dB (25.97 and 16.87 when the traced ray
+        // reflected off the rough sphere as if it were sharp).
+        assert!(
+            traced_db > 34.0,
+            "roughness {roughness}, traced in the sharp sphere: {traced_db:.2} dB"
         );
     }
 }

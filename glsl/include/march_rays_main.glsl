@@ -1,4 +1,5 @@
 // The body of march_rays.comp and march_rays_static.comp.
+#include "raster.glsl"
 #include "trace.glsl"
 #include "march.glsl"
 #include "rays.glsl"

@@ -202,15 +202,6 @@ float band_roughness(float roughness, vec3 hit, float t) {
     return roughness * min(t / max(length(hit), 1e-30), 1.0);
 }
 
-// The direction a rough lobe's reflection mostly comes from: the mirror
-// direction leaned toward the normal as the lobe widens (Frostbite's
-// specular dominant direction for GGX, same paper).
-vec3 dominant_direction(vec3 n, vec3 r, float roughness) {
-    float a = roughness * roughness;
-    float s = 1.0 - a;
-    return normalize(mix(n, r, s * (sqrt(s) + a)));
-}
-
 // The roughness of the mirror being shaded: the probe is read through its
 // prefiltered levels at the lobe's centre direction (what each lookup's
 // parallax correction finds for the mirror direction), and a rough mirror

@@ -47,6 +47,15 @@ vec3 env_radiance_over(vec3 d, float angle) {
     return frame.env_color.rgb;
 }
 
+// The direction a rough lobe's reflection mostly comes from: the mirror
+// direction leaned toward the normal as the lobe widens (Frostbite's
+// specular dominant direction for GGX, Lagarde & de Rousiers 2014).
+vec3 dominant_direction(vec3 n, vec3 r, float roughness) {
+    float a = roughness * roughness;
+    float s = 1.0 - a;
+    return normalize(mix(n, r, s * (sqrt(s) + a)));
+}
+
 // The environment prefiltered for a GGX lobe of `roughness` (alpha =
 // roughness^2) about the unit direction r, as the probes' rough levels are
 // (split sum: N = V = R, the lobe sampled by its normal distribution,

@@ -1,6 +1,7 @@
 // Shading along a traced ray: what the reference computes for every pixel and
 // what lookup "trace" computes for every mirror pixel. Positions are relative
-// to the main camera's eye (the BVH and views[0] are).
+// to the main camera's eye (the BVH and views[0] are). Without GGX_SAMPLING
+// (the technique's) the includer has raster.glsl's DFG table.
 #ifndef TRACE_GLSL
 #define TRACE_GLSL
 
@@ -57,6 +58,19 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
                     return vec3(0.0);
                 }
                 weight = mirror_reflectance(m, dot(-d, h)) * smith_g1(cos_i, roughness * roughness);
+            }
+#else
+            float roughness = intBitsToFloat(m.params.w);
+            if (roughness > 0.0 && left <= 0) {
+                // A rough mirror with no reflection left: the environment
+                // over its lobe times its directional albedo (the split
+                // sum), as a rough mirror with no probe yet shows it and as
+                // the reference's GGX samples with no bounce left average
+                // it. With reflections left it reflects sharply: one ray
+                // cannot carry a lobe.
+                vec2 ab = dfg_lookup(max(dot(-d, n), 0.0), roughness);
+                vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
+                return throughput * albedo * env_prefiltered(dominant_direction(n, r, roughness), roughness);
             }
 #endif
             throughput *= weight;

@@ -1,10 +1,13 @@
-// The body of trace_rays.comp and trace_rays_static.comp.
+// The body of trace_rays.comp and trace_rays_static.comp. Set 1 is the
+// rasterizer's (its DFG table shades a rough mirror a ray meets), set 2 the
+// pass's own, as the march pass's.
+#include "raster.glsl"
 #include "trace.glsl"
 #include "rays.glsl"
 
 layout(local_size_x = TRACE_LOCAL_SIZE) in;
 
-layout(set = SET_TECHNIQUE, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
+layout(set = SET_MARCH_TARGET, binding = BINDING_TRACE_TARGET, rgba32f) uniform image2D target;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

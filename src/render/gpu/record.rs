@@ -235,7 +235,7 @@ impl Recorder<'_> {
             Op::Trace => {
                 let (trace, rays) = self.trace.expect("a trace pass has its pipeline and ray list");
                 cmd.begin_label(&pass.name);
-                trace.record(cmd, self.scene_set, &rays.rays, self.main);
+                trace.record(cmd, [self.scene_set, self.probe_set(None)], &rays.rays, self.main);
                 self.main.copy(cmd, self.readback);
                 cmd.end_label();
                 0

@@ -45,7 +45,8 @@ pub fn raster_set_bindings(self_trace: bool) -> Vec<Binding> {
             1,
             vk::ShaderStageFlags::FRAGMENT,
         ),
-        Binding::new(BINDING_DFG, storage, 1, S::FRAGMENT),
+        // The trace pass shades a rough mirror a ray meets (trace.glsl).
+        Binding::new(BINDING_DFG, storage, 1, marched),
     ];
     if self_trace {
         bindings.push(Binding::new(BINDING_SELF_NODES, storage, 1, marched));

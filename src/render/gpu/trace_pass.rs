@@ -199,9 +199,9 @@ impl FrameRays {
 /// The march and trace passes' pipelines, and their set (the main colour as
 /// a storage image).
 pub struct RayPasses {
+    /// Both passes': sets 0 (the lists), 1 (the rasterizer's) and their own.
     layout: PipelineLayout,
     pipeline: Pipeline,
-    march_layout: PipelineLayout,
     march_pipeline: Pipeline,
     set: vk::DescriptorSet,
     _pool: DescriptorPool,
@@ -231,13 +231,12 @@ impl RayPasses {
             )],
         )?;
         let [scene_layout, raster_layout] = set_layouts;
-        let layout =
-            PipelineLayout::with_push_stages(device, "trace pass layout", &[scene_layout, &set_layout], 0, compute)?;
         // Sets in their numbers' order.
         const _: () = assert!(SET_SCENE == 0 && SET_TECHNIQUE == 1 && SET_MARCH_TARGET == 2);
-        let march_layout = PipelineLayout::with_push_stages(
+        // One layout for both: the trace pass reads set 1's DFG table.
+        let layout = PipelineLayout::with_push_stages(
             device,
-            "march pass layout",
+            "march and trace pass layout",
             &[scene_layout, raster_layout, &set_layout],
             0,
             compute,
@@ -246,7 +245,7 @@ impl RayPasses {
         let shader = |stem: &str| ShaderModule::new(device, &format!("{stem}{suffix}.comp"));
         let pipeline = Pipeline::compute(device, "trace pass", &shader("trace_rays")?, &layout)?;
         let march = if self_trace { "march_rays_self" } else { "march_rays" };
-        let march_pipeline = Pipeline::compute(device, "march pass", &shader(march)?, &march_layout)?;
+        let march_pipeline = Pipeline::compute(device, "march pass", &shader(march)?, &layout)?;
         let (pool, mut sets) = DescriptorPool::with_sets(device, "trace pass sets", &[(&set_layout, 1)])?;
         let set = sets.remove(0)[0];
         SetWriter::new(set)
@@ -255,7 +254,6 @@ impl RayPasses {
         Ok(RayPasses {
             layout,
             pipeline,
-            march_layout,
             march_pipeline,
             set,
             _pool: pool,
@@ -282,7 +280,7 @@ impl RayPasses {
         );
         let bind = vk::PipelineBindPoint::COMPUTE;
         cmd.bind_pipeline(bind, &self.march_pipeline);
-        cmd.bind_sets(bind, &self.march_layout, 0, &[sets[0], sets[1], self.set], &[]);
+        cmd.bind_sets(bind, &self.layout, 0, &[sets[0], sets[1], self.set], &[]);
         cmd.dispatch_indirect(&marches.buffer, 4);
     }
 
@@ -290,13 +288,14 @@ impl RayPasses {
     /// march pass before it left the colour in GENERAL), then what the main
     /// pass leaves for the frame's end: the colour back in the layout its
     /// reader expects, and the read-back copy.
-    pub fn record(&self, cmd: &Cmd<'_>, scene_set: vk::DescriptorSet, rays: &RayList, main: &MainTarget) {
+    /// `sets`: the frame's scene set and a set 1 (its DFG table).
+    pub fn record(&self, cmd: &Cmd<'_>, sets: [vk::DescriptorSet; 2], rays: &RayList, main: &MainTarget) {
         type S = vk::PipelineStageFlags;
         type A = vk::AccessFlags;
         let (layout, stage, access) = main.final_state();
         let bind = vk::PipelineBindPoint::COMPUTE;
         cmd.bind_pipeline(bind, &self.pipeline);
-        cmd.bind_sets(bind, &self.layout, 0, &[scene_set, self.set], &[]);
+        cmd.bind_sets(bind, &self.layout, 0, &[sets[0], sets[1], self.set], &[]);
         cmd.dispatch_indirect(&rays.buffer, 4);
         cmd.image_barrier(
             main.color(),
