@@ -69,13 +69,16 @@ pub struct Job {
     pub time: f64,
 }
 
-/// An animation: `frames` PNGs, frame i at `time + i / fps`.
+/// An animation: `frames` PNGs (or OpenEXRs), frame i at `time + i / fps`.
 #[derive(Debug, Clone)]
 pub struct Sequence {
     pub frames: u32,
     pub fps: f64,
     /// Where frame_0000.png, ... go (created if missing).
     pub out_dir: Option<PathBuf>,
+    /// The numbered frames as OpenEXR (linear 32-bit float, frame_0000.exr,
+    /// ...), as `render --out X.exr` writes one, instead of PNG.
+    pub exr: bool,
     /// An animated GIF of the same frames.
     pub gif: Option<PathBuf>,
     pub progress: bool,
@@ -251,6 +254,11 @@ fn check_sequence(job: &Job, seq: &Sequence) -> Result<()> {
             "--frames needs --out-dir DIR (numbered PNGs) or --gif FILE, or both".into(),
         ));
     }
+    if seq.exr && seq.out_dir.is_none() {
+        return Err(Error::BadInput(
+            "--exr names the numbered frames' format: it goes with --out-dir".into(),
+        ));
+    }
     if let Some(gif) = &seq.gif {
         check_output_path("--gif", gif)?;
     }
@@ -307,14 +315,20 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
     renderer.render_sequence(&mut scene, &times, seq.frames_in_flight, |i, frame| {
         let written_in = std::time::Instant::now();
         faces += frame.faces_rendered;
-        let image = frame.image().to_ldr(&display);
+        let linear = frame.image();
         if let Some(dir) = &seq.out_dir {
-            let path = dir.join(format!("frame_{i:04}.png"));
-            output::write_png_atomic(&image, &path)?;
-            written.push(path);
+            if seq.exr {
+                let path = dir.join(format!("frame_{i:04}.exr"));
+                output::write_exr_atomic(&linear, &path)?;
+                written.push(path);
+            } else {
+                let path = dir.join(format!("frame_{i:04}.png"));
+                output::write_png_atomic(&linear.to_ldr(&display), &path)?;
+                written.push(path);
+            }
         }
         if seq.gif.is_some() {
-            gif_frames.push(image);
+            gif_frames.push(linear.to_ldr(&display));
         }
         last = Some(frame.rounds.reason);
         bar.inc(1);

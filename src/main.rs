@@ -183,6 +183,9 @@ struct RenderArgs {
     /// Folder for frame_0000.png, frame_0001.png, ... (created if missing).
     #[arg(long)]
     out_dir: Option<PathBuf>,
+    /// Write --out-dir's frames as OpenEXR (linear 32-bit float, frame_0000.exr, ...) instead of PNG.
+    #[arg(long)]
+    exr: bool,
     /// Also write the frames as an animated GIF.
     #[arg(long)]
     gif: Option<PathBuf>,
@@ -414,8 +417,10 @@ fn render(a: RenderArgs) -> Result<(), Error> {
     let job = a.scene.job();
     let report = match a.frames {
         None => {
-            if a.out_dir.is_some() || a.gif.is_some() {
-                return Err(Error::BadInput("--out-dir and --gif go with --frames N".into()));
+            if a.out_dir.is_some() || a.gif.is_some() || a.exr {
+                return Err(Error::BadInput(
+                    "--out-dir, --gif and --exr go with --frames N (one frame: --out X.exr)".into(),
+                ));
             }
             let out = a.out.unwrap_or_else(|| cubeflect::default_output(&job.scene));
             cubeflect::render_file(&job, &out, a.dump_probes.as_deref())?
@@ -435,6 +440,7 @@ fn render(a: RenderArgs) -> Result<(), Error> {
                 frames: n,
                 fps: a.fps,
                 out_dir: a.out_dir,
+                exr: a.exr,
                 gif: a.gif,
                 progress: std::io::stderr().is_terminal(),
                 frames_in_flight: a.frames_in_flight,

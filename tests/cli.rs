@@ -447,6 +447,55 @@ fn frames_write_a_numbered_sequence_and_a_gif() {
 }
 
 #[test]
+fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
+    // --exr: frame i is the linear picture `render --time t --out X.exr`
+    // writes for its instant, float for float; the PNGs are its tone-mapped
+    // codes.
+    let case = Case::new();
+    let scene = repo().join("scenes/orbit.toml");
+    let (dir, pngs) = (case.path("exr"), case.path("png"));
+    let small = ["--width", "64", "--height", "48", "--cube-size", "32", "--ssaa", "1"];
+    for (out, exr) in [(&dir, true), (&pngs, false)] {
+        let mut args = vec!["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "2"];
+        args.extend(["--out-dir", out.to_str().unwrap()]);
+        if exr {
+            args.push("--exr");
+        }
+        args.extend(small);
+        let o = cubeflect(&args, case.dir.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["frame_0000.exr", "frame_0001.exr", "frame_0002.exr"]);
+    let read = |p: &std::path::Path| cubeflect::output::LinearImage::read(p, "frame").unwrap();
+    let frames: Vec<_> = files.iter().map(|f| read(&dir.join(f))).collect();
+    assert!(frames.iter().all(|(_, float)| *float), "float files");
+    assert!(frames[0].0.rgb != frames[1].0.rgb, "the scene moves between frames");
+    for (i, (frame, _)) in frames.iter().enumerate() {
+        let png = image::open(pngs.join(format!("frame_{i:04}.png"))).unwrap().to_rgb8();
+        assert!(frame.to_srgb8() == png, "frame {i}: the PNG is the EXR's codes");
+    }
+    // Frame 2 at 2 fps is the instant t = 1.
+    let still = case.path("t1.exr");
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--time",
+        "1.0",
+        "--out",
+        still.to_str().unwrap(),
+    ];
+    args.extend(small);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(read(&still).0.rgb == frames[2].0.rgb, "frame 2 is the picture at t = 1");
+}
+
+#[test]
 fn bad_sequence_options_exit_2() {
     let case = Case::new();
     let d = case.path("d");
@@ -466,7 +515,12 @@ fn bad_sequence_options_exit_2() {
         &["--frames", "2", "--fps", "0", "--out-dir", d],
         "--fps must be above 0",
     );
-    seq(&["--gif", "x.gif"], "--out-dir and --gif go with --frames N");
+    seq(&["--gif", "x.gif"], "--out-dir, --gif and --exr go with --frames N");
+    seq(&["--exr"], "--out-dir, --gif and --exr go with --frames N");
+    seq(
+        &["--frames", "2", "--exr", "--gif", "x.gif"],
+        "--exr names the numbered frames' format: it goes with --out-dir",
+    );
     seq(
         &["--frames", "100000", "--width", "4000", "--gif", "x.gif"],
         "--gif: 100000 frames of 4000x48 take",
