@@ -1141,6 +1141,25 @@ fn bench_budgets_sweeps_staleness_under_each_budget() {
         let psnr = r["psnr_mirror"]["median"].as_f64().unwrap();
         assert!(psnr.is_finite() && psnr > 10.0, "{j}");
     }
+    // --linear scores the same frames on linear values, as the bench's
+    // rows: the same faces and another PSNR.
+    assert!(rows.iter().all(|r| r["linear"] == false), "{j}");
+    let mut linear_args = args.to_vec();
+    linear_args.push("--linear");
+    let l = bench_json(&case, &scene, &linear_args);
+    let linear = l["staleness"].as_array().unwrap();
+    for (a, b) in rows.iter().zip(linear) {
+        assert_eq!(b["linear"], true, "{l}");
+        assert_eq!(a["faces"], b["faces"], "the same frames");
+        let (p8, pl) = (
+            a["psnr"]["median"].as_f64().unwrap(),
+            b["psnr"]["median"].as_f64().unwrap(),
+        );
+        assert!(
+            pl.is_finite() && (pl - p8).abs() > 0.01,
+            "8-bit {p8} dB, linear {pl} dB"
+        );
+    }
     // A budget under one cube probe is refused.
     let o = small_bench(&scene, &["--budgets", "3"], case.dir.path());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

@@ -263,7 +263,13 @@ pub fn run(opts: &BenchOptions, progress: impl Fn(&str)) -> Result<BenchReport> 
             scene.render.strategy = opts.strategies.first().copied().unwrap_or(scene.render.strategy);
             scene.render.cube_size = opts.cube_sizes.first().copied().unwrap_or(scene.render.cube_size);
             scene.render.bounces = opts.bounces.first().copied().unwrap_or(scene.render.bounces);
-            let sweep = (&opts.budgets[..], opts.staleness_frames, opts.fps, opts.spp);
+            let sweep = (
+                &opts.budgets[..],
+                opts.staleness_frames,
+                opts.fps,
+                opts.spp,
+                opts.linear,
+            );
             staleness.extend(staleness::sweep(&device, &scene, sweep, &progress)?);
             continue;
         }

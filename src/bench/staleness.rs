@@ -6,7 +6,7 @@
 
 use super::spread::Spread;
 use crate::error::{Error, Result};
-use crate::metrics::compare;
+use crate::metrics::{compare, compare_linear};
 use crate::reference::render_reference;
 use crate::render::Renderer;
 use crate::scene::Scene;
@@ -27,13 +27,17 @@ pub struct StalenessRow {
     /// In-mirror PSNR against each frame's reference (None: no mirror in view).
     pub psnr_mirror: Option<Spread>,
     pub psnr: Spread,
+    /// Scored on linear values (`bench --linear`), else on 8-bit codes.
+    pub linear: bool,
 }
 
-/// The frames `1..frames` of `scene` at `fps`, under each budget.
+/// The frames `1..frames` of `scene` at `fps`, under each budget, scored as
+/// the bench scores (`linear`: on linear values, else on the displayed
+/// 8-bit codes, through the scene's exposure and tone map).
 pub fn sweep(
     device: &Arc<Device>,
     scene: &Scene,
-    (budgets, frames, fps, spp): (&[u32], u32, f64, u32),
+    (budgets, frames, fps, spp, linear): (&[u32], u32, f64, u32, bool),
     progress: &impl Fn(&str),
 ) -> Result<Vec<StalenessRow>> {
     if frames < 2 {
@@ -68,7 +72,8 @@ pub fn sweep(
                 scene.path.display()
             ));
             let r = render_reference(device, &scene, spp)?;
-            Some((r.image.to_srgb8(), r.mirror_mask()))
+            let mask = r.mirror_mask();
+            Some((r.image, mask))
         } else {
             None
         };
@@ -78,10 +83,19 @@ pub fn sweep(
             let Some((image, mask)) = &reference else { continue };
             gpu.push(frame.timing.gpu_ms.unwrap_or(f64::NAN));
             faces.push(frame.faces_rendered as f64);
-            let picture = frame.image().to_srgb8();
-            whole.push(compare(&picture, image, None).map_err(Error::BadInput)?.psnr);
+            let picture = frame.image();
+            let display = &s.render.display;
+            let score = |mask| {
+                if linear {
+                    compare_linear(&picture, image, mask)
+                } else {
+                    compare(&picture.to_ldr(display), &image.to_ldr(display), mask)
+                }
+                .map_err(Error::BadInput)
+            };
+            whole.push(score(None)?.psnr);
             if mask.pixels().any(|p| p[0] > 127) {
-                mirror.push(compare(&picture, image, Some(mask)).map_err(Error::BadInput)?.psnr);
+                mirror.push(score(Some(mask))?.psnr);
             }
         }
     }
@@ -94,6 +108,7 @@ pub fn sweep(
             faces: Spread::of(faces),
             psnr_mirror: (!mirror.is_empty()).then(|| Spread::of(mirror)),
             psnr: Spread::of(whole),
+            linear,
         })
         .collect())
 }
@@ -122,8 +137,13 @@ pub fn table(rows: &[StalenessRow]) -> String {
         );
     }
     s.push_str(
-        "Frames after the first, probes kept from frame to frame; psnr_m: inside the mirrors against the reference at each frame's time.\n",
+        "Frames after the first, probes kept from frame to frame; psnr_m: inside the mirrors against the reference at each frame's time",
     );
+    s.push_str(if rows.iter().any(|r| r.linear) {
+        "; scored on linear values.\n"
+    } else {
+        "; scored on the displayed 8-bit codes.\n"
+    });
     s
 }
 
@@ -132,7 +152,7 @@ pub fn to_json(rows: &[StalenessRow]) -> serde_json::Value {
         .map(|r| {
             json!({
                 "scene": r.scene, "budget": r.budget, "gpu_ms": r.gpu_ms.to_json(), "faces": r.faces.to_json(),
-                "psnr_mirror": r.psnr_mirror.map(|m| m.to_json()), "psnr": r.psnr.to_json(),
+                "psnr_mirror": r.psnr_mirror.map(|m| m.to_json()), "psnr": r.psnr.to_json(), "linear": r.linear,
             })
         })
         .collect()
