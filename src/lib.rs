@@ -181,7 +181,8 @@ fn log_frame(frame: &render::Frame) {
 }
 
 /// The `cubeflect render` command: scene file in, PNG (or EXR) out, and with
-/// `dump_probes` every cube probe's faces as EXR in that folder.
+/// `dump_probes` every probe's faces (a planar probe's one image) as EXR in
+/// that folder.
 pub fn render_file(job: &Job, out: &Path, dump_probes: Option<&Path>) -> Result<RenderReport> {
     let start = std::time::Instant::now();
     check_output_path("--out", out)?;

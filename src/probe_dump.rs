@@ -1,6 +1,6 @@
-//! `cubeflect render --dump-probes DIR`: every cube probe's faces as the
-//! frame's main pass sampled them, as OpenEXR (linear, 32-bit float), so a
-//! user can look at what a probe holds.
+//! `cubeflect render --dump-probes DIR`: every probe's faces (a cube's six,
+//! a planar probe's one image) as each round left them, as OpenEXR (linear,
+//! 32-bit float), so a user can look at what a probe holds.
 //!
 //! Files are `probeNN_OBJECT_roundR_F_SIDE.exr` (a planar probe's one
 //! image: `probeNN_OBJECT_roundR_planar.exr`): NN the probe's index in the

@@ -1148,6 +1148,7 @@ fn bench_budgets_sweeps_staleness_under_each_budget() {
     linear_args.push("--linear");
     let l = bench_json(&case, &scene, &linear_args);
     let linear = l["staleness"].as_array().unwrap();
+    assert_eq!(linear.len(), rows.len(), "{l}");
     for (a, b) in rows.iter().zip(linear) {
         assert_eq!(b["linear"], true, "{l}");
         assert_eq!(a["faces"], b["faces"], "the same frames");

@@ -399,15 +399,25 @@ fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
 
 #[test]
 fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
-    // scenes/floor_mirror.toml at 64x48: the floor mirror's planar probe is
-    // one image with the main view's rows. Where the main view shows the
-    // mirror it is the mirror's tint (0.9) times the probe's texel at the
-    // same pixel; where the eye mirrored in the floor (y = 0) sees the ball
-    // through the mirror, the distance file holds how far.
+    // scenes/floor_mirror.toml at 64x48 with a second flat mirror, a wall
+    // at its far edge, and 2 bounces: each mirror has a planar probe, one
+    // image with the main view's rows, and they see each other, so each is
+    // rendered in round 1 (slot 0) and round 2 (slot 1). Where the main
+    // view shows the floor mirror it is the mirror's tint (0.9) times round
+    // 2's texel at the same pixel; where the eye mirrored in the floor
+    // (y = 0) sees the ball through the mirror, the distance file holds
+    // how far.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("dump");
     let png = dir.path().join("f.png");
-    let scene_path = common::repo().join("scenes/floor_mirror.toml");
+    let assets = common::repo().join("scenes/assets/");
+    let text = std::fs::read_to_string(common::repo().join("scenes/floor_mirror.toml"))
+        .unwrap()
+        .replace("assets/", assets.to_str().unwrap())
+        + "[[object]]\nname = \"wall mirror\"\nmesh = \"plane\"\ntranslate = [0.0, 1.5, -3.0]\n\
+           rotate = [90.0, 0.0, 0.0]\nscale = [3.0, 1.0, 1.5]\nmaterial = { kind = \"mirror\", tint = [0.8, 0.9, 1.0] }\n";
+    let scene_path = dir.path().join("two_flat.toml");
+    std::fs::write(&scene_path, &text).unwrap();
     let o = cubeflect(
         &[
             "render",
@@ -418,6 +428,8 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
             "48",
             "--ssaa",
             "1",
+            "--bounces",
+            "2",
             "--out",
             png.to_str().unwrap(),
             "--dump-probes",
@@ -431,8 +443,22 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     files.sort();
-    let stem = "probe00_floor_mirror_round1_planar";
-    assert_eq!(files, [format!("{stem}.exr"), format!("{stem}_distance.exr")]);
+    let mut expected = Vec::new();
+    for (p, name) in [(0, "floor_mirror"), (1, "wall_mirror")] {
+        for round in [1, 2] {
+            expected.push(format!("probe{p:02}_{name}_round{round}_planar.exr"));
+            expected.push(format!("probe{p:02}_{name}_round{round}_planar_distance.exr"));
+        }
+    }
+    expected.sort();
+    assert_eq!(files, expected);
+    // Round 2 shows each mirror in the other as round 1 left it, round 1
+    // as the environment: each probe's two images differ.
+    for (p, name) in [(0, "floor_mirror"), (1, "wall_mirror")] {
+        let round = |r: u32| read_exr(&out.join(format!("probe{p:02}_{name}_round{r}_planar.exr")));
+        assert!(round(1) != round(2), "{name}: round 2 is round 1");
+    }
+    let stem = "probe00_floor_mirror_round2_planar";
     let (colour, distance) = (
         read_exr(&out.join(format!("{stem}.exr"))),
         read_exr(&out.join(format!("{stem}_distance.exr"))),

@@ -761,7 +761,7 @@ impl Renderer {
         self.history = None;
     }
 
-    /// Submits each bounce round alone and reads its cube probes back as
+    /// Submits each bounce round alone and reads its probes back as
     /// it left them, into `Frame::round_probes` (`render --dump-probes`): a
     /// measurement path, waiting for the GPU after every round.
     pub fn capture_rounds(&mut self, on: bool) {
