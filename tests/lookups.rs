@@ -164,7 +164,7 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
         // Measured: hybrid 38.06 dB (6.8% traced), trace 38.05, distance 25.99
         // (38.01 dB and 7.2% before jump_cell).
         ("scenes/room.toml", 11.0, 0.083, false),
-        // Measured: hybrid 38.42 dB (3.3% traced), trace 37.46, distance 25.73
+        // Measured: hybrid 38.42 dB (3.4% traced), trace 37.46, distance 25.73
         // (5.5% before the march stopped where its ray leaves the scene's
         // bounds, scene_exit; 38.36 dB and 5.7% before jump_cell). The bound
         // is under 5.5%.
@@ -243,19 +243,21 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // environment there whatever the ray passed behind measured 40.74 dB on
     // default (rays meeting the floor within a texel of its far edge), and
     // two_mirrors was at 40.37 before the exit traced the 38 pixels the
-    // march had passed as sky at an outline. facing_mirrors' bound is under
-    // 61.8 since then: 2 pixels within a texel of the lamp's outline, which
-    // the march traced only because their rays went on behind the lamp, are
-    // answered as sky (trace: the lamp's edge; against the reference 52.97
-    // -> 52.92 dB, docs/bench/lavapipe-hybrid.txt).
+    // march had passed as sky at an outline. facing_mirrors' holds the
+    // rule that a ray which passed an outline at or past the near surface's
+    // depth is not answered at the bounds (jump_cell's grazed): without it
+    // 63.51 dB, rays within a texel of the lamp's outline answered as sky
+    // (the bound, 64.2, is 0.7 dB under the measured value to catch that).
+    // two_mirrors' share bound (1.97%) is now over what the march traced
+    // before jump_cell (1.9%); its PSNR bound separates that march.
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
         // 59.59 (62.39).
         ("scenes/room.toml", 45.0, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
-        ("scenes/default.toml", 40.9, 14.2, 0.041), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
-        ("scenes/two_mirrors.toml", 40.6, 10.3, 0.019), // measured 40.78 (40.37 before scene_exit), 1.6%; distance 29.09
-        ("scenes/facing_mirrors.toml", 61.5, 30.9, 0.063), // measured 63.51 (63.86 before scene_exit), 5.9% (6.7%); distance 31.94
+        ("scenes/default.toml", 40.9, 14.2, 0.042), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
+        ("scenes/two_mirrors.toml", 40.6, 10.3, 0.0197), // measured 40.78 (40.37 before scene_exit), 1.7%; distance 29.09
+        ("scenes/facing_mirrors.toml", 64.2, 30.9, 0.064), // measured 64.88 (63.86 before scene_exit), 6.0% (6.7%); distance 31.94
     ] {
         let scene = supersampled(path);
         let (traced, all) = shade(&scene, Lookup::Trace);
@@ -767,10 +769,10 @@ fn hybrid_answers_rays_that_leave_the_scene_past_what_they_passed_behind() {
                 "{traced} of {all} rays that pass behind the post into the sky traced"
             );
         }
-        // Measured 44.86 dB without the backdrop (the same before the march
+        // Measured 45.55 dB without the backdrop (44.86 before the march
         // stopped at the bounds: what it answers there is what trace sees)
         // and 37.48 with it (the checker at the probe's resolution).
-        let bound = if backdrop { 35.5 } else { 42.8 };
+        let bound = if backdrop { 35.5 } else { 43.5 };
         assert!(agree > bound, "backdrop {backdrop}: {agree} dB against trace");
     }
     device.check_validation().unwrap();

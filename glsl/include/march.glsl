@@ -231,7 +231,8 @@ vec3 onto_side(vec3 h, int f, float k, vec2 uv0, vec4 keep) {
     return face_vector(f, vec3((to - uv0) / k, 1.0) * c.z);
 }
 
-March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, bool at_start, int f, float k, vec2 uv0) {
+March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, bool at_start, int f, float k, vec2 uv0,
+               inout bool grazed) {
     vec3 z = vec3(seg.z0, seg.zd, 0.0);
     vec3 g_near = z - patch_z2(extend_side(w, near), seg);
     vec3 g_far = z - patch_z2(extend_side(w, vec4(1.0) - near), seg);
@@ -258,6 +259,14 @@ March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, boo
                 vec4 keep = near_side ? near : vec4(1.0) - near;
                 vec3 h = q + r * (sa + s);
                 return March(MARCH_HIT, onto_side(h, f, k, uv0, keep), 0, h);
+            }
+            // On the far side, behind the near surface carried across the
+            // cell: the ray passes the near one's outline, which is known to
+            // a texel, at or past its depth, so it may have met its edge.
+            if (!near_side) {
+                float gn_a = g_near.x + (g_near.y + g_near.z * sa) * sa;
+                float gn_b = g_near.x + (g_near.y + g_near.z * sb) * sb;
+                grazed = grazed || min(gn_a, gn_b) <= 0.0;
             }
         }
         // Each root of the labels' quadratic changes the side, a double one
@@ -363,6 +372,7 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
     // sample its blur in (stopping there measured 0.35 dB further from the
     // reference inside default's mirror at roughness 0.3).
     float t_leave = to_bounds ? scene_exit(d, x, r) : 3.0e38;
+    bool grazed = false;
     float t = 0.0;
     for (int i = 0; i < 384; ++i) {
         vec3 q = x + r * t;
@@ -454,7 +464,10 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
         vec4 near;
         bool jump = !smooth_cell && jump_split(w, near);
         if (at_exit) {
-            return exit_answer(seg, w, near, jump, smooth_cell, margin, q, r);
+            // A ray that passed an outline at or past the near surface's
+            // depth (jump_cell's grazed) may have met its edge.
+            return grazed ? March(MARCH_UNKNOWN, q, WHY_HIDDEN, q)
+                          : exit_answer(seg, w, near, jump, smooth_cell, margin, q, r);
         }
         // Past the scene's bounds the ray meets nothing (a surface the
         // interpolation extends out there is not one).
@@ -462,7 +475,7 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
         if (jump) {
             // A depth jump: two surfaces, split where the corners' labels
             // interpolate to a half.
-            March m = jump_cell(seg, w, near, q, r, s_max, t == 0.0, f, k, uv0);
+            March m = jump_cell(seg, w, near, q, r, s_max, t == 0.0, f, k, uv0, grazed);
             if (m.status != MARCH_SKY) {
                 return m;
             }
