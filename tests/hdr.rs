@@ -60,6 +60,16 @@ fn srgb8(x: f64) -> u8 {
     (s * 255.0 + 0.5).floor() as u8
 }
 
+/// The names of the files in `dir`, sorted.
+fn file_names(dir: &Path) -> Vec<String> {
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    files
+}
+
 fn read_exr(path: &Path) -> image::Rgb32FImage {
     image::open(path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -269,11 +279,7 @@ fn dump_probes_writes_each_face_in_vulkans_order_with_its_distance() {
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let mut files: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
+    let files = file_names(&out);
     assert_eq!(files.len(), 12, "six faces and six distances: {files:?}");
     // The centre texel of each face (side 32: texels 15 and 16 straddle it).
     let centre = |name: &str| read_exr(&out.join(name)).get_pixel(16, 16).0;
@@ -367,11 +373,7 @@ fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let mut files: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
+    let files = file_names(&out);
     let sides = ["px", "nx", "py", "ny", "pz", "nz"];
     let mut expected = Vec::new();
     for (p, name) in [(0, "left_mirror"), (1, "right_mirror")] {
@@ -438,11 +440,7 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let mut files: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
+    let files = file_names(&out);
     let mut expected = Vec::new();
     for (p, name) in [(0, "floor_mirror"), (1, "wall_mirror")] {
         for round in [1, 2] {
