@@ -317,19 +317,19 @@ pub fn render_sequence(job: &Job, seq: &Sequence) -> Result<RenderReport> {
         let written_in = std::time::Instant::now();
         faces += frame.faces_rendered;
         let linear = frame.image();
+        // The displayed picture, where a PNG or the GIF shows it: once.
+        let shown = (seq.gif.is_some() || (seq.out_dir.is_some() && !seq.exr)).then(|| linear.to_ldr(&display));
         if let Some(dir) = &seq.out_dir {
+            let path = dir.join(format!("frame_{i:04}.{}", if seq.exr { "exr" } else { "png" }));
             if seq.exr {
-                let path = dir.join(format!("frame_{i:04}.exr"));
                 output::write_exr_atomic(&linear, &path)?;
-                written.push(path);
-            } else {
-                let path = dir.join(format!("frame_{i:04}.png"));
-                output::write_png_atomic(&linear.to_ldr(&display), &path)?;
-                written.push(path);
+            } else if let Some(image) = &shown {
+                output::write_png_atomic(image, &path)?;
             }
+            written.push(path);
         }
-        if seq.gif.is_some() {
-            gif_frames.push(linear.to_ldr(&display));
+        if let (Some(_), Some(image)) = (&seq.gif, shown) {
+            gif_frames.push(image);
         }
         last = Some(frame.rounds.reason);
         bar.inc(1);

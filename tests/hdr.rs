@@ -482,10 +482,7 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
     ];
     let blocked = |o: glam::DVec3, d: glam::DVec3, t_max: f64| {
         common::hit_sphere(o, d, ball.0, ball.1 + 0.05).is_some_and(|t| t < t_max)
-            || boxes.iter().any(|(lo, hi)| {
-                let (a, b) = ((*lo - o) / d, (*hi - o) / d);
-                a.min(b).max_element().max(0.0) <= a.max(b).min_element().min(t_max)
-            })
+            || boxes.iter().any(|&b| common::meets_box(o, d, b, t_max))
     };
     let (mut mirror, mut matched, mut on_ball, mut near) = (0, 0, 0, 0);
     for y in 0..48 {

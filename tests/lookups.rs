@@ -24,10 +24,7 @@ fn room(lookup: &str) -> Scene {
 }
 
 fn slab(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> bool {
-    let (a, b) = ((lo - o) / d, (hi - o) / d);
-    let near = a.min(b).max_element().max(0.0);
-    let far = a.max(b).min_element();
-    near <= far
+    meets_box(o, d, (lo, hi), f64::INFINITY)
 }
 
 /// Masks of the mirror's pixels (a margin inside its silhouette) and of those
@@ -483,13 +480,8 @@ fn hidden_by_the_box(
     let cam = Pinhole::new(scene);
     let ssaa = scene.render.ssaa as f64;
     let (centre, half) = (DVec3::new(1.0, 0.0, 0.6), 0.25);
-    let near_box = |o: DVec3, d: DVec3, margin: f64| {
-        let (lo, hi) = (centre - (half + margin), centre + (half + margin));
-        let (a, b) = ((lo - o) / d, (hi - o) / d);
-        let near = a.min(b).max_element().max(0.0);
-        let far = a.max(b).min_element().min(1.0);
-        near <= far
-    };
+    let near_box =
+        |o: DVec3, d: DVec3, margin: f64| meets_box(o, d, (centre - (half + margin), centre + (half + margin)), 1.0);
     let (room_lo, room_hi) = (DVec3::new(-2.0, -2.0, -2.0), DVec3::new(2.0, 2.0, 4.0));
     let traced = |f: &cubeflect::render::Frame, i: usize| LookupCounts::is_traced(f.rgba[i * 4 + 3]);
     let mut places = TracedPlaces {
@@ -710,10 +702,7 @@ fn hybrid_answers_rays_that_leave_the_scene_past_what_they_passed_behind() {
     // a texel) before the backdrop's plane (x = -3), and meets that plane
     // within the backdrop's square.
     let (lo, hi) = (DVec3::new(-1.35, -0.4, 0.25), DVec3::new(-1.05, 0.8, 0.55));
-    let meets = |o: DVec3, d: DVec3, margin: f64| {
-        let (a, b) = ((lo - margin - o) / d, (hi + margin - o) / d);
-        a.min(b).max_element().max(0.0) <= a.max(b).min_element().min(1.0)
-    };
+    let meets = |o: DVec3, d: DVec3, margin: f64| meets_box(o, d, (lo - margin, hi + margin), 1.0);
     let hidden_pixels = |frame: &cubeflect::render::Frame, scene: &Scene| {
         let cam = Pinhole::new(scene);
         let ssaa = scene.render.ssaa as f64;

@@ -304,9 +304,14 @@ float scene_exit(Draw d, vec3 x, vec3 r) {
 // or any corner of any other cell, it is traced as "passed behind a
 // surface", not answered. Never a hit: a ray the probe's centre saw pass
 // behind a surface out here has passed it, not met it.
-March exit_answer(Segment seg, vec4 w, vec4 near, bool jump, bool smooth_cell, float margin, vec3 q, vec3 r) {
+// So too where, on its way, the ray passed an outline at or past the near
+// surface's depth (jump_cell's `grazed`): it may have met that edge.
+March exit_answer(Segment seg, vec4 w, vec4 near, bool jump, bool smooth_cell, float margin, vec3 q, vec3 r,
+                  bool grazed) {
     bool behind;
-    if (jump) {
+    if (grazed) {
+        behind = true;
+    } else if (jump) {
         // On either side: the outline between the two is only known to
         // within a texel, and a ray past the far side's may meet the near
         // surface's edge.
@@ -464,10 +469,7 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
         vec4 near;
         bool jump = !smooth_cell && jump_split(w, near);
         if (at_exit) {
-            // A ray that passed an outline at or past the near surface's
-            // depth (jump_cell's grazed) may have met its edge.
-            return grazed ? March(MARCH_UNKNOWN, q, WHY_HIDDEN, q)
-                          : exit_answer(seg, w, near, jump, smooth_cell, margin, q, r);
+            return exit_answer(seg, w, near, jump, smooth_cell, margin, q, r, grazed);
         }
         // Past the scene's bounds the ray meets nothing (a surface the
         // interpolation extends out there is not one).

@@ -336,9 +336,7 @@ void main() {
         if (g_roughness > 0.0) {
             // Split sum: the prefiltered radiance times the directional
             // albedo, F0 A + B with Fresnel, tint (A + B) without.
-            vec2 ab = dfg_lookup(cos_v, g_roughness);
-            vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
-            c = albedo * reflection(d, v_position, n, dominant_direction(n, r, g_roughness));
+            c = rough_albedo(m, cos_v, g_roughness) * reflection(d, v_position, n, dominant_direction(n, r, g_roughness));
         } else {
             vec3 weight = mirror_reflectance(m, cos_v);
             vec3 p = v_position;

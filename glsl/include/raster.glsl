@@ -86,4 +86,12 @@ vec2 dfg_lookup(float cos_v, float roughness) {
     return mix(a, b, f.y);
 }
 
+// A rough mirror's directional albedo for the view cosine cos_v (the split
+// sum's second factor): F0 A + B with Fresnel (F0 = tint), tint (A + B)
+// without. The rasterized mirror and a traced ray that meets one share it.
+vec3 rough_albedo(Material m, float cos_v, float roughness) {
+    vec2 ab = dfg_lookup(cos_v, roughness);
+    return m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
+}
+
 #endif

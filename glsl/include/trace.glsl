@@ -68,8 +68,7 @@ vec3 trace_radiance(vec3 o, vec3 d, int left) {
                 // the reference's GGX samples with no bounce left average
                 // it. With reflections left it reflects sharply: one ray
                 // cannot carry a lobe.
-                vec2 ab = dfg_lookup(max(dot(-d, n), 0.0), roughness);
-                vec3 albedo = m.params.z != 0 ? m.color.rgb * ab.x + vec3(ab.y) : m.color.rgb * (ab.x + ab.y);
+                vec3 albedo = rough_albedo(m, max(dot(-d, n), 0.0), roughness);
                 return throughput * albedo * env_prefiltered(dominant_direction(n, r, roughness), roughness);
             }
 #endif

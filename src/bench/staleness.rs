@@ -6,7 +6,6 @@
 
 use super::spread::Spread;
 use crate::error::{Error, Result};
-use crate::metrics::{compare, compare_linear};
 use crate::reference::render_reference;
 use crate::render::Renderer;
 use crate::scene::Scene;
@@ -83,20 +82,9 @@ pub fn sweep(
             let Some((image, mask)) = &reference else { continue };
             gpu.push(frame.timing.gpu_ms.unwrap_or(f64::NAN));
             faces.push(frame.faces_rendered as f64);
-            let picture = frame.image();
-            let display = &s.render.display;
-            let score = |mask| {
-                if linear {
-                    compare_linear(&picture, image, mask)
-                } else {
-                    compare(&picture.to_ldr(display), &image.to_ldr(display), mask)
-                }
-                .map_err(Error::BadInput)
-            };
-            whole.push(score(None)?.psnr);
-            if mask.pixels().any(|p| p[0] > 127) {
-                mirror.push(score(Some(mask))?.psnr);
-            }
+            let (w, m) = super::score(&frame.image(), image, mask, linear, &s.render.display)?;
+            whole.push(w.psnr);
+            mirror.extend(m.map(|m| m.psnr));
         }
     }
     Ok(settings

@@ -130,6 +130,13 @@ impl Pinhole {
     }
 }
 
+/// Whether the segment o + t d, t in [0, t_max], meets the box [lo, hi]
+/// (slabs; t_max infinite: the ray).
+pub fn meets_box(o: DVec3, d: DVec3, (lo, hi): (DVec3, DVec3), t_max: f64) -> bool {
+    let (a, b) = ((lo - o) / d, (hi - o) / d);
+    a.min(b).max_element().max(0.0) <= a.max(b).min_element().min(t_max)
+}
+
 /// Distance along the unit ray to a sphere, if it hits.
 pub fn hit_sphere(origin: DVec3, dir: DVec3, centre: DVec3, radius: f64) -> Option<f64> {
     let oc = origin - centre;
