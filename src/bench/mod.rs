@@ -12,17 +12,17 @@
 //! and more accurate) uses the in-mirror error.
 
 use crate::error::{Error, Result};
-use crate::metrics::{compare, compare_linear, Metrics};
-use crate::output::LinearImage;
+use crate::metrics::Metrics;
 use crate::reference::{render_reference, Reference};
 use crate::render::frame::passes::PassKind;
 use crate::render::limits::strategy_unsupported;
 use crate::render::plan::self_trace::traces_itself;
 use crate::render::Renderer;
-use crate::scene::{Display, Lookup, RenderOverrides, Scene, Strategy};
+use crate::scene::{Lookup, RenderOverrides, Scene, Strategy};
 use crate::vk::{Device, DeviceOptions};
 use serde_json::json;
 pub use spread::Spread;
+mod score;
 pub use staleness::StalenessRow;
 
 mod spread;
@@ -420,7 +420,7 @@ fn time_settings(
         let frame = s.last.expect("at least one frame per setting");
         let triangles = crate::render::gpu::timing::triangles_drawn(&frame.timing.passes);
         let image = frame.image();
-        let (whole, mirror) = score(&image, &reference.image, &mask, opts.linear, &s.scene.render.display)?;
+        let (whole, mirror) = score::score(&image, &reference.image, &mask, opts.linear, &s.scene.render.display)?;
         rows.push(BenchRow {
             scene: String::new(),
             strategy: key.strategy,
@@ -445,32 +445,6 @@ fn time_settings(
         });
     }
     Ok(rows)
-}
-
-/// `picture` against `reference` over the whole image and inside the
-/// mirrors (`mask`; None where no mirror pixel is in view), as every bench
-/// table scores: on linear values with `linear` (`metrics::compare_linear`),
-/// else on the displayed 8-bit codes (exposure and tone map applied), each
-/// picture encoded once.
-pub(crate) fn score(
-    picture: &LinearImage,
-    reference: &LinearImage,
-    mask: &image::RgbImage,
-    linear: bool,
-    display: &Display,
-) -> Result<(Metrics, Option<Metrics>)> {
-    let in_view = mask.pixels().any(|p| p[0] > 127);
-    let scored = if linear {
-        let whole = compare_linear(picture, reference, None);
-        let mirror = in_view.then(|| compare_linear(picture, reference, Some(mask)));
-        (whole, mirror)
-    } else {
-        let (a, b) = (picture.to_ldr(display), reference.to_ldr(display));
-        (compare(&a, &b, None), in_view.then(|| compare(&a, &b, Some(mask))))
-    };
-    let whole = scored.0.map_err(Error::BadInput)?;
-    let mirror = scored.1.transpose().map_err(Error::BadInput)?;
-    Ok((whole, mirror))
 }
 
 /// Marks the rows no other row beats on both median GPU time and in-mirror

@@ -82,7 +82,7 @@ pub fn sweep(
             let Some((image, mask)) = &reference else { continue };
             gpu.push(frame.timing.gpu_ms.unwrap_or(f64::NAN));
             faces.push(frame.faces_rendered as f64);
-            let (w, m) = super::score(&frame.image(), image, mask, linear, &s.render.display)?;
+            let (w, m) = super::score::score(&frame.image(), image, mask, linear, &s.render.display)?;
             whole.push(w.psnr);
             mirror.extend(m.map(|m| m.psnr));
         }
