@@ -455,11 +455,13 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     let scene = repo().join("scenes/orbit.toml");
     let (dir, pngs) = (case.path("exr"), case.path("png"));
     let small = ["--width", "64", "--height", "48", "--cube-size", "32", "--ssaa", "1"];
+    let gif = case.path("exr.gif");
     for (out, exr) in [(&dir, true), (&pngs, false)] {
         let mut args = vec!["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "2"];
         args.extend(["--out-dir", out.to_str().unwrap()]);
         if exr {
-            args.push("--exr");
+            // With a GIF beside: its frames are the displayed pictures.
+            args.extend(["--exr", "--gif", gif.to_str().unwrap()]);
         }
         args.extend(small);
         let o = cubeflect(&args, case.dir.path());
@@ -475,6 +477,11 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     let frames: Vec<_> = files.iter().map(|f| read(&dir.join(f))).collect();
     assert!(frames.iter().all(|(_, float)| *float), "float files");
     assert!(frames[0].0.rgb != frames[1].0.rgb, "the scene moves between frames");
+    use image::AnimationDecoder;
+    let decoder =
+        image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
+    let decoded = decoder.into_frames().collect_frames().unwrap();
+    assert_eq!(decoded.len(), 3, "the GIF beside the EXRs has every frame");
     for (i, (frame, _)) in frames.iter().enumerate() {
         let png = image::open(pngs.join(format!("frame_{i:04}.png"))).unwrap().to_rgb8();
         assert!(frame.to_srgb8() == png, "frame {i}: the PNG is the EXR's codes");
@@ -1160,6 +1167,31 @@ fn bench_budgets_sweeps_staleness_under_each_budget() {
             pl.is_finite() && (pl - p8).abs() > 0.01,
             "8-bit {p8} dB, linear {pl} dB"
         );
+        // Inside the mirrors too.
+        let (m8, ml) = (
+            a["psnr_mirror"]["median"].as_f64().unwrap(),
+            b["psnr_mirror"]["median"].as_f64().unwrap(),
+        );
+        assert!(
+            ml.is_finite() && (ml - m8).abs() > 0.01,
+            "in the mirrors: 8-bit {m8} dB, linear {ml} dB"
+        );
+    }
+    // The 8-bit codes are the displayed ones: the same scene two stops
+    // brighter and through ACES scores otherwise on the same frames.
+    let text = std::fs::read_to_string(&scene)
+        .unwrap()
+        .replacen("[render]", "[render]\nexposure = 2.0\ntonemap = \"aces\"", 1)
+        .replace("assets/", repo().join("scenes/assets/").to_str().unwrap());
+    let bright = case.write("bright.toml", &text);
+    let d = bench_json(&case, &bright, &args);
+    for (a, b) in rows.iter().zip(d["staleness"].as_array().unwrap()) {
+        assert_eq!(a["faces"], b["faces"], "the same frames");
+        let (p, q) = (
+            a["psnr"]["median"].as_f64().unwrap(),
+            b["psnr"]["median"].as_f64().unwrap(),
+        );
+        assert!(q.is_finite() && (q - p).abs() > 0.01, "displayed {q} dB, plain {p} dB");
     }
     // A budget under one cube probe is refused.
     let o = small_bench(&scene, &["--budgets", "3"], case.dir.path());

@@ -525,6 +525,48 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
 }
 
 #[test]
+fn dump_probes_writes_a_probe_at_the_size_auto_gave_it() {
+    // cube_size = "auto" sizes the default scene's probe from its mirror's
+    // size on screen (16 to 256): at 64x48 it renders into a coarse level
+    // of the array, and its faces are dumped at that level's size.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dump");
+    let scene = common::repo().join("scenes/default.toml");
+    let o = cubeflect(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--ssaa",
+            "1",
+            "--cube-size",
+            "auto",
+            "--out",
+            dir.path().join("t.png").to_str().unwrap(),
+            "--dump-probes",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let files = file_names(&out);
+    assert_eq!(files.len(), 6, "{files:?}");
+    let sides: Vec<(u32, u32)> = files.iter().map(|f| read_exr(&out.join(f)).dimensions()).collect();
+    let (side, _) = sides[0];
+    assert!(
+        sides.iter().all(|&d| d == (side, side)),
+        "square faces of one size: {sides:?}"
+    );
+    assert!(
+        side.is_power_of_two() && (16..256).contains(&side),
+        "a coarse level: {side}"
+    );
+}
+
+#[test]
 fn bench_linear_scores_the_linear_pictures_where_the_default_scores_their_codes() {
     let dir = tempfile::tempdir().unwrap();
     write_sky(&dir.path().join("sky.exr"));
