@@ -1077,6 +1077,34 @@ fn bench_no_lod_adds_a_row_per_setting_that_draws_more_triangles() {
 }
 
 #[test]
+fn bench_says_why_it_gives_trace_no_row_where_a_mirror_is_rough() {
+    // Trace reflects one sharp ray off a rough mirror: it would be scored
+    // against a reference that samples the lobe. The sharp default scene
+    // keeps its trace row; made rough, the row goes and stderr says why.
+    let case = Case::new();
+    let scene = repo().join("scenes/default.toml");
+    let lookups = |j: &serde_json::Value| -> Vec<String> {
+        let rows = j["rows"].as_array().unwrap();
+        rows.iter().map(|r| r["lookup"].as_str().unwrap().to_string()).collect()
+    };
+    let args = ["--frames", "1", "--cube-sizes", "16", "--lookups", "infinite,trace"];
+    assert_eq!(lookups(&bench_json(&case, &scene, &args)), ["infinite", "trace"]);
+    let json = case.path("rough.json");
+    let mut rough = args.to_vec();
+    rough.extend(["--roughness", "0.3", "--json", json.to_str().unwrap()]);
+    let o = small_bench(&scene, &rough, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(lookups(&read_json(&json)), ["infinite"]);
+    let said = stderr(&o);
+    assert_eq!(
+        said.matches("trace skipped: it reflects one sharp ray off a rough mirror")
+            .count(),
+        1,
+        "{said}"
+    );
+}
+
+#[test]
 fn bench_no_self_adds_a_row_per_probe_setting_where_a_mirror_traces_itself() {
     // The corner's wings see each other: the row without the self trace
     // is further from the reference inside the mirror. Trace (which traces

@@ -337,6 +337,12 @@ fn time_settings(
 ) -> Result<Vec<BenchRow>> {
     let mut settings = Vec::new();
     let mut keys = Vec::new();
+    // `trace` draws rough mirrors sharp (glsl/include/trace.glsl): no row.
+    let rough = scene
+        .objects
+        .iter()
+        .any(|o| o.is_reflector() && o.material.roughness > 0.0);
+    let mut told_rough = false;
     for key in sweep(opts) {
         let Key {
             strategy,
@@ -350,7 +356,14 @@ fn time_settings(
         if lookup != Lookup::Trace && strategy_unsupported(&device.info, strategy).is_some() {
             continue;
         }
-        if lookup == Lookup::Trace && scene.objects.iter().any(|o| o.material.roughness > 0.0) {
+        if lookup == Lookup::Trace && rough {
+            if !told_rough {
+                progress(&format!(
+                    "{}: trace skipped: it reflects one sharp ray off a rough mirror, where the reference samples the lobe",
+                    scene.path.display()
+                ));
+                told_rough = true;
+            }
             continue;
         }
         if lookup == Lookup::Hybrid && !size.is_power_of_two() {

@@ -1311,10 +1311,10 @@ fn base64(bytes: &[u8]) -> String {
         .collect()
 }
 
-#[test]
-fn a_gltf_image_shared_by_two_materials_is_one_texture() {
-    // Three primitives of one triangle: two materials whose base colour
-    // textures name image 0, a third naming image 1 (2x2 PNGs as data URIs).
+/// A glTF file of one triangle drawn by one primitive per entry of
+/// `materials`, each material's base colour texture naming image
+/// `materials[i]`, and one 2x2 PNG image (a data URI) per colour of `images`.
+fn textured_triangle_gltf(images: &[[u8; 3]], materials: &[usize]) -> String {
     let mut bin = Vec::new();
     for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
         bin.extend(v.to_le_bytes());
@@ -1322,41 +1322,56 @@ fn a_gltf_image_shared_by_two_materials_is_one_texture() {
     for v in [0.0f32, 0.0, 1.0, 0.0, 0.0, 1.0] {
         bin.extend(v.to_le_bytes());
     }
-    let png = |rgb: [u8; 3]| {
-        let img = image::RgbImage::from_pixel(2, 2, image::Rgb(rgb));
+    let png = |rgb: &[u8; 3]| {
+        let img = image::RgbImage::from_pixel(2, 2, image::Rgb(*rgb));
         let mut bytes = std::io::Cursor::new(Vec::new());
         img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
-        format!("data:image/png;base64,{}", base64(bytes.get_ref()))
+        format!(r#"{{"uri": "data:image/png;base64,{}"}}"#, base64(bytes.get_ref()))
     };
-    let material = |name: &str, texture: usize| {
-        format!(
-            r#"{{"name": "{name}", "pbrMetallicRoughness": {{"metallicFactor": 0, "baseColorTexture": {{"index": {texture}}}}}}}"#
-        )
-    };
-    let primitive = |m: usize| format!(r#"{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": {m}}}"#);
-    let gltf = format!(
+    let join = |items: Vec<String>| items.join(", ");
+    let primitives = join(
+        (0..materials.len())
+            .map(|m| format!(r#"{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": {m}}}"#))
+            .collect(),
+    );
+    let material_list = join(
+        materials
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                format!(
+                    r#"{{"name": "m{i}", "pbrMetallicRoughness": {{"metallicFactor": 0, "baseColorTexture": {{"index": {t}}}}}}}"#
+                )
+            })
+            .collect(),
+    );
+    let textures = join((0..images.len()).map(|i| format!(r#"{{"source": {i}}}"#)).collect());
+    format!(
         r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
         "nodes": [{{"name": "tri", "mesh": 0}}],
-        "meshes": [{{"primitives": [{}, {}, {}]}}],
-        "materials": [{}, {}, {}],
-        "textures": [{{"source": 0}}, {{"source": 1}}],
-        "images": [{{"uri": "{}"}}, {{"uri": "{}"}}],
+        "meshes": [{{"primitives": [{primitives}]}}],
+        "materials": [{material_list}],
+        "textures": [{textures}],
+        "images": [{}],
         "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
                       {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}],
         "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
         "buffers": [{{"byteLength": 60, "uri": "data:application/octet-stream;base64,{}"}}]}}"#,
-        primitive(0),
-        primitive(1),
-        primitive(2),
-        material("red a", 0),
-        material("red b", 0),
-        material("blue", 1),
-        png([255, 0, 0]),
-        png([0, 0, 255]),
+        join(images.iter().map(png).collect()),
         base64(&bin)
-    );
+    )
+}
+
+#[test]
+fn a_gltf_image_shared_by_two_materials_is_one_texture() {
+    // Three primitives of one triangle: two materials whose base colour
+    // textures name image 0, a third naming image 1.
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("t.gltf"), gltf).unwrap();
+    std::fs::write(
+        dir.path().join("t.gltf"),
+        textured_triangle_gltf(&[[255, 0, 0], [0, 0, 255]], &[0, 0, 1]),
+    )
+    .unwrap();
     let scene = dir.path().join("s.toml");
     std::fs::write(
         &scene,
@@ -1370,6 +1385,35 @@ fn a_gltf_image_shared_by_two_materials_is_one_texture() {
     assert_eq!(textures[0], textures[1], "one image, one texture");
     assert_ne!(textures[0], textures[2]);
     assert_eq!(s.textures.len(), 2, "two images, two textures");
+}
+
+#[test]
+fn image_0_of_two_gltf_files_is_two_textures() {
+    // Two files, each with one image, both its index 0: red in a.gltf, blue
+    // in b.gltf. Keyed by the index alone they would share one texture.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("a.gltf"), textured_triangle_gltf(&[[255, 0, 0]], &[0])).unwrap();
+    std::fs::write(dir.path().join("b.gltf"), textured_triangle_gltf(&[[0, 0, 255]], &[0])).unwrap();
+    let scene = dir.path().join("s.toml");
+    let object = |name: &str| format!("[[object]]\nname = \"{name}\"\nmesh = \"{name}.gltf\"\n");
+    std::fs::write(
+        &scene,
+        format!(
+            "[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n{}{}",
+            object("a"),
+            object("b")
+        ),
+    )
+    .unwrap();
+    let s = Scene::load(&scene, &RenderOverrides::default()).unwrap_or_else(|e| panic!("{e}"));
+    let colour = |o: &Object| {
+        let t = &s.textures[o.material.texture.expect("the file's texture")];
+        t.rgba8[..3].to_vec()
+    };
+    assert_eq!(s.objects.len(), 2);
+    assert_eq!(s.textures.len(), 2, "one texture per file's image");
+    assert_eq!(colour(&s.objects[0]), [255, 0, 0]);
+    assert_eq!(colour(&s.objects[1]), [0, 0, 255]);
 }
 
 #[test]
