@@ -14,8 +14,8 @@ what the probe lookups and cubeflect's reference approximate.
 
 Supported (anything else is refused, naming it): the built-in meshes plane,
 cube and sphere, and OBJ files as mirrors (Mitsuba's own loader); lambert
-(colour, texture), unlit (colour) and mirror (tint, no Fresnel, roughness
-0) materials; point and directional lights; a constant environment colour;
+(colour, texture), unlit (colour) and mirror (tint, roughness: GGX with
+alpha = roughness^2; no Fresnel) materials; point and directional lights; a constant environment colour;
 no motion. The lambert ambient term is the environment
 colour itself (cubeflect's SH ambient of a constant environment).
 
@@ -178,6 +178,29 @@ def bitmap_row_order():
     return float(tex.eval(si)[0]) < 0.5
 
 
+def rough_variant(path, scene, folder, roughness, out):
+    """The scene with every mirror at `roughness`, written into `out` (its
+    assets named by absolute path) for cubeflect to render: each mirror's
+    inline `material = { kind = "mirror", ... }` gains the key."""
+    if not 0.0 <= roughness <= 1.0:
+        fail(path, "--roughness must be 0 to 1, got %s" % roughness)
+    mirrors = [o for o in scene.get("object", []) if o.get("material", {}).get("kind") == "mirror"]
+    if any("roughness" in o["material"] for o in mirrors):
+        fail(path, "--roughness: a mirror already has a roughness")
+    text = open(path).read()
+    marker = 'kind = "mirror"'
+    if text.count(marker) != len(mirrors):
+        fail(path, "--roughness needs each mirror's material written inline as %s" % marker)
+    text = text.replace(marker, '%s, roughness = %r' % (marker, roughness))
+    text = text.replace('"assets/', '"%s/' % os.path.join(folder, "assets"))
+    os.makedirs(out, exist_ok=True)
+    variant = os.path.join(out, "scene.toml")
+    with open(variant, "w") as f:
+        f.write(text)
+    with open(variant, "rb") as f:
+        return variant, tomllib.load(f)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scene")
@@ -192,6 +215,11 @@ def main():
     ap.add_argument("--cube-size", default="128")
     ap.add_argument("--ref-spp", type=int, default=256)
     ap.add_argument("--also-no-self", action="store_true", help="also score each probe lookup with --no-self")
+    ap.add_argument(
+        "--roughness",
+        type=float,
+        help="give every mirror this roughness (the scene is written to OUT with it, for cubeflect too)",
+    )
     ap.add_argument(
         "--expect-reference-db",
         type=float,
@@ -211,6 +239,8 @@ def main():
     with open(path, "rb") as f:
         scene = tomllib.load(f)
     folder = os.path.dirname(os.path.abspath(path))
+    if args.roughness is not None:
+        path, scene = rough_variant(path, scene, folder, args.roughness, args.out)
     render = scene.get("render", {})
     width = args.width or render.get("width", 640)
     height = args.height or render.get("height", 480)
@@ -226,23 +256,27 @@ def main():
     shapes = {}
     mask_shapes = {}
 
-    def add(name, shape, emitter, mirror_tint=None):
+    def add(name, shape, emitter, mirror=None):
         key = "s%03d" % len(shapes)
         black = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
         s = dict(shape)
-        if mirror_tint is not None:
+        if mirror is not None:
+            tint, roughness = mirror
             s["bsdf"] = {
                 "type": "conductor",
                 "material": "none",
-                "specular_reflectance": {"type": "rgb", "value": list(mirror_tint)},
+                "specular_reflectance": {"type": "rgb", "value": list(tint)},
             }
+            if roughness > 0.0:
+                # cubeflect's rough mirror: GGX, alpha the roughness squared.
+                s["bsdf"].update({"type": "roughconductor", "distribution": "ggx", "alpha": roughness * roughness})
         else:
             s["bsdf"] = black
             s["emitter"] = emitter
         shapes[key] = s
         m = dict(shape)
         m["bsdf"] = black
-        if mirror_tint is not None:
+        if mirror is not None:
             m["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}}
         mask_shapes[key] = m
 
@@ -287,9 +321,9 @@ def main():
         add(name, shape, emitter_for(material, (p, n, ours_of_local(local)), name))
 
     def mirror_tint(material):
-        if material.get("fresnel", False) or material.get("roughness", 0.0) != 0.0:
-            fail(path, "only perfect mirrors (no fresnel, roughness 0) are supported")
-        return material.get("tint", [1.0, 1.0, 1.0])
+        if material.get("fresnel", False):
+            fail(path, "only mirrors without Fresnel are supported")
+        return material.get("tint", [1.0, 1.0, 1.0]), material.get("roughness", 0.0)
 
     for o in scene.get("object", []):
         name = o.get("name", o["mesh"])
