@@ -16,7 +16,10 @@ Supported (anything else is refused, naming it): the built-in meshes plane,
 cube and sphere, and OBJ files as mirrors (Mitsuba's own loader); lambert
 (colour, texture), unlit (colour) and mirror (tint, roughness: GGX with
 alpha = roughness^2; no Fresnel) materials; point and directional lights; a constant environment colour;
-no motion. The lambert ambient term is the environment
+no motion; the default display. cubeflect culls back faces where Mitsuba's
+surfaces are opaque from behind: a scene that shows a surface's back (a
+plane seen from below, an open OBJ) differs there. The bake samples each
+texture at 96 texels per scene unit (at most 2048 a side). The lambert ambient term is the environment
 colour itself (cubeflect's SH ambient of a constant environment).
 
     python3 -m venv /tmp/mi && /tmp/mi/bin/pip install mitsuba numpy
@@ -212,7 +215,7 @@ def main():
     ap.add_argument("--cubeflect", help="the cubeflect binary to score against Mitsuba")
     ap.add_argument("--lookups", default="infinite,box,distance,hybrid,trace")
     ap.add_argument("--ssaa", type=int, default=4)
-    ap.add_argument("--cube-size", default="128")
+    ap.add_argument("--cube-size", default="128", help="the probes' cube size (default 128, the bench's)")
     ap.add_argument("--ref-spp", type=int, default=256)
     ap.add_argument("--also-no-self", action="store_true", help="also score each probe lookup with --no-self")
     ap.add_argument(
@@ -248,8 +251,10 @@ def main():
     cam = scene["camera"]
     if "scene" in scene:
         fail(path, "[scene] (a glTF file) is not supported")
-    if "orbit" in cam or any("animate" in o for o in scene.get("object", [])):
+    if "animate" in cam or any("animate" in o for o in scene.get("object", [])):
         fail(path, "motion (a camera orbit, an object's animate) is not supported: the picture is of time 0")
+    if render.get("tonemap", "clamp") != "clamp" or render.get("exposure", 0.0) != 0.0:
+        fail(path, "only the default display (tonemap clamp, exposure 0) is supported: mitsuba.png is clamped sRGB")
     shading = Shading(scene, path)
     flip_v = bitmap_row_order()
     textures = {}
@@ -360,6 +365,8 @@ def main():
         elif mesh == "sphere":
             if "texture" in material:
                 fail(path, "object %r: a textured sphere is not supported" % name)
+            if isinstance(o.get("scale"), list) and len(set(o["scale"])) != 1:
+                fail(path, "object %r: a sphere scaled unevenly (an ellipsoid) is not supported" % name)
             mat = mi.ScalarTransform4f(m.tolist())
             shape = {"type": "sphere", "to_world": mat}
             if material["kind"] == "mirror":
@@ -381,6 +388,10 @@ def main():
                     n[j, i] = np.array(si.n)
             add(name, shape, emitter_for(material, (p, n, np.zeros((h, w, 2))), name))
         elif mesh.lower().endswith(".obj") and material["kind"] == "mirror":
+            with open(os.path.join(folder, mesh)) as f:
+                if not any(line.startswith("vn ") for line in f):
+                    # cubeflect weighs a vertex's faces by area, Mitsuba by angle.
+                    fail(path, "object %r: an OBJ without normals is not supported" % name)
             # Mitsuba's own OBJ loader (the file's normals), placed as cubeflect places it.
             shape = {
                 "type": "obj",
@@ -394,7 +405,7 @@ def main():
     up = cam.get("up", [0.0, 1.0, 0.0])
     sensor = {
         "type": "perspective",
-        "fov": cam.get("fov_y", 60.0),
+        "fov": cam.get("fov_y", 45.0),  # cubeflect's default
         "fov_axis": "y",
         "to_world": mi.ScalarTransform4f().look_at(origin=cam["eye"], target=cam["target"], up=up),
         "film": {"type": "hdrfilm", "width": width, "height": height, "rfilter": {"type": "box"}},
@@ -403,8 +414,10 @@ def main():
     env = {"type": "constant", "radiance": {"type": "rgb", "value": list(shading.ambient)}}
     base = {
         "type": "scene",
-        # Camera, then up to `bounces` mirrors, then the baked surface.
-        "integrator": {"type": "path", "max_depth": bounces + 2, "rr_depth": 1000, "hide_emitters": False},
+        # `bounces` reflections, then the surface met: Mitsuba's depth counts
+        # the path's vertices. A mirror met with none left is black here,
+        # where cubeflect shows the environment: compare at enough bounces.
+        "integrator": {"type": "path", "max_depth": bounces + 1, "rr_depth": 1000, "hide_emitters": False},
         "sensor": sensor,
         "env": env,
     }
