@@ -261,7 +261,7 @@ def main():
     shapes = {}
     mask_shapes = {}
 
-    def add(name, shape, emitter, mirror=None):
+    def add(shape, emitter, mirror=None):
         key = "s%03d" % len(shapes)
         black = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
         s = dict(shape)
@@ -285,7 +285,7 @@ def main():
             m["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}}
         mask_shapes[key] = m
 
-    def emitter_for(material, sample_points, shape_name):
+    def emitter_for(material, sample_points):
         """The area emitter of a lambert or unlit surface: its radiance
         baked at the texel centres `sample_points` gives (p, n, our uv)."""
         kind = material.get("kind")
@@ -311,7 +311,7 @@ def main():
         mat = mi.ScalarTransform4f(to_world.tolist())
         shape = {"type": "rectangle", "to_world": mat}
         if material.get("kind") == "mirror":
-            add(name, shape, None, mirror_tint(material))
+            add(shape, None, mirror_tint(material))
             return
         probe = mi.load_dict(shape)
         uv_to_local = lambda u, v: np.stack([2 * u - 1, 2 * v - 1, np.zeros_like(u)], axis=-1)
@@ -323,7 +323,7 @@ def main():
         p = local @ to_world[:3, :3].T + to_world[:3, 3]
         normal = np.linalg.inv(to_world[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
         n = np.broadcast_to(normal / np.linalg.norm(normal), p.shape)
-        add(name, shape, emitter_for(material, (p, n, ours_of_local(local)), name))
+        add(shape, emitter_for(material, (p, n, ours_of_local(local))))
 
     def mirror_tint(material):
         if material.get("fresnel", False):
@@ -370,7 +370,7 @@ def main():
             mat = mi.ScalarTransform4f(m.tolist())
             shape = {"type": "sphere", "to_world": mat}
             if material["kind"] == "mirror":
-                add(name, shape, None, mirror_tint(material))
+                add(shape, None, mirror_tint(material))
                 continue
             # Mitsuba's sphere: positions from its own parameterisation,
             # evaluated texel by texel (no formula assumed).
@@ -386,7 +386,7 @@ def main():
                     si = probe.eval_parameterization(mi.Point2f(u[j, i], v[j, i]))
                     p[j, i] = np.array(si.p)
                     n[j, i] = np.array(si.n)
-            add(name, shape, emitter_for(material, (p, n, np.zeros((h, w, 2))), name))
+            add(shape, emitter_for(material, (p, n, np.zeros((h, w, 2)))))
         elif mesh.lower().endswith(".obj") and material["kind"] == "mirror":
             with open(os.path.join(folder, mesh)) as f:
                 if not any(line.startswith("vn ") for line in f):
@@ -398,7 +398,7 @@ def main():
                 "filename": os.path.join(folder, mesh),
                 "to_world": mi.ScalarTransform4f(m.tolist()),
             }
-            add(name, shape, None, mirror_tint(material))
+            add(shape, None, mirror_tint(material))
         else:
             fail(path, "object %r: mesh %r is not supported (plane, cube, sphere; an OBJ mirror)" % (name, mesh))
 

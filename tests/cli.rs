@@ -418,23 +418,10 @@ fn frames_write_a_numbered_sequence_and_a_gif() {
     }
     // Frame i shows t = i / fps: frame 2 at 2 fps is the instant t = 1.
     let still = case.path("t1.png");
-    let mut args = vec![
-        "render",
-        scene.to_str().unwrap(),
-        "--time",
-        "1.0",
-        "--out",
-        still.to_str().unwrap(),
-    ];
-    args.extend(small);
-    let o = cubeflect(&args, case.dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = render_at_one_second(&case, &scene, &still, &small);
     assert_eq!(std::fs::read(&still).unwrap(), frames[2]);
     // The GIF holds the same three frames.
-    use image::AnimationDecoder;
-    let decoder =
-        image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
-    let decoded = decoder.into_frames().collect_frames().unwrap();
+    let decoded = gif_frames(&gif);
     assert_eq!(decoded.len(), 3);
     assert_eq!(decoded[0].buffer().dimensions(), (64, 48));
     assert_eq!(decoded[0].delay().numer_denom_ms(), (500, 1), "2 fps");
@@ -477,10 +464,7 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     let frames: Vec<_> = files.iter().map(|f| read(&dir.join(f))).collect();
     assert!(frames.iter().all(|(_, float)| *float), "float files");
     assert!(frames[0].0.rgb != frames[1].0.rgb, "the scene moves between frames");
-    use image::AnimationDecoder;
-    let decoder =
-        image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
-    let decoded = decoder.into_frames().collect_frames().unwrap();
+    let decoded = gif_frames(&gif);
     assert_eq!(decoded.len(), 3, "the GIF beside the EXRs has every frame");
     for (i, (frame, _)) in frames.iter().enumerate() {
         let png = image::open(pngs.join(format!("frame_{i:04}.png"))).unwrap().to_rgb8();
@@ -488,17 +472,7 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     }
     // Frame 2 at 2 fps is the instant t = 1.
     let still = case.path("t1.exr");
-    let mut args = vec![
-        "render",
-        scene.to_str().unwrap(),
-        "--time",
-        "1.0",
-        "--out",
-        still.to_str().unwrap(),
-    ];
-    args.extend(small);
-    let o = cubeflect(&args, case.dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_at_one_second(&case, &scene, &still, &small);
     assert!(read(&still).0.rgb == frames[2].0.rgb, "frame 2 is the picture at t = 1");
 }
 
@@ -703,6 +677,30 @@ fn reference_and_compare_from_the_command_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("maxStorageBufferRange"), "{}", stderr(&o));
     assert!(!x.exists());
+}
+
+/// Every frame of the GIF at `path`.
+fn gif_frames(path: &Path) -> Vec<image::Frame> {
+    use image::AnimationDecoder;
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let decoder = image::codecs::gif::GifDecoder::new(file).unwrap();
+    decoder.into_frames().collect_frames().unwrap()
+}
+
+/// `render SCENE --time 1.0 --out OUT` with `flags`, which must succeed.
+fn render_at_one_second(case: &Case, scene: &Path, out: &Path, flags: &[&str]) -> Output {
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--time",
+        "1.0",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(flags);
+    let o = cubeflect(&args, case.dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    o
 }
 
 /// A JSON file a command wrote.
