@@ -229,13 +229,21 @@ def main():
         help="fail unless cubeflect's reference is at least this close to Mitsuba's picture inside the mirrors",
     )
     ap.add_argument(
+        "--expect-trace-db",
+        type=float,
+        help="fail unless trace is at least this close to Mitsuba's picture inside the mirrors",
+    )
+    ap.add_argument(
         "--expect-hybrid-within",
         type=float,
         help="fail unless hybrid's in-mirror PSNR against Mitsuba is at most this far under trace's",
     )
     args = ap.parse_args()
-    if (args.expect_reference_db is not None or args.expect_hybrid_within is not None) and not args.cubeflect:
+    expects = (args.expect_reference_db, args.expect_trace_db, args.expect_hybrid_within)
+    if any(e is not None for e in expects) and not args.cubeflect:
         ap.error("--expect-* need --cubeflect")
+    if args.expect_trace_db is not None and "trace" not in args.lookups.split(","):
+        ap.error("--expect-trace-db needs trace in --lookups")
     if args.expect_hybrid_within is not None and not {"hybrid", "trace"} <= set(args.lookups.split(",")):
         ap.error("--expect-hybrid-within needs hybrid and trace in --lookups")
     path = args.scene
@@ -441,6 +449,10 @@ def main():
         reference = scores["reference"]
         if args.expect_reference_db is not None and reference < args.expect_reference_db:
             failed.append("the reference is %.2f dB from Mitsuba inside the mirrors, under %.2f" % (reference, args.expect_reference_db))
+        # hybrid against trace is relative: trace's own floor keeps a fault
+        # both share (the trace pass's shading) from passing.
+        if args.expect_trace_db is not None and scores["trace"] < args.expect_trace_db:
+            failed.append("trace is %.2f dB from Mitsuba inside the mirrors, under %.2f" % (scores["trace"], args.expect_trace_db))
         if args.expect_hybrid_within is not None:
             gap = scores["trace"] - scores["hybrid"]
             if gap > args.expect_hybrid_within:

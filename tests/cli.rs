@@ -442,13 +442,15 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     let scene = repo().join("scenes/orbit.toml");
     let (dir, pngs) = (case.path("exr"), case.path("png"));
     let small = ["--width", "64", "--height", "48", "--cube-size", "32", "--ssaa", "1"];
-    let gif = case.path("exr.gif");
+    let (gif, png_gif) = (case.path("exr.gif"), case.path("png.gif"));
     for (out, exr) in [(&dir, true), (&pngs, false)] {
         let mut args = vec!["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "2"];
         args.extend(["--out-dir", out.to_str().unwrap()]);
+        // With a GIF beside each: the same displayed pictures either way.
         if exr {
-            // With a GIF beside: its frames are the displayed pictures.
             args.extend(["--exr", "--gif", gif.to_str().unwrap()]);
+        } else {
+            args.extend(["--gif", png_gif.to_str().unwrap()]);
         }
         args.extend(small);
         let o = cubeflect(&args, case.dir.path());
@@ -466,6 +468,9 @@ fn frames_write_a_numbered_exr_sequence_of_the_linear_pictures() {
     assert!(frames[0].0.rgb != frames[1].0.rgb, "the scene moves between frames");
     let decoded = gif_frames(&gif);
     assert_eq!(decoded.len(), 3, "the GIF beside the EXRs has every frame");
+    for (i, (a, b)) in decoded.iter().zip(gif_frames(&png_gif)).enumerate() {
+        assert!(a.buffer() == b.buffer(), "GIF frame {i}: the PNG sequence's GIF frame");
+    }
     for (i, (frame, _)) in frames.iter().enumerate() {
         let png = image::open(pngs.join(format!("frame_{i:04}.png"))).unwrap().to_rgb8();
         assert!(frame.to_srgb8() == png, "frame {i}: the PNG is the EXR's codes");
@@ -1085,14 +1090,26 @@ fn bench_says_why_it_gives_trace_no_row_where_a_mirror_is_rough() {
         let rows = j["rows"].as_array().unwrap();
         rows.iter().map(|r| r["lookup"].as_str().unwrap().to_string()).collect()
     };
-    let args = ["--frames", "1", "--cube-sizes", "16", "--lookups", "infinite,trace"];
-    assert_eq!(lookups(&bench_json(&case, &scene, &args)), ["infinite", "trace"]);
+    // --no-lod: two trace settings, which must share one message.
+    let args = [
+        "--frames",
+        "1",
+        "--cube-sizes",
+        "16",
+        "--lookups",
+        "infinite,trace",
+        "--no-lod",
+    ];
+    assert_eq!(
+        lookups(&bench_json(&case, &scene, &args)),
+        ["infinite", "trace", "infinite", "trace"]
+    );
     let json = case.path("rough.json");
     let mut rough = args.to_vec();
     rough.extend(["--roughness", "0.3", "--json", json.to_str().unwrap()]);
     let o = small_bench(&scene, &rough, case.dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(lookups(&read_json(&json)), ["infinite"]);
+    assert_eq!(lookups(&read_json(&json)), ["infinite", "infinite"]);
     let said = stderr(&o);
     assert_eq!(
         said.matches("trace skipped: it reflects one sharp ray off a rough mirror")

@@ -528,33 +528,41 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
 fn dump_probes_writes_a_probe_at_the_size_auto_gave_it() {
     // cube_size = "auto" sizes the default scene's probe from its mirror's
     // size on screen (16 to 256): at 64x48 it renders into a coarse level
-    // of the array, and its faces are dumped at that level's size.
+    // of the array, and its faces are dumped at that level's size, holding
+    // what a probe rendered at that size outright holds.
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("dump");
     let scene = common::repo().join("scenes/default.toml");
-    let o = cubeflect(
-        &[
-            "render",
-            scene.to_str().unwrap(),
-            "--width",
-            "64",
-            "--height",
-            "48",
-            "--ssaa",
-            "1",
-            "--cube-size",
-            "auto",
-            "--out",
-            dir.path().join("t.png").to_str().unwrap(),
-            "--dump-probes",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let files = file_names(&out);
-    assert_eq!(files.len(), 6, "{files:?}");
-    let sides: Vec<(u32, u32)> = files.iter().map(|f| read_exr(&out.join(f)).dimensions()).collect();
+    let dump = |cube_size: &str| {
+        let out = dir.path().join(format!("dump_{cube_size}"));
+        let o = cubeflect(
+            &[
+                "render",
+                scene.to_str().unwrap(),
+                "--width",
+                "64",
+                "--height",
+                "48",
+                "--ssaa",
+                "1",
+                "--cube-size",
+                cube_size,
+                "--out",
+                dir.path().join("t.png").to_str().unwrap(),
+                "--dump-probes",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let files = file_names(&out);
+        assert_eq!(files.len(), 6, "{files:?}");
+        files
+            .iter()
+            .map(|f| (f.clone(), read_exr(&out.join(f))))
+            .collect::<Vec<_>>()
+    };
+    let auto = dump("auto");
+    let sides: Vec<(u32, u32)> = auto.iter().map(|(_, f)| f.dimensions()).collect();
     let (side, _) = sides[0];
     assert!(
         sides.iter().all(|&d| d == (side, side)),
@@ -564,6 +572,18 @@ fn dump_probes_writes_a_probe_at_the_size_auto_gave_it() {
         side.is_power_of_two() && (16..256).contains(&side),
         "a coarse level: {side}"
     );
+    let fixed = dump(&side.to_string());
+    for ((name, a), (_, b)) in auto.iter().zip(&fixed) {
+        let worst = a
+            .pixels()
+            .zip(b.pixels())
+            .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-3,
+            "{name}: the auto face differs from cube {side}'s by {worst}"
+        );
+    }
 }
 
 #[test]
