@@ -7,7 +7,7 @@ use common::*;
 use cubeflect::metrics::{compare, Metrics};
 use cubeflect::reference::render_reference;
 use cubeflect::render::LookupCounts;
-use cubeflect::scene::{Lookup, RenderOverrides, Scene};
+use cubeflect::scene::{Lookup, ProbeCenter, RenderOverrides, Scene};
 use glam::DVec3;
 use image::RgbImage;
 
@@ -155,20 +155,23 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // (measured plus 1.5 points), and whether it must beat trace: on the
     // textured floors at grazing angles the probe shows the texture filtered,
     // trace samples it once per ray, and the reference averages it.
-    // At cube 128 the room measures 37.36 dB (7.2% traced) against trace's
+    // At cube 128 the room measures 37.85 dB (2.6% traced) against trace's
     // 38.05: the probe's texels blur the checker floor that rays resolve.
+    // Each probe is moved toward the camera (the plan's cube_probe_centre);
+    // the figures before, with it at the ball's centre, are in brackets.
     for (path, over_distance, most_traced, beats_trace) in [
-        // Measured: hybrid 38.06 dB (6.8% traced), trace 38.05, distance 25.99
-        // (38.01 dB and 7.2% before jump_cell).
-        ("scenes/room.toml", 11.0, 0.083, false),
-        // Measured: hybrid 38.42 dB (3.4% traced), trace 37.46, distance 25.73
-        // (5.5% before the march stopped where its ray leaves the scene's
-        // bounds, scene_exit; 38.36 dB and 5.7% before jump_cell). The bound
-        // is under 5.5%.
-        ("scenes/default.toml", 11.6, 0.048, true),
-        // Measured: hybrid 38.61 dB (1.4% traced), trace 37.79, distance 28.94
-        // (1.5% before scene_exit; 38.60 dB and 1.7% before jump_cell).
-        ("scenes/two_mirrors.toml", 8.6, 0.029, true),
+        // Measured: hybrid 38.30 dB (2.3% traced), trace 38.05, distance 25.99
+        // (38.06 dB and 6.8%; 38.01 dB and 7.2% before jump_cell).
+        ("scenes/room.toml", 11.3, 0.038, true),
+        // Measured: hybrid 38.56 dB (1.9% traced), trace 37.46, distance 25.73
+        // (38.42 dB and 3.4%; 5.5% before the march stopped where its ray
+        // leaves the scene's bounds, scene_exit; 38.36 dB and 5.7% before
+        // jump_cell).
+        ("scenes/default.toml", 11.8, 0.034, true),
+        // Measured: hybrid 38.59 dB (0.9% traced), trace 37.79, distance 28.94
+        // (38.61 dB and 1.4%; 1.5% before scene_exit; 38.60 dB and 1.7%
+        // before jump_cell).
+        ("scenes/two_mirrors.toml", 8.6, 0.024, true),
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;
@@ -202,6 +205,42 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
             traced > 0.0 && traced < most_traced,
             "{path}: {traced} traced: the probe answers all but what it cannot see"
         );
+    }
+}
+
+#[test]
+fn a_probe_moved_toward_the_camera_traces_under_5_percent_where_its_centre_traced_more() {
+    // Issue 20's target: at most 5% of the mirror pixels traced on the room,
+    // default and two_mirrors (160x120, ssaa 4, cube 128, as the README's
+    // bench). A mirror pixel traces where its ray passes behind something
+    // the probe centre sees in front, into what that centre cannot see; the
+    // points the camera sees on a ball face it, and moving the probe toward
+    // them (the plan's cube_probe_centre) hides less from it. Measured: the
+    // room 7.23% -> 2.62%, default 3.72% -> 2.04%, two_mirrors 1.66% ->
+    // 1.15%. The room is over 5% with its probe at the ball's centre, and
+    // each scene traces less with it moved: a placement that did not move
+    // the probe fails both.
+    for (path, centred_over) in [
+        ("scenes/room.toml", Some(0.07)),
+        ("scenes/default.toml", None),
+        ("scenes/two_mirrors.toml", None),
+    ] {
+        let scene = supersampled(path);
+        let mut centred = scene.clone();
+        for o in &mut centred.objects {
+            o.probe_center = ProbeCenter::Bounds;
+        }
+        let moved = shade(&scene, Lookup::Hybrid).1.expect("mirrors in view");
+        let at_centre = shade(&centred, Lookup::Hybrid).1.expect("mirrors in view");
+        eprintln!("{path}: {moved} of the mirror pixels traced, {at_centre} with the probe at the centre");
+        assert!(moved < 0.05, "{path}: {moved} traced");
+        assert!(
+            moved < 0.8 * at_centre,
+            "{path}: {moved} traced, {at_centre} at the centre"
+        );
+        if let Some(over) = centred_over {
+            assert!(at_centre > over, "{path}: {at_centre} traced at the centre");
+        }
     }
 }
 
@@ -247,6 +286,11 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // (the bound, 64.2, is 0.7 dB under the measured value to catch that).
     // two_mirrors' share bound (1.97%) is now over what the march traced
     // before jump_cell (1.9%); its PSNR bound separates that march.
+    // Every figure here was measured with each probe at its mirror's bounds'
+    // centre, and the faults they separate too, so the probes stay there
+    // (`center = "bounds"`); hybrid_comes_within_a_db_of_tracing_... and
+    // a_probe_moved_toward_the_camera_traces_under_5_percent_... take the
+    // shipped scenes as they are, their probes moved toward the camera.
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
@@ -256,7 +300,10 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         ("scenes/two_mirrors.toml", 40.6, 10.3, 0.0197), // measured 40.78 (40.37 before scene_exit), 1.7%; distance 29.09
         ("scenes/facing_mirrors.toml", 64.2, 30.9, 0.064), // measured 64.88 (63.86 before scene_exit), 6.0% (6.7%); distance 31.94
     ] {
-        let scene = supersampled(path);
+        let mut scene = supersampled(path);
+        for o in &mut scene.objects {
+            o.probe_center = ProbeCenter::Bounds;
+        }
         let (traced, all) = shade(&scene, Lookup::Trace);
         assert_eq!(all, Some(1.0), "{path}: trace traces every mirror pixel");
         let (hybrid, share) = shade(&scene, Lookup::Hybrid);
@@ -296,11 +343,12 @@ fn the_conversion_flags_the_cells_a_silhouette_crosses_and_no_others() {
     // take the wall's colour) and one that flags by slant or distance alone;
     // with `cube_size = "auto"` the probe renders at a coarser level into the
     // first texels of the shared depth image, which catches a conversion
-    // that reads that image at mip 0's coordinates.
+    // that reads that image at mip 0's coordinates. The probe stays at the
+    // mirror's centre (`center = "bounds"`), where the texels' rays start.
     for (wall, auto) in [(3.0, false), (1.25, false), (3.0, true)] {
         let text = format!(
             "[camera]\neye = [0.0, 0.0, 1.5]\ntarget = [0.0, 0.0, 0.0]\n\
-             [[object]]\nmesh = \"sphere\"\nscale = 0.05\nmaterial = {{ kind = \"mirror\" }}\n\
+             [[object]]\nmesh = \"sphere\"\nscale = 0.05\nmaterial = {{ kind = \"mirror\" }}\nprobe = {{ center = \"bounds\" }}\n\
              [[object]]\nmesh = \"plane\"\ntranslate = [0.2, 0.1, -1.0]\nrotate = [90.0, 0.0, 0.0]\nscale = 0.4\n\
              material = {{ kind = \"unlit\" }}\n\
              [[object]]\nmesh = \"plane\"\ntranslate = [0.0, 0.0, -{wall}]\nrotate = [90.0, 0.0, 0.0]\nscale = 8.0\n\
@@ -376,7 +424,9 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
     // probe centre sees too, and the walls are planes, which the march's
     // interpolated surface holds exactly: it answers every pixel and agrees
     // with tracing. A box beside the ball hides part of the room from the
-    // probe centre: the rays that pass behind it trace, and only those.
+    // probe centre: the rays that pass behind it trace, and only those. The
+    // probe is kept at the ball's centre (`center = "bounds"`), from where
+    // this test works out what it sees.
     let room = |with_box: bool| {
         let mut text = String::from(
             "[camera]\neye = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\n[environment]\ncolor = [0.0, 0.0, 0.0]\n",
@@ -392,7 +442,8 @@ fn hybrid_traces_only_where_the_probe_cannot_answer() {
                 &format!("{{ kind = \"unlit\", color = {color} }}"),
             );
         }
-        text += "[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n";
+        text += "[[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n\
+                 probe = { center = \"bounds\" }\n";
         if with_box {
             text += "[[object]]\nmesh = \"cube\"\ntranslate = [1.0, 0.0, 0.6]\nscale = 0.25\n\
                      material = { kind = \"unlit\", color = [1.0, 1.0, 0.0] }\n";
@@ -561,7 +612,8 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
     // every face stores the distance from the probe centre to the wall its
     // ray meets first, worked out here from the face table; R32F keeps it
     // to a few ulps however large or small s is. The pyramid's next level
-    // holds the min and max of each texel's four and their neighbours.
+    // holds the min and max of each texel's four and their neighbours. The
+    // probe is kept at the ball's centre (`center = "bounds"`).
     for s in [1e-3, 1.0, 1e3, 1e5] {
         let centre = DVec3::new(0.3, 0.2, -0.1) * s;
         let mut text = format!("[camera]\neye = [0.0, 0.0, {}]\ntarget = [0.0, 0.0, 0.0]\n", 0.7 * s);
@@ -570,7 +622,8 @@ fn stored_distances_keep_their_precision_from_small_to_large_scenes() {
             text += &wall(axis.map(|a| a * s), rotate, &scale, "{ kind = \"unlit\" }");
         }
         text += &format!(
-            "[[object]]\nmesh = \"sphere\"\ntranslate = [{}, {}, {}]\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n",
+            "[[object]]\nmesh = \"sphere\"\ntranslate = [{}, {}, {}]\nscale = {}\nmaterial = {{ kind = \"mirror\" }}\n\
+             probe = {{ center = \"bounds\" }}\n",
             centre.x,
             centre.y,
             centre.z,
@@ -669,12 +722,15 @@ fn hybrid_answers_rays_that_leave_the_scene_past_what_they_passed_behind() {
     // there but the sky (the post is the scene's end on that side), the
     // march answers them where they leave the scene's bounds (march.glsl's
     // scene_exit and exit_answer); with a backdrop behind the post they meet
-    // it where the probe centre cannot see, and must still be traced.
+    // it where the probe centre cannot see, and must still be traced. The
+    // probe is kept at the ball's centre (`center = "bounds"`), from where
+    // this test works out what it sees.
     let scene = |backdrop: bool| {
         let mut text = String::from(
             "[camera]\neye = [0.0, 0.4, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 30.0\n\
              [environment]\nequirect = \"assets/sky.png\"\n\
              [[object]]\nname = \"ball\"\nmesh = \"sphere\"\nscale = 0.6\nmaterial = { kind = \"mirror\" }\n\
+             probe = { center = \"bounds\" }\n\
              [[object]]\nname = \"post\"\nmesh = \"cube\"\ntranslate = [-1.2, 0.2, 0.4]\nscale = [0.15, 0.6, 0.15]\n\
              material = { kind = \"unlit\", color = [0.9, 0.3, 0.2] }\n",
         );

@@ -880,10 +880,12 @@ fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
     // checkered floor. Made rough (0.3, 0.6), at the rough bench's settings
     // (320x240, ssaa 4, cube 128), against a 256 spp reference, whose own
     // noise inside the mirror is 41.6 dB against 1024 spp at roughness 0.3
-    // (README). Measured: at 0.3 distance 30.08 and hybrid 30.16 dB, at 0.6
-    // 30.34 and 30.31 (box 27.23 and 30.59); with one band for every
-    // distance, as before the distance-based band, 25.3 and 25.9; hybrid
-    // stopping its rough rays at the scene's bounds, 29.81 at 0.3.
+    // (README). Measured: at 0.3 distance 30.08 and hybrid 31.39 dB, at 0.6
+    // 30.34 and 31.48 (box 27.23 and 30.59); with one band for every
+    // distance, as before the distance-based band, 25.3 and 25.9. Hybrid's
+    // bar is 31.3: with the ball's probe at its centre (before it moved
+    // toward the camera) it measured 30.16 and 30.31, and stopping its rough
+    // rays at the scene's bounds 31.24 at 0.3 (29.81 at the centre).
     let o = RenderOverrides {
         width: Some(320),
         height: Some(240),
@@ -905,7 +907,8 @@ fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
             let raster = render(&scene).to_srgb8();
             let db = cubeflect::metrics::compare(&raster, &image, Some(&mask)).unwrap().psnr;
             eprintln!("roughness {roughness}, {lookup}: {db:.2} dB inside the ball");
-            assert!(db >= 30.0, "roughness {roughness}, {lookup}: {db:.2} dB");
+            let bar = if lookup == "hybrid" { 31.3 } else { 30.0 };
+            assert!(db >= bar, "roughness {roughness}, {lookup}: {db:.2} dB");
         }
     }
 }

@@ -129,13 +129,16 @@ fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
 #[test]
 fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
     // Measured: identical pictures (infinite dB) at every scale with every
-    // lookup but box, 95.7 dB at 1e-6, 1e3 and 1e6, and hybrid: identical at
-    // 1e-3, 1/255 apart at most at 1e3, and 58.8 dB at 1e-6 and 1e6, where
-    // one pixel is 58/255 apart: a cell whose smoothness test sits on its
-    // tolerance is flagged at one scale and not at the other, and a ray
-    // crossing it near an outline traces at one and takes the probe's
-    // interpolated answer at the other. Before probes stored distances in
-    // scene diagonals, 1e6 gave 47.7 dB: past 65504 units the half-float
+    // lookup but box, 95.7 dB at 1e-6, 1e3 and 1e6, and hybrid 76.2 dB at
+    // every scale, one pixel 7/255 apart (the same figures at all four): at
+    // scale 1 a cell whose smoothness test sits on its
+    // tolerance is flagged where it is not at the others (or the reverse),
+    // so a ray crossing it near an outline traces at one and takes the
+    // probe's interpolated answer at the other. (With the probe at the
+    // ball's bounds' centre, before it moved toward the camera, hybrid was
+    // identical at 1e-3, 1/255 apart at 1e3, and 58.8 dB at 1e-6 and 1e6,
+    // one pixel 58/255 apart.) Before probes stored distances in scene
+    // diagonals, 1e6 gave 47.7 dB: past 65504 units the half-float
     // distances overflowed (the floor mirror seen in the ball showed the sky).
     for lookup in LOOKUPS {
         let base = render(&scene(0.0, 1.0, lookup));
@@ -143,18 +146,11 @@ fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
             let scaled = render(&scene(0.0, scale, lookup));
             let db = psnr(&scaled, &base);
             eprintln!("{lookup:?} scale {scale:e}: {db:.2} dB");
-            let extreme = scale == 1e-6 || scale == 1e6;
-            let bar = if lookup == Lookup::Hybrid && extreme {
-                55.0
-            } else {
-                70.0
-            };
             if lookup == Lookup::Hybrid {
-                let most = if extreme { 60 } else { 2 };
                 let d = max_difference(&scaled, &base);
-                assert!(d <= most, "hybrid scaled by {scale:e}: a pixel {d}/255 apart");
+                assert!(d <= 8, "hybrid scaled by {scale:e}: a pixel {d}/255 apart");
             }
-            assert!(db >= bar, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
+            assert!(db >= 70.0, "{lookup:?} scaled by {scale:e}: {db:.2} dB");
         }
     }
 }

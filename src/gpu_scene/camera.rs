@@ -103,6 +103,19 @@ impl DepthRange {
         let near = (reflector.half_extent().min_element() * 0.5).max(far / MAX_DEPTH_RATIO);
         DepthRange { near, far }
     }
+
+    /// A probe at `centre` inside `reflector`'s box, where every point outside
+    /// the reflector lies at least `clear` from it: outside the box a point
+    /// lies beyond the box's nearest side from `centre` along the face's axis
+    /// (as in `for_probe`), inside the box but outside the reflector at least
+    /// `clear` away, so at a depth of at least `clear` / sqrt(3) along the
+    /// face's axis; half the smaller of the two clips neither.
+    pub fn for_probe_at(reflector: &Aabb, centre: DVec3, clear: f64, scene: &Aabb) -> DepthRange {
+        let far = scene.farthest_distance(centre) * 1.01;
+        let side = (reflector.half_extent() - (centre - reflector.center()).abs()).min_element();
+        let near = (side.min(clear) * 0.5).max(far / MAX_DEPTH_RATIO);
+        DepthRange { near, far }
+    }
 }
 
 /// Reversed-Z perspective, right-handed view space looking down -Z, clip depth
@@ -182,6 +195,65 @@ mod tests {
         assert!((at(0.5) - 1.0).abs() < 1e-12);
         assert!(at(200.0).abs() < 1e-12);
         assert!(at(10.0) > at(20.0), "depth decreases with distance");
+    }
+
+    #[test]
+    fn a_moved_probes_near_plane_clips_nothing_outside_the_box_or_farther_than_clear() {
+        let reflector = Aabb {
+            min: DVec3::splat(-1.0),
+            max: DVec3::splat(1.0),
+        };
+        let scene = Aabb {
+            min: DVec3::splat(-50.0),
+            max: DVec3::splat(50.0),
+        };
+        let centre = DVec3::new(0.5, 0.0, 0.2);
+        let range = DepthRange::for_probe_at(&reflector, centre, 0.5, &scene);
+        let depth = |p: DVec3| {
+            let (face, _, _) = cube_face_coords((p - centre).normalize());
+            -CubeFace::ALL[face].world_to_view().transform_point3(p - centre).z
+        };
+        // Just past the box's near side (0.5 away), and points 0.5 from the
+        // centre in every direction (the worst: along a cube diagonal).
+        let mut points = vec![DVec3::new(1.01, 0.0, 0.2)];
+        for i in 0..8 {
+            let corner = DVec3::new(
+                if i & 1 == 0 { -1.0 } else { 1.0 },
+                if i & 2 == 0 { -1.0 } else { 1.0 },
+                if i & 4 == 0 { -1.0 } else { 1.0 },
+            );
+            points.push(centre + corner.normalize() * 0.5);
+        }
+        for p in points {
+            assert!(
+                depth(p) > range.near,
+                "{p} at depth {} clipped by near {}",
+                depth(p),
+                range.near
+            );
+        }
+        assert!(range.far > scene.farthest_distance(centre));
+        // Whichever is nearer decides: `clear` inside the box, the box's side
+        // past it.
+        let tight = DepthRange::for_probe_at(&reflector, DVec3::ZERO, 0.3, &scene);
+        assert!(tight.near <= 0.3 / 3f64.sqrt(), "near {}", tight.near);
+        let edge = DVec3::new(0.8, 0.0, 0.0);
+        let beside = DepthRange::for_probe_at(&reflector, edge, 0.5, &scene);
+        let (face, _, _) = cube_face_coords(DVec3::X);
+        let wall = -CubeFace::ALL[face]
+            .world_to_view()
+            .transform_point3(DVec3::new(0.21, 0.0, 0.0))
+            .z;
+        assert!(
+            wall > beside.near,
+            "the box's side at {wall} clipped by near {}",
+            beside.near
+        );
+        // Unmoved and clear of nothing nearer than the box, it is for_probe's.
+        assert_eq!(
+            DepthRange::for_probe_at(&reflector, DVec3::ZERO, 1.0, &scene),
+            DepthRange::for_probe(&reflector, &scene)
+        );
     }
 
     #[test]

@@ -216,6 +216,7 @@ impl Builder<'_> {
             probe_kind: ProbeKind::Auto,
             self_sight,
             self_trace,
+            probe_center: ProbeCenter::Auto,
         };
         object.set_time(0.0);
         object
@@ -871,6 +872,7 @@ impl Builder<'_> {
         let mut probe_update = ProbeUpdate::default();
         let mut probe_kind = ProbeKind::Auto;
         let mut self_mode = None;
+        let mut probe_center = ProbeCenter::Auto;
         let probe_box = match &f.probe {
             None => None,
             // The probe keys are a mirror's: parts of other materials skip them.
@@ -879,6 +881,7 @@ impl Builder<'_> {
                 probe_update = self.probe_update(pf)?;
                 probe_kind = self.probe_kind(pf, &self.meshes[mesh])?;
                 self_mode = self.self_mode(pf)?;
+                probe_center = self.probe_center(pf)?;
                 match (&pf.box_min, &pf.box_max) {
                     (Some(lo), Some(hi)) => {
                         let (a, b) = (self.vec3(lo, "box_min")?, self.vec3(hi, "box_max")?);
@@ -902,12 +905,28 @@ impl Builder<'_> {
         object.probe_box = probe_box;
         object.probe_update = probe_update;
         object.probe_kind = probe_kind;
+        object.probe_center = probe_center;
         // None: "auto", as placed_object decided by the self test.
         if let Some(forced) = self_mode {
             object.self_trace = forced;
         }
         object.set_time(0.0);
         Ok(object)
+    }
+
+    /// `center = "auto" | "bounds"`.
+    fn probe_center(&self, pf: &file::ProbeFile) -> Result<ProbeCenter, SceneError> {
+        let Some(c) = &pf.center else {
+            return Ok(ProbeCenter::Auto);
+        };
+        match c.get_ref().as_str() {
+            "auto" => Ok(ProbeCenter::Auto),
+            "bounds" => Ok(ProbeCenter::Bounds),
+            other => Err(self.loc.at(
+                c.span(),
+                format!("unknown center \"{other}\", expected \"auto\" or \"bounds\""),
+            )),
+        }
     }
 
     /// `self = "auto" | "on" | "off"`: Some(forced), None for "auto".

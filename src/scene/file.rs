@@ -145,6 +145,8 @@ pub struct ProbeFile {
     /// `self = "auto" | "on" | "off"`: trace the mirror's own mesh first.
     #[serde(rename = "self")]
     pub self_trace: Option<S<String>>,
+    /// `center = "auto" | "bounds"`: where a cube probe is rendered from.
+    pub center: Option<S<String>>,
 }
 
 /// `update = "on-change" | "always" | "once"` or `update = { every = N }`.

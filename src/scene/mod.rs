@@ -145,6 +145,20 @@ pub struct Object {
     /// against the mirror's own mesh (`[object.probe] self`; "auto": when
     /// `self_sight` says it may see itself).
     pub self_trace: bool,
+    /// Mirrors: where its cube probe is rendered from (`[object.probe] center`).
+    pub probe_center: ProbeCenter,
+}
+
+/// `[object.probe] center`: where a mirror's cube probe is rendered from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ProbeCenter {
+    /// With lookup "hybrid", a closed convex mirror's probe moves from its
+    /// bounds' centre toward the camera, inside the mirror (the plan's
+    /// `cube_probe_centre`); else the bounds' centre.
+    #[default]
+    Auto,
+    /// Always the centre of the mirror's bounds.
+    Bounds,
 }
 
 /// `[object.probe] kind`: what kind of probe a mirror gets.

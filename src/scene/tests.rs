@@ -756,6 +756,24 @@ fn a_mirror_traces_itself_by_its_self_key_or_by_the_test() {
     );
 }
 
+#[test]
+fn a_mirrors_probe_center_key_reads_auto_or_bounds_and_names_any_other_word() {
+    let obj = |probe: &str| {
+        parse(&with_object(&format!(
+            "mesh = \"sphere\"\nmaterial = {{ kind = \"mirror\" }}\n[object.probe]\n{probe}"
+        )))
+    };
+    let center = |probe: &str| obj(probe).unwrap().objects[0].probe_center;
+    assert_eq!(center(""), ProbeCenter::Auto);
+    assert_eq!(center("center = \"auto\""), ProbeCenter::Auto);
+    assert_eq!(center("center = \"bounds\""), ProbeCenter::Bounds);
+    let e = obj("center = \"middle\"").unwrap_err().to_string();
+    assert!(
+        e.starts_with("scenes/t.toml:8:10: unknown center \"middle\", expected \"auto\" or \"bounds\""),
+        "{e}"
+    );
+}
+
 /// Writes a float image (`.hdr` or `.exr`, by extension) of linear texels.
 fn write_float_image(path: &Path, w: u32, h: u32, texel: impl Fn(u32, u32) -> [f32; 3]) {
     let img = image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(texel(x, y)));

@@ -58,7 +58,9 @@ pub(super) fn debug_signature(value: &impl std::fmt::Debug) -> u64 {
 }
 
 /// Per probe and face, what its content depends on (see `FaceInputs`). The
-/// camera is not among the inputs: probe content does not depend on it.
+/// camera is not among the inputs but through where the probes are (a
+/// hybrid probe moves toward it: placement's `cube_probe_centre`) and the
+/// planar probes, which follow it.
 pub(super) fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInputs; 6]> {
     // Materials, lights and the environment are fixed for a renderer's life;
     // hashing them with the settings keeps a changed one from being missed.
@@ -74,8 +76,21 @@ pub(super) fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInput
         debug_signature(&scene.lights),
     ]);
     let objects: Vec<u64> = scene.objects.iter().map(debug_signature).collect();
-    // Every probe's level too: a mirror in view shows its probe at its level.
-    let levels: Vec<u64> = probes.iter().map(|p| p.level as u64).collect();
+    // Every probe's level and place too: a mirror in view shows its probe at
+    // its level, as seen from its centre.
+    let places: Vec<u64> = probes
+        .iter()
+        .flat_map(|p| {
+            [
+                p.level as u64,
+                p.centre.x.to_bits(),
+                p.centre.y.to_bits(),
+                p.centre.z.to_bits(),
+                p.depth.near.to_bits(),
+                p.depth.far.to_bits(),
+            ]
+        })
+        .collect();
     // A planar probe follows the camera, and so does any face showing its mirror.
     let camera = if probes.iter().any(|p| p.planar.is_some()) {
         debug_signature(&(
@@ -87,7 +102,7 @@ pub(super) fn face_inputs(scene: &Scene, probes: &[ProbePlan]) -> Vec<[FaceInput
     } else {
         0
     };
-    let everything = signature(&[&[settings, u64::MAX, camera][..], &objects, &levels].concat());
+    let everything = signature(&[&[settings, u64::MAX, camera][..], &objects, &places].concat());
     probes
         .iter()
         .map(|probe| {

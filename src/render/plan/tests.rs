@@ -786,3 +786,140 @@ fn a_mirror_in_a_probe_face_is_as_deep_as_the_round_whose_picture_is_final() {
     // With converge the rounds that run are not known: every face is final.
     assert_eq!(face_depth(None, true, 1, 8), 2);
 }
+
+/// TWO_MIRRORS with lookup `lookup`, and `probe` as the left mirror's probe keys.
+fn two_mirrors_with(lookup: &str, probe: &str) -> Scene {
+    let text = TWO_MIRRORS.replacen(
+        "name = \"left\"",
+        &format!("name = \"left\"\n        probe = {{ {probe} }}"),
+        1,
+    );
+    scene(&format!("{text}\n[render]\nlookup = \"{lookup}\"\n"), 1)
+}
+
+#[test]
+fn a_hybrid_convex_mirrors_probe_moves_toward_the_camera_and_stays_inside_it() {
+    let s = two_mirrors_with("hybrid", "");
+    let plan = FramePlan::new(&s);
+    let (c, eye) = (DVec3::new(-2.0, 0.0, 0.0), s.camera.eye);
+    let moved = plan.probes[0].centre - c;
+    // Half the distance to the sphere's nearest face plane (its vertices lie
+    // on the unit sphere, its faces a little inside it).
+    assert!(
+        (0.49..=0.5).contains(&moved.length()),
+        "moved {moved} ({})",
+        moved.length()
+    );
+    let angle = moved.angle_between(eye - c).to_degrees();
+    assert!(angle < 17.7, "{angle} degrees off the way to the camera");
+    assert!(angle > 1.0, "snapped to a fixed direction, not the camera's own");
+    // Nothing outside the sphere is nearer than half a radius: the near plane
+    // is under that along every face's axis (a distance d is at least
+    // d / sqrt(3) along the axis of the face that holds it).
+    let near = plan.probes[0].depth.near;
+    assert!(near > 0.0 && near < 0.5 / 3f64.sqrt(), "near {near}");
+    assert!(plan.probes[0].depth.far > (DVec3::new(2.5, 1.5, 0.5) - plan.probes[0].centre).length());
+    // The same direction for every camera in its cell.
+    let mut nudged = s.clone();
+    nudged.camera.eye.x += 0.2;
+    assert_eq!(FramePlan::new(&nudged).probes[0].centre, plan.probes[0].centre);
+    // A mirroring transform winds the faces back; the sphere is the same.
+    let mut mirrored = s.clone();
+    let flip = glam::DMat4::from_scale(DVec3::new(-1.0, 1.0, 1.0));
+    mirrored.objects[0].object_to_world = glam::DMat4::from_translation(c) * flip;
+    let again = FramePlan::new(&mirrored).probes[0].centre;
+    assert!((again - plan.probes[0].centre).length() < 1e-6, "{again}");
+}
+
+#[test]
+fn other_lookups_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
+    let centre = |s: &Scene| FramePlan::new(s).probes[0].centre;
+    let c = DVec3::new(-2.0, 0.0, 0.0);
+    for lookup in ["infinite", "box", "distance"] {
+        assert_eq!(centre(&two_mirrors_with(lookup, "")), c, "{lookup}");
+    }
+    assert_eq!(centre(&two_mirrors_with("hybrid", "center = \"bounds\"")), c);
+    assert_ne!(centre(&two_mirrors_with("hybrid", "center = \"auto\"")), c);
+    // A mirror that may see itself keeps it (the self test's word).
+    let mut seeing = two_mirrors_with("hybrid", "");
+    seeing.objects[0].self_sight = Some(crate::scene::SelfSight::MaySee("a test".into()));
+    assert_eq!(centre(&seeing), c);
+    // So does a probe whose faces may keep what they hold when it would move.
+    for probe in ["update = \"once\"", "update = { every = 3 }", "slice = \"faces\""] {
+        assert_eq!(centre(&two_mirrors_with("hybrid", probe)), c, "{probe}");
+    }
+    let mut budget = two_mirrors_with("hybrid", "");
+    budget.render.probe_budget = Some(6);
+    assert_eq!(centre(&budget), c, "a probe budget");
+    let bounds = two_mirrors_with("hybrid", "center = \"bounds\"");
+    assert_eq!(
+        FramePlan::new(&bounds).probes[0].depth,
+        crate::gpu_scene::camera::DepthRange::for_probe(&bounds.objects[0].bounds, &bounds.bounds())
+    );
+    // A concave mirror (the torus, which sees itself) keeps its centre too.
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = RenderOverrides {
+        lookup: Some("hybrid".into()),
+        ..Default::default()
+    };
+    let torus = Scene::load(&repo.join("scenes/torus.toml"), &o).unwrap();
+    let plan = FramePlan::new(&torus);
+    let mirror = plan.probes[0].reflector;
+    assert_eq!(plan.probes[0].centre, torus.objects[mirror].bounds.center());
+}
+
+#[test]
+fn a_hybrid_probe_is_kept_while_the_camera_moves_within_a_direction_and_moves_past_it() {
+    let s = two_mirrors_with("hybrid", "");
+    let first = FramePlan::new(&s);
+    let keep = PlanOptions {
+        no_skip: false,
+        history: Some(first.history.clone()),
+        frame: 1,
+    };
+    // Under a degree, as seen from either mirror.
+    let mut nudged = s.clone();
+    nudged.camera.eye.x += 0.1;
+    assert!(FramePlan::with_options(&nudged, &keep).reused);
+    // Seen from above, the probe moves up and is rendered again.
+    let mut above = s.clone();
+    above.camera.eye = DVec3::new(-2.0, 8.0, 0.5);
+    let plan = FramePlan::with_options(&above, &keep);
+    assert!(!plan.reused);
+    let up = (plan.probes[0].centre - DVec3::new(-2.0, 0.0, 0.0)).normalize();
+    assert!(up.y > 0.95, "moved along {up}");
+    // Whole: its faces that show the other mirror too, and the other
+    // probe's faces that show this one (the place it is seen from moved).
+    let rendered = |p: usize| {
+        plan.renders()
+            .filter(|(_, r)| r.probe == p)
+            .fold(0u8, |faces, (_, r)| faces | r.faces)
+    };
+    assert_eq!(rendered(0), plan.probes[0].faces);
+    let showing_left = plan.probes[1].faces & faces_meeting(plan.probes[1].centre, &above.objects[0].bounds);
+    assert_ne!(showing_left, 0);
+    assert_eq!(rendered(1) & showing_left, showing_left);
+}
+
+#[test]
+fn snapped_directions_are_unit_and_within_18_degrees_of_any_direction() {
+    use super::placement::snapped_direction;
+    let mut seen = std::collections::BTreeSet::new();
+    let mut x = 12345u64;
+    let mut next = || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..20000 {
+        let d = DVec3::new(next(), next(), next());
+        if d.length() < 1e-3 {
+            continue;
+        }
+        let s = snapped_direction(d);
+        assert!((s.length() - 1.0).abs() < 1e-12);
+        let angle = s.angle_between(d).to_degrees();
+        assert!(angle < 17.7, "{d} snapped {angle} degrees away to {s}");
+        seen.insert(s.to_array().map(f64::to_bits));
+    }
+    assert_eq!(seen.len(), 98);
+}

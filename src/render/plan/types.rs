@@ -41,7 +41,8 @@ pub struct Draw {
     pub self_trace: Option<u32>,
 }
 
-/// One dynamic cubemap: a camera at the reflector's centre.
+/// One dynamic cubemap: a camera at the reflector's centre (or, lookup
+/// "hybrid", moved toward the main camera inside it: `centre`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProbePlan {
     /// Index into `Scene::objects` of the reflector that samples this probe.
