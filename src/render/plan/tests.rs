@@ -832,6 +832,47 @@ fn a_hybrid_convex_mirrors_probe_moves_toward_the_camera_and_stays_inside_it() {
 }
 
 #[test]
+fn a_probe_moves_by_the_distance_to_the_nearest_face_not_by_the_bounds() {
+    // An ellipsoid (semi-axes 1, 0.5, 1) turned 45 degrees about z: its
+    // bounds (the turned corners of its mesh's) have a smallest half extent
+    // of 1, the distance from its centre to its nearest face plane is just
+    // under 0.5 (a move by the bounds measured 0.5). The probe moves half
+    // of the latter and stays inside: in the mesh's own space (the unit
+    // sphere) the moved centre is at most 0.25 / 0.5 from the middle.
+    let text = r#"
+        [camera]
+        eye = [0.0, 2.0, 8.0]
+        target = [0.0, 0.0, 0.0]
+        [render]
+        lookup = "hybrid"
+        [[object]]
+        name = "ellipsoid"
+        mesh = "sphere"
+        rotate = [0.0, 0.0, 45.0]
+        scale = [1.0, 0.5, 1.0]
+        material = { kind = "mirror" }
+        [[object]]
+        name = "box"
+        mesh = "cube"
+        translate = [3.0, 0.0, 0.0]
+        scale = 0.5
+        material = { kind = "unlit" }
+    "#;
+    let s = scene(text, 1);
+    let o = &s.objects[0];
+    assert!(o.bounds.half_extent().min_element() > 0.99);
+    let plan = FramePlan::new(&s);
+    let moved = plan.probes[0].centre - o.bounds.center();
+    assert!(
+        (0.24..=0.25).contains(&moved.length()),
+        "moved {moved} ({})",
+        moved.length()
+    );
+    let own = o.object_to_world.inverse().transform_point3(plan.probes[0].centre);
+    assert!(own.length() < 0.51, "{own} in the mesh's own space");
+}
+
+#[test]
 fn other_lookups_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
     let centre = |s: &Scene| FramePlan::new(s).probes[0].centre;
     let c = DVec3::new(-2.0, 0.0, 0.0);
