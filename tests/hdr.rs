@@ -60,6 +60,17 @@ fn srgb8(x: f64) -> u8 {
     (s * 255.0 + 0.5).floor() as u8
 }
 
+/// `render SCENE FLAGS --out PNG --dump-probes OUT` in `dir`, which must
+/// succeed: the names of the files it dumped.
+fn dump_probes(dir: &Path, scene: &Path, flags: &[&str], png: &Path, out: &Path) -> Vec<String> {
+    let mut args = vec!["render", scene.to_str().unwrap()];
+    args.extend_from_slice(flags);
+    args.extend(["--out", png.to_str().unwrap(), "--dump-probes", out.to_str().unwrap()]);
+    let o = cubeflect(&args, dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    file_names(out)
+}
+
 /// The names of the files in `dir`, sorted.
 fn file_names(dir: &Path) -> Vec<String> {
     let mut files: Vec<String> = std::fs::read_dir(dir)
@@ -267,19 +278,7 @@ fn dump_probes_writes_each_face_in_vulkans_order_with_its_distance() {
     )
     .unwrap();
     let out = dir.path().join("dump");
-    let o = cubeflect(
-        &[
-            "render",
-            scene.to_str().unwrap(),
-            "--out",
-            dir.path().join("s.png").to_str().unwrap(),
-            "--dump-probes",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let files = file_names(&out);
+    let files = dump_probes(dir.path(), &scene, &[], &dir.path().join("s.png"), &out);
     assert_eq!(files.len(), 12, "six faces and six distances: {files:?}");
     // The centre texel of each face (side 32: texels 15 and 16 straddle it).
     let centre = |name: &str| read_exr(&out.join(name)).get_pixel(16, 16).0;
@@ -348,32 +347,22 @@ fn dump_probes_names_every_round_of_every_probe_from_the_command_line() {
     let scene = dir.path().join("open.toml");
     let assets = common::repo().join("scenes/assets/");
     std::fs::write(&scene, open_mirrors().replace("assets/", assets.to_str().unwrap())).unwrap();
-    let o = cubeflect(
-        &[
-            "render",
-            scene.to_str().unwrap(),
-            "--width",
-            "48",
-            "--height",
-            "36",
-            "--ssaa",
-            "1",
-            "--cube-size",
-            "16",
-            "--bounces",
-            "2",
-            "--lookup",
-            "box",
-            "--no-skip",
-            "--out",
-            dir.path().join("t.png").to_str().unwrap(),
-            "--dump-probes",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let files = file_names(&out);
+    let flags = [
+        "--width",
+        "48",
+        "--height",
+        "36",
+        "--ssaa",
+        "1",
+        "--cube-size",
+        "16",
+        "--bounces",
+        "2",
+        "--lookup",
+        "box",
+        "--no-skip",
+    ];
+    let files = dump_probes(dir.path(), &scene, &flags, &dir.path().join("t.png"), &out);
     let sides = ["px", "nx", "py", "ny", "pz", "nz"];
     let mut expected = Vec::new();
     for (p, name) in [(0, "left_mirror"), (1, "right_mirror")] {
@@ -420,27 +409,8 @@ fn dump_probes_writes_a_planar_probe_as_the_main_view_samples_it() {
            rotate = [90.0, 0.0, 0.0]\nscale = [3.0, 1.0, 1.5]\nmaterial = { kind = \"mirror\", tint = [0.8, 0.9, 1.0] }\n";
     let scene_path = dir.path().join("two_flat.toml");
     std::fs::write(&scene_path, &text).unwrap();
-    let o = cubeflect(
-        &[
-            "render",
-            scene_path.to_str().unwrap(),
-            "--width",
-            "64",
-            "--height",
-            "48",
-            "--ssaa",
-            "1",
-            "--bounces",
-            "2",
-            "--out",
-            png.to_str().unwrap(),
-            "--dump-probes",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let files = file_names(&out);
+    let flags = ["--width", "64", "--height", "48", "--ssaa", "1", "--bounces", "2"];
+    let files = dump_probes(dir.path(), &scene_path, &flags, &png, &out);
     let mut expected = Vec::new();
     for (p, name) in [(0, "floor_mirror"), (1, "wall_mirror")] {
         for round in [1, 2] {
@@ -534,27 +504,17 @@ fn dump_probes_writes_a_probe_at_the_size_auto_gave_it() {
     let scene = common::repo().join("scenes/default.toml");
     let dump = |cube_size: &str| {
         let out = dir.path().join(format!("dump_{cube_size}"));
-        let o = cubeflect(
-            &[
-                "render",
-                scene.to_str().unwrap(),
-                "--width",
-                "64",
-                "--height",
-                "48",
-                "--ssaa",
-                "1",
-                "--cube-size",
-                cube_size,
-                "--out",
-                dir.path().join("t.png").to_str().unwrap(),
-                "--dump-probes",
-                out.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
-        assert!(o.status.success(), "{}", stderr(&o));
-        let files = file_names(&out);
+        let flags = [
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--ssaa",
+            "1",
+            "--cube-size",
+            cube_size,
+        ];
+        let files = dump_probes(dir.path(), &scene, &flags, &dir.path().join("t.png"), &out);
         assert_eq!(files.len(), 6, "{files:?}");
         files
             .iter()

@@ -144,6 +144,15 @@ fn supersampled(path: &str) -> Scene {
     load(&repo().join(path), &o)
 }
 
+/// `scene` with every mirror's probe at its bounds' centre (`[object.probe]
+/// center = "bounds"`), not moved toward the camera.
+fn at_bounds_centres(mut scene: Scene) -> Scene {
+    for o in &mut scene.objects {
+        o.probe_center = ProbeCenter::Bounds;
+    }
+    scene
+}
+
 #[test]
 fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // Against the reference at 64 spp, inside the mirrors (the reference's
@@ -226,10 +235,7 @@ fn a_probe_moved_toward_the_camera_traces_under_5_percent_where_its_centre_trace
         ("scenes/two_mirrors.toml", None),
     ] {
         let scene = supersampled(path);
-        let mut centred = scene.clone();
-        for o in &mut centred.objects {
-            o.probe_center = ProbeCenter::Bounds;
-        }
+        let centred = at_bounds_centres(scene.clone());
         let moved = shade(&scene, Lookup::Hybrid).1.expect("mirrors in view");
         let at_centre = shade(&centred, Lookup::Hybrid).1.expect("mirrors in view");
         eprintln!("{path}: {moved} of the mirror pixels traced, {at_centre} with the probe at the centre");
@@ -300,10 +306,7 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         ("scenes/two_mirrors.toml", 40.6, 10.3, 0.0197), // measured 40.78 (40.37 before scene_exit), 1.7%; distance 29.09
         ("scenes/facing_mirrors.toml", 64.2, 30.9, 0.064), // measured 64.88 (63.86 before scene_exit), 6.0% (6.7%); distance 31.94
     ] {
-        let mut scene = supersampled(path);
-        for o in &mut scene.objects {
-            o.probe_center = ProbeCenter::Bounds;
-        }
+        let scene = at_bounds_centres(supersampled(path));
         let (traced, all) = shade(&scene, Lookup::Trace);
         assert_eq!(all, Some(1.0), "{path}: trace traces every mirror pixel");
         let (hybrid, share) = shade(&scene, Lookup::Hybrid);

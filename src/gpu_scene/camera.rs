@@ -98,16 +98,14 @@ impl DepthRange {
     /// the +X face has x >= |y|, |z|, and being outside the box means x, |y| or |z|
     /// is beyond its half extent), so a near plane below that clips nothing outside.
     pub fn for_probe(reflector: &Aabb, scene: &Aabb) -> DepthRange {
-        let centre = reflector.center();
-        let far = scene.farthest_distance(centre) * 1.01;
-        let near = (reflector.half_extent().min_element() * 0.5).max(far / MAX_DEPTH_RATIO);
-        DepthRange { near, far }
+        // At the centre the box's side decides alone (its offset is exactly 0).
+        DepthRange::for_probe_at(reflector, reflector.center(), f64::INFINITY, scene)
     }
 
     /// A probe at `centre` inside `reflector`'s box, where every point outside
     /// the reflector lies at least `clear` from it: outside the box a point
     /// lies beyond the box's nearest side from `centre` along the face's axis
-    /// (as in `for_probe`), inside the box but outside the reflector at least
+    /// (as for `for_probe`), inside the box but outside the reflector at least
     /// `clear` away, so at a depth of at least `clear` / sqrt(3) along the
     /// face's axis; half the smaller of the two clips neither.
     pub fn for_probe_at(reflector: &Aabb, centre: DVec3, clear: f64, scene: &Aabb) -> DepthRange {
