@@ -247,6 +247,15 @@ mod tests {
             "the box's side at {wall} clipped by near {}",
             beside.near
         );
+        // The far plane is reached from where the probe is: in a scene hardly
+        // larger than the box, from its edge the far corner is 2.62 away, from
+        // its centre 2.08.
+        let small = Aabb {
+            min: DVec3::splat(-1.2),
+            max: DVec3::splat(1.2),
+        };
+        let reach = DepthRange::for_probe_at(&reflector, edge, 0.5, &small).far;
+        assert!(reach > small.farthest_distance(edge), "far {reach}");
         // Unmoved and clear of nothing nearer than the box, it is for_probe's.
         assert_eq!(
             DepthRange::for_probe_at(&reflector, DVec3::ZERO, 1.0, &scene),

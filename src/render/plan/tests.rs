@@ -804,9 +804,10 @@ fn a_hybrid_convex_mirrors_probe_moves_toward_the_camera_and_stays_inside_it() {
     let (c, eye) = (DVec3::new(-2.0, 0.0, 0.0), s.camera.eye);
     let moved = plan.probes[0].centre - c;
     // Half the distance to the sphere's nearest face plane (its vertices lie
-    // on the unit sphere, its faces a little inside it).
+    // on the unit sphere, its faces a little inside it: measured 0.4997; by
+    // the nearest vertex it would be 0.5).
     assert!(
-        (0.49..=0.5).contains(&moved.length()),
+        (0.49..=0.4999).contains(&moved.length()),
         "moved {moved} ({})",
         moved.length()
     );
@@ -816,9 +817,13 @@ fn a_hybrid_convex_mirrors_probe_moves_toward_the_camera_and_stays_inside_it() {
     // Nothing outside the sphere is nearer than half a radius: the near plane
     // is under that along every face's axis (a distance d is at least
     // d / sqrt(3) along the axis of the face that holds it).
+    // Set from what is left clear of the moved centre, half of that
+    // distance (measured 0.2498; from the box's side alone it would be 0.28).
     let near = plan.probes[0].depth.near;
-    assert!(near > 0.0 && near < 0.5 / 3f64.sqrt(), "near {near}");
-    assert!(plan.probes[0].depth.far > (DVec3::new(2.5, 1.5, 0.5) - plan.probes[0].centre).length());
+    assert!(near > 0.24 && near <= 0.25, "near {near}");
+    // The far plane reaches the scene's farthest corner from where it is.
+    let farthest = s.bounds().farthest_distance(plan.probes[0].centre);
+    assert!(plan.probes[0].depth.far > farthest, "far {}", plan.probes[0].depth.far);
     // The same direction for every camera in its cell.
     let mut nudged = s.clone();
     nudged.camera.eye.x += 0.2;
@@ -889,6 +894,13 @@ fn other_lookups_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
     for probe in ["update = \"once\"", "update = { every = 3 }", "slice = \"faces\""] {
         assert_eq!(centre(&two_mirrors_with("hybrid", probe)), c, "{probe}");
     }
+    // "always" renders it whole every frame: it moves.
+    assert_ne!(centre(&two_mirrors_with("hybrid", "update = \"always\"")), c);
+    // A camera inside the mirror's inscribed ball: nowhere to move toward.
+    let mut inside = two_mirrors_with("hybrid", "");
+    inside.camera.eye = c + DVec3::new(0.3, 0.1, 0.2);
+    inside.camera.target = c + DVec3::new(0.3, 0.1, -5.0);
+    assert_eq!(centre(&inside), c);
     let mut budget = two_mirrors_with("hybrid", "");
     budget.render.probe_budget = Some(6);
     assert_eq!(centre(&budget), c, "a probe budget");
