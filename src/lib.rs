@@ -166,10 +166,11 @@ fn log_frame(frame: &render::Frame) {
         w.draws_culled
     );
     if let Some(f) = frame.lookups.traced_fraction() {
-        let [behind, silhouette, steps, mirror, hidden] = frame.lookups.traced_why;
+        let [behind, silhouette, steps, mirror, hidden, coarse] = frame.lookups.traced_why;
         log::info!(
             "mirror pixels: {} traced of {} ({:.2}%; hybrid: {behind} behind, {silhouette} at a silhouette, \
-             {steps} out of steps, {mirror} met a mirror, {hidden} passed behind a surface)",
+             {steps} out of steps, {mirror} met a mirror, {hidden} passed behind a surface, \
+             {coarse} where the probe is too coarse)",
             frame.lookups.traced_pixels,
             frame.lookups.mirror_pixels,
             f * 100.0

@@ -68,6 +68,10 @@ struct SceneArgs {
     /// Planar probes' image side relative to the supersampled output (0 to 4, default 1).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     planar_scale: Option<f64>,
+    /// Lookup "hybrid": trace where a probe texel is wider than this many
+    /// pixels at what the ray meets (0: never; default 1.5).
+    #[arg(long, value_name = "PIXELS", allow_negative_numbers = true)]
+    texel_pixels: Option<f64>,
     /// The instant to render, in seconds (with --frames: the first frame's).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     time: f64,
@@ -146,6 +150,7 @@ impl SceneArgs {
                 lookup: self.lookup,
                 converge: self.converge,
                 planar_scale: self.planar_scale,
+                texel_pixels: self.texel_pixels,
                 no_skip: self.no_skip,
                 trace_in_place: self.trace_in_place,
                 no_lod: self.no_lod,

@@ -227,7 +227,7 @@ impl ProfileReport {
                                       "traced_fraction": f.lookups.traced_fraction(),
                                       "traced_why": {"behind": f.lookups.traced_why[0], "silhouette": f.lookups.traced_why[1],
                                                      "steps": f.lookups.traced_why[2], "mirror": f.lookups.traced_why[3],
-                                                     "hidden": f.lookups.traced_why[4]}},
+                                                     "hidden": f.lookups.traced_why[4], "coarse": f.lookups.traced_why[5]}},
                     "rays": f.lookups.rays,
                     "triangles": f.triangles(),
                     "passes": f.passes.iter().map(|p| json!({

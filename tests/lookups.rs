@@ -251,6 +251,87 @@ fn a_probe_moved_toward_the_camera_traces_under_5_percent_where_its_centre_trace
 }
 
 #[test]
+fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_within_a_db_of_trace() {
+    // scenes/obj.toml's mirror is a cube: its flat faces show the checkered
+    // floor beside them magnified, each probe texel over several of the
+    // pixels that show it, and the probe blurs the checker's edges that a
+    // traced ray keeps sharp. Hybrid traces where a texel, at what the ray
+    // meets, is wider than `texel_pixels` (1.5) of the pixel's footprints
+    // there and what the probe shows changes within a texel (march.glsl's
+    // probe_too_coarse). Measured (160x120, ssaa 4, cube 128): 38.39 dB in
+    // the mirror, 37.7% of its pixels traced (30.9% for coarseness); with
+    // the test off (texel_pixels 0) 26.60 dB and 6.8%; trace 38.42 dB.
+    // texel_pixels 3 traces 17.7% for coarseness, and with the floor's
+    // checker taken out 9.3% do (the knot's and the floor's outlines, the
+    // point light's falloff). Counting any change within a texel (no
+    // COARSE_CHANGE) traced 56.8% for coarseness, plain floor or not.
+    let scene = supersampled("scenes/obj.toml");
+    let device = device();
+    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap();
+    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let run = |scene: &Scene, texel_pixels: f64, lookup: Lookup| {
+        let mut s = scene.clone();
+        s.render.texel_pixels = texel_pixels;
+        let frame = frame_with(&s, lookup);
+        let psnr = compare(&frame.image().to_srgb8(), &image, Some(&mask)).unwrap().psnr;
+        let c = frame.lookups;
+        let share = |n: usize| n as f64 / c.mirror_pixels.max(1) as f64;
+        (psnr, share(c.traced_pixels), share(c.traced_why[5]))
+    };
+    let (trace, _, _) = run(&scene, 1.5, Lookup::Trace);
+    let (hybrid, traced, coarse) = run(&scene, 1.5, Lookup::Hybrid);
+    let (off, off_traced, off_coarse) = run(&scene, 0.0, Lookup::Hybrid);
+    let (_, _, wider) = run(&scene, 3.0, Lookup::Hybrid);
+    // The floor without its checker: the probe's blur of a plain floor is
+    // what a ray sees, and only outlines (the knot's, the floor's edge) trace.
+    let plain = {
+        let text = std::fs::read_to_string(repo().join("scenes/obj.toml")).unwrap();
+        let text = text.replace("texture = \"assets/checker.png\", ", "");
+        assert!(!text.contains("checker"), "the floor's texture is taken out");
+        let o = RenderOverrides {
+            width: Some(160),
+            height: Some(120),
+            ssaa: Some(4),
+            cube_size: Some(128),
+            ..Default::default()
+        };
+        scene_text("obj.toml", &text, &o)
+    };
+    let (_, _, plain_coarse) = run(&plain, 1.5, Lookup::Hybrid);
+    eprintln!(
+        "obj: trace {trace:.2} dB; hybrid {hybrid:.2} dB ({traced:.4} traced, {coarse:.4} for coarseness), \
+         off {off:.2} dB ({off_traced:.4}); texel_pixels 3: {wider:.4} for coarseness; plain floor {plain_coarse:.4}"
+    );
+    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
+    assert!(
+        off < trace - 5.0,
+        "with the test off {off} dB against trace {trace}: the probe blurs the floor"
+    );
+    assert_eq!(off_coarse, 0.0, "texel_pixels 0 never traces for coarseness");
+    assert!(coarse > 0.2 && traced < 0.5, "{traced} traced, {coarse} for coarseness");
+    assert!(
+        wider > 0.05 && wider < 0.75 * coarse,
+        "texel_pixels 3 traces less: {wider} against {coarse}"
+    );
+    assert!(
+        plain_coarse < 0.5 * coarse,
+        "a plain floor: {plain_coarse} against {coarse}"
+    );
+    // A ball's curvature spreads its rays: at what they meet, each pixel's
+    // footprint is wider than a texel, and none traces for coarseness even
+    // at texel_pixels 1 (a cone that left out the spread of the reflected
+    // directions would trace them).
+    for path in ["scenes/default.toml", "scenes/room.toml", "scenes/two_mirrors.toml"] {
+        let mut s = supersampled(path);
+        s.render.texel_pixels = 1.0;
+        let c = frame_with(&s, Lookup::Hybrid).lookups;
+        assert!(c.mirror_pixels > 10_000, "{path}: {c:?}");
+        assert_eq!(c.traced_why[5], 0, "{path}: {c:?}");
+    }
+}
+
+#[test]
 fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // Hybrid against trace directly, inside the mirrors (pixels trace shades
     // as mirrors). The smallest in-mirror PSNR per scene; each measured value

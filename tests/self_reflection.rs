@@ -134,11 +134,34 @@ fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
     // without the mirror): the pixels whose reflection meets the other wing
     // change when the mirror traces itself, and those whose reflection
     // leaves it stay the same, bit for bit. With "hybrid" what they show is
-    // what lookup "trace" shows (which traces the scene's own tree).
+    // what lookup "trace" shows (which traces the scene's own tree). Hybrid
+    // traces where its probe is too coarse (march.glsl's probe_too_coarse)
+    // only where the mirror traces itself: without, a traced ray would show
+    // the wing the rest of that picture leaves out. So the two are compared
+    // with that test off (`texel_pixels = 0`), and checked to use it as said.
     let trace = render(&bare_corner(&small_with(8, "trace", false)));
     for lookup in ["infinite", "distance", "hybrid"] {
-        let with = bare_corner(&small_with(8, lookup, false));
-        let without = bare_corner(&small_with(8, lookup, true));
+        let coarse_off = |no_self: bool| RenderOverrides {
+            texel_pixels: Some(0.0),
+            ..small_with(8, lookup, no_self)
+        };
+        let with = bare_corner(&coarse_off(false));
+        let without = bare_corner(&coarse_off(true));
+        if lookup == "hybrid" {
+            let coarse = |no_self: bool| {
+                let s = bare_corner(&small_with(8, lookup, no_self));
+                frame_with(&s, s.render.lookup).lookups.traced_why[5]
+            };
+            let (self_on, self_off) = (coarse(false), coarse(true));
+            // Measured: 88 and 0 (288 without self when the shader ignores
+            // Draw.self_bvh.z, the flag that says so).
+            eprintln!("traced for coarseness: {self_on} tracing itself, {self_off} not");
+            assert!(self_on > 40, "{self_on} traced for coarseness");
+            assert_eq!(
+                self_off, 0,
+                "without its self trace the corner never traces for coarseness"
+            );
+        }
         let paths = paths(&with, "corner");
         let (once, twice) = (pixels_on(&paths, Path::Once), pixels_on(&paths, Path::Twice));
         assert!(

@@ -14,7 +14,8 @@ layout(std140, set = SET_SCENE, binding = BINDING_FRAME) uniform Frame {
     ivec4 env_kind;   // x: ENV_COLOR, ENV_EQUIRECT or ENV_FACES
     vec4 env_color;   // rgb: the constant environment
     vec4 sh[9];       // rgb: SH projection of the environment's radiance
-    vec4 scene;       // x: 1e-5 scene diagonals; y: scene diagonal; z: 1 with lookup "hybrid"
+    vec4 scene;       // x: 1e-5 scene diagonals; y: scene diagonal; z: 1 with lookup "hybrid";
+                      // w: texel_pixels (march.glsl's probe_too_coarse)
 } frame;
 
 // One camera. Positions are relative to its origin (the camera's eye, or a

@@ -62,8 +62,12 @@ const int WHY_STEPS = 2;      // out of steps
 const int WHY_MIRROR = 3;     // it met a mirror
 // It passed behind a surface the probe saw in front, into what its centre
 // could not see (at a depth jump; glsl/include/march.glsl's jump_cell).
-// 3 + WHY_HIDDEN = 7 is the largest flag owned_flag (rays.glsl) can carry.
 const int WHY_HIDDEN = 4;
+// It met a stored surface, but the probe's texels there are wider than
+// frame.scene.w of the pixel's reflected footprint: the probe would blur
+// what the ray sees (probe_too_coarse). 3 + WHY_COARSE = 8 is the largest
+// flag owned_flag (rays.glsl) can carry.
+const int WHY_COARSE = 5;
 
 struct March {
     int status;
@@ -506,6 +510,58 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
         level = min(level + 1, top);
     }
     return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS, x + r * t);
+}
+
+// The pixel's ray cone, for probe_too_coarse: x, the pixel's angle (its
+// footprint at the mirror point p is |p| x, with p relative to the eye); y,
+// how fast the reflected ray's footprint grows along it (the spread of its
+// direction across a pixel, curvature included). y < 0: none known (a ray
+// that reflected off its own mirror first), and the test passes.
+vec2 g_cone = vec2(0.0, -1.0);
+
+// Whether the probe is too coarse for a march's hit: the texel there, whose
+// width at a point q of the cube is 2 max|q_i| / side at most, is wider than
+// frame.scene.w times the pixel's footprint at the hit (|p| cone.x + t cone.y
+// at t along the ray), and what the probe shows about it changes within a
+// texel (`seen` against the probe a texel away along each of the face's
+// axes): the probe would show a blur of what the traced ray sees sharp, as
+// on a flat mirror beside the checkered floor it magnifies. Where nothing
+// changes, the blur is what the ray would see.
+// COARSE_CHANGE is that change's least, in the square roots of the
+// radiance (about a gamma 2 encoding: an edge's step counts alike in dark
+// and bright); at 160x120, ssaa 4, texel_pixels 1.5, the corner traced
+// 26.6% of its mirror pixels with any change counted and 6.2% with this,
+// obj's mirror cube 63.6% and 37.7%, in-mirror PSNR within 0.03 dB (README,
+// "Where the probe is too coarse").
+const float COARSE_CHANGE = 1.0 / 32.0;
+
+bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec3 seen) {
+    float limit = frame.scene.w;
+    // A mirror that may see itself but does not trace itself: a traced ray
+    // would show it in itself, which the rest of its picture leaves out.
+    if (m.status != MARCH_HIT || cone.y < 0.0 || limit <= 0.0 || d.self_bvh.z != 0) {
+        return false;
+    }
+    float side = float(level_side(textureSize(distances, 0).x, d.params.w));
+    vec3 h = abs(m.at);
+    float texel = 2.0 * max(h.x, max(h.y, h.z)) / side;
+    float t = max(dot(m.at - (p - d.probe.xyz), r), 0.0);
+    if (texel <= limit * (length(p) * cone.x + t * cone.y)) {
+        return false;
+    }
+    int f = cube_face(m.dir);
+    vec3 c = face_coords(f, m.dir);
+    vec2 uv = c.xy / c.z;
+    float step = 2.0 / side;
+    vec3 root = sqrt(max(seen, vec3(0.0)));
+    float change = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        vec2 o = vec2(k == 0 ? step : k == 1 ? -step : 0.0, k == 2 ? step : k == 3 ? -step : 0.0);
+        vec3 there = sample_probe4(d.params.y, d.params.w, face_vector(f, vec3(uv + o, 1.0))).rgb;
+        vec3 diff = abs(sqrt(max(there, vec3(0.0))) - root);
+        change = max(change, max(diff.x, max(diff.y, diff.z)));
+    }
+    return change > COARSE_CHANGE;
 }
 
 #endif

@@ -19,7 +19,7 @@ void main() {
     MarchRay ray = marches[i];
     ivec2 px = unpack_pixel(ray.pixel.x);
     // A nearer fragment drawn later covered the one that listed the ray.
-    if (imageLoad(target, px).a != owned_flag(ray.direction.w, i)) {
+    if (imageLoad(target, px).a != owned_flag(LOOKED_UP, i)) {
         return;
     }
     Draw d = draws[floatBitsToInt(ray.origin.w)];
@@ -28,12 +28,17 @@ void main() {
     vec3 n = ray.normal.xyz;
     vec3 r = ray.direction.xyz;
     int left = floatBitsToInt(ray.normal.w);
+    vec2 cone = unpackHalf2x16(floatBitsToUint(ray.direction.w));
 #if defined(SELF_TRACE)
     // The mirror's hits on itself first (self_trace.glsl), here where every
     // SIMD lane is busy, as the main pass would have in place.
+    int before = left;
     if (!self_reflect(d, materials[d.params.x], p, n, r, weight, left)) {
         imageStore(target, px, vec4(weight * env_radiance(r), LOOKED_UP));
         return;
+    }
+    if (left != before) {
+        cone.y = -1.0; // its cone after bouncing on itself is not known
     }
 #endif
     // What the main pass's mirror does in place (mesh_fragment.glsl's
@@ -47,8 +52,9 @@ void main() {
     } else {
         vec4 seen = sample_probe4(d.params.y, d.params.w, m.dir);
         c = seen.rgb;
-        if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
-            flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
+        bool coarse = probe_too_coarse(d, m, p, r, cone, seen.rgb);
+        if (m.status == MARCH_UNKNOWN || seen.a < 0.0 || coarse) {
+            flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : seen.a < 0.0 ? WHY_MIRROR : WHY_COARSE);
             uint j;
             uvec4 pixel = uvec4(ray.pixel.x, floatBitsToUint(weight));
             if (append_ray(Ray(vec4(trace_origin, intBitsToFloat(left)), vec4(r, flag), pixel), j)) {

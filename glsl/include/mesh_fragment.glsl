@@ -245,7 +245,7 @@ vec3 g_weight = vec3(0.0);
 // which the march pass checks to know the pixel still holds it. False where
 // the list is full: the fragment marches here.
 bool defer_march(vec3 p, vec3 n, vec3 r) {
-    MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, LOOKED_UP),
+    MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, uintBitsToFloat(packHalf2x16(g_cone))),
                             vec4(n, intBitsToFloat(g_left)),
                             uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(g_weight)));
     uint i;
@@ -297,8 +297,9 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             // probe saw, or meets a mirror, whose look the probe stored for
             // rays through its centre only (its faces mark mirrors with a
             // negative alpha).
-            if (m.status == MARCH_UNKNOWN || seen.a < 0.0) {
-                g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : WHY_MIRROR);
+            bool coarse = probe_too_coarse(d, m, p, r, g_cone, seen.rgb);
+            if (m.status == MARCH_UNKNOWN || seen.a < 0.0 || coarse) {
+                g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : seen.a < 0.0 ? WHY_MIRROR : WHY_COARSE);
 #if defined(DEFER_TRACE)
                 g_deferred = Ray(vec4(p + n * ray_offset(p), intBitsToFloat(g_left)), vec4(r, g_lookup), uvec4(0));
                 g_defer = true;
@@ -330,8 +331,12 @@ void main() {
     vec3 c;
     if (m.params.x == MATERIAL_MIRROR) {
         // The view origin is the eye, so the view vector is the position itself.
-        vec3 r = reflect(normalize(v_position), n);
-        float cos_v = dot(-normalize(v_position), n);
+        vec3 v = normalize(v_position);
+        vec3 r = reflect(v, n);
+        float cos_v = dot(-v, n);
+        // The pixel's ray cone (march.glsl's g_cone), here where every
+        // fragment of the draw takes this branch.
+        g_cone = vec2(max(length(dFdx(v)), length(dFdy(v))), max(length(dFdx(r)), length(dFdy(r))));
         g_roughness = intBitsToFloat(m.params.w);
         if (g_roughness > 0.0) {
             // Split sum: the prefiltered radiance times the directional
@@ -346,6 +351,7 @@ void main() {
             if (d.self_bvh.x >= 0) {
                 g_left = d.self_bvh.y;
             }
+            int before = g_left;
 #if defined(DEFER_TRACE)
             // The march pass follows the ray through the mirror itself
             // before it marches, with every SIMD lane busy; only where the
@@ -365,6 +371,11 @@ void main() {
             {
 #if defined(DEFER_TRACE)
                 g_weight = weight;
+#endif
+#if defined(SELF_TRACE)
+                if (g_left != before) {
+                    g_cone.y = -1.0; // its cone after bouncing on itself is not known
+                }
 #endif
                 c = weight * reflection(d, p, leave, r);
 #if defined(DEFER_TRACE)

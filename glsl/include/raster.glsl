@@ -22,7 +22,9 @@ struct Draw {
     mat4 world_to_object;   // object_to_world's inverse
     ivec4 self_bvh;         // x: the mirror's own tree's first node in the
                             // self BVH (self_trace.glsl), -1: none; y: the
-                            // reflections its hits on itself may spend
+                            // reflections its hits on itself may spend; z: 1
+                            // where it may see itself but traces nothing of
+                            // itself (probe_too_coarse)
 };
 
 layout(std430, set = SET_TECHNIQUE, binding = BINDING_DRAWS) readonly buffer Draws {

@@ -22,7 +22,8 @@ layout(std430, set = SET_SCENE, binding = BINDING_RAYS) buffer Rays {
 // A mirror ray for the march pass.
 struct MarchRay {
     vec4 origin;       // xyz: the mirror point (view-relative); w: its draw (int bits)
-    vec4 direction;    // xyz: the reflected direction; w: the pixel's flag (LOOKED_UP)
+    vec4 direction;    // xyz: the reflected direction; w: the pixel's ray cone
+                       // (march.glsl's g_cone, packHalf2x16 bits)
     vec4 normal;       // xyz: the surface's normal there (a trace starts off the surface
                        // along it); w: reflections left (int bits)
     uvec4 pixel;       // x: the pixel (x | y << 16); yzw: the mirror's weight (float bits)
@@ -44,9 +45,12 @@ ivec2 unpack_pixel(uint packed) {
 }
 
 // What a pixel's alpha holds while entry `index` of a list owns it: the
-// pixel's flag plus 8 (index + 1), exact in a float for up to 2^21
-// entries (a list holds MAX_RAYS, 2^20). The pass that reads the list skips an entry whose pixel no
-// longer holds this (a nearer fragment covered it).
+// pixel's flag plus 8 (index + 1), exact in a float for up to 2^20
+// entries (a list holds MAX_RAYS, 2^20). The flags owned run from 1 to 8
+// (march.glsl), so no two (flag, index) give one value: only flag 8 is 0
+// mod 8, and flag 0 (not a mirror) is never owned. The pass that reads the
+// list skips an entry whose pixel no longer holds this (a nearer fragment
+// covered it).
 float owned_flag(float flag, uint index) {
     return flag + 8.0 * float(index + 1u);
 }

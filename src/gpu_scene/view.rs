@@ -27,7 +27,8 @@ pub struct FrameUniforms {
     pub sh: [Vec4; 9],
     /// x: 1e-5 of the scene's diagonal (the floor of a traced ray's offset,
     /// 1e-3 of it); y: the scene's diagonal;
-    /// z: 1 with lookup "hybrid" (probe faces mark mirrors by a negative distance).
+    /// z: 1 with lookup "hybrid" (probe faces mark mirrors by a negative distance);
+    /// w: `texel_pixels` (glsl/include/march.glsl's probe_too_coarse).
     pub scene: Vec4,
 }
 const _: () = assert!(size_of::<FrameUniforms>() == 192);
@@ -80,7 +81,7 @@ impl FrameUniforms {
                 } else {
                     0.0
                 },
-                0.0,
+                scene.render.texel_pixels as f32,
             ),
         }
     }

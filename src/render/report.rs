@@ -59,8 +59,9 @@ pub struct LookupCounts {
     pub traced_pixels: usize,
     /// Lookup `hybrid`'s traced pixels by why the probe could not answer:
     /// behind a stored surface, at a silhouette, out of steps, a mirror met,
-    /// passed behind what the probe saw in front (hidden from its centre).
-    pub traced_why: [usize; 5],
+    /// passed behind what the probe saw in front (hidden from its centre),
+    /// the probe's texels too coarse for the pixel at the hit.
+    pub traced_why: [usize; 6],
     /// With a trace pass: the rays appended to its list (by the march pass,
     /// and by fragments that marched in place past a full march list).
     pub rays: Option<u32>,
@@ -93,7 +94,7 @@ impl LookupCounts {
 
     /// Why lookup `hybrid` traced a pixel (an index of `traced_why`), if it did.
     pub fn hybrid_why(flag: f32) -> Option<usize> {
-        ((3.0..=7.0).contains(&flag) && flag.fract() == 0.0).then(|| flag as usize - 3)
+        ((3.0..=8.0).contains(&flag) && flag.fract() == 0.0).then(|| flag as usize - 3)
     }
 
     /// The share of mirror pixels traced (None: no mirror pixel).
@@ -129,4 +130,24 @@ pub struct RoundsReport {
     /// With `converge`: the largest texel change of each round from the second on.
     pub changes: Vec<f32>,
     pub reason: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LookupCounts;
+
+    #[test]
+    fn the_counts_read_every_flag_the_main_pass_writes_and_nothing_else() {
+        // One pixel of each: not a mirror (0), looked up (1), traced (2),
+        // hybrid's six reasons (3 to 8: behind, silhouette, steps, mirror,
+        // hidden, coarse), and values no finished pixel holds (9, 8.5, an
+        // owned flag 1 + 8 (index + 1)).
+        let flags = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 8.5, 17.0];
+        let rgba: Vec<f32> = flags.iter().flat_map(|&a| [0.0, 0.0, 0.0, a]).collect();
+        let c = LookupCounts::of(&rgba);
+        assert_eq!(c.mirror_pixels, 8);
+        assert_eq!(c.traced_pixels, 7);
+        assert_eq!(c.traced_why, [1, 1, 1, 1, 1, 1]);
+        assert_eq!(LookupCounts::hybrid_why(8.0), Some(5), "coarse is the last reason");
+    }
 }

@@ -417,6 +417,7 @@ impl Builder<'_> {
         let converge = self.converge(r, o)?;
         let probe_budget = self.probe_budget(r, o)?;
         let planar_scale = self.planar_scale(r, o)?;
+        let texel_pixels = self.texel_pixels(r, o)?;
         for (side, what, origin) in [(width, "width", &origin.width), (height, "height", &origin.height)] {
             if side as u64 * ssaa as u64 > MAX_IMAGE_SIDE as u64 {
                 return Err(SceneError {
@@ -462,6 +463,7 @@ impl Builder<'_> {
             lookup: lookup.unwrap_or(Lookup::Infinite),
             converge,
             planar_scale,
+            texel_pixels,
             no_skip: o.no_skip,
             trace_in_place: o.trace_in_place,
             no_lod: o.no_lod,
@@ -579,6 +581,25 @@ impl Builder<'_> {
             }
             Some((x, _)) => x,
             None => 1.0,
+        })
+    }
+
+    /// `texel_pixels`: 0 (never) to `MAX_TEXEL_PIXELS` (default
+    /// `DEFAULT_TEXEL_PIXELS`).
+    fn texel_pixels(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
+        let texel_pixels = match (o.texel_pixels, &r.texel_pixels) {
+            (Some(x), _) => Some((x, None)),
+            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
+            (None, None) => None,
+        };
+        Ok(match texel_pixels {
+            Some((x, span)) if !(x.is_finite() && (0.0..=MAX_TEXEL_PIXELS).contains(&x)) => {
+                let message =
+                    format!("texel_pixels must be a number from 0 (never trace for it) to {MAX_TEXEL_PIXELS}, got {x}");
+                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--texel-pixels" }, span, message));
+            }
+            Some((x, _)) => x,
+            None => DEFAULT_TEXEL_PIXELS,
         })
     }
 

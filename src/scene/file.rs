@@ -88,6 +88,7 @@ pub struct RenderFile {
     pub lookup: Option<S<String>>,
     pub converge: Option<S<f64>>,
     pub planar_scale: Option<S<f64>>,
+    pub texel_pixels: Option<S<f64>>,
     /// `{ faces = N }`: at most N probe faces rendered a frame.
     pub probe_budget: Option<S<BudgetFile>>,
     /// Stops applied before the tone map of an 8-bit output.

@@ -20,7 +20,7 @@ pub use mesh::{Aabb, Mesh, Vertex, PLANE_TOLERANCE};
 pub use self_sight::{SelfSight, CONVEX_TOLERANCE};
 pub use settings::{
     Display, Lookup, RenderOrigins, RenderOverrides, RenderSettings, Strategy, ToneMap, AUTO_CUBE_MAX, AUTO_CUBE_MIN,
-    MAX_EXPOSURE, MAX_PLANAR_SCALE, MAX_PROBE_BUDGET, MIN_PROBE_BUDGET,
+    DEFAULT_TEXEL_PIXELS, MAX_EXPOSURE, MAX_PLANAR_SCALE, MAX_PROBE_BUDGET, MAX_TEXEL_PIXELS, MIN_PROBE_BUDGET,
 };
 pub use texture::Texture;
 

@@ -147,6 +147,10 @@ pub struct RenderSettings {
     /// The side of a planar probe's image relative to the supersampled
     /// output's (1: one texel per supersampled pixel).
     pub planar_scale: f64,
+    /// Lookup "hybrid" traces a ray whose probe texel, where the ray meets
+    /// what the probe stored, is wider than this many of the pixel's
+    /// footprints there (`texel_pixels`, `--texel-pixels`; 0: never).
+    pub texel_pixels: f64,
     /// Render everything: no culling, no reuse of earlier probes (`--no-skip`,
     /// the picture every skip is checked against).
     pub no_skip: bool,
@@ -182,6 +186,7 @@ pub struct RenderOverrides {
     pub lookup: Option<String>,
     pub converge: Option<f64>,
     pub planar_scale: Option<f64>,
+    pub texel_pixels: Option<f64>,
     pub no_skip: bool,
     pub trace_in_place: bool,
     pub no_lod: bool,
@@ -201,6 +206,17 @@ pub const MAX_PROBE_BUDGET: u32 = 1 << 20;
 
 /// The largest `planar_scale`: a planar probe four times the output's side.
 pub const MAX_PLANAR_SCALE: f64 = 4.0;
+
+/// `texel_pixels` unless the scene or `--texel-pixels` says otherwise. At
+/// 160x120, ssaa 4, it brings `obj`'s mirror cube within 0.3 dB of trace at
+/// cube 128 and 256, where 2 left it 2.1 dB short at 256, and below 1 the
+/// balls of default, room and two_mirrors trace their textured floors
+/// (9-10% of their mirror pixels at 0.5, against 1-3%), where trace's one
+/// sample per ray is no closer to the reference (README, "Where the probe
+/// is too coarse").
+pub const DEFAULT_TEXEL_PIXELS: f64 = 1.5;
+/// The largest `texel_pixels`: past it the test hardly ever traces.
+pub const MAX_TEXEL_PIXELS: f64 = 1024.0;
 
 impl RenderSettings {
     /// The planar probes' image size: the supersampled output times

@@ -593,6 +593,41 @@ fn planar_scale_sizes_the_planar_images_and_refuses_what_is_absurd() {
     assert!(e.contains("--planar-scale: planar_scale must be"), "{e}");
 }
 
+#[test]
+fn texel_pixels_defaults_to_one_and_a_half_takes_zero_for_never_and_refuses_what_is_absurd() {
+    assert_eq!(parse(CAMERA).unwrap().render.texel_pixels, 1.5);
+    for (given, got) in [("0.0", 0.0), ("0.5", 0.5), ("1024.0", 1024.0)] {
+        let s = parse(&format!("{CAMERA}[render]\ntexel_pixels = {given}\n")).unwrap();
+        assert_eq!(s.render.texel_pixels, got);
+    }
+    for bad in ["-0.5", "1025.0", "nan", "inf", "-inf"] {
+        let e = err(&format!("{CAMERA}[render]\ntexel_pixels = {bad}\n"));
+        assert!(
+            e.starts_with("scenes/t.toml:5:16: texel_pixels must be a number from 0 (never trace for it) to 1024"),
+            "{bad}: {e}"
+        );
+    }
+    let o = RenderOverrides {
+        texel_pixels: Some(-1.0),
+        ..Default::default()
+    };
+    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--texel-pixels: texel_pixels must be"), "{e}");
+    let o = RenderOverrides {
+        texel_pixels: Some(8.0),
+        ..Default::default()
+    };
+    let s = Scene::parse(
+        Path::new("scenes/t.toml"),
+        &format!("{CAMERA}[render]\ntexel_pixels = 1.0\n"),
+        &o,
+    )
+    .unwrap();
+    assert_eq!(s.render.texel_pixels, 8.0, "the flag wins over the file");
+}
+
 /// A smooth radiance, of SH order 2 at most (so order-2 irradiance is exact).
 fn smooth_radiance(d: DVec3) -> f64 {
     0.5 + 0.2 * d.y + 0.1 * d.x * d.z + 0.05 * (3.0 * d.y * d.y - 1.0) + 0.08 * d.x

@@ -9,7 +9,7 @@ use crate::gpu_scene::camera::{view_to_clip, DepthRange};
 use crate::gpu_scene::view::{FrameUniforms, GpuView, MAIN_VIEW};
 use crate::render::plan::mirror::PlanarCamera;
 use crate::render::plan::{Draw, FramePlan, ProbeRender, Reflection};
-use crate::scene::{Lookup, Scene};
+use crate::scene::{Lookup, Scene, SelfSight};
 use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3, IVec4, Mat4, Vec4};
 
@@ -39,7 +39,10 @@ pub struct GpuDraw {
     pub world_to_object: Mat4,
     /// x: the first node of the mirror's own tree in the self BVH (-1: it
     /// traces nothing of itself; src/render/self_bvh.rs); y: the
-    /// reflections its hits on itself may spend (`Draw::self_trace`); zw: 0.
+    /// reflections its hits on itself may spend (`Draw::self_trace`); z: 1
+    /// where the mirror may see itself and traces nothing of itself (a ray
+    /// traced from it would show what its picture leaves out; march.glsl's
+    /// probe_too_coarse does not trace for it); w: 0.
     pub self_bvh: IVec4,
 }
 const _: () = assert!(size_of::<GpuDraw>() == 272);
@@ -217,7 +220,15 @@ impl FrameData {
                 } else {
                     Mat4::ZERO
                 },
-                self_bvh: IVec4::new(self_root, self_left, 0, 0),
+                // A mirror that may see itself but does not trace itself
+                // (`--no-self`, `self = "off"`): what a ray traced from it
+                // meets of it, its picture leaves out.
+                self_bvh: IVec4::new(
+                    self_root,
+                    self_left,
+                    i32::from(self_root < 0 && matches!(o.self_sight, Some(SelfSight::MaySee(_)))),
+                    0,
+                ),
             });
         }
         calls
