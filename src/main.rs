@@ -69,7 +69,8 @@ struct SceneArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     planar_scale: Option<f64>,
     /// Lookup "hybrid": trace where a probe texel is wider than this many
-    /// pixels at what the ray meets (0: never; default 1.5).
+    /// supersampled pixels at what the ray meets and the probe changes
+    /// within it (0: never; default 1.5).
     #[arg(long, value_name = "PIXELS", allow_negative_numbers = true)]
     texel_pixels: Option<f64>,
     /// The instant to render, in seconds (with --frames: the first frame's).

@@ -261,8 +261,8 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
     // probe_too_coarse). Measured (160x120, ssaa 4, cube 128): 38.39 dB in
     // the mirror, 37.7% of its pixels traced (30.9% for coarseness); with
     // the test off (texel_pixels 0) 26.60 dB and 6.8%; trace 38.42 dB.
-    // texel_pixels 3 traces 17.7% for coarseness, and with the floor's
-    // checker taken out 9.3% do (the knot's and the floor's outlines, the
+    // texel_pixels 3 traces 17.7% for coarseness; at 1.5 with the floor's
+    // checker taken out, 9.3% (the knot's and the floor's outlines, the
     // point light's falloff). Counting any change within a texel (no
     // COARSE_CHANGE) traced 56.8% for coarseness, plain floor or not.
     let scene = supersampled("scenes/obj.toml");

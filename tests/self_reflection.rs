@@ -7,9 +7,11 @@
 
 mod common;
 use common::*;
+use cubeflect::metrics::compare;
 use cubeflect::output::LinearImage;
+use cubeflect::reference::render_reference;
 use cubeflect::render::self_bvh;
-use cubeflect::scene::{Environment, RenderOverrides, Scene};
+use cubeflect::scene::{Environment, Lookup, RenderOverrides, Scene};
 use glam::DVec3;
 
 /// scenes/corner.toml (two mirror wings at a right angle, one mesh, in the
@@ -203,6 +205,41 @@ fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
             );
         }
     }
+}
+
+#[test]
+fn a_ray_that_met_its_own_mirror_keeps_its_cone_and_the_corner_comes_within_a_db_of_trace() {
+    // scenes/corner.toml as shipped, at 8 bounces, 160x120, ssaa 8, against
+    // 256 spp (README, "Concave mirrors"): where a wing shows the other, its
+    // rays go on to the checkered floor at a grazing angle, where the
+    // probe's texels are wider than the pixels. Hybrid traces there
+    // (march.glsl's probe_too_coarse) with the ray's cone carried past its
+    // hits on the mirror itself (cone_after_self: exact for flat wings).
+    // Measured: hybrid 46.35 dB in the mirror (18.8% traced), trace 46.35;
+    // with the cone forgotten after a hit on itself (no test for those
+    // rays) 43.41 dB and 13.9% traced.
+    let o = RenderOverrides {
+        width: Some(160),
+        height: Some(120),
+        ssaa: Some(8),
+        cube_size: Some(256),
+        bounces: Some(8),
+        ..Default::default()
+    };
+    let scene = load(&repo().join("scenes/corner.toml"), &o);
+    let device = device();
+    let reference = render_reference(&device, &scene, 256).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap();
+    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let psnr = |lookup: Lookup| {
+        let frame = frame_with(&scene, lookup);
+        let p = compare(&frame.image().to_srgb8(), &image, Some(&mask)).unwrap().psnr;
+        (p, frame.lookups.traced_fraction().unwrap_or(0.0))
+    };
+    let (hybrid, traced) = psnr(Lookup::Hybrid);
+    let (trace, _) = psnr(Lookup::Trace);
+    eprintln!("corner, ssaa 8: hybrid {hybrid:.2} dB ({traced:.4} traced), trace {trace:.2} dB");
+    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
 }
 
 #[test]

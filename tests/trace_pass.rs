@@ -40,8 +40,15 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         // mirror itself, where in place the fragment shader does.
         ("scenes/corner.toml", 8),
         ("scenes/torus.toml", 8),
+        // A flat mirror whose probe is too coarse for its pixels: the
+        // rays the march pass traces for it (march.glsl's hybrid_flag).
+        ("scenes/obj.toml", 1),
     ] {
-        let scene = hybrid(path, bounces);
+        let mut scene = hybrid(path, bounces);
+        if path == "scenes/obj.toml" {
+            // A probe coarse enough that many of its rays trace for it.
+            scene.render.cube_size = 32;
+        }
         let device = device();
         let mut renderer = Renderer::new(&device, &scene).unwrap_or_else(|e| panic!("{e}"));
         let deferred = renderer.render(&scene).unwrap_or_else(|e| panic!("{e}"));
@@ -102,6 +109,18 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
             marched.len()
         );
         assert!(flagged > 0, "{path}: something traces");
+        // Traced because the probe is too coarse: obj's cube magnifies the
+        // checkered floor (measured 1463 of its 1872 flagged, at cube 32;
+        // none elsewhere at this size). Both passes decide it alike: the
+        // main pass rounds its ray cone as the march list carries it
+        // (march.glsl's round_cone), so they agree at the threshold too
+        // (not caught here: without the rounding, this scene's flags came
+        // out the same).
+        let coarse = a.iter().filter(|&&f| LookupCounts::hybrid_why(f) == Some(5)).count();
+        eprintln!("{path}: {coarse} traced for coarseness");
+        if path == "scenes/obj.toml" {
+            assert!(coarse > 1000, "{path}: {coarse} traced for coarseness");
+        }
         if path == "scenes/room.toml" {
             // Measured 67: the march pass's skip of covered rays runs (and
             // the picture below shows their pixels untouched by them).

@@ -512,12 +512,36 @@ March hybrid_march(Draw d, vec3 p, vec3 r, bool to_bounds) {
     return March(MARCH_UNKNOWN, x + r * t, WHY_STEPS, x + r * t);
 }
 
-// The pixel's ray cone, for probe_too_coarse: x, the pixel's angle (its
+// A pixel's ray cone, for probe_too_coarse: x, the pixel's angle (its
 // footprint at the mirror point p is |p| x, with p relative to the eye); y,
 // how fast the reflected ray's footprint grows along it (the spread of its
-// direction across a pixel, curvature included). y < 0: none known (a ray
-// that reflected off its own mirror first), and the test passes.
-vec2 g_cone = vec2(0.0, -1.0);
+// direction across a pixel, curvature included); y < 0: none known, and the
+// test passes. The march list carries it as two half floats (pack_cone),
+// scaled so that a pixel's angle stays a normal half at any output size
+// (2^-24 radians and up); the main pass rounds its own the same way
+// (round_cone), so that marching in place and in the march pass agree.
+const float CONE_SCALE = 1024.0;
+
+uint pack_cone(vec2 cone) {
+    return packHalf2x16(cone * CONE_SCALE);
+}
+
+vec2 unpack_cone(uint bits) {
+    return unpackHalf2x16(bits) / CONE_SCALE;
+}
+
+vec2 round_cone(vec2 cone) {
+    return unpack_cone(pack_cone(cone));
+}
+
+// The cone of a ray that met its own mirror on the way from p0 to p, where
+// it now leaves: as wide as it has grown over the straight line between
+// (the path is no shorter), with its spread as it was. Exact for flat
+// parts (the corner's wings); at a curved one the spread changes, and the
+// test then errs as the estimate does.
+vec2 cone_after_self(vec2 cone, vec3 p0, vec3 p) {
+    return vec2((length(p0) * cone.x + length(p - p0) * cone.y) / max(length(p), 1e-30), cone.y);
+}
 
 // Whether the probe is too coarse for a march's hit: the texel there, whose
 // width at a point q of the cube is 2 max|q_i| / side at most, is wider than
@@ -546,7 +570,8 @@ bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec3 seen) {
     vec3 h = abs(m.at);
     float texel = 2.0 * max(h.x, max(h.y, h.z)) / side;
     float t = max(dot(m.at - (p - d.probe.xyz), r), 0.0);
-    if (texel <= limit * (length(p) * cone.x + t * cone.y)) {
+    // Not wider (or no footprint known, NaN): the probe answers.
+    if (!(texel > limit * (length(p) * cone.x + t * cone.y))) {
         return false;
     }
     int f = cube_face(m.dir);
@@ -562,6 +587,27 @@ bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec3 seen) {
         change = max(change, max(diff.x, max(diff.y, diff.z)));
     }
     return change > COARSE_CHANGE;
+}
+
+// What lookup "hybrid" flags a main-pass mirror ray whose march `m` met
+// something (not the sky) with the probe reading `seen` there:
+// TRACED_HYBRID + why, where the ray must be traced, or LOOKED_UP, where the
+// probe answers. The one rule for the march pass (march_rays_main.glsl) and
+// the main pass marching in place (mesh_fragment.glsl). Traced: where the
+// march could not answer, where it met a mirror (whose look the probe stored
+// for rays through its centre only: its faces mark mirrors with a negative
+// alpha), and where the probe is too coarse for the pixel.
+float hybrid_flag(Draw d, March m, vec4 seen, vec3 p, vec3 r, vec2 cone) {
+    if (m.status == MARCH_UNKNOWN) {
+        return TRACED_HYBRID + float(m.why);
+    }
+    if (seen.a < 0.0) {
+        return TRACED_HYBRID + float(WHY_MIRROR);
+    }
+    if (probe_too_coarse(d, m, p, r, cone, seen.rgb)) {
+        return TRACED_HYBRID + float(WHY_COARSE);
+    }
+    return LOOKED_UP;
 }
 
 #endif

@@ -28,17 +28,18 @@ void main() {
     vec3 n = ray.normal.xyz;
     vec3 r = ray.direction.xyz;
     int left = floatBitsToInt(ray.normal.w);
-    vec2 cone = unpackHalf2x16(floatBitsToUint(ray.direction.w));
+    vec2 cone = unpack_cone(floatBitsToUint(ray.direction.w));
 #if defined(SELF_TRACE)
     // The mirror's hits on itself first (self_trace.glsl), here where every
     // SIMD lane is busy, as the main pass would have in place.
     int before = left;
+    vec3 p0 = p;
     if (!self_reflect(d, materials[d.params.x], p, n, r, weight, left)) {
         imageStore(target, px, vec4(weight * env_radiance(r), LOOKED_UP));
         return;
     }
     if (left != before) {
-        cone.y = -1.0; // its cone after bouncing on itself is not known
+        cone = cone_after_self(cone, p0, p);
     }
 #endif
     // What the main pass's mirror does in place (mesh_fragment.glsl's
@@ -52,9 +53,8 @@ void main() {
     } else {
         vec4 seen = sample_probe4(d.params.y, d.params.w, m.dir);
         c = seen.rgb;
-        bool coarse = probe_too_coarse(d, m, p, r, cone, seen.rgb);
-        if (m.status == MARCH_UNKNOWN || seen.a < 0.0 || coarse) {
-            flag = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : seen.a < 0.0 ? WHY_MIRROR : WHY_COARSE);
+        flag = hybrid_flag(d, m, seen, p, r, cone);
+        if (flag != LOOKED_UP) {
             uint j;
             uvec4 pixel = uvec4(ray.pixel.x, floatBitsToUint(weight));
             if (append_ray(Ray(vec4(trace_origin, intBitsToFloat(left)), vec4(r, flag), pixel), j)) {

@@ -212,6 +212,11 @@ float g_roughness = 0.0;
 // less what the mirror spent on itself (self_trace.glsl).
 int g_left = 0;
 
+// The mirror pixel's ray cone (march.glsl's pack_cone says what it holds),
+// for the test that its probe is too coarse (probe_too_coarse); none
+// outside the main pass's mirrors.
+vec2 g_cone = vec2(0.0, -1.0);
+
 #if defined(DEFER_TRACE)
 // The ray reflection() left to the trace pass, if any (its pixel and weight
 // are filled in by defer_ray).
@@ -245,7 +250,7 @@ vec3 g_weight = vec3(0.0);
 // which the march pass checks to know the pixel still holds it. False where
 // the list is full: the fragment marches here.
 bool defer_march(vec3 p, vec3 n, vec3 r) {
-    MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, uintBitsToFloat(packHalf2x16(g_cone))),
+    MarchRay ray = MarchRay(vec4(p, intBitsToFloat(int(pc.draw_index))), vec4(r, uintBitsToFloat(pack_cone(g_cone))),
                             vec4(n, intBitsToFloat(g_left)),
                             uvec4(pack_pixel(uvec2(gl_FragCoord.xy)), floatBitsToUint(g_weight)));
     uint i;
@@ -293,13 +298,10 @@ vec3 reflection(Draw d, vec3 p, vec3 n, vec3 r) {
             }
 #if defined(TRACE)
             // Only where the probe cannot answer (main pass; probe passes keep
-            // the march's guess, see README): the ray passes behind what the
-            // probe saw, or meets a mirror, whose look the probe stored for
-            // rays through its centre only (its faces mark mirrors with a
-            // negative alpha).
-            bool coarse = probe_too_coarse(d, m, p, r, g_cone, seen.rgb);
-            if (m.status == MARCH_UNKNOWN || seen.a < 0.0 || coarse) {
-                g_lookup = TRACED_HYBRID + float(m.status == MARCH_UNKNOWN ? m.why : seen.a < 0.0 ? WHY_MIRROR : WHY_COARSE);
+            // the march's guess, see README): march.glsl's hybrid_flag.
+            float flag = hybrid_flag(d, m, seen, p, r, g_cone);
+            if (flag != LOOKED_UP) {
+                g_lookup = flag;
 #if defined(DEFER_TRACE)
                 g_deferred = Ray(vec4(p + n * ray_offset(p), intBitsToFloat(g_left)), vec4(r, g_lookup), uvec4(0));
                 g_defer = true;
@@ -334,9 +336,9 @@ void main() {
         vec3 v = normalize(v_position);
         vec3 r = reflect(v, n);
         float cos_v = dot(-v, n);
-        // The pixel's ray cone (march.glsl's g_cone), here where every
-        // fragment of the draw takes this branch.
-        g_cone = vec2(max(length(dFdx(v)), length(dFdy(v))), max(length(dFdx(r)), length(dFdy(r))));
+        // The pixel's ray cone (g_cone), here where every fragment of the
+        // draw takes this branch, rounded as the march list carries it.
+        g_cone = round_cone(vec2(max(length(dFdx(v)), length(dFdy(v))), max(length(dFdx(r)), length(dFdy(r)))));
         g_roughness = intBitsToFloat(m.params.w);
         if (g_roughness > 0.0) {
             // Split sum: the prefiltered radiance times the directional
@@ -374,7 +376,7 @@ void main() {
 #endif
 #if defined(SELF_TRACE)
                 if (g_left != before) {
-                    g_cone.y = -1.0; // its cone after bouncing on itself is not known
+                    g_cone = cone_after_self(g_cone, v_position, p);
                 }
 #endif
                 c = weight * reflection(d, p, leave, r);

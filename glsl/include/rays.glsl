@@ -23,7 +23,7 @@ layout(std430, set = SET_SCENE, binding = BINDING_RAYS) buffer Rays {
 struct MarchRay {
     vec4 origin;       // xyz: the mirror point (view-relative); w: its draw (int bits)
     vec4 direction;    // xyz: the reflected direction; w: the pixel's ray cone
-                       // (march.glsl's g_cone, packHalf2x16 bits)
+                       // (march.glsl's pack_cone)
     vec4 normal;       // xyz: the surface's normal there (a trace starts off the surface
                        // along it); w: reflections left (int bits)
     uvec4 pixel;       // x: the pixel (x | y << 16); yzw: the mirror's weight (float bits)
