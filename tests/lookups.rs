@@ -164,7 +164,7 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // (measured plus 1.5 points), and whether it must beat trace: on the
     // textured floors at grazing angles the probe shows the texture filtered,
     // trace samples it once per ray, and the reference averages it.
-    // At cube 128 the room measures 37.85 dB (2.6% traced) against trace's
+    // At cube 128 the room measures 37.86 dB (2.8% traced) against trace's
     // 38.05: the probe's texels blur the checker floor that rays resolve.
     // Each probe is moved toward the camera (the plan's cube_probe_centre);
     // the figures before, with it at the ball's centre, are in brackets.
@@ -226,7 +226,9 @@ fn a_probe_moved_toward_the_camera_traces_under_5_percent_where_its_centre_trace
     // points the camera sees on a ball face it, and moving the probe toward
     // them (the plan's cube_probe_centre) hides less from it. Measured: the
     // room 7.23% -> 2.62%, default 3.72% -> 2.04%, two_mirrors 1.66% ->
-    // 1.15%. The room is over 5% with its probe at the ball's centre, and
+    // 1.15%; with outlines traced where a texel is over half a pixel's
+    // footprint (march.glsl's HIT_AT_OUTLINE), 7.63% -> 2.83%, 4.19% ->
+    // 2.43% and 1.90% -> 1.42%. The room is over 5% with its probe at the ball's centre, and
     // each scene traces less with it moved: a placement that did not move
     // the probe fails both.
     for (path, centred_over) in [
@@ -319,16 +321,51 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
         "a plain floor: {plain_coarse} against {coarse}"
     );
     // A ball's curvature spreads its rays: at what they meet, each pixel's
-    // footprint is wider than a texel, and none traces for coarseness even
-    // at texel_pixels 1 (a cone that left out the spread of the reflected
-    // directions would trace them).
+    // footprint is wider than a texel, and only a few at outlines trace for
+    // coarseness, even at texel_pixels 1 (measured: default 141 of 23064,
+    // the room 69, two_mirrors 171; a cone that left out the spread of the
+    // reflected directions traced 2593 of default's).
     for path in ["scenes/default.toml", "scenes/room.toml", "scenes/two_mirrors.toml"] {
         let mut s = supersampled(path);
         s.render.texel_pixels = 1.0;
         let c = frame_with(&s, Lookup::Hybrid).lookups;
+        eprintln!(
+            "{path}: {} of {} traced for coarseness",
+            c.traced_why[5], c.mirror_pixels
+        );
         assert!(c.mirror_pixels > 10_000, "{path}: {c:?}");
-        assert_eq!(c.traced_why[5], 0, "{path}: {c:?}");
+        assert!(
+            (c.traced_why[5] as f64) < 0.01 * c.mirror_pixels as f64,
+            "{path}: {c:?}"
+        );
     }
+}
+
+#[test]
+fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_color_within_a_db_of_trace() {
+    // scenes/env_color.toml at cube 128: the ball shows the floor's far edge
+    // against the environment and the matte ball's outline, which the probe
+    // knows to half a texel (jump_cell), at about a texel a pixel. Where the
+    // march meets a surface in a cell where the depth jumps, hybrid traces
+    // once a texel is over a third of texel_pixels footprints (and the
+    // probe changes within it). Measured (160x120, ssaa 4): 53.26 dB in the
+    // mirror, 1.06% traced; without the outline rule 52.02 dB, 0.65%;
+    // trace 53.22 dB.
+    let scene = supersampled("scenes/env_color.toml");
+    let device = device();
+    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap();
+    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let psnr = |lookup: Lookup| {
+        let (img, traced) = shade(&scene, lookup);
+        (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
+    };
+    let (hybrid, traced) = psnr(Lookup::Hybrid);
+    let (trace, _) = psnr(Lookup::Trace);
+    eprintln!("env_color: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2} dB");
+    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
+    let traced = traced.expect("mirrors in view");
+    assert!(traced < 0.02, "{traced} traced: only outlines");
 }
 
 #[test]
@@ -378,6 +415,9 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // (`center = "bounds"`); hybrid_comes_within_a_db_of_tracing_... and
     // a_probe_moved_toward_the_camera_traces_under_5_percent_... take the
     // shipped scenes as they are, their probes moved toward the camera.
+    // Since hybrid traces outlines where a texel is over half a pixel's
+    // footprint (march.glsl's HIT_AT_OUTLINE), measured 46.06, 41.47, 41.01
+    // and 66.16 dB, the shares the same.
     for (path, bound, over_distance, most_traced) in [
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
@@ -390,7 +430,15 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         let scene = at_bounds_centres(supersampled(path));
         let (traced, all) = shade(&scene, Lookup::Trace);
         assert_eq!(all, Some(1.0), "{path}: trace traces every mirror pixel");
-        let (hybrid, share) = shade(&scene, Lookup::Hybrid);
+        let frame = frame_with(&scene, Lookup::Hybrid);
+        let hybrid = frame.image().to_srgb8();
+        // The share bounds are the other reasons' (they were set before
+        // hybrid traced where its probe is too coarse, and catch those
+        // reasons' faults): what traced for coarseness is left out.
+        let c = frame.lookups;
+        let share = c
+            .traced_fraction()
+            .map(|f| f - c.traced_why[5] as f64 / c.mirror_pixels as f64);
         let (distance, _) = shade(&scene, Lookup::Distance);
         // The mirror pixels: where trace marks them (the image's alpha is
         // dropped at output; render the mask from the reference's geometry).

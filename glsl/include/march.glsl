@@ -68,6 +68,10 @@ const int WHY_HIDDEN = 4;
 // what the ray sees (probe_too_coarse). 3 + WHY_COARSE = 8 is the largest
 // flag owned_flag (rays.glsl) can carry.
 const int WHY_COARSE = 5;
+// A hit's March.why: 0, or HIT_AT_OUTLINE where it met a surface in a cell
+// where the depth jumps (jump_cell), whose outline the probe knows to half a
+// texel.
+const int HIT_AT_OUTLINE = 1;
 
 struct March {
     int status;
@@ -256,13 +260,13 @@ March jump_cell(Segment seg, vec4 w, vec4 near, vec3 q, vec3 r, float s_max, boo
                 if (near_side) {
                     return March(MARCH_UNKNOWN, q + r * sa, WHY_HIDDEN, q + r * sa);
                 }
-                return March(MARCH_HIT, onto_side(q + r * sa, f, k, uv0, vec4(1.0) - near), 0, q + r * sa);
+                return March(MARCH_HIT, onto_side(q + r * sa, f, k, uv0, vec4(1.0) - near), HIT_AT_OUTLINE, q + r * sa);
             }
             float s = first_root(ga, g.y + 2.0 * g.z * sa, g.z, sb - sa);
             if (s >= 0.0) {
                 vec4 keep = near_side ? near : vec4(1.0) - near;
                 vec3 h = q + r * (sa + s);
-                return March(MARCH_HIT, onto_side(h, f, k, uv0, keep), 0, h);
+                return March(MARCH_HIT, onto_side(h, f, k, uv0, keep), HIT_AT_OUTLINE, h);
             }
             // On the far side, behind the near surface carried across the
             // cell: the ray passes the near one's outline, which is known to
@@ -557,9 +561,15 @@ vec2 cone_after_self(vec2 cone, vec3 p0, vec3 p) {
 // 26.6% of its mirror pixels with any change counted and 6.2% with this,
 // obj's mirror cube 63.6% and 37.7%, in-mirror PSNR within 0.03 dB (README,
 // "Where the probe is too coarse").
+// At an outline (a hit in a cell where the depth jumps, HIT_AT_OUTLINE),
+// whose place the probe knows to half a texel, OUTLINE_SHARE of that width
+// is enough: env_color at cube 128 went from 52.02 to 53.26 dB (trace
+// 53.22), tracing 1.06% of its mirror against 0.65%; a sixth measured
+// 53.20, and the room at cube 256 fell 38.30 -> 38.18.
 const float COARSE_CHANGE = 1.0 / 32.0;
+const float OUTLINE_SHARE = 1.0 / 3.0;
 
-bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec3 seen) {
+bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec4 seen) {
     float limit = frame.scene.w;
     // A mirror that may see itself but does not trace itself: a traced ray
     // would show it in itself, which the rest of its picture leaves out.
@@ -570,15 +580,17 @@ bool probe_too_coarse(Draw d, March m, vec3 p, vec3 r, vec2 cone, vec3 seen) {
     vec3 h = abs(m.at);
     float texel = 2.0 * max(h.x, max(h.y, h.z)) / side;
     float t = max(dot(m.at - (p - d.probe.xyz), r), 0.0);
-    // Not wider (or no footprint known, NaN): the probe answers.
-    if (!(texel > limit * (length(p) * cone.x + t * cone.y))) {
+    // At an outline a third of the width is enough. Not wider (or no
+    // footprint known, NaN): the probe answers.
+    float share = m.why == HIT_AT_OUTLINE ? OUTLINE_SHARE : 1.0;
+    if (!(texel > share * limit * (length(p) * cone.x + t * cone.y))) {
         return false;
     }
     int f = cube_face(m.dir);
     vec3 c = face_coords(f, m.dir);
     vec2 uv = c.xy / c.z;
     float step = 2.0 / side;
-    vec3 root = sqrt(max(seen, vec3(0.0)));
+    vec3 root = sqrt(max(seen.rgb, vec3(0.0)));
     float change = 0.0;
     for (int k = 0; k < 4; ++k) {
         vec2 o = vec2(k == 0 ? step : k == 1 ? -step : 0.0, k == 2 ? step : k == 3 ? -step : 0.0);
@@ -604,7 +616,7 @@ float hybrid_flag(Draw d, March m, vec4 seen, vec3 p, vec3 r, vec2 cone) {
     if (seen.a < 0.0) {
         return TRACED_HYBRID + float(WHY_MIRROR);
     }
-    if (probe_too_coarse(d, m, p, r, cone, seen.rgb)) {
+    if (probe_too_coarse(d, m, p, r, cone, seen)) {
         return TRACED_HYBRID + float(WHY_COARSE);
     }
     return LOOKED_UP;
