@@ -5,7 +5,6 @@
 mod common;
 use common::*;
 use cubeflect::metrics::compare;
-use cubeflect::reference::render_reference;
 use cubeflect::render::{Frame, Renderer};
 use cubeflect::scene::{RenderOverrides, Scene};
 use std::fmt::Write as _;
@@ -86,9 +85,7 @@ fn lod_draws_fewer_triangles_for_the_picture_of_no_lod_and_the_same_error() {
     // twice or half the triangles) falls outside the triangle bounds.
     let device = device();
     let reference_scene = crowd("distance", false);
-    let reference = render_reference(&device, &reference_scene, 64).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let (image, mask) = reference_in_mirrors(&device, &reference_scene, 64);
     for lookup in ["distance", "hybrid"] {
         let (full, lod) = (frame(&crowd(lookup, true)), frame(&crowd(lookup, false)));
         let ((full_probe, full_main), (lod_probe, lod_main)) = (triangles(&full), triangles(&lod));

@@ -133,15 +133,19 @@ fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Option<f64>) {
     (frame.image().to_srgb8(), frame.lookups.traced_fraction())
 }
 
-fn supersampled(path: &str) -> Scene {
-    let o = RenderOverrides {
+/// 160x120, 4x supersampled, cube 128: the README's bench settings.
+fn supersampled_overrides() -> RenderOverrides {
+    RenderOverrides {
         width: Some(160),
         height: Some(120),
         ssaa: Some(4),
         cube_size: Some(128),
         ..Default::default()
-    };
-    load(&repo().join(path), &o)
+    }
+}
+
+fn supersampled(path: &str) -> Scene {
+    load(&repo().join(path), &supersampled_overrides())
 }
 
 /// `scene` with every mirror's probe at its bounds' centre (`[object.probe]
@@ -184,10 +188,7 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;
-        let device = device();
-        let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
-        device.check_validation().unwrap();
-        let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+        let (image, mask) = reference_in_mirrors(&device(), &scene, 64);
         let psnr = |lookup: Lookup| {
             let (img, traced) = shade(&scene, lookup);
             (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
@@ -268,10 +269,7 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
     // point light's falloff). Counting any change within a texel (no
     // COARSE_CHANGE) traced 56.8% for coarseness, plain floor or not.
     let scene = supersampled("scenes/obj.toml");
-    let device = device();
-    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let (image, mask) = reference_in_mirrors(&device(), &scene, 64);
     let run = |scene: &Scene, texel_pixels: f64, lookup: Lookup| {
         let mut s = scene.clone();
         s.render.texel_pixels = texel_pixels;
@@ -291,14 +289,7 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
         let text = std::fs::read_to_string(repo().join("scenes/obj.toml")).unwrap();
         let text = text.replace("texture = \"assets/checker.png\", ", "");
         assert!(!text.contains("checker"), "the floor's texture is taken out");
-        let o = RenderOverrides {
-            width: Some(160),
-            height: Some(120),
-            ssaa: Some(4),
-            cube_size: Some(128),
-            ..Default::default()
-        };
-        scene_text("obj.toml", &text, &o)
+        scene_text("obj.toml", &text, &supersampled_overrides())
     };
     let (_, _, plain_coarse) = run(&plain, 1.5, Lookup::Hybrid);
     eprintln!(
@@ -352,10 +343,7 @@ fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_colo
     // mirror, 1.06% traced; without the outline rule 52.02 dB, 0.65%;
     // trace 53.22 dB.
     let scene = supersampled("scenes/env_color.toml");
-    let device = device();
-    let reference = render_reference(&device, &scene, 64).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let (image, mask) = reference_in_mirrors(&device(), &scene, 64);
     let psnr = |lookup: Lookup| {
         let (img, traced) = shade(&scene, lookup);
         (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)

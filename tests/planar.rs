@@ -31,10 +31,7 @@ fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Frame) {
 /// In-mirror PSNR of `lookup` and of `trace` against the 64 spp reference
 /// (its own mirror mask), like with like: the same size, 4x supersampled.
 fn against_reference(scene: &Scene, lookups: &[Lookup]) -> Vec<f64> {
-    let device = device();
-    let reference = render_reference(&device, scene, 64).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let (image, mask) = reference_in_mirrors(&device(), scene, 64);
     lookups
         .iter()
         .map(|&l| compare(&shade(scene, l).0, &image, Some(&mask)).unwrap().psnr)

@@ -899,9 +899,7 @@ fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
         for m in scene.objects.iter_mut().filter(|m| m.is_reflector()) {
             m.material.roughness = roughness;
         }
-        let reference = cubeflect::reference::render_reference(&device, &scene, 256).unwrap_or_else(|e| panic!("{e}"));
-        device.check_validation().unwrap();
-        let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+        let (image, mask) = reference_in_mirrors(&device, &scene, 256);
         for lookup in ["distance", "hybrid"] {
             scene.render.lookup = cubeflect::scene::Lookup::parse(lookup).unwrap();
             let raster = render(&scene).to_srgb8();

@@ -9,7 +9,6 @@ mod common;
 use common::*;
 use cubeflect::metrics::compare;
 use cubeflect::output::LinearImage;
-use cubeflect::reference::render_reference;
 use cubeflect::render::self_bvh;
 use cubeflect::scene::{Environment, Lookup, RenderOverrides, Scene};
 use glam::DVec3;
@@ -227,10 +226,7 @@ fn a_ray_that_met_its_own_mirror_keeps_its_cone_and_the_corner_comes_within_a_db
         ..Default::default()
     };
     let scene = load(&repo().join("scenes/corner.toml"), &o);
-    let device = device();
-    let reference = render_reference(&device, &scene, 256).unwrap_or_else(|e| panic!("{e}"));
-    device.check_validation().unwrap();
-    let (image, mask) = (reference.image.to_srgb8(), reference.mirror_mask());
+    let (image, mask) = reference_in_mirrors(&device(), &scene, 256);
     let psnr = |lookup: Lookup| {
         let frame = frame_with(&scene, lookup);
         let p = compare(&frame.image().to_srgb8(), &image, Some(&mask)).unwrap().psnr;

@@ -476,16 +476,12 @@ impl Builder<'_> {
 
     /// `exposure`: finite stops within `MAX_EXPOSURE` either way (default 0).
     fn exposure(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
-        let (x, span) = match (o.exposure, &r.exposure) {
-            (Some(x), _) => (x, None),
-            (None, Some(v)) => (*v.get_ref(), Some(v.span())),
-            (None, None) => return Ok(0.0),
-        };
-        if !(x.is_finite() && x.abs() <= MAX_EXPOSURE) {
-            let message = format!("exposure must be a number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, got {x}");
-            return Err(self.flag_or_file(if span.is_some() { "file" } else { "--exposure" }, span, message));
-        }
-        Ok(x)
+        self.number(
+            (&r.exposure, o.exposure, "--exposure"),
+            0.0,
+            |x| x.is_finite() && x.abs() <= MAX_EXPOSURE,
+            |x| format!("exposure must be a number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, got {x}"),
+        )
     }
 
     /// `cube_size`: a number, or "auto" (the flag's number wins over the
@@ -569,38 +565,45 @@ impl Builder<'_> {
 
     /// `planar_scale`: above 0 and at most `MAX_PLANAR_SCALE` (default 1).
     fn planar_scale(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
-        let planar_scale = match (o.planar_scale, &r.planar_scale) {
-            (Some(x), _) => Some((x, None)),
-            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
-            (None, None) => None,
-        };
-        Ok(match planar_scale {
-            Some((x, span)) if !(x.is_finite() && x > 0.0 && x <= MAX_PLANAR_SCALE) => {
-                let message = format!("planar_scale must be a number above 0 and at most {MAX_PLANAR_SCALE}, got {x}");
-                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--planar-scale" }, span, message));
-            }
-            Some((x, _)) => x,
-            None => 1.0,
-        })
+        self.number(
+            (&r.planar_scale, o.planar_scale, "--planar-scale"),
+            1.0,
+            |x| x.is_finite() && x > 0.0 && x <= MAX_PLANAR_SCALE,
+            |x| format!("planar_scale must be a number above 0 and at most {MAX_PLANAR_SCALE}, got {x}"),
+        )
     }
 
     /// `texel_pixels`: 0 (never) to `MAX_TEXEL_PIXELS` (default
     /// `DEFAULT_TEXEL_PIXELS`).
     fn texel_pixels(&self, r: &file::RenderFile, o: &RenderOverrides) -> Result<f64, SceneError> {
-        let texel_pixels = match (o.texel_pixels, &r.texel_pixels) {
-            (Some(x), _) => Some((x, None)),
-            (None, Some(v)) => Some((*v.get_ref(), Some(v.span()))),
-            (None, None) => None,
+        self.number(
+            (&r.texel_pixels, o.texel_pixels, "--texel-pixels"),
+            DEFAULT_TEXEL_PIXELS,
+            |x| x.is_finite() && (0.0..=MAX_TEXEL_PIXELS).contains(&x),
+            |x| format!("texel_pixels must be a number from 0 (never trace for it) to {MAX_TEXEL_PIXELS}, got {x}"),
+        )
+    }
+
+    /// A number `[render]` key: the flag's value (`flag`, named `flag_name`
+    /// in messages) over the file's, `default` where neither gives one; one
+    /// that is not `valid` is refused with `message`, at its place in the
+    /// file or naming the flag.
+    fn number(
+        &self,
+        (file, flag, flag_name): (&Option<S<f64>>, Option<f64>, &str),
+        default: f64,
+        valid: impl Fn(f64) -> bool,
+        message: impl Fn(f64) -> String,
+    ) -> Result<f64, SceneError> {
+        let (x, span) = match (flag, file) {
+            (Some(x), _) => (x, None),
+            (None, Some(v)) => (*v.get_ref(), Some(v.span())),
+            (None, None) => return Ok(default),
         };
-        Ok(match texel_pixels {
-            Some((x, span)) if !(x.is_finite() && (0.0..=MAX_TEXEL_PIXELS).contains(&x)) => {
-                let message =
-                    format!("texel_pixels must be a number from 0 (never trace for it) to {MAX_TEXEL_PIXELS}, got {x}");
-                return Err(self.flag_or_file(if span.is_some() { "file" } else { "--texel-pixels" }, span, message));
-            }
-            Some((x, _)) => x,
-            None => DEFAULT_TEXEL_PIXELS,
-        })
+        if !valid(x) {
+            return Err(self.flag_or_file(if span.is_some() { "file" } else { flag_name }, span, message(x)));
+        }
+        Ok(x)
     }
 
     fn flag_or_file(&self, origin: &str, span: Option<std::ops::Range<usize>>, message: String) -> SceneError {

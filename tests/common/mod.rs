@@ -65,6 +65,15 @@ pub fn scene_text(name: &str, text: &str, overrides: &RenderOverrides) -> Scene 
     Scene::parse(&repo().join("scenes").join(name), text, overrides).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `scene`'s ray-traced reference at `spp` samples a pixel on `device`
+/// (validation checked): its 8-bit sRGB picture and its own mask of mirror
+/// pixels, to score other pictures against inside the mirrors.
+pub fn reference_in_mirrors(device: &Arc<Device>, scene: &Scene, spp: u32) -> (image::RgbImage, image::RgbImage) {
+    let reference = cubeflect::reference::render_reference(device, scene, spp).unwrap_or_else(|e| panic!("{e}"));
+    device.check_validation().unwrap_or_else(|e| panic!("{e}"));
+    (reference.image.to_srgb8(), reference.mirror_mask())
+}
+
 /// Renders with validation on; any validation message fails the test.
 pub fn render(scene: &Scene) -> LinearImage {
     let device = device();
