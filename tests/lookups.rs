@@ -353,7 +353,10 @@ fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_colo
     eprintln!("env_color: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2} dB");
     assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
     let traced = traced.expect("mirrors in view");
-    assert!(traced < 0.02, "{traced} traced: only outlines");
+    assert!(
+        traced > 0.009 && traced < 0.02,
+        "{traced} traced: the outlines (0.65% without the rule), and only those"
+    );
 }
 
 #[test]

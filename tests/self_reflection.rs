@@ -154,10 +154,13 @@ fn the_corners_wings_show_each_other_exactly_where_the_rays_say() {
                 frame_with(&s, s.render.lookup).lookups.traced_why[5]
             };
             let (self_on, self_off) = (coarse(false), coarse(true));
-            // Measured: 88 and 0 (288 without self when the shader ignores
-            // Draw.self_bvh.z, the flag that says so).
+            // Measured: 280 and 0 (288 without self when the shader ignores
+            // Draw.self_bvh.z, the flag that says so, before cone_after_self).
             eprintln!("traced for coarseness: {self_on} tracing itself, {self_off} not");
-            assert!(self_on > 40, "{self_on} traced for coarseness");
+            // 280 with the cone carried past the mirror's hits on itself
+            // (cone_after_self); 340 with it carried but not grown over the
+            // path, 88 with it dropped there.
+            assert!((240..320).contains(&self_on), "{self_on} traced for coarseness");
             assert_eq!(
                 self_off, 0,
                 "without its self trace the corner never traces for coarseness"

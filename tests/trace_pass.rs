@@ -45,8 +45,10 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         ("scenes/obj.toml", 1),
     ] {
         let mut scene = hybrid(path, bounces);
-        if path == "scenes/obj.toml" {
-            // A probe coarse enough that many of its rays trace for it.
+        if path == "scenes/obj.toml" || path == "scenes/corner.toml" {
+            // A probe coarse enough that many of its rays trace for it (the
+            // corner's after meeting the mirror itself too: cone_after_self
+            // in both passes).
             scene.render.cube_size = 32;
         }
         let device = device();

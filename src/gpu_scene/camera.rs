@@ -256,7 +256,9 @@ mod tests {
         };
         let reach = DepthRange::for_probe_at(&reflector, edge, 0.5, &small).far;
         assert!(reach > small.farthest_distance(edge), "far {reach}");
-        // Unmoved and clear of nothing nearer than the box, it is for_probe's.
+        // Unmoved and clear of nothing nearer than the box, it is for_probe's:
+        // half the box's half extent.
+        assert_eq!(DepthRange::for_probe(&reflector, &scene).near, 0.5);
         assert_eq!(
             DepthRange::for_probe_at(&reflector, DVec3::ZERO, 1.0, &scene),
             DepthRange::for_probe(&reflector, &scene)

@@ -898,8 +898,10 @@ fn other_lookups_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
     assert_ne!(centre(&two_mirrors_with("hybrid", "update = \"always\"")), c);
     // A camera inside the mirror's inscribed ball: nowhere to move toward.
     let mut inside = two_mirrors_with("hybrid", "");
-    inside.camera.eye = c + DVec3::new(0.3, 0.1, 0.2);
-    inside.camera.target = c + DVec3::new(0.3, 0.1, -5.0);
+    // 0.73 from the centre: past where the probe would move to (0.5), inside
+    // the inscribed ball (0.9995).
+    inside.camera.eye = c + DVec3::new(0.6, 0.3, 0.3);
+    inside.camera.target = c + DVec3::new(0.6, 0.3, -5.0);
     assert_eq!(centre(&inside), c);
     let mut budget = two_mirrors_with("hybrid", "");
     budget.render.probe_budget = Some(6);
