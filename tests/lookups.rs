@@ -333,6 +333,47 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
 }
 
 #[test]
+fn a_probe_at_a_smaller_mip_level_is_judged_coarse_by_that_level_s_texels() {
+    // cube_size "auto" renders a probe into a mip level of the largest cube
+    // (a ball 4 away at 160x120, ssaa 4: level 1, a 128 side of the 256
+    // image), and probe_too_coarse must size its texels and step to its
+    // neighbours at that level, not at level 0. At texel_pixels 0.5
+    // (measured): the auto probe traces 2590 pixels for coarseness, exactly
+    // what a 128 cube traces; a 256 cube traces 40, and the auto probe with
+    // its texels taken from level 0 (a build that did) 61.
+    let text = "[camera]\neye = [0.0, 1.6, 5.0]\ntarget = [0.0, 0.8, 0.0]\nfov_y = 50.0\n\
+                [render]\ncube_size = \"auto\"\ntexel_pixels = 0.5\nlookup = \"hybrid\"\n\
+                [[light]]\nkind = \"point\"\nposition = [1.0, 3.0, 2.0]\nintensity = 6.0\n\
+                [[object]]\nname = \"floor\"\nmesh = \"plane\"\nscale = 5.0\n\
+                material = { kind = \"lambert\", texture = \"assets/checker.png\" }\n\
+                [[object]]\nname = \"ball\"\nmesh = \"sphere\"\ntranslate = [0.0, 1.0, 0.0]\n\
+                material = { kind = \"mirror\" }\n";
+    let overrides = RenderOverrides {
+        cube_size: None,
+        ..supersampled_overrides()
+    };
+    let auto = scene_text("mip_coarse.toml", text, &overrides);
+    assert!(auto.render.cube_auto && auto.render.cube_size == 256);
+    let level = cubeflect::render::plan::FramePlan::new(&auto).probes[0].level;
+    assert_eq!(level, 1, "the ball's probe is a 128 side of the 256 cube");
+    let coarse = |scene: &Scene| {
+        let c = frame_with(scene, Lookup::Hybrid).lookups;
+        assert!(c.mirror_pixels > 30_000, "{c:?}");
+        c.traced_why[5]
+    };
+    let fixed = |size: u32| {
+        let mut s = auto.clone();
+        s.render.cube_auto = false;
+        s.render.cube_size = size;
+        coarse(&s)
+    };
+    let (at_level, as_128, as_256) = (coarse(&auto), fixed(128), fixed(256));
+    eprintln!("traced for coarseness: auto (level 1) {at_level}, cube 128 {as_128}, cube 256 {as_256}");
+    assert!(as_128 > 1000 && as_128 > 10 * as_256, "128: {as_128}, 256: {as_256}");
+    assert_eq!(at_level, as_128, "level 1 of 256 is judged as a 128 cube");
+}
+
+#[test]
 fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_color_within_a_db_of_trace() {
     // scenes/env_color.toml at cube 128: the ball shows the floor's far edge
     // against the environment and the matte ball's outline, which the probe
