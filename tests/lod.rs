@@ -78,10 +78,12 @@ fn triangles(f: &Frame) -> (u64, u64) {
 
 #[test]
 fn lod_draws_fewer_triangles_for_the_picture_of_no_lod_and_the_same_error() {
-    // Measured (both lookups): the probe drew 27 276 of 2 322 444 triangles
-    // (1.2%), the main view 115 382 of 403 202 (29%); LOD against no-lod
-    // 54.93 and 55.13 dB; in-mirror 31.69 dB against 31.59 (distance), 39.63
-    // against 39.74 (hybrid). A level finer or coarser everywhere (about
+    // Measured (both lookups, each ball's probe moved toward the camera):
+    // the probe drew 29 460 of 2 322 444 triangles (1.3%), the main view
+    // 115 382 of 403 202 (29%); LOD against no-lod 55.22 and 55.54 dB;
+    // in-mirror 34.89 dB against 34.49 (distance), 39.77 against 39.56
+    // (hybrid). (With distance's probe at the centre: 27 276 triangles,
+    // 31.69 against 31.59 dB.) A level finer or coarser everywhere (about
     // twice or half the triangles) falls outside the triangle bounds.
     let device = device();
     let reference_scene = crowd("distance", false);

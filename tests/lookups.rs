@@ -65,38 +65,70 @@ fn masks(scene: &Scene) -> (RgbImage, RgbImage, usize, usize) {
 
 #[test]
 fn box_and_distance_lookups_beat_infinite_against_the_reference() {
-    let base = room("infinite");
+    // Like with like: each lookup 4x supersampled against 64 spp (a render
+    // at one sample a pixel against a smooth reference scores its aliasing:
+    // there the probe's filtering put distance ahead of trace).
+    let supersampled_room = |lookup: &str| {
+        let mut s = room(lookup);
+        s.render.ssaa = 4;
+        s
+    };
+    let base = supersampled_room("infinite");
     let device = device();
-    let reference = render_reference(&device, &base, 16).unwrap().image.to_srgb8();
+    let reference = render_reference(&device, &base, 64).unwrap().image.to_srgb8();
     device.check_validation().unwrap();
     let (inside, walls, n_in, n_walls) = masks(&base);
     assert!(
         n_in > 1500 && n_walls > 300,
         "{n_in} mirror pixels, {n_walls} see walls"
     );
-    let measure = |lookup: &str| -> (Metrics, Metrics) {
-        let img = render(&room(lookup)).to_srgb8();
+    let measure_scene = |scene: &Scene| -> (Metrics, Metrics) {
+        let img = render(scene).to_srgb8();
         (
             compare(&img, &reference, Some(&inside)).unwrap(),
             compare(&img, &reference, Some(&walls)).unwrap(),
         )
     };
+    let measure = |lookup: &str| measure_scene(&supersampled_room(lookup));
     let (inf_in, inf_walls) = measure("infinite");
     let (box_in, box_walls) = measure("box");
     let (dist_in, _) = measure("distance");
     let (trace_in, _) = measure("trace");
-    // Measured on lavapipe (Mesa 25.0.7) at 200x150, no supersampling, RMSE
-    // inside the mirror: infinite 0.199, box 0.099, distance 0.067, trace 0.055;
-    // on the walls: infinite 0.163, box 0.048.
+    // With the probe at the ball's centre (`center = "bounds"`), where box
+    // and distance had it before they moved it toward the camera as hybrid
+    // does (the plan's cube_probe_centre).
+    let (box_centred, _) = measure_scene(&at_bounds_centres(supersampled_room("box")));
+    let (dist_centred, _) = measure_scene(&at_bounds_centres(supersampled_room("distance")));
+    // Measured on lavapipe (Mesa 25.0.7) at 200x150, ssaa 4, RMSE inside
+    // the mirror: infinite 0.188, box 0.045, distance 0.024, trace 0.009; on
+    // the walls: infinite 0.156, box 0.015. With the probe at the ball's
+    // centre: box 0.086, distance 0.053.
     eprintln!(
-        "inside the mirror: infinite {:.4}, box {:.4}, distance {:.4}, trace {:.4}; walls: infinite {:.4}, box {:.4}",
-        inf_in.rmse, box_in.rmse, dist_in.rmse, trace_in.rmse, inf_walls.rmse, box_walls.rmse
+        "inside the mirror: infinite {:.4}, box {:.4}, distance {:.4}, trace {:.4}; walls: infinite {:.4}, box {:.4}; \
+         probe at the centre: box {:.4}, distance {:.4}",
+        inf_in.rmse,
+        box_in.rmse,
+        dist_in.rmse,
+        trace_in.rmse,
+        inf_walls.rmse,
+        box_walls.rmse,
+        box_centred.rmse,
+        dist_centred.rmse
     );
     assert!(
-        dist_in.rmse <= 0.5 * inf_in.rmse,
-        "distance {} vs infinite {}",
+        dist_in.rmse <= 0.5 * inf_in.rmse && box_in.rmse <= 0.5 * inf_in.rmse,
+        "distance {}, box {} vs infinite {}",
         dist_in.rmse,
+        box_in.rmse,
         inf_in.rmse
+    );
+    assert!(
+        box_in.rmse < 0.7 * box_centred.rmse && dist_in.rmse < 0.7 * dist_centred.rmse,
+        "moved toward the camera: box {} (at the centre {}), distance {} ({})",
+        box_in.rmse,
+        box_centred.rmse,
+        dist_in.rmse,
+        dist_centred.rmse
     );
     assert!(
         box_walls.rmse < inf_walls.rmse,
@@ -170,21 +202,23 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
     // trace samples it once per ray, and the reference averages it.
     // At cube 128 the room measures 37.86 dB (2.8% traced) against trace's
     // 38.05: the probe's texels blur the checker floor that rays resolve.
-    // Each probe is moved toward the camera (the plan's cube_probe_centre);
-    // the figures before, with it at the ball's centre, are in brackets.
+    // Each probe is moved toward the camera (the plan's cube_probe_centre),
+    // for distance as for hybrid; the figures with it at the ball's centre
+    // are in brackets.
     for (path, over_distance, most_traced, beats_trace) in [
-        // Measured: hybrid 38.30 dB (2.3% traced), trace 38.05, distance 25.99
-        // (38.06 dB and 6.8%; 38.01 dB and 7.2% before jump_cell).
-        ("scenes/room.toml", 11.3, 0.038, true),
-        // Measured: hybrid 38.56 dB (1.9% traced), trace 37.46, distance 25.73
-        // (38.42 dB and 3.4%; 5.5% before the march stopped where its ray
+        // Measured: hybrid 38.30 dB (2.3% traced), trace 38.05, distance 32.63
+        // (25.99 with its probe at the centre; hybrid 38.06 dB and 6.8%;
+        // 38.01 dB and 7.2% before jump_cell).
+        ("scenes/room.toml", 4.6, 0.038, true),
+        // Measured: hybrid 38.56 dB (1.9% traced), trace 37.46, distance 28.07
+        // (25.73 with its probe at the centre; hybrid 38.42 dB and 3.4%; 5.5% before the march stopped where its ray
         // leaves the scene's bounds, scene_exit; 38.36 dB and 5.7% before
         // jump_cell).
-        ("scenes/default.toml", 11.8, 0.034, true),
-        // Measured: hybrid 38.59 dB (0.9% traced), trace 37.79, distance 28.94
-        // (38.61 dB and 1.4%; 1.5% before scene_exit; 38.60 dB and 1.7%
+        ("scenes/default.toml", 9.4, 0.034, true),
+        // Measured: hybrid 38.59 dB (0.9% traced), trace 37.79, distance 32.09
+        // (28.94 with its probe at the centre; hybrid 38.61 dB and 1.4%; 1.5% before scene_exit; 38.60 dB and 1.7%
         // before jump_cell).
-        ("scenes/two_mirrors.toml", 8.6, 0.024, true),
+        ("scenes/two_mirrors.toml", 5.5, 0.024, true),
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;

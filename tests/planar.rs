@@ -191,9 +191,11 @@ fn bounces_cross_planar_and_cube_probes() {
     // The cubes with distance, and with hybrid (whose probe faces mark
     // mirrors with a negative distance, in the planar images too).
     for (lookup, least_one, least_four, least_gain) in [
-        // Measured: 41.76 / 28.78 dB; where deeper reflections show (449
-        // pixels) 14.93 dB with four rounds against 13.30 with one.
-        (Lookup::Distance, 40.0, 27.0, 1.0),
+        // Measured: 48.64 / 29.00 dB; where deeper reflections show (449
+        // pixels) 14.89 dB with four rounds against 13.31 with one (41.76 /
+        // 28.78, 14.93 against 13.30 with the ball's probe at its centre,
+        // before distance moved it toward the camera).
+        (Lookup::Distance, 47.0, 27.0, 1.0),
         // Measured: 48.27 / 29.22 dB; 15.31 against 13.30. (55.59 dB at one
         // bounce before the march split cells where the depth jumps; 52.02
         // when this bound was first set, before later march work.) The split

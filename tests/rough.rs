@@ -538,9 +538,10 @@ fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
     // bounce left there either). Measured on lavapipe: bounces 0, 34.20 and
     // 37.62 dB at roughness 0.3 and 0.6 (25.26 and 20.53 with the
     // environment in the lobe's direction, as a probe's first round showed
-    // it before; bounces 0 was refused); in the sharp sphere 28.86 and
-    // 28.98 dB (26.08 and 21.06 before: there the lookup's parallax is the
-    // larger error). Each bound is over the value before. And where hybrid
+    // it before; bounces 0 was refused); in the sharp sphere 29.93 and
+    // 29.43 dB (28.86 and 28.98 with its probe at the centre, before
+    // distance moved it toward the camera; 26.08 and 21.06 with the
+    // environment: there the lookup's parallax is the larger error). Each bound is over the value before. And where hybrid
     // traces those rays (the sharp sphere's rays meet a mirror), the trace
     // pass's ray, with no reflection left, shows the rough sphere the same
     // way (trace.glsl).
@@ -823,7 +824,8 @@ fn a_rough_mirror_shows_a_near_wall_sharper_than_one_band_for_every_distance_wou
     // roughness), and looked up along the lobe's dominant direction.
     // Against 1024 spp, inside the mirror where its lobe's centre meets the
     // near wall, and where it meets the far one. Measured on lavapipe
-    // (distance and hybrid alike): near 25.6 dB, far 28.5 dB; with one band
+    // (distance and hybrid alike, the probe moved toward the camera): near
+    // 26.2 dB, far 28.5 dB (distance at the centre: 25.6, 28.5); with one band
     // for every distance (the mirror's own roughness) near 20.75 dB, far
     // 29.95 dB. The bars: near at least 24 dB, far at least 27 dB.
     let scene = two_walls(0.3);
@@ -880,12 +882,14 @@ fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
     // checkered floor. Made rough (0.3, 0.6), at the rough bench's settings
     // (320x240, ssaa 4, cube 128), against a 256 spp reference, whose own
     // noise inside the mirror is 41.6 dB against 1024 spp at roughness 0.3
-    // (README). Measured: at 0.3 distance 30.08 and hybrid 31.39 dB, at 0.6
-    // 30.34 and 31.48 (box 27.23 and 30.59); with one band for every
-    // distance, as before the distance-based band, 25.3 and 25.9. Hybrid's
-    // bar is 31.3: with the ball's probe at its centre (before it moved
-    // toward the camera) it measured 30.16 and 30.31, and stopping its rough
-    // rays at the scene's bounds 31.24 at 0.3 (29.81 at the centre).
+    // (README). Measured: at 0.3 distance 31.34 and hybrid 31.39 dB, at 0.6
+    // 31.49 and 31.48 (box 29.58 and 31.62); with one band for every
+    // distance, as before the distance-based band, 25.3 and 25.9. Both
+    // lookups move the ball's probe toward the camera; with it at the
+    // centre distance measured 30.08 and 30.34 (box 27.23 and 30.59), hence
+    // distance's bar of 31, and hybrid 30.16 and 30.31. Hybrid's bar is
+    // 31.3: stopping its rough rays at the scene's bounds measured 31.24 at
+    // 0.3 (29.81 at the centre).
     let o = RenderOverrides {
         width: Some(320),
         height: Some(240),
@@ -905,7 +909,7 @@ fn the_best_lookup_inside_a_rough_ball_standing_on_the_floor_reaches_30_db() {
             let raster = render(&scene).to_srgb8();
             let db = cubeflect::metrics::compare(&raster, &image, Some(&mask)).unwrap().psnr;
             eprintln!("roughness {roughness}, {lookup}: {db:.2} dB inside the ball");
-            let bar = if lookup == "hybrid" { 31.3 } else { 30.0 };
+            let bar = if lookup == "hybrid" { 31.3 } else { 31.0 };
             assert!(db >= bar, "roughness {roughness}, {lookup}: {db:.2} dB");
         }
     }

@@ -113,14 +113,14 @@ const LOOKUPS: [Lookup; 5] = [
 fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
     // Measured: identical pictures (infinite dB) at 1e3, 1e5 and 1e7 with
     // every lookup; at 1e12 infinite / box / distance / hybrid / trace
-    // 84.9 / 83.7 / 84.3 / 86.2 / 89.7 dB.
+    // 84.6 / 84.0 / 83.2 / 88.8 / 91.0 dB.
     for lookup in LOOKUPS {
         let base = render(&scene(0.0, 1.0, lookup));
         for offset in [1e3, 1e5, 1e7, 1e12] {
             let moved = render(&scene(offset, 1.0, lookup));
             let db = psnr(&moved, &base);
             eprintln!("{lookup:?} offset {offset:e}: {db:.2} dB");
-            // The issue asks 50 dB; measured 83.7 and above, the bar is 70.
+            // The issue asks 50 dB; measured 83.2 and above, the bar is 70.
             assert!(db >= 70.0, "{lookup:?} at {offset:e} from the origin: {db:.2} dB");
         }
     }
@@ -129,7 +129,9 @@ fn far_from_the_origin_the_picture_stays_the_same_with_every_lookup() {
 #[test]
 fn from_a_micrometre_to_a_thousand_kilometres_the_picture_stays_the_same() {
     // Measured: identical pictures (infinite dB) at every scale with every
-    // lookup but box, 95.7 dB at 1e-6, 1e3 and 1e6, and hybrid 76.2 dB at
+    // lookup but these: 95.7 dB for infinite at 1e6, box at 1e-6 and 1e3,
+    // distance at 1e3 (box at 1e-6, 1e3 and 1e6 before box and distance
+    // moved their probes toward the camera), and hybrid 76.2 dB at
     // every scale, one pixel 7/255 apart (the same figures at all four): at
     // scale 1 a cell whose smoothness test sits on its
     // tolerance is flagged where it is not at the others (or the reverse),

@@ -152,9 +152,10 @@ pub struct Object {
 /// `[object.probe] center`: where a mirror's cube probe is rendered from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum ProbeCenter {
-    /// With lookup "hybrid", a closed convex mirror's probe moves from its
-    /// bounds' centre toward the camera, inside the mirror (the plan's
-    /// `cube_probe_centre`); else the bounds' centre.
+    /// With lookups "hybrid", "box" and "distance", a closed convex
+    /// mirror's probe moves from its bounds' centre toward the camera,
+    /// inside the mirror (the plan's `cube_probe_centre`); else the bounds'
+    /// centre.
     #[default]
     Auto,
     /// Always the centre of the mirror's bounds.

@@ -159,19 +159,26 @@ fn inradius_about(mesh: &Mesh, object_to_world: &DMat4, c: DVec3) -> f64 {
 }
 
 /// Where a mirror's cube probe is rendered from, and its depth range. The
-/// centre of its bounds, except with lookup "hybrid" for a closed convex
-/// mirror (`[object.probe] center = "auto"`): there the probe moves toward
-/// the camera by `TOWARD_VIEWER` of the distance to the mirror's nearest face
-/// plane, along `snapped_direction`, so it stays inside the mirror. A
-/// hybrid mirror's pixel traces where its reflected ray passes behind
-/// something the probe centre sees in front, into what that centre cannot
-/// see; the points the camera sees on the mirror face it, and the nearer the
-/// centre is to them, the less of what they see is hidden from it. A
-/// concave mirror keeps the centre (measured: moving the corner's made it
-/// trace 13 -> 20% of its pixels), as do the other lookups, whose pictures
-/// stay as they were. So does a probe whose faces may keep what they hold
-/// when it moves (`update = "once"` or `{ every = N }`, `slice = "faces"`,
-/// a `probe_budget`): its faces would show the scene from two places.
+/// centre of its bounds, except with lookups "hybrid", "box" and "distance"
+/// for a closed convex mirror (`[object.probe] center = "auto"`): there the
+/// probe moves toward the camera by `TOWARD_VIEWER` of the distance to the
+/// mirror's nearest face plane, along `snapped_direction`, so it stays
+/// inside the mirror. A hybrid mirror's pixel traces where its reflected
+/// ray passes behind something the probe centre sees in front, into what
+/// that centre cannot see; the points the camera sees on the mirror face
+/// it, and the nearer the centre is to them, the less of what they see is
+/// hidden from it. "box" and "distance" place what the mirror shows by its
+/// distance from the probe centre (a proxy box, the stored distances), and
+/// the nearer the centre is to the points the camera sees, the less that
+/// guess is off: moved, their in-mirror PSNR rose 0.2 to 6.2 dB on the
+/// shipped scenes with balls, 2 to 6 on most (the room's "distance" 26.03
+/// -> 32.27 dB at cube 128; README, "Where the probe is"). "infinite" keeps the centre: it is the
+/// environment map as the textbook makes it, the baseline the others are
+/// measured against. A concave mirror keeps it too (measured: moving the
+/// corner's made it trace 13 -> 20% of its pixels), as does a probe whose
+/// faces may keep what they hold when it moves (`update = "once"` or
+/// `{ every = N }`, `slice = "faces"`, a `probe_budget`): its faces would
+/// show the scene from two places.
 pub(super) fn cube_probe_centre(scene: &Scene, reflector: usize, bounds: &Aabb) -> (DVec3, DepthRange) {
     let o = &scene.objects[reflector];
     let b = &o.bounds;
@@ -182,7 +189,8 @@ pub(super) fn cube_probe_centre(scene: &Scene, reflector: usize, bounds: &Aabb) 
     let rendered_whole = matches!(update.mode, UpdateMode::OnChange | UpdateMode::Always)
         && !update.slice_faces
         && scene.render.probe_budget.is_none();
-    if scene.render.lookup != Lookup::Hybrid || o.probe_center != ProbeCenter::Auto || !convex || !rendered_whole {
+    let moves = matches!(scene.render.lookup, Lookup::Hybrid | Lookup::Box | Lookup::Distance);
+    if !moves || o.probe_center != ProbeCenter::Auto || !convex || !rendered_whole {
         return unmoved;
     }
     let inradius = inradius_about(&scene.meshes[o.mesh], &o.object_to_world, c);

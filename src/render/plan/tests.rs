@@ -878,14 +878,23 @@ fn a_probe_moves_by_the_distance_to_the_nearest_face_not_by_the_bounds() {
 }
 
 #[test]
-fn other_lookups_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
+fn infinite_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
     let centre = |s: &Scene| FramePlan::new(s).probes[0].centre;
     let c = DVec3::new(-2.0, 0.0, 0.0);
-    for lookup in ["infinite", "box", "distance"] {
-        assert_eq!(centre(&two_mirrors_with(lookup, "")), c, "{lookup}");
+    // The environment map as the textbook makes it: at the mirror's centre.
+    assert_eq!(centre(&two_mirrors_with("infinite", "")), c);
+    // The lookups that place what they show by its distance from the probe
+    // move it, each as hybrid does, unless the scene says "bounds".
+    let moved = centre(&two_mirrors_with("hybrid", ""));
+    assert_ne!(moved, c);
+    for lookup in ["box", "distance", "hybrid"] {
+        assert_eq!(
+            centre(&two_mirrors_with(lookup, "center = \"auto\"")),
+            moved,
+            "{lookup}"
+        );
+        assert_eq!(centre(&two_mirrors_with(lookup, "center = \"bounds\"")), c, "{lookup}");
     }
-    assert_eq!(centre(&two_mirrors_with("hybrid", "center = \"bounds\"")), c);
-    assert_ne!(centre(&two_mirrors_with("hybrid", "center = \"auto\"")), c);
     // A mirror that may see itself keeps it (the self test's word).
     let mut seeing = two_mirrors_with("hybrid", "");
     seeing.objects[0].self_sight = Some(crate::scene::SelfSight::MaySee("a test".into()));
