@@ -165,6 +165,13 @@ fn shade(scene: &Scene, lookup: Lookup) -> (RgbImage, Option<f64>) {
     (frame.image().to_srgb8(), frame.lookups.traced_fraction())
 }
 
+/// `shade`'s picture scored inside the mirrors against a reference picture
+/// and its mask (`reference_in_mirrors`): its PSNR, and the share traced.
+fn psnr_in_mirrors(scene: &Scene, lookup: Lookup, (image, mask): (&RgbImage, &RgbImage)) -> (f64, Option<f64>) {
+    let (img, traced) = shade(scene, lookup);
+    (compare(&img, image, Some(mask)).unwrap().psnr, traced)
+}
+
 /// 160x120, 4x supersampled, cube 128: the README's bench settings.
 fn supersampled_overrides() -> RenderOverrides {
     RenderOverrides {
@@ -211,22 +218,19 @@ fn hybrid_comes_within_a_db_of_tracing_inside_the_mirrors() {
         // 38.01 dB and 7.2% before jump_cell).
         ("scenes/room.toml", 4.6, 0.038, true),
         // Measured: hybrid 38.56 dB (1.9% traced), trace 37.46, distance 28.07
-        // (25.73 with its probe at the centre; hybrid 38.42 dB and 3.4%; 5.5% before the march stopped where its ray
-        // leaves the scene's bounds, scene_exit; 38.36 dB and 5.7% before
-        // jump_cell).
+        // (25.73 with its probe at the centre; hybrid 38.42 dB and 3.4%; 5.5%
+        // before the march stopped where its ray leaves the scene's bounds,
+        // scene_exit; 38.36 dB and 5.7% before jump_cell).
         ("scenes/default.toml", 9.4, 0.034, true),
         // Measured: hybrid 38.59 dB (0.9% traced), trace 37.79, distance 32.09
-        // (28.94 with its probe at the centre; hybrid 38.61 dB and 1.4%; 1.5% before scene_exit; 38.60 dB and 1.7%
-        // before jump_cell).
+        // (28.94 with its probe at the centre; hybrid 38.61 dB and 1.4%; 1.5%
+        // before scene_exit; 38.60 dB and 1.7% before jump_cell).
         ("scenes/two_mirrors.toml", 5.5, 0.024, true),
     ] {
         let mut scene = supersampled(path);
         scene.render.cube_size = 256;
         let (image, mask) = reference_in_mirrors(&device(), &scene, 64);
-        let psnr = |lookup: Lookup| {
-            let (img, traced) = shade(&scene, lookup);
-            (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
-        };
+        let psnr = |lookup: Lookup| psnr_in_mirrors(&scene, lookup, (&image, &mask));
         let (hybrid, traced) = psnr(Lookup::Hybrid);
         let (trace, _) = psnr(Lookup::Trace);
         let (distance, _) = psnr(Lookup::Distance);
@@ -419,10 +423,7 @@ fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_colo
     // trace 53.22 dB.
     let scene = supersampled("scenes/env_color.toml");
     let (image, mask) = reference_in_mirrors(&device(), &scene, 64);
-    let psnr = |lookup: Lookup| {
-        let (img, traced) = shade(&scene, lookup);
-        (compare(&img, &image, Some(&mask)).unwrap().psnr, traced)
-    };
+    let psnr = |lookup: Lookup| psnr_in_mirrors(&scene, lookup, (&image, &mask));
     let (hybrid, traced) = psnr(Lookup::Hybrid);
     let (trace, _) = psnr(Lookup::Trace);
     eprintln!("env_color: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2} dB");

@@ -541,10 +541,10 @@ fn a_rough_mirror_with_no_probe_yet_shows_the_environment_over_its_lobe() {
     // it before; bounces 0 was refused); in the sharp sphere 29.93 and
     // 29.43 dB (28.86 and 28.98 with its probe at the centre, before
     // distance moved it toward the camera; 26.08 and 21.06 with the
-    // environment: there the lookup's parallax is the larger error). Each bound is over the value before. And where hybrid
-    // traces those rays (the sharp sphere's rays meet a mirror), the trace
-    // pass's ray, with no reflection left, shows the rough sphere the same
-    // way (trace.glsl).
+    // environment: there the lookup's parallax is the larger error). Each
+    // bound is over the value before. And where hybrid traces those rays
+    // (the sharp sphere's rays meet a mirror), the trace pass's ray, with no
+    // reflection left, shows the rough sphere the same way (trace.glsl).
     let cam = Pinhole::new(&sky_sphere(0.3));
     let inside = |x, y| hit_sphere(cam.eye(), cam.ray(x, y), DVec3::ZERO, 0.97).is_some();
     let beside = Pinhole::new(&rough_beside_sharp(0.3, 1));

@@ -16,7 +16,12 @@ fn refused(path: &Path) -> String {
 }
 
 fn parse(text: &str) -> Result<Scene, SceneError> {
-    Scene::parse(Path::new("scenes/t.toml"), text, &RenderOverrides::default())
+    parse_with(text, &RenderOverrides::default())
+}
+
+/// `text` as scenes/t.toml, with these command-line overrides.
+fn parse_with(text: &str, overrides: &RenderOverrides) -> Result<Scene, SceneError> {
+    Scene::parse(Path::new("scenes/t.toml"), text, overrides)
 }
 
 fn err(text: &str) -> String {
@@ -128,19 +133,14 @@ fn cube_size_auto_from_the_file_or_the_flag_and_a_number_wins_over_it() {
         cube_size: Some(32),
         ..Default::default()
     };
-    let fixed = Scene::parse(
-        Path::new("t.toml"),
-        &format!("{CAMERA}[render]\ncube_size = \"auto\"\n"),
-        &o,
-    )
-    .unwrap();
+    let fixed = parse_with(&format!("{CAMERA}[render]\ncube_size = \"auto\"\n"), &o).unwrap();
     assert!(!fixed.render.cube_auto);
     assert_eq!(fixed.render.cube_size, 32);
     let o = RenderOverrides {
         cube_auto: true,
         ..Default::default()
     };
-    let flag = Scene::parse(Path::new("t.toml"), &format!("{CAMERA}[render]\ncube_size = 64\n"), &o).unwrap();
+    let flag = parse_with(&format!("{CAMERA}[render]\ncube_size = 64\n"), &o).unwrap();
     assert!(flag.render.cube_auto);
     assert_eq!(flag.render.cube_size, AUTO_CUBE_MAX);
     assert!(!parse(CAMERA).unwrap().render.cube_auto, "fixed by default");
@@ -215,20 +215,20 @@ fn command_line_overrides_win_and_are_named_in_errors() {
         bounces: Some(0),
         ..Default::default()
     };
-    let s = Scene::parse(Path::new("t.toml"), &format!("{CAMERA}[render]\nwidth = 800\n"), &o).unwrap();
+    let s = parse_with(&format!("{CAMERA}[render]\nwidth = 800\n"), &o).unwrap();
     assert_eq!((s.render.width, s.render.cube_size, s.render.bounces), (32, 16, 0));
     assert_eq!(s.render.origin.width, "--width");
     let bad = RenderOverrides {
         height: Some(-3),
         ..Default::default()
     };
-    let e = Scene::parse(Path::new("t.toml"), CAMERA, &bad).unwrap_err().to_string();
-    assert_eq!(e, "t.toml: --height: height must be between 1 and 65536, got -3");
+    let e = parse_with(CAMERA, &bad).unwrap_err().to_string();
+    assert_eq!(e, "scenes/t.toml: --height: height must be between 1 and 65536, got -3");
     let bad = RenderOverrides {
         strategy: Some("fast".into()),
         ..Default::default()
     };
-    let e = Scene::parse(Path::new("t.toml"), CAMERA, &bad).unwrap_err().to_string();
+    let e = parse_with(CAMERA, &bad).unwrap_err().to_string();
     assert!(e.contains("--strategy: unknown strategy \"fast\""), "{e}");
 }
 
@@ -587,9 +587,7 @@ fn planar_scale_sizes_the_planar_images_and_refuses_what_is_absurd() {
         planar_scale: Some(0.0),
         ..Default::default()
     };
-    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &o)
-        .unwrap_err()
-        .to_string();
+    let e = parse_with(CAMERA, &o).unwrap_err().to_string();
     assert!(e.contains("--planar-scale: planar_scale must be"), "{e}");
 }
 
@@ -611,20 +609,13 @@ fn texel_pixels_defaults_to_one_and_a_half_takes_zero_for_never_and_refuses_what
         texel_pixels: Some(-1.0),
         ..Default::default()
     };
-    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &o)
-        .unwrap_err()
-        .to_string();
+    let e = parse_with(CAMERA, &o).unwrap_err().to_string();
     assert!(e.contains("--texel-pixels: texel_pixels must be"), "{e}");
     let o = RenderOverrides {
         texel_pixels: Some(8.0),
         ..Default::default()
     };
-    let s = Scene::parse(
-        Path::new("scenes/t.toml"),
-        &format!("{CAMERA}[render]\ntexel_pixels = 1.0\n"),
-        &o,
-    )
-    .unwrap();
+    let s = parse_with(&format!("{CAMERA}[render]\ntexel_pixels = 1.0\n"), &o).unwrap();
     assert_eq!(s.render.texel_pixels, 8.0, "the flag wins over the file");
 }
 
@@ -981,8 +972,7 @@ fn exposure_and_tonemap_are_read_overridden_and_refused_when_absurd() {
         tonemap: Some("clamp".into()),
         ..Default::default()
     };
-    let s = Scene::parse(
-        Path::new("scenes/t.toml"),
+    let s = parse_with(
         &format!("{CAMERA}[render]\nexposure = -1.5\ntonemap = \"aces\"\n"),
         &flags,
     )
@@ -1007,9 +997,7 @@ fn exposure_and_tonemap_are_read_overridden_and_refused_when_absurd() {
         exposure: Some(f64::NAN),
         ..Default::default()
     };
-    let e = Scene::parse(Path::new("scenes/t.toml"), CAMERA, &flags)
-        .unwrap_err()
-        .to_string();
+    let e = parse_with(CAMERA, &flags).unwrap_err().to_string();
     assert!(e.contains("--exposure: exposure must be"), "{e}");
 }
 

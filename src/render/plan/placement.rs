@@ -172,9 +172,9 @@ fn inradius_about(mesh: &Mesh, object_to_world: &DMat4, c: DVec3) -> f64 {
 /// the nearer the centre is to the points the camera sees, the less that
 /// guess is off: moved, their in-mirror PSNR rose 0.2 to 6.2 dB on the
 /// shipped scenes with balls, 2 to 6 on most (the room's "distance" 26.03
-/// -> 32.27 dB at cube 128; README, "Where the probe is"). "infinite" keeps the centre: it is the
-/// environment map as the textbook makes it, the baseline the others are
-/// measured against. A concave mirror keeps it too (measured: moving the
+/// -> 32.27 dB at cube 128; README, "Where the probe is"). "infinite" keeps
+/// the centre: it is the environment map as the textbook makes it, the
+/// baseline the others are measured against. A concave mirror keeps it too (measured: moving the
 /// corner's made it trace 13 -> 20% of its pixels), as does a probe whose
 /// faces may keep what they hold when it moves (`update = "once"` or
 /// `{ every = N }`, `slice = "faces"`, a `probe_budget`): its faces would
