@@ -302,7 +302,7 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
     // probe_too_coarse). Measured (160x120, ssaa 4, cube 128): 38.39 dB in
     // the mirror, 37.7% of its pixels traced (30.9% for coarseness); with
     // the test off (texel_pixels 0) 26.60 dB and 6.8%; trace 38.42 dB.
-    // texel_pixels 3 traces 17.7% for coarseness; at 1.5 with the floor's
+    // texel_pixels 3 traces 18.4% for coarseness; at 1.5 with the floor's
     // checker taken out, 9.3% (the knot's and the floor's outlines, the
     // point light's falloff). Counting any change within a texel (no
     // COARSE_CHANGE) traced 56.8% for coarseness, plain floor or not.
@@ -340,7 +340,10 @@ fn a_probe_too_coarse_for_its_pixels_is_traced_where_it_blurs_bringing_obj_withi
         "with the test off {off} dB against trace {trace}: the probe blurs the floor"
     );
     assert_eq!(off_coarse, 0.0, "texel_pixels 0 never traces for coarseness");
-    assert!(coarse > 0.2 && traced < 0.5, "{traced} traced, {coarse} for coarseness");
+    assert!(
+        coarse > 0.27 && traced < 0.5,
+        "{traced} traced, {coarse} for coarseness"
+    );
     assert!(
         wider > 0.05 && wider < 0.75 * coarse,
         "texel_pixels 3 traces less: {wider} against {coarse}"
@@ -427,10 +430,11 @@ fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_colo
     let (hybrid, traced) = psnr(Lookup::Hybrid);
     let (trace, _) = psnr(Lookup::Trace);
     eprintln!("env_color: hybrid {hybrid:.2} dB ({traced:?} traced), trace {trace:.2} dB");
-    assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
+    // Measured 0.04 dB over trace; 1.20 under it without the outline rule.
+    assert!(hybrid >= trace - 0.5, "hybrid {hybrid} dB against trace {trace}");
     let traced = traced.expect("mirrors in view");
     assert!(
-        traced > 0.009 && traced < 0.02,
+        traced > 0.009 && traced < 0.014,
         "{traced} traced: the outlines (0.65% without the rule), and only those"
     );
 }
@@ -439,7 +443,8 @@ fn an_outline_is_traced_where_a_texel_is_over_half_a_footprint_bringing_env_colo
 fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // Hybrid against trace directly, inside the mirrors (pixels trace shades
     // as mirrors). The smallest in-mirror PSNR per scene; each measured value
-    // is in the comment, the bound 2 dB below it. The gap is widest where
+    // is in the comment, the bound between it and the fault it separates
+    // (below). The gap is widest where
     // mirrors show a fine texture at grazing angles (the probe resolves it
     // at its own resolution, the ray at the texture's).
     // Each also against `distance` (against trace too): hybrid must beat it by
@@ -451,8 +456,9 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // pixels are mostly mirrors met), on default and facing_mirrors under
     // what was traced before the march stopped where its ray leaves the
     // scene's bounds (scene_exit; 5.7% and 6.7%): a hybrid that traced
-    // everything would match trace exactly. The picture's bounds are 2 dB under the measured
-    // value, but on the room and facing_mirrors over what they were before
+    // everything would match trace exactly. The picture's bounds were first
+    // set 2 dB under the measured value, but on the room and facing_mirrors
+    // over what they were before
     // (44.33 and 59.59 dB; facing_mirrors 58.02 with the split but a hit's
     // colour blended across the outline, as bilinear filtering has it, not
     // taken from its own side: onto_side). Default and two_mirrors are 0.4
@@ -474,7 +480,7 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // rule that a ray which passed an outline at or past the near surface's
     // depth is not answered at the bounds (jump_cell's grazed): without it
     // 63.51 dB, rays within a texel of the lamp's outline answered as sky
-    // (the bound, 64.2, is 0.7 dB under the measured value to catch that).
+    // (then 0.7 dB under the measured value; see below for today's).
     // two_mirrors' share bound (1.97%) is now over what the march traced
     // before jump_cell (1.9%); its PSNR bound separates that march.
     // Every figure here was measured with each probe at its mirror's bounds'
@@ -484,15 +490,21 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
     // shipped scenes as they are, their probes moved toward the camera.
     // Since hybrid traces outlines where a texel is over half a pixel's
     // footprint (march.glsl's HIT_AT_OUTLINE), measured 46.06, 41.47, 41.01
-    // and 66.16 dB, the shares the same.
-    for (path, bound, over_distance, most_traced) in [
+    // and 66.16 dB, the shares the same; the faults measured again then:
+    // exit_answer answering the sky wherever the ray leaves the bounds,
+    // default 41.11 and two_mirrors 40.60 dB (the room 45.91); grazed
+    // ignored, facing_mirrors 64.41. The bounds sit between: 41.3, 40.8,
+    // 65.3 (the room's 45.5). What traced for coarseness has a bound of its
+    // own, measured plus 0.4 points: 0.40, 0.46, 0.23 and 0.07% of the
+    // mirror pixels.
+    for (path, bound, over_distance, most_traced, most_coarse) in [
         // With levels of detail in the probes (trace's rays meet the full
         // meshes), before jump_cell: room 44.33 (45.17 without), facing_mirrors
         // 59.59 (62.39).
-        ("scenes/room.toml", 45.0, 18.8, 0.076), // measured 45.96, 7.2%; distance 26.17
-        ("scenes/default.toml", 40.9, 14.2, 0.042), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
-        ("scenes/two_mirrors.toml", 40.6, 10.3, 0.0197), // measured 40.78 (40.37 before scene_exit), 1.7%; distance 29.09
-        ("scenes/facing_mirrors.toml", 64.2, 30.9, 0.064), // measured 64.88 (63.86 before scene_exit), 6.0% (6.7%); distance 31.94
+        ("scenes/room.toml", 45.5, 18.8, 0.076, 0.008), // measured 45.96, 7.2%; distance 26.17
+        ("scenes/default.toml", 41.3, 14.2, 0.042, 0.0086), // measured 41.07, 3.7% (5.7% before scene_exit); distance 25.82
+        ("scenes/two_mirrors.toml", 40.8, 10.3, 0.0197, 0.0063), // measured 40.78 (40.37 before scene_exit), 1.7%; distance 29.09
+        ("scenes/facing_mirrors.toml", 65.3, 30.9, 0.064, 0.0047), // measured 64.88 (63.86 before scene_exit), 6.0% (6.7%); distance 31.94
     ] {
         let scene = at_bounds_centres(supersampled(path));
         let (traced, all) = shade(&scene, Lookup::Trace);
@@ -513,13 +525,19 @@ fn hybrid_against_trace_on_four_shipped_scenes_within_stated_bounds() {
         let mask = render_reference(&device, &scene, 4).unwrap().mirror_mask();
         let m = compare(&hybrid, &traced, Some(&mask)).unwrap();
         let d = compare(&distance, &traced, Some(&mask)).unwrap();
+        let coarse = c.traced_why[5] as f64 / c.mirror_pixels as f64;
         eprintln!(
-            "{path}: against trace inside the mirrors, hybrid {:.2} dB ({share:?} traced), distance {:.2} dB",
+            "{path}: against trace inside the mirrors, hybrid {:.2} dB ({share:?} traced, {coarse:.4} for coarseness), \
+             distance {:.2} dB",
             m.psnr, d.psnr
         );
         assert!(m.psnr >= bound, "{path}: {:.2} dB < {bound}", m.psnr);
         let share = share.expect("mirrors in view");
         assert!(share < most_traced, "{path}: {share} of the mirror pixels traced");
+        assert!(
+            coarse < most_coarse,
+            "{path}: {coarse} of the mirror pixels traced for coarseness"
+        );
         assert!(
             m.psnr >= d.psnr + over_distance,
             "{path}: hybrid {:.2} dB, distance {:.2} dB",

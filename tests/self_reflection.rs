@@ -217,7 +217,7 @@ fn a_ray_that_met_its_own_mirror_keeps_its_cone_and_the_corner_comes_within_a_db
     // probe's texels are wider than the pixels. Hybrid traces there
     // (march.glsl's probe_too_coarse) with the ray's cone carried past its
     // hits on the mirror itself (cone_after_self: exact for flat wings).
-    // Measured: hybrid 46.35 dB in the mirror (18.8% traced), trace 46.35;
+    // Measured: hybrid 46.35 dB in the mirror (19.3% traced), trace 46.35;
     // with the cone forgotten after a hit on itself (no test for those
     // rays) 43.41 dB and 13.9% traced.
     let o = RenderOverrides {
@@ -239,6 +239,9 @@ fn a_ray_that_met_its_own_mirror_keeps_its_cone_and_the_corner_comes_within_a_db
     let (trace, _) = psnr(Lookup::Trace);
     eprintln!("corner, ssaa 8: hybrid {hybrid:.2} dB ({traced:.4} traced), trace {trace:.2} dB");
     assert!(hybrid >= trace - 1.0, "hybrid {hybrid} dB against trace {trace}");
+    // The share traced: 19.3% (13.9% with the cone forgotten; the same with
+    // it carried but not grown, which the wings test catches).
+    assert!((0.16..0.22).contains(&traced), "{traced} traced");
 }
 
 #[test]

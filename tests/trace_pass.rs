@@ -112,8 +112,10 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         );
         assert!(flagged > 0, "{path}: something traces");
         // Traced because the probe is too coarse: obj's cube magnifies the
-        // checkered floor (measured 1463 of its 1872 flagged, at cube 32;
-        // none elsewhere at this size). Both passes decide it alike: the
+        // checkered floor (measured 1463 of its 1872 flagged, at cube 32),
+        // the corner's wings the floor seen twice (690, after meeting the
+        // mirror itself: cone_after_self in each pass); none elsewhere at
+        // this size. Both passes decide it alike: the
         // main pass rounds its ray cone as the march list carries it
         // (march.glsl's round_cone), so they agree at the threshold too
         // (not caught here: without the rounding, this scene's flags came
@@ -122,6 +124,9 @@ fn the_trace_pass_traces_the_pixels_the_march_pass_flagged_and_gives_the_in_plac
         eprintln!("{path}: {coarse} traced for coarseness");
         if path == "scenes/obj.toml" {
             assert!(coarse > 1000, "{path}: {coarse} traced for coarseness");
+        }
+        if path == "scenes/corner.toml" {
+            assert!(coarse > 400, "{path}: {coarse} traced for coarseness");
         }
         if path == "scenes/room.toml" {
             // Measured 67: the march pass's skip of covered rays runs (and

@@ -895,26 +895,29 @@ fn infinite_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
         );
         assert_eq!(centre(&two_mirrors_with(lookup, "center = \"bounds\"")), c, "{lookup}");
     }
-    // A mirror that may see itself keeps it (the self test's word).
-    let mut seeing = two_mirrors_with("hybrid", "");
-    seeing.objects[0].self_sight = Some(crate::scene::SelfSight::MaySee("a test".into()));
-    assert_eq!(centre(&seeing), c);
-    // So does a probe whose faces may keep what they hold when it would move.
-    for probe in ["update = \"once\"", "update = { every = 3 }", "slice = \"faces\""] {
-        assert_eq!(centre(&two_mirrors_with("hybrid", probe)), c, "{probe}");
+    // Each of the three keeps it where it must not move.
+    for lookup in ["box", "distance", "hybrid"] {
+        // A mirror that may see itself keeps it (the self test's word).
+        let mut seeing = two_mirrors_with(lookup, "");
+        seeing.objects[0].self_sight = Some(crate::scene::SelfSight::MaySee("a test".into()));
+        assert_eq!(centre(&seeing), c, "{lookup}");
+        // So does a probe whose faces may keep what they hold when it would move.
+        for probe in ["update = \"once\"", "update = { every = 3 }", "slice = \"faces\""] {
+            assert_eq!(centre(&two_mirrors_with(lookup, probe)), c, "{lookup}, {probe}");
+        }
+        // "always" renders it whole every frame: it moves.
+        assert_ne!(centre(&two_mirrors_with(lookup, "update = \"always\"")), c, "{lookup}");
+        // A camera inside the mirror's inscribed ball: nowhere to move toward.
+        let mut inside = two_mirrors_with(lookup, "");
+        // 0.73 from the centre: past where the probe would move to (0.5),
+        // inside the inscribed ball (0.9995).
+        inside.camera.eye = c + DVec3::new(0.6, 0.3, 0.3);
+        inside.camera.target = c + DVec3::new(0.6, 0.3, -5.0);
+        assert_eq!(centre(&inside), c, "{lookup}");
+        let mut budget = two_mirrors_with(lookup, "");
+        budget.render.probe_budget = Some(6);
+        assert_eq!(centre(&budget), c, "{lookup}: a probe budget");
     }
-    // "always" renders it whole every frame: it moves.
-    assert_ne!(centre(&two_mirrors_with("hybrid", "update = \"always\"")), c);
-    // A camera inside the mirror's inscribed ball: nowhere to move toward.
-    let mut inside = two_mirrors_with("hybrid", "");
-    // 0.73 from the centre: past where the probe would move to (0.5), inside
-    // the inscribed ball (0.9995).
-    inside.camera.eye = c + DVec3::new(0.6, 0.3, 0.3);
-    inside.camera.target = c + DVec3::new(0.6, 0.3, -5.0);
-    assert_eq!(centre(&inside), c);
-    let mut budget = two_mirrors_with("hybrid", "");
-    budget.render.probe_budget = Some(6);
-    assert_eq!(centre(&budget), c, "a probe budget");
     let bounds = two_mirrors_with("hybrid", "center = \"bounds\"");
     assert_eq!(
         FramePlan::new(&bounds).probes[0].depth,
@@ -922,14 +925,16 @@ fn infinite_and_center_bounds_keep_the_probe_at_the_bounds_centre() {
     );
     // A concave mirror (the torus, which sees itself) keeps its centre too.
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = RenderOverrides {
-        lookup: Some("hybrid".into()),
-        ..Default::default()
-    };
-    let torus = Scene::load(&repo.join("scenes/torus.toml"), &o).unwrap();
-    let plan = FramePlan::new(&torus);
-    let mirror = plan.probes[0].reflector;
-    assert_eq!(plan.probes[0].centre, torus.objects[mirror].bounds.center());
+    for lookup in ["box", "distance", "hybrid"] {
+        let o = RenderOverrides {
+            lookup: Some(lookup.into()),
+            ..Default::default()
+        };
+        let torus = Scene::load(&repo.join("scenes/torus.toml"), &o).unwrap();
+        let plan = FramePlan::new(&torus);
+        let mirror = plan.probes[0].reflector;
+        assert_eq!(plan.probes[0].centre, torus.objects[mirror].bounds.center(), "{lookup}");
+    }
 }
 
 #[test]
